@@ -1,0 +1,63 @@
+cmake_minimum_required(VERSION 3.25)
+project(posemap VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+
+option(POSEMAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(POSEMAP_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+option(POSEMAP_BENCH "Build the benchmarks" ON)
+option(POSEMAP_WEB "Embed the built web front end (web/dist) in the binary" ON)
+
+# Where the shared mocap clips live; tests that need them skip when it is absent.
+set(POSEMAP_MOCAP_DIR "${CMAKE_SOURCE_DIR}/../shared/mocap" CACHE PATH "Folder of shared BVH clips")
+set(POSEMAP_BENCH_DIR "${CMAKE_SOURCE_DIR}/../shared/bench" CACHE PATH "Folder of peer reference data")
+
+add_compile_options(-Wall -Wextra -Wpedantic -Werror)
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  add_compile_options(-O2)
+endif()
+if(POSEMAP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(PNG REQUIRED)
+find_package(Threads REQUIRED)
+find_package(GTest REQUIRED)
+find_path(HTTPLIB_INCLUDE_DIR httplib.h REQUIRED)
+find_path(STB_INCLUDE_DIR stb/stb_image_write.h REQUIRED)
+
+enable_testing()
+
+# One static library per layer; a layer links only the layers below it:
+# base < motion < gp < maps < synth < app.  tests/check_layers.sh enforces the
+# same rule on #include lines.
+add_subdirectory(src/base)
+add_subdirectory(src/motion)
+add_subdirectory(src/gp)
+add_subdirectory(src/maps)
+add_subdirectory(src/synth)
+add_subdirectory(src/app)
+
+# libposemap: everything below the application layer, for programs that embed it.
+add_library(posemap_lib INTERFACE)
+target_link_libraries(posemap_lib INTERFACE posemap_synth posemap_maps posemap_gp posemap_motion posemap_base)
+
+add_subdirectory(tests)
+if(POSEMAP_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+if(POSEMAP_FUZZ)
+  add_subdirectory(fuzz)
+endif()

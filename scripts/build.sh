@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Configures and builds posemap.  Usage: scripts/build.sh [release|asan|fuzz]
+# release -> build/, asan -> build-asan/ (AddressSanitizer + UBSan), fuzz -> build-fuzz/ (clang, libFuzzer)
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+kind=${1:-release}
+jobs=${POSEMAP_JOBS:-$(nproc)}
+case "$kind" in
+  release) dir=build; args=(-DCMAKE_BUILD_TYPE=Release) ;;
+  asan) dir=build-asan; args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOSEMAP_SANITIZE=ON -DPOSEMAP_BENCH=OFF) ;;
+  fuzz) dir=build-fuzz; args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOSEMAP_FUZZ=ON -DPOSEMAP_BENCH=OFF
+                              -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++) ;;
+  *) echo "build.sh: unknown kind '$kind' (release, asan or fuzz)" >&2; exit 2 ;;
+esac
+if [ -f "$here/web/package.json" ] && [ -d "$here/web/node_modules" ]; then
+  (cd "$here/web" && npm run --silent build)
+fi
+cmake -S "$here" -B "$here/$dir" -G Ninja "${args[@]}" >/dev/null
+cmake --build "$here/$dir" -j "$jobs"

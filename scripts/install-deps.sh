@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Installs everything posemap's build, tests and studio need on Debian 12.
+# Safe to run again: it only installs what is missing.
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+pkgs=(build-essential cmake ninja-build clang lld libclang-rt-14-dev pkg-config
+      libeigen3-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev libfmt-dev
+      libstb-dev libpng-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
+      nodejs npm chromium)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "install-deps: installing ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+if [ -f "$here/web/package-lock.json" ] && [ ! -d "$here/web/node_modules" ]; then
+  echo "install-deps: npm ci in web/"
+  (cd "$here/web" && npm ci --no-audit --no-fund --loglevel=error)
+fi
+echo "install-deps: ok"

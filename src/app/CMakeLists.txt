@@ -1,0 +1,13 @@
+# The application layer: CLI commands (cmd_*.cpp), the HTTP server, embedded web assets.
+file(GLOB POSEMAP_APP_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM POSEMAP_APP_SRC ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_library(posemap_app STATIC ${POSEMAP_APP_SRC})
+target_include_directories(posemap_app PUBLIC ${HTTPLIB_INCLUDE_DIR})
+target_link_libraries(posemap_app PUBLIC posemap_synth CLI11::CLI11)
+target_compile_definitions(posemap_app PUBLIC POSEMAP_VERSION="${PROJECT_VERSION}"
+  POSEMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(posemap main.cpp)
+target_link_libraries(posemap PRIVATE posemap_app)
+# The program sits at the top of the build folder: build/posemap.
+set_target_properties(posemap PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

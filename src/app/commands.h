@@ -1,0 +1,16 @@
+// Each subcommand lives in its own cmd_<name>.cpp and registers itself on the
+// CLI11 app here.  A command's callback throws posemap::Error for bad input;
+// main() prints it and exits 1.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace posemap::app {
+
+void add_inspect_command(CLI::App& app);
+void add_convert_command(CLI::App& app);
+void add_fk_command(CLI::App& app);
+void add_demo_command(CLI::App& app);
+void add_samples_command(CLI::App& app);
+
+}  // namespace posemap::app

@@ -1,0 +1,34 @@
+// posemap: motion-capture clips in, pose maps and new motions out.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <exception>
+
+#include "app/commands.h"
+#include "base/error.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "posemap: embeds motion-capture clips in a 2-D latent space (Scaled GPLVM), draws pose maps,\n"
+      "finds target poses and synthesises new BVH motions."};
+  app.set_version_flag("--version", std::string("posemap ") + POSEMAP_VERSION);
+  app.require_subcommand(1);
+  posemap::app::add_inspect_command(app);
+  posemap::app::add_convert_command(app);
+  posemap::app::add_fk_command(app);
+  posemap::app::add_samples_command(app);
+  posemap::app::add_demo_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const posemap::Error& e) {
+    std::fprintf(stderr, "posemap: error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "posemap: internal error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,2 @@
+// Keeps the gp layer's library non-empty until its first sources land.
+namespace posemap::gp {}

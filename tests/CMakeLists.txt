@@ -1,0 +1,28 @@
+include(GoogleTest)
+
+# One test program per layer, from every *_test.cpp in tests/<layer>/.
+function(posemap_layer_tests layer lib)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*_test.cpp)
+  if(NOT srcs)
+    return()
+  endif()
+  add_executable(${layer}_tests ${srcs})
+  target_link_libraries(${layer}_tests PRIVATE ${lib} GTest::gtest_main GTest::gmock)
+  target_include_directories(${layer}_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${layer}_tests PRIVATE
+    POSEMAP_TEST_MOCAP_DIR="${POSEMAP_MOCAP_DIR}"
+    POSEMAP_TEST_BENCH_DIR="${POSEMAP_BENCH_DIR}"
+    POSEMAP_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    POSEMAP_TEST_BINARY="$<TARGET_FILE:posemap>")
+  add_dependencies(${layer}_tests posemap)
+  gtest_discover_tests(${layer}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${layer})
+endfunction()
+
+posemap_layer_tests(base posemap_base)
+posemap_layer_tests(motion posemap_motion)
+posemap_layer_tests(gp posemap_gp)
+posemap_layer_tests(maps posemap_maps)
+posemap_layer_tests(synth posemap_synth)
+posemap_layer_tests(app posemap_app)
+
+add_test(NAME layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.sh ${PROJECT_SOURCE_DIR}/src)
