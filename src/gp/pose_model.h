@@ -1,0 +1,54 @@
+// A trained pose model: everything needed to use an SGPLVM on motion without
+// the training clips (skeleton, encoding state, latent points, segments, GP
+// parameters and scales).  Built once by training, then immutable; the maps,
+// synthesis and application layers use only this interface.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "gp/sgplvm.h"
+#include "motion/dataset.h"
+#include "motion/encoding.h"
+#include "motion/skeleton.h"
+
+namespace posemap::gp {
+
+class PoseModel {
+ public:
+  PoseModel(motion::Skeleton skeleton, double frame_time, std::vector<motion::Segment> segments,
+            motion::Encoding encoding, Sgplvm gp);
+
+  const motion::Skeleton& skeleton() const { return skeleton_; }
+  double frame_time() const { return frame_time_; }
+  const std::vector<motion::Segment>& segments() const { return segments_; }
+  const motion::Encoding& encoding() const { return encoding_; }
+  const Sgplvm& gp() const { return gp_; }
+  const Eigen::MatrixXd& latent() const { return gp_.latent(); }  // N × q training points
+  int latent_dim() const { return static_cast<int>(latent().cols()); }
+
+  // f(x) in feature space (M × D, mean added back) and σ²(x) (M), eqs. (6)-(8).
+  void predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eigen::VectorXd* variance) const;
+  // h(x) = −D/2 ln σ²(x) − ½‖x‖² (method.md §3), for each row of X.
+  Eigen::VectorXd height(const Eigen::MatrixXd& X) const;
+  // The pose at latent points as BVH channel rows (encoding.decode_pose of f(x)).
+  motion::FrameMatrix pose_channels(const Eigen::MatrixXd& X) const;
+  // The inverse mapping of feature rows (method.md §3), one latent row each.
+  Eigen::MatrixXd project(const Eigen::MatrixXd& features) const;
+
+  // One file: JSON, tagged "posemap-model", versioned, full precision.
+  void save(const std::filesystem::path& path) const;  // atomic
+  static PoseModel load(const std::filesystem::path& path);  // throws Error naming the file and field
+
+ private:
+  motion::Skeleton skeleton_;
+  double frame_time_;
+  std::vector<motion::Segment> segments_;
+  motion::Encoding encoding_;
+  Sgplvm gp_;
+};
+
+}  // namespace posemap::gp

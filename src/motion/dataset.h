@@ -1,0 +1,44 @@
+// A dataset: several clips on one skeleton, trimmed and subsampled, stacked
+// into one frame matrix with the segment boundaries kept (method.md §2).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "motion/skeleton.h"
+
+namespace posemap::motion {
+
+struct ClipSelection {
+  int begin = 0;    // first frame (0-based, after any T-pose frame is dropped)
+  int end = -1;     // one past the last frame; -1: to the end
+};
+
+struct DatasetOptions {
+  int every = 1;                      // keep every K-th frame
+  bool drop_tpose = true;             // drop a detected T-pose first frame
+  std::vector<std::optional<ClipSelection>> selections;  // per clip, by index
+};
+
+struct Segment {
+  std::string name;       // clip name (file stem)
+  int first_row = 0;      // first row in Dataset::frames
+  int rows = 0;
+  int source_first_frame = 0;  // frame index in the clip file of the first row
+  int step = 1;                // frames of the source between two rows
+};
+
+struct Dataset {
+  Skeleton skeleton;
+  double frame_time = 1.0 / 30.0;  // of the rows: the clips' frame time × every
+  std::vector<Segment> segments;
+  FrameMatrix frames;  // all rows of all segments, in order
+
+  int rows() const { return static_cast<int>(frames.rows()); }
+};
+
+// Throws posemap::Error naming the first skeleton difference between clips.
+Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& options = {});
+
+}  // namespace posemap::motion

@@ -1,0 +1,65 @@
+// Pose encodings (method.md §2): a frame of BVH channels <-> a feature row.
+//
+//   Paper:      every channel in file order, angles in radians as the
+//               representative closest to the channel's circular mean over the
+//               training set, unwrapped along each clip; constant channels
+//               dropped and restored on decode.
+//   Continuous: rotations as exponential maps; the root as height plus planar
+//               velocity and yaw rate in the heading frame.
+//
+// An Encoding is fitted once on a dataset (its state: kept channels, constant
+// values, circular means, ...) and is then immutable.
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "motion/dataset.h"
+
+namespace posemap::motion {
+
+enum class EncodingKind { Paper, Continuous };
+std::string encoding_name(EncodingKind kind);
+EncodingKind parse_encoding_name(const std::string& name);  // throws Error
+
+// Where a decoded sequence starts: the root's planar position and heading
+// (only the continuous encoding needs it; the paper encoding carries the root
+// position in its features).
+struct RootStart {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double heading = 0.0;  // radians about the vertical axis
+};
+
+class Encoding {
+ public:
+  static Encoding fit(EncodingKind kind, const Dataset& data);
+
+  EncodingKind kind() const;
+  int feature_count() const;                          // D
+  std::vector<std::string> feature_names() const;     // "Hips.Zrotation", "root.vx", ...
+
+  // N × D features of every row of the dataset (velocities within segments).
+  Eigen::MatrixXd encode(const Dataset& data) const;
+
+  // A sequence of feature rows back to BVH frames (degrees, file units);
+  // velocity features are integrated from `start`.
+  FrameMatrix decode(const Eigen::MatrixXd& features, const RootStart& start = {}) const;
+
+  // One feature row as one frame (channels): the paper encoding restores the
+  // root position it encodes; the continuous one puts the root at the origin
+  // of the ground plane with zero heading.  For pose maps and single poses.
+  Eigen::RowVectorXd decode_pose(const Eigen::RowVectorXd& features) const;
+
+  nlohmann::json to_json() const;                      // full precision
+  static Encoding from_json(const nlohmann::json& j);  // throws Error naming the field
+
+ private:
+  struct State;
+  std::shared_ptr<const State> state_;
+};
+
+}  // namespace posemap::motion
