@@ -1,0 +1,62 @@
+// Body parts (method.md §4 step 5): every joint of a skeleton belongs to one of
+// five parts, in the fixed order the query labels use:
+//   0 right leg, 1 left leg, 2 right arm, 3 left arm, 4 body (trunk, neck, head).
+//
+// The automatic assignment reads joint names: a side (Left/Right, L/R, _L/_R,
+// l/r prefixes, ...) plus a leg word (UpLeg, Thigh, Knee, Shin, Foot, Toe,
+// Ankle, Hip joint, LowLeg, ...) or an arm word (Collar, Clavicle, Shoulder,
+// Arm, Elbow, ForeArm, Wrist, Hand, Finger, Thumb, ...).  A joint without its
+// own words below a limb joint (fingers, "lhand", End Sites) follows its
+// parent; everything else is body.  A JSON file can override it.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "motion/skeleton.h"
+
+namespace posemap::maps {
+
+inline constexpr int kPartCount = 5;
+enum Part : int { kRightLeg = 0, kLeftLeg = 1, kRightArm = 2, kLeftArm = 3, kBody = 4 };
+
+// "right_leg", "left_leg", "right_arm", "left_arm", "body" (the JSON keys).
+std::string_view part_key(int part);
+// "Right leg", ..., "Body" (picture titles).
+std::string_view part_title(int part);
+// Accepts the key, the title, or short forms "rleg", "lleg", "rarm", "larm"; throws Error.
+int parse_part(std::string_view name);
+
+struct Parts {
+  std::vector<int> part_of_joint;                       // one per skeleton joint (End Sites too)
+  std::array<std::vector<int>, kPartCount> joints;      // joint indices of each part, ascending
+  std::vector<std::string> warnings;                    // e.g. "part 'left arm' is empty"
+  std::string source = "automatic";                     // "automatic" or the JSON file's name
+};
+
+// Automatic assignment from the joint names (never throws; an empty part
+// gives a warning).
+Parts assign_parts(const motion::Skeleton& skeleton);
+
+// Override: a JSON object whose keys are part keys (any subset) and whose
+// values are arrays of joint names, e.g. {"left_arm": ["LeftShoulder", ...]}.
+// Listed joints take the listed part; their End Sites follow them unless
+// listed themselves; joints not listed keep the automatic part.  The output
+// of parts_to_json is accepted too (the object under its "parts" key is read).  A joint
+// listed twice, a name the skeleton lacks or an unknown key throws Error
+// naming `source_name` and the field.
+Parts parts_from_json(const motion::Skeleton& skeleton, const nlohmann::json& j,
+                      const std::string& source_name);
+Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& path);
+
+// {"source": ..., "parts": {"right_leg": [names...], ...}, "warnings": [...]};
+// End Sites are left out (they follow their joint), so the file can be edited
+// and fed back with --parts.
+nlohmann::json parts_to_json(const Parts& parts, const motion::Skeleton& skeleton);
+
+}  // namespace posemap::maps

@@ -1,0 +1,67 @@
+// Pictures of pose maps: one map per part (grey, dark = different, level
+// bands), the overview sheet (latent picture + five maps side by side with
+// titles and training points) and query masks.  Rendering only: every input
+// comes from pose_maps.h / latent_picture.h / query.h results.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <string>
+#include <vector>
+
+#include "base/image.h"
+#include "gp/pose_model.h"
+#include "maps/latent_picture.h"
+#include "maps/pose_maps.h"
+
+namespace posemap::maps {
+
+// Maps latent coordinates to pixels of a plot area inside an image, and draws
+// the common overlays.  y grows upwards in latent space, downwards in pixels.
+struct PlotFrame {
+  LatentBox box;
+  int left = 0, top = 0, width = 0, height = 0;  // plot area in the image
+
+  Eigen::Vector2d to_pixel(const Eigen::Vector2d& x) const;
+  // Draws a G×G grid of colours into the plot area (cell (0,0) bottom-left).
+  void draw_cells(Image& image, int grid, const std::vector<Rgb>& colours) const;
+  // Training points coloured by clip (palette_color(segment)), joined along each clip.
+  void draw_training_points(Image& image, const gp::PoseModel& model, double radius = 2.5) const;
+  // A polyline in latent coordinates (rows of `path`).
+  void draw_path(Image& image, const Eigen::MatrixXd& path, Rgb colour, double thickness = 2.0) const;
+  // A marker: ring + cross, readable on dark and bright backgrounds.
+  void draw_marker(Image& image, const Eigen::Vector2d& x, Rgb colour, double radius = 6.0) const;
+  // Axis frame with tick labels of the latent coordinates.
+  void draw_axes(Image& image) const;
+};
+
+struct MapPictureOptions {
+  int size = 400;        // plot area side in pixels
+  bool points = true;    // training points
+  bool bands = true;     // quantise into the B levels (false: continuous grey)
+  bool base_marker = true;
+  std::string title;     // default: "<Part>: similarity to <base>"
+};
+
+// One part's pose map: grey levels (dark = different, bright = similar) with a
+// small level key L1..LB.
+Image render_pose_map(const gp::PoseModel& model, const PoseMaps& maps, int part,
+                      const MapPictureOptions& options = {});
+
+struct OverviewOptions {
+  int panel = 360;      // plot side of each of the six panels
+  bool points = true;
+  std::string title;    // default names the base pose and the levels
+};
+
+// Latent picture + the five maps, 3 × 2, each titled, training points on all.
+Image render_overview(const gp::PoseModel& model, const PoseMaps& maps, const LatentField& field,
+                      const OverviewOptions& options = {});
+
+// A G×G mask (non-zero = inside) as a picture: the region bright over a dimmed
+// latent picture, candidates numbered.
+Image render_mask(const gp::PoseModel& model, const LatentField& field,
+                  const std::vector<std::uint8_t>& mask, const std::vector<Eigen::Vector2d>& candidates,
+                  int size = 480, const std::string& title = {});
+
+}  // namespace posemap::maps

@@ -1,0 +1,159 @@
+// Pose maps (method.md §4): for each body part j and every grid point x of the
+// latent box, how far the pose f(x) is from a base pose:
+//   d_j(x) = Σ_{k∈K_j} ‖P_k − P'_k(x)‖²                         (eq. 9)
+//   b_j(x) = 255 · (max d_j − d_j(x)) / (max d_j − min d_j)      (eq. 10)
+// so b is dark (0) where the pose differs most and bright (255) where it is
+// most similar; level L (1..B) holds (L−1)·256/B ≤ b < L·256/B.
+//
+// Joint positions are taken with the root at the origin and, unless
+// keep_heading, the root's heading (rotation about the vertical Y axis)
+// removed.  The "root" here is the pelvis: the first joint, walking down from
+// the skeleton root, with two or more children (Bandai's constant joint_Root
+// is skipped so its moving child Hips is used).
+//
+// The work is split so a server can reuse the expensive part: grid poses
+// (prediction + FK of every grid point) do not depend on the base pose or the
+// parts; maps from them cost a few passes over the grid.
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "gp/pose_model.h"
+#include "maps/parts.h"
+#include "motion/skeleton.h"
+
+namespace posemap::maps {
+
+// ---- the latent grid ------------------------------------------------------
+
+struct LatentBox {
+  double x0 = 0, x1 = 1;  // first latent axis, min..max
+  double y0 = 0, y1 = 1;  // second latent axis
+};
+
+// The box of the training latent points (method.md §4 step 1), widened on
+// each side by `margin` × its extent (0: exactly min..max).  Needs q = 2
+// (throws Error otherwise).  A degenerate axis gets a unit extent.
+LatentBox latent_box(const gp::PoseModel& model, double margin = 0.0);
+
+// G×G points spanning the box, corners included.  Cell (ix, iy) is at
+//   x = x0 + ix·(x1−x0)/(G−1),  y = y0 + iy·(y1−y0)/(G−1)
+// and is stored at index iy·G + ix (row iy = 0 is the bottom, y0).
+struct Grid {
+  LatentBox box;
+  int size = 100;  // G ≥ 2
+
+  int cells() const { return size * size; }
+  int index(int ix, int iy) const { return iy * size + ix; }
+  Eigen::Vector2d point(int ix, int iy) const;
+  Eigen::Vector2d point(int cell) const { return point(cell % size, cell / size); }
+  Eigen::MatrixXd points() const;  // cells() × 2, in index order
+  // Nearest cell to a latent point (clamped to the box).
+  int nearest_cell(const Eigen::Vector2d& x) const;
+};
+
+Grid make_grid(const gp::PoseModel& model, int size, double margin = 0.0);  // throws for size < 2
+
+// ---- normalised joint positions -----------------------------------------
+
+// The pelvis joint used as the root of comparisons (see above).
+int pelvis_joint(const motion::Skeleton& skeleton);
+
+// World positions of every joint (End Sites included) of one channel row,
+// with the pelvis moved to the origin and, unless keep_heading, its heading
+// removed: J × 3.
+Eigen::MatrixX3d normalized_positions(const motion::Skeleton& skeleton, const double* channels,
+                                      bool keep_heading);
+
+// ---- base pose specs ------------------------------------------------------
+//   frame:CLIP:INDEX     training frame INDEX (0-based, negative from the end)
+//                        of the clip named CLIP in the model (or its 0-based
+//                        segment number); the pose is its reconstruction f(x_i)
+//   rest                 all rotations zero, OFFSETs only
+//   mean                 the mean pose μ of the model's features
+//   pose:FILE.bvh:FRAME  frame FRAME (0-based) of a BVH on the model's
+//                        skeleton; placed in latent space by the inverse mapping
+
+struct BasePose {
+  std::string spec;                       // as given
+  std::string description;                // "walk frame 0 (training row 0)", ...
+  Eigen::RowVectorXd channels;            // one BVH channel row on the model's skeleton
+  std::optional<Eigen::Vector2d> latent;  // where it sits (frame, pose); none for rest, mean
+  int training_row = -1;                  // for frame: specs
+};
+
+// Training row of frame:CLIP:INDEX; throws Error naming the clip names or the
+// valid index range.
+int training_row(const gp::PoseModel& model, std::string_view clip, int index);
+
+// Reads frame FRAME of a BVH file, checks it is on the model's skeleton (same
+// joint names and channels; throws Error naming the first difference) and
+// returns its channel row and its feature row (the model's encoding).
+struct PoseFromFile {
+  Eigen::RowVectorXd channels;
+  Eigen::RowVectorXd features;
+};
+PoseFromFile read_pose_frame(const gp::PoseModel& model, const std::string& path, int frame);
+
+// Parses and resolves a base pose spec (throws Error with the accepted forms).
+BasePose resolve_base_pose(const gp::PoseModel& model, std::string_view spec);
+
+// ---- grid poses and maps -------------------------------------------------
+
+struct GridPoses {
+  Grid grid;
+  bool keep_heading = false;
+  int joints = 0;
+  Eigen::MatrixXd positions;  // cells() × 3·joints, normalised (x, y, z per joint)
+  Eigen::VectorXd height;     // h(x) per cell (method.md §3)
+};
+
+struct GridPoseOptions {
+  int grid = 100;
+  double margin = 0.0;
+  bool keep_heading = false;
+  int threads = 0;  // 0: std::thread::hardware_concurrency(), at most 4
+};
+
+// Batched prediction (matrix products) and FK of every grid point.
+GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& options = {});
+
+struct PoseMaps {
+  Grid grid;
+  int levels = 5;        // B_p
+  bool keep_heading = false;
+  BasePose base;
+  Parts parts;
+  std::array<std::vector<double>, kPartCount> d;    // eq. (9), per cell, skeleton units²
+  std::array<std::vector<double>, kPartCount> b;    // eq. (10), 0..255 (255 where d is constant)
+  std::array<std::vector<int>, kPartCount> level;   // 1..levels per cell
+  Eigen::VectorXd height;                           // h(x) per cell
+};
+
+// Level 1..levels of a brightness b (0..255) (method.md §4 step 7).
+int level_of(double b, int levels);
+
+// Maps from precomputed grid poses.  Throws Error for levels < 1 or > 256.
+PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
+                           const BasePose& base, int levels = 5);
+
+// The whole job in one call: grid poses + maps.
+PoseMaps compute_pose_maps(const gp::PoseModel& model, const Parts& parts, const BasePose& base,
+                           int levels = 5, const GridPoseOptions& options = {});
+
+// maps.json: {"format": "posemap-maps", "version": 1, "grid": G, "box": {...},
+//  "levels": B, "keep_heading": ..., "base": {...}, "parts": {...},
+//  "height": [cells], "maps": {"right_leg": {"d": [cells], "b": [cells],
+//  "level": [cells], "d_min", "d_max"}, ...}} (docs/maps-and-synthesis.md).
+nlohmann::json maps_to_json(const PoseMaps& maps, const motion::Skeleton& skeleton,
+                            bool include_grids = true);
+nlohmann::json box_to_json(const LatentBox& box);
+
+}  // namespace posemap::maps

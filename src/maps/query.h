@@ -1,0 +1,91 @@
+// Target-pose query (method.md §5, eqs. 11-12): φ = [D_L, B_p, h] with one
+// label per part (order: right leg, left leg, right arm, left arm, body;
+// L0 = any, L1 = very different .. LB = very similar), the number of levels
+// and a height threshold.  The answer is the set of grid cells whose level
+// equals every non-L0 label and whose h(x) ≥ threshold; its connected regions
+// give the candidates, ranked by height, then by I(φ) = Σ_j δ_j b_j(x).
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "gp/pose_model.h"
+#include "maps/parts.h"
+#include "maps/pose_maps.h"
+
+namespace posemap::maps {
+
+using Labels = std::array<int, kPartCount>;  // 0 = L0 (any), 1..B
+
+// "L1,L1,L1,L2,L2" (also "{L1, L1, ...}", "1,1,1,2,2", "L0" or "*" for any);
+// exactly five.  Throws Error naming the bad item.
+Labels parse_labels(std::string_view text);
+std::string format_labels(const Labels& labels);  // "L1,L1,L1,L2,L2"
+
+struct Threshold {
+  enum class Kind { None, Absolute, Percentile } kind = Kind::None;
+  double value = 0.0;  // the height, or P in 0..100
+};
+// "-12.5" (absolute height) or "p25" / "P25" (25th percentile of the
+// heights of the training points); throws Error.
+Threshold parse_threshold(std::string_view text);
+// The absolute height a threshold stands for (−∞ for None).
+double resolve_threshold(const gp::PoseModel& model, const Threshold& threshold);
+
+struct Query {
+  Labels labels{};
+  int levels = 5;  // B_p; must equal the maps' levels (throws Error otherwise)
+  Threshold threshold;
+};
+
+struct Candidate {
+  int rank = 1;              // 1 = best
+  int cell = 0;              // grid index iy·G + ix
+  Eigen::Vector2d x{0, 0};   // latent coordinates of the cell
+  double height = 0.0;       // h(x)
+  double score = 0.0;        // I(φ) = Σ_j δ_j b_j(x)
+  std::array<int, kPartCount> level{};
+  std::array<double, kPartCount> b{};
+  int region_cells = 0;      // size of the connected region it represents
+};
+
+// Why an answer is empty: for each labelled part, how many cells pass it
+// alone and how many pass all other constraints, and the nearest levels (below
+// and above its label) that would make the answer non-empty with the other
+// constraints kept.
+struct PartDiagnosis {
+  int part = 0;
+  int label = 0;
+  int cells_alone = 0;    // cells with this level (threshold not applied)
+  int cells_without = 0;  // cells passing every other label and the threshold
+  std::optional<int> nearest_below, nearest_above;
+};
+
+struct QueryAnswer {
+  Query query;
+  double threshold_height = 0.0;  // resolved (−inf when none)
+  std::vector<std::uint8_t> mask; // cells(): 1 inside the answer
+  int cells = 0;                  // cells inside
+  std::vector<Candidate> candidates;  // one per connected region (8-neighbour), ranked
+  // When empty:
+  std::vector<PartDiagnosis> diagnosis;
+  std::string binding;                  // e.g. "left arm = L5" or "threshold"
+  std::optional<double> max_threshold;  // highest threshold with a non-empty answer for the labels
+  std::string message;                  // one human sentence summarising the above
+
+  bool empty() const { return cells == 0; }
+};
+
+// Runs a query on maps (grid, levels, b and h from compute_pose_maps).
+QueryAnswer run_query(const gp::PoseModel& model, const PoseMaps& maps, const Query& query);
+
+nlohmann::json query_to_json(const QueryAnswer& answer, int max_candidates = 20);
+
+}  // namespace posemap::maps

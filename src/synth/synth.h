@@ -1,0 +1,114 @@
+// Motion synthesis (method.md §6): key points in latent space, joined by a
+// path, sampled into frames, decoded into a BVH clip on the training skeleton
+// at the training frame time.
+//
+//   key specs   x:X,Y               a latent point
+//               frame:CLIP:INDEX    a training frame (maps::training_row)
+//               query:LABELS[@RANK] the RANK-th (1-based, default 1) candidate of a
+//                                   target-pose query (maps/query.h) with the
+//                                   context's base, levels and threshold
+//               pose:FILE.bvh:FRAME a pose, placed by the inverse mapping
+//   paths       linear     straight segments (the paper)
+//               confident  per segment a shortest path on the grid whose step
+//                          cost grows as h(x) falls, then smoothed; keys kept
+//   timing      frames_per_segment N, or tempo from data: frames spaced by
+//               the latent speed of the training clips near the path
+//
+// The frame at each key is f(key) exactly.  With the continuous encoding the
+// root travels by integrated velocity (Encoding::decode from `start`).
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "gp/pose_model.h"
+#include "maps/pose_maps.h"
+#include "maps/query.h"
+#include "motion/encoding.h"
+#include "motion/skeleton.h"
+
+namespace posemap::synth {
+
+struct KeySpec {
+  enum class Kind { Latent, Frame, Query, Pose } kind = Kind::Latent;
+  std::string text;               // as given
+  Eigen::Vector2d x{0, 0};        // Latent
+  std::string clip;               // Frame
+  int index = 0;                  // Frame: training frame of the clip; Pose: BVH frame
+  maps::Labels labels{};          // Query
+  int rank = 1;                   // Query
+  std::string file;               // Pose
+};
+// Throws Error naming the spec and the accepted forms.
+KeySpec parse_key_spec(std::string_view text);
+
+// What query keys are answered against (the same options as `posemap query`).
+struct QueryContext {
+  std::string base = "mean";      // base pose spec (maps/pose_maps.h)
+  int levels = 5;
+  maps::Threshold threshold;      // default none
+  int grid = 100;
+  bool keep_heading = false;
+  std::optional<maps::Parts> parts;  // default: automatic
+};
+
+struct ResolvedKey {
+  KeySpec spec;
+  Eigen::Vector2d x{0, 0};
+  std::string description;          // "walk frame 0", "query L1,... candidate 1 (h = ...)"
+  std::optional<maps::QueryAnswer> answer;  // for query keys
+};
+
+// Resolves every key (maps for query keys are computed once per context).
+// Throws Error for an empty query answer (with its diagnosis message) or a
+// rank beyond the candidates.
+std::vector<ResolvedKey> resolve_keys(const gp::PoseModel& model, const std::vector<KeySpec>& keys,
+                                      const QueryContext& context = {});
+
+enum class PathKind { Linear, Confident };
+PathKind parse_path_kind(std::string_view text);  // "linear" | "confident"; throws Error
+
+struct SynthOptions {
+  PathKind path = PathKind::Linear;
+  int frames_per_segment = 30;  // frames from one key to the next (not counting the start)
+  bool tempo_data = false;      // overrides frames_per_segment
+  bool smooth = false;          // Catmull-Rom through the keys (linear) / extra smoothing (confident)
+  int grid = 100;               // grid of the confident path
+  double confidence = 4.0;      // weight of the height term in the confident path's cost
+  motion::RootStart start;      // continuous encoding: where the root starts
+};
+
+struct SynthResult {
+  Eigen::MatrixXd path;          // frames × 2 latent points, one per output frame
+  Eigen::VectorXd height;        // h(x) per frame
+  std::vector<int> key_frames;   // frame index of each key
+  motion::Clip clip;             // on the model's skeleton, model.frame_time()
+  double mean_height = 0.0;      // mean h along the path (per frame)
+  double straight_mean_height = 0.0;  // mean h along the straight segments, same keys, same sampling
+  double latent_length = 0.0;    // total length of the path in latent units
+  double tempo = 0.0;            // latent units per frame used (mean), for reporting
+  std::vector<ResolvedKey> keys;
+};
+
+// Throws Error for fewer than two keys, bad options, or q ≠ 2 with a
+// confident path.
+SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey>& keys,
+                       const SynthOptions& options = {});
+
+// {"format": "posemap-synth", "version": 1, "frames", "frame_time", "path": [[x, y]...],
+//  "height": [...], "keys": [{"spec", "x", "frame", "description"}...],
+//  "mean_height", "straight_mean_height", "latent_length", "tempo", "options": {...}}.
+nlohmann::json synth_to_json(const SynthResult& result, const SynthOptions& options);
+
+// The typical latent speed (units per frame) of the training clips near x:
+// steps between successive training points of one clip, weighted by a
+// Gaussian around x whose width is the kernel length scale γ^(−1/2) (falls
+// back to the median step of all clips far from the data).
+double latent_speed_near(const gp::PoseModel& model, const Eigen::Vector2d& x);
+
+}  // namespace posemap::synth
