@@ -1,0 +1,247 @@
+#include "maps/parts.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cctype>
+#include <set>
+#include <string>
+
+#include "base/atomic_file.h"
+#include "base/error.h"
+
+namespace posemap::maps {
+namespace {
+
+constexpr std::array<std::string_view, kPartCount> kKeys = {"right_leg", "left_leg", "right_arm",
+                                                            "left_arm", "body"};
+constexpr std::array<std::string_view, kPartCount> kTitles = {"Right leg", "Left leg", "Right arm",
+                                                              "Left arm", "Body"};
+
+std::string lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+// Splits a joint name into words: at non-alphanumerics, at camelCase
+// boundaries ("LeftUpLeg" -> Left Up Leg, "LHipJoint" -> L Hip Joint) and
+// between letters and digits ("Index1" -> Index 1).  Lower-cased.
+std::vector<std::string> words(std::string_view name) {
+  std::vector<std::string> out;
+  std::string cur;
+  auto flush = [&] {
+    if (!cur.empty()) out.push_back(lower(cur));
+    cur.clear();
+  };
+  auto up = [](char c) { return std::isupper(static_cast<unsigned char>(c)) != 0; };
+  auto lo = [](char c) { return std::islower(static_cast<unsigned char>(c)) != 0; };
+  auto dig = [](char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; };
+  for (size_t i = 0; i < name.size(); ++i) {
+    char c = name[i];
+    if (!std::isalnum(static_cast<unsigned char>(c))) {
+      flush();
+      continue;
+    }
+    if (!cur.empty()) {
+      char p = cur.back();
+      bool next_lower = i + 1 < name.size() && lo(name[i + 1]);
+      if ((up(c) && (lo(p) || dig(p))) || (up(c) && up(p) && next_lower) || (dig(c) != dig(p)))
+        flush();
+    }
+    cur.push_back(c);
+  }
+  flush();
+  return out;
+}
+
+const std::set<std::string, std::less<>>& leg_words() {
+  static const std::set<std::string, std::less<>> w = {
+      "leg",   "legs",     "upleg",  "lowleg", "upperleg", "lowerleg", "thigh", "knee",
+      "shin",  "calf",     "foot",   "feet",   "toe",      "toes",     "toebase", "ankle",
+      "hip",   "buttock",  "heel",   "ball"};
+  return w;
+}
+const std::set<std::string, std::less<>>& arm_words() {
+  static const std::set<std::string, std::less<>> w = {
+      "collar", "clavicle", "clav",   "shoulder", "shldr",  "arm",   "uparm", "lowarm",
+      "upperarm", "lowerarm", "forearm", "elbow", "wrist",  "hand",  "palm",  "finger",
+      "fingers", "thumb",   "index",  "middle",   "ring",   "pinky", "carpal", "metacarpal"};
+  return w;
+}
+
+enum class Side { None, Left, Right };
+enum class Limb { None, Leg, Arm };
+
+Limb limb_of_word(std::string_view w) {
+  if (leg_words().count(w)) return Limb::Leg;
+  if (arm_words().count(w)) return Limb::Arm;
+  return Limb::None;
+}
+
+void classify(std::string_view name, Side& side, Limb& limb) {
+  side = Side::None;
+  limb = Limb::None;
+  for (const std::string& w : words(name)) {
+    if (w == "left" || w == "l" || w == "lft") {
+      side = Side::Left;
+      continue;
+    }
+    if (w == "right" || w == "r" || w == "rt" || w == "rgt") {
+      side = Side::Right;
+      continue;
+    }
+    Limb l = limb_of_word(w);
+    // Glued lower-case forms: "lhand", "rfoot", "leftarm", "rightupleg".
+    if (l == Limb::None) {
+      for (auto [prefix, s] : {std::pair<std::string_view, Side>{"left", Side::Left},
+                               {"right", Side::Right}, {"l", Side::Left}, {"r", Side::Right}}) {
+        if (w.size() > prefix.size() && w.starts_with(prefix)) {
+          Limb g = limb_of_word(std::string_view(w).substr(prefix.size()));
+          if (g != Limb::None) {
+            l = g;
+            if (side == Side::None) side = s;
+            break;
+          }
+        }
+      }
+    }
+    if (l != Limb::None && limb == Limb::None) limb = l;
+  }
+}
+
+int part_for(Side side, Limb limb) {
+  if (limb == Limb::Leg) return side == Side::Right ? kRightLeg : kLeftLeg;
+  return side == Side::Right ? kRightArm : kLeftArm;
+}
+
+bool is_limb(int part) { return part != kBody; }
+
+void finish(Parts& parts, const motion::Skeleton& skeleton) {
+  for (auto& j : parts.joints) j.clear();
+  for (size_t i = 0; i < skeleton.joints.size(); ++i)
+    parts.joints[static_cast<size_t>(parts.part_of_joint[i])].push_back(static_cast<int>(i));
+  parts.warnings.clear();
+  for (int p = 0; p < kPartCount; ++p)
+    if (parts.joints[static_cast<size_t>(p)].empty())
+      parts.warnings.push_back(fmt::format(
+          "part '{}' has no joints: its map is uniform (give --parts FILE.json to assign one)",
+          part_key(p)));
+}
+
+}  // namespace
+
+std::string_view part_key(int part) {
+  if (part < 0 || part >= kPartCount) return "?";
+  return kKeys[static_cast<size_t>(part)];
+}
+std::string_view part_title(int part) {
+  if (part < 0 || part >= kPartCount) return "?";
+  return kTitles[static_cast<size_t>(part)];
+}
+
+int parse_part(std::string_view name) {
+  std::string n = lower(name);
+  for (char& c : n)
+    if (c == ' ' || c == '-') c = '_';
+  for (int p = 0; p < kPartCount; ++p)
+    if (n == kKeys[static_cast<size_t>(p)]) return p;
+  static const std::array<std::string_view, kPartCount> kShort = {"rleg", "lleg", "rarm", "larm",
+                                                                  "trunk"};
+  for (int p = 0; p < kPartCount; ++p)
+    if (n == kShort[static_cast<size_t>(p)]) return p;
+  fail("unknown body part '{}' (expected right_leg, left_leg, right_arm, left_arm or body)", name);
+}
+
+Parts assign_parts(const motion::Skeleton& skeleton) {
+  Parts parts;
+  parts.part_of_joint.assign(skeleton.joints.size(), kBody);
+  for (size_t i = 0; i < skeleton.joints.size(); ++i) {
+    const motion::Joint& joint = skeleton.joints[i];
+    int parent_part =
+        joint.parent >= 0 ? parts.part_of_joint[static_cast<size_t>(joint.parent)] : kBody;
+    if (joint.end_site) {
+      parts.part_of_joint[i] = parent_part;  // End Sites follow their joint
+      continue;
+    }
+    Side side;
+    Limb limb;
+    classify(joint.name, side, limb);
+    if (side != Side::None && limb != Limb::None)
+      parts.part_of_joint[i] = part_for(side, limb);
+    else if (is_limb(parent_part))
+      parts.part_of_joint[i] = parent_part;  // fingers, "Hand" under a sided arm, ...
+    else
+      parts.part_of_joint[i] = kBody;
+  }
+  finish(parts, skeleton);
+  return parts;
+}
+
+Parts parts_from_json(const motion::Skeleton& skeleton, const nlohmann::json& root,
+                      const std::string& source_name) {
+  const nlohmann::json* j = &root;
+  if (j->is_object() && j->contains("parts")) j = &(*j)["parts"];
+  if (!j->is_object())
+    fail("{}: expected an object with keys right_leg, left_leg, right_arm, left_arm, body",
+         source_name);
+  Parts parts = assign_parts(skeleton);
+  parts.source = source_name;
+  std::vector<int> listed(skeleton.joints.size(), -1);
+  for (const auto& [key, value] : j->items()) {
+    int part = -1;
+    try {
+      part = parse_part(key);
+    } catch (const Error&) {
+      fail("{}: unknown key '{}' (expected right_leg, left_leg, right_arm, left_arm, body)",
+           source_name, key);
+    }
+    if (!value.is_array()) fail("{}: '{}' must be an array of joint names", source_name, key);
+    for (size_t k = 0; k < value.size(); ++k) {
+      if (!value[k].is_string())
+        fail("{}: {}[{}] must be a joint name (a string)", source_name, key, k);
+      std::string name = value[k].get<std::string>();
+      int joint = skeleton.find(name);
+      if (joint < 0) fail("{}: {}[{}]: the skeleton has no joint named '{}'", source_name, key, k, name);
+      auto ju = static_cast<size_t>(joint);
+      if (listed[ju] >= 0)
+        fail("{}: joint '{}' is assigned twice ({} and {})", source_name, name,
+             part_key(listed[ju]), key);
+      listed[ju] = part;
+    }
+  }
+  for (size_t i = 0; i < skeleton.joints.size(); ++i) {
+    const motion::Joint& joint = skeleton.joints[i];
+    if (listed[i] >= 0)
+      parts.part_of_joint[i] = listed[i];
+    else if (joint.end_site && joint.parent >= 0)
+      parts.part_of_joint[i] = parts.part_of_joint[static_cast<size_t>(joint.parent)];
+  }
+  finish(parts, skeleton);
+  return parts;
+}
+
+Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& path) {
+  std::string text = read_file(path);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    fail("{}: not valid JSON: {}", path.string(), e.what());
+  }
+  return parts_from_json(skeleton, j, path.string());
+}
+
+nlohmann::json parts_to_json(const Parts& parts, const motion::Skeleton& skeleton) {
+  nlohmann::json p = nlohmann::json::object();
+  for (int k = 0; k < kPartCount; ++k) {
+    nlohmann::json names = nlohmann::json::array();
+    for (int joint : parts.joints[static_cast<size_t>(k)])
+      if (!skeleton.joints[static_cast<size_t>(joint)].end_site)
+        names.push_back(skeleton.joints[static_cast<size_t>(joint)].name);
+    p[std::string(part_key(k))] = names;
+  }
+  return {{"source", parts.source}, {"parts", p}, {"warnings", parts.warnings}};
+}
+
+}  // namespace posemap::maps
