@@ -1,2 +1,0 @@
-// Keeps the gp layer's library non-empty until its first sources land.
-namespace posemap::gp {}

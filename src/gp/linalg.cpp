@@ -1,0 +1,83 @@
+#include "gp/linalg.h"
+
+#include <algorithm>
+#include <thread>
+
+// OpenBLAS's own prototypes (Fortran LAPACK with hidden string lengths, CBLAS);
+// declared here so no particular cblas.h/lapacke.h layout is needed.
+extern "C" {
+void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info, std::size_t);
+void dpotri_(const char* uplo, const int* n, double* a, const int* lda, int* info, std::size_t);
+void cblas_dtrsm(int order, int side, int uplo, int transa, int diag, int m, int n, double alpha,
+                 const double* a, int lda, double* b, int ldb);
+void cblas_dsyrk(int order, int uplo, int trans, int n, int k, double alpha, const double* a,
+                 int lda, double beta, double* c, int ldc);
+void cblas_dgemm(int order, int transa, int transb, int m, int n, int k, double alpha,
+                 const double* a, int lda, const double* b, int ldb, double beta, double* c,
+                 int ldc);
+void openblas_set_num_threads(int);
+int openblas_get_num_threads(void);
+}
+
+namespace posemap::gp::linalg {
+
+namespace {
+// CBLAS enum values (cblas.h).
+constexpr int kColMajor = 102, kNoTrans = 111, kTrans = 112, kLower = 122, kLeft = 141,
+              kNonUnit = 131;
+int as_int(Eigen::Index i) { return static_cast<int>(i); }
+}  // namespace
+
+void set_threads(int threads, int problem_size) {
+  if (threads <= 0) {
+    int hw = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    threads = problem_size >= 400 ? std::min(hw, 2) : 1;
+  }
+  openblas_set_num_threads(threads);
+}
+
+int threads() { return openblas_get_num_threads(); }
+
+bool cholesky(Eigen::MatrixXd& A) {
+  int n = as_int(A.rows()), lda = std::max(1, as_int(A.outerStride())), info = 0;
+  if (n == 0) return true;
+  dpotrf_("L", &n, A.data(), &lda, &info, 1);
+  return info == 0;
+}
+
+void inverse_from_cholesky(Eigen::MatrixXd& A) {
+  int n = as_int(A.rows()), lda = std::max(1, as_int(A.outerStride())), info = 0;
+  if (n == 0) return;
+  dpotri_("L", &n, A.data(), &lda, &info, 1);
+}
+
+void solve_lower(const Eigen::MatrixXd& L, Eigen::MatrixXd& B, bool transpose) {
+  if (B.size() == 0) return;
+  cblas_dtrsm(kColMajor, kLeft, kLower, transpose ? kTrans : kNoTrans, kNonUnit, as_int(B.rows()),
+              as_int(B.cols()), 1.0, L.data(), std::max(1, as_int(L.outerStride())), B.data(),
+              std::max(1, as_int(B.outerStride())));
+}
+
+void syrk_lower(double alpha, const Eigen::MatrixXd& A, double beta, Eigen::MatrixXd& C) {
+  if (C.size() == 0) return;
+  cblas_dsyrk(kColMajor, kLower, kNoTrans, as_int(A.rows()), as_int(A.cols()), alpha, A.data(),
+              std::max(1, as_int(A.outerStride())), beta, C.data(),
+              std::max(1, as_int(C.outerStride())));
+}
+
+void gemm(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& C) {
+  C.resize(A.rows(), B.cols());
+  if (C.size() == 0) return;
+  cblas_dgemm(kColMajor, kNoTrans, kNoTrans, as_int(A.rows()), as_int(B.cols()), as_int(A.cols()),
+              1.0, A.data(), std::max(1, as_int(A.outerStride())), B.data(),
+              std::max(1, as_int(B.outerStride())), 0.0, C.data(),
+              std::max(1, as_int(C.outerStride())));
+}
+
+void symmetrize_from_lower(Eigen::MatrixXd& A) {
+  const Eigen::Index n = A.rows();
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = j + 1; i < n; ++i) A(j, i) = A(i, j);
+}
+
+}  // namespace posemap::gp::linalg

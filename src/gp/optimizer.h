@@ -1,0 +1,52 @@
+// What the optimisers (scg.h, lbfgs.h) share: the objective's signature, the
+// per-iteration callback (progress, stop) and the result.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <atomic>
+#include <functional>
+#include <string>
+
+namespace posemap::gp {
+
+// f(x); when `grad` is not null also ∇f(x) into it.  An objective returns
+// +inf (not NaN) where it cannot be evaluated; the optimisers then back off.
+using ObjectiveFn = std::function<double(const Eigen::VectorXd& x, Eigen::VectorXd* grad)>;
+
+struct IterationInfo {
+  int iteration = 0;       // 1-based, after the iteration
+  double objective = 0.0;  // at the current (best) point
+  double gradient_norm = 0.0;
+  int evaluations = 0;     // objective evaluations so far
+};
+
+// Called after every iteration; returning false stops the optimiser there.
+using IterationCallback = std::function<bool(const IterationInfo&)>;
+
+struct OptimizerOptions {
+  int max_iterations = 1000;
+  // Converged when a successful step moves no coordinate more than
+  // x_tolerance AND changes f by less than f_tolerance (netlab's options 2
+  // and 3) AND the gradient itself predicts no larger decrease (our guard
+  // against GPc's false stops on tiny steps).  0 disables the test.
+  double x_tolerance = 1e-8;
+  double f_tolerance = 1e-8;
+  IterationCallback callback;
+  // Checked every iteration (a SIGINT handler sets it).
+  const std::atomic<bool>* stop = nullptr;
+};
+
+enum class StopReason { Iterations, Converged, Stopped, NoProgress };
+std::string stop_reason_name(StopReason r);
+
+struct OptimizerResult {
+  Eigen::VectorXd x;           // the best point seen (the optimisers only move downhill)
+  double objective = 0.0;
+  double gradient_norm = 0.0;
+  int iterations = 0;
+  int evaluations = 0;
+  StopReason reason = StopReason::Iterations;
+};
+
+}  // namespace posemap::gp

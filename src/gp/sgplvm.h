@@ -1,0 +1,170 @@
+// The Scaled GPLVM of method.md §3 (Grochow et al. 2004): objective, analytic
+// gradients, PCA initialisation, training with SCG or L-BFGS, reconstruction
+// (eqs. 6-8), the height h(x), the inverse mapping and JSON.
+//
+// Objective minimised (scaled mode), on the centred data Y (N × D):
+//   L_GP = D/2 ln|K| + ½ Σ_k w_k² Y_kᵀ K⁻¹ Y_k + ½ Σ_i ‖x_i‖² + ln(α β γ) − N Σ_k ln w_k
+// Plain mode (`plain`, as GPy / GPc, for comparison with their figures):
+//   E    = D/2 ln|K| + ½ tr(K⁻¹ Y Yᵀ) + ½ Σ_i ‖x_i‖²     (w = 1, no priors on α, β, γ)
+// Parameters are optimised as [X (column-major), ln α, ln β, ln γ, ln w].
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <string>
+
+#include "gp/kernel.h"
+#include "gp/optimizer.h"
+
+namespace posemap::gp {
+
+// How the scales w are found in scaled mode.
+enum class ScaleMode {
+  Joint,    // ln w in the parameter vector, optimised with X, α, β, γ (default)
+  Profile,  // w at its closed-form optimum w_k² = N / Y_kᵀK⁻¹Y_k at every
+            // evaluation (w profiled out; by the envelope theorem the
+            // gradient for X, α, β, γ is the joint one at that w)
+};
+
+using WarningSink = std::function<void(const std::string&)>;
+// Prints "posemap: warning: ..." on stderr.
+void default_warning(const std::string& message);
+
+struct SgplvmOptions {
+  int latent_dim = 2;  // q ≥ 1
+  bool plain = false;
+  ScaleMode scales = ScaleMode::Joint;
+  // Start values (the peers' settings; in scaled mode the data are first
+  // scaled to unit variance per column, w_k = 1/std_k, so they suit both).
+  double init_alpha = 1.0;
+  double init_gamma = 1.0;
+  double init_beta = 7.38905609893065;  // β⁻¹ = e⁻²
+  WarningSink warn = default_warning;
+};
+
+// The objective on fixed data, for the optimisers and the tests.  Holds
+// workspace; evaluate() is not thread-safe.
+class SgplvmObjective {
+ public:
+  // `centred`: N × D, columns of mean zero.
+  SgplvmObjective(Eigen::MatrixXd centred, int latent_dim, bool plain, ScaleMode scales,
+                  WarningSink warn = default_warning);
+
+  int rows() const { return static_cast<int>(Y_.rows()); }
+  int features() const { return static_cast<int>(Y_.cols()); }
+  int latent_dim() const { return q_; }
+  bool plain() const { return plain_; }
+  ScaleMode scales() const { return scales_; }
+  // N·q + 3 (+ D with joint scales).
+  int parameter_count() const;
+
+  // L_GP (or E in plain mode) and its gradient.  +inf where K cannot be
+  // factored even with jitter or a parameter overflows.
+  double evaluate(const Eigen::VectorXd& params, Eigen::VectorXd* grad);
+  // E (the peers' form, with W² in the data term) at the last evaluation.
+  double last_peer_objective() const { return last_E_; }
+  // ln w at the last evaluation (the closed form in Profile mode).
+  const Eigen::VectorXd& last_log_scales() const { return last_lw_; }
+  // Jitter added to K's diagonal at the last evaluation (0: none).
+  double last_jitter() const { return last_jitter_; }
+  int jitter_events() const { return jitter_events_; }
+
+ private:
+  Eigen::MatrixXd Y_;
+  int q_;
+  bool plain_;
+  ScaleMode scales_;
+  WarningSink warn_;
+  // Workspace.
+  Eigen::MatrixXd D2_, Kf_, L_, B_, A_, G_;
+  Eigen::VectorXd last_lw_;
+  double last_E_ = 0.0, last_jitter_ = 0.0;
+  int jitter_events_ = 0;
+};
+
+enum class OptimizerKind { Scg, Lbfgs };
+OptimizerKind parse_optimizer_name(const std::string& name);  // throws Error
+
+struct TrainOptions {
+  OptimizerKind optimizer = OptimizerKind::Scg;
+  OptimizerOptions optimizer_options;
+  int threads = 0;  // OpenBLAS threads; 0: by problem size (linalg::set_threads)
+};
+
+struct TrainReport {
+  double objective = 0.0;       // L_GP (E in plain mode) at the end
+  double peer_objective = 0.0;  // E = D/2 ln|K| + ½ tr(K⁻¹ Y W² Yᵀ) + ½ Σ‖x_i‖²
+  double initial_objective = 0.0;
+  int iterations = 0;
+  int evaluations = 0;
+  double seconds = 0.0;
+  StopReason reason = StopReason::Iterations;
+};
+
+class Sgplvm {
+ public:
+  // PCA initialisation (X = Y_s U Λ^(-1/2), unit variance per latent column,
+  // of the data scaled by the initial w); throws Error on unusable data.
+  static Sgplvm initialise(const Eigen::MatrixXd& data, const SgplvmOptions& options = {});
+  // Builds a model from its parts (from JSON, or after training).
+  Sgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent, double log_alpha,
+         double log_beta, double log_gamma, Eigen::VectorXd log_scales, bool plain,
+         ScaleMode scales);
+
+  // Optimises X, α, β, γ (and w) from the current state.
+  TrainReport train(const TrainOptions& options = {});
+
+  int rows() const { return static_cast<int>(Y_.rows()); }
+  int features() const { return static_cast<int>(Y_.cols()); }
+  int latent_dim() const { return static_cast<int>(X_.cols()); }
+  bool plain() const { return plain_; }
+  ScaleMode scale_mode() const { return scale_mode_; }
+  const Eigen::MatrixXd& latent() const { return X_; }
+  const Eigen::VectorXd& mean() const { return mean_; }
+  const Eigen::MatrixXd& centred_data() const { return Y_; }
+  RbfKernel kernel() const;
+  double alpha() const { return std::exp(log_alpha_); }
+  double beta() const { return std::exp(log_beta_); }
+  double gamma() const { return std::exp(log_gamma_); }
+  Eigen::VectorXd scales() const { return log_w_.array().exp(); }  // w (D)
+
+  // L_GP and E at the current parameters.
+  double objective() const;
+  double peer_objective() const;
+
+  // f(x) (M × D, the mean added back) and σ²(x) (M) at the rows of X, eqs. (6)-(8).
+  void predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eigen::VectorXd* variance) const;
+  // h(x) = −D/2 ln σ²(x) − ½‖x‖².
+  Eigen::VectorXd height(const Eigen::MatrixXd& X) const;
+  // The inverse mapping of each row of `features` (uncentred, M × D): the
+  // latent point minimising ‖W(y − f(x))‖²/(2σ²(x)) + D/2 ln σ²(x) + ½‖x‖²,
+  // started from the latent points of the `starts` nearest training rows.
+  Eigen::MatrixXd project(const Eigen::MatrixXd& features, int starts = 3) const;
+  // That objective (negated: the log-likelihood of the pose at x), for tests.
+  double projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const;
+
+  nlohmann::json to_json() const;                      // full precision
+  static Sgplvm from_json(const nlohmann::json& j);    // throws Error naming the field
+
+  // The parameter vector of the objective and back.
+  Eigen::VectorXd parameters() const;
+  void set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales);
+
+ private:
+  void refresh();  // recomputes the caches from X, α, β, γ
+
+  Eigen::VectorXd mean_;
+  Eigen::MatrixXd Y_;  // centred
+  Eigen::MatrixXd X_;
+  double log_alpha_, log_beta_, log_gamma_;
+  Eigen::VectorXd log_w_;
+  bool plain_;
+  ScaleMode scale_mode_;
+  // Caches for prediction.
+  Eigen::MatrixXd Kinv_;   // K⁻¹
+  Eigen::MatrixXd KinvY_;  // K⁻¹ Y
+};
+
+}  // namespace posemap::gp
