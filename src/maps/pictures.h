@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,26 @@ struct PlotFrame {
   Eigen::Vector2d to_pixel(const Eigen::Vector2d& x) const;
   // Draws a G×G grid of colours into the plot area (cell (0,0) bottom-left).
   void draw_cells(Image& image, int grid, const std::vector<Rgb>& colours) const;
+  // Draws a G×G field of values, bilinearly interpolated per pixel, through a
+  // colour function (smooth pictures at any size).
+  template <typename ColourOf>
+  void draw_field(Image& image, int grid, const double* values, ColourOf&& colour_of) const {
+    for (int py = 0; py < height; ++py) {
+      double gy = (grid - 1) * (1.0 - (py + 0.5) / height);
+      int y0 = std::min(static_cast<int>(gy), grid - 2);
+      double fy = gy - y0;
+      for (int px = 0; px < width; ++px) {
+        double gx = (grid - 1) * (px + 0.5) / width;
+        int x0 = std::min(static_cast<int>(gx), grid - 2);
+        double fx = gx - x0;
+        const double* r0 = values + static_cast<size_t>(y0) * static_cast<size_t>(grid);
+        const double* r1 = r0 + grid;
+        double v = (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
+                   fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+        image.set(left + px, top + py, colour_of(v));
+      }
+    }
+  }
   // Training points coloured by clip (palette_color(segment)), joined along each clip.
   void draw_training_points(Image& image, const gp::PoseModel& model, double radius = 2.5) const;
   // A polyline in latent coordinates (rows of `path`).
@@ -32,7 +53,7 @@ struct PlotFrame {
   // A marker: ring + cross, readable on dark and bright backgrounds.
   void draw_marker(Image& image, const Eigen::Vector2d& x, Rgb colour, double radius = 6.0) const;
   // Axis frame with tick labels of the latent coordinates.
-  void draw_axes(Image& image) const;
+  void draw_axes(Image& image, int text_scale = 1) const;
 };
 
 struct MapPictureOptions {

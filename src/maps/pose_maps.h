@@ -119,6 +119,7 @@ struct GridPoseOptions {
   int grid = 100;
   double margin = 0.0;
   bool keep_heading = false;
+  bool with_height = true;  // also h(x) per cell (the costly σ²(x); maps alone do not need it)
   int threads = 0;  // 0: std::thread::hardware_concurrency(), at most 4
 };
 

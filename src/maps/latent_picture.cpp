@@ -1,0 +1,54 @@
+#include "maps/latent_picture.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+
+#include "base/error.h"
+#include "maps/pictures.h"
+
+namespace posemap::maps {
+
+LatentField latent_field_from(const Grid& grid, const Eigen::VectorXd& height) {
+  if (height.size() != grid.cells())
+    fail("the height field has {} values; a {}×{} grid needs {}", height.size(), grid.size,
+         grid.size, grid.cells());
+  LatentField f;
+  f.grid = grid;
+  f.height = height;
+  f.min = height.minCoeff();
+  f.max = height.maxCoeff();
+  return f;
+}
+
+LatentField compute_latent_field(const gp::PoseModel& model, int grid, double margin) {
+  Grid g = make_grid(model, grid, margin);
+  return latent_field_from(g, model.height(g.points()));
+}
+
+nlohmann::json latent_field_to_json(const gp::PoseModel& model, const LatentField& field) {
+  nlohmann::json j;
+  j["format"] = "posemap-latent";
+  j["version"] = 1;
+  j["grid"] = field.grid.size;
+  j["box"] = box_to_json(field.grid.box);
+  j["layout"] = "index = iy*grid + ix; x = x0 + ix*(x1-x0)/(grid-1); y = y0 + iy*(y1-y0)/(grid-1)";
+  j["height"] = std::vector<double>(field.height.data(), field.height.data() + field.height.size());
+  j["min"] = field.min;
+  j["max"] = field.max;
+  nlohmann::json pts = nlohmann::json::array();
+  const Eigen::MatrixXd& X = model.latent();
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    nlohmann::json p = nlohmann::json::array();
+    for (Eigen::Index k = 0; k < X.cols(); ++k) p.push_back(X(i, k));
+    pts.push_back(p);
+  }
+  j["points"] = pts;
+  nlohmann::json clips = nlohmann::json::array();
+  for (const auto& s : model.segments())
+    clips.push_back({{"name", s.name}, {"first_row", s.first_row}, {"rows", s.rows}});
+  j["clips"] = clips;
+  return j;
+}
+
+}  // namespace posemap::maps

@@ -1,0 +1,481 @@
+#include "maps/pose_maps.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <thread>
+
+#include "base/error.h"
+#include "motion/bvh.h"
+#include "motion/fk.h"
+
+namespace posemap::maps {
+
+// ---- grid ----------------------------------------------------------------
+
+LatentBox latent_box(const gp::PoseModel& model, double margin) {
+  const Eigen::MatrixXd& X = model.latent();
+  if (X.cols() != 2)
+    fail("pose maps and latent pictures need a 2-D latent space; this model has {} latent "
+         "dimension(s)",
+         X.cols());
+  if (X.rows() < 1) fail("the model has no training points");
+  LatentBox b;
+  b.x0 = X.col(0).minCoeff();
+  b.x1 = X.col(0).maxCoeff();
+  b.y0 = X.col(1).minCoeff();
+  b.y1 = X.col(1).maxCoeff();
+  auto widen = [margin](double& lo, double& hi) {
+    if (!(hi - lo > 1e-12)) {
+      double c = 0.5 * (lo + hi);
+      lo = c - 0.5;
+      hi = c + 0.5;
+    }
+    double m = margin * (hi - lo);
+    lo -= m;
+    hi += m;
+  };
+  widen(b.x0, b.x1);
+  widen(b.y0, b.y1);
+  return b;
+}
+
+Eigen::Vector2d Grid::point(int ix, int iy) const {
+  double s = static_cast<double>(size - 1);
+  return {box.x0 + (box.x1 - box.x0) * ix / s, box.y0 + (box.y1 - box.y0) * iy / s};
+}
+
+Eigen::MatrixXd Grid::points() const {
+  Eigen::MatrixXd P(cells(), 2);
+  for (int iy = 0; iy < size; ++iy)
+    for (int ix = 0; ix < size; ++ix) P.row(index(ix, iy)) = point(ix, iy).transpose();
+  return P;
+}
+
+int Grid::nearest_cell(const Eigen::Vector2d& x) const {
+  double s = static_cast<double>(size - 1);
+  auto cell = [&](double v, double lo, double hi) {
+    double t = (v - lo) / (hi - lo) * s;
+    return static_cast<int>(std::clamp(std::lround(t), 0L, static_cast<long>(size - 1)));
+  };
+  return index(cell(x.x(), box.x0, box.x1), cell(x.y(), box.y0, box.y1));
+}
+
+Grid make_grid(const gp::PoseModel& model, int size, double margin) {
+  if (size < 2 || size > 4096) fail("the grid size must be between 2 and 4096 (got {})", size);
+  return Grid{latent_box(model, margin), size};
+}
+
+// ---- normalised positions ------------------------------------------------
+
+int pelvis_joint(const motion::Skeleton& skeleton) {
+  int j = skeleton.root();
+  for (;;) {
+    int children = 0, child = -1;
+    for (size_t k = 0; k < skeleton.joints.size(); ++k)
+      if (skeleton.joints[k].parent == j && !skeleton.joints[k].end_site) {
+        ++children;
+        child = static_cast<int>(k);
+      }
+    if (children != 1) return j;
+    j = child;
+  }
+}
+
+namespace {
+
+// FK specialised for the grid: per joint the rotation channels' axes and
+// columns, precomputed once, and sin/cos composed into the matrix directly.
+struct FastFk {
+  struct J {
+    int parent;
+    bool end_site;
+    Eigen::Vector3d offset;
+    int pos_col[3];  // column of X/Y/Z position channel, -1 if none
+    int rot_axis[3];
+    int rot_col[3];
+    int rot_count;
+  };
+  std::vector<J> joints;
+  bool replace = false;
+  int pelvis = 0;
+
+  explicit FastFk(const motion::Skeleton& s) {
+    replace = s.position_reading == motion::PositionReading::Replace;
+    pelvis = pelvis_joint(s);
+    for (const motion::Joint& joint : s.joints) {
+      J j{};
+      j.parent = joint.parent;
+      j.end_site = joint.end_site;
+      j.offset = joint.offset;
+      j.pos_col[0] = j.pos_col[1] = j.pos_col[2] = -1;
+      j.rot_count = 0;
+      for (size_t c = 0; c < joint.channels.size(); ++c) {
+        motion::Channel ch = joint.channels[c];
+        int col = joint.first_channel + static_cast<int>(c);
+        if (motion::is_position(ch)) {
+          j.pos_col[motion::channel_axis(ch)] = col;
+        } else if (j.rot_count < 3) {
+          j.rot_axis[j.rot_count] = motion::channel_axis(ch);
+          j.rot_col[j.rot_count] = col;
+          ++j.rot_count;
+        }
+      }
+      joints.push_back(j);
+    }
+  }
+
+  static void elementary(int axis, double a, Eigen::Matrix3d& m) {
+    double c = std::cos(a), s = std::sin(a);
+    switch (axis) {
+      case 0: m << 1, 0, 0, 0, c, -s, 0, s, c; break;
+      case 1: m << c, 0, s, 0, 1, 0, -s, 0, c; break;
+      default: m << c, -s, 0, s, c, 0, 0, 0, 1; break;
+    }
+  }
+
+  // Positions of every joint, normalised, into out[3k .. 3k+2].
+  template <typename Out>
+  void run(const double* frame, bool keep_heading, std::vector<Eigen::Vector3d>& pos,
+           std::vector<Eigen::Matrix3d>& rot, Out&& out) const {
+    constexpr double kDeg = std::numbers::pi / 180.0;
+    size_t n = joints.size();
+    pos.resize(n);
+    rot.resize(n);
+    Eigen::Matrix3d e;
+    for (size_t k = 0; k < n; ++k) {
+      const J& j = joints[k];
+      Eigen::Vector3d t = j.offset;
+      bool any_pos = j.pos_col[0] >= 0 || j.pos_col[1] >= 0 || j.pos_col[2] >= 0;
+      if (any_pos) {
+        for (int a = 0; a < 3; ++a) {
+          if (j.pos_col[a] < 0) continue;
+          if (replace) t[a] = frame[j.pos_col[a]];
+          else t[a] += frame[j.pos_col[a]];
+        }
+      }
+      Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+      if (!j.end_site) {
+        for (int c = 0; c < j.rot_count; ++c) {
+          elementary(j.rot_axis[c], frame[j.rot_col[c]] * kDeg, e);
+          r = (r * e).eval();
+        }
+      }
+      if (j.parent < 0) {
+        pos[k] = t;
+        rot[k] = r;
+      } else {
+        auto p = static_cast<size_t>(j.parent);
+        pos[k] = pos[p] + rot[p] * t;
+        rot[k] = rot[p] * r;
+      }
+    }
+    const Eigen::Vector3d origin = pos[static_cast<size_t>(pelvis)];
+    Eigen::Matrix3d undo = Eigen::Matrix3d::Identity();
+    if (!keep_heading) {
+      const Eigen::Matrix3d& R = rot[static_cast<size_t>(pelvis)];
+      Eigen::Vector3d f = R * Eigen::Vector3d::UnitZ();
+      double theta;
+      if (std::hypot(f.x(), f.z()) > 0.2) {
+        theta = std::atan2(f.x(), f.z());
+      } else {  // facing straight up or down: use the side axis instead
+        Eigen::Vector3d s = R * Eigen::Vector3d::UnitX();
+        theta = std::atan2(-s.z(), s.x());
+      }
+      elementary(1, -theta, undo);
+    }
+    for (size_t k = 0; k < n; ++k) {
+      Eigen::Vector3d p = undo * (pos[k] - origin);
+      out(static_cast<int>(k), p);
+    }
+  }
+};
+
+int thread_count(int requested, int cells) {
+  int hw = static_cast<int>(std::thread::hardware_concurrency());
+  int t = requested > 0 ? requested : std::clamp(hw, 1, 4);
+  if (cells < 2000) t = 1;  // not worth a thread
+  return std::max(1, t);
+}
+
+}  // namespace
+
+Eigen::MatrixX3d normalized_positions(const motion::Skeleton& skeleton, const double* channels,
+                                      bool keep_heading) {
+  FastFk fk(skeleton);
+  Eigen::MatrixX3d out(static_cast<Eigen::Index>(skeleton.joints.size()), 3);
+  std::vector<Eigen::Vector3d> pos;
+  std::vector<Eigen::Matrix3d> rot;
+  fk.run(channels, keep_heading, pos, rot,
+         [&](int k, const Eigen::Vector3d& p) { out.row(k) = p.transpose(); });
+  return out;
+}
+
+// ---- base poses ----------------------------------------------------------
+
+namespace {
+
+int parse_int(std::string_view s, std::string_view what, std::string_view spec) {
+  int v = 0;
+  auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || ptr != s.data() + s.size() || s.empty())
+    fail("'{}': {} '{}' is not an integer", spec, what, s);
+  return v;
+}
+
+std::string clip_names(const gp::PoseModel& model) {
+  std::string out;
+  for (const auto& s : model.segments()) out += (out.empty() ? "" : ", ") + s.name;
+  return out;
+}
+
+Eigen::RowVectorXd rest_channels(const motion::Skeleton& s) {
+  Eigen::RowVectorXd row = Eigen::RowVectorXd::Zero(s.channel_count);
+  if (s.position_reading == motion::PositionReading::Replace) {
+    // Replace reading: position channels stand for the OFFSET, so the rest
+    // pose writes the OFFSET there.
+    for (const motion::Joint& j : s.joints)
+      for (size_t c = 0; c < j.channels.size(); ++c)
+        if (motion::is_position(j.channels[c]))
+          row(j.first_channel + static_cast<int>(c)) = j.offset[motion::channel_axis(j.channels[c])];
+  }
+  return row;
+}
+
+void check_same_skeleton(const motion::Skeleton& model, const motion::Skeleton& file,
+                         const std::string& path) {
+  if (model.joints.size() != file.joints.size())
+    fail("{}: the skeleton has {} joints; the model's has {}", path, file.joints.size(),
+         model.joints.size());
+  for (size_t k = 0; k < model.joints.size(); ++k) {
+    const motion::Joint& a = model.joints[k];
+    const motion::Joint& b = file.joints[k];
+    if (a.name != b.name)
+      fail("{}: joint {} is '{}'; the model's is '{}'", path, k + 1, b.name, a.name);
+    if (a.channels != b.channels)
+      fail("{}: joint '{}' has different channels from the model's", path, a.name);
+  }
+}
+
+}  // namespace
+
+int training_row(const gp::PoseModel& model, std::string_view clip, int index) {
+  const auto& segs = model.segments();
+  const motion::Segment* seg = nullptr;
+  for (const auto& s : segs)
+    if (s.name == clip) seg = &s;
+  if (!seg && !clip.empty() && std::all_of(clip.begin(), clip.end(), ::isdigit)) {
+    int k = parse_int(clip, "clip number", clip);
+    if (k >= 0 && k < static_cast<int>(segs.size())) seg = &segs[static_cast<size_t>(k)];
+  }
+  if (!seg) fail("the model has no clip '{}' (its clips: {})", clip, clip_names(model));
+  int i = index < 0 ? seg->rows + index : index;
+  if (i < 0 || i >= seg->rows)
+    fail("clip '{}' has {} training frames: index {} is out of range (use 0..{} or -1 for the last)",
+         seg->name, seg->rows, index, seg->rows - 1);
+  return seg->first_row + i;
+}
+
+PoseFromFile read_pose_frame(const gp::PoseModel& model, const std::string& path, int frame) {
+  motion::Clip clip = motion::read_bvh(path);
+  check_same_skeleton(model.skeleton(), clip.skeleton, path);
+  if (frame < 0) frame += clip.frame_count();
+  if (frame < 0 || frame >= clip.frame_count())
+    fail("{}: frame {} is out of range (the file has {} frames, 0..{})", path, frame,
+         clip.frame_count(), clip.frame_count() - 1);
+  // Encode the frame with its neighbours so velocity features (continuous
+  // encoding) see the motion around it.
+  int a = std::max(0, frame - 1), b = std::min(clip.frame_count(), frame + 2);
+  motion::Dataset data;
+  data.skeleton = model.skeleton();
+  data.frame_time = clip.frame_time;
+  data.frames = clip.frames.middleRows(a, b - a);
+  data.segments.push_back(motion::Segment{clip.name, 0, b - a, a, 1});
+  Eigen::MatrixXd features = model.encoding().encode(data);
+  PoseFromFile out;
+  out.channels = clip.frames.row(frame);
+  out.features = features.row(frame - a);
+  return out;
+}
+
+BasePose resolve_base_pose(const gp::PoseModel& model, std::string_view spec) {
+  BasePose base;
+  base.spec = std::string(spec);
+  const motion::Skeleton& s = model.skeleton();
+  if (spec == "rest") {
+    base.channels = rest_channels(s);
+    base.description = "rest pose";
+    return base;
+  }
+  if (spec == "mean") {
+    Eigen::RowVectorXd mu = model.gp().mean().transpose();
+    base.channels = model.encoding().decode_pose(mu);
+    base.description = "mean pose";
+    return base;
+  }
+  if (spec.starts_with("frame:")) {
+    std::string_view rest = spec.substr(6);
+    auto colon = rest.rfind(':');
+    if (colon == std::string_view::npos)
+      fail("base pose '{}': expected frame:CLIP:INDEX", spec);
+    std::string clip(rest.substr(0, colon));
+    int index = parse_int(rest.substr(colon + 1), "frame index", spec);
+    int row = training_row(model, clip, index);
+    Eigen::MatrixXd x = model.latent().row(row);
+    base.channels = model.pose_channels(x).row(0);
+    base.latent = Eigen::Vector2d(x(0, 0), x.cols() > 1 ? x(0, 1) : 0.0);
+    base.training_row = row;
+    const motion::Segment* seg = nullptr;
+    for (const auto& sg : model.segments())
+      if (row >= sg.first_row && row < sg.first_row + sg.rows) seg = &sg;
+    base.description = fmt::format("{} frame {} (training row {})", seg ? seg->name : clip,
+                                   seg ? row - seg->first_row : index, row);
+    return base;
+  }
+  if (spec.starts_with("pose:")) {
+    std::string_view rest = spec.substr(5);
+    auto colon = rest.rfind(':');
+    if (colon == std::string_view::npos || colon == 0)
+      fail("base pose '{}': expected pose:FILE.bvh:FRAME", spec);
+    std::string path(rest.substr(0, colon));
+    int frame = parse_int(rest.substr(colon + 1), "frame", spec);
+    PoseFromFile pose = read_pose_frame(model, path, frame);
+    base.channels = pose.channels;
+    Eigen::MatrixXd x = model.project(pose.features);
+    if (x.cols() >= 2) base.latent = Eigen::Vector2d(x(0, 0), x(0, 1));
+    base.description = fmt::format("{} frame {}", std::filesystem::path(path).filename().string(), frame);
+    return base;
+  }
+  fail("unknown base pose '{}' (expected frame:CLIP:INDEX, rest, mean or pose:FILE.bvh:FRAME)", spec);
+}
+
+// ---- grid poses and maps -------------------------------------------------
+
+GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& options) {
+  GridPoses out;
+  out.grid = make_grid(model, options.grid, options.margin);
+  out.keep_heading = options.keep_heading;
+  const motion::Skeleton& s = model.skeleton();
+  out.joints = static_cast<int>(s.joints.size());
+  const int cells = out.grid.cells();
+  Eigen::MatrixXd X = out.grid.points();
+  // Batched: one prediction for the whole grid (matrix products).
+  motion::FrameMatrix channels = model.pose_channels(X);
+  out.height = options.with_height ? model.height(X) : Eigen::VectorXd();
+  out.positions.resize(cells, 3 * out.joints);
+  FastFk fk(s);
+  int threads = thread_count(options.threads, cells);
+  auto work = [&](int begin, int end) {
+    std::vector<Eigen::Vector3d> pos;
+    std::vector<Eigen::Matrix3d> rot;
+    for (int c = begin; c < end; ++c)
+      fk.run(channels.row(c).data(), options.keep_heading, pos, rot,
+             [&](int k, const Eigen::Vector3d& p) {
+               out.positions(c, 3 * k) = p.x();
+               out.positions(c, 3 * k + 1) = p.y();
+               out.positions(c, 3 * k + 2) = p.z();
+             });
+  };
+  if (threads == 1) {
+    work(0, cells);
+  } else {
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t)
+      pool.emplace_back(work, cells * t / threads, cells * (t + 1) / threads);
+    for (auto& th : pool) th.join();
+  }
+  return out;
+}
+
+int level_of(double b, int levels) {
+  int l = static_cast<int>(std::floor(b * levels / 256.0)) + 1;
+  return std::clamp(l, 1, levels);
+}
+
+PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
+                           const BasePose& base, int levels) {
+  if (levels < 1 || levels > 256) fail("the number of levels must be between 1 and 256 (got {})", levels);
+  const motion::Skeleton& s = model.skeleton();
+  if (parts.part_of_joint.size() != s.joints.size())
+    fail("the body-part assignment has {} joints; the model's skeleton has {}",
+         parts.part_of_joint.size(), s.joints.size());
+  if (base.channels.size() != s.channel_count)
+    fail("the base pose has {} channels; the model's skeleton has {}", base.channels.size(),
+         s.channel_count);
+  PoseMaps m;
+  m.grid = poses.grid;
+  m.levels = levels;
+  m.keep_heading = poses.keep_heading;
+  m.base = base;
+  m.parts = parts;
+  m.height = poses.height;
+  Eigen::MatrixX3d P = normalized_positions(s, base.channels.data(), poses.keep_heading);
+  const int cells = m.grid.cells();
+  for (int j = 0; j < kPartCount; ++j) {
+    auto ju = static_cast<size_t>(j);
+    // Eq. (9), one coordinate column at a time (vectorised over the grid).
+    Eigen::ArrayXd d = Eigen::ArrayXd::Zero(cells);
+    for (int k : parts.joints[ju])
+      for (int a = 0; a < 3; ++a) d += (poses.positions.col(3 * k + a).array() - P(k, a)).square();
+    m.d[ju].assign(d.data(), d.data() + cells);
+    // Eq. (10): dark = different, bright = similar.
+    double lo = d.minCoeff(), hi = d.maxCoeff();
+    m.b[ju].resize(static_cast<size_t>(cells));
+    m.level[ju].resize(static_cast<size_t>(cells));
+    for (int c = 0; c < cells; ++c) {
+      double b = hi - lo > 0 ? 255.0 * (hi - d(c)) / (hi - lo) : 255.0;
+      m.b[ju][static_cast<size_t>(c)] = b;
+      m.level[ju][static_cast<size_t>(c)] = level_of(b, levels);
+    }
+  }
+  return m;
+}
+
+PoseMaps compute_pose_maps(const gp::PoseModel& model, const Parts& parts, const BasePose& base,
+                           int levels, const GridPoseOptions& options) {
+  GridPoses poses = compute_grid_poses(model, options);
+  return compute_pose_maps(model, poses, parts, base, levels);
+}
+
+nlohmann::json box_to_json(const LatentBox& box) {
+  return {{"x0", box.x0}, {"x1", box.x1}, {"y0", box.y0}, {"y1", box.y1}};
+}
+
+nlohmann::json maps_to_json(const PoseMaps& maps, const motion::Skeleton& skeleton, bool include_grids) {
+  nlohmann::json j;
+  j["format"] = "posemap-maps";
+  j["version"] = 1;
+  j["grid"] = maps.grid.size;
+  j["box"] = box_to_json(maps.grid.box);
+  j["layout"] = "index = iy*grid + ix; x = x0 + ix*(x1-x0)/(grid-1); y = y0 + iy*(y1-y0)/(grid-1)";
+  j["levels"] = maps.levels;
+  j["keep_heading"] = maps.keep_heading;
+  nlohmann::json base = {{"spec", maps.base.spec}, {"description", maps.base.description}};
+  if (maps.base.latent) base["latent"] = {maps.base.latent->x(), maps.base.latent->y()};
+  if (maps.base.training_row >= 0) base["training_row"] = maps.base.training_row;
+  j["base"] = base;
+  j["parts"] = parts_to_json(maps.parts, skeleton)["parts"];
+  if (include_grids && maps.height.size() > 0)
+    j["height"] = std::vector<double>(maps.height.data(), maps.height.data() + maps.height.size());
+  nlohmann::json parts = nlohmann::json::object();
+  for (int p = 0; p < kPartCount; ++p) {
+    auto pu = static_cast<size_t>(p);
+    nlohmann::json e;
+    e["d_min"] = *std::min_element(maps.d[pu].begin(), maps.d[pu].end());
+    e["d_max"] = *std::max_element(maps.d[pu].begin(), maps.d[pu].end());
+    if (include_grids) {
+      e["d"] = maps.d[pu];
+      e["b"] = maps.b[pu];
+      e["level"] = maps.level[pu];
+    }
+    parts[std::string(part_key(p))] = e;
+  }
+  j["maps"] = parts;
+  return j;
+}
+
+}  // namespace posemap::maps
