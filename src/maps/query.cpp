@@ -1,0 +1,316 @@
+#include "maps/query.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+
+#include "base/error.h"
+
+namespace posemap::maps {
+namespace {
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '{' || s.front() == '[')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '}' || s.back() == ']')) s.remove_suffix(1);
+  return s;
+}
+
+bool parse_double(std::string_view s, double& v) {
+  auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  return ec == std::errc() && ptr == s.data() + s.size() && !s.empty() && std::isfinite(v);
+}
+
+}  // namespace
+
+Labels parse_labels(std::string_view text) {
+  Labels labels{};
+  std::string_view s = trim(text);
+  size_t count = 0;
+  while (true) {
+    size_t comma = s.find(',');
+    std::string_view item = trim(s.substr(0, comma));
+    if (count >= kPartCount)
+      fail("labels '{}': expected exactly {} labels (right leg, left leg, right arm, left arm, body)",
+           text, kPartCount);
+    int v = -1;
+    if (item == "*" || item == "L0" || item == "l0" || item == "any") {
+      v = 0;
+    } else {
+      std::string_view digits = item;
+      if (!digits.empty() && (digits.front() == 'L' || digits.front() == 'l')) digits.remove_prefix(1);
+      auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
+      if (ec != std::errc() || ptr != digits.data() + digits.size() || digits.empty() || v < 0)
+        fail("labels '{}': item {} '{}' is not a label (L0 = any, L1 = very different .. L5 = very similar)",
+             text, count + 1, item);
+    }
+    labels[count++] = v;
+    if (comma == std::string_view::npos) break;
+    s = s.substr(comma + 1);
+  }
+  if (count != kPartCount)
+    fail("labels '{}': expected exactly {} labels (right leg, left leg, right arm, left arm, body), got {}",
+         text, kPartCount, count);
+  return labels;
+}
+
+std::string format_labels(const Labels& labels) {
+  std::string s;
+  for (int k = 0; k < kPartCount; ++k) s += fmt::format("{}L{}", k ? "," : "", labels[static_cast<size_t>(k)]);
+  return s;
+}
+
+Threshold parse_threshold(std::string_view text) {
+  Threshold t;
+  std::string_view s = trim(text);
+  if (s.empty() || s == "none") return t;
+  if (s.front() == 'p' || s.front() == 'P') {
+    double p;
+    if (!parse_double(s.substr(1), p) || p < 0 || p > 100)
+      fail("threshold '{}': pP needs a percentile P between 0 and 100 (e.g. p25)", text);
+    t.kind = Threshold::Kind::Percentile;
+    t.value = p;
+    return t;
+  }
+  double h;
+  if (!parse_double(s, h))
+    fail("threshold '{}': expected a height (e.g. -12.5) or a percentile of the training points' "
+         "heights (e.g. p25)",
+         text);
+  t.kind = Threshold::Kind::Absolute;
+  t.value = h;
+  return t;
+}
+
+double resolve_threshold(const gp::PoseModel& model, const Threshold& t) {
+  switch (t.kind) {
+    case Threshold::Kind::None: return -std::numeric_limits<double>::infinity();
+    case Threshold::Kind::Absolute: return t.value;
+    case Threshold::Kind::Percentile: {
+      Eigen::VectorXd h = model.height(model.latent());
+      std::vector<double> v(h.data(), h.data() + h.size());
+      std::sort(v.begin(), v.end());
+      double pos = t.value / 100.0 * static_cast<double>(v.size() - 1);
+      auto i = static_cast<size_t>(std::floor(pos));
+      size_t j = std::min(i + 1, v.size() - 1);
+      return v[i] + (pos - static_cast<double>(i)) * (v[j] - v[i]);
+    }
+  }
+  return 0.0;
+}
+
+QueryAnswer run_query(const gp::PoseModel& model, const PoseMaps& maps, const Query& query) {
+  if (query.levels != maps.levels)
+    fail("the query has {} levels but the maps were computed with {}", query.levels, maps.levels);
+  for (int j = 0; j < kPartCount; ++j) {
+    int l = query.labels[static_cast<size_t>(j)];
+    if (l < 0 || l > query.levels)
+      fail("label L{} for {} is out of range: with {} levels use L0 (any) .. L{}", l, part_title(j),
+           query.levels, query.levels);
+  }
+  const int cells = maps.grid.cells();
+  if (maps.height.size() != cells) fail("the maps carry no heights h(x); compute them with heights");
+  QueryAnswer a;
+  a.query = query;
+  a.threshold_height = resolve_threshold(model, query.threshold);
+  const Labels& L = query.labels;
+  auto level = [&](int j, int c) { return maps.level[static_cast<size_t>(j)][static_cast<size_t>(c)]; };
+  auto passes = [&](int c, int skip_part, int override_level, bool use_threshold) {
+    if (use_threshold && !(maps.height(c) >= a.threshold_height)) return false;
+    for (int j = 0; j < kPartCount; ++j) {
+      int want = j == skip_part ? override_level : L[static_cast<size_t>(j)];
+      if (want != 0 && level(j, c) != want) return false;
+    }
+    return true;
+  };
+  a.mask.assign(static_cast<size_t>(cells), 0);
+  for (int c = 0; c < cells; ++c)
+    if (passes(c, -1, 0, true)) {
+      a.mask[static_cast<size_t>(c)] = 1;
+      ++a.cells;
+    }
+  auto score = [&](int c) {
+    double s = 0;
+    for (int j = 0; j < kPartCount; ++j)
+      if (L[static_cast<size_t>(j)] != 0) s += maps.b[static_cast<size_t>(j)][static_cast<size_t>(c)];
+    return s;
+  };
+  // Connected regions (8-neighbour); each region's best cell is a candidate.
+  const int G = maps.grid.size;
+  std::vector<int> region(static_cast<size_t>(cells), -1);
+  std::vector<int> stack;
+  int regions = 0;
+  for (int c0 = 0; c0 < cells; ++c0) {
+    if (!a.mask[static_cast<size_t>(c0)] || region[static_cast<size_t>(c0)] >= 0) continue;
+    Candidate best;
+    best.cell = -1;
+    stack.assign(1, c0);
+    region[static_cast<size_t>(c0)] = regions;
+    int size = 0;
+    while (!stack.empty()) {
+      int c = stack.back();
+      stack.pop_back();
+      ++size;
+      double h = maps.height(c), s = score(c);
+      if (best.cell < 0 || h > best.height || (h == best.height && s > best.score)) {
+        best.cell = c;
+        best.height = h;
+        best.score = s;
+      }
+      int cx = c % G, cy = c / G;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          int nx = cx + dx, ny = cy + dy;
+          if (nx < 0 || ny < 0 || nx >= G || ny >= G) continue;
+          int n = ny * G + nx;
+          if (a.mask[static_cast<size_t>(n)] && region[static_cast<size_t>(n)] < 0) {
+            region[static_cast<size_t>(n)] = regions;
+            stack.push_back(n);
+          }
+        }
+    }
+    best.region_cells = size;
+    best.x = maps.grid.point(best.cell);
+    for (int j = 0; j < kPartCount; ++j) {
+      best.level[static_cast<size_t>(j)] = level(j, best.cell);
+      best.b[static_cast<size_t>(j)] = maps.b[static_cast<size_t>(j)][static_cast<size_t>(best.cell)];
+    }
+    a.candidates.push_back(best);
+    ++regions;
+  }
+  std::sort(a.candidates.begin(), a.candidates.end(), [](const Candidate& p, const Candidate& q) {
+    if (p.height != q.height) return p.height > q.height;
+    if (p.score != q.score) return p.score > q.score;
+    return p.cell < q.cell;
+  });
+  for (size_t k = 0; k < a.candidates.size(); ++k) a.candidates[k].rank = static_cast<int>(k) + 1;
+  if (!a.empty()) {
+    a.message = fmt::format("{} cells in {} region(s); best candidate at ({:.4g}, {:.4g}) with h = {:.4g}",
+                            a.cells, a.candidates.size(), a.candidates[0].x.x(), a.candidates[0].x.y(),
+                            a.candidates[0].height);
+    return a;
+  }
+  // Empty: which constraint empties it, and what would not.
+  int labels_only = 0;
+  double hmax = -std::numeric_limits<double>::infinity();
+  for (int c = 0; c < cells; ++c)
+    if (passes(c, -1, 0, false)) {
+      ++labels_only;
+      hmax = std::max(hmax, maps.height(c));
+    }
+  if (labels_only > 0) a.max_threshold = hmax;
+  int best_part = -1, best_without = 0;
+  for (int j = 0; j < kPartCount; ++j) {
+    int want = L[static_cast<size_t>(j)];
+    if (want == 0) continue;
+    PartDiagnosis d;
+    d.part = j;
+    d.label = want;
+    for (int c = 0; c < cells; ++c) {
+      if (level(j, c) == want) ++d.cells_alone;
+      if (passes(c, j, 0, true)) ++d.cells_without;
+    }
+    auto nonempty_with = [&](int l) {
+      for (int c = 0; c < cells; ++c)
+        if (passes(c, j, l, true)) return true;
+      return false;
+    };
+    for (int l = want - 1; l >= 1 && d.cells_without > 0; --l)
+      if (nonempty_with(l)) {
+        d.nearest_below = l;
+        break;
+      }
+    for (int l = want + 1; l <= query.levels && d.cells_without > 0; ++l)
+      if (nonempty_with(l)) {
+        d.nearest_above = l;
+        break;
+      }
+    if (d.cells_without > best_without) {
+      best_without = d.cells_without;
+      best_part = j;
+    }
+    a.diagnosis.push_back(d);
+  }
+  if (labels_only > 0) {
+    a.binding = "threshold";
+    a.message = fmt::format(
+        "no cell passes: {} cells match the labels but none has h(x) >= {:.4g}; the highest is {:.4g}",
+        labels_only, a.threshold_height, hmax);
+  } else if (best_part >= 0) {
+    const PartDiagnosis* d = nullptr;
+    for (const auto& x : a.diagnosis)
+      if (x.part == best_part) d = &x;
+    a.binding = fmt::format("{} = L{}", part_title(best_part), L[static_cast<size_t>(best_part)]);
+    std::string alt;
+    if (d->nearest_below) alt += fmt::format("L{}", *d->nearest_below);
+    if (d->nearest_above) alt += fmt::format("{}L{}", alt.empty() ? "" : " or ", *d->nearest_above);
+    a.message = fmt::format(
+        "no cell passes: the binding constraint is {} ({} cells have that level, but none of the {} "
+        "cells that pass every other constraint){}",
+        a.binding, d->cells_alone, d->cells_without,
+        alt.empty() ? std::string() : fmt::format("; {} for {} would give an answer", alt, part_title(best_part)));
+  } else {
+    a.binding = "several labels";
+    std::string parts;
+    for (const auto& d : a.diagnosis)
+      parts += fmt::format("{}{} = L{} ({} cells)", parts.empty() ? "" : ", ", part_title(d.part), d.label,
+                           d.cells_alone);
+    a.message = fmt::format("no cell passes, and relaxing any single label does not help: {}",
+                            parts.empty() ? std::string("no labels") : parts);
+  }
+  return a;
+}
+
+nlohmann::json query_to_json(const QueryAnswer& a, int max_candidates) {
+  nlohmann::json j;
+  j["labels"] = format_labels(a.query.labels);
+  j["label_order"] = {"right_leg", "left_leg", "right_arm", "left_arm", "body"};
+  j["levels"] = a.query.levels;
+  if (std::isfinite(a.threshold_height)) j["threshold"] = a.threshold_height;
+  else j["threshold"] = nullptr;
+  if (a.query.threshold.kind == Threshold::Kind::Percentile) j["threshold_percentile"] = a.query.threshold.value;
+  j["cells"] = a.cells;
+  j["regions"] = a.candidates.size();
+  j["empty"] = a.empty();
+  j["message"] = a.message;
+  nlohmann::json cands = nlohmann::json::array();
+  for (const Candidate& c : a.candidates) {
+    if (static_cast<int>(cands.size()) >= max_candidates) break;
+    nlohmann::json e;
+    e["rank"] = c.rank;
+    e["x"] = {c.x.x(), c.x.y()};
+    e["cell"] = c.cell;
+    e["height"] = c.height;
+    e["score"] = c.score;
+    e["region_cells"] = c.region_cells;
+    nlohmann::json lv = nlohmann::json::object(), bv = nlohmann::json::object();
+    for (int p = 0; p < kPartCount; ++p) {
+      lv[std::string(part_key(p))] = c.level[static_cast<size_t>(p)];
+      bv[std::string(part_key(p))] = c.b[static_cast<size_t>(p)];
+    }
+    e["level"] = lv;
+    e["b"] = bv;
+    cands.push_back(e);
+  }
+  j["candidates"] = cands;
+  if (a.empty()) {
+    j["binding"] = a.binding;
+    if (a.max_threshold) j["max_threshold"] = *a.max_threshold;
+    nlohmann::json diag = nlohmann::json::array();
+    for (const auto& d : a.diagnosis) {
+      nlohmann::json e = {{"part", std::string(part_key(d.part))},
+                          {"label", d.label},
+                          {"cells_alone", d.cells_alone},
+                          {"cells_without", d.cells_without}};
+      e["nearest_below"] = d.nearest_below ? nlohmann::json(*d.nearest_below) : nlohmann::json(nullptr);
+      e["nearest_above"] = d.nearest_above ? nlohmann::json(*d.nearest_above) : nlohmann::json(nullptr);
+      diag.push_back(e);
+    }
+    j["diagnosis"] = diag;
+  }
+  return j;
+}
+
+}  // namespace posemap::maps
