@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -49,6 +50,18 @@ class Encoding {
   // velocity features are integrated from `start`.
   FrameMatrix decode(const Eigen::MatrixXd& features, const RootStart& start = {}) const;
 
+  // Where segment `segment` of `data` starts (world position and heading of
+  // the moving root in its first row): decode(encode rows of that segment,
+  // root_start(data, segment)) reproduces the segment.
+  RootStart root_start(const Dataset& data, int segment) const;
+
+  const Skeleton& skeleton() const;
+  // The joint whose motion the continuous encoding stores as height, planar
+  // velocity and yaw rate (-1 when the skeleton has none), and the vertical
+  // axis (0, 1, 2 for X, Y, Z) it detected.
+  int motion_root() const;
+  int up_axis() const;
+
   // One feature row as one frame (channels): the paper encoding restores the
   // root position it encodes; the continuous one puts the root at the origin
   // of the ground plane with zero heading.  For pose maps and single poses.
@@ -61,5 +74,17 @@ class Encoding {
   struct State;
   std::shared_ptr<const State> state_;
 };
+
+// Rotation helpers (also used by the sample generator).  `axes` lists the
+// three distinct rotation axes in channel order: R = R_a0(e0) R_a1(e1) R_a2(e2).
+Eigen::Matrix3d euler_to_matrix(const std::array<int, 3>& axes, const Eigen::Vector3d& radians);
+// The Euler angles (radians) of R in that order: of the two solutions and
+// their 2π shifts, the one closest to `near`.  Exact also at gimbal lock.
+Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& r, const std::array<int, 3>& axes,
+                                const Eigen::Vector3d& near = Eigen::Vector3d::Zero());
+// Exponential map: rotation vector (axis × angle) <-> matrix.  log_rotation
+// returns, of the equivalent vectors (θ + 2πk)·n, the one closest to `near`.
+Eigen::Matrix3d exp_rotation(const Eigen::Vector3d& v);
+Eigen::Vector3d log_rotation(const Eigen::Matrix3d& r, const Eigen::Vector3d& near = Eigen::Vector3d::Zero());
 
 }  // namespace posemap::motion
