@@ -610,4 +610,14 @@ bool first_frame_is_tpose(const Clip& clip) {
   return nonzero0 * 5 <= rotations && nonzero1 >= 2 * nonzero0 + 3 && max_change > 5.0;
 }
 
+std::string_view position_reading_name(PositionReading reading) {
+  return reading == PositionReading::Replace ? "replace" : "add";
+}
+
+std::optional<PositionReading> position_reading_from_name(std::string_view name) {
+  if (iequals(name, "add")) return PositionReading::Add;
+  if (iequals(name, "replace")) return PositionReading::Replace;
+  return std::nullopt;
+}
+
 }  // namespace posemap::motion

@@ -32,8 +32,9 @@ Clip read_bvh(const std::filesystem::path& path, const BvhReadOptions& options =
               BvhReport* report = nullptr);
 
 // Writes joint names, offsets, channel lists and orders and the frame time;
-// values with at least 6 significant digits (we write 9 for angles, 9 for
-// positions: enough that reading back gives the same numbers to 1e-6).
+// every value as the shortest text that reads back to the same double (so a
+// read file is written back with the digits it had); frame time with 10
+// significant digits.
 std::string format_bvh(const Clip& clip);
 void write_bvh(const std::filesystem::path& path, const Clip& clip);  // atomic
 
@@ -41,5 +42,9 @@ void write_bvh(const std::filesystem::path& path, const Clip& clip);  // atomic
 // MotionBuilder-friendly release: all rotations about zero except clavicles
 // and thumbs, and unlike frame 1).
 bool first_frame_is_tpose(const Clip& clip);
+
+// "add" / "replace" (the CLI's --position-channels values).
+std::string_view position_reading_name(PositionReading reading);
+std::optional<PositionReading> position_reading_from_name(std::string_view name);
 
 }  // namespace posemap::motion
