@@ -15,6 +15,8 @@ void cblas_dsyrk(int order, int uplo, int trans, int n, int k, double alpha, con
 void cblas_dgemm(int order, int transa, int transb, int m, int n, int k, double alpha,
                  const double* a, int lda, const double* b, int ldb, double beta, double* c,
                  int ldc);
+void cblas_dsymm(int order, int side, int uplo, int m, int n, double alpha, const double* a,
+                 int lda, const double* b, int ldb, double beta, double* c, int ldc);
 void openblas_set_num_threads(int);
 int openblas_get_num_threads(void);
 }
@@ -63,6 +65,14 @@ void syrk_lower(double alpha, const Eigen::MatrixXd& A, double beta, Eigen::Matr
   cblas_dsyrk(kColMajor, kLower, kNoTrans, as_int(A.rows()), as_int(A.cols()), alpha, A.data(),
               std::max(1, as_int(A.outerStride())), beta, C.data(),
               std::max(1, as_int(C.outerStride())));
+}
+
+void symm_lower(const Eigen::MatrixXd& S, const Eigen::MatrixXd& B, Eigen::MatrixXd& C) {
+  C.resize(S.rows(), B.cols());
+  if (C.size() == 0) return;
+  cblas_dsymm(kColMajor, kLeft, kLower, as_int(C.rows()), as_int(C.cols()), 1.0, S.data(),
+              std::max(1, as_int(S.outerStride())), B.data(), std::max(1, as_int(B.outerStride())),
+              0.0, C.data(), std::max(1, as_int(C.outerStride())));
 }
 
 void gemm(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& C) {

@@ -22,6 +22,8 @@ bool cholesky(Eigen::MatrixXd& A);
 void inverse_from_cholesky(Eigen::MatrixXd& A);
 // B ← L⁻¹ B (transpose = false) or L⁻ᵀ B (transpose = true), L lower.
 void solve_lower(const Eigen::MatrixXd& L, Eigen::MatrixXd& B, bool transpose);
+// C ← S B with S symmetric (lower triangle read).
+void symm_lower(const Eigen::MatrixXd& S, const Eigen::MatrixXd& B, Eigen::MatrixXd& C);
 // C ← alpha·A Aᵀ + beta·C, lower triangle of C.
 void syrk_lower(double alpha, const Eigen::MatrixXd& A, double beta, Eigen::MatrixXd& C);
 // C ← A B (plain GEMM, for the benchmark's reference figure).

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 #include <filesystem>
 #include <string>
@@ -21,6 +22,18 @@ class PoseModel {
  public:
   PoseModel(motion::Skeleton skeleton, double frame_time, std::vector<motion::Segment> segments,
             motion::Encoding encoding, Sgplvm gp);
+  // A model of a plain numeric matrix (`posemap train --matrix`): no skeleton
+  // and no encoding; features are the matrix columns.  pose_channels() then
+  // throws Error.
+  static PoseModel matrix_model(std::vector<motion::Segment> segments, Sgplvm gp);
+  bool has_motion() const { return has_motion_; }
+  // Throws Error saying `what` needs a model trained on motion (BVH clips).
+  void require_motion(const std::string& what) const;
+
+  // Free-form facts about the training run (optimiser, objective, time),
+  // stored in the file under "training".
+  const nlohmann::json& training_info() const { return training_; }
+  void set_training_info(nlohmann::json info) { training_ = std::move(info); }
 
   const motion::Skeleton& skeleton() const { return skeleton_; }
   double frame_time() const { return frame_time_; }
@@ -44,11 +57,19 @@ class PoseModel {
   static PoseModel load(const std::filesystem::path& path);  // throws Error naming the file and field
 
  private:
+  PoseModel(std::vector<motion::Segment> segments, Sgplvm gp);  // matrix model
+
   motion::Skeleton skeleton_;
   double frame_time_;
   std::vector<motion::Segment> segments_;
   motion::Encoding encoding_;
   Sgplvm gp_;
+  bool has_motion_ = true;
+  nlohmann::json training_;
 };
+
+// The model file's format tag and the newest version this build reads.
+inline constexpr const char* kModelFormat = "posemap-model";
+inline constexpr int kModelVersion = 1;
 
 }  // namespace posemap::gp

@@ -65,7 +65,7 @@ OptimizerKind parse_optimizer_name(const std::string& name) {
 //   ∂L/∂x_i  = −2γ Σ_j M_ij (x_i − x_j) + x_i (K_ij and K_ji both move)
 //   ∂L/∂ln w_k = w_k² Y_kᵀK⁻¹Y_k − N = ‖B_k‖² − N
 // (setting the last to zero gives the closed form w_k² = N / Y_kᵀK⁻¹Y_k).
-// Cost: Cholesky N³/3, inverse 2N³/3, two triangular solves and a rank-D
+// Cost: Cholesky N³/3, inverse 2N³/3, a symmetric product and a rank-D
 // update 3N²D, all in OpenBLAS; the O(N²q) rest is done on one triangle.
 // ---------------------------------------------------------------------------
 
@@ -135,18 +135,28 @@ double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad
   for (Eigen::Index i = 0; i < N; ++i) logdet += std::log(L_(i, i));
   logdet *= 2.0;
 
-  // B = L⁻¹ Y W.
+  // Ŷ = Y W.  With a gradient wanted, K⁻¹ is needed anyway, and A = K⁻¹Ŷ by
+  // one symmetric product is cheaper than two triangular solves; for the
+  // value alone, B = L⁻¹Ŷ and ‖B‖² suffice.
   B_ = Y_;
   if (joint) B_ *= last_lw_.array().exp().matrix().asDiagonal();
-  linalg::solve_lower(L_, B_, false);
-  Eigen::VectorXd colsq = B_.colwise().squaredNorm().transpose();
+  Eigen::VectorXd colsq(D);  // w_k² Y_kᵀK⁻¹Y_k
+  if (grad) {
+    G_ = L_;
+    linalg::inverse_from_cholesky(G_);
+    linalg::symm_lower(G_, B_, A_);
+    colsq = B_.cwiseProduct(A_).colwise().sum().transpose();
+  } else {
+    linalg::solve_lower(L_, B_, false);
+    colsq = B_.colwise().squaredNorm().transpose();
+  }
   if (profile) {
     // w_k² = N / Y_kᵀK⁻¹Y_k; a column with Y_kᵀK⁻¹Y_k = 0 is constant and was
     // rejected at initialisation.
     for (Eigen::Index k = 0; k < D; ++k) {
       double w2 = static_cast<double>(N) / colsq(k);
       last_lw_(k) = 0.5 * std::log(w2);
-      B_.col(k) *= std::sqrt(w2);
+      if (grad) A_.col(k) *= std::sqrt(w2);
       colsq(k) *= w2;
     }
   }
@@ -158,11 +168,7 @@ double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad
   if (!std::isfinite(value)) return kInf;
   if (!grad) return value;
 
-  // A = K⁻¹ Ŷ, G = ½ (D K⁻¹ − A Aᵀ) (lower triangles).
-  A_ = B_;
-  linalg::solve_lower(L_, A_, true);
-  G_ = L_;
-  linalg::inverse_from_cholesky(G_);
+  // G = ½ (D K⁻¹ − A Aᵀ) (lower triangle).
   const double half_d = 0.5 * static_cast<double>(D);
   for (Eigen::Index j = 0; j < N; ++j) G_.col(j).segment(j, N - j) *= half_d;
   linalg::syrk_lower(-0.5, A_, 1.0, G_);
@@ -170,7 +176,7 @@ double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad
   Eigen::Map<Eigen::MatrixXd> gX(grad->data(), N, q);
   gX = X;  // the prior ½‖x‖²
   double sum_m = 0.0, sum_md2 = 0.0, trace_g = 0.0;
-  Eigen::VectorXd m(N);
+  Eigen::VectorXd m(N), t(N);
   for (Eigen::Index j = 0; j < N; ++j) {
     trace_g += G_(j, j);
     sum_m += G_(j, j) * Kf_(j, j);
@@ -182,9 +188,10 @@ double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad
     sum_md2 += 2.0 * mj.dot(D2_.col(j).tail(len));
     for (Eigen::Index c = 0; c < q; ++c) {
       // Pairs (i > j): −2γ M_ij (x_i − x_j) on x_i, the opposite on x_j.
-      Eigen::ArrayXd t = mj.array() * (X.col(c).tail(len).array() - X(j, c));
-      gX.col(c).tail(len).array() -= 2.0 * gamma * t;
-      gX(j, c) += 2.0 * gamma * t.sum();
+      auto tj = t.head(len).array();
+      tj = mj.array() * (X.col(c).tail(len).array() - X(j, c));
+      gX.col(c).tail(len).array() -= 2.0 * gamma * tj;
+      gX(j, c) += 2.0 * gamma * tj.sum();
     }
   }
   const double prior = plain_ ? 0.0 : 1.0;

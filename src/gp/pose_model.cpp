@@ -1,0 +1,243 @@
+#include "gp/pose_model.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "base/atomic_file.h"
+#include "base/error.h"
+
+namespace posemap::gp {
+
+namespace {
+
+using nlohmann::json;
+
+
+json skeleton_json(const motion::Skeleton& s) {
+  json joints = json::array();
+  for (const motion::Joint& j : s.joints) {
+    json channels = json::array();
+    for (motion::Channel c : j.channels) channels.push_back(std::string(motion::channel_name(c)));
+    joints.push_back({{"name", j.name},
+                      {"parent", j.parent},
+                      {"offset", {j.offset.x(), j.offset.y(), j.offset.z()}},
+                      {"channels", channels},
+                      {"end_site", j.end_site}});
+  }
+  return {{"joints", joints},
+          {"position_reading", s.position_reading == motion::PositionReading::Add ? "add" : "replace"}};
+}
+
+const json& need(const json& j, const char* name, const std::string& where) {
+  if (!j.is_object()) fail("{}: expected an object", where);
+  auto it = j.find(name);
+  if (it == j.end()) fail("{}: missing field '{}'", where, name);
+  return *it;
+}
+
+std::string need_string(const json& j, const char* name, const std::string& where) {
+  const json& v = need(j, name, where);
+  if (!v.is_string()) fail("{}: field '{}' must be a string", where, name);
+  return v.get<std::string>();
+}
+
+long long need_int(const json& j, const char* name, const std::string& where) {
+  const json& v = need(j, name, where);
+  if (!v.is_number_integer()) fail("{}: field '{}' must be an integer", where, name);
+  return v.get<long long>();
+}
+
+double need_number(const json& j, const char* name, const std::string& where) {
+  const json& v = need(j, name, where);
+  if (!v.is_number()) fail("{}: field '{}' must be a number", where, name);
+  return v.get<double>();
+}
+
+motion::Skeleton skeleton_from_json(const json& j) {
+  motion::Skeleton s;
+  const json& joints = need(j, "joints", "skeleton");
+  if (!joints.is_array() || joints.empty()) fail("skeleton: field 'joints' must be a non-empty array");
+  int column = 0;
+  for (std::size_t i = 0; i < joints.size(); ++i) {
+    std::string where = fmt::format("skeleton.joints[{}]", i);
+    const json& e = joints[i];
+    motion::Joint joint;
+    joint.name = need_string(e, "name", where);
+    long long parent = need_int(e, "parent", where);
+    if (parent < -1 || parent >= static_cast<long long>(i) || (i > 0 && parent < 0) || (i == 0 && parent != -1))
+      fail("{}: parent {} must name an earlier joint", where, parent);
+    joint.parent = static_cast<int>(parent);
+    const json& off = need(e, "offset", where);
+    if (!off.is_array() || off.size() != 3 || !off[0].is_number() || !off[1].is_number() || !off[2].is_number())
+      fail("{}: field 'offset' must be 3 numbers", where);
+    joint.offset = Eigen::Vector3d(off[0].get<double>(), off[1].get<double>(), off[2].get<double>());
+    const json& ch = need(e, "channels", where);
+    if (!ch.is_array()) fail("{}: field 'channels' must be an array", where);
+    for (const json& c : ch) {
+      bool found = false;
+      for (int k = 0; k < 6 && c.is_string(); ++k) {
+        auto channel = static_cast<motion::Channel>(k);
+        if (c.get<std::string>() == motion::channel_name(channel)) {
+          joint.channels.push_back(channel);
+          found = true;
+        }
+      }
+      if (!found) fail("{}: unknown channel {}", where, c.dump());
+    }
+    const json& es = need(e, "end_site", where);
+    if (!es.is_boolean()) fail("{}: field 'end_site' must be true or false", where);
+    joint.end_site = es.get<bool>();
+    joint.first_channel = column;
+    column += static_cast<int>(joint.channels.size());
+    s.joints.push_back(std::move(joint));
+  }
+  s.channel_count = column;
+  std::string reading = need_string(j, "position_reading", "skeleton");
+  if (reading == "add") {
+    s.position_reading = motion::PositionReading::Add;
+  } else if (reading == "replace") {
+    s.position_reading = motion::PositionReading::Replace;
+  } else {
+    fail("skeleton: field 'position_reading' must be \"add\" or \"replace\"");
+  }
+  return s;
+}
+
+json segments_json(const std::vector<motion::Segment>& segments) {
+  json a = json::array();
+  for (const motion::Segment& s : segments)
+    a.push_back({{"name", s.name},
+                 {"first_row", s.first_row},
+                 {"rows", s.rows},
+                 {"source_first_frame", s.source_first_frame},
+                 {"step", s.step}});
+  return a;
+}
+
+std::vector<motion::Segment> segments_from_json(const json& j, int rows) {
+  if (!j.is_array()) fail("field 'segments' must be an array");
+  std::vector<motion::Segment> out;
+  int next = 0;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    std::string where = fmt::format("segments[{}]", i);
+    motion::Segment s;
+    s.name = need_string(j[i], "name", where);
+    s.first_row = static_cast<int>(need_int(j[i], "first_row", where));
+    s.rows = static_cast<int>(need_int(j[i], "rows", where));
+    s.source_first_frame = static_cast<int>(need_int(j[i], "source_first_frame", where));
+    s.step = static_cast<int>(need_int(j[i], "step", where));
+    if (s.first_row != next || s.rows < 1 || s.step < 1)
+      fail("{}: rows {}+{} (step {}) do not follow the previous segment", where, s.first_row, s.rows, s.step);
+    next += s.rows;
+    out.push_back(std::move(s));
+  }
+  if (next != rows) fail("the segments cover {} rows but the model has {}", next, rows);
+  return out;
+}
+
+}  // namespace
+
+PoseModel::PoseModel(motion::Skeleton skeleton, double frame_time, std::vector<motion::Segment> segments,
+                     motion::Encoding encoding, Sgplvm gp)
+    : skeleton_(std::move(skeleton)),
+      frame_time_(frame_time),
+      segments_(std::move(segments)),
+      encoding_(std::move(encoding)),
+      gp_(std::move(gp)) {
+  if (encoding_.feature_count() != gp_.features())
+    fail("the encoding has {} features but the GP model {}", encoding_.feature_count(), gp_.features());
+}
+
+PoseModel PoseModel::matrix_model(std::vector<motion::Segment> segments, Sgplvm gp) {
+  // Bypasses the motion checks: a default Encoding carries no state and is
+  // never used (has_motion_ is false).
+  PoseModel m(std::move(segments), std::move(gp));
+  return m;
+}
+
+PoseModel::PoseModel(std::vector<motion::Segment> segments, Sgplvm gp)
+    : frame_time_(1.0), segments_(std::move(segments)), gp_(std::move(gp)), has_motion_(false) {}
+
+void PoseModel::require_motion(const std::string& what) const {
+  if (!has_motion_)
+    fail("{} needs a motion model (trained on BVH clips); this model was trained on a plain matrix", what);
+}
+
+void PoseModel::predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eigen::VectorXd* variance) const {
+  gp_.predict(X, features, variance);
+}
+
+Eigen::VectorXd PoseModel::height(const Eigen::MatrixXd& X) const { return gp_.height(X); }
+
+motion::FrameMatrix PoseModel::pose_channels(const Eigen::MatrixXd& X) const {
+  require_motion("a pose");
+  Eigen::MatrixXd F;
+  gp_.predict(X, &F, nullptr);
+  motion::FrameMatrix out(F.rows(), skeleton_.channel_count);
+  for (Eigen::Index i = 0; i < F.rows(); ++i) {
+    Eigen::RowVectorXd row = encoding_.decode_pose(F.row(i));
+    if (row.size() != skeleton_.channel_count)
+      fail("internal: decoded pose has {} channels, the skeleton {}", row.size(), skeleton_.channel_count);
+    out.row(i) = row;
+  }
+  return out;
+}
+
+Eigen::MatrixXd PoseModel::project(const Eigen::MatrixXd& features) const { return gp_.project(features); }
+
+void PoseModel::save(const std::filesystem::path& path) const {
+  json j;
+  j["format"] = kModelFormat;
+  j["version"] = kModelVersion;
+  j["segments"] = segments_json(segments_);
+  if (has_motion_) {
+    j["motion"] = {{"skeleton", skeleton_json(skeleton_)},
+                   {"frame_time", frame_time_},
+                   {"encoding", encoding_.to_json()}};
+  } else {
+    j["motion"] = nullptr;
+  }
+  j["gp"] = gp_.to_json();
+  if (!training_.is_null()) j["training"] = training_;
+  write_file_atomic(path, j.dump(1) + "\n");
+}
+
+PoseModel PoseModel::load(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  std::string text = read_file(path);
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    fail("{}: not a valid model file (truncated or corrupted JSON at byte {})", name, e.byte);
+  }
+  if (!j.is_object() || !j.contains("format") || j["format"] != kModelFormat)
+    fail("{}: not a posemap model file (no \"format\": \"{}\" tag)", name, kModelFormat);
+  try {
+    long long version = need_int(j, "version", "model");
+    if (version > kModelVersion)
+      fail("the file has format version {}, newer than this posemap reads ({}); update posemap", version,
+           kModelVersion);
+    if (version < 1) fail("field 'version' must be at least 1 (got {})", version);
+    Sgplvm gp = Sgplvm::from_json(need(j, "gp", "model"));
+    std::vector<motion::Segment> segments = segments_from_json(need(j, "segments", "model"), gp.rows());
+    const json& motion_j = need(j, "motion", "model");
+    PoseModel model = [&] {
+      if (motion_j.is_null()) return PoseModel(std::move(segments), std::move(gp));
+      motion::Skeleton skeleton = skeleton_from_json(need(motion_j, "skeleton", "motion"));
+      double frame_time = need_number(motion_j, "frame_time", "motion");
+      if (!(frame_time > 0) || !std::isfinite(frame_time)) fail("motion: field 'frame_time' must be positive");
+      motion::Encoding encoding = motion::Encoding::from_json(need(motion_j, "encoding", "motion"));
+      return PoseModel(std::move(skeleton), frame_time, std::move(segments), std::move(encoding), std::move(gp));
+    }();
+    if (j.contains("training")) model.training_ = j["training"];
+    return model;
+  } catch (const Error& e) {
+    fail("{}: {}", name, e.what());
+  } catch (const json::exception& e) {
+    fail("{}: malformed model file: {}", name, e.what());
+  }
+}
+
+}  // namespace posemap::gp
