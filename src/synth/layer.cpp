@@ -1,2 +1,0 @@
-// Keeps the synth layer's library non-empty until its first sources land.
-namespace posemap::synth {}
