@@ -6,6 +6,14 @@ target_include_directories(posemap_app PUBLIC ${HTTPLIB_INCLUDE_DIR})
 target_link_libraries(posemap_app PUBLIC posemap_synth CLI11::CLI11)
 target_compile_definitions(posemap_app PUBLIC POSEMAP_VERSION="${PROJECT_VERSION}"
   POSEMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The studio: web/dist embedded as a generated source; Debian's httplib is a
+# compiled library (libcpp-httplib) and needs threads.
+include(${CMAKE_CURRENT_SOURCE_DIR}/web_assets.cmake)
+find_library(HTTPLIB_LIBRARY NAMES cpp-httplib)
+if(HTTPLIB_LIBRARY)
+  target_link_libraries(posemap_app PUBLIC ${HTTPLIB_LIBRARY})
+endif()
+target_link_libraries(posemap_app PUBLIC Threads::Threads)
 
 add_executable(posemap main.cpp)
 target_link_libraries(posemap PRIVATE posemap_app)

@@ -12,5 +12,6 @@ void add_convert_command(CLI::App& app);
 void add_fk_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_samples_command(CLI::App& app);
+void add_serve_command(CLI::App& app);
 
 }  // namespace posemap::app

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   posemap::app::add_fk_command(app);
   posemap::app::add_samples_command(app);
   posemap::app::add_demo_command(app);
+  posemap::app::add_serve_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

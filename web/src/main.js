@@ -1,0 +1,941 @@
+// posemap studio: the page served by `posemap serve`.  Everything the page
+// shows comes from the JSON API (docs/api.md); this file wires the panels.
+import { getJson, postJson, postText, del, latestOnly } from './api.js';
+import { viridis, clipColor, PART_COLORS, PART_TITLES, LEVEL_NAMES, KEY_COLORS } from './colors.js';
+import { GridPlot, nearestPoint } from './plot.js';
+import { Viewer } from './viewer.js';
+import { ObjectiveCurve } from './curve.js';
+
+const $ = (id) => document.getElementById(id);
+const GRID = 100;
+
+const state = {
+  model: null, // /api/model
+  field: null, // /api/latent/grid
+  maps: null, // /api/maps
+  base: 'mean',
+  labels: [0, 0, 0, 0, 0],
+  levels: 5,
+  thresholdP: 10,
+  region: null, // /api/query answer
+  keys: [], // [{x: [x, y], h}]
+  motion: null, // /api/synth answer + decoded arrays
+  hover: null, // [x, y] under the cursor
+  hoverPose: null,
+  mode: 'key',
+  playing: false,
+  frame: 0,
+  job: null,
+};
+
+// Measurements the browser tests read (no assertions on them there).
+const stats = { hover: [], maps: [], query: [], poseRequests: 0 };
+window.studio = { state, stats };
+
+// ---------------------------------------------------------------- helpers
+function toast(message, kind = 'error') {
+  const t = $('toast');
+  t.textContent = message;
+  t.className = `toast show ${kind === 'info' ? 'info' : ''}`;
+  clearTimeout(toast.timer);
+  toast.timer = setTimeout(() => (t.className = 'toast'), kind === 'info' ? 2500 : 6000);
+}
+const fmt = (v, d = 2) => (Number.isFinite(v) ? v.toFixed(d) : '—');
+const keyRole = (i, n) => (i === 0 ? 'start' : i === n - 1 && n > 1 ? 'end' : 'target');
+const keyLabel = (i, n) => (i === 0 ? 'S' : i === n - 1 && n > 1 ? 'E' : String(i));
+function segmentOfRow(row) {
+  const segs = state.model.segments;
+  for (let s = 0; s < segs.length; s++) {
+    if (row >= segs[s].first_row && row < segs[s].first_row + segs[s].rows) return s;
+  }
+  return -1;
+}
+const boxOf = (b) => ({ min: [b.x0, b.y0], max: [b.x1, b.y1] });
+
+// ---------------------------------------------------------------- views
+const viewer = new Viewer($('viewer'));
+const latentPlot = new GridPlot($('latent'), { margin: { l: 38, r: 12, t: 12, b: 26 } });
+const curve = new ObjectiveCurve($('curve'));
+const mapPlots = [];
+const mapSelects = [];
+
+function buildMaps() {
+  const host = $('maps');
+  host.innerHTML = '';
+  for (let p = 0; p < 5; p++) {
+    const card = document.createElement('div');
+    card.className = 'map';
+    card.innerHTML = `<div class="map-title"><span class="swatch" style="background:${PART_COLORS[p]}"></span>${PART_TITLES[p]}</div>
+      <canvas data-part="${p}" title="${PART_TITLES[p]}: bright = similar to the base pose, dark = different. Click a training point to make it the base."></canvas>
+      <select data-part="${p}" title="Label for the ${PART_TITLES[p].toLowerCase()}: L1 = very different … L${state.levels} = very similar, L0 = any"></select>`;
+    host.appendChild(card);
+    const plot = new GridPlot(card.querySelector('canvas'), { margin: { l: 2, r: 2, t: 2, b: 2 } });
+    plot.smooth = false;
+    plot.part = p;
+    plot.onDraw = (ctx) => drawMapOverlays(plot, ctx);
+    installHover(plot, 'map');
+    mapPlots.push(plot);
+    const sel = card.querySelector('select');
+    sel.addEventListener('change', () => {
+      state.labels[p] = Number(sel.value);
+      sel.classList.toggle('set', state.labels[p] !== 0);
+      refreshMapOverlays();
+      runQuery();
+    });
+    mapSelects.push(sel);
+  }
+  fillLabelOptions();
+}
+
+function fillLabelOptions() {
+  const B = state.levels;
+  mapSelects.forEach((sel, p) => {
+    sel.innerHTML = '';
+    for (let L = 0; L <= B; L++) {
+      const o = document.createElement('option');
+      o.value = L;
+      o.textContent = B === 5 ? LEVEL_NAMES[L] : L === 0 ? 'L0 · any' : `L${L}${L === 1 ? ' · darkest' : L === B ? ' · brightest' : ''}`;
+      sel.appendChild(o);
+    }
+    if (state.labels[p] > B) state.labels[p] = 0;
+    sel.value = state.labels[p];
+    sel.classList.toggle('set', state.labels[p] !== 0);
+  });
+}
+
+// ------------------------------------------------------- latent picture
+latentPlot.onDraw = (ctx, p) => {
+  if (!p || !state.model) return;
+  drawAxes(ctx, p);
+  const m = state.model;
+  // Trajectories: each clip's points joined in order, coloured by clip.
+  m.segments.forEach((seg, s) => {
+    ctx.strokeStyle = clipColor(s);
+    ctx.globalAlpha = 0.85;
+    ctx.lineWidth = 1.4;
+    ctx.beginPath();
+    for (let r = seg.first_row; r < seg.first_row + seg.rows; r++) {
+      const [x, y] = latentPlot.toPixel(m.latent[r][0], m.latent[r][1]);
+      if (r === seg.first_row) ctx.moveTo(x, y);
+      else ctx.lineTo(x, y);
+    }
+    ctx.stroke();
+    ctx.globalAlpha = 1;
+    ctx.fillStyle = clipColor(s);
+    for (let r = seg.first_row; r < seg.first_row + seg.rows; r++) {
+      const [x, y] = latentPlot.toPixel(m.latent[r][0], m.latent[r][1]);
+      ctx.beginPath();
+      ctx.arc(x, y, 2.6, 0, Math.PI * 2);
+      ctx.fill();
+    }
+  });
+  // Base pose marker.
+  const base = state.maps?.base;
+  if (base?.latent) {
+    const [x, y] = latentPlot.toPixel(base.latent[0], base.latent[1]);
+    ring(ctx, x, y, 7, '#ffffff', 2);
+    ctx.fillStyle = '#fff';
+    ctx.font = '600 10px system-ui';
+    ctx.fillText('base', x + 9, y - 6);
+  }
+  // Query candidates.
+  if (state.region?.candidates) {
+    state.region.candidates.slice(0, 9).forEach((c) => {
+      const [x, y] = latentPlot.toPixel(c.x[0], c.x[1]);
+      ctx.fillStyle = '#ff4d94';
+      ctx.strokeStyle = '#1a0a12';
+      ctx.lineWidth = 1;
+      ctx.beginPath();
+      ctx.moveTo(x, y - 6);
+      ctx.lineTo(x + 5, y);
+      ctx.lineTo(x, y + 6);
+      ctx.lineTo(x - 5, y);
+      ctx.closePath();
+      ctx.fill();
+      ctx.stroke();
+      ctx.fillStyle = '#fff';
+      ctx.font = '600 10px system-ui';
+      ctx.fillText(String(c.rank), x + 6, y + 4);
+    });
+  }
+  // Generated path and the playback marker.
+  if (state.motion) {
+    const path = state.motion.path;
+    ctx.lineJoin = 'round';
+    for (const [w, c] of [[4.5, 'rgba(0,0,0,0.6)'], [2, '#ffffff']]) {
+      ctx.strokeStyle = c;
+      ctx.lineWidth = w;
+      ctx.beginPath();
+      path.forEach((pt, i) => {
+        const [x, y] = latentPlot.toPixel(pt[0], pt[1]);
+        if (i === 0) ctx.moveTo(x, y);
+        else ctx.lineTo(x, y);
+      });
+      ctx.stroke();
+    }
+    const f = Math.min(path.length - 1, Math.max(0, Math.floor(state.frame)));
+    const [mx, my] = latentPlot.toPixel(path[f][0], path[f][1]);
+    ctx.fillStyle = '#2ee6ff';
+    ctx.beginPath();
+    ctx.arc(mx, my, 5.5, 0, Math.PI * 2);
+    ctx.fill();
+    ring(ctx, mx, my, 9, 'rgba(46,230,255,0.6)', 2);
+  } else if (state.keys.length > 1) {
+    // Preview: straight segments between keys.
+    ctx.setLineDash([5, 5]);
+    ctx.strokeStyle = 'rgba(255,255,255,0.7)';
+    ctx.lineWidth = 1.5;
+    ctx.beginPath();
+    state.keys.forEach((k, i) => {
+      const [x, y] = latentPlot.toPixel(k.x[0], k.x[1]);
+      if (i === 0) ctx.moveTo(x, y);
+      else ctx.lineTo(x, y);
+    });
+    ctx.stroke();
+    ctx.setLineDash([]);
+  }
+  // Key points.
+  const n = state.keys.length;
+  state.keys.forEach((k, i) => {
+    const [x, y] = latentPlot.toPixel(k.x[0], k.x[1]);
+    ctx.fillStyle = KEY_COLORS[keyRole(i, n)];
+    ctx.strokeStyle = '#0b0c0e';
+    ctx.lineWidth = 2;
+    ctx.beginPath();
+    ctx.arc(x, y, 8.5, 0, Math.PI * 2);
+    ctx.fill();
+    ctx.stroke();
+    if (i === state.dragKey || i === state.hoverKey) ring(ctx, x, y, 11.5, '#fff', 1.5);
+    ctx.fillStyle = '#111';
+    ctx.font = '700 10px system-ui';
+    ctx.textAlign = 'center';
+    ctx.textBaseline = 'middle';
+    ctx.fillText(keyLabel(i, n), x, y + 0.5);
+    ctx.textAlign = 'start';
+    ctx.textBaseline = 'alphabetic';
+  });
+  // Cursor.
+  if (state.hover) {
+    const [x, y] = latentPlot.toPixel(state.hover[0], state.hover[1]);
+    crosshair(ctx, x, y, p);
+  }
+};
+
+function ring(ctx, x, y, r, colour, w) {
+  ctx.strokeStyle = colour;
+  ctx.lineWidth = w;
+  ctx.beginPath();
+  ctx.arc(x, y, r, 0, Math.PI * 2);
+  ctx.stroke();
+}
+
+function crosshair(ctx, x, y, p) {
+  ctx.save();
+  ctx.strokeStyle = 'rgba(255,255,255,0.35)';
+  ctx.lineWidth = 1;
+  ctx.beginPath();
+  ctx.moveTo(p.x, y);
+  ctx.lineTo(p.x + p.w, y);
+  ctx.moveTo(x, p.y);
+  ctx.lineTo(x, p.y + p.h);
+  ctx.stroke();
+  ring(ctx, x, y, 5, '#ffffff', 1.5);
+  ctx.restore();
+}
+
+function drawAxes(ctx, p) {
+  const b = latentPlot.box;
+  ctx.strokeStyle = '#3a4048';
+  ctx.lineWidth = 1;
+  ctx.strokeRect(p.x + 0.5, p.y + 0.5, p.w - 1, p.h - 1);
+  ctx.fillStyle = '#8b939d';
+  ctx.font = '10px system-ui';
+  const ticks = (lo, hi) => {
+    const span = hi - lo;
+    const step = Math.pow(10, Math.floor(Math.log10(span / 4)));
+    const s = span / step > 20 ? step * 5 : span / step > 8 ? step * 2 : step;
+    const out = [];
+    for (let v = Math.ceil(lo / s) * s; v <= hi + 1e-12; v += s) out.push(v);
+    return out;
+  };
+  for (const v of ticks(b.min[0], b.max[0])) {
+    const [x] = latentPlot.toPixel(v, b.min[1]);
+    ctx.fillRect(x, p.y + p.h, 1, 4);
+    ctx.textAlign = 'center';
+    ctx.fillText(v.toFixed(1), x, p.y + p.h + 15);
+  }
+  for (const v of ticks(b.min[1], b.max[1])) {
+    const [, y] = latentPlot.toPixel(b.min[0], v);
+    ctx.fillRect(p.x - 4, y, 4, 1);
+    ctx.textAlign = 'right';
+    ctx.fillText(v.toFixed(1), p.x - 6, y + 3);
+  }
+  ctx.textAlign = 'start';
+}
+
+function drawMapOverlays(plot, ctx) {
+  if (!state.model) return;
+  const m = state.model;
+  ctx.fillStyle = 'rgba(255,255,255,0.0)';
+  m.segments.forEach((seg, s) => {
+    ctx.fillStyle = clipColor(s);
+    for (let r = seg.first_row; r < seg.first_row + seg.rows; r++) {
+      const [x, y] = plot.toPixel(m.latent[r][0], m.latent[r][1]);
+      ctx.fillRect(x - 1, y - 1, 2, 2);
+    }
+  });
+  const base = state.maps?.base;
+  if (base?.latent) {
+    const [x, y] = plot.toPixel(base.latent[0], base.latent[1]);
+    ring(ctx, x, y, 5, '#ff4d94', 2);
+  }
+  if (state.hover) {
+    const [x, y] = plot.toPixel(state.hover[0], state.hover[1]);
+    const p = plot.rect();
+    ctx.save();
+    ctx.strokeStyle = 'rgba(46,230,255,0.55)';
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    ctx.moveTo(p.x, y);
+    ctx.lineTo(p.x + p.w, y);
+    ctx.moveTo(x, p.y);
+    ctx.lineTo(x, p.y + p.h);
+    ctx.stroke();
+    ring(ctx, x, y, 4, '#2ee6ff', 1.5);
+    ctx.restore();
+  }
+  if (state.motion) {
+    const f = Math.min(state.motion.path.length - 1, Math.max(0, Math.floor(state.frame)));
+    const pt = state.motion.path[f];
+    const [x, y] = plot.toPixel(pt[0], pt[1]);
+    ctx.fillStyle = '#2ee6ff';
+    ctx.beginPath();
+    ctx.arc(x, y, 3, 0, Math.PI * 2);
+    ctx.fill();
+  }
+}
+
+function redrawAll() {
+  latentPlot.invalidate();
+  for (const p of mapPlots) p.invalidate();
+}
+
+// ------------------------------------------------------- hover & clicks
+const requestPose = latestOnly(async ({ at, t0 }) => {
+  stats.poseRequests++;
+  const pose = await getJson(`/api/pose?x=${at[0]}&y=${at[1]}`);
+  state.hoverPose = pose;
+  if (!state.hover) return; // the pointer left meanwhile
+  viewer.setPose(pose.positions, { centre: true, root: state.model.root });
+  $('readout').textContent = `x ${fmt(at[0])}, y ${fmt(at[1])} · h ${fmt(pose.height, 1)}`;
+  $('pose-caption').textContent = `f(x) at (${fmt(at[0])}, ${fmt(at[1])})`;
+  await viewer.rendered();
+  stats.hover.push(performance.now() - t0);
+  if (stats.hover.length > 500) stats.hover.shift();
+});
+
+function installHover(plot, kind) {
+  plot.on('move', (x, px, e) => {
+    if (!state.model) return;
+    if (kind === 'latent' && state.dragKey != null) {
+      state.keys[state.dragKey].x = x;
+      state.motion = null;
+      renderKeys();
+    }
+    state.hover = x;
+    if (kind === 'latent') {
+      const k = keyAt(px);
+      if (k !== state.hoverKey) {
+        state.hoverKey = k;
+        renderKeys();
+      }
+      const pt = nearestPoint(plot, state.model.latent, px[0], px[1]);
+      plot.canvas.title = pt >= 0 ? pointName(pt) + (state.mode === 'base' || e.shiftKey ? ' (click: base pose)' : '') : '';
+    } else {
+      const pt = nearestPoint(plot, state.model.latent, px[0], px[1], 5);
+      plot.canvas.title = pt >= 0 ? `${pointName(pt)} (click: base pose)` : `${PART_TITLES[plot.part]}`;
+    }
+    redrawAll();
+    requestPose({ at: x, t0: performance.now() });
+  });
+  plot.on('leave', () => {
+    if (state.dragKey != null) return;
+    state.hover = null;
+    state.hoverKey = null;
+    redrawAll();
+    showMotionFrame();
+  });
+  if (kind === 'map') {
+    plot.on('down', (x, px) => {
+      const pt = nearestPoint(plot, state.model.latent, px[0], px[1], 6);
+      if (pt >= 0) setBase(`frame:${segmentOfRow(pt)}:${pt - state.model.segments[segmentOfRow(pt)].first_row}`);
+    });
+  }
+}
+
+function pointName(row) {
+  const s = segmentOfRow(row);
+  const seg = state.model.segments[s];
+  return `${seg.name} · frame ${row - seg.first_row} (row ${row})`;
+}
+
+function keyAt(px) {
+  for (let i = state.keys.length - 1; i >= 0; i--) {
+    const [x, y] = latentPlot.toPixel(state.keys[i].x[0], state.keys[i].x[1]);
+    if ((x - px[0]) ** 2 + (y - px[1]) ** 2 <= 100) return i;
+  }
+  return null;
+}
+
+installHover(latentPlot, 'latent');
+latentPlot.on('down', (x, px, e) => {
+  if (!state.model) return;
+  const k = keyAt(px);
+  if (k != null && !e.shiftKey && state.mode === 'key') {
+    state.dragKey = k;
+    latentPlot.canvas.setPointerCapture(e.pointerId);
+    return;
+  }
+  if (state.mode === 'base' || e.shiftKey) {
+    const pt = nearestPoint(latentPlot, state.model.latent, px[0], px[1], 8);
+    if (pt >= 0) {
+      const s = segmentOfRow(pt);
+      setBase(`frame:${s}:${pt - state.model.segments[s].first_row}`);
+    } else {
+      toast('Click a training point (a dot on a trajectory) to make it the base pose.', 'info');
+    }
+    return;
+  }
+  addKey(x);
+});
+latentPlot.on('up', () => {
+  if (state.dragKey != null) {
+    const k = state.keys[state.dragKey];
+    state.dragKey = null;
+    updateKeyHeight(k);
+    renderKeys();
+  }
+});
+latentPlot.on('context', (x, px, e) => {
+  const k = keyAt(px);
+  if (k != null) {
+    e.preventDefault();
+    removeKey(k);
+  }
+});
+document.querySelectorAll('.seg-btn').forEach((b) =>
+  b.addEventListener('click', () => {
+    state.mode = b.dataset.mode;
+    document.querySelectorAll('.seg-btn').forEach((o) => o.classList.toggle('active', o === b));
+  }),
+);
+
+// ------------------------------------------------------------ model load
+async function loadModel() {
+  const m = await getJson('/api/model');
+  state.model = m;
+  state.motion = null;
+  state.keys = [];
+  state.region = null;
+  stopPlayback();
+  $('model-status').textContent = `${m.segments.length} clips · ${m.frames} frames · D = ${m.features} · ${m.encoding}`;
+  $('model-status').classList.add('ready');
+  $('save-model').classList.remove('disabled');
+  $('latent-empty').style.display = 'none';
+  viewer.setSkeleton({ parents: m.parents, part_of_joint: m.part_of_joint, size: m.size, ground: m.ground });
+  const box = boxOf(m.box);
+  latentPlot.setBox(box);
+  for (const p of mapPlots) p.setBox(box);
+  renderLegend();
+  const field = await getJson(`/api/latent/grid?grid=${GRID}`);
+  state.field = field;
+  latentPlot.setGrid(field.grid, field.height, (v) => viridis((v - field.min) / (field.max - field.min || 1)));
+  $('cb-min').textContent = fmt(field.min, 0);
+  $('cb-max').textContent = fmt(field.max, 0);
+  drawColorbar();
+  renderKeys();
+  const first = m.segments[0];
+  await setBase(state.base.startsWith('frame:') ? 'mean' : state.base);
+  // Show a pose at once: the first training frame.
+  const pose = await getJson(`/api/pose?x=${m.latent[first.first_row][0]}&y=${m.latent[first.first_row][1]}`);
+  viewer.setPose(pose.positions, { centre: true, root: m.root });
+  $('pose-caption').textContent = `${first.name} · frame 0`;
+  if (state.labels.some((l) => l)) runQuery();
+}
+
+function renderLegend() {
+  const host = $('legend');
+  host.innerHTML = '';
+  state.model.segments.forEach((seg, s) => {
+    const el = document.createElement('span');
+    el.innerHTML = `<span class="line" style="background:${clipColor(s)}"></span>${seg.name} <span class="muted">(${seg.rows})</span>`;
+    el.title = `${seg.name}: training rows ${seg.first_row}..${seg.first_row + seg.rows - 1}`;
+    host.appendChild(el);
+  });
+}
+
+function drawColorbar() {
+  const c = $('cb');
+  c.width = 90;
+  c.height = 10;
+  const ctx = c.getContext('2d');
+  for (let i = 0; i < 90; i++) {
+    const [r, g, b] = viridis(i / 89);
+    ctx.fillStyle = `rgb(${r},${g},${b})`;
+    ctx.fillRect(i, 0, 1, 10);
+  }
+}
+
+// ------------------------------------------------------------- base pose
+async function setBase(spec) {
+  if (!state.model) return;
+  const t0 = performance.now();
+  state.base = spec;
+  const maps = await getJson(`/api/maps?grid=${GRID}&levels=${state.levels}&base=${encodeURIComponent(spec)}`);
+  if (state.base !== spec) return; // a newer choice won
+  state.maps = maps;
+  $('base-name').textContent = maps.base.description;
+  $('base-name').title = maps.base.spec;
+  mapPlots.forEach((plot, p) => {
+    const part = maps.parts[p];
+    const B = maps.levels;
+    plot.setGrid(maps.grid, part.level, (L) => {
+      const g = 18 + ((L - 1) / Math.max(1, B - 1)) * 222;
+      return [g, g, g];
+    });
+  });
+  refreshMapOverlays();
+  viewer.setGhost($('show-ghost').checked ? maps.base.positions : null, state.model.root);
+  latentPlot.invalidate();
+  await Promise.all(mapPlots.map((p) => new Promise((r) => requestAnimationFrame(() => r(p.dirty ? p.draw() : 0)))));
+  stats.maps.push(performance.now() - t0);
+  if (state.labels.some((l) => l)) runQuery();
+}
+
+document.querySelectorAll('[data-base]').forEach((b) => b.addEventListener('click', () => setBase(b.dataset.base)));
+$('show-ghost').addEventListener('change', () =>
+  viewer.setGhost($('show-ghost').checked && state.maps ? state.maps.base.positions : null, state.model?.root ?? 0),
+);
+
+// Each map tints the cells whose level equals that part's own label.
+function refreshMapOverlays() {
+  if (!state.maps) return;
+  mapPlots.forEach((plot, p) => {
+    const L = state.labels[p];
+    if (!L) {
+      plot.setOverlay(0, null);
+      return;
+    }
+    const lv = state.maps.parts[p].level;
+    const mask = new Uint8Array(lv.length);
+    for (let i = 0; i < lv.length; i++) mask[i] = lv[i] === L ? 1 : 0;
+    plot.setOverlay(state.maps.grid, mask, [255, 77, 148, 110]);
+  });
+}
+
+// ----------------------------------------------------------------- query
+const runQuery = latestOnly(async () => {
+  if (!state.model) return;
+  if (!state.labels.some((l) => l)) {
+    state.region = null;
+    latentPlot.setOverlay(0, null);
+    $('query-status').textContent = 'Pick labels under the maps: the region where every part matches is shown on the latent picture.';
+    return;
+  }
+  const t0 = performance.now();
+  const body = { labels: state.labels, levels: state.levels, base: state.base, threshold: `p${state.thresholdP}`, grid: GRID };
+  const ans = await postJson('/api/query', body);
+  state.region = ans;
+  const mask = new Uint8Array(ans.mask.length);
+  for (let i = 0; i < mask.length; i++) mask[i] = ans.mask.charCodeAt(i) === 49 ? 1 : 0;
+  latentPlot.setOverlay(ans.grid, mask, [255, 77, 148, 105]);
+  const labels = state.labels.map((l) => `L${l}`).join(', ');
+  if (ans.cells > 0) {
+    $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP} (${fmt(ans.threshold_height, 1)}): <b>${ans.cells} cells</b> in ${ans.candidates.length} region${ans.candidates.length === 1 ? '' : 's'}. Click inside the pink region to add a target; ◆ = ranked candidates.`;
+  } else {
+    $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP}: <b>no cells</b>. ${ans.message || ''}`;
+  }
+  stats.query.push(performance.now() - t0);
+});
+
+$('threshold').addEventListener('input', () => {
+  state.thresholdP = Number($('threshold').value);
+  $('threshold-val').textContent = `p${state.thresholdP}`;
+  runQuery();
+});
+$('levels').addEventListener('change', async () => {
+  state.levels = Number($('levels').value);
+  fillLabelOptions();
+  await setBase(state.base);
+});
+$('clear-labels').addEventListener('click', () => {
+  state.labels = [0, 0, 0, 0, 0];
+  fillLabelOptions();
+  refreshMapOverlays();
+  runQuery();
+});
+
+// ------------------------------------------------------------------ keys
+async function updateKeyHeight(k) {
+  try {
+    const pose = await getJson(`/api/pose?x=${k.x[0]}&y=${k.x[1]}&positions=0`);
+    k.h = pose.height;
+    renderKeys();
+  } catch {
+    /* keep the old value */
+  }
+}
+
+function addKey(x) {
+  const k = { x };
+  if (state.keys.length < 2) state.keys.push(k);
+  else state.keys.splice(state.keys.length - 1, 0, k); // a new target before the end
+  state.motion = null;
+  stopPlayback();
+  updateKeyHeight(k);
+  renderKeys();
+}
+
+function removeKey(i) {
+  state.keys.splice(i, 1);
+  state.motion = null;
+  stopPlayback();
+  renderKeys();
+}
+
+function moveKey(i, d) {
+  const j = i + d;
+  if (j < 0 || j >= state.keys.length) return;
+  [state.keys[i], state.keys[j]] = [state.keys[j], state.keys[i]];
+  state.motion = null;
+  stopPlayback();
+  renderKeys();
+}
+
+function renderKeys() {
+  const list = $('key-list');
+  list.innerHTML = '';
+  const n = state.keys.length;
+  state.keys.forEach((k, i) => {
+    const li = document.createElement('li');
+    if (i === state.hoverKey || i === state.dragKey) li.className = 'hl';
+    const role = keyRole(i, n);
+    li.innerHTML = `<span class="key-badge" style="background:${KEY_COLORS[role]}">${keyLabel(i, n)}</span>
+      <span class="coords mono" title="${role}">(${fmt(k.x[0])}, ${fmt(k.x[1])})${k.h != null ? ` <span class="muted">h ${fmt(k.h, 0)}</span>` : ''}</span>
+      <button class="mv" data-d="-1" title="Move earlier">▲</button><button class="mv" data-d="1" title="Move later">▼</button>
+      <button class="x" title="Delete this key">×</button>`;
+    li.querySelectorAll('.mv').forEach((b) => b.addEventListener('click', () => moveKey(i, Number(b.dataset.d))));
+    li.querySelector('.x').addEventListener('click', () => removeKey(i));
+    li.addEventListener('mouseenter', () => {
+      state.hoverKey = i;
+      latentPlot.invalidate();
+    });
+    li.addEventListener('mouseleave', () => {
+      state.hoverKey = null;
+      latentPlot.invalidate();
+    });
+    list.appendChild(li);
+  });
+  $('generate').disabled = n < 2 || !state.model;
+  latentPlot.invalidate();
+}
+
+$('clear-keys').addEventListener('click', () => {
+  state.keys = [];
+  state.motion = null;
+  stopPlayback();
+  renderKeys();
+  updatePlayer();
+});
+$('opt-tempo').addEventListener('change', () => {
+  $('fps-label').style.visibility = $('opt-tempo').value === 'data' ? 'hidden' : 'visible';
+});
+document.addEventListener('keydown', (e) => {
+  if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement) return;
+  if ((e.key === 'Delete' || e.key === 'Backspace') && state.hoverKey != null) {
+    removeKey(state.hoverKey);
+    state.hoverKey = null;
+  } else if (e.key === ' ' && state.motion) {
+    e.preventDefault();
+    togglePlay();
+  }
+});
+
+// ------------------------------------------------------------- synthesis
+$('generate').addEventListener('click', async () => {
+  const body = {
+    keys: state.keys.map((k) => ({ x: k.x })),
+    path: $('opt-path').value,
+    tempo: $('opt-tempo').value,
+    frames_per_segment: Number($('opt-fps').value),
+    smooth: $('opt-smooth').checked,
+  };
+  $('generate').disabled = true;
+  $('synth-status').textContent = 'generating…';
+  try {
+    const r = await postJson('/api/synth', body);
+    const J = state.model.parents.length;
+    r.frameCount = r.frames;
+    r.positionsArr = new Float32Array(r.positions);
+    r.J = J;
+    state.motion = r;
+    state.frame = 0;
+    $('download').href = r.bvh_url;
+    $('download').classList.remove('disabled');
+    $('synth-status').innerHTML = `${r.frames} frames · ${fmt(r.frames * r.frame_time, 1)} s · mean h ${fmt(r.mean_height, 1)} (straight ${fmt(r.straight_mean_height, 1)})`;
+    updatePlayer();
+    showMotionFrame();
+    startPlayback();
+  } catch (e) {
+    toast(`Generate: ${e.message}`);
+    $('synth-status').textContent = '';
+  } finally {
+    $('generate').disabled = state.keys.length < 2;
+  }
+});
+
+// -------------------------------------------------------------- playback
+function framePositions(f) {
+  const m = state.motion;
+  const J = m.J;
+  return m.positionsArr.subarray(f * J * 3, (f + 1) * J * 3);
+}
+
+function showMotionFrame() {
+  const m = state.motion;
+  if (!m || state.hover) return;
+  const f = Math.min(m.frames - 1, Math.max(0, Math.floor(state.frame)));
+  const root = state.model.root;
+  const p0 = framePositions(0);
+  viewer.setOrigin([p0[3 * root], p0[3 * root + 2]]);
+  viewer.setPose(framePositions(f), { centre: false, root });
+  $('pose-caption').textContent = `generated motion · frame ${f}`;
+}
+
+function updatePlayer() {
+  const m = state.motion;
+  const has = !!m;
+  $('play').disabled = !has;
+  $('scrub').disabled = !has;
+  if (!has) {
+    $('time').textContent = '0 / 0';
+    $('download').classList.add('disabled');
+    $('play').textContent = '▶';
+    return;
+  }
+  $('scrub').max = m.frames - 1;
+  $('scrub').value = Math.floor(state.frame);
+  $('time').textContent = `${Math.floor(state.frame)} / ${m.frames - 1}`;
+  $('play').textContent = state.playing ? '❚❚' : '▶';
+}
+
+let lastTick = 0;
+function tick(now) {
+  if (!state.playing || !state.motion) return;
+  const dt = (now - lastTick) / 1000;
+  lastTick = now;
+  const m = state.motion;
+  state.frame += (dt * Number($('speed').value)) / m.frame_time;
+  if (state.frame >= m.frames) {
+    if ($('loop').checked) state.frame %= m.frames;
+    else {
+      state.frame = m.frames - 1;
+      state.playing = false;
+    }
+  }
+  showMotionFrame();
+  updatePlayer();
+  redrawAll();
+  if (state.playing) requestAnimationFrame(tick);
+}
+function startPlayback() {
+  if (!state.motion) return;
+  if (state.frame >= state.motion.frames - 1) state.frame = 0;
+  state.playing = true;
+  lastTick = performance.now();
+  requestAnimationFrame(tick);
+  updatePlayer();
+}
+function stopPlayback() {
+  state.playing = false;
+  updatePlayer();
+}
+function togglePlay() {
+  if (state.playing) stopPlayback();
+  else startPlayback();
+}
+$('play').addEventListener('click', togglePlay);
+$('scrub').addEventListener('input', () => {
+  state.frame = Number($('scrub').value);
+  stopPlayback();
+  showMotionFrame();
+  redrawAll();
+});
+
+// ---------------------------------------------------------- data & training
+async function refreshStatus() {
+  const s = await getJson('/api/status');
+  renderClips(s.clips);
+  if (s.job) showJob(s.job);
+  return s;
+}
+
+function renderClips(clips) {
+  const list = $('clip-list');
+  list.innerHTML = '';
+  clips.forEach((c) => {
+    const li = document.createElement('li');
+    li.innerHTML = `<span class="name" title="${c.name}: ${c.frames} frames, ${c.joints} joints, ${fmt(1 / c.frame_time, 0)} fps">${c.name}</span>
+      <span class="muted small">${c.frames} fr</span><button class="x" title="Remove this clip">×</button>`;
+    li.querySelector('.x').addEventListener('click', async () => {
+      try {
+        renderClips((await del(`/api/clips/${encodeURIComponent(c.name)}`)).clips);
+      } catch (e) {
+        toast(e.message);
+      }
+    });
+    list.appendChild(li);
+  });
+  $('train').disabled = clips.length === 0 || state.job?.state === 'running';
+}
+
+async function addFiles(files) {
+  let last = null;
+  for (const f of files) {
+    if (!/\.bvh$/i.test(f.name)) {
+      toast(`${f.name}: not a .bvh file`);
+      continue;
+    }
+    try {
+      const text = await f.text();
+      last = await postText(`/api/clips?name=${encodeURIComponent(f.name.replace(/\.bvh$/i, ''))}`, text);
+    } catch (e) {
+      toast(`${f.name}: ${e.message}`);
+    }
+  }
+  if (last) renderClips(last.clips);
+}
+
+$('add-files').addEventListener('change', (e) => {
+  addFiles([...e.target.files]);
+  e.target.value = '';
+});
+$('load-samples').addEventListener('click', async () => {
+  try {
+    renderClips((await postJson('/api/clips/samples', {})).clips);
+  } catch (e) {
+    toast(e.message);
+  }
+});
+let dragDepth = 0;
+window.addEventListener('dragenter', (e) => {
+  if (![...(e.dataTransfer?.types || [])].includes('Files')) return;
+  dragDepth++;
+  $('drop-overlay').classList.add('show');
+  $('drop-zone').classList.add('over');
+});
+window.addEventListener('dragleave', () => {
+  dragDepth = Math.max(0, dragDepth - 1);
+  if (!dragDepth) {
+    $('drop-overlay').classList.remove('show');
+    $('drop-zone').classList.remove('over');
+  }
+});
+window.addEventListener('dragover', (e) => e.preventDefault());
+window.addEventListener('drop', (e) => {
+  e.preventDefault();
+  dragDepth = 0;
+  $('drop-overlay').classList.remove('show');
+  $('drop-zone').classList.remove('over');
+  if (e.dataTransfer?.files?.length) addFiles([...e.dataTransfer.files]);
+});
+
+$('train').addEventListener('click', async () => {
+  const body = {
+    every: Number($('opt-every').value),
+    encoding: $('opt-encoding').value,
+    iterations: Number($('opt-iterations').value),
+    optimizer: $('opt-optimizer').value,
+  };
+  try {
+    curve.reset(body.iterations);
+    const job = await postJson('/api/train', body);
+    showJob(job);
+    pollJob();
+  } catch (e) {
+    toast(`Train: ${e.message}`);
+  }
+});
+$('cancel').addEventListener('click', async () => {
+  try {
+    showJob(await postJson('/api/train/cancel', {}));
+  } catch (e) {
+    toast(e.message);
+  }
+});
+
+let polling = false;
+async function pollJob() {
+  if (polling) return;
+  polling = true;
+  try {
+    for (;;) {
+      const since = curve.values.length;
+      const job = await getJson(`/api/train?since=${since}`);
+      showJob(job);
+      if (job.state !== 'running') {
+        if (job.state === 'done' || (job.state === 'cancelled' && job.model_ready)) await loadModel();
+        if (job.state === 'failed') toast(`Training failed: ${job.error}`);
+        break;
+      }
+      await new Promise((r) => setTimeout(r, 250));
+    }
+  } finally {
+    polling = false;
+  }
+}
+
+function showJob(job) {
+  const prev = state.job?.state;
+  state.job = job;
+  if (job.objective && job.since != null) curve.append(job.since, job.objective, job.total);
+  const frac = job.total > 0 ? Math.min(1, job.iteration / job.total) : 0;
+  $('progress-bar').style.width = `${(job.state === 'done' ? 1 : frac) * 100}%`;
+  const running = job.state === 'running';
+  $('cancel').disabled = !running;
+  $('train').disabled = running;
+  const tail = running && job.remaining != null ? ` · ~${fmt(job.remaining, 0)} s left` : '';
+  const obj = job.objective_now != null ? ` · objective ${fmt(job.objective_now, 1)}` : '';
+  $('train-status').textContent = `${job.state}${job.state === 'running' ? ` · iteration ${job.iteration}/${job.total}` : job.message ? ` · ${job.message}` : ''}${obj}${tail}`;
+  if (running && prev !== 'running') pollJob();
+}
+
+// ------------------------------------------------------------ model files
+$('open-model').addEventListener('change', async (e) => {
+  const f = e.target.files[0];
+  e.target.value = '';
+  if (!f) return;
+  try {
+    await postText('/api/model', await f.text());
+    await loadModel();
+    toast(`Opened ${f.name}`, 'info');
+  } catch (err) {
+    toast(`${f.name}: ${err.message}`);
+  }
+});
+
+// ------------------------------------------------------------------ start
+buildMaps();
+(async () => {
+  try {
+    const s = await refreshStatus();
+    if (s.model) await loadModel();
+    else {
+      $('latent-empty').style.display = 'flex';
+      $('pose-caption').textContent = s.clips.length ? 'press Train' : 'add clips or the built-in samples';
+    }
+  } catch (e) {
+    toast(`Cannot reach the posemap server: ${e.message}`);
+  }
+  window.studio.ready = true;
+})();

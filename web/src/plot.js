@@ -1,0 +1,244 @@
+// A canvas that shows a G×G grid over the latent box with overlays, and turns
+// pointer positions into latent coordinates.  The latent picture and the five
+// pose maps are both GridPlots.
+
+export class GridPlot {
+  constructor(canvas, { margin = { l: 8, r: 8, t: 8, b: 8 } } = {}) {
+    this.canvas = canvas;
+    this.ctx = canvas.getContext('2d');
+    this.margin = margin;
+    this.box = null; // { min: [x, y], max: [x, y] }
+    this.gridImage = null; // offscreen canvas, G×G
+    this.overlayImage = null; // offscreen canvas, G×G (region)
+    this.dirty = true;
+    this.onDraw = null; // extra drawing (ctx, plot)
+    this.listeners = {};
+    this.resize();
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    this.installPointer();
+  }
+
+  on(name, fn) {
+    (this.listeners[name] ||= []).push(fn);
+  }
+  emit(name, ...args) {
+    for (const fn of this.listeners[name] || []) fn(...args);
+  }
+
+  resize() {
+    const r = this.canvas.getBoundingClientRect();
+    const dpr = window.devicePixelRatio || 1;
+    const w = Math.max(1, Math.round(r.width * dpr));
+    const h = Math.max(1, Math.round(r.height * dpr));
+    if (this.canvas.width !== w || this.canvas.height !== h) {
+      this.canvas.width = w;
+      this.canvas.height = h;
+      this.invalidate();
+    }
+  }
+
+  // The plot rectangle in CSS pixels.
+  rect() {
+    const r = this.canvas.getBoundingClientRect();
+    const m = this.margin;
+    return { x: m.l, y: m.t, w: Math.max(1, r.width - m.l - m.r), h: Math.max(1, r.height - m.t - m.b) };
+  }
+
+  setBox(box) {
+    this.box = box;
+    this.invalidate();
+  }
+
+  // Latent -> CSS pixel (y up in latent space, down on screen).
+  toPixel(x, y) {
+    const p = this.rect();
+    const b = this.box;
+    return [
+      p.x + ((x - b.min[0]) / (b.max[0] - b.min[0])) * p.w,
+      p.y + (1 - (y - b.min[1]) / (b.max[1] - b.min[1])) * p.h,
+    ];
+  }
+  toLatent(px, py) {
+    const p = this.rect();
+    const b = this.box;
+    return [
+      b.min[0] + ((px - p.x) / p.w) * (b.max[0] - b.min[0]),
+      b.min[1] + (1 - (py - p.y) / p.h) * (b.max[1] - b.min[1]),
+    ];
+  }
+
+  // values: G×G row-major, row iy = latent y index (iy = 0 at box.min[1]).
+  // colour(v) -> [r, g, b]
+  setGrid(G, values, colour) {
+    this.gridImage = gridToCanvas(G, values, (v) => {
+      const c = colour(v);
+      return [c[0], c[1], c[2], 255];
+    });
+    this.invalidate();
+  }
+
+  // mask: G×G of 0/1 (same layout); drawn translucent with an outline.
+  setOverlay(G, mask, rgba = [255, 77, 148, 120]) {
+    if (!mask) {
+      this.overlayImage = null;
+      this.overlayEdges = null;
+    } else {
+      this.overlayImage = gridToCanvas(G, mask, (v) => (v ? rgba : [0, 0, 0, 0]));
+      this.overlayEdges = maskEdges(G, mask);
+      this.overlayG = G;
+    }
+    this.invalidate();
+  }
+
+  invalidate() {
+    if (this.dirty && this.raf) return;
+    this.dirty = true;
+    this.raf = requestAnimationFrame(() => {
+      this.raf = 0;
+      this.draw();
+    });
+  }
+
+  // The rectangle (CSS px) covered by grid cells: cell centres sit on the grid
+  // points, so the image extends half a cell beyond the box on each side.
+  gridRect(G) {
+    const [x0, y0] = this.toPixel(this.box.min[0], this.box.max[1]);
+    const [x1, y1] = this.toPixel(this.box.max[0], this.box.min[1]);
+    const hx = (x1 - x0) / (G - 1) / 2;
+    const hy = (y1 - y0) / (G - 1) / 2;
+    return { x: x0 - hx, y: y0 - hy, w: x1 - x0 + 2 * hx, h: y1 - y0 + 2 * hy };
+  }
+
+  draw() {
+    this.dirty = false;
+    const ctx = this.ctx;
+    const dpr = window.devicePixelRatio || 1;
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    const r = this.canvas.getBoundingClientRect();
+    ctx.clearRect(0, 0, r.width, r.height);
+    if (!this.box) {
+      this.onDraw?.(ctx, null);
+      return;
+    }
+    const p = this.rect();
+    ctx.save();
+    ctx.beginPath();
+    ctx.rect(p.x, p.y, p.w, p.h);
+    ctx.clip();
+    ctx.fillStyle = '#0c0d0f';
+    ctx.fillRect(p.x, p.y, p.w, p.h);
+    if (this.gridImage) {
+      const G = this.gridImage.width;
+      const g = this.gridRect(G);
+      ctx.imageSmoothingEnabled = this.smooth ?? true;
+      ctx.drawImage(this.gridImage, g.x, g.y, g.w, g.h);
+    }
+    if (this.overlayImage) {
+      const G = this.overlayG;
+      const g = this.gridRect(G);
+      ctx.imageSmoothingEnabled = false;
+      ctx.drawImage(this.overlayImage, g.x, g.y, g.w, g.h);
+      // Outline: the boundary between cells in and out of the region.
+      ctx.strokeStyle = 'rgba(255, 220, 235, 0.95)';
+      ctx.lineWidth = 1.25;
+      ctx.beginPath();
+      const cw = g.w / G;
+      const ch = g.h / G;
+      for (const [ix, iy, dir] of this.overlayEdges) {
+        // iy counts up from the bottom; screen rows count down.
+        const sx = g.x + ix * cw;
+        const sy = g.y + (G - 1 - iy) * ch;
+        if (dir === 0) {
+          ctx.moveTo(sx + cw, sy);
+          ctx.lineTo(sx + cw, sy + ch);
+        } else {
+          ctx.moveTo(sx, sy);
+          ctx.lineTo(sx + cw, sy);
+        }
+      }
+      ctx.stroke();
+    }
+    ctx.restore();
+    this.onDraw?.(ctx, p);
+  }
+
+  installPointer() {
+    const c = this.canvas;
+    const pos = (e) => {
+      const r = c.getBoundingClientRect();
+      return [e.clientX - r.left, e.clientY - r.top];
+    };
+    c.addEventListener('pointermove', (e) => {
+      if (!this.box) return;
+      const [px, py] = pos(e);
+      this.emit('move', this.toLatent(px, py), [px, py], e);
+    });
+    c.addEventListener('pointerdown', (e) => {
+      if (!this.box || e.button !== 0) return;
+      const [px, py] = pos(e);
+      this.emit('down', this.toLatent(px, py), [px, py], e);
+    });
+    c.addEventListener('pointerup', (e) => {
+      if (!this.box || e.button !== 0) return;
+      const [px, py] = pos(e);
+      this.emit('up', this.toLatent(px, py), [px, py], e);
+    });
+    c.addEventListener('pointerleave', (e) => this.emit('leave', e));
+    c.addEventListener('contextmenu', (e) => {
+      if (!this.box) return;
+      const [px, py] = pos(e);
+      this.emit('context', this.toLatent(px, py), [px, py], e);
+    });
+  }
+}
+
+function gridToCanvas(G, values, rgbaOf) {
+  const off = document.createElement('canvas');
+  off.width = G;
+  off.height = G;
+  const octx = off.getContext('2d');
+  const img = octx.createImageData(G, G);
+  for (let iy = 0; iy < G; iy++) {
+    const row = G - 1 - iy; // latent y up
+    for (let ix = 0; ix < G; ix++) {
+      const c = rgbaOf(values[iy * G + ix]);
+      const o = (row * G + ix) * 4;
+      img.data[o] = c[0];
+      img.data[o + 1] = c[1];
+      img.data[o + 2] = c[2];
+      img.data[o + 3] = c[3];
+    }
+  }
+  octx.putImageData(img, 0, 0);
+  return off;
+}
+
+// Cell edges where the mask changes: [ix, iy, 0] = right edge of (ix, iy),
+// [ix, iy, 1] = top edge (towards +y) of (ix, iy); borders of the grid too.
+function maskEdges(G, mask) {
+  const edges = [];
+  const at = (ix, iy) => ix >= 0 && iy >= 0 && ix < G && iy < G && mask[iy * G + ix];
+  for (let iy = -1; iy < G; iy++) {
+    for (let ix = -1; ix < G; ix++) {
+      const here = at(ix, iy);
+      if (here !== at(ix + 1, iy) && iy >= 0) edges.push([ix, iy, 0]);
+      if (here !== at(ix, iy + 1) && ix >= 0) edges.push([ix, iy, 1]);
+    }
+  }
+  return edges;
+}
+
+// Nearest training point to a CSS pixel, within `radius` px: its row or -1.
+export function nearestPoint(plot, latent, px, py, radius = 7) {
+  let best = -1;
+  let bestD = radius * radius;
+  for (let i = 0; i < latent.length; i++) {
+    const [sx, sy] = plot.toPixel(latent[i][0], latent[i][1]);
+    const d = (sx - px) ** 2 + (sy - py) ** 2;
+    if (d <= bestD) {
+      bestD = d;
+      best = i;
+    }
+  }
+  return best;
+}

@@ -1,0 +1,236 @@
+// The 3-D view: a skeleton drawn as bones (cylinders) and joints (spheres),
+// coloured by body part, over a ground grid, with an orbit camera.  An
+// optional translucent "ghost" shows the base pose of the pose maps.
+import * as THREE from 'three';
+import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import { PART_COLORS } from './colors.js';
+
+class Figure {
+  constructor(scene, { opacity = 1, tint = null } = {}) {
+    this.scene = scene;
+    this.opacity = opacity;
+    this.tint = tint;
+    this.group = new THREE.Group();
+    scene.add(this.group);
+    this.bones = null;
+    this.joints = null;
+  }
+
+  build(parents, partOf, size) {
+    this.group.clear();
+    this.parents = parents;
+    const bonesIdx = [];
+    for (let j = 0; j < parents.length; j++) if (parents[j] >= 0) bonesIdx.push(j);
+    this.boneChildren = bonesIdx;
+    const radius = size * 0.012;
+    const transparent = this.opacity < 1;
+    const cyl = new THREE.CylinderGeometry(radius, radius * 0.8, 1, 10, 1);
+    cyl.translate(0, 0.5, 0); // base at the parent, length along +Y
+    const boneMat = new THREE.MeshStandardMaterial({
+      roughness: 0.55, metalness: 0.05, transparent, opacity: this.opacity, depthWrite: !transparent,
+    });
+    this.bones = new THREE.InstancedMesh(cyl, boneMat, Math.max(1, bonesIdx.length));
+    this.bones.count = bonesIdx.length;
+    const sph = new THREE.SphereGeometry(radius * 1.55, 14, 10);
+    const jointMat = new THREE.MeshStandardMaterial({
+      roughness: 0.4, metalness: 0.1, transparent, opacity: this.opacity, depthWrite: !transparent,
+    });
+    this.joints = new THREE.InstancedMesh(sph, jointMat, parents.length);
+    const colour = new THREE.Color();
+    bonesIdx.forEach((j, i) => {
+      colour.set(this.tint ?? PART_COLORS[partOf?.[j] ?? 4]);
+      this.bones.setColorAt(i, colour);
+    });
+    for (let j = 0; j < parents.length; j++) {
+      colour.set(this.tint ?? '#e8eaed');
+      this.joints.setColorAt(j, colour);
+    }
+    this.bones.frustumCulled = false;
+    this.joints.frustumCulled = false;
+    this.group.add(this.bones, this.joints);
+  }
+
+  // positions: flat [x, y, z, x, y, z, ...] or array of [x, y, z]
+  set(positions, offset = [0, 0, 0]) {
+    if (!this.bones) return;
+    const P = (j) => {
+      if (typeof positions[0] === 'number') {
+        return [positions[3 * j] - offset[0], positions[3 * j + 1] - offset[1], positions[3 * j + 2] - offset[2]];
+      }
+      const p = positions[j];
+      return [p[0] - offset[0], p[1] - offset[1], p[2] - offset[2]];
+    };
+    const m = new THREE.Matrix4();
+    const a = new THREE.Vector3();
+    const b = new THREE.Vector3();
+    const dir = new THREE.Vector3();
+    const q = new THREE.Quaternion();
+    const up = new THREE.Vector3(0, 1, 0);
+    const s = new THREE.Vector3();
+    this.boneChildren.forEach((j, i) => {
+      a.fromArray(P(this.parents[j]));
+      b.fromArray(P(j));
+      dir.subVectors(b, a);
+      const len = dir.length();
+      if (len < 1e-9) {
+        m.makeScale(0, 0, 0);
+      } else {
+        q.setFromUnitVectors(up, dir.multiplyScalar(1 / len));
+        s.set(1, len, 1);
+        m.compose(a, q, s);
+      }
+      this.bones.setMatrixAt(i, m);
+    });
+    for (let j = 0; j < this.parents.length; j++) {
+      a.fromArray(P(j));
+      m.makeTranslation(a.x, a.y, a.z);
+      this.joints.setMatrixAt(j, m);
+    }
+    this.bones.instanceMatrix.needsUpdate = true;
+    this.joints.instanceMatrix.needsUpdate = true;
+  }
+
+  set visible(v) {
+    this.group.visible = v;
+  }
+}
+
+export class Viewer {
+  constructor(container) {
+    this.container = container;
+    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(window.devicePixelRatio || 1);
+    this.renderer.setClearColor(0x111316, 1);
+    container.appendChild(this.renderer.domElement);
+    this.scene = new THREE.Scene();
+    this.scene.fog = new THREE.Fog(0x111316, 10, 40);
+    this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 1000);
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.enableDamping = true;
+    this.controls.dampingFactor = 0.12;
+    this.controls.addEventListener('change', () => this.invalidate());
+    this.scene.add(new THREE.HemisphereLight(0xdfe8ff, 0x30281e, 1.4));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.6);
+    sun.position.set(3, 6, 4);
+    this.scene.add(sun);
+    this.figure = new Figure(this.scene);
+    this.ghost = new Figure(this.scene, { opacity: 0.22, tint: '#9aa4b1' });
+    this.ghost.visible = false;
+    this.grid = null;
+    this.onRendered = [];
+    this.resize();
+    new ResizeObserver(() => this.resize()).observe(container);
+    this.loop();
+  }
+
+  // skeleton: { parents, part_of_joint, size, ground }
+  setSkeleton(sk) {
+    this.size = sk.size;
+    this.ground = sk.ground;
+    this.figure.build(sk.parents, sk.part_of_joint, sk.size);
+    this.ghost.build(sk.parents, sk.part_of_joint, sk.size);
+    if (this.grid) this.scene.remove(this.grid);
+    const extent = sk.size * 8;
+    this.grid = new THREE.GridHelper(extent, 32, 0x4a525c, 0x262b31);
+    this.grid.position.y = sk.ground;
+    this.scene.add(this.grid);
+    this.scene.fog.near = sk.size * 3;
+    this.scene.fog.far = sk.size * 9;
+    this.camera.near = sk.size * 0.01;
+    this.camera.far = sk.size * 100;
+    this.camera.updateProjectionMatrix();
+    const cy = sk.ground + sk.size * 0.45;
+    this.controls.target.set(0, cy, 0);
+    this.camera.position.set(sk.size * 1.1, cy + sk.size * 0.35, sk.size * 1.9);
+    this.controls.update();
+    this.follow = null;
+    this.invalidate();
+  }
+
+  // Shows one pose; `centre` moves the root's ground position to the origin
+  // (hover poses), otherwise the camera follows the root (playback).
+  setPose(positions, { centre = true, root = 0 } = {}) {
+    const p = typeof positions[0] === 'number' ? [positions[3 * root], positions[3 * root + 2]] : [positions[root][0], positions[root][2]];
+    if (centre) {
+      this.figure.set(positions, [p[0], 0, p[1]]);
+      this.followTo(0, 0);
+    } else {
+      const o = this.origin ?? [0, 0];
+      this.figure.set(positions, [o[0], 0, o[1]]);
+      this.followTo(p[0] - o[0], p[1] - o[1]);
+    }
+    this.lastPoseAt = performance.now();
+    this.invalidate();
+  }
+
+  // Playback: positions are relative to where the motion starts.
+  setOrigin(xz) {
+    this.origin = xz;
+  }
+
+  setGhost(positions, root = 0) {
+    if (!positions) {
+      this.ghost.visible = false;
+    } else {
+      const p = typeof positions[0] === 'number' ? [positions[3 * root], positions[3 * root + 2]] : [positions[root][0], positions[root][2]];
+      this.ghost.set(positions, [p[0], 0, p[1]]);
+      this.ghost.visible = true;
+    }
+    this.invalidate();
+  }
+
+  // Moves the camera target (and camera) so the figure stays in view.
+  followTo(x, z) {
+    const dx = x - (this.followX ?? 0);
+    const dz = z - (this.followZ ?? 0);
+    this.followX = x;
+    this.followZ = z;
+    if (dx || dz) {
+      this.controls.target.x += dx;
+      this.controls.target.z += dz;
+      this.camera.position.x += dx;
+      this.camera.position.z += dz;
+      if (this.grid) {
+        // keep the grid under the figure, snapped to its cells
+        const cell = (this.size * 8) / 32;
+        this.grid.position.x = Math.round(x / cell) * cell;
+        this.grid.position.z = Math.round(z / cell) * cell;
+      }
+    }
+  }
+
+  resize() {
+    const r = this.container.getBoundingClientRect();
+    const w = Math.max(1, r.width);
+    const h = Math.max(1, r.height);
+    this.renderer.setSize(w, h, false);
+    this.renderer.domElement.style.width = '100%';
+    this.renderer.domElement.style.height = '100%';
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.invalidate();
+  }
+
+  invalidate() {
+    this.needsRender = true;
+  }
+
+  loop() {
+    requestAnimationFrame(() => this.loop());
+    const moved = this.controls.update();
+    if (!this.needsRender && !moved) return;
+    this.needsRender = false;
+    this.renderer.render(this.scene, this.camera);
+    const cbs = this.onRendered;
+    this.onRendered = [];
+    for (const fn of cbs) fn();
+  }
+
+  // Resolves after the next frame is drawn (for latency measurements).
+  rendered() {
+    return new Promise((resolve) => {
+      this.onRendered.push(resolve);
+      this.invalidate();
+    });
+  }
+}
