@@ -24,7 +24,8 @@ std::string stop_reason_name(StopReason r) {
 // as convergence only when the local quadratic model (from the curvature θ
 // measured along d) also predicts a decrease below f_tolerance.  Objective
 // values of +inf (or NaN) at a trial point count as a failed step.
-OptimizerResult scg(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOptions& options) {
+OptimizerResult scg(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOptions& options,
+                    const ScgOptions& scg_options) {
   constexpr double kSigma0 = 1e-4, kBetaMin = 1e-15, kBetaMax = 1e100;
   const double inf = std::numeric_limits<double>::infinity();
   const Eigen::Index n = x.size();
@@ -44,7 +45,7 @@ OptimizerResult scg(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOpti
   Eigen::VectorXd d = -gradnew;
   bool success = true;
   Eigen::Index nsuccess = 0;
-  double beta = 1.0, mu = 0.0, kappa = 0.0, theta = 0.0;
+  double beta = std::clamp(scg_options.initial_scale, kBetaMin, kBetaMax), mu = 0.0, kappa = 0.0, theta = 0.0;
   result.reason = StopReason::Iterations;
   int j = 1;
   for (; j <= options.max_iterations; ++j) {

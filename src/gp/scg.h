@@ -8,6 +8,14 @@
 
 namespace posemap::gp {
 
-OptimizerResult scg(const ObjectiveFn& f, Eigen::VectorXd x0, const OptimizerOptions& options = {});
+struct ScgOptions {
+  // The first scale β (Møller's λ₁).  Netlab starts at 1; Møller suggests
+  // ≤ 1e-6.  With β at its floor SCG is conjugate gradients with exact line
+  // searches on a quadratic (convergence in n steps).
+  double initial_scale = 1.0;
+};
+
+OptimizerResult scg(const ObjectiveFn& f, Eigen::VectorXd x0, const OptimizerOptions& options = {},
+                    const ScgOptions& scg_options = {});
 
 }  // namespace posemap::gp

@@ -151,17 +151,53 @@ TEST(SgplvmTrain, Paper114ReachesPeerObjective) {
   POSEMAP_REQUIRE_BENCH();
   Eigen::MatrixXd Y = read_matrix_file(bench_dir() / "paper114.txt");
   if (Y.size() == 0) GTEST_SKIP() << "paper114.txt absent";
+  // The peers' setting: plain GPLVM, PCA start, α = 1, γ = 1, β⁻¹ = e⁻², 1000 iterations.
   SgplvmOptions o;
   o.plain = true;
   o.warn = quiet;
-  Sgplvm m = Sgplvm::initialise(Y, o);
-  double before = m.objective();
-  TrainOptions t;
-  t.optimizer_options.max_iterations = 1000;
-  TrainReport r = m.train(t);
-  EXPECT_LT(r.objective, before);
-  // The better peer (GPy, L-BFGS-B) reached E = −11426.2 on this matrix.
-  EXPECT_LT(r.peer_objective, -11426.2);
+  for (OptimizerKind kind : {OptimizerKind::Scg, OptimizerKind::Lbfgs}) {
+    Sgplvm m = Sgplvm::initialise(Y, o);
+    double before = m.objective();
+    TrainOptions t;
+    t.optimizer = kind;
+    t.optimizer_options.max_iterations = 1000;
+    TrainReport r = m.train(t);
+    EXPECT_LT(r.objective, before);
+    EXPECT_DOUBLE_EQ(r.objective, r.peer_objective);  // plain mode: L_GP is E
+    if (kind == OptimizerKind::Lbfgs) {
+      // The better peer (GPy, L-BFGS-B) reached E = −11426.2 on this matrix.
+      EXPECT_LT(r.peer_objective, -11426.2);
+    } else {
+      // GPc's SCG stopped at −11290.9, GPy's SCG reached −11376.8.
+      EXPECT_LT(r.peer_objective, -11350.0);
+    }
+  }
+}
+
+TEST(SgplvmTrain, ScaledModelOnPaper114) {
+  POSEMAP_REQUIRE_BENCH();
+  Eigen::MatrixXd Y = read_matrix_file(bench_dir() / "paper114.txt");
+  if (Y.size() == 0) GTEST_SKIP() << "paper114.txt absent";
+  for (ScaleMode mode : {ScaleMode::Joint, ScaleMode::Profile}) {
+    SgplvmOptions o;
+    o.scales = mode;
+    o.warn = quiet;
+    Sgplvm m = Sgplvm::initialise(Y, o);
+    double before = m.objective();
+    TrainOptions t;
+    t.optimizer_options.max_iterations = 300;
+    TrainReport r = m.train(t);
+    EXPECT_LT(r.objective, before - 1000.0);
+    EXPECT_TRUE(m.latent().allFinite());
+    // At the optimum the scales satisfy their closed form w_k² = N / Y_kᵀK⁻¹Y_k
+    // (exactly in Profile mode, approximately after joint optimisation).
+    Eigen::MatrixXd K = rbf_train(m.kernel(), m.latent());
+    Eigen::LLT<Eigen::MatrixXd> llt(K);
+    Eigen::VectorXd c = (m.centred_data().cwiseProduct(llt.solve(m.centred_data()))).colwise().sum();
+    Eigen::VectorXd w2 = m.scales().array().square();
+    double worst = ((w2.array() * c.array() / 114.0) - 1.0).abs().maxCoeff();
+    EXPECT_LT(worst, mode == ScaleMode::Profile ? 1e-8 : 0.3);
+  }
 }
 
 TEST(SgplvmTrain, DeterministicBitForBit) {
