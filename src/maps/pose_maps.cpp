@@ -1,5 +1,7 @@
 #include "maps/pose_maps.h"
 
+#include <Eigen/Geometry>
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -177,15 +179,10 @@ struct FastFk {
     const Eigen::Vector3d origin = pos[static_cast<size_t>(pelvis)];
     Eigen::Matrix3d undo = Eigen::Matrix3d::Identity();
     if (!keep_heading) {
-      const Eigen::Matrix3d& R = rot[static_cast<size_t>(pelvis)];
-      Eigen::Vector3d f = R * Eigen::Vector3d::UnitZ();
-      double theta;
-      if (std::hypot(f.x(), f.z()) > 0.2) {
-        theta = std::atan2(f.x(), f.z());
-      } else {  // facing straight up or down: use the side axis instead
-        Eigen::Vector3d s = R * Eigen::Vector3d::UnitX();
-        theta = std::atan2(-s.z(), s.x());
-      }
+      // Heading = the twist of the pelvis rotation about the vertical axis
+      // (swing-twist split): continuous, and exactly θ more after Ry(θ)·R.
+      Eigen::Quaterniond q(rot[static_cast<size_t>(pelvis)]);
+      double theta = 2.0 * std::atan2(q.y(), q.w());
       elementary(1, -theta, undo);
     }
     for (size_t k = 0; k < n; ++k) {

@@ -6,8 +6,8 @@
 // most similar; level L (1..B) holds (L−1)·256/B ≤ b < L·256/B.
 //
 // Joint positions are taken with the root at the origin and, unless
-// keep_heading, the root's heading (rotation about the vertical Y axis)
-// removed.  The "root" here is the pelvis: the first joint, walking down from
+// keep_heading, the root's heading removed: the twist of the pelvis's world
+// rotation about the vertical Y axis (swing-twist decomposition).  The "root" here is the pelvis: the first joint, walking down from
 // the skeleton root, with two or more children (Bandai's constant joint_Root
 // is skipped so its moving child Hips is used).
 //

@@ -1,0 +1,48 @@
+// Small trained models on real shared clips, shared by the maps and synth
+// tests (trained once per test program).
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "gp/pose_model.h"
+#include "gp/sgplvm.h"
+#include "motion/bvh.h"
+#include "motion/dataset.h"
+#include "motion/encoding.h"
+#include "test_support.h"
+
+namespace posemap::testing {
+
+inline gp::PoseModel train_model(const std::vector<std::filesystem::path>& files, int every,
+                                 motion::EncodingKind kind, int iterations = 150) {
+  std::vector<motion::Clip> clips;
+  for (const auto& f : files) clips.push_back(motion::read_bvh(f));
+  motion::DatasetOptions dopt;
+  dopt.every = every;
+  motion::Dataset data = motion::build_dataset(clips, dopt);
+  motion::Encoding enc = motion::Encoding::fit(kind, data);
+  Eigen::MatrixXd Y = enc.encode(data);
+  gp::SgplvmOptions so;
+  so.warn = [](const std::string&) {};
+  gp::Sgplvm g = gp::Sgplvm::initialise(Y, so);
+  gp::TrainOptions to;
+  to.optimizer_options.max_iterations = iterations;
+  g.train(to);
+  return gp::PoseModel(data.skeleton, data.frame_time, data.segments, enc, std::move(g));
+}
+
+// CMU subject 131: start-walk-stop + start-hop-stop (3dsMax rig, mixed rotation orders), every 24th frame (~87 rows).
+inline const gp::PoseModel& cmu_model(motion::EncodingKind kind = motion::EncodingKind::Paper) {
+  static std::map<motion::EncodingKind, std::unique_ptr<gp::PoseModel>> cache;
+  auto& slot = cache[kind];
+  if (!slot)
+    slot = std::make_unique<gp::PoseModel>(train_model(
+        {mocap_dir() / "cmu_max/131_01.bvh", mocap_dir() / "cmu_max/131_03.bvh"}, 24, kind));
+  return *slot;
+}
+
+}  // namespace posemap::testing
