@@ -1,0 +1,191 @@
+// The motion commands through the built CLI: inspect, convert, fk.  Exit
+// codes, messages and the files they write.
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "base/atomic_file.h"
+#include "motion/bvh.h"
+#include "motion/fk.h"
+#include "test_support.h"
+
+namespace posemap {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliResult {
+  int code = -1;
+  std::string output;  // stdout and stderr
+};
+
+std::string quoted(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+CliResult posemap(const std::string& args) {
+  std::string cmd = quoted(testing::posemap_binary().string()) + " " + args + " 2>&1";
+  CliResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+class CliMotion : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / fmt::format("posemap_cli_motion_{}", ::getpid());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+std::string mocap(const char* file) { return (testing::mocap_dir() / file).string(); }
+
+TEST_F(CliMotion, InspectReportsTheSkeletonAndWarnings) {
+  POSEMAP_REQUIRE_MOCAP();
+  CliResult r = posemap("inspect " + quoted(mocap("cmu_mb/02_01.bvh")));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("frames:      344"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("31 joints, 7 End Sites, 96 channels"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("Hips [Xposition Yposition Zposition Zrotation Yrotation Xrotation] order ZYX"),
+            std::string::npos);
+  EXPECT_NE(r.output.find("LeftToeBase_end (End Site)"), std::string::npos);
+  EXPECT_NE(r.output.find("zero length"), std::string::npos);
+  EXPECT_NE(r.output.find("T-pose"), std::string::npos);
+  EXPECT_NE(r.output.find("position channels: add (detected"), std::string::npos);
+  EXPECT_NE(r.output.find("height:"), std::string::npos);
+
+  CliResult b = posemap("inspect " + quoted(mocap("bandai/dataset-1_dash_normal_001.bvh")));
+  ASSERT_EQ(b.code, 0) << b.output;
+  EXPECT_NE(b.output.find("position channels: replace (detected"), std::string::npos) << b.output;
+  EXPECT_NE(b.output.find("warnings:    none"), std::string::npos) << b.output;
+  CliResult forced = posemap("inspect --position-channels add " + quoted(mocap("bandai/dataset-1_dash_normal_001.bvh")));
+  ASSERT_EQ(forced.code, 0) << forced.output;
+  EXPECT_NE(forced.output.find("position channels: add (forced"), std::string::npos) << forced.output;
+
+  CliResult max = posemap("inspect " + quoted(mocap("cmu_max/131_01.bvh")));
+  EXPECT_NE(max.output.find("order ZXY"), std::string::npos);
+  EXPECT_NE(max.output.find("order ZYX"), std::string::npos);
+}
+
+TEST_F(CliMotion, InspectWarnsAboutAnOddFrameTime) {
+  write_file_atomic(path("slow.bvh"),
+                    "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\n"
+                    "Frame Time: 30\n0\n");
+  CliResult r = posemap("inspect " + quoted(path("slow.bvh")));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("frame rate written in place of seconds"), std::string::npos) << r.output;
+}
+
+TEST_F(CliMotion, BadInputFailsNamingTheLineAndWritesNothing) {
+  write_file_atomic(path("bad.bvh"),
+                    "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 2 Xrotation Yrotation\n}\nMOTION\nFrames: 2\n"
+                    "Frame Time: 0.1\n0 0\n0 zero\n");
+  const std::string bad = quoted(path("bad.bvh"));
+  for (const std::string& cmd : {"inspect " + bad, "fk " + bad + " -o " + quoted(path("out.json")),
+                                 "convert " + bad + " -o " + quoted(path("out.bvh"))}) {
+    SCOPED_TRACE(cmd);
+    CliResult r = posemap(cmd);
+    EXPECT_EQ(r.code, 1) << r.output;
+    EXPECT_NE(r.output.find("bad.bvh:11: frame 1, value 2: expected a number, found 'zero'"), std::string::npos)
+        << r.output;
+  }
+  EXPECT_FALSE(fs::exists(path("out.json")));
+  EXPECT_FALSE(fs::exists(path("out.bvh")));
+  CliResult missing = posemap("inspect " + quoted(path("nope.bvh")));
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_NE(missing.output.find("nope.bvh"), std::string::npos) << missing.output;
+  CliResult usage = posemap("fk " + bad);  // no -o
+  EXPECT_NE(usage.code, 0);
+  CliResult reading = posemap("inspect --position-channels sideways " + bad);
+  EXPECT_NE(reading.code, 0);
+}
+
+TEST_F(CliMotion, ConvertTrimsAndSubsamples) {
+  POSEMAP_REQUIRE_MOCAP();
+  const std::string in = mocap("cmu_max/131_01.bvh");
+  CliResult r = posemap("convert " + quoted(in) + " -o " + quoted(path("out.bvh")) + " --frames 10:101 --every 4");
+  ASSERT_EQ(r.code, 0) << r.output;
+  motion::Clip a = motion::read_bvh(in);
+  motion::Clip b = motion::read_bvh(path("out.bvh"));
+  ASSERT_EQ(b.frame_count(), 23);  // 10, 14, ..., 98
+  EXPECT_NEAR(b.frame_time, 4 * a.frame_time, 1e-9);
+  ASSERT_EQ(a.skeleton.joints.size(), b.skeleton.joints.size());
+  for (size_t j = 0; j < a.skeleton.joints.size(); ++j) {
+    EXPECT_EQ(a.skeleton.joints[j].name, b.skeleton.joints[j].name);
+    EXPECT_EQ(a.skeleton.joints[j].channels, b.skeleton.joints[j].channels);
+    EXPECT_EQ(a.skeleton.joints[j].offset, b.skeleton.joints[j].offset);
+  }
+  for (int i = 0; i < b.frame_count(); ++i)
+    EXPECT_LE((b.frames.row(i) - a.frames.row(10 + 4 * i)).cwiseAbs().maxCoeff(), 1e-6) << i;
+
+  // Open-ended ranges and the whole clip.
+  ASSERT_EQ(posemap("convert " + quoted(in) + " -o " + quoted(path("tail.bvh")) + " --frames 990:").code, 0);
+  EXPECT_EQ(motion::read_bvh(path("tail.bvh")).frame_count(), 4);
+  ASSERT_EQ(posemap("convert " + quoted(in) + " -o " + quoted(path("all.bvh"))).code, 0);
+  EXPECT_EQ(motion::read_bvh(path("all.bvh")).frames, a.frames);
+
+  for (const char* bad : {"--frames 5:5", "--frames 0:995", "--frames x:3", "--frames 7", "--every 0"}) {
+    SCOPED_TRACE(bad);
+    CliResult e = posemap("convert " + quoted(in) + " -o " + quoted(path("bad.bvh")) + " " + bad);
+    EXPECT_EQ(e.code, 1) << e.output;
+    EXPECT_NE(e.output.find("error:"), std::string::npos) << e.output;
+    EXPECT_FALSE(fs::exists(path("bad.bvh")));
+  }
+}
+
+TEST_F(CliMotion, FkWritesWorldPositionsInTheAgreedForm) {
+  POSEMAP_REQUIRE_MOCAP();
+  for (const char* file : {"misc/sprint.bvh", "bandai/dataset-1_run_normal_001.bvh"}) {
+    SCOPED_TRACE(file);
+    CliResult r = posemap("fk " + quoted(mocap(file)) + " -o " + quoted(path("fk.json")));
+    ASSERT_EQ(r.code, 0) << r.output;
+    nlohmann::json j = nlohmann::json::parse(read_file(path("fk.json")));
+    ASSERT_TRUE(j.is_object());
+    EXPECT_EQ(j.size(), 2u);
+    motion::Clip clip = motion::read_bvh(mocap(file));
+    const auto& names = j.at("joints");
+    ASSERT_EQ(names.size(), clip.skeleton.joints.size());
+    for (size_t k = 0; k < names.size(); ++k) EXPECT_EQ(names[k].get<std::string>(), clip.skeleton.joints[k].name);
+    auto world = motion::world_positions(clip);
+    const auto& frames = j.at("frames");
+    ASSERT_EQ(frames.size(), world.size());
+    double worst = 0;
+    for (size_t f = 0; f < world.size(); ++f) {
+      ASSERT_EQ(frames[f].size(), world[f].size());
+      for (size_t k = 0; k < world[f].size(); ++k)
+        for (int c = 0; c < 3; ++c)
+          worst = std::max(worst, std::abs(frames[f][k][static_cast<size_t>(c)].get<double>() - world[f][k][c]));
+    }
+    EXPECT_LE(worst, 1e-9 * motion::skeleton_size(clip.skeleton));
+  }
+  // Bandai: detected Replace puts the hips near 90 cm; forcing add doubles it.
+  const std::string bandai = quoted(mocap("bandai/dataset-1_run_normal_001.bvh"));
+  ASSERT_EQ(posemap("fk " + bandai + " -o " + quoted(path("r.json"))).code, 0);
+  ASSERT_EQ(posemap("fk --position-channels add " + bandai + " -o " + quoted(path("a.json"))).code, 0);
+  auto hips_y = [&](const std::string& p) {
+    return nlohmann::json::parse(read_file(p)).at("frames")[0][1][1].get<double>();
+  };
+  EXPECT_LT(hips_y(path("r.json")), 110.0);
+  EXPECT_GT(hips_y(path("a.json")), 150.0);
+}
+
+}  // namespace
+}  // namespace posemap
