@@ -1,0 +1,151 @@
+// Target-pose queries on maps of a model trained on real clips.
+#include "maps/query.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "base/error.h"
+#include "maps/maps_fixture.h"
+
+namespace posemap::maps {
+namespace {
+
+const PoseMaps& maps_of_model() {
+  static PoseMaps m = [] {
+    const gp::PoseModel& model = testing::cmu_model();
+    GridPoseOptions go;
+    go.grid = 40;
+    return compute_pose_maps(model, assign_parts(model.skeleton()), resolve_base_pose(model, "frame:131_01:10"), 5, go);
+  }();
+  return m;
+}
+
+bool satisfies(const PoseMaps& m, const Query& q, double threshold, int cell) {
+  if (!(m.height(cell) >= threshold)) return false;
+  for (int j = 0; j < kPartCount; ++j)
+    if (q.labels[j] != 0 && m.level[j][static_cast<size_t>(cell)] != q.labels[j]) return false;
+  return true;
+}
+
+TEST(Query, CandidatesSatisfyEveryLabelAndCellsOutsideFailOne) {
+  POSEMAP_REQUIRE_MOCAP();
+  const gp::PoseModel& model = testing::cmu_model();
+  const PoseMaps& m = maps_of_model();
+  // Labels read off the map at a few training points, so answers exist;
+  // plus L0 mixes and a percentile threshold.
+  int tested_nonempty = 0;
+  for (int row : {0, 20, 50, 80}) {
+    int cell = m.grid.nearest_cell(model.latent().row(row).head<2>().transpose());
+    for (int variant = 0; variant < 2; ++variant) {
+      Query q;
+      for (int j = 0; j < kPartCount; ++j) q.labels[j] = m.level[j][static_cast<size_t>(cell)];
+      if (variant == 1) q.labels[kBody] = 0;
+      q.threshold = parse_threshold("p10");
+      QueryAnswer a = run_query(model, m, q);
+      double thr = resolve_threshold(model, q.threshold);
+      EXPECT_DOUBLE_EQ(a.threshold_height, thr);
+      int inside = 0;
+      for (int c = 0; c < m.grid.cells(); ++c) {
+        bool ok = satisfies(m, q, thr, c);
+        EXPECT_EQ(a.mask[static_cast<size_t>(c)] != 0, ok) << "cell " << c;
+        inside += ok;
+      }
+      EXPECT_EQ(a.cells, inside);
+      for (const Candidate& c : a.candidates) {
+        EXPECT_TRUE(satisfies(m, q, thr, c.cell));
+        EXPECT_GE(c.height, thr);
+        for (int j = 0; j < kPartCount; ++j)
+          if (q.labels[j]) {
+            EXPECT_EQ(c.level[j], q.labels[j]);
+          }
+        EXPECT_NEAR((c.x - m.grid.point(c.cell)).norm(), 0.0, 1e-12);
+      }
+      for (size_t k = 1; k < a.candidates.size(); ++k) {
+        EXPECT_GE(a.candidates[k - 1].height, a.candidates[k].height);
+        EXPECT_EQ(a.candidates[k].rank, static_cast<int>(k) + 1);
+      }
+      int region_total = 0;
+      for (const Candidate& c : a.candidates) region_total += c.region_cells;
+      EXPECT_EQ(region_total, a.cells);
+      if (!a.empty()) ++tested_nonempty;
+    }
+  }
+  EXPECT_GE(tested_nonempty, 4);
+}
+
+TEST(Query, EmptyAnswersSayWhichConstraintEmptiesThem) {
+  POSEMAP_REQUIRE_MOCAP();
+  const gp::PoseModel& model = testing::cmu_model();
+  const PoseMaps& m = maps_of_model();
+  // A threshold above every height: the threshold binds.
+  Query q;
+  q.labels = parse_labels("L0,L0,L0,L0,L5");
+  q.threshold = parse_threshold(std::to_string(m.height.maxCoeff() + 1.0));
+  QueryAnswer a = run_query(model, m, q);
+  EXPECT_TRUE(a.empty());
+  EXPECT_EQ(a.binding, "threshold");
+  ASSERT_TRUE(a.max_threshold.has_value());
+  EXPECT_NEAR(*a.max_threshold, m.height.maxCoeff(), 1e-9 * std::abs(m.height.maxCoeff()) + 1e-9);
+  // Search for a label combination that is empty although each label alone is not;
+  // the diagnosis's suggested levels must then give answers.
+  int checked = 0;
+  for (int l0 = 1; l0 <= 5 && checked < 3; ++l0)
+    for (int l4 = 1; l4 <= 5 && checked < 3; ++l4) {
+      Query e;
+      e.labels = {l0, 0, 0, 0, l4};
+      QueryAnswer r = run_query(model, m, e);
+      if (!r.empty()) continue;
+      ++checked;
+      EXPECT_FALSE(r.message.empty());
+      EXPECT_FALSE(r.binding.empty());
+      for (const PartDiagnosis& d : r.diagnosis) {
+        for (auto alt : {d.nearest_below, d.nearest_above}) {
+          if (!alt) continue;
+          Query fixed = e;
+          fixed.labels[d.part] = *alt;
+          EXPECT_FALSE(run_query(model, m, fixed).empty()) << format_labels(fixed.labels);
+        }
+        // Levels between the label and the nearest suggestion give nothing.
+        if (d.nearest_above)
+          for (int l = d.label + 1; l < *d.nearest_above; ++l) {
+            Query between = e;
+            between.labels[d.part] = l;
+            EXPECT_TRUE(run_query(model, m, between).empty());
+          }
+      }
+      nlohmann::json j = query_to_json(r);
+      EXPECT_TRUE(j["empty"].get<bool>());
+      EXPECT_TRUE(j.contains("diagnosis"));
+    }
+}
+
+TEST(Query, ParsingAndErrors) {
+  EXPECT_EQ(parse_labels("L1,L1,L1,L2,L2"), (Labels{1, 1, 1, 2, 2}));
+  EXPECT_EQ(parse_labels("{L4, L2, L2, L5, L3}"), (Labels{4, 2, 2, 5, 3}));
+  EXPECT_EQ(parse_labels("1,*,L0,any,5"), (Labels{1, 0, 0, 0, 5}));
+  EXPECT_EQ(format_labels(Labels{4, 2, 2, 5, 3}), "L4,L2,L2,L5,L3");
+  EXPECT_THROW(parse_labels("L1,L1,L1,L2"), Error);
+  EXPECT_THROW(parse_labels("L1,L1,L1,L2,L2,L3"), Error);
+  EXPECT_THROW(parse_labels("L1,Lx,L1,L2,L2"), Error);
+  EXPECT_EQ(parse_threshold("p25").kind, Threshold::Kind::Percentile);
+  EXPECT_EQ(parse_threshold("-12.5").value, -12.5);
+  EXPECT_THROW(parse_threshold("p101"), Error);
+  EXPECT_THROW(parse_threshold("high"), Error);
+}
+
+TEST(Query, LabelsBeyondTheLevelsAreRejected) {
+  POSEMAP_REQUIRE_MOCAP();
+  const gp::PoseModel& model = testing::cmu_model();
+  Query q;
+  q.labels = {6, 0, 0, 0, 0};
+  EXPECT_THROW(run_query(model, maps_of_model(), q), Error);
+  q.labels = {1, 0, 0, 0, 0};
+  q.levels = 4;
+  EXPECT_THROW(run_query(model, maps_of_model(), q), Error);
+  // Percentile thresholds are ordered.
+  EXPECT_LT(resolve_threshold(model, parse_threshold("p10")), resolve_threshold(model, parse_threshold("p90")));
+}
+
+}  // namespace
+}  // namespace posemap::maps
