@@ -13,5 +13,8 @@ void add_fk_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_samples_command(CLI::App& app);
 void add_serve_command(CLI::App& app);
+void add_train_command(CLI::App& app);
+void add_project_command(CLI::App& app);
+void add_reconstruct_command(CLI::App& app);
 
 }  // namespace posemap::app

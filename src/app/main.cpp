@@ -20,6 +20,9 @@ int main(int argc, char** argv) {
   posemap::app::add_samples_command(app);
   posemap::app::add_demo_command(app);
   posemap::app::add_serve_command(app);
+  posemap::app::add_train_command(app);
+  posemap::app::add_project_command(app);
+  posemap::app::add_reconstruct_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,271 @@
+// posemap train INPUT... -o MODEL: fits the Scaled GPLVM (method.md §3) to BVH
+// clips (or, with --matrix, to any numeric matrix) and writes one model file.
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <charconv>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "app/commands.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
+#include "base/progress.h"
+#include "gp/pose_model.h"
+#include "motion/bvh.h"
+#include "motion/dataset.h"
+#include "motion/encoding.h"
+
+namespace posemap::app {
+namespace {
+
+struct TrainArgs {
+  std::vector<std::string> inputs;
+  std::string output;
+  std::string matrix;
+  int every = 1;
+  std::vector<std::string> frames;
+  std::string encoding = "paper";
+  int latent_dim = 2;
+  int iterations = 1000;
+  std::string optimizer = "scg";
+  std::string scales = "joint";
+  bool plain = false;
+  bool json = false;
+  int threads = 0;
+};
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_sigint(int) { g_stop.store(true); }
+
+int parse_int(std::string_view s, const std::string& what) {
+  int v = 0;
+  auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (s.empty() || ec != std::errc() || p != s.data() + s.size() || v < 0)
+    fail("{}: '{}' is not a non-negative whole number", what, s);
+  return v;
+}
+
+// "CLIP:A:B": CLIP is a clip's file stem or its 1-based position among the
+// inputs; A:B 0-based frames (after a T-pose first frame is dropped), B
+// excluded, either may be empty.
+void apply_frames(const std::string& spec, const std::vector<motion::Clip>& clips,
+                  motion::DatasetOptions& options) {
+  auto last = spec.rfind(':');
+  auto mid = last == std::string::npos || last == 0 ? std::string::npos : spec.rfind(':', last - 1);
+  if (mid == std::string::npos)
+    fail("--frames '{}': expected CLIP:A:B (clip name or number, first frame, end frame excluded)", spec);
+  std::string clip = spec.substr(0, mid);
+  std::string_view a(spec.data() + mid + 1, last - mid - 1), b(spec.data() + last + 1, spec.size() - last - 1);
+  int index = -1;
+  for (std::size_t i = 0; i < clips.size(); ++i)
+    if (clips[i].name == clip) index = static_cast<int>(i);
+  if (index < 0 && !clip.empty() && clip.find_first_not_of("0123456789") == std::string::npos) {
+    int n = parse_int(clip, "--frames '" + spec + "'");
+    if (n >= 1 && n <= static_cast<int>(clips.size())) index = n - 1;
+  }
+  if (index < 0) {
+    std::string names;
+    for (const auto& c : clips) names += (names.empty() ? "" : ", ") + c.name;
+    fail("--frames '{}': no input clip '{}' (the clips are: {})", spec, clip, names);
+  }
+  motion::ClipSelection sel;
+  if (!a.empty()) sel.begin = parse_int(a, "--frames '" + spec + "'");
+  if (!b.empty()) sel.end = parse_int(b, "--frames '" + spec + "'");
+  if (options.selections.size() < clips.size()) options.selections.resize(clips.size());
+  if (options.selections[static_cast<std::size_t>(index)])
+    fail("--frames '{}': clip '{}' already has a frame range", spec, clips[static_cast<std::size_t>(index)].name);
+  options.selections[static_cast<std::size_t>(index)] = sel;
+}
+
+// Whitespace- or comma-separated numbers, one row per line; blank lines and
+// lines starting with '#' are skipped.
+Eigen::MatrixXd read_matrix(const std::string& path) {
+  std::string text = read_file(path);
+  std::vector<std::vector<double>> rows;
+  std::istringstream in(text);
+  std::string line;
+  int line_no = 0;
+  for (; std::getline(in, line); ) {
+    ++line_no;
+    for (char& c : line)
+      if (c == ',' || c == '\t' || c == ';' || c == '\r') c = ' ';
+    auto first = line.find_first_not_of(' ');
+    if (first == std::string::npos || line[first] == '#') continue;
+    std::vector<double> row;
+    std::size_t pos = first;
+    while (pos < line.size()) {
+      auto end = line.find(' ', pos);
+      if (end == std::string::npos) end = line.size();
+      std::string_view tok(line.data() + pos, end - pos);
+      if (!tok.empty()) {
+        double v = 0;
+        auto [p, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
+        if (ec != std::errc() || p != tok.data() + tok.size() || !std::isfinite(v))
+          fail("{}:{}: '{}' is not a finite number", path, line_no, tok);
+        row.push_back(v);
+      }
+      pos = end + 1;
+    }
+    if (!rows.empty() && row.size() != rows[0].size())
+      fail("{}:{}: {} values, but the first row has {}", path, line_no, row.size(), rows[0].size());
+    rows.push_back(std::move(row));
+  }
+  if (rows.empty()) fail("{}: no numbers found", path);
+  Eigen::MatrixXd m(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(rows[0].size()));
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    for (std::size_t j = 0; j < rows[i].size(); ++j)
+      m(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = rows[i][j];
+  return m;
+}
+
+void run_train(const TrainArgs& args) {
+  if (args.latent_dim < 1) fail("--latent-dim {}: expected at least 1", args.latent_dim);
+  if (args.iterations < 0) fail("--iterations {}: expected at least 0", args.iterations);
+  if (args.every < 1) fail("--every {}: expected a whole number of at least 1", args.every);
+  gp::OptimizerKind optimizer = gp::parse_optimizer_name(args.optimizer);
+  if (args.scales != "joint" && args.scales != "profile")
+    fail("--scales '{}': expected joint or profile", args.scales);
+  if (!args.matrix.empty() && !args.inputs.empty())
+    fail("give either BVH clips or --matrix FILE, not both");
+  if (args.matrix.empty() && args.inputs.empty()) fail("nothing to train on: give BVH clips or --matrix FILE");
+  if (!args.matrix.empty() && (!args.frames.empty() || args.every != 1))
+    fail("--frames and --every apply to BVH clips, not to --matrix");
+
+  // The data.
+  Eigen::MatrixXd Y;
+  std::optional<motion::Dataset> data;
+  std::optional<motion::Encoding> encoding;
+  std::vector<motion::Segment> segments;
+  if (!args.matrix.empty()) {
+    Y = read_matrix(args.matrix);
+    motion::Segment s;
+    s.name = std::filesystem::path(args.matrix).stem().string();
+    s.rows = static_cast<int>(Y.rows());
+    segments.push_back(s);
+  } else {
+    motion::EncodingKind kind = motion::parse_encoding_name(args.encoding);
+    std::vector<motion::Clip> clips;
+    for (const std::string& in : args.inputs) clips.push_back(motion::read_bvh(in));
+    motion::DatasetOptions options;
+    options.every = args.every;
+    for (const std::string& f : args.frames) apply_frames(f, clips, options);
+    data = motion::build_dataset(clips, options);
+    encoding = motion::Encoding::fit(kind, *data);
+    Y = encoding->encode(*data);
+    segments = data->segments;
+  }
+
+  gp::SgplvmOptions options;
+  options.latent_dim = args.latent_dim;
+  options.plain = args.plain;
+  options.scales = args.scales == "joint" ? gp::ScaleMode::Joint : gp::ScaleMode::Profile;
+  gp::Sgplvm gp = gp::Sgplvm::initialise(Y, options);
+
+  gp::TrainOptions train;
+  train.optimizer = optimizer;
+  train.threads = args.threads;
+  train.optimizer_options.max_iterations = args.iterations;
+  Progress progress(fmt::format("training {}×{}", Y.rows(), Y.cols()), args.iterations);
+  train.optimizer_options.callback = [&](const gp::IterationInfo& info) {
+    progress.update(info.iteration, fmt::format("objective {:.6g} |g| {:.3g}", info.objective, info.gradient_norm));
+    return true;
+  };
+  g_stop = false;
+  train.optimizer_options.stop = &g_stop;
+  auto previous = std::signal(SIGINT, on_sigint);
+  gp::TrainReport report;
+  try {
+    report = args.iterations > 0 ? gp.train(train) : gp::TrainReport{};
+  } catch (...) {
+    std::signal(SIGINT, previous);
+    throw;
+  }
+  std::signal(SIGINT, previous);
+  bool interrupted = report.reason == gp::StopReason::Stopped && g_stop.load();
+  progress.finish(interrupted ? fmt::format("interrupted at iteration {}; writing the best model so far",
+                                            report.iterations)
+                              : std::string());
+  if (args.iterations == 0) {
+    report.objective = gp.objective();
+    report.peer_objective = gp.peer_objective();
+    report.initial_objective = report.objective;
+  }
+  // L_GP of method.md §3 at the final parameters (in plain mode w = 1).
+  double l_gp = report.peer_objective + std::log(gp.alpha() * gp.beta() * gp.gamma()) -
+                static_cast<double>(gp.rows()) * gp.scales().array().log().sum();
+
+  nlohmann::json info = {{"optimizer", args.optimizer},
+                         {"mode", args.plain ? "plain" : "scaled"},
+                         {"iterations", report.iterations},
+                         {"evaluations", report.evaluations},
+                         {"seconds", report.seconds},
+                         {"stop_reason", gp::stop_reason_name(report.reason)},
+                         {"initial_objective", report.initial_objective},
+                         {"objective", report.objective},
+                         {"L_GP", l_gp},
+                         {"E", report.peer_objective}};
+  std::optional<gp::PoseModel> model;
+  if (data) {
+    model.emplace(data->skeleton, data->frame_time, segments, *encoding, gp);
+  } else {
+    model.emplace(gp::PoseModel::matrix_model(segments, gp));
+  }
+  model->set_training_info(info);
+  model->save(args.output);
+
+  if (args.json) {
+    nlohmann::json out = info;
+    out["model"] = args.output;
+    out["rows"] = gp.rows();
+    out["features"] = gp.features();
+    out["latent_dim"] = gp.latent_dim();
+    out["alpha"] = gp.alpha();
+    out["beta"] = gp.beta();
+    out["gamma"] = gp.gamma();
+    out["interrupted"] = interrupted;
+    std::printf("%s\n", out.dump(2).c_str());
+  } else {
+    std::printf("%s", fmt::format("wrote {}: {} rows × {} features, latent dimension {}, {} model\n"
+                                  "{} {} iterations ({} evaluations, {:.2f} s, {}): L_GP {:.6g}, E {:.6g} "
+                                  "(from {:.6g})\nα {:.6g}, β {:.6g} (noise variance {:.3g}), γ {:.6g}\n",
+                                  args.output, gp.rows(), gp.features(), gp.latent_dim(),
+                                  args.plain ? "plain" : "scaled", args.optimizer, report.iterations,
+                                  report.evaluations, report.seconds, gp::stop_reason_name(report.reason), l_gp,
+                                  report.peer_objective, report.initial_objective, gp.alpha(), gp.beta(),
+                                  1.0 / gp.beta(), gp.gamma())
+                          .c_str());
+  }
+}
+
+}  // namespace
+
+void add_train_command(CLI::App& app) {
+  auto args = std::make_shared<TrainArgs>();
+  auto* cmd = app.add_subcommand("train", "Train a Scaled GPLVM on BVH clips (or a numeric matrix) and write a model file");
+  cmd->add_option("inputs", args->inputs, "BVH clips sharing one skeleton");
+  cmd->add_option("-o,--output", args->output, "Model file to write (JSON)")->required();
+  cmd->add_option("--matrix", args->matrix,
+                  "Train on a numeric matrix instead (whitespace- or comma-separated, one row per point)");
+  cmd->add_option("--every", args->every, "Keep every K-th frame");
+  cmd->add_option("--frames", args->frames, "CLIP:A:B frame range of one clip (name or 1-based number; repeatable)");
+  cmd->add_option("--encoding", args->encoding, "Feature encoding: paper or continuous")->capture_default_str();
+  cmd->add_option("--latent-dim", args->latent_dim, "Latent dimension q")->capture_default_str();
+  cmd->add_option("--iterations", args->iterations, "Optimiser iterations")->capture_default_str();
+  cmd->add_option("--optimizer", args->optimizer, "scg or lbfgs")->capture_default_str();
+  cmd->add_option("--scales", args->scales,
+                  "Scaled model: optimise the scales w jointly (joint) or at their closed form (profile)")
+      ->capture_default_str();
+  cmd->add_option("--threads", args->threads, "OpenBLAS threads (0: by problem size)");
+  cmd->add_flag("--plain", args->plain, "Unscaled GPLVM of eq. (4), unit Gaussian prior on X only (as GPy/GPc)");
+  cmd->add_flag("--json", args->json, "Print a JSON summary");
+  cmd->callback([args] { run_train(*args); });
+}
+
+}  // namespace posemap::app
