@@ -200,6 +200,8 @@ void parse_hierarchy(Lexer& lex, Skeleton& sk, std::vector<int>& joint_lines) {
       j.name = sk.joints[static_cast<size_t>(j.parent)].name + "_end";
     } else {
       if (name.empty()) lex.error(line, fmt::format("expected a joint name after {}", keyword));
+      if (name.find_first_of("{}") != std::string_view::npos)
+        lex.error(line, fmt::format("joint name {} contains a brace", shown(name)));
       j.name = std::string(name);
       auto [it, fresh] = seen.emplace(j.name, line);
       if (!fresh)

@@ -258,6 +258,7 @@ TEST(BvhRead, MalformedInputNamesTheLine) {
       {"duplicate channel", replace_once(g, "CHANNELS 3 Zrotation Yrotation", "CHANNELS 3 Zrotation Zrotation"),
        "bad.bvh:9:", "listed twice"},
       {"missing MOTION", g.substr(0, g.find("MOTION")), "bad.bvh:", "missing MOTION"},
+      {"brace in name", replace_once(g, "JOINT Spine", "JOINT Spine{{"), "bad.bvh:6:", "contains a brace"},
       {"duplicate name", replace_once(g, "JOINT Spine", "JOINT Hips"), "bad.bvh:6:", "duplicate joint name 'Hips' (first defined at line 2)"},
       {"truncated hierarchy", g.substr(0, g.find("    End Site")), "bad.bvh:", "truncated"},
       {"truncated line", g.substr(0, g.size() - 4), "bad.bvh:20:", "expected 9 values"},
