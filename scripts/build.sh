@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Configures and builds posemap.  Usage: scripts/build.sh [release|asan|fuzz]
+# Configures and builds posemap.  Usage: scripts/build.sh [release|asan|fuzz] [TARGET...]
 # release -> build/, asan -> build-asan/ (AddressSanitizer + UBSan), fuzz -> build-fuzz/ (clang, libFuzzer)
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -16,4 +16,9 @@ if [ -f "$here/web/package.json" ] && [ -d "$here/web/node_modules" ]; then
   (cd "$here/web" && npm run --silent build)
 fi
 cmake -S "$here" -B "$here/$dir" -G Ninja "${args[@]}" >/dev/null
-cmake --build "$here/$dir" -j "$jobs"
+shift || true
+targets=()
+for t in "$@"; do targets+=(--target "$t"); done
+# The fuzz build needs only the fuzzer (clang, instrumented); the rest is built by the others.
+[ "$kind" = fuzz ] && [ ${#targets[@]} -eq 0 ] && targets=(--target bvh_fuzzer)
+cmake --build "$here/$dir" -j "$jobs" "${targets[@]}"

@@ -13,7 +13,7 @@ ctest --test-dir build --output-on-failure -j "$(nproc)"
 echo "== tests (AddressSanitizer + UndefinedBehaviorSanitizer build)"
 scripts/build.sh asan
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan --output-on-failure -j "$(nproc)" -LE slow
+  ctest --test-dir build-asan --output-on-failure -j "$(nproc)" -LE "slow|web"
 if [ -d fuzz ] && ls fuzz/*.cpp >/dev/null 2>&1; then
   echo "== fuzzing (bounded)"
   scripts/build.sh fuzz
