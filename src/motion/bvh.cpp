@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <unordered_map>
 #include <vector>
@@ -48,7 +49,11 @@ int parse_number(std::string_view token, double& out) {
   if (b != e && *b == '+') ++b;
   if (b == e) return 1;
   auto [ptr, ec] = std::from_chars(b, e, out, std::chars_format::general);
-  if (ec == std::errc::result_out_of_range) return 2;
+  if (ec == std::errc::result_out_of_range && ptr == e) {
+    // Overflow is an error; underflow (1e-400) is just zero or a denormal.
+    out = std::strtod(std::string(b, e).c_str(), nullptr);
+    return std::isfinite(out) ? 0 : 2;
+  }
   if (ec != std::errc() || ptr != e) return 1;
   if (!std::isfinite(out)) return 2;
   return 0;

@@ -144,7 +144,7 @@ const char* kOdd =
     "Frames:\t2\r"
     "Frame Time:\t.0083333\r"
     "10 1 2 -0.0 3e-1 4\r"
-    "20\t1.5E+1 2 30 .25 -5\r"
+    "20\t1.5E+1 2 30 .25 -5e-400\r"
     "\r";
 
 TEST(BvhRead, OddButValidFile) {
