@@ -208,7 +208,7 @@ double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad
 
 Sgplvm::Sgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent,
                double log_alpha, double log_beta, double log_gamma, Eigen::VectorXd log_scales,
-               bool plain, ScaleMode scales)
+               bool plain, ScaleMode scales, std::vector<int> active_columns)
     : mean_(std::move(mean)),
       Y_(std::move(centred)),
       X_(std::move(latent)),
@@ -217,7 +217,13 @@ Sgplvm::Sgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd la
       log_gamma_(log_gamma),
       log_w_(std::move(log_scales)),
       plain_(plain),
-      scale_mode_(scales) {
+      scale_mode_(scales),
+      active_(std::move(active_columns)) {
+  if (active_.empty())
+    for (int k = 0; k < Y_.cols(); ++k) active_.push_back(k);
+  for (std::size_t i = 0; i < active_.size(); ++i)
+    if (active_[i] < 0 || active_[i] >= Y_.cols() || (i > 0 && active_[i] <= active_[i - 1]))
+      fail("the model's active columns must be increasing column numbers below {}", Y_.cols());
   if (Y_.rows() < 1 || Y_.cols() < 1) fail("the model has no data");
   if (mean_.size() != Y_.cols() || log_w_.size() != Y_.cols() || X_.rows() != Y_.rows() ||
       X_.cols() < 1)
@@ -243,16 +249,28 @@ Sgplvm Sgplvm::initialise(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
   const double max_var = var.maxCoeff();
   if (!(max_var > 1e-24)) fail("all {} data columns are constant: nothing to model", D);
   Eigen::VectorXd log_w = Eigen::VectorXd::Zero(D);
-  if (!o.plain) {
-    for (Eigen::Index k = 0; k < D; ++k) {
-      if (!(var(k) > 1e-12 * max_var))
-        fail("data column {} is constant (variance {:.3g}); the scaled model needs every column to "
-             "vary: drop it first (or train with --plain)",
-             k + 1, var(k));
-      log_w(k) = -0.5 * std::log(var(k));  // unit variance per column
+  std::vector<int> active;
+  int left_out = 0;
+  for (Eigen::Index k = 0; k < D; ++k) {
+    if (!o.plain && !(var(k) > 1e-10 * max_var)) {
+      ++left_out;
+      continue;
+    }
+    active.push_back(static_cast<int>(k));
+    if (!o.plain) log_w(k) = -0.5 * std::log(var(k));  // unit variance per column
+  }
+  if (left_out > 0)
+    o.warn(fmt::format("{} of {} data columns hardly vary (standard deviation below 1e-5 of the largest); "
+                       "the scaled model leaves them out",
+                       left_out, D));
+  Eigen::MatrixXd Ys = Y * log_w.array().exp().matrix().asDiagonal();
+  for (Eigen::Index k = 0, a = 0; k < D; ++k) {
+    if (a < static_cast<Eigen::Index>(active.size()) && active[static_cast<std::size_t>(a)] == k) {
+      ++a;
+    } else {
+      Ys.col(k).setZero();
     }
   }
-  Eigen::MatrixXd Ys = Y * log_w.array().exp().matrix().asDiagonal();
 
   // Covariance PCA: X = Ys U Λ^(-1/2), so each latent column has variance 1.
   Eigen::MatrixXd X = Eigen::MatrixXd::Zero(N, q);
@@ -277,20 +295,32 @@ Sgplvm Sgplvm::initialise(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
                        "dimension(s) start at zero and stay unused",
                        q, N, D, degenerate));
   return Sgplvm(mean, std::move(Y), std::move(X), std::log(o.init_alpha), std::log(o.init_beta),
-                std::log(o.init_gamma), log_w, o.plain, o.scales);
+                std::log(o.init_gamma), log_w, o.plain, o.scales, std::move(active));
 }
 
 RbfKernel Sgplvm::kernel() const { return RbfKernel{alpha(), beta(), gamma()}; }
 
+Eigen::MatrixXd Sgplvm::active_data() const {
+  if (static_cast<Eigen::Index>(active_.size()) == Y_.cols()) return Y_;
+  Eigen::MatrixXd out(Y_.rows(), static_cast<Eigen::Index>(active_.size()));
+  for (std::size_t a = 0; a < active_.size(); ++a) out.col(static_cast<Eigen::Index>(a)) = Y_.col(active_[a]);
+  return out;
+}
+
+SgplvmObjective Sgplvm::objective_function(WarningSink warn) const {
+  return SgplvmObjective(active_data(), latent_dim(), plain_, scale_mode_, std::move(warn));
+}
+
 Eigen::VectorXd Sgplvm::parameters() const {
-  const Eigen::Index N = rows(), q = latent_dim(), D = features();
+  const Eigen::Index N = rows(), q = latent_dim(), D = modelled_features();
   const bool joint = !plain_ && scale_mode_ == ScaleMode::Joint;
   Eigen::VectorXd p(N * q + 3 + (joint ? D : 0));
   p.head(N * q) = Eigen::Map<const Eigen::VectorXd>(X_.data(), N * q);
   p(N * q) = log_alpha_;
   p(N * q + 1) = log_beta_;
   p(N * q + 2) = log_gamma_;
-  if (joint) p.tail(D) = log_w_;
+  if (joint)
+    for (Eigen::Index a = 0; a < D; ++a) p(N * q + 3 + a) = log_w_(active_[static_cast<std::size_t>(a)]);
   return p;
 }
 
@@ -300,7 +330,7 @@ void Sgplvm::set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log
   log_alpha_ = p(N * q);
   log_beta_ = p(N * q + 1);
   log_gamma_ = p(N * q + 2);
-  log_w_ = log_scales;
+  for (std::size_t a = 0; a < active_.size(); ++a) log_w_(active_[a]) = log_scales(static_cast<Eigen::Index>(a));
   refresh();
 }
 
@@ -327,13 +357,13 @@ void Sgplvm::refresh() {
 }
 
 double Sgplvm::objective() const {
-  SgplvmObjective f(Y_, latent_dim(), plain_, scale_mode_, [](const std::string&) {});
+  SgplvmObjective f = objective_function([](const std::string&) {});
   Eigen::VectorXd p = parameters();
   return f.evaluate(p, nullptr);
 }
 
 double Sgplvm::peer_objective() const {
-  SgplvmObjective f(Y_, latent_dim(), plain_, scale_mode_, [](const std::string&) {});
+  SgplvmObjective f = objective_function([](const std::string&) {});
   Eigen::VectorXd p = parameters();
   f.evaluate(p, nullptr);
   return f.last_peer_objective();
@@ -342,7 +372,7 @@ double Sgplvm::peer_objective() const {
 TrainReport Sgplvm::train(const TrainOptions& options) {
   auto start = std::chrono::steady_clock::now();
   linalg::set_threads(options.threads, rows());
-  SgplvmObjective f(Y_, latent_dim(), plain_, scale_mode_);
+  SgplvmObjective f = objective_function();
   ObjectiveFn fn = [&f](const Eigen::VectorXd& p, Eigen::VectorXd* g) { return f.evaluate(p, g); };
   TrainReport report;
   Eigen::VectorXd p0 = parameters();
@@ -385,7 +415,7 @@ void Sgplvm::predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features,
 Eigen::VectorXd Sgplvm::height(const Eigen::MatrixXd& X) const {
   Eigen::VectorXd var;
   predict(X, nullptr, &var);
-  return -0.5 * static_cast<double>(features()) * var.array().log() -
+  return -0.5 * static_cast<double>(modelled_features()) * var.array().log() -
          0.5 * X.rowwise().squaredNorm().array();
 }
 
@@ -414,7 +444,7 @@ struct Projection {
     Eigen::VectorXd r = yc.transpose() - KinvY.transpose() * kx;
     Eigen::VectorXd wr = w2.cwiseProduct(r);
     double e = r.dot(wr);
-    const double D = static_cast<double>(m.features());
+    const double D = static_cast<double>(m.modelled_features());
     double phi = e / (2 * s2) + 0.5 * D * std::log(s2) + 0.5 * x.squaredNorm();
     if (grad) {
       // Jᵀ v = −γ Σ_i k_i v_i (x − x_i).
@@ -555,6 +585,7 @@ nlohmann::json Sgplvm::to_json() const {
   j["log_gamma"] = log_gamma_;
   j["mean"] = vector_json(mean_);
   j["log_scales"] = vector_json(log_w_);
+  j["active_columns"] = active_;
   j["latent"] = rows_json(X_);
   j["centred_data"] = rows_json(Y_);
   return j;
@@ -575,9 +606,20 @@ Sgplvm Sgplvm::from_json(const nlohmann::json& j) {
   };
   Eigen::Index N = count("rows", 1), D = count("features", 1), q = count("latent_dim", 1);
   double la = number(j, "log_alpha"), lb = number(j, "log_beta"), lg = number(j, "log_gamma");
+  std::vector<int> active;
+  if (j.contains("active_columns")) {
+    const auto& a = j["active_columns"];
+    if (!a.is_array()) fail("gp: field 'active_columns' must be an array of column numbers");
+    for (const auto& e : a) {
+      if (!e.is_number_integer() || e.get<long long>() < 0 || e.get<long long>() >= D)
+        fail("gp: field 'active_columns' must hold column numbers below {}", D);
+      active.push_back(static_cast<int>(e.get<long long>()));
+    }
+    if (active.empty()) fail("gp: field 'active_columns' is empty");
+  }
   return Sgplvm(vector(j, "mean", D), matrix(j, "centred_data", N, D), matrix(j, "latent", N, q),
                 la, lb, lg, vector(j, "log_scales", D), mode == "plain",
-                sc == "joint" ? ScaleMode::Joint : ScaleMode::Profile);
+                sc == "joint" ? ScaleMode::Joint : ScaleMode::Profile, std::move(active));
 }
 
 }  // namespace posemap::gp

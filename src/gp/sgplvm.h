@@ -14,6 +14,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "gp/kernel.h"
 #include "gp/optimizer.h"
@@ -111,7 +112,7 @@ class Sgplvm {
   // Builds a model from its parts (from JSON, or after training).
   Sgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent, double log_alpha,
          double log_beta, double log_gamma, Eigen::VectorXd log_scales, bool plain,
-         ScaleMode scales);
+         ScaleMode scales, std::vector<int> active_columns = {});
 
   // Optimises X, α, β, γ (and w) from the current state.
   TrainReport train(const TrainOptions& options = {});
@@ -120,6 +121,12 @@ class Sgplvm {
   int features() const { return static_cast<int>(Y_.cols()); }
   int latent_dim() const { return static_cast<int>(X_.cols()); }
   bool plain() const { return plain_; }
+  // The columns the objective models (0-based).  In scaled mode a column
+  // whose spread is below 1e-5 of the largest column's (standard deviation)
+  // is left out: its scale would blow up on what is numerical noise.  Its
+  // values are still reconstructed by f(x).
+  const std::vector<int>& active_columns() const { return active_; }
+  int modelled_features() const { return static_cast<int>(active_.size()); }
   ScaleMode scale_mode() const { return scale_mode_; }
   const Eigen::MatrixXd& latent() const { return X_; }
   const Eigen::VectorXd& mean() const { return mean_; }
@@ -148,12 +155,16 @@ class Sgplvm {
   nlohmann::json to_json() const;                      // full precision
   static Sgplvm from_json(const nlohmann::json& j);    // throws Error naming the field
 
-  // The parameter vector of the objective and back.
+  // The parameter vector of the objective (on the active columns) and back;
+  // `log_scales` holds ln w of the active columns.
   Eigen::VectorXd parameters() const;
   void set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales);
+  // The objective on this model's data (active columns), for tests and benchmarks.
+  SgplvmObjective objective_function(WarningSink warn = default_warning) const;
 
  private:
   void refresh();  // recomputes the caches from X, α, β, γ
+  Eigen::MatrixXd active_data() const;
 
   Eigen::VectorXd mean_;
   Eigen::MatrixXd Y_;  // centred
@@ -162,6 +173,7 @@ class Sgplvm {
   Eigen::VectorXd log_w_;
   bool plain_;
   ScaleMode scale_mode_;
+  std::vector<int> active_;
   // Caches for prediction.
   Eigen::MatrixXd Kinv_;   // K⁻¹
   Eigen::MatrixXd KinvY_;  // K⁻¹ Y

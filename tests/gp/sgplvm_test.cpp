@@ -266,10 +266,25 @@ TEST(SgplvmDegenerate, ClearErrorsOrWorkingModels) {
   EXPECT_THROW(Sgplvm::initialise(Eigen::MatrixXd::Ones(1, 4), o), Error);
   // All columns constant.
   EXPECT_THROW(Sgplvm::initialise(Eigen::MatrixXd::Constant(10, 4, 3.0), o), Error);
-  // One constant column: an error in scaled mode, a working model in plain mode.
+  // One constant column: left out of the scaled model (with a warning), kept
+  // in the plain one; both train.
   Eigen::MatrixXd Y = synthetic_data(12, 4);
   Y.col(2).setConstant(5.0);
-  EXPECT_THROW(Sgplvm::initialise(Y, o), Error);
+  int warnings = 0;
+  SgplvmOptions counting = o;
+  counting.warn = [&](const std::string&) { ++warnings; };
+  Sgplvm sm = Sgplvm::initialise(Y, counting);
+  EXPECT_EQ(warnings, 1);
+  EXPECT_EQ(sm.active_columns(), (std::vector<int>{0, 1, 3}));
+  TrainOptions t0;
+  t0.optimizer_options.max_iterations = 20;
+  EXPECT_TRUE(std::isfinite(sm.train(t0).objective));
+  Eigen::MatrixXd F;
+  sm.predict(sm.latent(), &F, nullptr);
+  EXPECT_NEAR((F.col(2).array() - 5.0).abs().maxCoeff(), 0.0, 1e-9);
+  Sgplvm sback = Sgplvm::from_json(sm.to_json());
+  EXPECT_EQ(sback.active_columns(), sm.active_columns());
+  EXPECT_EQ(sback.objective(), sm.objective());
   SgplvmOptions plain = o;
   plain.plain = true;
   Sgplvm pm = Sgplvm::initialise(Y, plain);
