@@ -200,7 +200,8 @@ void PoseModel::save(const std::filesystem::path& path) const {
   }
   j["gp"] = gp_.to_json();
   if (!training_.is_null()) j["training"] = training_;
-  write_file_atomic(path, j.dump(1) + "\n");
+  // Compact: a model holds N × D numbers; the key order is alphabetical.
+  write_file_atomic(path, j.dump() + "\n");
 }
 
 PoseModel PoseModel::load(const std::filesystem::path& path) {
