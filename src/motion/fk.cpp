@@ -59,6 +59,16 @@ double skeleton_size(const Skeleton& skeleton) {
   WorldPose pose;
   forward_kinematics(rest, zeros.data(), pose);
   double best = 0.0;
+  if (pose.position.size() > 4096) {
+    // Not a real rig; keep this linear: the bounding-box diagonal (at most
+    // sqrt(3) times the largest distance).
+    Eigen::Vector3d lo = pose.position[0], hi = pose.position[0];
+    for (const Eigen::Vector3d& p : pose.position) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    return std::max((hi - lo).norm(), 1e-9);
+  }
   for (size_t a = 0; a < pose.position.size(); ++a)
     for (size_t b = a + 1; b < pose.position.size(); ++b)
       best = std::max(best, (pose.position[a] - pose.position[b]).norm());

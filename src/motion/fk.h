@@ -24,7 +24,8 @@ void forward_kinematics(const Skeleton& skeleton, const double* frame, WorldPose
 std::vector<std::vector<Eigen::Vector3d>> world_positions(const Clip& clip);
 
 // The skeleton's size for tolerances: the largest distance between two joints
-// in the rest pose (all channels zero, OFFSETs only); at least 1e-9.
+// in the rest pose (all channels zero, OFFSETs only); at least 1e-9.  Above
+// 4096 joints, the rest pose's bounding-box diagonal instead (linear time).
 double skeleton_size(const Skeleton& skeleton);
 
 }  // namespace posemap::motion

@@ -199,6 +199,17 @@ TEST(BvhRead, ModeratelyDeepHierarchyReads) {
   EXPECT_NEAR(world_positions(clip)[0].back().norm(), depth, 1e-6);
 }
 
+TEST(BvhRead, WideHierarchyReads) {
+  // 20000 siblings: nothing in reading (detection, sizes) may be quadratic.
+  std::string text = "HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n";
+  const int width = 20000;
+  for (int i = 0; i < width; ++i) text += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 1 0 0\n}\n";
+  text += "}\nMOTION\nFrames: 1\nFrame Time: 0.01\n1 2 3\n";
+  Clip clip = parse_bvh(text, "wide.bvh");
+  EXPECT_EQ(clip.skeleton.joints.size(), static_cast<size_t>(width + 1));
+  EXPECT_GE(skeleton_size(clip.skeleton), 1.0);
+}
+
 const char* kGood =
     "HIERARCHY\n"                                          // 1
     "ROOT Hips\n"                                          // 2
