@@ -1,0 +1,220 @@
+// The GP commands through the built CLI: train, project, reconstruct.  Exit
+// codes, messages, the files they write (and do not write on bad input).
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "base/atomic_file.h"
+#include "gp/pose_model.h"
+#include "motion/bvh.h"
+#include "test_support.h"
+
+namespace posemap {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliResult {
+  int code = -1;
+  std::string output;
+};
+
+std::string shq(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// stdout only (stderr dropped) when `merge` is false.
+CliResult run(const std::string& args, bool merge = true) {
+  std::string cmd = shq(testing::posemap_binary().string()) + " " + args + (merge ? " 2>&1" : " 2>/dev/null");
+  CliResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string walk() { return shq((testing::mocap_dir() / "cmu_mb" / "02_01.bvh").string()); }
+
+class CliGp : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / fmt::format("posemap_cli_gp_{}", ::getpid());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  // A small model of the walk, trained once per test that needs it.
+  std::string walk_model() {
+    std::string model = path("walk.json");
+    CliResult r = run(fmt::format("train {} --every 16 --iterations 40 -o {}", walk(), shq(model)));
+    EXPECT_EQ(r.code, 0) << r.output;
+    return model;
+  }
+  fs::path dir_;
+};
+
+TEST_F(CliGp, TrainWritesAModelAndAJsonSummary) {
+  POSEMAP_REQUIRE_MOCAP();
+  std::string model = path("m.json");
+  CliResult r = run(fmt::format("train {} --every 16 --iterations 25 --json -o {}", walk(), shq(model)), false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  nlohmann::json j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["iterations"], 25);
+  EXPECT_GT(j["evaluations"].get<int>(), 25);
+  for (const char* key : {"L_GP", "E", "seconds", "alpha", "beta", "gamma"}) {
+    ASSERT_TRUE(j.contains(key)) << key;
+    EXPECT_TRUE(std::isfinite(j[key].get<double>())) << key;
+  }
+  EXPECT_LT(j["objective"].get<double>(), j["initial_objective"].get<double>());
+  gp::PoseModel m = gp::PoseModel::load(model);
+  EXPECT_TRUE(m.has_motion());
+  EXPECT_EQ(m.latent_dim(), 2);
+  EXPECT_EQ(m.latent().rows(), j["rows"].get<int>());
+  EXPECT_DOUBLE_EQ(m.gp().alpha(), j["alpha"].get<double>());
+  // Options reach the model: latent dimension, plain mode, L-BFGS, a frame range.
+  std::string model3 = path("m3.json");
+  r = run(fmt::format("train {} --frames 02_01:20:200 --every 10 --latent-dim 3 --plain --optimizer lbfgs "
+                      "--iterations 10 --json -o {}",
+                      walk(), shq(model3)),
+          false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["mode"], "plain");
+  EXPECT_DOUBLE_EQ(j["objective"].get<double>(), j["E"].get<double>());
+  gp::PoseModel m3 = gp::PoseModel::load(model3);
+  EXPECT_EQ(m3.latent_dim(), 3);
+  EXPECT_EQ(m3.latent().rows(), 18);
+  EXPECT_EQ(m3.segments().at(0).source_first_frame, 21);  // after the T-pose frame
+}
+
+TEST_F(CliGp, ProjectAndReconstruct) {
+  POSEMAP_REQUIRE_MOCAP();
+  std::string model = walk_model();
+  CliResult r = run(fmt::format("project {} {} --frames 0:33 --json", shq(model), walk()), false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  nlohmann::json j = nlohmann::json::parse(r.output);
+  ASSERT_EQ(j["frames"].size(), 33u);
+  for (const auto& f : j["frames"]) {
+    ASSERT_EQ(f["latent"].size(), 2u);
+    EXPECT_TRUE(std::isfinite(f["rms_error"].get<double>()));
+  }
+  // Frame 0 and 16 of the range are training rows: reconstructed closely.
+  double train_err = j["frames"][16]["rms_error"].get<double>();
+  EXPECT_LT(train_err, j["mean_rms_error"].get<double>() * 2.0);
+  r = run(fmt::format("project {} {} --frames 0:5", shq(model), walk()), false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("mean rms error"), std::string::npos);
+
+  std::string pose = path("pose.bvh");
+  r = run(fmt::format("reconstruct {} --at 0.2,-0.4 -o {}", shq(model), shq(pose)));
+  ASSERT_EQ(r.code, 0) << r.output;
+  motion::Clip clip = motion::read_bvh(pose);
+  EXPECT_EQ(clip.frame_count(), 1);
+  gp::PoseModel m = gp::PoseModel::load(model);
+  EXPECT_EQ(clip.skeleton.channel_count, m.skeleton().channel_count);
+  Eigen::MatrixXd x(1, 2);
+  x << 0.2, -0.4;
+  motion::FrameMatrix expect = m.pose_channels(x);
+  EXPECT_LT((clip.frames - expect).cwiseAbs().maxCoeff(), 1e-5);
+}
+
+TEST_F(CliGp, MatrixModels) {
+  std::string data = path("points.csv");
+  std::string text = "# a helix\n";
+  for (int i = 0; i < 30; ++i)
+    text += fmt::format("{}, {}, {}\n", std::cos(0.3 * i), std::sin(0.3 * i), 0.1 * i);
+  write_file_atomic(data, text);
+  std::string model = path("points.json");
+  CliResult r = run(fmt::format("train --matrix {} --iterations 30 --json -o {}", shq(data), shq(model)), false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  gp::PoseModel m = gp::PoseModel::load(model);
+  EXPECT_FALSE(m.has_motion());
+  EXPECT_EQ(m.latent().rows(), 30);
+  EXPECT_EQ(m.gp().features(), 3);
+  // Commands that need a skeleton say so, and write nothing.
+  std::string pose = path("p.bvh");
+  r = run(fmt::format("reconstruct {} --at 0,0 -o {}", shq(model), shq(pose)));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("needs a motion model"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(pose));
+  if (fs::is_directory(testing::mocap_dir())) {
+    r = run(fmt::format("project {} {}", shq(model), walk()));
+    EXPECT_EQ(r.code, 1);
+    EXPECT_NE(r.output.find("needs a motion model"), std::string::npos) << r.output;
+  }
+  // A ragged matrix names its line.
+  write_file_atomic(data, "1 2 3\n4 5 6\n7 8\n");
+  std::string bad = path("bad.json");
+  r = run(fmt::format("train --matrix {} -o {}", shq(data), shq(bad)));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find(":3:"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(bad));
+  write_file_atomic(data, "1 2 x\n");
+  r = run(fmt::format("train --matrix {} -o {}", shq(data), shq(bad)));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("'x'"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(bad));
+}
+
+TEST_F(CliGp, BadInputsGiveErrorsAndNoOutput) {
+  POSEMAP_REQUIRE_MOCAP();
+  std::string out = path("never.json");
+  struct Case {
+    std::string args, needle;
+  };
+  std::vector<Case> cases = {
+      {fmt::format("train {} -o {}", shq(path("absent.bvh")), shq(out)), "absent.bvh"},
+      {fmt::format("train {} --latent-dim 0 -o {}", walk(), shq(out)), "--latent-dim"},
+      {fmt::format("train {} --optimizer newton -o {}", walk(), shq(out)), "newton"},
+      {fmt::format("train {} --encoding polar -o {}", walk(), shq(out)), "polar"},
+      {fmt::format("train {} --frames nowhere:0:10 -o {}", walk(), shq(out)), "nowhere"},
+      {fmt::format("train {} --frames 02_01:10 -o {}", walk(), shq(out)), "CLIP:A:B"},
+      {fmt::format("train {} --frames 02_01:100:5000 -o {}", walk(), shq(out)), "5000"},
+      {fmt::format("train {} --matrix {} -o {}", walk(), walk(), shq(out)), "not both"},
+      {fmt::format("train -o {}", shq(out)), "nothing to train"},
+  };
+  for (const Case& c : cases) {
+    CliResult r = run(c.args);
+    EXPECT_EQ(r.code, 1) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.needle), std::string::npos) << c.args << "\n" << r.output;
+    EXPECT_FALSE(fs::exists(out)) << c.args;
+  }
+  std::string model = walk_model();
+  std::string pose = path("pose.bvh");
+  CliResult r = run(fmt::format("reconstruct {} --at 1 -o {}", shq(model), shq(pose)));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("coordinates"), std::string::npos) << r.output;
+  r = run(fmt::format("reconstruct {} --at 1,abc -o {}", shq(model), shq(pose)));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_FALSE(fs::exists(pose));
+  // A truncated model file.
+  std::string text = read_file(model);
+  std::string cut = path("cut.json");
+  write_file_atomic(cut, text.substr(0, text.size() / 3));
+  r = run(fmt::format("reconstruct {} --at 0,0 -o {}", shq(cut), shq(pose)));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("truncated or corrupted"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(pose));
+  // A clip on another skeleton.
+  r = run(fmt::format("project {} {}", shq(model),
+                      shq((testing::mocap_dir() / "bandai" / "dataset-1_run_normal_001.bvh").string())));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("joint"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace posemap
