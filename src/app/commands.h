@@ -16,5 +16,10 @@ void add_serve_command(CLI::App& app);
 void add_train_command(CLI::App& app);
 void add_project_command(CLI::App& app);
 void add_reconstruct_command(CLI::App& app);
+void add_parts_command(CLI::App& app);
+void add_latent_command(CLI::App& app);
+void add_maps_command(CLI::App& app);
+void add_query_command(CLI::App& app);
+void add_synth_command(CLI::App& app);
 
 }  // namespace posemap::app

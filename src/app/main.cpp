@@ -23,6 +23,11 @@ int main(int argc, char** argv) {
   posemap::app::add_train_command(app);
   posemap::app::add_project_command(app);
   posemap::app::add_reconstruct_command(app);
+  posemap::app::add_parts_command(app);
+  posemap::app::add_latent_command(app);
+  posemap::app::add_maps_command(app);
+  posemap::app::add_query_command(app);
+  posemap::app::add_synth_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

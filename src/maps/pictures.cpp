@@ -221,7 +221,9 @@ Image render_latent_picture(const gp::PoseModel& model, const LatentField& field
   legend_w = std::min(legend_w, 260 * scale);
   const int left = 16 + Image::text_width("-0.00", scale) + 10;
   const int top = 20 + 2 * th;
-  const int bar_w = o.colorbar ? 18 * scale / 2 + 12 + Image::text_width("-00000", scale) + 20 : 0;
+  int tick_w = Image::text_width("h(x)", scale);
+  for (double v : nice_ticks(field.min, field.max, 5)) tick_w = std::max(tick_w, Image::text_width(tick_label(v), scale));
+  const int bar_w = o.colorbar ? 9 * scale + 7 + tick_w + 24 : 0;
   const int W = left + o.size + 24 + bar_w + legend_w + 16;
   const int H = top + o.size + th + 40;
   Image img(W, H, kPaper);
@@ -232,6 +234,7 @@ Image render_latent_picture(const gp::PoseModel& model, const LatentField& field
   f.draw_axes(img, scale);
   img.text(left, 12, o.title, kInk, scale);
   centred_text(img, left + o.size / 2, top + o.size + th + 14, "latent x1", kMuted, scale);
+  img.text(left - Image::text_width("x2", scale) - 7, top - th - 6, "x2", kMuted, scale);
   int x = left + o.size + 24;
   if (o.colorbar) {
     draw_colorbar(img, x, top + th + 8, 9 * scale, o.size - th - 8, field.min, field.max, "h(x)", scale);
@@ -276,25 +279,25 @@ Image render_overview(const gp::PoseModel& model, const PoseMaps& maps, const La
   const int scale = P >= 300 ? 2 : 1;
   const int th = Image::text_height(scale);
   const int pad = 28;
-  const int head = 3 * th + 34;
+  const int head = 2 * th + 40;
   const int cell_w = P + 2 * pad, cell_h = P + th + 2 * pad;
-  int legend_h = static_cast<int>(model.segments().size() + 1) / 2 * (th + 6) + 16;
+  int legend_h = th + 16;
   const int W = 3 * cell_w + pad;
-  const int H = head + 2 * cell_h + legend_h + 40;
+  const int H = head + 2 * cell_h + legend_h + 12;
   Image img(W, H, kPaper);
   std::string title = o.title.empty()
                           ? fmt::format("Pose maps: similarity to {} ({} levels, {}x{} grid)",
                                         maps.base.description, maps.levels, maps.grid.size, maps.grid.size)
                           : o.title;
-  img.text(pad, 14, fit(title, W - 2 * pad, scale + (scale == 2 ? 1 : 0)), kInk, scale + (scale == 2 ? 1 : 0));
-  img.text(pad, 20 + th * 2,
+  img.text(pad, 14, fit(title, W - 2 * pad, scale), kInk, scale);
+  img.text(pad, 22 + th,
            fmt::format("Latent picture: h(x), yellow = confident. Maps: dark = different, bright = similar; "
                        "heading {}.",
                        maps.keep_heading ? "kept" : "removed"),
            kMuted, scale == 2 ? 1 : 1);
   for (int panel = 0; panel < 6; ++panel) {
     int col = panel % 3, row = panel / 3;
-    int left = pad + col * cell_w + pad / 2, top = head + row * cell_h + th + 8;
+    int left = pad + col * cell_w + pad / 2, top = head + row * cell_h + th + 12;
     PlotFrame f{maps.grid.box, left, top, P, P};
     std::string name;
     if (panel == 0) {
@@ -315,7 +318,7 @@ Image render_overview(const gp::PoseModel& model, const PoseMaps& maps, const La
     if (o.points) f.draw_training_points(img, model, scale == 2 ? 2.4 : 1.8);
     if (maps.base.latent) f.draw_marker(img, *maps.base.latent, Rgb{220, 30, 60}, scale == 2 ? 7 : 5);
     img.rect_outline(left - 1, top - 1, left + P + 1, top + P + 1, kInk);
-    img.text(left, top - th - 6, name, kInk, scale);
+    img.text(left, top - th - 10, name, kInk, scale);
   }
   // Legend: clips and levels.
   int ly = head + 2 * cell_h + 4;

@@ -278,6 +278,7 @@ int training_row(const gp::PoseModel& model, std::string_view clip, int index) {
 }
 
 PoseFromFile read_pose_frame(const gp::PoseModel& model, const std::string& path, int frame) {
+  model.require_motion("a pose from a BVH file");
   motion::Clip clip = motion::read_bvh(path);
   check_same_skeleton(model.skeleton(), clip.skeleton, path);
   if (frame < 0) frame += clip.frame_count();
@@ -300,6 +301,7 @@ PoseFromFile read_pose_frame(const gp::PoseModel& model, const std::string& path
 }
 
 BasePose resolve_base_pose(const gp::PoseModel& model, std::string_view spec) {
+  model.require_motion("a base pose");
   BasePose base;
   base.spec = std::string(spec);
   const motion::Skeleton& s = model.skeleton();
@@ -353,6 +355,7 @@ BasePose resolve_base_pose(const gp::PoseModel& model, std::string_view spec) {
 // ---- grid poses and maps -------------------------------------------------
 
 GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& options) {
+  model.require_motion("pose maps");
   GridPoses out;
   out.grid = make_grid(model, options.grid, options.margin);
   out.keep_heading = options.keep_heading;
@@ -394,7 +397,8 @@ int level_of(double b, int levels) {
 }
 
 PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
-                           const BasePose& base, int levels) {
+                           const BasePose& base, const MapOptions& options) {
+  const int levels = options.levels;
   if (levels < 1 || levels > 256) fail("the number of levels must be between 1 and 256 (got {})", levels);
   const motion::Skeleton& s = model.skeleton();
   if (parts.part_of_joint.size() != s.joints.size())
@@ -410,6 +414,20 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
   m.base = base;
   m.parts = parts;
   m.height = poses.height;
+  m.normalization = options.normalization;
+  // Cells that set the min and max of eq. (10).
+  std::vector<int> norm_cells;
+  if (options.normalization == Normalization::Confident) {
+    if (poses.height.size() != m.grid.cells()) fail("confident normalisation needs the grid's heights h(x)");
+    if (!(options.confident_percentile >= 0 && options.confident_percentile <= 100))
+      fail("the confident percentile must be between 0 and 100 (got {})", options.confident_percentile);
+    Eigen::VectorXd ht = model.height(model.latent());
+    std::vector<double> v(ht.data(), ht.data() + ht.size());
+    std::sort(v.begin(), v.end());
+    double thr = v[static_cast<size_t>(std::floor(options.confident_percentile / 100.0 * static_cast<double>(v.size() - 1)))];
+    for (int c = 0; c < m.grid.cells(); ++c)
+      if (poses.height(c) >= thr) norm_cells.push_back(c);
+  }
   Eigen::MatrixX3d P = normalized_positions(s, base.channels.data(), poses.keep_heading);
   const int cells = m.grid.cells();
   for (int j = 0; j < kPartCount; ++j) {
@@ -421,15 +439,41 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
     m.d[ju].assign(d.data(), d.data() + cells);
     // Eq. (10): dark = different, bright = similar.
     double lo = d.minCoeff(), hi = d.maxCoeff();
+    if (!norm_cells.empty()) {
+      lo = hi = d(norm_cells[0]);
+      for (int c : norm_cells) {
+        lo = std::min(lo, d(c));
+        hi = std::max(hi, d(c));
+      }
+    }
+    m.norm_min[ju] = lo;
+    m.norm_max[ju] = hi;
     m.b[ju].resize(static_cast<size_t>(cells));
     m.level[ju].resize(static_cast<size_t>(cells));
     for (int c = 0; c < cells; ++c) {
-      double b = hi - lo > 0 ? 255.0 * (hi - d(c)) / (hi - lo) : 255.0;
+      double b = hi - lo > 0 ? std::clamp(255.0 * (hi - d(c)) / (hi - lo), 0.0, 255.0) : 255.0;
       m.b[ju][static_cast<size_t>(c)] = b;
       m.level[ju][static_cast<size_t>(c)] = level_of(b, levels);
     }
   }
   return m;
+}
+
+PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
+                           const BasePose& base, int levels) {
+  MapOptions o;
+  o.levels = levels;
+  return compute_pose_maps(model, poses, parts, base, o);
+}
+
+Normalization parse_normalization(std::string_view text) {
+  if (text == "grid") return Normalization::Grid;
+  if (text == "confident") return Normalization::Confident;
+  fail("unknown normalisation '{}' (expected grid or confident)", text);
+}
+
+std::string_view normalization_name(Normalization n) {
+  return n == Normalization::Grid ? "grid" : "confident";
 }
 
 PoseMaps compute_pose_maps(const gp::PoseModel& model, const Parts& parts, const BasePose& base,
@@ -451,6 +495,7 @@ nlohmann::json maps_to_json(const PoseMaps& maps, const motion::Skeleton& skelet
   j["layout"] = "index = iy*grid + ix; x = x0 + ix*(x1-x0)/(grid-1); y = y0 + iy*(y1-y0)/(grid-1)";
   j["levels"] = maps.levels;
   j["keep_heading"] = maps.keep_heading;
+  j["normalization"] = std::string(normalization_name(maps.normalization));
   nlohmann::json base = {{"spec", maps.base.spec}, {"description", maps.base.description}};
   if (maps.base.latent) base["latent"] = {maps.base.latent->x(), maps.base.latent->y()};
   if (maps.base.training_row >= 0) base["training_row"] = maps.base.training_row;
@@ -464,6 +509,8 @@ nlohmann::json maps_to_json(const PoseMaps& maps, const motion::Skeleton& skelet
     nlohmann::json e;
     e["d_min"] = *std::min_element(maps.d[pu].begin(), maps.d[pu].end());
     e["d_max"] = *std::max_element(maps.d[pu].begin(), maps.d[pu].end());
+    e["norm_min"] = maps.norm_min[pu];
+    e["norm_max"] = maps.norm_max[pu];
     if (include_grids) {
       e["d"] = maps.d[pu];
       e["b"] = maps.b[pu];

@@ -126,10 +126,30 @@ struct GridPoseOptions {
 // Batched prediction (matrix products) and FK of every grid point.
 GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& options = {});
 
+// Where eq. (10) takes its min and max of d_j:
+//   Grid       every grid cell (method.md §4 as written; the default).
+//   Confident  only cells with h(x) at least the `confident_percentile`-th
+//              percentile of the training points' heights; cells outside are
+//              clamped to 0..255.  Far from the data the GP mean can
+//              overshoot to poses no clip holds, and one such cell then
+//              squeezes every real pose into the brightest bands; this keeps
+//              the bands about the poses the model knows.
+enum class Normalization { Grid, Confident };
+Normalization parse_normalization(std::string_view text);  // "grid" | "confident"; throws Error
+std::string_view normalization_name(Normalization n);
+
+struct MapOptions {
+  int levels = 5;
+  Normalization normalization = Normalization::Grid;
+  double confident_percentile = 5.0;
+};
+
 struct PoseMaps {
   Grid grid;
   int levels = 5;        // B_p
   bool keep_heading = false;
+  Normalization normalization = Normalization::Grid;
+  std::array<double, kPartCount> norm_min{}, norm_max{};  // the min and max of d_j eq. (10) used
   BasePose base;
   Parts parts;
   std::array<std::vector<double>, kPartCount> d;    // eq. (9), per cell, skeleton units²
@@ -144,6 +164,9 @@ int level_of(double b, int levels);
 // Maps from precomputed grid poses.  Throws Error for levels < 1 or > 256.
 PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
                            const BasePose& base, int levels = 5);
+
+PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
+                           const BasePose& base, const MapOptions& options);
 
 // The whole job in one call: grid poses + maps.
 PoseMaps compute_pose_maps(const gp::PoseModel& model, const Parts& parts, const BasePose& base,

@@ -137,55 +137,60 @@ QueryAnswer run_query(const gp::PoseModel& model, const PoseMaps& maps, const Qu
       if (L[static_cast<size_t>(j)] != 0) s += maps.b[static_cast<size_t>(j)][static_cast<size_t>(c)];
     return s;
   };
-  // Connected regions (8-neighbour); each region's best cell is a candidate.
+  // Connected regions (8-neighbour) of a mask; each region's best cell is a candidate.
   const int G = maps.grid.size;
-  std::vector<int> region(static_cast<size_t>(cells), -1);
-  std::vector<int> stack;
-  int regions = 0;
-  for (int c0 = 0; c0 < cells; ++c0) {
-    if (!a.mask[static_cast<size_t>(c0)] || region[static_cast<size_t>(c0)] >= 0) continue;
-    Candidate best;
-    best.cell = -1;
-    stack.assign(1, c0);
-    region[static_cast<size_t>(c0)] = regions;
-    int size = 0;
-    while (!stack.empty()) {
-      int c = stack.back();
-      stack.pop_back();
-      ++size;
-      double h = maps.height(c), s = score(c);
-      if (best.cell < 0 || h > best.height || (h == best.height && s > best.score)) {
-        best.cell = c;
-        best.height = h;
-        best.score = s;
-      }
-      int cx = c % G, cy = c / G;
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          int nx = cx + dx, ny = cy + dy;
-          if (nx < 0 || ny < 0 || nx >= G || ny >= G) continue;
-          int n = ny * G + nx;
-          if (a.mask[static_cast<size_t>(n)] && region[static_cast<size_t>(n)] < 0) {
-            region[static_cast<size_t>(n)] = regions;
-            stack.push_back(n);
-          }
+  auto regions_of = [&](const std::vector<std::uint8_t>& mask) {
+    std::vector<Candidate> out;
+    std::vector<int> region(static_cast<size_t>(cells), -1);
+    std::vector<int> stack;
+    int regions = 0;
+    for (int c0 = 0; c0 < cells; ++c0) {
+      if (!mask[static_cast<size_t>(c0)] || region[static_cast<size_t>(c0)] >= 0) continue;
+      Candidate best;
+      best.cell = -1;
+      stack.assign(1, c0);
+      region[static_cast<size_t>(c0)] = regions;
+      int size = 0;
+      while (!stack.empty()) {
+        int c = stack.back();
+        stack.pop_back();
+        ++size;
+        double h = maps.height(c), s = score(c);
+        if (best.cell < 0 || h > best.height || (h == best.height && s > best.score)) {
+          best.cell = c;
+          best.height = h;
+          best.score = s;
         }
+        int cx = c % G, cy = c / G;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            int nx = cx + dx, ny = cy + dy;
+            if (nx < 0 || ny < 0 || nx >= G || ny >= G) continue;
+            int n = ny * G + nx;
+            if (mask[static_cast<size_t>(n)] && region[static_cast<size_t>(n)] < 0) {
+              region[static_cast<size_t>(n)] = regions;
+              stack.push_back(n);
+            }
+          }
+      }
+      best.region_cells = size;
+      best.x = maps.grid.point(best.cell);
+      for (int j = 0; j < kPartCount; ++j) {
+        best.level[static_cast<size_t>(j)] = level(j, best.cell);
+        best.b[static_cast<size_t>(j)] = maps.b[static_cast<size_t>(j)][static_cast<size_t>(best.cell)];
+      }
+      out.push_back(best);
+      ++regions;
     }
-    best.region_cells = size;
-    best.x = maps.grid.point(best.cell);
-    for (int j = 0; j < kPartCount; ++j) {
-      best.level[static_cast<size_t>(j)] = level(j, best.cell);
-      best.b[static_cast<size_t>(j)] = maps.b[static_cast<size_t>(j)][static_cast<size_t>(best.cell)];
-    }
-    a.candidates.push_back(best);
-    ++regions;
-  }
-  std::sort(a.candidates.begin(), a.candidates.end(), [](const Candidate& p, const Candidate& q) {
-    if (p.height != q.height) return p.height > q.height;
-    if (p.score != q.score) return p.score > q.score;
-    return p.cell < q.cell;
-  });
-  for (size_t k = 0; k < a.candidates.size(); ++k) a.candidates[k].rank = static_cast<int>(k) + 1;
+    std::sort(out.begin(), out.end(), [](const Candidate& p, const Candidate& q) {
+      if (p.height != q.height) return p.height > q.height;
+      if (p.score != q.score) return p.score > q.score;
+      return p.cell < q.cell;
+    });
+    for (size_t k = 0; k < out.size(); ++k) out[k].rank = static_cast<int>(k) + 1;
+    return out;
+  };
+  a.candidates = regions_of(a.mask);
   if (!a.empty()) {
     a.message = fmt::format("{} cells in {} region(s); best candidate at ({:.4g}, {:.4g}) with h = {:.4g}",
                             a.cells, a.candidates.size(), a.candidates[0].x.x(), a.candidates[0].x.y(),
@@ -233,6 +238,24 @@ QueryAnswer run_query(const gp::PoseModel& model, const PoseMaps& maps, const Qu
     }
     a.diagnosis.push_back(d);
   }
+  {
+    int best = std::numeric_limits<int>::max();
+    std::vector<int> dist(static_cast<size_t>(cells), -1);
+    for (int c = 0; c < cells; ++c) {
+      if (!(maps.height(c) >= a.threshold_height)) continue;
+      int dd = 0;
+      for (int j = 0; j < kPartCount; ++j)
+        if (L[static_cast<size_t>(j)] != 0) dd += std::abs(level(j, c) - L[static_cast<size_t>(j)]);
+      dist[static_cast<size_t>(c)] = dd;
+      best = std::min(best, dd);
+    }
+    if (best != std::numeric_limits<int>::max()) {
+      std::vector<std::uint8_t> near(static_cast<size_t>(cells), 0);
+      for (int c = 0; c < cells; ++c) near[static_cast<size_t>(c)] = dist[static_cast<size_t>(c)] == best;
+      a.nearest_distance = best;
+      a.nearest = regions_of(near);
+    }
+  }
   if (labels_only > 0) {
     a.binding = "threshold";
     a.message = fmt::format(
@@ -263,6 +286,26 @@ QueryAnswer run_query(const gp::PoseModel& model, const PoseMaps& maps, const Qu
   return a;
 }
 
+namespace {
+nlohmann::json candidate_json(const Candidate& c) {
+  nlohmann::json e;
+  e["rank"] = c.rank;
+  e["x"] = {c.x.x(), c.x.y()};
+  e["cell"] = c.cell;
+  e["height"] = c.height;
+  e["score"] = c.score;
+  e["region_cells"] = c.region_cells;
+  nlohmann::json lv = nlohmann::json::object(), bv = nlohmann::json::object();
+  for (int p = 0; p < kPartCount; ++p) {
+    lv[std::string(part_key(p))] = c.level[static_cast<size_t>(p)];
+    bv[std::string(part_key(p))] = c.b[static_cast<size_t>(p)];
+  }
+  e["level"] = lv;
+  e["b"] = bv;
+  return e;
+}
+}  // namespace
+
 nlohmann::json query_to_json(const QueryAnswer& a, int max_candidates) {
   nlohmann::json j;
   j["labels"] = format_labels(a.query.labels);
@@ -278,20 +321,7 @@ nlohmann::json query_to_json(const QueryAnswer& a, int max_candidates) {
   nlohmann::json cands = nlohmann::json::array();
   for (const Candidate& c : a.candidates) {
     if (static_cast<int>(cands.size()) >= max_candidates) break;
-    nlohmann::json e;
-    e["rank"] = c.rank;
-    e["x"] = {c.x.x(), c.x.y()};
-    e["cell"] = c.cell;
-    e["height"] = c.height;
-    e["score"] = c.score;
-    e["region_cells"] = c.region_cells;
-    nlohmann::json lv = nlohmann::json::object(), bv = nlohmann::json::object();
-    for (int p = 0; p < kPartCount; ++p) {
-      lv[std::string(part_key(p))] = c.level[static_cast<size_t>(p)];
-      bv[std::string(part_key(p))] = c.b[static_cast<size_t>(p)];
-    }
-    e["level"] = lv;
-    e["b"] = bv;
+    nlohmann::json e = candidate_json(c);
     cands.push_back(e);
   }
   j["candidates"] = cands;
@@ -309,6 +339,13 @@ nlohmann::json query_to_json(const QueryAnswer& a, int max_candidates) {
       diag.push_back(e);
     }
     j["diagnosis"] = diag;
+    j["nearest_distance"] = a.nearest_distance;
+    nlohmann::json near = nlohmann::json::array();
+    for (const Candidate& c : a.nearest) {
+      if (static_cast<int>(near.size()) >= max_candidates) break;
+      near.push_back(candidate_json(c));
+    }
+    j["nearest"] = near;
   }
   return j;
 }

@@ -79,6 +79,11 @@ struct QueryAnswer {
   std::string binding;                  // e.g. "left arm = L5" or "threshold"
   std::optional<double> max_threshold;  // highest threshold with a non-empty answer for the labels
   std::string message;                  // one human sentence summarising the above
+  // Also when empty: the closest matches, cells passing the threshold whose
+  // levels are nearest to the labels (least Σ_j |level_j − label_j| over the
+  // labelled parts), one per connected region, ranked like candidates.
+  int nearest_distance = 0;
+  std::vector<Candidate> nearest;
 
   bool empty() const { return cells == 0; }
 };

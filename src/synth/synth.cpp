@@ -10,7 +10,9 @@
 #include <queue>
 
 #include "base/error.h"
+#include "maps/latent_picture.h"
 #include "maps/parts.h"
+#include "maps/pictures.h"
 
 namespace posemap::synth {
 namespace {
@@ -275,18 +277,28 @@ std::vector<ResolvedKey> resolve_keys(const gp::PoseModel& model, const std::vec
           maps::GridPoseOptions go;
           go.grid = context.grid;
           go.keep_heading = context.keep_heading;
-          query_maps = maps::compute_pose_maps(model, parts, base, context.levels, go);
+          maps::MapOptions mo;
+          mo.levels = context.levels;
+          mo.normalization = context.normalization;
+          query_maps = maps::compute_pose_maps(model, maps::compute_grid_poses(model, go), parts, base, mo);
         }
         maps::Query q{k.labels, context.levels, context.threshold};
         maps::QueryAnswer a = maps::run_query(model, *query_maps, q);
-        if (a.empty()) fail("key '{}': the query has no answer: {}", k.text, a.message);
-        if (k.rank > static_cast<int>(a.candidates.size()))
-          fail("key '{}': the query has {} candidate(s); rank {} does not exist", k.text,
-               a.candidates.size(), k.rank);
-        const maps::Candidate& c = a.candidates[static_cast<size_t>(k.rank - 1)];
+        bool use_nearest = a.empty() && context.nearest && !a.nearest.empty();
+        if (a.empty() && !use_nearest)
+          fail("key '{}': the query has no answer: {}{}", k.text, a.message,
+               a.nearest.empty() ? "" : " (--nearest uses the closest match instead)");
+        const std::vector<maps::Candidate>& list = use_nearest ? a.nearest : a.candidates;
+        if (k.rank > static_cast<int>(list.size()))
+          fail("key '{}': the query has {} candidate(s); rank {} does not exist", k.text, list.size(), k.rank);
+        const maps::Candidate& c = list[static_cast<size_t>(k.rank - 1)];
         r.x = c.x;
-        r.description = fmt::format("query {} candidate {} at ({:.4g}, {:.4g}), h = {:.4g}",
-                                    maps::format_labels(k.labels), k.rank, c.x.x(), c.x.y(), c.height);
+        r.description = fmt::format("query {} {} {} at ({:.4g}, {:.4g}), h = {:.4g}{}", maps::format_labels(k.labels),
+                                    use_nearest ? "nearest match" : "candidate", k.rank, c.x.x(), c.x.y(), c.height,
+                                    use_nearest ? fmt::format(" (no exact answer; levels L{} L{} L{} L{} L{}, {} step(s) off)",
+                                                              c.level[0], c.level[1], c.level[2], c.level[3], c.level[4],
+                                                              a.nearest_distance)
+                                                : std::string());
         r.answer = std::move(a);
         break;
       }
@@ -308,6 +320,7 @@ double latent_speed_near(const gp::PoseModel& model, const Eigen::Vector2d& x) {
 
 SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey>& keys,
                        const SynthOptions& o) {
+  model.require_motion("motion synthesis");
   if (keys.size() < 2) fail("synthesis needs at least two keys (a start and an end); got {}", keys.size());
   if (model.latent_dim() != 2)
     fail("synthesis needs a 2-D latent space; this model has {} latent dimension(s)", model.latent_dim());
@@ -419,6 +432,53 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
                   {"tempo", o.tempo_data ? "data" : "fixed"},
                   {"smooth", o.smooth}};
   return j;
+}
+
+Image render_path_picture(const gp::PoseModel& model, const SynthResult& r, int size, const std::string& title) {
+  maps::LatentField field = maps::compute_latent_field(model, 100, 0.0);
+  // Widen the box so a path leaving the training box stays visible.
+  maps::LatentBox box = field.grid.box;
+  for (Eigen::Index i = 0; i < r.path.rows(); ++i) {
+    box.x0 = std::min(box.x0, r.path(i, 0));
+    box.x1 = std::max(box.x1, r.path(i, 0));
+    box.y0 = std::min(box.y0, r.path(i, 1));
+    box.y1 = std::max(box.y1, r.path(i, 1));
+  }
+  if (box.x0 != field.grid.box.x0 || box.x1 != field.grid.box.x1 || box.y0 != field.grid.box.y0 ||
+      box.y1 != field.grid.box.y1) {
+    maps::Grid g{box, 100};
+    field = maps::latent_field_from(g, model.height(g.points()));
+  }
+  maps::LatentPictureOptions o;
+  o.size = size;
+  o.title = title.empty() ? fmt::format("Synthesised path: {} frames, mean h {:.4g} (straight {:.4g})",
+                                        r.path.rows(), r.mean_height, r.straight_mean_height)
+                          : title;
+  Image img = maps::render_latent_picture(model, field, o);
+  const int scale = size >= 480 ? 2 : 1;
+  const int th = Image::text_height(scale);
+  maps::PlotFrame f{field.grid.box, 16 + Image::text_width("-0.00", scale) + 10, 20 + 2 * th, size, size};
+  // Straight segments, dashed, for comparison.
+  for (size_t k = 0; k + 1 < r.keys.size(); ++k) {
+    Eigen::Vector2d a = r.keys[k].x, b = r.keys[k + 1].x;
+    for (int d = 0; d < 40; d += 2) {
+      Eigen::MatrixXd seg(2, 2);
+      seg.row(0) = (a + (b - a) * (d / 40.0)).transpose();
+      seg.row(1) = (a + (b - a) * ((d + 1) / 40.0)).transpose();
+      f.draw_path(img, seg, Rgb{90, 90, 90}, 1.2);
+    }
+  }
+  f.draw_path(img, r.path, Rgb{215, 48, 39}, 2.5);
+  for (size_t k = 0; k < r.keys.size(); ++k) {
+    f.draw_marker(img, r.keys[k].x, Rgb{215, 48, 39}, 7);
+    Eigen::Vector2d p = f.to_pixel(r.keys[k].x);
+    std::string label = std::to_string(k + 1);
+    img.fill_rect(static_cast<int>(p.x()) + 9, static_cast<int>(p.y()) - th - 5,
+                  static_cast<int>(p.x()) + 13 + Image::text_width(label, scale), static_cast<int>(p.y()) - 1,
+                  Rgb{255, 255, 255});
+    img.text(static_cast<int>(p.x()) + 11, static_cast<int>(p.y()) - th - 3, label, Rgb{34, 34, 34}, scale);
+  }
+  return img;
 }
 
 }  // namespace posemap::synth

@@ -26,6 +26,7 @@
 #include <string_view>
 #include <vector>
 
+#include "base/image.h"
 #include "gp/pose_model.h"
 #include "maps/pose_maps.h"
 #include "maps/query.h"
@@ -55,6 +56,10 @@ struct QueryContext {
   int grid = 100;
   bool keep_heading = false;
   std::optional<maps::Parts> parts;  // default: automatic
+  maps::Normalization normalization = maps::Normalization::Grid;
+  // An empty answer: use its nearest match (QueryAnswer::nearest) instead of
+  // failing.  The key's description says so.
+  bool nearest = false;
 };
 
 struct ResolvedKey {
@@ -104,6 +109,12 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
 //  "height": [...], "keys": [{"spec", "x", "frame", "description"}...],
 //  "mean_height", "straight_mean_height", "latent_length", "tempo", "options": {...}}.
 nlohmann::json synth_to_json(const SynthResult& result, const SynthOptions& options);
+
+// The latent picture with the path drawn over it (white-edged line, keys
+// numbered), and the straight segments dashed for comparison when the path is
+// not linear.
+Image render_path_picture(const gp::PoseModel& model, const SynthResult& result, int size = 560,
+                          const std::string& title = {});
 
 // The typical latent speed (units per frame) of the training clips near x:
 // steps between successive training points of one clip, weighted by a

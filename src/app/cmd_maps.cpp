@@ -1,0 +1,105 @@
+// posemap maps MODEL --base SPEC -o DIR: the five pose maps (method.md §4),
+// the latent picture, an overview sheet and maps.json.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "app/commands.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
+#include "gp/pose_model.h"
+#include "maps/latent_picture.h"
+#include "maps/parts.h"
+#include "maps/pictures.h"
+#include "maps/pose_maps.h"
+
+namespace posemap::app {
+namespace {
+
+struct MapsArgs {
+  std::string model;
+  std::string base;
+  std::string output;
+  std::string parts;
+  int grid = 100;
+  int levels = 5;
+  int size = 400;
+  bool keep_heading = false;
+  std::string normalize = "grid";
+};
+
+void run_maps(const MapsArgs& a) {
+  auto t0 = std::chrono::steady_clock::now();
+  gp::PoseModel model = gp::PoseModel::load(a.model);
+  model.require_motion("pose maps");
+  maps::Parts parts = a.parts.empty() ? maps::assign_parts(model.skeleton())
+                                      : maps::load_parts(model.skeleton(), a.parts);
+  for (const auto& w : parts.warnings) std::fprintf(stderr, "posemap: warning: %s\n", w.c_str());
+  maps::BasePose base = maps::resolve_base_pose(model, a.base);
+  maps::GridPoseOptions go;
+  go.grid = a.grid;
+  go.keep_heading = a.keep_heading;
+  maps::MapOptions map_options;
+  map_options.levels = a.levels;
+  map_options.normalization = maps::parse_normalization(a.normalize);
+  maps::PoseMaps m = maps::compute_pose_maps(model, maps::compute_grid_poses(model, go), parts, base, map_options);
+  maps::LatentField field = maps::latent_field_from(m.grid, m.height);
+  double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  std::filesystem::path dir(a.output);
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) fail("cannot create folder '{}': {}", dir.string(), ec.message());
+  std::string out = fmt::format("pose maps of {} against {} ({}x{} grid, {} levels, heading {}; {:.2f} s)\n",
+                                a.model, base.description, a.grid, a.grid, a.levels,
+                                a.keep_heading ? "kept" : "removed", seconds);
+  maps::MapPictureOptions mo;
+  mo.size = a.size;
+  for (int p = 0; p < maps::kPartCount; ++p) {
+    std::filesystem::path f = dir / fmt::format("map_{}.png", maps::part_key(p));
+    maps::render_pose_map(model, m, p, mo).write_png(f);
+    const auto& d = m.d[static_cast<size_t>(p)];
+    out += fmt::format("wrote {}: {} ({} joints), d from {:.4g} to {:.4g}\n", f.string(), maps::part_title(p),
+                       parts.joints[static_cast<size_t>(p)].size(), *std::min_element(d.begin(), d.end()),
+                       *std::max_element(d.begin(), d.end()));
+  }
+  maps::LatentPictureOptions lo;
+  lo.size = std::max(a.size, 480);
+  std::filesystem::path latent = dir / "latent.png";
+  maps::render_latent_picture(model, field, lo).write_png(latent);
+  out += fmt::format("wrote {}: the latent picture, h from {:.5g} to {:.5g}\n", latent.string(), field.min, field.max);
+  maps::OverviewOptions oo;
+  oo.panel = std::clamp(a.size * 9 / 10, 200, 600);
+  std::filesystem::path overview = dir / "overview.png";
+  maps::render_overview(model, m, field, oo).write_png(overview);
+  out += fmt::format("wrote {}: latent picture and the five maps side by side\n", overview.string());
+  std::filesystem::path json = dir / "maps.json";
+  write_file_atomic(json, maps::maps_to_json(m, model.skeleton()).dump() + "\n");
+  out += fmt::format("wrote {}: raw d_j, b_j and levels per cell, h(x), the latent box\n", json.string());
+  std::fputs(out.c_str(), stdout);
+}
+
+}  // namespace
+
+void add_maps_command(CLI::App& app) {
+  auto args = std::make_shared<MapsArgs>();
+  auto* cmd = app.add_subcommand("maps", "Draw the five pose maps against a base pose, the latent picture and an overview");
+  cmd->add_option("model", args->model, "Model file")->required();
+  cmd->add_option("--base", args->base, "Base pose: frame:CLIP:INDEX, rest, mean or pose:FILE.bvh:FRAME")->required();
+  cmd->add_option("-o,--output", args->output, "Folder to write the PNGs and maps.json into")->required();
+  cmd->add_option("--grid", args->grid, "Grid points per axis (paper: 100)")->capture_default_str();
+  cmd->add_option("--levels", args->levels, "Number of levels B (paper: 5)")->capture_default_str();
+  cmd->add_option("--size", args->size, "Side of each map's plot area in pixels")->capture_default_str();
+  cmd->add_option("--parts", args->parts, "Body-part override (JSON, see posemap parts --json)");
+  cmd->add_flag("--keep-heading", args->keep_heading, "Compare poses with the root's heading kept (the paper's behaviour)");
+  cmd->add_option("--normalize", args->normalize,
+                  "Eq. (10) min/max over every grid cell (grid, method.md) or over confident cells only (confident)")
+      ->capture_default_str();
+  cmd->callback([args] { run_maps(*args); });
+}
+
+}  // namespace posemap::app

@@ -1,0 +1,71 @@
+// posemap parts MODEL|CLIP.bvh [--parts FILE.json] [--json]: the body-part
+// assignment (method.md §4 step 5) of a model's or a clip's skeleton.
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "app/commands.h"
+#include "base/error.h"
+#include "gp/pose_model.h"
+#include "maps/parts.h"
+#include "motion/bvh.h"
+
+namespace posemap::app {
+namespace {
+
+struct PartsArgs {
+  std::string input;
+  std::string parts;
+  bool json = false;
+};
+
+void run_parts(const PartsArgs& a) {
+  std::filesystem::path in(a.input);
+  std::string ext = in.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  motion::Skeleton skeleton;
+  if (ext == ".bvh") {
+    skeleton = motion::read_bvh(in).skeleton;
+  } else {
+    gp::PoseModel model = gp::PoseModel::load(in);
+    model.require_motion("a body-part assignment");
+    skeleton = model.skeleton();
+  }
+  maps::Parts parts = a.parts.empty() ? maps::assign_parts(skeleton) : maps::load_parts(skeleton, a.parts);
+  if (a.json) {
+    std::printf("%s\n", maps::parts_to_json(parts, skeleton).dump(2).c_str());
+    return;
+  }
+  std::string out = fmt::format("{}: {} joints ({} End Sites), parts from {}\n", a.input, skeleton.joints.size(),
+                                std::count_if(skeleton.joints.begin(), skeleton.joints.end(),
+                                              [](const motion::Joint& j) { return j.end_site; }),
+                                parts.source);
+  for (int p = 0; p < maps::kPartCount; ++p) {
+    std::string names;
+    int n = 0;
+    for (int j : parts.joints[static_cast<size_t>(p)]) {
+      if (skeleton.joints[static_cast<size_t>(j)].end_site) continue;
+      names += (names.empty() ? "" : ", ") + skeleton.joints[static_cast<size_t>(j)].name;
+      ++n;
+    }
+    out += fmt::format("  {:<10} {:>2} joints: {}\n", maps::part_title(p), n, names.empty() ? "(none)" : names);
+  }
+  for (const auto& w : parts.warnings) out += fmt::format("warning: {}\n", w);
+  std::fputs(out.c_str(), stdout);
+}
+
+}  // namespace
+
+void add_parts_command(CLI::App& app) {
+  auto args = std::make_shared<PartsArgs>();
+  auto* cmd = app.add_subcommand("parts", "Print the body-part assignment (right leg, left leg, right arm, left arm, body)");
+  cmd->add_option("input", args->input, "A model file or a BVH clip")->required();
+  cmd->add_option("--parts", args->parts, "Override: JSON {\"right_leg\": [joint names], ...}");
+  cmd->add_flag("--json", args->json, "Print JSON (the format --parts reads)");
+  cmd->callback([args] { run_parts(*args); });
+}
+
+}  // namespace posemap::app

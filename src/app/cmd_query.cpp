@@ -1,0 +1,135 @@
+// posemap query MODEL --labels L1,L1,L1,L2,L2: the target-pose query of
+// method.md §5 (labels in the order right leg, left leg, right arm, left arm, body).
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "app/commands.h"
+#include "base/error.h"
+#include "gp/pose_model.h"
+#include "maps/latent_picture.h"
+#include "maps/parts.h"
+#include "maps/pictures.h"
+#include "maps/pose_maps.h"
+#include "maps/query.h"
+
+namespace posemap::app {
+namespace {
+
+struct QueryArgs {
+  std::string model;
+  std::string labels;
+  std::string base = "mean";
+  std::string threshold;
+  std::string mask;
+  std::string parts;
+  int levels = 5;
+  int grid = 100;
+  int candidates = 10;
+  std::string normalize = "grid";
+  bool keep_heading = false;
+  bool json = false;
+};
+
+void run_query_command(const QueryArgs& a) {
+  gp::PoseModel model = gp::PoseModel::load(a.model);
+  model.require_motion("a target-pose query");
+  maps::Query q;
+  q.labels = maps::parse_labels(a.labels);
+  q.levels = a.levels;
+  q.threshold = maps::parse_threshold(a.threshold);
+  maps::Parts parts = a.parts.empty() ? maps::assign_parts(model.skeleton())
+                                      : maps::load_parts(model.skeleton(), a.parts);
+  maps::BasePose base = maps::resolve_base_pose(model, a.base);
+  maps::GridPoseOptions go;
+  go.grid = a.grid;
+  go.keep_heading = a.keep_heading;
+  maps::MapOptions mo;
+  mo.levels = a.levels;
+  mo.normalization = maps::parse_normalization(a.normalize);
+  maps::PoseMaps m = maps::compute_pose_maps(model, maps::compute_grid_poses(model, go), parts, base, mo);
+  maps::QueryAnswer ans = maps::run_query(model, m, q);
+  if (!a.mask.empty()) {
+    std::vector<Eigen::Vector2d> xs;
+    for (const auto& c : ans.candidates) xs.push_back(c.x);
+    maps::render_mask(model, maps::latent_field_from(m.grid, m.height), ans.mask, xs, 480,
+                      fmt::format("Query {} against {}", maps::format_labels(q.labels), base.description))
+        .write_png(a.mask);
+  }
+  if (a.json) {
+    nlohmann::json j = maps::query_to_json(ans, a.candidates);
+    j["base"] = base.description;
+    if (!a.mask.empty()) j["mask"] = a.mask;
+    std::printf("%s\n", j.dump(2).c_str());
+    return;
+  }
+  std::string out = fmt::format(
+      "query {} (right leg, left leg, right arm, left arm, body), {} levels, base: {}, threshold: {}\n",
+      maps::format_labels(q.labels), q.levels, base.description,
+      std::isfinite(ans.threshold_height)
+          ? fmt::format("h >= {:.5g}{}", ans.threshold_height,
+                        q.threshold.kind == maps::Threshold::Kind::Percentile
+                            ? fmt::format(" (p{} of the training points)", q.threshold.value)
+                            : "")
+          : std::string("none"));
+  out += fmt::format("answer: {}\n", ans.message);
+  if (!ans.empty()) {
+    out += "rank        x1        x2          h  RL LL RA LA BD  cells\n";
+    for (const auto& c : ans.candidates) {
+      if (c.rank > a.candidates) break;
+      out += fmt::format("{:>4} {:>9.4f} {:>9.4f} {:>10.5g}  L{} L{} L{} L{} L{} {:>6}\n", c.rank, c.x.x(), c.x.y(),
+                         c.height, c.level[0], c.level[1], c.level[2], c.level[3], c.level[4], c.region_cells);
+    }
+    if (static_cast<int>(ans.candidates.size()) > a.candidates)
+      out += fmt::format("... {} more region(s)\n", ans.candidates.size() - static_cast<size_t>(a.candidates));
+  } else {
+    for (const auto& d : ans.diagnosis)
+      out += fmt::format("  {:<10} = L{}: {} cells alone, {} pass every other constraint{}{}\n",
+                         maps::part_title(d.part), d.label, d.cells_alone, d.cells_without,
+                         d.nearest_below ? fmt::format("; L{} would answer", *d.nearest_below) : "",
+                         d.nearest_above ? fmt::format("; L{} would answer", *d.nearest_above) : "");
+    if (ans.max_threshold) out += fmt::format("  the labels alone match cells up to h = {:.5g}\n", *ans.max_threshold);
+    if (!ans.nearest.empty()) {
+      out += fmt::format("nearest matches ({} level step(s) from the labels in all), {} region(s):\n",
+                         ans.nearest_distance, ans.nearest.size());
+      out += "rank        x1        x2          h  RL LL RA LA BD  cells\n";
+      for (const auto& c : ans.nearest) {
+        if (c.rank > a.candidates) break;
+        out += fmt::format("{:>4} {:>9.4f} {:>9.4f} {:>10.5g}  L{} L{} L{} L{} L{} {:>6}\n", c.rank, c.x.x(), c.x.y(),
+                           c.height, c.level[0], c.level[1], c.level[2], c.level[3], c.level[4], c.region_cells);
+      }
+    }
+  }
+  if (!a.mask.empty()) out += fmt::format("wrote {}: the answer region\n", a.mask);
+  std::fputs(out.c_str(), stdout);
+}
+
+}  // namespace
+
+void add_query_command(CLI::App& app) {
+  auto args = std::make_shared<QueryArgs>();
+  auto* cmd = app.add_subcommand("query", "Find target poses by label per body part and a height threshold");
+  cmd->add_option("model", args->model, "Model file")->required();
+  cmd->add_option("--labels", args->labels,
+                  "Five labels: right leg, left leg, right arm, left arm, body (L0 any, L1 very different .. L5 very similar)")
+      ->required();
+  cmd->add_option("--base", args->base, "Base pose: frame:CLIP:INDEX, rest, mean or pose:FILE.bvh:FRAME")
+      ->capture_default_str();
+  cmd->add_option("--levels", args->levels, "Number of levels B")->capture_default_str();
+  cmd->add_option("--threshold", args->threshold,
+                  "Minimum height h(x): a number, or pP for the P-th percentile of the training points' heights");
+  cmd->add_option("--grid", args->grid, "Grid points per axis")->capture_default_str();
+  cmd->add_option("--candidates", args->candidates, "How many candidates to list")->capture_default_str();
+  cmd->add_option("--mask", args->mask, "Write the answer region as a PNG");
+  cmd->add_option("--parts", args->parts, "Body-part override (JSON)");
+  cmd->add_flag("--keep-heading", args->keep_heading, "Compare poses with the root's heading kept");
+  cmd->add_option("--normalize", args->normalize,
+                  "Eq. (10) min/max over every grid cell (grid) or over confident cells only (confident)")
+      ->capture_default_str();
+  cmd->add_flag("--json", args->json, "Print the answer as JSON");
+  cmd->callback([args] { run_query_command(*args); });
+}
+
+}  // namespace posemap::app
