@@ -138,7 +138,9 @@ void Image::circle(double cx, double cy, double radius, Rgb c, double thickness)
 void Image::text(int x, int y, std::string_view s, Rgb c, int scale) {
   std::string str(s);
   // stb_easy_font emits axis-aligned quads (4 vertices of 16 bytes each).
-  std::vector<char> buf(str.size() * 270 + 64);
+  // A glyph can take up to ~16 quads of 64 bytes (the ~270 bytes/char of
+  // stb_easy_font is an average): size for the worst case.
+  std::vector<char> buf(str.size() * 1024 + 64);
   int quads = stb_easy_font_print(0, 0, str.data(), nullptr, buf.data(), static_cast<int>(buf.size()));
   for (int q = 0; q < quads; ++q) {
     const float* v0 = reinterpret_cast<const float*>(buf.data() + static_cast<size_t>(q) * 64);
