@@ -91,7 +91,11 @@ OptimizerKind parse_optimizer_name(const std::string& name);  // throws Error
 struct TrainOptions {
   OptimizerKind optimizer = OptimizerKind::Scg;
   OptimizerOptions optimizer_options;
-  int threads = 0;  // OpenBLAS threads; 0: by problem size (linalg::set_threads)
+  // OpenBLAS threads; 0: by problem size (linalg::set_threads: 1 below
+  // N = 400, else 2).  Nothing is random; results are bit-identical for the
+  // same data, options and thread count on the same CPU type (OpenBLAS picks
+  // its kernels by CPU, so another CPU may differ in the last bits).
+  int threads = 0;
 };
 
 struct TrainReport {
