@@ -85,13 +85,35 @@ double worst_difference(const Clip& clip, const Reference& ref) {
   return worst;
 }
 
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define POSEMAP_ASAN 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__) || defined(POSEMAP_ASAN)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
+// Under the sanitizers (where every frame costs ~10x) one clip per rig is
+// enough: the release run covers all sixteen.
+bool selected(const fs::path& file) {
+  if (!kSanitized) return true;
+  const std::string rel = fs::relative(file, testing::mocap_dir()).generic_string();
+  for (const char* keep : {"cmu_mb/49_04.bvh", "cmu_max/131_01.bvh", "cmu_daz/02_03.bvh",
+                           "bandai/dataset-1_dash_normal_001.bvh", "misc/sprint.bvh"})
+    if (rel == keep) return true;
+  return false;
+}
+
 TEST(FkThreejs, EverySharedFileMatchesBvhLoader) {
   POSEMAP_REQUIRE_MOCAP();
   std::string why;
   if (!threejs_available(why)) GTEST_SKIP() << why;
   int files = 0, replace_files = 0;
   for (const auto& entry : fs::recursive_directory_iterator(testing::mocap_dir())) {
-    if (entry.path().extension() != ".bvh") continue;
+    if (entry.path().extension() != ".bvh" || !selected(entry.path())) continue;
     ++files;
     SCOPED_TRACE(entry.path().string());
     Clip detected = read_bvh(entry.path());
@@ -129,8 +151,8 @@ TEST(FkThreejs, EverySharedFileMatchesBvhLoader) {
       EXPECT_GT(apart, 100 * tol);
     }
   }
-  EXPECT_EQ(files, 16);
-  EXPECT_EQ(replace_files, 7);
+  EXPECT_EQ(files, kSanitized ? 5 : 16);
+  EXPECT_EQ(replace_files, kSanitized ? 1 : 7);
 }
 
 TEST(FkThreejs, OddChannelLayoutsMatchBvhLoader) {
