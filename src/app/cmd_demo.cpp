@@ -1,67 +1,305 @@
-// posemap demo [-o DIR]: for now, reads the built-in samples and prints a
-// summary (a later step turns it into the whole pipeline).
+// posemap demo [-o DIR]: the whole pipeline on the built-in samples (the
+// paper's walk, jump down and ladder climb): train, latent picture, the five
+// pose maps and the overview for a base pose of the walk, the paper's two
+// target-pose queries, a synthesised motion through both targets, a BVH and
+// an HTML report.
 #include <fmt/format.h>
 
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
 #include <system_error>
 
 #include "app/commands.h"
+#include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/progress.h"
+#include "gp/pose_model.h"
+#include "gp/sgplvm.h"
+#include "maps/latent_picture.h"
+#include "maps/parts.h"
+#include "maps/pictures.h"
+#include "maps/pose_maps.h"
+#include "maps/query.h"
+#include "motion/bvh.h"
+#include "motion/dataset.h"
+#include "motion/encoding.h"
 #include "motion/samples.h"
+#include "synth/synth.h"
 
 namespace posemap::app {
 namespace {
 
+namespace fs = std::filesystem;
+
 // The committed samples: the source tree's samples/ (a build from a clone),
 // else samples/ next to the binary (an installed copy); empty if neither.
-std::filesystem::path find_samples_dir() {
-  std::vector<std::filesystem::path> places;
+fs::path find_samples_dir() {
+  std::vector<fs::path> places;
 #ifdef POSEMAP_SOURCE_DIR
-  places.emplace_back(std::filesystem::path(POSEMAP_SOURCE_DIR) / "samples");
+  places.emplace_back(fs::path(POSEMAP_SOURCE_DIR) / "samples");
 #endif
   std::error_code ec;
-  auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  auto exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) places.push_back(exe.parent_path() / "samples");
   for (const auto& p : places)
-    if (std::filesystem::is_regular_file(p / motion::sample_file_names().front())) return p;
+    if (fs::is_regular_file(p / motion::sample_file_names().front())) return p;
   return {};
+}
+
+struct DemoArgs {
+  std::string output = "demo-out";
+  int iterations = 1000;
+  std::string encoding = "continuous";
+  std::string base = "frame:walk:0";
+  int grid = 100;
+  std::string threshold = "p5";
+  bool quiet = false;
+};
+
+std::string html_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    switch (c) {
+      case '<': o += "&lt;"; break;
+      case '>': o += "&gt;"; break;
+      case '&': o += "&amp;"; break;
+      case '"': o += "&quot;"; break;
+      default: o += c;
+    }
+  }
+  return o;
+}
+
+std::string candidates_table(const std::vector<maps::Candidate>& list, size_t max_rows) {
+  std::string t =
+      "<table><tr><th>rank</th><th>x1</th><th>x2</th><th>h(x)</th><th>right leg</th><th>left leg</th>"
+      "<th>right arm</th><th>left arm</th><th>body</th><th>cells</th></tr>\n";
+  for (const auto& c : list) {
+    if (static_cast<size_t>(c.rank) > max_rows) break;
+    t += fmt::format("<tr><td>{}</td><td>{:.4f}</td><td>{:.4f}</td><td>{:.5g}</td>", c.rank, c.x.x(), c.x.y(), c.height);
+    for (int j = 0; j < maps::kPartCount; ++j) t += fmt::format("<td>L{}</td>", c.level[static_cast<size_t>(j)]);
+    t += fmt::format("<td>{}</td></tr>\n", c.region_cells);
+  }
+  return t + "</table>\n";
+}
+
+void run_demo(const DemoArgs& a) {
+  auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  fs::path dir(a.output);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) fail("cannot create folder '{}': {}", dir.string(), ec.message());
+  auto say = [&](const std::string& s) {
+    std::fputs(s.c_str(), stdout);
+    std::fflush(stdout);
+  };
+
+  // 1. The samples and the model.
+  fs::path samples = find_samples_dir();
+  int generated = 0;
+  std::vector<motion::Clip> clips = motion::load_samples(samples, &generated);
+  say(generated == 0 ? fmt::format("samples: {} ({} clips)\n", samples.string(), clips.size())
+                     : fmt::format("samples: {} of {} generated in memory (no samples/ folder found)\n", generated,
+                                   clips.size()));
+  motion::Dataset data = motion::build_dataset(clips, {});
+  motion::Encoding encoding = motion::Encoding::fit(motion::parse_encoding_name(a.encoding), data);
+  Eigen::MatrixXd Y = encoding.encode(data);
+  gp::SgplvmOptions so;
+  gp::Sgplvm g = gp::Sgplvm::initialise(Y, so);
+  gp::TrainOptions to;
+  to.optimizer_options.max_iterations = a.iterations;
+  Progress progress("training", a.iterations, !a.quiet);
+  to.optimizer_options.callback = [&](const gp::IterationInfo& info) {
+    progress.update(info.iteration, fmt::format("objective {:.6g} |g| {:.3g}", info.objective, info.gradient_norm));
+    return true;
+  };
+  gp::TrainReport report = g.train(to);
+  progress.finish();
+  gp::PoseModel model(data.skeleton, data.frame_time, data.segments, encoding, std::move(g));
+  model.set_training_info({{"optimizer", "scg"}, {"iterations", report.iterations}, {"objective", report.objective},
+                           {"seconds", report.seconds}, {"source", "posemap demo"}});
+  fs::path model_path = dir / "model.json";
+  model.save(model_path);
+  say(fmt::format("wrote {}: {} encoding, {} rows x {} features, {} SCG iterations in {:.1f} s\n", model_path.string(),
+                  a.encoding, model.latent().rows(), model.gp().features(), report.iterations, report.seconds));
+
+  // 2. Maps for a base pose of the walk, the latent picture, the overview.
+  maps::Parts parts = maps::assign_parts(model.skeleton());
+  maps::BasePose base = maps::resolve_base_pose(model, a.base);
+  maps::GridPoseOptions go;
+  go.grid = a.grid;
+  maps::GridPoses poses = maps::compute_grid_poses(model, go);
+  maps::PoseMaps m = maps::compute_pose_maps(model, poses, parts, base, 5);
+  maps::LatentField field = maps::latent_field_from(m.grid, m.height);
+  fs::path latent = dir / "latent.png";
+  maps::render_latent_picture(model, field, {}).write_png(latent);
+  say(fmt::format("wrote {}: the latent picture (h from {:.4g} to {:.4g})\n", latent.string(), field.min, field.max));
+  std::vector<std::string> map_files;
+  for (int p = 0; p < maps::kPartCount; ++p) {
+    fs::path f = dir / fmt::format("map_{}.png", maps::part_key(p));
+    maps::render_pose_map(model, m, p, {}).write_png(f);
+    map_files.push_back(f.filename().string());
+    say(fmt::format("wrote {}: pose map of the {} against {}\n", f.string(), maps::part_title(p), base.description));
+  }
+  fs::path overview = dir / "overview.png";
+  maps::render_overview(model, m, field, {}).write_png(overview);
+  say(fmt::format("wrote {}: the overview sheet\n", overview.string()));
+  fs::path maps_json = dir / "maps.json";
+  write_file_atomic(maps_json, maps::maps_to_json(m, model.skeleton()).dump() + "\n");
+  say(fmt::format("wrote {}: raw d_j, b_j grids and the latent box\n", maps_json.string()));
+
+  // 3. The paper's two queries (B = 5), with a height threshold so answers
+  //    are poses near the data.
+  const std::array<std::string, 2> labels = {"L1,L1,L1,L2,L2", "L4,L2,L2,L5,L3"};
+  std::array<maps::QueryAnswer, 2> answers;
+  std::string html_queries;
+  for (size_t k = 0; k < labels.size(); ++k) {
+    maps::Query q;
+    q.labels = maps::parse_labels(labels[k]);
+    q.levels = 5;
+    q.threshold = maps::parse_threshold(a.threshold);
+    answers[k] = maps::run_query(model, m, q);
+    const maps::QueryAnswer& ans = answers[k];
+    fs::path mask = dir / fmt::format("query{}.png", k + 1);
+    std::vector<Eigen::Vector2d> xs;
+    for (const auto& c : ans.empty() ? ans.nearest : ans.candidates) xs.push_back(c.x);
+    maps::render_mask(model, field, ans.empty() ? std::vector<std::uint8_t>(ans.mask.size(), 0) : ans.mask, xs, 480,
+                      fmt::format("{{{}}} {}", labels[k], ans.empty() ? "(no exact answer: nearest marked)" : ""))
+        .write_png(mask);
+    fs::path qjson = dir / fmt::format("query{}.json", k + 1);
+    write_file_atomic(qjson, maps::query_to_json(ans).dump(2) + "\n");
+    std::string line = ans.empty()
+                           ? fmt::format("query {{{}}}: no exact answer ({}); nearest match {} level step(s) off at ({:.3f}, {:.3f})",
+                                         labels[k], ans.message, ans.nearest_distance,
+                                         ans.nearest.empty() ? 0.0 : ans.nearest[0].x.x(),
+                                         ans.nearest.empty() ? 0.0 : ans.nearest[0].x.y())
+                           : fmt::format("query {{{}}}: {} cells in {} region(s); best at ({:.3f}, {:.3f}), h = {:.4g}",
+                                         labels[k], ans.cells, ans.candidates.size(), ans.candidates[0].x.x(),
+                                         ans.candidates[0].x.y(), ans.candidates[0].height);
+    say(line + "\n" + fmt::format("wrote {} and {}: the answer region and the answer as JSON\n", mask.string(), qjson.string()));
+    html_queries += fmt::format("<h3>Query {{{}}}</h3>\n<p>{}</p>\n", labels[k], html_escape(ans.message));
+    html_queries += fmt::format("<p><img src=\"{}\" alt=\"answer region of query {}\"></p>\n", mask.filename().string(), k + 1);
+    if (!ans.empty()) {
+      html_queries += candidates_table(ans.candidates, 8);
+    } else {
+      html_queries += fmt::format("<p>Closest matches ({} level step(s) from the labels in all), used as the target:</p>\n",
+                                  ans.nearest_distance);
+      html_queries += candidates_table(ans.nearest, 5);
+    }
+  }
+
+  // 4. Synthesis: walk's first frame -> both targets -> climb's last frame.
+  std::vector<synth::KeySpec> specs = {synth::parse_key_spec("frame:walk:0"),
+                                       synth::parse_key_spec("query:" + labels[0]),
+                                       synth::parse_key_spec("query:" + labels[1]),
+                                       synth::parse_key_spec("frame:climb_ladder:-1")};
+  synth::QueryContext ctx;
+  ctx.base = a.base;
+  ctx.threshold = maps::parse_threshold(a.threshold);
+  ctx.grid = a.grid;
+  ctx.nearest = true;
+  std::vector<synth::ResolvedKey> keys = synth::resolve_keys(model, specs, ctx);
+  synth::SynthOptions o;
+  o.path = synth::PathKind::Confident;
+  o.tempo_data = true;
+  o.grid = a.grid;
+  synth::SynthResult r = synth::synthesize(model, keys, o);
+  r.clip.name = "demo_synth";
+  fs::path bvh = dir / "synth.bvh";
+  motion::write_bvh(bvh, r.clip);
+  say(fmt::format("wrote {}: {} frames ({:.2f} s at {:.4g} s/frame), confident path at the data's tempo\n",
+                  bvh.string(), r.clip.frame_count(), r.clip.frame_count() * r.clip.frame_time, r.clip.frame_time));
+  fs::path sjson = dir / "synth.json";
+  write_file_atomic(sjson, synth::synth_to_json(r, o).dump(2) + "\n");
+  fs::path path_png = dir / "path.png";
+  synth::render_path_picture(model, r).write_png(path_png);
+  say(fmt::format("wrote {} and {}: the latent path with per-frame h(x); mean h {:.4g} vs {:.4g} on straight lines\n",
+                  sjson.string(), path_png.string(), r.mean_height, r.straight_mean_height));
+
+  // 5. The report.
+  std::string keys_html = "<table><tr><th>key</th><th>frame</th><th>x1</th><th>x2</th><th>what</th></tr>\n";
+  for (size_t k = 0; k < keys.size(); ++k)
+    keys_html += fmt::format("<tr><td>{}</td><td>{}</td><td>{:.4f}</td><td>{:.4f}</td><td>{}</td></tr>\n", k + 1,
+                             r.key_frames[k], keys[k].x.x(), keys[k].x.y(), html_escape(keys[k].description));
+  keys_html += "</table>\n";
+  std::string clip_list;
+  for (const auto& s : model.segments()) clip_list += fmt::format("{}{} ({} frames)", clip_list.empty() ? "" : ", ", s.name, s.rows);
+  std::string maps_html;
+  for (size_t p = 0; p < map_files.size(); ++p)
+    maps_html += fmt::format("<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>\n", map_files[p],
+                             maps::part_title(static_cast<int>(p)), maps::part_title(static_cast<int>(p)));
+  std::string html = fmt::format(R"(<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>posemap demo</title>
+<style>
+body {{ font-family: system-ui, sans-serif; max-width: 1320px; margin: 2em auto; padding: 0 1em; color: #222; line-height: 1.45; }}
+img {{ max-width: 100%; border: 1px solid #ddd; }}
+table {{ border-collapse: collapse; margin: .5em 0 1.5em; }} td, th {{ border: 1px solid #ccc; padding: 3px 8px; text-align: right; }}
+th {{ background: #f3f3f3; }} code, pre {{ background: #f5f5f5; padding: 2px 5px; }}
+figure {{ display: inline-block; margin: 0 1em 1em 0; }} figcaption {{ text-align: center; color: #555; }}
+</style></head><body>
+<h1>posemap demo</h1>
+<p>Trained a Scaled GPLVM ({} encoding, 2-D latent space, {} SCG iterations, {:.1f} s) on the built-in samples:
+{}. The whole demo took {:.1f} s.</p>
+<h2>Overview</h2>
+<p>The latent picture (top left: h(x), bright = confident, training points coloured by clip) and the five pose maps
+against <b>{}</b> (dark = different from the base pose, bright = similar; 5 levels L1..L5; root at the origin,
+heading removed). The red ring marks the base pose.</p>
+<p><img src="overview.png" alt="overview sheet"></p>
+<h2>Latent picture</h2><p><img src="latent.png" alt="latent picture"></p>
+<h2>Pose maps</h2>{}
+<h2>Target-pose queries</h2>
+<p>The paper's two queries with B = 5 and a height threshold {} (labels in the order right leg, left leg, right arm,
+left arm, body; L1 = very different .. L5 = very similar to the base pose). Raw answers: <code>query1.json</code>,
+<code>query2.json</code>.</p>
+{}
+<h2>Synthesised motion</h2>
+<p><a href="synth.bvh">synth.bvh</a>: {} frames at {:.4g} s per frame ({:.2f} s) on the training skeleton, from the
+walk's first frame through both query targets to the climb's last frame. The path is the <b>confident</b> one
+(a shortest path on the grid whose cost grows as h(x) falls, smoothed), with frames spaced by the latent speed of the
+training clips near it. Mean h(x) along it: <b>{:.4g}</b>; along the straight segments with the same timing:
+{:.4g}. Latent path and per-frame h(x): <code>synth.json</code>.</p>
+<p><img src="path.png" alt="latent path"></p>
+{}
+<h2>Open the studio</h2>
+<p>Explore the same samples interactively (click the latent space, pick base poses, run queries, play motions):</p>
+<pre>posemap serve --samples        # then open http://127.0.0.1:8080</pre>
+<p>The same steps by hand: <code>posemap train samples/*.bvh -o model.json --encoding {}</code>,
+<code>posemap maps model.json --base {} -o maps/</code>,
+<code>posemap query model.json --base {} --labels L1,L1,L1,L2,L2 --threshold {}</code>,
+<code>posemap synth model.json --key frame:walk:0 --key query:L1,L1,L1,L2,L2 --key query:L4,L2,L2,L5,L3
+--key frame:climb_ladder:-1 --base {} --threshold {} --nearest --path confident --tempo data -o synth.bvh</code>.</p>
+</body></html>
+)",
+                                 a.encoding, report.iterations, report.seconds, html_escape(clip_list), elapsed(),
+                                 html_escape(base.description), maps_html, html_escape(a.threshold), html_queries,
+                                 r.clip.frame_count(), r.clip.frame_time, r.clip.frame_count() * r.clip.frame_time,
+                                 r.mean_height, r.straight_mean_height, keys_html, a.encoding, a.base, a.base, a.threshold,
+                                 a.base, a.threshold);
+  fs::path report_path = dir / "report.html";
+  write_file_atomic(report_path, html);
+  say(fmt::format("wrote {}: the report (every picture, the query answers, the path)\n", report_path.string()));
+  say(fmt::format("done in {:.1f} s. Open {} in a browser; for the interactive studio run: posemap serve --samples\n",
+                  elapsed(), report_path.string()));
 }
 
 }  // namespace
 
 void add_demo_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("demo", "Run on the built-in sample motions (for now: read them and print a summary)");
-  auto out = std::make_shared<std::string>("demo-out");
-  cmd->add_option("-o,--output", *out, "Output folder (not written yet)")->capture_default_str();
-  cmd->callback([out] {
-    std::filesystem::path dir = find_samples_dir();
-    int generated = 0;
-    auto clips = motion::load_samples(dir, &generated);
-    if (generated == 0)
-      std::printf("%s", fmt::format("samples: {}\n", dir.string()).c_str());
-    else
-      std::printf("%s", fmt::format("samples: {} of {} generated in memory (no samples/ folder found)\n", generated,
-                                    clips.size())
-                            .c_str());
-    int frames = 0;
-    double seconds = 0;
-    for (const auto& c : clips) {
-      double d = c.frame_count() * c.frame_time;
-      frames += c.frame_count();
-      seconds += d;
-      std::printf("%s", fmt::format("  {:<14} {:4d} frames  {:5.2f} s  {:.4g} s/frame\n", c.name, c.frame_count(), d,
-                                    c.frame_time)
-                            .c_str());
-    }
-    const auto& sk = clips.front().skeleton;
-    int joints = 0, ends = 0;
-    for (const auto& j : sk.joints) (j.end_site ? ends : joints)++;
-    std::printf("%s", fmt::format("{} clips, {} frames, {:.2f} s; {} joints (+{} End Sites), {} channels\n",
-                                  clips.size(), frames, seconds, joints, ends, sk.channel_count)
-                          .c_str());
-  });
+  auto args = std::make_shared<DemoArgs>();
+  auto* cmd = app.add_subcommand(
+      "demo", "The whole pipeline on the built-in samples: train, latent picture, pose maps, queries, synthesis, report");
+  cmd->add_option("-o,--output", args->output, "Output folder")->capture_default_str();
+  cmd->add_option("--iterations", args->iterations, "SCG iterations")->capture_default_str();
+  cmd->add_option("--encoding", args->encoding, "paper or continuous")->capture_default_str();
+  cmd->add_option("--base", args->base, "Base pose of the maps and queries")->capture_default_str();
+  cmd->add_option("--grid", args->grid, "Grid points per axis")->capture_default_str();
+  cmd->add_option("--threshold", args->threshold, "Height threshold of the queries (number or pP)")->capture_default_str();
+  cmd->add_flag("--quiet", args->quiet, "No progress line");
+  cmd->callback([args] { run_demo(*args); });
 }
 
 }  // namespace posemap::app

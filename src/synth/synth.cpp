@@ -355,36 +355,46 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
   if (o.tempo_data) tempo.emplace(model);
   SynthResult r;
   r.keys = keys;
-  std::vector<Eigen::Vector2d> path{kx[0]}, straight{kx[0]};
-  r.key_frames.push_back(0);
-  for (size_t k = 0; k < segs.size(); ++k) {
-    const Polyline& p = segs[k];
-    r.latent_length += length(p);
-    // Cumulative arc length and "time" (arc length / local training speed).
-    std::vector<double> s(p.size(), 0.0), tau(p.size(), 0.0);
-    for (size_t i = 1; i < p.size(); ++i) {
-      double ds = (p[i] - p[i - 1]).norm();
-      s[i] = s[i - 1] + ds;
-      tau[i] = tau[i - 1] + (tempo ? ds / tempo->at(0.5 * (p[i] + p[i - 1])) : ds);
+  // Frames along polylines: per segment n frames (fixed, or from the data's
+  // tempo), the last exactly on the next key.
+  auto sample = [&](const std::vector<Polyline>& polylines, std::vector<int>* key_frames, double* total_length) {
+    std::vector<Eigen::Vector2d> path{kx[0]};
+    if (key_frames) key_frames->push_back(0);
+    for (size_t k = 0; k < polylines.size(); ++k) {
+      const Polyline& p = polylines[k];
+      if (total_length) *total_length += length(p);
+      // Cumulative arc length and "time" (arc length / local training speed).
+      std::vector<double> s(p.size(), 0.0), tau(p.size(), 0.0);
+      for (size_t i = 1; i < p.size(); ++i) {
+        double ds = (p[i] - p[i - 1]).norm();
+        s[i] = s[i - 1] + ds;
+        tau[i] = tau[i - 1] + (tempo ? ds / tempo->at(0.5 * (p[i] + p[i - 1])) : ds);
+      }
+      int n = o.frames_per_segment;
+      if (tempo) {
+        if (tau.back() > 100000) fail("the path needs {:.0f} frames at the data's tempo; that is too many", tau.back());
+        n = std::max(1, static_cast<int>(std::lround(tau.back())));
+      }
+      std::vector<double> at;
+      for (int f = 1; f <= n; ++f) {
+        double t = tau.back() * f / n;
+        auto it = std::lower_bound(tau.begin(), tau.end(), t);
+        size_t i = std::clamp<size_t>(static_cast<size_t>(it - tau.begin()), 1, tau.size() - 1);
+        double span = tau[i] - tau[i - 1];
+        double fr = span > 0 ? (t - tau[i - 1]) / span : 1.0;
+        at.push_back(s[i - 1] + fr * (s[i] - s[i - 1]));
+      }
+      Polyline pts = at_lengths(p, at);
+      pts.back() = kx[k + 1];  // the key itself, exactly
+      path.insert(path.end(), pts.begin(), pts.end());
+      if (key_frames) key_frames->push_back(static_cast<int>(path.size()) - 1);
     }
-    int n = o.frames_per_segment;
-    if (tempo) n = std::max(1, static_cast<int>(std::lround(tau.back())));
-    if (n > 100000) fail("the path needs {} frames at the data's tempo; that is too many", n);
-    std::vector<double> at;
-    for (int f = 1; f <= n; ++f) {
-      double t = tau.back() * f / n;
-      auto it = std::lower_bound(tau.begin(), tau.end(), t);
-      size_t i = std::clamp<size_t>(static_cast<size_t>(it - tau.begin()), 1, tau.size() - 1);
-      double span = tau[i] - tau[i - 1];
-      double fr = span > 0 ? (t - tau[i - 1]) / span : 1.0;
-      at.push_back(s[i - 1] + fr * (s[i] - s[i - 1]));
-    }
-    Polyline pts = at_lengths(p, at);
-    pts.back() = kx[k + 1];  // the key itself, exactly
-    path.insert(path.end(), pts.begin(), pts.end());
-    for (int f = 1; f <= n; ++f) straight.push_back(kx[k] + (kx[k + 1] - kx[k]) * (static_cast<double>(f) / n));
-    r.key_frames.push_back(static_cast<int>(path.size()) - 1);
-  }
+    return path;
+  };
+  std::vector<Eigen::Vector2d> path = sample(segs, &r.key_frames, &r.latent_length);
+  std::vector<Polyline> lines;
+  for (size_t k = 0; k + 1 < kx.size(); ++k) lines.push_back(resample({kx[k], kx[k + 1]}, kDense));
+  std::vector<Eigen::Vector2d> straight = sample(lines, nullptr, nullptr);
 
   // 3. Heights, poses, the clip.
   auto to_matrix = [](const std::vector<Eigen::Vector2d>& v) {
