@@ -26,3 +26,13 @@ posemap_layer_tests(synth posemap_synth)
 posemap_layer_tests(app posemap_app)
 
 add_test(NAME layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.sh ${PROJECT_SOURCE_DIR}/src)
+
+# The studio end to end in a real browser (tests/web/studio.test.mjs, Debian's
+# chromium + playwright-core from web/node_modules); it exits 77 (skipped)
+# when either is missing.  Screenshots go to <build>/test-artifacts.
+find_program(POSEMAP_NODE node)
+if(POSEMAP_NODE)
+  add_test(NAME web_studio COMMAND ${POSEMAP_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/studio.test.mjs $<TARGET_FILE:posemap>)
+  set_tests_properties(web_studio PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 600
+    ENVIRONMENT "POSEMAP_TEST_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
+endif()

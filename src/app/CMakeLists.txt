@@ -9,8 +9,20 @@ target_compile_definitions(posemap_app PUBLIC POSEMAP_VERSION="${PROJECT_VERSION
 # The studio: web/dist embedded as a generated source; Debian's httplib is a
 # compiled library (libcpp-httplib) and needs threads.
 include(${CMAKE_CURRENT_SOURCE_DIR}/web_assets.cmake)
+# Its header must see the library's own feature macros (they change the
+# classes' layout): take them from cpp-httplib.pc.
 find_library(HTTPLIB_LIBRARY NAMES cpp-httplib)
 if(HTTPLIB_LIBRARY)
+  find_package(PkgConfig QUIET)
+  if(PKG_CONFIG_FOUND)
+    pkg_check_modules(CPPHTTPLIB QUIET cpp-httplib)
+  endif()
+  if(CPPHTTPLIB_FOUND)
+    target_compile_options(posemap_app PUBLIC ${CPPHTTPLIB_CFLAGS_OTHER})
+  else()
+    target_compile_definitions(posemap_app PUBLIC CPPHTTPLIB_OPENSSL_SUPPORT CPPHTTPLIB_ZLIB_SUPPORT
+                                                  CPPHTTPLIB_BROTLI_SUPPORT)
+  endif()
   target_link_libraries(posemap_app PUBLIC ${HTTPLIB_LIBRARY})
 endif()
 target_link_libraries(posemap_app PUBLIC Threads::Threads)

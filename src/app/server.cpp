@@ -24,6 +24,9 @@
 #include <sstream>
 #include <thread>
 
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include "app/web_assets.h"
@@ -40,6 +43,7 @@
 #include "motion/dataset.h"
 #include "motion/encoding.h"
 #include "motion/fk.h"
+#include "motion/samples.h"
 #include "synth/synth.h"
 
 namespace posemap::app {
@@ -540,6 +544,22 @@ struct StudioServer::Impl {
     http.new_task_queue = [] { return new httplib::ThreadPool(16); };
     http.set_payload_max_length(options.max_body);
     http.set_keep_alive_timeout(2);
+    // Browsers accept brotli, which Debian's httplib runs at its slowest
+    // quality (1.3 s for a 300 kB maps answer); on a local connection the
+    // bytes cost far less, so responses go uncompressed.  The Request is the
+    // server's own non-const object; only the header map is touched.
+    // TCP_NODELAY (inherited by accepted sockets): without it small answers
+    // wait ~40 ms for a delayed ACK.  SO_REUSEADDR only, not httplib's default
+    // SO_REUSEPORT, so a port already in use is reported instead of shared.
+    http.set_socket_options([](socket_t sock) {
+      int yes = 1;
+      ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+      ::setsockopt(sock, IPPROTO_TCP, TCP_NODELAY, &yes, sizeof(yes));
+    });
+    http.set_pre_routing_handler([](const httplib::Request& req, httplib::Response&) {
+      const_cast<httplib::Request&>(req).headers.erase("Accept-Encoding");
+      return httplib::Server::HandlerResponse::Unhandled;
+    });
     http.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
       send_error(res, 500, "internal error");
     });
@@ -945,25 +965,8 @@ struct StudioServer::Impl {
 
 // ------------------------------------------------------------ samples
 
-// Adapter until the motion layer exposes its built-in samples: the BVH files
-// of the source tree's samples/ folder, in name order.
-std::vector<motion::Clip> builtin_sample_clips() {
-  const std::filesystem::path dir = std::filesystem::path(POSEMAP_SOURCE_DIR) / "samples";
-  std::vector<std::filesystem::path> files;
-  std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
-    if (e.path().extension() == ".bvh") files.push_back(e.path());
-  }
-  std::sort(files.begin(), files.end());
-  if (files.empty()) fail("no built-in samples found in {}", dir.string());
-  std::vector<motion::Clip> clips;
-  for (const auto& f : files) {
-    motion::Clip c = motion::read_bvh(f);
-    c.name = f.stem().string();
-    clips.push_back(std::move(c));
-  }
-  return clips;
-}
+// The paper's three clips, generated in memory (no files needed at run time).
+std::vector<motion::Clip> builtin_sample_clips() { return motion::sample_clips(); }
 
 // ------------------------------------------------------------ public API
 

@@ -29,7 +29,7 @@ const state = {
 };
 
 // Measurements the browser tests read (no assertions on them there).
-const stats = { hover: [], maps: [], query: [], poseRequests: 0 };
+const stats = { hover: [], maps: [], query: [], poseFetch: [], mapsFetch: [], render: [], poseRequests: 0 };
 window.studio = { state, stats };
 
 // ---------------------------------------------------------------- helpers
@@ -323,7 +323,9 @@ function redrawAll() {
 // ------------------------------------------------------- hover & clicks
 const requestPose = latestOnly(async ({ at, t0 }) => {
   stats.poseRequests++;
+  const tf = performance.now();
   const pose = await getJson(`/api/pose?x=${at[0]}&y=${at[1]}`);
+  stats.poseFetch.push(performance.now() - tf);
   state.hoverPose = pose;
   if (!state.hover) return; // the pointer left meanwhile
   viewer.setPose(pose.positions, { centre: true, root: state.model.root });
@@ -388,6 +390,9 @@ function keyAt(px) {
 }
 
 installHover(latentPlot, 'latent');
+// For the browser tests: the canvas pixel (CSS px) of a latent point.
+window.studio.latentPixel = (x, y) => latentPlot.toPixel(x, y);
+window.studio.viewerRenderMs = () => viewer.lastRenderMs;
 latentPlot.on('down', (x, px, e) => {
   if (!state.model) return;
   const k = keyAt(px);
@@ -442,7 +447,7 @@ async function loadModel() {
   $('model-status').classList.add('ready');
   $('save-model').classList.remove('disabled');
   $('latent-empty').style.display = 'none';
-  viewer.setSkeleton({ parents: m.parents, part_of_joint: m.part_of_joint, size: m.size, ground: m.ground });
+  viewer.setSkeleton({ parents: m.parents, part_of_joint: m.part_of_joint, size: m.size, ground: m.ground, root: m.root });
   const box = boxOf(m.box);
   latentPlot.setBox(box);
   for (const p of mapPlots) p.setBox(box);
@@ -492,6 +497,7 @@ async function setBase(spec) {
   const t0 = performance.now();
   state.base = spec;
   const maps = await getJson(`/api/maps?grid=${GRID}&levels=${state.levels}&base=${encodeURIComponent(spec)}`);
+  stats.mapsFetch.push(performance.now() - t0);
   if (state.base !== spec) return; // a newer choice won
   state.maps = maps;
   $('base-name').textContent = maps.base.description;

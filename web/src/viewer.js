@@ -16,11 +16,15 @@ class Figure {
     this.joints = null;
   }
 
-  build(parents, partOf, size) {
+  build(parents, partOf, size, root = 0) {
     this.group.clear();
     this.parents = parents;
+    // Joints above the pelvis (e.g. Bandai's constant joint_Root on the
+    // floor) are not drawn: a bone from the floor to the hips is not a bone.
+    this.hidden = new Set();
+    for (let a = parents[root]; a >= 0; a = parents[a]) this.hidden.add(a);
     const bonesIdx = [];
-    for (let j = 0; j < parents.length; j++) if (parents[j] >= 0) bonesIdx.push(j);
+    for (let j = 0; j < parents.length; j++) if (parents[j] >= 0 && !this.hidden.has(parents[j])) bonesIdx.push(j);
     this.boneChildren = bonesIdx;
     const radius = size * 0.012;
     const transparent = this.opacity < 1;
@@ -82,8 +86,12 @@ class Figure {
       this.bones.setMatrixAt(i, m);
     });
     for (let j = 0; j < this.parents.length; j++) {
-      a.fromArray(P(j));
-      m.makeTranslation(a.x, a.y, a.z);
+      if (this.hidden.has(j)) {
+        m.makeScale(0, 0, 0);
+      } else {
+        a.fromArray(P(j));
+        m.makeTranslation(a.x, a.y, a.z);
+      }
       this.joints.setMatrixAt(j, m);
     }
     this.bones.instanceMatrix.needsUpdate = true;
@@ -127,8 +135,8 @@ export class Viewer {
   setSkeleton(sk) {
     this.size = sk.size;
     this.ground = sk.ground;
-    this.figure.build(sk.parents, sk.part_of_joint, sk.size);
-    this.ghost.build(sk.parents, sk.part_of_joint, sk.size);
+    this.figure.build(sk.parents, sk.part_of_joint, sk.size, sk.root ?? 0);
+    this.ghost.build(sk.parents, sk.part_of_joint, sk.size, sk.root ?? 0);
     if (this.grid) this.scene.remove(this.grid);
     const extent = sk.size * 8;
     this.grid = new THREE.GridHelper(extent, 32, 0x4a525c, 0x262b31);
@@ -220,7 +228,9 @@ export class Viewer {
     const moved = this.controls.update();
     if (!this.needsRender && !moved) return;
     this.needsRender = false;
+    const t0 = performance.now();
     this.renderer.render(this.scene, this.camera);
+    this.lastRenderMs = performance.now() - t0;
     const cbs = this.onRendered;
     this.onRendered = [];
     for (const fn of cbs) fn();

@@ -1,0 +1,228 @@
+// The studio server in-process on a free port, driven by an httplib client:
+// bad requests get a 4xx with a message, requests are answered while a
+// training job runs, and a job can be cancelled.
+// Eigen (via app/server.h) before httplib.h: glibc's <resolv.h>, which
+// httplib includes, defines a macro _res that breaks Eigen's headers.
+#include "app/server.h"
+#include "base/atomic_file.h"
+#include "test_support.h"
+
+#include <httplib.h>
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <string>
+#include <thread>
+
+namespace posemap::app {
+namespace {
+
+using nlohmann::json;
+
+struct Fixture {
+  StudioServer server;
+  int port = 0;
+  explicit Fixture(std::size_t max_body = 8 * 1024 * 1024)
+      : server([max_body] {
+          ServerOptions o;
+          o.port = 0;
+          o.quiet = true;
+          o.max_body = max_body;
+          return o;
+        }()) {
+    port = server.start();
+  }
+  httplib::Client client() const {
+    httplib::Client c("127.0.0.1", port);
+    c.set_read_timeout(60, 0);
+    return c;
+  }
+};
+
+std::string sprint_text() { return read_file(testing::mocap_dir() / "misc" / "sprint.bvh"); }
+
+json body_of(const httplib::Result& r) { return json::parse(r->body); }
+
+// Waits until the job leaves "running" (or `until` says stop waiting).
+json wait_job(httplib::Client& c, const std::function<bool(const json&)>& until) {
+  for (int i = 0; i < 3000; ++i) {
+    auto r = c.Get("/api/train?since=100000000");
+    if (r && r->status == 200) {
+      json j = json::parse(r->body);
+      if (until(j)) return j;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return json{{"state", "timeout"}};
+}
+
+// Uploads sprint.bvh and trains a small model (every 10th frame: 45 frames).
+void train_small_model(httplib::Client& c) {
+  auto up = c.Post("/api/clips?name=sprint", sprint_text(), "text/plain");
+  ASSERT_TRUE(up);
+  ASSERT_EQ(up->status, 200) << up->body;
+  auto t = c.Post("/api/train", R"({"every": 10, "iterations": 40})", "application/json");
+  ASSERT_TRUE(t);
+  ASSERT_EQ(t->status, 202) << t->body;
+  const json j = wait_job(c, [](const json& j) { return j["state"] != "running"; });
+  ASSERT_EQ(j["state"], "done") << j.dump();
+}
+
+void expect_4xx(const httplib::Result& r, int status, const std::string& mentions, const std::string& what) {
+  ASSERT_TRUE(r) << what << ": no answer";
+  EXPECT_EQ(r->status, status) << what << ": " << r->body;
+  const json j = json::parse(r->body, nullptr, false);
+  ASSERT_TRUE(j.is_object() && j.contains("error")) << what << ": " << r->body;
+  EXPECT_NE(j["error"].get<std::string>().find(mentions), std::string::npos) << what << ": " << j["error"];
+}
+
+TEST(Server, NoModelYetIsAConflictNotACrash) {
+  Fixture f;
+  auto c = f.client();
+  expect_4xx(c.Get("/api/model"), 409, "no model", "model before training");
+  expect_4xx(c.Get("/api/pose?x=0&y=0"), 409, "no model", "pose before training");
+  expect_4xx(c.Post("/api/train", "{}", "application/json"), 409, "no clips", "train without clips");
+  expect_4xx(c.Post("/api/train/cancel", "{}", "application/json"), 409, "no training job", "cancel without a job");
+  auto s = c.Get("/api/status");
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->status, 200);
+  EXPECT_TRUE(body_of(s)["model"].is_null());
+}
+
+TEST(Server, BadRequestsGet4xxWithAMessage) {
+  POSEMAP_REQUIRE_MOCAP();
+  Fixture f(1024 * 1024);
+  auto c = f.client();
+  train_small_model(c);
+
+  // A good request first, so the 4xx below are about the input.
+  auto good = c.Get("/api/pose?x=0.1&y=-0.2");
+  ASSERT_TRUE(good);
+  ASSERT_EQ(good->status, 200) << good->body;
+  const json pose = body_of(good);
+  EXPECT_EQ(pose["positions"].size(), 3 * json::parse(c.Get("/api/model")->body)["joints"].size());
+
+  expect_4xx(c.Get("/api/pose?x=abc&y=0"), 400, "'x'", "latent point not a number");
+  expect_4xx(c.Get("/api/pose?x=nan&y=0"), 400, "'x'", "NaN latent point");
+  expect_4xx(c.Get("/api/pose?x=1e999&y=0"), 400, "'x'", "infinite latent point");
+  expect_4xx(c.Get("/api/pose?x=0"), 400, "'y'", "missing coordinate");
+  expect_4xx(c.Get("/api/maps?grid=1000000000"), 400, "grid", "a grid of a billion cells");
+  expect_4xx(c.Get("/api/maps?grid=31622"), 400, "grid", "a grid of a billion cells (G²)");
+  expect_4xx(c.Get("/api/latent/grid?grid=-3"), 400, "grid", "negative grid");
+  expect_4xx(c.Get("/api/maps?base=frame:nosuchclip:0"), 400, "nosuchclip", "unknown clip in a base spec");
+  expect_4xx(c.Get("/api/maps?base=pose:/etc/passwd:0"), 400, "not accepted", "base pose from a server file");
+  expect_4xx(c.Post("/api/query", "{\"labels\": [1, 1", "application/json"), 400, "malformed JSON", "truncated JSON");
+  expect_4xx(c.Post("/api/query", "[1, 2]", "application/json"), 400, "object", "JSON not an object");
+  expect_4xx(c.Post("/api/query", R"({"labels": [1, 1, 1]})", "application/json"), 400, "labels", "three labels");
+  expect_4xx(c.Post("/api/query", R"({"labels": [9, 0, 0, 0, 0]})", "application/json"), 400, "labels[0]", "label beyond B");
+  expect_4xx(c.Post("/api/query", R"({"labels": "L1,L1,L1,L2,L2", "threshold": "p-banana"})", "application/json"),
+             400, "banana", "bad threshold");
+  expect_4xx(c.Post("/api/synth", R"({"keys": [{"x": [0, 0]}]})", "application/json"), 400, "two key", "one key");
+  expect_4xx(c.Post("/api/synth", R"({"keys": [{"x": [0, "a"]}, {"x": [1, 1]}]})", "application/json"), 400,
+             "keys[0]", "key not a number");
+  expect_4xx(c.Post("/api/synth", R"({"keys": [{"x": [0, 0]}, {"x": [1, 1]}], "frames_per_segment": 1e12})",
+                    "application/json"),
+             400, "frames_per_segment", "absurd frame count");
+  expect_4xx(c.Post("/api/clips?name=junk", "HIERARCHY\nROOT Hips {\n", "text/plain"), 400, "junk", "broken BVH upload");
+  expect_4xx(c.Post("/api/model", "{\"format\": \"not-a-model\"}", "application/json"), 400, "", "foreign model file");
+  expect_4xx(c.Get("/api/synth/999.bvh"), 404, "999", "unknown motion");
+  expect_4xx(c.Get("/api/no/such/route"), 404, "no such API route", "unknown API route");
+  expect_4xx(c.Get("/../../etc/passwd"), 400, "bad path", "a path outside the assets");
+  expect_4xx(c.Get("/no-such-asset.js"), 404, "no such page", "an unknown asset");
+  // Bodies over the limit are refused before the handler sees them.
+  auto big = c.Post("/api/clips?name=big", std::string(2 * 1024 * 1024, 'x'), "text/plain");
+  ASSERT_TRUE(big);
+  EXPECT_EQ(big->status, 413);
+
+  // The server is still fine.
+  auto again = c.Get("/api/pose?x=0.1&y=-0.2");
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status, 200);
+  EXPECT_EQ(body_of(again)["positions"], pose["positions"]);
+}
+
+TEST(Server, AnswersDuringTrainingAndCancels) {
+  POSEMAP_REQUIRE_MOCAP();
+  Fixture f;
+  auto c = f.client();
+  train_small_model(c);
+  const json first_model = body_of(c.Get("/api/model"));
+
+  // A long job: far more iterations than it will get to run.
+  auto t = c.Post("/api/train", R"({"every": 3, "iterations": 100000})", "application/json");
+  ASSERT_TRUE(t);
+  ASSERT_EQ(t->status, 202) << t->body;
+  json running = wait_job(c, [](const json& j) { return j["state"] != "running" || j["iteration"].get<int>() >= 2; });
+  ASSERT_EQ(running["state"], "running") << running.dump();
+
+  // Requests are served while it runs, on the model trained before.
+  auto c2 = f.client();
+  auto pose = c2.Get("/api/pose?x=0&y=0");
+  ASSERT_TRUE(pose);
+  EXPECT_EQ(pose->status, 200) << pose->body;
+  auto maps = c2.Get("/api/maps?grid=20&base=rest");
+  ASSERT_TRUE(maps);
+  EXPECT_EQ(maps->status, 200) << maps->body;
+  EXPECT_EQ(body_of(maps)["parts"].size(), 5u);
+  auto model = c2.Get("/api/model");
+  ASSERT_TRUE(model);
+  EXPECT_EQ(body_of(model)["frames"], first_model["frames"]);
+  // One job at a time.
+  expect_4xx(c2.Post("/api/train", "{}", "application/json"), 409, "already running", "second job");
+
+  auto cancel = c.Post("/api/train/cancel", "{}", "application/json");
+  ASSERT_TRUE(cancel);
+  ASSERT_EQ(cancel->status, 200) << cancel->body;
+  const json done = wait_job(c, [](const json& j) { return j["state"] != "running"; });
+  EXPECT_EQ(done["state"], "cancelled") << done.dump();
+  EXPECT_LT(done["iteration"].get<int>(), 100000);
+  EXPECT_TRUE(done["model_ready"].get<bool>());
+  // The model so far replaced the first one (every 3rd frame: about 150 rows, not 45).
+  const json after = body_of(c.Get("/api/model"));
+  EXPECT_GT(after["frames"].get<int>(), 100);
+}
+
+TEST(Server, ModelFileRoundTripsThroughTheApi) {
+  POSEMAP_REQUIRE_MOCAP();
+  Fixture f;
+  auto c = f.client();
+  train_small_model(c);
+  auto file = c.Get("/api/model/file");
+  ASSERT_TRUE(file);
+  ASSERT_EQ(file->status, 200);
+  const json before = body_of(c.Get("/api/pose?x=0.3&y=0.1"));
+
+  Fixture g;
+  auto c2 = g.client();
+  auto open = c2.Post("/api/model", file->body, "application/json");
+  ASSERT_TRUE(open);
+  ASSERT_EQ(open->status, 200) << open->body;
+  const json after = body_of(c2.Get("/api/pose?x=0.3&y=0.1"));
+  EXPECT_EQ(before["channels"], after["channels"]);
+  EXPECT_EQ(before["height"], after["height"]);
+}
+
+TEST(Server, SynthesisGivesABvhThatReadsBack) {
+  POSEMAP_REQUIRE_MOCAP();
+  Fixture f;
+  auto c = f.client();
+  train_small_model(c);
+  auto r = c.Post("/api/synth", R"({"keys": [{"spec": "frame:sprint:0"}, {"x": [0.5, 0.5]}, {"spec": "frame:sprint:-1"}],
+                                     "frames_per_segment": 12})",
+                  "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  const json j = body_of(r);
+  EXPECT_EQ(j["frames"].get<int>(), 25);
+  const int joints = j["joints"].get<int>();
+  EXPECT_EQ(j["positions"].size(), static_cast<std::size_t>(25 * joints * 3));
+  auto bvh = c.Get(j["bvh_url"].get<std::string>());
+  ASSERT_TRUE(bvh);
+  ASSERT_EQ(bvh->status, 200);
+  EXPECT_EQ(bvh->body.rfind("HIERARCHY", 0), 0u);
+  EXPECT_NE(bvh->body.find("Frames: 25"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace posemap::app

@@ -1,0 +1,425 @@
+// End-to-end test of the studio in a real browser (Debian's chromium driven
+// by playwright-core): starts `posemap serve --samples` on a free port,
+// trains, hovers, picks base poses, chooses labels, adds keys, generates,
+// plays, downloads the BVH and reads it back with `posemap inspect`.
+//
+//   node tests/web/studio.test.mjs /path/to/posemap
+//
+// Screenshots of every step go to $POSEMAP_TEST_ARTIFACTS (default: the
+// folder test-artifacts beside the posemap binary) and are checked for
+// content.  Hover -> pose and base pose -> maps latencies are printed (no
+// timing assertions).  Exit 77 (ctest SKIP) when chromium or
+// web/node_modules is missing.
+import { spawn, execFileSync } from 'node:child_process';
+import { existsSync, mkdirSync, mkdtempSync, rmSync, writeFileSync, readFileSync } from 'node:fs';
+import { createServer } from 'node:net';
+import { tmpdir } from 'node:os';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const SKIP = 77;
+const here = path.dirname(fileURLToPath(import.meta.url));
+const root = path.resolve(here, '..', '..');
+const posemap = path.resolve(process.argv[2] || path.join(root, 'build', 'posemap'));
+const chromiumPath = process.env.POSEMAP_CHROMIUM || '/usr/bin/chromium';
+const pwEntry = path.join(root, 'web', 'node_modules', 'playwright-core', 'index.mjs');
+const artifacts = path.resolve(process.env.POSEMAP_TEST_ARTIFACTS || path.join(path.dirname(posemap), 'test-artifacts'));
+// For development against other clips: POSEMAP_STUDIO_INPUTS="a.bvh b.bvh".
+const inputs = process.env.POSEMAP_STUDIO_INPUTS ? process.env.POSEMAP_STUDIO_INPUTS.split(/\s+/) : ['--samples'];
+
+if (!existsSync(chromiumPath)) {
+  console.log(`SKIP: no chromium at ${chromiumPath}`);
+  process.exit(SKIP);
+}
+if (!existsSync(pwEntry)) {
+  console.log('SKIP: web/node_modules is missing (run `npm ci` in web/)');
+  process.exit(SKIP);
+}
+if (!existsSync(posemap)) {
+  console.error(`FAIL: no posemap binary at ${posemap}`);
+  process.exit(1);
+}
+const { chromium } = await import(pwEntry);
+
+let failures = 0;
+function check(ok, what) {
+  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
+  if (!ok) failures++;
+  return ok;
+}
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const median = (a) => {
+  const s = [...a].sort((x, y) => x - y);
+  return s.length ? s[Math.floor(s.length / 2)] : NaN;
+};
+const pct = (a, p) => {
+  const s = [...a].sort((x, y) => x - y);
+  return s.length ? s[Math.min(s.length - 1, Math.floor((p / 100) * s.length))] : NaN;
+};
+
+function freePort() {
+  return new Promise((resolve, reject) => {
+    const s = createServer();
+    s.unref();
+    s.on('error', reject);
+    s.listen(0, '127.0.0.1', () => {
+      const { port } = s.address();
+      s.close(() => resolve(port));
+    });
+  });
+}
+
+// ------------------------------------------------------------------ server
+const port = await freePort();
+const server = spawn(posemap, ['serve', ...inputs, '--port', String(port), '--quiet'], {
+  stdio: ['ignore', 'pipe', 'pipe'],
+});
+let serverOut = '';
+server.stdout.on('data', (d) => (serverOut += d));
+server.stderr.on('data', (d) => (serverOut += d));
+const url = await new Promise((resolve, reject) => {
+  const t = setTimeout(() => reject(new Error(`posemap serve did not start:\n${serverOut}`)), 20000);
+  const poll = setInterval(() => {
+    const m = serverOut.match(/posemap studio: (http:\/\/\S+)/);
+    if (m) {
+      clearTimeout(t);
+      clearInterval(poll);
+      resolve(m[1]);
+    }
+  }, 50);
+  server.on('exit', (code) => reject(new Error(`posemap serve exited with ${code}:\n${serverOut}`)));
+});
+console.log(`server: ${url}`);
+
+mkdirSync(artifacts, { recursive: true });
+const profile = mkdtempSync(path.join(tmpdir(), 'posemap-chromium-'));
+let context;
+const cleanup = async () => {
+  try {
+    await context?.close();
+  } catch {
+    /* already gone */
+  }
+  server.kill('SIGTERM');
+  rmSync(profile, { recursive: true, force: true });
+};
+
+try {
+  context = await chromium.launchPersistentContext(profile, {
+    executablePath: chromiumPath,
+    headless: true,
+    args: [
+      '--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync',
+      '--enable-unsafe-swiftshader', '--use-angle=swiftshader',
+    ],
+    viewport: { width: 1600, height: 1000 },
+    acceptDownloads: true,
+  });
+  const page = context.pages()[0] || (await context.newPage());
+  const consoleErrors = [];
+  page.on('console', (m) => m.type() === 'error' && consoleErrors.push(m.text()));
+  page.on('pageerror', (e) => consoleErrors.push(String(e)));
+
+  // Pixel statistics of a PNG, computed in the page (no PNG decoder in node).
+  async function imageStats(png) {
+    return page.evaluate(async (b64) => {
+      const blob = await (await fetch(`data:image/png;base64,${b64}`)).blob();
+      const bmp = await createImageBitmap(blob);
+      const c = new OffscreenCanvas(bmp.width, bmp.height);
+      const ctx = c.getContext('2d');
+      ctx.drawImage(bmp, 0, 0);
+      const d = ctx.getImageData(0, 0, bmp.width, bmp.height).data;
+      let n = 0, s = 0, s2 = 0;
+      const colours = new Set();
+      for (let i = 0; i < d.length; i += 16) {
+        const v = 0.299 * d[i] + 0.587 * d[i + 1] + 0.114 * d[i + 2];
+        s += v;
+        s2 += v * v;
+        n++;
+        if (colours.size < 5000) colours.add((d[i] >> 3) * 1024 + (d[i + 1] >> 3) * 32 + (d[i + 2] >> 3));
+      }
+      const mean = s / n;
+      return { width: bmp.width, height: bmp.height, variance: s2 / n - mean * mean, colours: colours.size };
+    }, png.toString('base64'));
+  }
+
+  let step = 0;
+  async function shot(name, locator = null) {
+    step++;
+    const file = path.join(artifacts, `studio-${String(step).padStart(2, '0')}-${name}.png`);
+    const png = locator ? await locator.screenshot() : await page.screenshot();
+    writeFileSync(file, png);
+    const st = await imageStats(png);
+    check(st.variance > 50 && st.colours > 20, `screenshot ${path.basename(file)} has content (variance ${st.variance.toFixed(0)}, ${st.colours} colours)`);
+    return file;
+  }
+
+  // Fraction of the 3-D canvas that is not background, and a hash of it.
+  async function viewerStats() {
+    return page.evaluate(() => {
+      const src = document.querySelector('#viewer canvas');
+      const c = document.createElement('canvas');
+      c.width = 160;
+      c.height = 120;
+      const ctx = c.getContext('2d');
+      ctx.drawImage(src, 0, 0, 160, 120);
+      const d = ctx.getImageData(0, 0, 160, 120).data;
+      let figure = 0;
+      let hash = 0;
+      for (let i = 0; i < d.length; i += 4) {
+        const bright = d[i] + d[i + 1] + d[i + 2];
+        if (bright > 200) figure++;
+        hash = (hash * 31 + (d[i] >> 4) + (d[i + 1] >> 4) * 16) >>> 0;
+      }
+      return { figure: figure / (160 * 120), hash };
+    });
+  }
+
+  // Snapshots of a canvas kept in the page; diff counts changed pixels.
+  async function canvasPixels(selector) {
+    return page.evaluate((sel) => {
+      window.__snaps ||= [];
+      const shots = [...document.querySelectorAll(sel)].map((c) => c.getContext('2d').getImageData(0, 0, c.width, c.height).data);
+      window.__snaps.push(shots);
+      return window.__snaps.length - 1;
+    }, selector);
+  }
+  const differs = (a, b) =>
+    page.evaluate(([i, j]) => {
+      let n = 0;
+      window.__snaps[i].forEach((d, k) => {
+        const e = window.__snaps[j][k];
+        if (!e || e.length !== d.length) return;
+        for (let p = 0; p < d.length; p += 4) if (Math.abs(d[p] - e[p]) + Math.abs(d[p + 1] - e[p + 1]) + Math.abs(d[p + 2] - e[p + 2]) > 24) n++;
+      });
+      return n;
+    }, [a, b]);
+
+  const waitFor = (fn, arg, timeout = 60000) => page.waitForFunction(fn, arg, { timeout, polling: 50 });
+
+  // ---------------------------------------------------------------- start
+  await page.goto(url);
+  await waitFor(() => window.studio && window.studio.ready);
+  check(true, 'page loaded from the binary');
+  await shot('start');
+
+  // ---------------------------------------------------------------- train
+  const clipCount = await page.locator('#clip-list li').count();
+  if (clipCount === 0) await page.click('#load-samples');
+  await waitFor(() => document.querySelectorAll('#clip-list li').length > 0);
+  check((await page.locator('#clip-list li').count()) > 0, 'clips listed');
+  await page.fill('#opt-iterations', '200');
+  await page.click('#train');
+  await waitFor(() => window.studio.state.job && window.studio.state.job.state === 'running', null, 10000).catch(() => {});
+  await sleep(150);
+  await shot('training');
+  await waitFor(() => window.studio.state.model && window.studio.state.field && window.studio.state.maps, null, 180000);
+  const job = await page.evaluate(() => window.studio.state.job);
+  check(job.state === 'done', `training finished (${job.state}, ${job.iteration} iterations, ${job.elapsed.toFixed(1)} s)`);
+  const curveValues = await page.evaluate(() => document.getElementById('train-status').textContent);
+  check(/done/.test(curveValues), `training status shown: "${curveValues}"`);
+  const model = await page.evaluate(() => ({
+    frames: window.studio.state.model.frames,
+    joints: window.studio.state.model.joints.length,
+    segments: window.studio.state.model.segments.map((s) => s.name),
+  }));
+  console.log(`model: ${model.frames} frames, ${model.joints} joints, clips ${model.segments.join(', ')}`);
+  const legend = await page.locator('#legend span.line').count();
+  check(legend === model.segments.length, `legend lists ${legend} clips`);
+  await sleep(300);
+  await shot('trained');
+
+  // ---------------------------------------------------------------- hover
+  const latent = page.locator('#latent');
+  const lbox = await latent.boundingBox();
+  // Pixel of a training row in the latent canvas (page coordinates).
+  const rowPixel = (row) =>
+    page.evaluate((r) => {
+      const s = window.studio.state;
+      const p = window.studio.latentPixel(s.model.latent[r][0], s.model.latent[r][1]);
+      return p;
+    }, row);
+  const firstRow = 0;
+  const lastRow = model.frames - 1;
+  const pA = await rowPixel(firstRow);
+  const pB = await rowPixel(Math.floor(model.frames / 2));
+  await page.mouse.move(lbox.x + pA[0], lbox.y + pA[1]);
+  await waitFor(() => window.studio.stats.hover.length >= 1);
+  await sleep(100);
+  const v1 = await viewerStats();
+  const pose1 = await page.evaluate(() => window.studio.state.hoverPose.positions.slice());
+  check(v1.figure > 0.002, `3-D view shows a figure (${(v1.figure * 100).toFixed(1)} % of the canvas)`);
+  await page.mouse.move(lbox.x + pB[0], lbox.y + pB[1], { steps: 4 });
+  await waitFor((n) => window.studio.stats.hover.length >= n, 2);
+  await sleep(150);
+  const v2 = await viewerStats();
+  const pose2 = await page.evaluate(() => window.studio.state.hoverPose.positions.slice());
+  const moved = pose1.reduce((m, v, i) => Math.max(m, Math.abs(v - pose2[i])), 0);
+  check(moved > 1e-3 && v1.hash !== v2.hash, `hover changes the pose (largest joint move ${moved.toFixed(3)}, 3-D view redrawn)`);
+  await shot('hover');
+  // Latency: many hover moves across the picture.
+  await page.evaluate(() => (window.studio.stats.hover.length = 0));
+  for (let i = 0; i < 40; i++) {
+    const t = i / 39;
+    await page.mouse.move(lbox.x + lbox.width * (0.15 + 0.7 * t), lbox.y + lbox.height * (0.3 + 0.4 * Math.sin(t * 6)));
+    await waitFor((n) => window.studio.stats.hover.length >= n, i + 1, 5000).catch(() => {});
+  }
+  const hover = await page.evaluate(() => window.studio.stats.hover.slice());
+  console.log(`LATENCY hover->pose: median ${median(hover).toFixed(1)} ms, p90 ${pct(hover, 90).toFixed(1)} ms over ${hover.length} moves (model of ${model.frames} frames)`);
+  check(hover.length >= 30, `hover poses answered (${hover.length}/40)`);
+  const parts = await page.evaluate(() => ({ fetch: window.studio.stats.poseFetch.slice(-40), render: window.studio.viewerRenderMs() }));
+  console.log(`  of which: pose request (fetch + JSON) median ${median(parts.fetch).toFixed(1)} ms; one 3-D render ${parts.render.toFixed(1)} ms`);
+
+  // ------------------------------------------------------------ base pose
+  await page.click('.seg-btn[data-mode="base"]');
+  await page.evaluate(() => (window.studio.stats.maps.length = 0));
+  const mapsBefore = await canvasPixels('.map canvas');
+  const baseRows = [firstRow, Math.floor(model.frames / 3), Math.floor(model.frames / 2), Math.floor((2 * model.frames) / 3), lastRow];
+  for (let i = 0; i < baseRows.length; i++) {
+    const p = await rowPixel(baseRows[i]);
+    await page.mouse.click(lbox.x + p[0], lbox.y + p[1]);
+    await waitFor((n) => window.studio.stats.maps.length >= n, i + 1, 20000);
+  }
+  const mapsLat = await page.evaluate(() => window.studio.stats.maps.slice());
+  console.log(`LATENCY base pose->all five maps redrawn: median ${median(mapsLat).toFixed(1)} ms, max ${Math.max(...mapsLat).toFixed(1)} ms over ${mapsLat.length} choices`);
+  const mf = await page.evaluate(() => window.studio.stats.mapsFetch.slice(-5));
+  console.log(`  of which: maps request (compute + JSON) median ${median(mf).toFixed(1)} ms`);
+  const baseDesc = await page.textContent('#base-name');
+  check(/frame/.test(baseDesc), `base pose is a training frame: "${baseDesc}"`);
+  const mapsAfter = await canvasPixels('.map canvas');
+  check((await differs(mapsBefore, mapsAfter)) > 10, 'maps redrawn for the new base pose');
+  // Use a middle frame as the base for the query below.
+  const mid = Math.floor(model.frames / 2);
+  const pm = await rowPixel(mid);
+  await page.mouse.click(lbox.x + pm[0], lbox.y + pm[1]);
+  await waitFor(() => /frame/.test(window.studio.state.base) && window.studio.state.maps.base.training_row >= 0);
+  await page.mouse.move(lbox.x + 5, lbox.y + 5);
+  await sleep(200);
+  await shot('base-pose');
+  await shot('maps', page.locator('.maps-card'));
+
+  // ------------------------------------------------------- labels & region
+  const latentBefore = await canvasPixels('#latent');
+  // Legs very similar to the base pose (L5): holds near the base frame itself.
+  await page.selectOption('.map select[data-part="0"]', '5');
+  await page.selectOption('.map select[data-part="1"]', '5');
+  await page.fill('#threshold', '5');
+  await page.dispatchEvent('#threshold', 'input');
+  await waitFor(() => window.studio.state.region && window.studio.state.region.labels === 'L5,L5,L0,L0,L0');
+  const region = await page.evaluate(() => ({ cells: window.studio.state.region.cells, cands: window.studio.state.region.candidates }));
+  check(region.cells > 0, `query {L5,L5,L0,L0,L0} h >= p5 gives a region of ${region.cells} cells, ${region.cands.length} candidates`);
+  await sleep(150);
+  const latentAfter = await canvasPixels('#latent');
+  const changed = await differs(latentBefore, latentAfter);
+  check(changed > 20, `region overlaid on the latent picture (${changed} pixels changed)`);
+  const status = await page.textContent('#query-status');
+  check(/cells/.test(status), `query status: "${status.slice(0, 90)}…"`);
+  await shot('region');
+  // The paper's query as well (its answer may be empty on other data; it is shown either way).
+  const labelsPaper = ['1', '1', '1', '2', '2'];
+  for (let p = 0; p < 5; p++) await page.selectOption(`.map select[data-part="${p}"]`, labelsPaper[p]);
+  await waitFor(() => window.studio.state.region && window.studio.state.region.labels === 'L1,L1,L1,L2,L2');
+  const paper = await page.evaluate(() => window.studio.state.region.cells);
+  console.log(`query {L1,L1,L1,L2,L2} (base: middle frame): ${paper} cells`);
+  // Back to the legs query for the target key.
+  for (let p = 0; p < 5; p++) await page.selectOption(`.map select[data-part="${p}"]`, p < 2 ? '5' : '0');
+  await waitFor(() => window.studio.state.region && window.studio.state.region.labels === 'L5,L5,L0,L0,L0');
+
+  // ------------------------------------------------------------------ keys
+  await page.click('.seg-btn[data-mode="key"]');
+  const start = await rowPixel(firstRow);
+  await page.mouse.click(lbox.x + start[0], lbox.y + start[1]);
+  const end = await rowPixel(lastRow);
+  await page.mouse.click(lbox.x + end[0], lbox.y + end[1]);
+  const cand = await page.evaluate(() => {
+    const c = window.studio.state.region.candidates[0];
+    return window.studio.latentPixel(c.x[0], c.x[1]);
+  });
+  await page.mouse.click(lbox.x + cand[0] + 1, lbox.y + cand[1] + 1);
+  let keys = await page.evaluate(() => window.studio.state.keys.map((k) => k.x));
+  check(keys.length === 3, `three keys placed (start, target, end): ${keys.length}`);
+  // An extra key, deleted again with a right-click.
+  await page.mouse.click(lbox.x + lbox.width * 0.5, lbox.y + lbox.height * 0.12);
+  check((await page.evaluate(() => window.studio.state.keys.length)) === 4, 'a fourth key added');
+  await page.mouse.click(lbox.x + lbox.width * 0.5, lbox.y + lbox.height * 0.12, { button: 'right' });
+  check((await page.evaluate(() => window.studio.state.keys.length)) === 3, 'right-click deleted it');
+  // Drag the target a little.
+  const tgt = await page.evaluate(() => window.studio.latentPixel(...window.studio.state.keys[1].x));
+  await page.mouse.move(lbox.x + tgt[0], lbox.y + tgt[1]);
+  await page.mouse.down();
+  await page.mouse.move(lbox.x + tgt[0] + 6, lbox.y + tgt[1] - 4, { steps: 3 });
+  await page.mouse.up();
+  const dragged = await page.evaluate(() => window.studio.state.keys[1].x);
+  check(Math.abs(dragged[0] - keys[1][0]) > 1e-6, 'dragging moved the target key');
+  // Reorder: move the target up and back down with the list buttons.
+  await page.click('#key-list li:nth-child(2) .mv[data-d="-1"]');
+  const swapped = await page.evaluate(() => window.studio.state.keys.map((k) => k.x));
+  check(swapped[0][0] === dragged[0] && swapped[0][1] === dragged[1], 'reorder moved the target first');
+  await page.click('#key-list li:nth-child(1) .mv[data-d="1"]');
+  keys = await page.evaluate(() => window.studio.state.keys.map((k) => k.x));
+  check(keys[1][0] === dragged[0], 'and back');
+  await page.mouse.move(lbox.x + 5, lbox.y + 5);
+  await shot('keys');
+
+  // ------------------------------------------------------ generate & play
+  await page.selectOption('#opt-path', 'confident');
+  await page.click('#generate');
+  await waitFor(() => window.studio.state.motion, null, 60000);
+  const motion = await page.evaluate(() => ({ frames: window.studio.state.motion.frames, key_frames: window.studio.state.motion.key_frames }));
+  check(motion.frames > 10, `motion generated: ${motion.frames} frames, keys at ${motion.key_frames.join(', ')}`);
+  const f0 = await page.evaluate(() => window.studio.state.frame);
+  const vPlay1 = await viewerStats();
+  await sleep(800);
+  const f1 = await page.evaluate(() => window.studio.state.frame);
+  const vPlay2 = await viewerStats();
+  check(f1 > f0 && vPlay1.hash !== vPlay2.hash, `playback runs (frame ${f0.toFixed(1)} -> ${f1.toFixed(1)}), 3-D view animates`);
+  check(vPlay2.figure > 0.002, 'figure visible while playing');
+  await shot('playing');
+  await page.click('#play'); // pause
+  const fp = await page.evaluate(() => window.studio.state.frame);
+  await sleep(300);
+  check((await page.evaluate(() => window.studio.state.frame)) === fp, 'pause holds the frame');
+  await page.fill('#scrub', String(Math.floor(motion.frames / 2)));
+  await page.dispatchEvent('#scrub', 'input');
+  check((await page.evaluate(() => Math.floor(window.studio.state.frame))) === Math.floor(motion.frames / 2), 'scrub moves to the frame');
+  await page.selectOption('#speed', '2');
+  await page.click('#play');
+  await sleep(300);
+  await page.click('#play');
+  await shot('scrubbed');
+  // The studio screenshot for the README (a representative view).
+  if (process.env.POSEMAP_README_SHOT) {
+    const png = await page.screenshot();
+    writeFileSync(process.env.POSEMAP_README_SHOT, png);
+    console.log(`README screenshot: ${process.env.POSEMAP_README_SHOT}`);
+  }
+
+  // -------------------------------------------------------------- download
+  const [download] = await Promise.all([page.waitForEvent('download'), page.click('#download')]);
+  const bvhPath = path.join(artifacts, 'studio-motion.bvh');
+  await download.saveAs(bvhPath);
+  const text = readFileSync(bvhPath, 'utf8');
+  check(/^HIERARCHY/.test(text) && /MOTION/.test(text), 'downloaded a BVH');
+  let inspect = '';
+  try {
+    inspect = execFileSync(posemap, ['inspect', bvhPath], { encoding: 'utf8' });
+    check(true, '`posemap inspect` reads the downloaded BVH');
+  } catch (e) {
+    check(false, `posemap inspect failed: ${e.stderr || e.message}`);
+  }
+  const framesLine = text.match(/Frames:\s*(\d+)/);
+  check(framesLine && Number(framesLine[1]) === motion.frames, `BVH has ${framesLine?.[1]} frames = the motion's ${motion.frames}`);
+  check(new RegExp(`\\b${motion.frames}\\b`).test(inspect), 'inspect reports the same frame count');
+
+  check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);
+} catch (e) {
+  console.error(`FAIL: ${e.stack || e}`);
+  console.error(serverOut.slice(-2000));
+  failures++;
+} finally {
+  await cleanup();
+}
+console.log(failures ? `${failures} check(s) failed` : 'all studio checks passed');
+console.log(`artifacts: ${artifacts}`);
+process.exit(failures ? 1 : 0);
