@@ -260,9 +260,10 @@ try {
   await shot('hover');
   // Latency: many hover moves across the picture.
   await page.evaluate(() => (window.studio.stats.hover.length = 0));
+  const plotRect = await page.evaluate(() => window.studio.latentRect());
   for (let i = 0; i < 40; i++) {
     const t = i / 39;
-    await page.mouse.move(lbox.x + lbox.width * (0.15 + 0.7 * t), lbox.y + lbox.height * (0.3 + 0.4 * Math.sin(t * 6)));
+    await page.mouse.move(lbox.x + plotRect.x + plotRect.w * (0.1 + 0.8 * t), lbox.y + plotRect.y + plotRect.h * (0.5 + 0.35 * Math.sin(t * 6)));
     await waitFor((n) => window.studio.stats.hover.length >= n, i + 1, 5000).catch(() => {});
   }
   const hover = await page.evaluate(() => window.studio.stats.hover.slice());
@@ -340,9 +341,9 @@ try {
   let keys = await page.evaluate(() => window.studio.state.keys.map((k) => k.x));
   check(keys.length === 3, `three keys placed (start, target, end): ${keys.length}`);
   // An extra key, deleted again with a right-click.
-  await page.mouse.click(lbox.x + lbox.width * 0.5, lbox.y + lbox.height * 0.12);
+  await page.mouse.click(lbox.x + plotRect.x + plotRect.w * 0.5, lbox.y + plotRect.y + plotRect.h * 0.1);
   check((await page.evaluate(() => window.studio.state.keys.length)) === 4, 'a fourth key added');
-  await page.mouse.click(lbox.x + lbox.width * 0.5, lbox.y + lbox.height * 0.12, { button: 'right' });
+  await page.mouse.click(lbox.x + plotRect.x + plotRect.w * 0.5, lbox.y + plotRect.y + plotRect.h * 0.1, { button: 'right' });
   check((await page.evaluate(() => window.studio.state.keys.length)) === 3, 'right-click deleted it');
   // Drag the target a little.
   const tgt = await page.evaluate(() => window.studio.latentPixel(...window.studio.state.keys[1].x));

@@ -73,6 +73,7 @@ function buildMaps() {
     plot.smooth = false;
     plot.part = p;
     plot.onDraw = (ctx) => drawMapOverlays(plot, ctx);
+    plot.onDrawStatic = (ctx) => drawMapStatic(plot, ctx);
     installHover(plot, 'map');
     mapPlots.push(plot);
     const sel = card.querySelector('select');
@@ -104,7 +105,7 @@ function fillLabelOptions() {
 }
 
 // ------------------------------------------------------- latent picture
-latentPlot.onDraw = (ctx, p) => {
+latentPlot.onDrawStatic = (ctx, p) => {
   if (!p || !state.model) return;
   drawAxes(ctx, p);
   const m = state.model;
@@ -158,6 +159,10 @@ latentPlot.onDraw = (ctx, p) => {
       ctx.fillText(String(c.rank), x + 6, y + 4);
     });
   }
+};
+
+latentPlot.onDraw = (ctx, p) => {
+  if (!p || !state.model) return;
   // Generated path and the playback marker.
   if (state.motion) {
     const path = state.motion.path;
@@ -217,7 +222,7 @@ latentPlot.onDraw = (ctx, p) => {
   // Cursor.
   if (state.hover) {
     const [x, y] = latentPlot.toPixel(state.hover[0], state.hover[1]);
-    crosshair(ctx, x, y, p);
+    if (latentPlot.inside(x, y, 0)) crosshair(ctx, x, y, p);
   }
 };
 
@@ -273,10 +278,9 @@ function drawAxes(ctx, p) {
   ctx.textAlign = 'start';
 }
 
-function drawMapOverlays(plot, ctx) {
+function drawMapStatic(plot, ctx) {
   if (!state.model) return;
   const m = state.model;
-  ctx.fillStyle = 'rgba(255,255,255,0.0)';
   m.segments.forEach((seg, s) => {
     ctx.fillStyle = clipColor(s);
     for (let r = seg.first_row; r < seg.first_row + seg.rows; r++) {
@@ -289,7 +293,11 @@ function drawMapOverlays(plot, ctx) {
     const [x, y] = plot.toPixel(base.latent[0], base.latent[1]);
     ring(ctx, x, y, 5, '#ff4d94', 2);
   }
-  if (state.hover) {
+}
+
+function drawMapOverlays(plot, ctx) {
+  if (!state.model) return;
+  if (state.hover && plot.inside(...plot.toPixel(state.hover[0], state.hover[1]), 0)) {
     const [x, y] = plot.toPixel(state.hover[0], state.hover[1]);
     const p = plot.rect();
     ctx.save();
@@ -316,8 +324,8 @@ function drawMapOverlays(plot, ctx) {
 }
 
 function redrawAll() {
-  latentPlot.invalidate();
-  for (const p of mapPlots) p.invalidate();
+  latentPlot.redraw();
+  for (const p of mapPlots) p.redraw();
 }
 
 // ------------------------------------------------------- hover & clicks
@@ -339,6 +347,14 @@ const requestPose = latestOnly(async ({ at, t0 }) => {
 function installHover(plot, kind) {
   plot.on('move', (x, px, e) => {
     if (!state.model) return;
+    if (!plot.inside(px[0], px[1]) && state.dragKey == null) {
+      if (state.hover) {
+        state.hover = null;
+        redrawAll();
+        showMotionFrame();
+      }
+      return;
+    }
     if (kind === 'latent' && state.dragKey != null) {
       state.keys[state.dragKey].x = x;
       state.motion = null;
@@ -393,8 +409,9 @@ installHover(latentPlot, 'latent');
 // For the browser tests: the canvas pixel (CSS px) of a latent point.
 window.studio.latentPixel = (x, y) => latentPlot.toPixel(x, y);
 window.studio.viewerRenderMs = () => viewer.lastRenderMs;
+window.studio.latentRect = () => latentPlot.rect();
 latentPlot.on('down', (x, px, e) => {
-  if (!state.model) return;
+  if (!state.model || !latentPlot.inside(px[0], px[1])) return;
   const k = keyAt(px);
   if (k != null && !e.shiftKey && state.mode === 'key') {
     state.dragKey = k;
@@ -643,7 +660,7 @@ function renderKeys() {
     list.appendChild(li);
   });
   $('generate').disabled = n < 2 || !state.model;
-  latentPlot.invalidate();
+  latentPlot.redraw();
 }
 
 $('clear-keys').addEventListener('click', () => {

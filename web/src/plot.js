@@ -38,10 +38,27 @@ export class GridPlot {
   }
 
   // The plot rectangle in CSS pixels.
+  // The plot keeps the latent box's aspect ratio (distances look right) and
+  // is centred in the space the margins leave.
   rect() {
     const r = this.canvas.getBoundingClientRect();
     const m = this.margin;
-    return { x: m.l, y: m.t, w: Math.max(1, r.width - m.l - m.r), h: Math.max(1, r.height - m.t - m.b) };
+    const W = Math.max(1, r.width - m.l - m.r);
+    const H = Math.max(1, r.height - m.t - m.b);
+    if (!this.box) return { x: m.l, y: m.t, w: W, h: H };
+    const aspect = (this.box.max[0] - this.box.min[0]) / (this.box.max[1] - this.box.min[1] || 1);
+    let w = W;
+    let h = W / aspect;
+    if (h > H) {
+      h = H;
+      w = H * aspect;
+    }
+    return { x: m.l + (W - w) / 2, y: m.t + (H - h) / 2, w, h };
+  }
+
+  inside(px, py, slack = 6) {
+    const p = this.rect();
+    return px >= p.x - slack && px <= p.x + p.w + slack && py >= p.y - slack && py <= p.y + p.h + slack;
   }
 
   setBox(box) {
@@ -90,7 +107,14 @@ export class GridPlot {
     this.invalidate();
   }
 
+  // invalidate(): everything changed; redraw(): only the dynamic overlays
+  // (cursor, keys, path, marker) — the grid, region and training points are
+  // kept in a cached layer so a hover repaints little.
   invalidate() {
+    this.staticDirty = true;
+    this.redraw();
+  }
+  redraw() {
     if (this.dirty && this.raf) return;
     this.dirty = true;
     this.raf = requestAnimationFrame(() => {
@@ -111,15 +135,30 @@ export class GridPlot {
 
   draw() {
     this.dirty = false;
-    const ctx = this.ctx;
     const dpr = window.devicePixelRatio || 1;
-    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
     const r = this.canvas.getBoundingClientRect();
-    ctx.clearRect(0, 0, r.width, r.height);
-    if (!this.box) {
-      this.onDraw?.(ctx, null);
-      return;
+    if (!this.layer || this.layer.width !== this.canvas.width || this.layer.height !== this.canvas.height) {
+      this.layer = document.createElement('canvas');
+      this.layer.width = this.canvas.width;
+      this.layer.height = this.canvas.height;
+      this.staticDirty = true;
     }
+    if (this.staticDirty) {
+      this.staticDirty = false;
+      const lctx = this.layer.getContext('2d');
+      lctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+      lctx.clearRect(0, 0, r.width, r.height);
+      if (this.box) this.drawStatic(lctx);
+    }
+    const ctx = this.ctx;
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.clearRect(0, 0, this.canvas.width, this.canvas.height);
+    ctx.drawImage(this.layer, 0, 0);
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    this.onDraw?.(ctx, this.box ? this.rect() : null);
+  }
+
+  drawStatic(ctx) {
     const p = this.rect();
     ctx.save();
     ctx.beginPath();
@@ -159,7 +198,7 @@ export class GridPlot {
       ctx.stroke();
     }
     ctx.restore();
-    this.onDraw?.(ctx, p);
+    this.onDrawStatic?.(ctx, p);
   }
 
   installPointer() {

@@ -152,6 +152,7 @@ export class Viewer {
     this.camera.position.set(sk.size * 1.1, cy + sk.size * 0.35, sk.size * 1.9);
     this.controls.update();
     this.follow = null;
+    this.rootOffsetY = null;
     this.invalidate();
   }
 
@@ -159,6 +160,15 @@ export class Viewer {
   // (hover poses), otherwise the camera follows the root (playback).
   setPose(positions, { centre = true, root = 0 } = {}) {
     const p = typeof positions[0] === 'number' ? [positions[3 * root], positions[3 * root + 2]] : [positions[root][0], positions[root][2]];
+    const rootY = typeof positions[0] === 'number' ? positions[3 * root + 1] : positions[root][1];
+    // The camera keeps the root at one height on screen (a ladder climb
+    // stays in view); the offset is taken from the first pose shown.
+    if (this.rootOffsetY == null) this.rootOffsetY = rootY - this.controls.target.y;
+    const dy = rootY - this.rootOffsetY - this.controls.target.y;
+    if (Math.abs(dy) > 1e-9) {
+      this.controls.target.y += dy;
+      this.camera.position.y += dy;
+    }
     if (centre) {
       this.figure.set(positions, [p[0], 0, p[1]]);
       this.followTo(0, 0);
