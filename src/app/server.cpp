@@ -264,11 +264,15 @@ struct ModelState {
     const motion::FrameMatrix rows = model.pose_channels(X);
     motion::WorldPose wp;
     double ground = std::numeric_limits<double>::infinity();
+    double top = -std::numeric_limits<double>::infinity();
     for (Eigen::Index r = 0; r < rows.rows(); ++r) {
       motion::forward_kinematics(sk, rows.row(r).data(), wp);
-      for (const auto& p : wp.position) ground = std::min(ground, p.y());
+      for (const auto& p : wp.position) {
+        ground = std::min(ground, p.y());
+        top = std::max(top, p.y());
+      }
     }
-    if (!std::isfinite(ground)) ground = 0;
+    if (!std::isfinite(ground) || !std::isfinite(top)) ground = top = 0;
     json joints = json::array(), parents = json::array(), part_of = json::array(), ends = json::array();
     for (std::size_t j = 0; j < sk.joints.size(); ++j) {
       joints.push_back(sk.joints[j].name);
@@ -303,6 +307,7 @@ struct ModelState {
         {"root", maps::pelvis_joint(sk)},
         {"size", motion::skeleton_size(sk)},
         {"ground", ground},
+        {"top", top},
         {"segments", segs},
         {"latent", latent},
         {"point_heights", point_heights},

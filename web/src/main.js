@@ -464,7 +464,7 @@ async function loadModel() {
   $('model-status').classList.add('ready');
   $('save-model').classList.remove('disabled');
   $('latent-empty').style.display = 'none';
-  viewer.setSkeleton({ parents: m.parents, part_of_joint: m.part_of_joint, size: m.size, ground: m.ground, root: m.root });
+  viewer.setSkeleton({ parents: m.parents, part_of_joint: m.part_of_joint, size: m.size, ground: m.ground, top: m.top, root: m.root });
   const box = boxOf(m.box);
   latentPlot.setBox(box);
   for (const p of mapPlots) p.setBox(box);

@@ -142,17 +142,20 @@ export class Viewer {
     this.grid = new THREE.GridHelper(extent, 32, 0x4a525c, 0x262b31);
     this.grid.position.y = sk.ground;
     this.scene.add(this.grid);
-    this.scene.fog.near = sk.size * 3;
-    this.scene.fog.far = sk.size * 9;
     this.camera.near = sk.size * 0.01;
     this.camera.far = sk.size * 100;
     this.camera.updateProjectionMatrix();
-    const cy = sk.ground + sk.size * 0.45;
+    // Frame everything the training poses reach, from the ground to the
+    // highest joint (a ladder climb stays in view without the camera moving).
+    const H = Math.max(sk.size * 0.6, (sk.top ?? sk.ground + sk.size) - sk.ground);
+    const cy = sk.ground + H * 0.48;
+    const d = (H * 0.52) / Math.tan((this.camera.fov * Math.PI) / 360);
     this.controls.target.set(0, cy, 0);
-    this.camera.position.set(sk.size * 1.1, cy + sk.size * 0.35, sk.size * 1.9);
+    this.camera.position.set(d * 0.5, cy + H * 0.18, d * 0.86);
+    this.scene.fog.near = d * 1.2;
+    this.scene.fog.far = d * 4;
     this.controls.update();
     this.follow = null;
-    this.rootOffsetY = null;
     this.invalidate();
   }
 
@@ -160,15 +163,6 @@ export class Viewer {
   // (hover poses), otherwise the camera follows the root (playback).
   setPose(positions, { centre = true, root = 0 } = {}) {
     const p = typeof positions[0] === 'number' ? [positions[3 * root], positions[3 * root + 2]] : [positions[root][0], positions[root][2]];
-    const rootY = typeof positions[0] === 'number' ? positions[3 * root + 1] : positions[root][1];
-    // The camera keeps the root at one height on screen (a ladder climb
-    // stays in view); the offset is taken from the first pose shown.
-    if (this.rootOffsetY == null) this.rootOffsetY = rootY - this.controls.target.y;
-    const dy = rootY - this.rootOffsetY - this.controls.target.y;
-    if (Math.abs(dy) > 1e-9) {
-      this.controls.target.y += dy;
-      this.camera.position.y += dy;
-    }
     if (centre) {
       this.figure.set(positions, [p[0], 0, p[1]]);
       this.followTo(0, 0);
