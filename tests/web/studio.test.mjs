@@ -413,6 +413,28 @@ try {
   check(framesLine && Number(framesLine[1]) === motion.frames, `BVH has ${framesLine?.[1]} frames = the motion's ${motion.frames}`);
   check(new RegExp(`\\b${motion.frames}\\b`).test(inspect), 'inspect reports the same frame count');
 
+  // ------------------------------------------------ drag and drop, open model
+  // Drop the downloaded BVH on the page: it joins the clip list.
+  const before = await page.locator('#clip-list li').count();
+  await page.evaluate((bvh) => {
+    const dt = new DataTransfer();
+    dt.items.add(new File([bvh], 'dropped_motion.bvh', { type: 'text/plain' }));
+    for (const type of ['dragenter', 'dragover', 'drop']) {
+      window.dispatchEvent(new DragEvent(type, { dataTransfer: dt, bubbles: true, cancelable: true }));
+    }
+  }, text);
+  await waitFor((n) => document.querySelectorAll('#clip-list li').length > n, before, 10000).catch(() => {});
+  const names = await page.locator('#clip-list li .name').allTextContents();
+  check(names.includes('dropped_motion'), `a dropped BVH joins the clips (${names.join(', ')})`);
+  // Save the model, then open it again through the file picker.
+  const [saved] = await Promise.all([page.waitForEvent('download'), page.click('#save-model')]);
+  const modelPath = path.join(artifacts, 'studio-model.json');
+  await saved.saveAs(modelPath);
+  const framesBefore = await page.evaluate(() => window.studio.state.model.frames);
+  await page.setInputFiles('#open-model', modelPath);
+  await waitFor(() => window.studio.state.model && window.studio.state.keys.length === 0 && window.studio.state.field, null, 20000);
+  check((await page.evaluate(() => window.studio.state.model.frames)) === framesBefore, 'a saved model opens again');
+
   check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);
 } catch (e) {
   console.error(`FAIL: ${e.stack || e}`);
