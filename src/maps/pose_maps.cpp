@@ -363,30 +363,36 @@ GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& 
   out.joints = static_cast<int>(s.joints.size());
   const int cells = out.grid.cells();
   Eigen::MatrixXd X = out.grid.points();
-  // Batched: one prediction for the whole grid (matrix products).
-  motion::FrameMatrix channels = model.pose_channels(X);
-  out.height = options.with_height ? model.height(X) : Eigen::VectorXd();
   out.positions.resize(cells, 3 * out.joints);
+  if (options.with_height) out.height.resize(cells);
   FastFk fk(s);
   int threads = thread_count(options.threads, cells);
-  auto work = [&](int begin, int end) {
-    std::vector<Eigen::Vector3d> pos;
-    std::vector<Eigen::Matrix3d> rot;
-    for (int c = begin; c < end; ++c)
-      fk.run(channels.row(c).data(), options.keep_heading, pos, rot,
-             [&](int k, const Eigen::Vector3d& p) {
-               out.positions(c, 3 * k) = p.x();
-               out.positions(c, 3 * k + 1) = p.y();
-               out.positions(c, 3 * k + 2) = p.z();
-             });
-  };
-  if (threads == 1) {
-    work(0, cells);
-  } else {
-    std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t)
-      pool.emplace_back(work, cells * t / threads, cells * (t + 1) / threads);
-    for (auto& th : pool) th.join();
+  // Batched prediction (matrix products) in blocks, so the M × N kernel
+  // matrix stays small (a 512² grid against 1000 points would be 2 GB).
+  constexpr int kBlock = 4096;
+  for (int b0 = 0; b0 < cells; b0 += kBlock) {
+    int n = std::min(kBlock, cells - b0);
+    Eigen::MatrixXd Xb = X.middleRows(b0, n);
+    motion::FrameMatrix channels = model.pose_channels(Xb);
+    if (options.with_height) out.height.segment(b0, n) = model.height(Xb);
+    auto work = [&](int begin, int end) {
+      std::vector<Eigen::Vector3d> pos;
+      std::vector<Eigen::Matrix3d> rot;
+      for (int c = begin; c < end; ++c)
+        fk.run(channels.row(c).data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
+          out.positions(b0 + c, 3 * k) = p.x();
+          out.positions(b0 + c, 3 * k + 1) = p.y();
+          out.positions(b0 + c, 3 * k + 2) = p.z();
+        });
+    };
+    int t = n < 1000 ? 1 : threads;
+    if (t == 1) {
+      work(0, n);
+    } else {
+      std::vector<std::thread> pool;
+      for (int i = 0; i < t; ++i) pool.emplace_back(work, n * i / t, n * (i + 1) / t);
+      for (auto& th : pool) th.join();
+    }
   }
   return out;
 }
