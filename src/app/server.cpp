@@ -548,7 +548,11 @@ struct StudioServer::Impl {
   void routes() {
     http.new_task_queue = [] { return new httplib::ThreadPool(16); };
     http.set_payload_max_length(options.max_body);
-    http.set_keep_alive_timeout(2);
+    // A page keeps a few connections open and sends many small requests
+    // (one per hover): httplib's default of 5 requests per connection would
+    // make it reconnect all the time.
+    http.set_keep_alive_max_count(100000);
+    http.set_keep_alive_timeout(5);
     // Browsers accept brotli, which Debian's httplib runs at its slowest
     // quality (1.3 s for a 300 kB maps answer); on a local connection the
     // bytes cost far less, so responses go uncompressed.  The Request is the
