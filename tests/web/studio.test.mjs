@@ -205,20 +205,25 @@ try {
   await shot('start');
 
   // ---------------------------------------------------------------- train
-  const clipCount = await page.locator('#clip-list li').count();
-  if (clipCount === 0) await page.click('#load-samples');
-  await waitFor(() => document.querySelectorAll('#clip-list li').length > 0);
-  check((await page.locator('#clip-list li').count()) > 0, 'clips listed');
-  await page.fill('#opt-iterations', '200');
-  await page.click('#train');
-  await waitFor(() => window.studio.state.job && window.studio.state.job.state === 'running', null, 10000).catch(() => {});
-  await sleep(150);
-  await shot('training');
-  await waitFor(() => window.studio.state.model && window.studio.state.field && window.studio.state.maps, null, 180000);
-  const job = await page.evaluate(() => window.studio.state.job);
-  check(job.state === 'done', `training finished (${job.state}, ${job.iteration} iterations, ${job.elapsed.toFixed(1)} s)`);
-  const curveValues = await page.evaluate(() => document.getElementById('train-status').textContent);
-  check(/done/.test(curveValues), `training status shown: "${curveValues}"`);
+  // (skipped when the server was started on a model: POSEMAP_STUDIO_INPUTS=model.json)
+  const preloaded = await page.evaluate(() => !!window.studio.state.model);
+  if (!preloaded) {
+    const clipCount = await page.locator('#clip-list li').count();
+    if (clipCount === 0) await page.click('#load-samples');
+    await waitFor(() => document.querySelectorAll('#clip-list li').length > 0);
+    check((await page.locator('#clip-list li').count()) > 0, 'clips listed');
+    await page.fill('#opt-iterations', '200');
+    await page.click('#train');
+    await waitFor(() => window.studio.state.job && window.studio.state.job.state === 'running', null, 10000).catch(() => {});
+    await sleep(150);
+    await shot('training');
+    await waitFor(() => window.studio.state.model && window.studio.state.field && window.studio.state.maps, null, 180000);
+    const job = await page.evaluate(() => window.studio.state.job);
+    check(job.state === 'done', `training finished (${job.state}, ${job.iteration} iterations, ${job.elapsed.toFixed(1)} s)`);
+    const curveValues = await page.evaluate(() => document.getElementById('train-status').textContent);
+    check(/done/.test(curveValues), `training status shown: "${curveValues}"`);
+  }
+  await waitFor(() => window.studio.state.model && window.studio.state.field && window.studio.state.maps, null, 60000);
   const model = await page.evaluate(() => ({
     frames: window.studio.state.model.frames,
     joints: window.studio.state.model.joints.length,

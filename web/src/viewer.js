@@ -124,7 +124,12 @@ export class Viewer {
     this.figure = new Figure(this.scene);
     this.ghost = new Figure(this.scene, { opacity: 0.22, tint: '#9aa4b1' });
     this.ghost.visible = false;
-    this.grid = null;
+    // A floor before any model is loaded (replaced to the skeleton's scale).
+    this.grid = new THREE.GridHelper(8, 32, 0x4a525c, 0x262b31);
+    this.scene.add(this.grid);
+    this.camera.position.set(2.2, 1.6, 3.8);
+    this.controls.target.set(0, 0.6, 0);
+    this.controls.update();
     this.onRendered = [];
     this.resize();
     new ResizeObserver(() => this.resize()).observe(container);
