@@ -135,6 +135,8 @@ class Sgplvm {
   const Eigen::MatrixXd& latent() const { return X_; }
   const Eigen::VectorXd& mean() const { return mean_; }
   const Eigen::MatrixXd& centred_data() const { return Y_; }
+  // K⁻¹Y (N × D), for callers that batch f(x) themselves (the pose maps' grid).
+  const Eigen::MatrixXd& kinv_y() const { return KinvY_; }
   RbfKernel kernel() const;
   double alpha() const { return std::exp(log_alpha_); }
   double beta() const { return std::exp(log_beta_); }

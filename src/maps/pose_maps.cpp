@@ -14,6 +14,7 @@
 #include "base/error.h"
 #include "motion/bvh.h"
 #include "motion/fk.h"
+#include "gp/linalg.h"
 
 namespace posemap::maps {
 
@@ -367,32 +368,54 @@ GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& 
   if (options.with_height) out.height.resize(cells);
   FastFk fk(s);
   int threads = thread_count(options.threads, cells);
-  // Batched prediction (matrix products) in blocks, so the M × N kernel
-  // matrix stays small (a 512² grid against 1000 points would be 2 GB).
-  constexpr int kBlock = 4096;
-  for (int b0 = 0; b0 < cells; b0 += kBlock) {
-    int n = std::min(kBlock, cells - b0);
-    Eigen::MatrixXd Xb = X.middleRows(b0, n);
-    motion::FrameMatrix channels = model.pose_channels(Xb);
-    if (options.with_height) out.height.segment(b0, n) = model.height(Xb);
-    auto work = [&](int begin, int end) {
-      std::vector<Eigen::Vector3d> pos;
-      std::vector<Eigen::Matrix3d> rot;
-      for (int c = begin; c < end; ++c)
-        fk.run(channels.row(c).data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
-          out.positions(b0 + c, 3 * k) = p.x();
-          out.positions(b0 + c, 3 * k + 1) = p.y();
-          out.positions(b0 + c, 3 * k + 2) = p.z();
-        });
-    };
-    int t = n < 1000 ? 1 : threads;
-    if (t == 1) {
-      work(0, n);
-    } else {
-      std::vector<std::thread> pool;
-      for (int i = 0; i < t; ++i) pool.emplace_back(work, n * i / t, n * (i + 1) / t);
-      for (auto& th : pool) th.join();
+  // f(x) on the grid by separability: the RBF factors over the two axes,
+  // k((gx_a, gy_b), x_i) = α e^{−γ/2 (gx_a − x_i1)²} · e^{−γ/2 (gy_b − x_i2)²},
+  // so f at row b of the grid is μ + Ex · (diag(Ey_b) K⁻¹Y): 2·G·N
+  // exponentials instead of G²·N, and one G × N × D product per row
+  // (OpenBLAS).  Equal to PoseModel::predict up to rounding.
+  const gp::Sgplvm& g = model.gp();
+  const Eigen::MatrixXd& Xt = model.latent();
+  const Eigen::MatrixXd& W = g.kinv_y();
+  const int G = out.grid.size;
+  const Eigen::Index N = Xt.rows();
+  const double gamma = g.gamma(), alpha = g.alpha();
+  Eigen::MatrixXd Ex(G, N), Ey(G, N);
+  for (int a = 0; a < G; ++a) {
+    Eigen::Vector2d p = out.grid.point(a, a);
+    Ex.row(a) = (alpha * (-0.5 * gamma * (Xt.col(0).array() - p.x()).square()).exp()).matrix().transpose();
+    Ey.row(a) = (-0.5 * gamma * (Xt.col(1).array() - p.y()).square()).exp().matrix().transpose();
+  }
+  const Eigen::RowVectorXd mu = g.mean().transpose();
+  Eigen::MatrixXd Mb(N, W.cols()), Fb(G, W.cols());
+  motion::FrameMatrix channels(cells, s.channel_count);
+  for (int b = 0; b < G; ++b) {
+    Mb = W.array().colwise() * Ey.row(b).transpose().array();
+    gp::linalg::gemm(Ex, Mb, Fb);
+    Fb.rowwise() += mu;
+    for (int r = 0; r < G; ++r) channels.row(b * G + r) = model.encoding().decode_pose(Fb.row(r));
+  }
+  // Heights in blocks, so the M × N kernel matrix of σ²(x) stays small.
+  if (options.with_height)
+    for (int b0 = 0; b0 < cells; b0 += 4096) {
+      int n = std::min(4096, cells - b0);
+      out.height.segment(b0, n) = model.height(X.middleRows(b0, n));
     }
+  auto work = [&](int begin, int end) {
+    std::vector<Eigen::Vector3d> pos;
+    std::vector<Eigen::Matrix3d> rot;
+    for (int c = begin; c < end; ++c)
+      fk.run(channels.row(c).data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
+        out.positions(c, 3 * k) = p.x();
+        out.positions(c, 3 * k + 1) = p.y();
+        out.positions(c, 3 * k + 2) = p.z();
+      });
+  };
+  if (threads == 1) {
+    work(0, cells);
+  } else {
+    std::vector<std::thread> pool;
+    for (int i = 0; i < threads; ++i) pool.emplace_back(work, cells * i / threads, cells * (i + 1) / threads);
+    for (auto& th : pool) th.join();
   }
   return out;
 }
