@@ -168,7 +168,7 @@ void run_demo(const DemoArgs& a) {
     std::vector<Eigen::Vector2d> xs;
     for (const auto& c : ans.empty() ? ans.nearest : ans.candidates) xs.push_back(c.x);
     maps::render_mask(model, field, ans.empty() ? std::vector<std::uint8_t>(ans.mask.size(), 0) : ans.mask, xs, 480,
-                      fmt::format("{{{}}} {}", labels[k], ans.empty() ? "(no exact answer: nearest marked)" : ""))
+                      fmt::format("{{{}}}{}", labels[k], ans.empty() ? ": nearest match" : ""))
         .write_png(mask);
     fs::path qjson = dir / fmt::format("query{}.json", k + 1);
     write_file_atomic(qjson, maps::query_to_json(ans).dump(2) + "\n");
