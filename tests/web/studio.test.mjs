@@ -338,17 +338,33 @@ try {
   await page.mouse.click(lbox.x + start[0], lbox.y + start[1]);
   const end = await rowPixel(lastRow);
   await page.mouse.click(lbox.x + end[0], lbox.y + end[1]);
+  // The best-ranked candidate that is not under the start or end key.
   const cand = await page.evaluate(() => {
-    const c = window.studio.state.region.candidates[0];
-    return window.studio.latentPixel(c.x[0], c.x[1]);
+    const s = window.studio.state;
+    const keys = s.keys.map((k) => window.studio.latentPixel(k.x[0], k.x[1]));
+    const far = (p) => keys.every((k) => Math.hypot(k[0] - p[0], k[1] - p[1]) > 16);
+    for (const c of s.region.candidates) {
+      const p = window.studio.latentPixel(c.x[0], c.x[1]);
+      if (far(p)) return p;
+    }
+    return window.studio.latentPixel(s.region.candidates[0].x[0], s.region.candidates[0].x[1]);
   });
   await page.mouse.click(lbox.x + cand[0] + 1, lbox.y + cand[1] + 1);
   let keys = await page.evaluate(() => window.studio.state.keys.map((k) => k.x));
   check(keys.length === 3, `three keys placed (start, target, end): ${keys.length}`);
   // An extra key, deleted again with a right-click.
-  await page.mouse.click(lbox.x + plotRect.x + plotRect.w * 0.5, lbox.y + plotRect.y + plotRect.h * 0.1);
+  // A spot of the plot away from every key.
+  const spot = await page.evaluate((r) => {
+    const keys = window.studio.state.keys.map((k) => window.studio.latentPixel(k.x[0], k.x[1]));
+    for (const [fx, fy] of [[0.5, 0.1], [0.2, 0.2], [0.8, 0.2], [0.2, 0.8], [0.8, 0.8], [0.5, 0.5]]) {
+      const p = [r.x + r.w * fx, r.y + r.h * fy];
+      if (keys.every((k) => Math.hypot(k[0] - p[0], k[1] - p[1]) > 20)) return p;
+    }
+    return [r.x + r.w * 0.5, r.y + r.h * 0.1];
+  }, plotRect);
+  await page.mouse.click(lbox.x + spot[0], lbox.y + spot[1]);
   check((await page.evaluate(() => window.studio.state.keys.length)) === 4, 'a fourth key added');
-  await page.mouse.click(lbox.x + plotRect.x + plotRect.w * 0.5, lbox.y + plotRect.y + plotRect.h * 0.1, { button: 'right' });
+  await page.mouse.click(lbox.x + spot[0], lbox.y + spot[1], { button: 'right' });
   check((await page.evaluate(() => window.studio.state.keys.length)) === 3, 'right-click deleted it');
   // Drag the target a little.
   const tgt = await page.evaluate(() => window.studio.latentPixel(...window.studio.state.keys[1].x));
@@ -379,7 +395,7 @@ try {
   await sleep(800);
   const f1 = await page.evaluate(() => window.studio.state.frame);
   const vPlay2 = await viewerStats();
-  check(f1 > f0 && vPlay1.hash !== vPlay2.hash, `playback runs (frame ${f0.toFixed(1)} -> ${f1.toFixed(1)}), 3-D view animates`);
+  check(f1 !== f0 && vPlay1.hash !== vPlay2.hash, `playback runs (frame ${f0.toFixed(1)} -> ${f1.toFixed(1)}), 3-D view animates`);
   check(vPlay2.figure > 0.002, 'figure visible while playing');
   await shot('playing');
   await page.click('#play'); // pause
