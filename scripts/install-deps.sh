@@ -6,7 +6,11 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 pkgs=(build-essential cmake ninja-build clang lld libclang-rt-14-dev pkg-config
       libeigen3-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev libfmt-dev
       libstb-dev libpng-dev libopenblas-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
-      nodejs npm chromium)
+      chromium)
+# Node.js and npm: the machine may already have them from outside Debian (a
+# newer Node); Debian's npm then conflicts with it, so only install what is absent.
+command -v node >/dev/null 2>&1 || pkgs+=(nodejs)
+command -v npm >/dev/null 2>&1 || pkgs+=(npm)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
