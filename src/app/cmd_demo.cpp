@@ -55,7 +55,11 @@ struct DemoArgs {
   std::string encoding = "continuous";
   std::string base = "frame:walk:0";
   int grid = 100;
-  std::string threshold = "p5";
+  // An absolute height: the pP form (percentiles of the heights at the
+  // training points) sits at the tip of the peaks of h, which grid cells
+  // between the points do not reach.
+  std::string threshold = "100";
+  std::string normalize = "data";
   bool quiet = false;
 };
 
@@ -133,7 +137,10 @@ void run_demo(const DemoArgs& a) {
   maps::GridPoseOptions go;
   go.grid = a.grid;
   maps::GridPoses poses = maps::compute_grid_poses(model, go);
-  maps::PoseMaps m = maps::compute_pose_maps(model, poses, parts, base, 5);
+  maps::MapOptions mo;
+  mo.levels = 5;
+  mo.normalization = maps::parse_normalization(a.normalize);
+  maps::PoseMaps m = maps::compute_pose_maps(model, poses, parts, base, mo);
   maps::LatentField field = maps::latent_field_from(m.grid, m.height);
   fs::path latent = dir / "latent.png";
   maps::render_latent_picture(model, field, {}).write_png(latent);
@@ -164,6 +171,15 @@ void run_demo(const DemoArgs& a) {
     q.threshold = maps::parse_threshold(a.threshold);
     answers[k] = maps::run_query(model, m, q);
     const maps::QueryAnswer& ans = answers[k];
+    // The same query with eq. (10) over every grid cell (method.md as
+    // written), for comparison.
+    std::string other;
+    if (mo.normalization != maps::Normalization::Grid) {
+      maps::MapOptions go_grid = mo;
+      go_grid.normalization = maps::Normalization::Grid;
+      maps::QueryAnswer g = maps::run_query(model, maps::compute_pose_maps(model, poses, parts, base, go_grid), q);
+      other = g.empty() ? "; with eq. (10) over the whole grid it is empty" : fmt::format("; with eq. (10) over the whole grid: {} cells", g.cells);
+    }
     fs::path mask = dir / fmt::format("query{}.png", k + 1);
     std::vector<Eigen::Vector2d> xs;
     for (const auto& c : ans.empty() ? ans.nearest : ans.candidates) xs.push_back(c.x);
@@ -177,11 +193,14 @@ void run_demo(const DemoArgs& a) {
                                          labels[k], ans.message, ans.nearest_distance,
                                          ans.nearest.empty() ? 0.0 : ans.nearest[0].x.x(),
                                          ans.nearest.empty() ? 0.0 : ans.nearest[0].x.y())
-                           : fmt::format("query {{{}}}: {} cells in {} region(s); best at ({:.3f}, {:.3f}), h = {:.4g}",
+                           : fmt::format("query {{{}}}: {} cells, {} candidates; best at ({:.3f}, {:.3f}), h = {:.4g}",
                                          labels[k], ans.cells, ans.candidates.size(), ans.candidates[0].x.x(),
                                          ans.candidates[0].x.y(), ans.candidates[0].height);
+    line += other;
     say(line + "\n" + fmt::format("wrote {} and {}: the answer region and the answer as JSON\n", mask.string(), qjson.string()));
-    html_queries += fmt::format("<h3>Query {{{}}}</h3>\n<p>{}</p>\n", labels[k], html_escape(ans.message));
+    html_queries += fmt::format("<h3>Query {{{}}}</h3>\n<p>{}{}</p>\n", labels[k],
+                                ans.empty() ? html_escape(ans.message) : fmt::format("{} cells answer it.", ans.cells),
+                                html_escape(other));
     html_queries += fmt::format("<p><img src=\"{}\" alt=\"answer region of query {}\"></p>\n", mask.filename().string(), k + 1);
     if (!ans.empty()) {
       html_queries += candidates_table(ans.candidates, 8);
@@ -200,6 +219,7 @@ void run_demo(const DemoArgs& a) {
   synth::QueryContext ctx;
   ctx.base = a.base;
   ctx.threshold = maps::parse_threshold(a.threshold);
+  ctx.normalization = mo.normalization;
   ctx.grid = a.grid;
   ctx.nearest = true;
   std::vector<synth::ResolvedKey> keys = synth::resolve_keys(model, specs, ctx);
@@ -252,9 +272,12 @@ heading removed). The red ring marks the base pose.</p>
 <h2>Latent picture</h2><p><img src="latent.png" alt="latent picture"></p>
 <h2>Pose maps</h2>{}
 <h2>Target-pose queries</h2>
-<p>The paper's two queries with B = 5 and a height threshold {} (labels in the order right leg, left leg, right arm,
-left arm, body; L1 = very different .. L5 = very similar to the base pose). Raw answers: <code>query1.json</code>,
-<code>query2.json</code>.</p>
+<p>The paper's two queries with B = 5 and a height threshold h(x) &ge; {} (labels in the order right leg, left leg,
+right arm, left arm, body; L1 = very different .. L5 = very similar to the base pose). The levels are those of the
+maps above, normalised (eq. 10) over <b>{}</b>: with <code>data</code>, the min and max of d_j come from the
+reconstructed training poses, so "very different" means as different as the most different captured pose. Over the
+whole grid, as method.md writes eq. (10), the GP mean's overshoot beside extreme clusters (poses more extreme than
+any clip holds) sets the range instead. Raw answers: <code>query1.json</code>, <code>query2.json</code>.</p>
 {}
 <h2>Synthesised motion</h2>
 <p><a href="synth.bvh">synth.bvh</a>: {} frames at {:.4g} s per frame ({:.2f} s) on the training skeleton, from the
@@ -268,17 +291,18 @@ training clips near it. Mean h(x) along it: <b>{:.4g}</b>; along the straight se
 <p>Explore the same samples interactively (click the latent space, pick base poses, run queries, play motions):</p>
 <pre>posemap serve --samples        # then open http://127.0.0.1:8080</pre>
 <p>The same steps by hand: <code>posemap train samples/*.bvh -o model.json --encoding {}</code>,
-<code>posemap maps model.json --base {} -o maps/</code>,
-<code>posemap query model.json --base {} --labels L1,L1,L1,L2,L2 --threshold {}</code>,
+<code>posemap maps model.json --base {} --normalize {} -o maps/</code>,
+<code>posemap query model.json --base {} --normalize {} --labels L1,L1,L1,L2,L2 --threshold {}</code>,
 <code>posemap synth model.json --key frame:walk:0 --key query:L1,L1,L1,L2,L2 --key query:L4,L2,L2,L5,L3
---key frame:climb_ladder:-1 --base {} --threshold {} --nearest --path confident --tempo data -o synth.bvh</code>.</p>
+--key frame:climb_ladder:-1 --base {} --normalize {} --threshold {} --nearest --path confident --tempo data -o synth.bvh</code>.</p>
 </body></html>
 )",
                                  a.encoding, report.iterations, report.seconds, html_escape(clip_list), elapsed(),
-                                 html_escape(base.description), maps_html, html_escape(a.threshold), html_queries,
+                                 html_escape(base.description), maps_html, html_escape(a.threshold),
+                                 maps::normalization_name(mo.normalization), html_queries,
                                  r.clip.frame_count(), r.clip.frame_time, r.clip.frame_count() * r.clip.frame_time,
-                                 r.mean_height, r.straight_mean_height, keys_html, a.encoding, a.base, a.base, a.threshold,
-                                 a.base, a.threshold);
+                                 r.mean_height, r.straight_mean_height, keys_html, a.encoding, a.base, a.normalize, a.base, a.normalize,
+                                 a.threshold, a.base, a.normalize, a.threshold);
   fs::path report_path = dir / "report.html";
   write_file_atomic(report_path, html);
   say(fmt::format("wrote {}: the report (every picture, the query answers, the path)\n", report_path.string()));
@@ -298,6 +322,9 @@ void add_demo_command(CLI::App& app) {
   cmd->add_option("--base", args->base, "Base pose of the maps and queries")->capture_default_str();
   cmd->add_option("--grid", args->grid, "Grid points per axis")->capture_default_str();
   cmd->add_option("--threshold", args->threshold, "Height threshold of the queries (number or pP)")->capture_default_str();
+  cmd->add_option("--normalize", args->normalize,
+                  "Eq. (10) min/max of the maps and queries: grid (method.md), confident or data (the training poses)")
+      ->capture_default_str();
   cmd->add_flag("--quiet", args->quiet, "No progress line");
   cmd->callback([args] { run_demo(*args); });
 }

@@ -97,7 +97,7 @@ void add_maps_command(CLI::App& app) {
   cmd->add_option("--parts", args->parts, "Body-part override (JSON, see posemap parts --json)");
   cmd->add_flag("--keep-heading", args->keep_heading, "Compare poses with the root's heading kept (the paper's behaviour)");
   cmd->add_option("--normalize", args->normalize,
-                  "Eq. (10) min/max over every grid cell (grid, method.md) or over confident cells only (confident)")
+                  "Eq. (10) min/max over every grid cell (grid, method.md), over confident cells only (confident) or over the training poses (data)")
       ->capture_default_str();
   cmd->callback([args] { run_maps(*args); });
 }

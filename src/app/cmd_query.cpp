@@ -126,7 +126,7 @@ void add_query_command(CLI::App& app) {
   cmd->add_option("--parts", args->parts, "Body-part override (JSON)");
   cmd->add_flag("--keep-heading", args->keep_heading, "Compare poses with the root's heading kept");
   cmd->add_option("--normalize", args->normalize,
-                  "Eq. (10) min/max over every grid cell (grid) or over confident cells only (confident)")
+                  "Eq. (10) min/max over every grid cell (grid, method.md), over confident cells only (confident) or over the training poses (data)")
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print the answer as JSON");
   cmd->callback([args] { run_query_command(*args); });

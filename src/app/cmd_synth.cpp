@@ -112,7 +112,7 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--parts", args->parts, "Query keys: body-part override (JSON)");
   cmd->add_flag("--keep-heading", args->keep_heading, "Query keys: keep the root's heading");
   cmd->add_flag("--nearest", args->nearest, "Query keys: when a query has no answer, use its nearest match");
-  cmd->add_option("--normalize", args->normalize, "Query keys: eq. (10) over the grid or confident cells")
+  cmd->add_option("--normalize", args->normalize, "Query keys: eq. (10) over the grid, confident cells or the training poses (grid|confident|data)")
       ->capture_default_str();
   cmd->callback([args, fps] { run_synth(*args, fps->count() > 0); });
 }

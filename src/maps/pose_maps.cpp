@@ -458,6 +458,14 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
       if (poses.height(c) >= thr) norm_cells.push_back(c);
   }
   Eigen::MatrixX3d P = normalized_positions(s, base.channels.data(), poses.keep_heading);
+  // Data normalisation: the training points' reconstructions f(x_i), the
+  // poses the model was shown, set the range.
+  std::vector<Eigen::MatrixX3d> data_poses;
+  if (options.normalization == Normalization::Data) {
+    const motion::FrameMatrix rows = model.pose_channels(model.latent());
+    for (Eigen::Index r = 0; r < rows.rows(); ++r)
+      data_poses.push_back(normalized_positions(s, rows.row(r).data(), poses.keep_heading));
+  }
   const int cells = m.grid.cells();
   for (int j = 0; j < kPartCount; ++j) {
     auto ju = static_cast<size_t>(j);
@@ -473,6 +481,16 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
       for (int c : norm_cells) {
         lo = std::min(lo, d(c));
         hi = std::max(hi, d(c));
+      }
+    }
+    if (!data_poses.empty()) {
+      lo = std::numeric_limits<double>::infinity();
+      hi = -lo;
+      for (const Eigen::MatrixX3d& Q : data_poses) {
+        double e = 0;
+        for (int k : parts.joints[ju]) e += (Q.row(k) - P.row(k)).squaredNorm();
+        lo = std::min(lo, e);
+        hi = std::max(hi, e);
       }
     }
     m.norm_min[ju] = lo;
@@ -498,11 +516,12 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
 Normalization parse_normalization(std::string_view text) {
   if (text == "grid") return Normalization::Grid;
   if (text == "confident") return Normalization::Confident;
-  fail("unknown normalisation '{}' (expected grid or confident)", text);
+  if (text == "data") return Normalization::Data;
+  fail("unknown normalisation '{}' (expected grid, confident or data)", text);
 }
 
 std::string_view normalization_name(Normalization n) {
-  return n == Normalization::Grid ? "grid" : "confident";
+  return n == Normalization::Grid ? "grid" : n == Normalization::Confident ? "confident" : "data";
 }
 
 PoseMaps compute_pose_maps(const gp::PoseModel& model, const Parts& parts, const BasePose& base,

@@ -134,8 +134,15 @@ GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& 
 //              overshoot to poses no clip holds, and one such cell then
 //              squeezes every real pose into the brightest bands; this keeps
 //              the bands about the poses the model knows.
-enum class Normalization { Grid, Confident };
-Normalization parse_normalization(std::string_view text);  // "grid" | "confident"; throws Error
+//   Data       the min and max of d_j over the reconstructed training poses
+//              f(x_i): "very different" means as different as the most
+//              different captured pose; cells beyond are clamped.  The GP
+//              mean overshoots beside extreme clusters (on the built-in
+//              samples the right leg's maximum over the grid is 1.5× the
+//              largest in the data), so over the grid the bands of the real
+//              poses depend on extrapolation.
+enum class Normalization { Grid, Confident, Data };
+Normalization parse_normalization(std::string_view text);  // "grid" | "confident" | "data"; throws Error
 std::string_view normalization_name(Normalization n);
 
 struct MapOptions {

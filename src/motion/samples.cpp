@@ -270,8 +270,11 @@ Clip sample_walk() {
   const double period = 1.1, speed = 100.0, stance = 0.62;
   const int frames = 99;
   std::vector<Eigen::RowVectorXd> rows;
+  // Frame 0 is the right foot's mid-stance (legs passing), a neutral base
+  // pose for the maps.
+  const double t0 = 0.31 * period;
   for (int f = 0; f < frames; ++f) {
-    double t = f * kFrameTime;
+    double t = t0 + f * kFrameTime;
     double phase_r = std::fmod(t / period, 1.0);
     double hip_z = speed * t;
     Eigen::Vector3d root(-2.5 * std::sin(2 * kPi * (phase_r - 0.06)),
@@ -323,22 +326,25 @@ Clip sample_walk() {
 }
 
 // ---------------------------------------------------------------------------
-// Jump down: standing at the edge of a 60 cm ledge (ankles at z = 0, edge at
-// z = 12), crouch with arms swung back, leap with arms swinging forward,
-// fall onto the ground about 1 m ahead, absorb the landing in a squat, stand.
+// Jump down: a leap off a 60 cm ledge (ankles at z = 0, edge at z = 12).
+// Stand, dip into a crouch with the arms swung back, push off the right foot
+// driving the left knee up and the right arm forward (the takeoff stride),
+// tuck both knees in the air with the right arm flung up and the left arm
+// forward for balance, reach down for the ground about 1.2 m ahead, absorb
+// the landing in a deep squat, stand.
 Clip sample_jump_down() {
   Rig rig = make_rig();
   PoseBuilder b(rig);
   const double ledge = 60.0, g = 980.0;
-  const double t_crouch0 = 0.35, t_crouch1 = 0.95, t_takeoff = 1.2;
+  const double t_crouch0 = 0.45, t_crouch1 = 0.9, t_takeoff = 1.2;
   const Eigen::Vector3d stand_root(0, ledge + 96.0, 0);
-  const Eigen::Vector3d crouch_root(0, ledge + 72.0, -4.0);
-  const Eigen::Vector3d takeoff_root(0, ledge + 96.0, 16.0);
-  // The extension accelerates (u²), so the take-off velocity is its end
-  // slope and the flight continues it without a kink.
+  const Eigen::Vector3d crouch_root(0, ledge + 70.0, -3.0);
+  const Eigen::Vector3d takeoff_root(0, ledge + 106.0, 22.0);
+  // The push accelerates (u²), so the take-off velocity is its end slope and
+  // the flight continues it without a kink.
   const double vz = 2.0 * (takeoff_root.z() - crouch_root.z()) / (t_takeoff - t_crouch1);
   const double vy = 2.0 * (takeoff_root.y() - crouch_root.y()) / (t_takeoff - t_crouch1);
-  const double land_height = 93.0;
+  const double land_height = 98.0;
   // Flight time until the root is at landing height above the ground.
   const double drop = takeoff_root.y() - land_height;
   const double flight = (vy + std::sqrt(vy * vy + 2 * g * drop)) / g;
@@ -346,50 +352,62 @@ Clip sample_jump_down() {
   const Eigen::Vector3d land_root(0, land_height, takeoff_root.z() + vz * flight);
   const double t_squat = t_land + 0.3, t_stand = t_squat + 0.75;
   const int frames = static_cast<int>(std::round((t_stand + 0.3) / kFrameTime));
+  const std::array<Eigen::Vector3d, 2> on_ledge = {Eigen::Vector3d(10, ledge + kAnkle, 0), Eigen::Vector3d(-10, ledge + kAnkle, 0)};
+  const std::array<Eigen::Vector3d, 2> on_ground = {Eigen::Vector3d(11, kAnkle, land_root.z() + 4.0),
+                                                    Eigen::Vector3d(-11, kAnkle, land_root.z() + 4.0)};
+  // Ankles relative to the root: the left knee driven up at take-off, both
+  // knees tucked in the air.
+  const Eigen::Vector3d knee_drive(10, -62, 37), tuck_left(10, -28, 14), tuck_right(-10, -34, 6),
+      trail_right(-10, -74, -40);
+  // Arm swing (degrees forward) per side [left, right].
+  const std::array<double, 2> arm_back = {-20.0, -35.0}, arm_push = {-8.0, 115.0}, arm_air = {95.0, 165.0};
   std::vector<Eigen::RowVectorXd> rows;
   for (int f = 0; f < frames; ++f) {
     double t = f * kFrameTime;
     Eigen::Vector3d root;
-    double pitch = 0, arm = 0, elbow = 10, chest = 0, head = 0;
-    // Ankles relative to the ground or ledge, or to the root in flight.
+    double pitch = 0, chest = 0, head = 0;
+    std::array<double, 2> arm{}, elbow{};
     std::array<Eigen::Vector3d, 2> ankle;
     std::array<Eigen::Matrix3d, 2> foot;
-    std::array<Eigen::Vector3d, 2> on_ledge = {Eigen::Vector3d(10, ledge + kAnkle, 0), Eigen::Vector3d(-10, ledge + kAnkle, 0)};
-    std::array<Eigen::Vector3d, 2> on_ground = {Eigen::Vector3d(11, kAnkle, land_root.z() + 4.0),
-                                                Eigen::Vector3d(-11, kAnkle, land_root.z() + 4.0)};
     if (t < t_takeoff) {
       double c = ramp(t, t_crouch0, t_crouch1);  // down into the crouch
-      double e = std::pow(clamp01((t - t_crouch1) / (t_takeoff - t_crouch1)), 2.0);  // extension
+      double e = std::pow(clamp01((t - t_crouch1) / (t_takeoff - t_crouch1)), 2.0);  // the push
+      double k = ramp(t, t_crouch1, t_takeoff);
       root = lerp(lerp(stand_root, crouch_root, c), takeoff_root, e);
       root.y() += 0.6 * std::sin(2 * kPi * t / 1.5) * (1 - c);  // breathing while standing
-      pitch = 34.0 * c * (1 - e) + 8.0 * e;
-      chest = 12.0 * c * (1 - e);
+      pitch = lerp(22.0 * c, 23.0, k);
+      chest = lerp(8.0 * c, 14.0, k);
       head = -0.8 * (pitch + chest) * c;
-      double ea = ramp(t, t_crouch1 - 0.1, t_takeoff);
-      arm = -50.0 * c * (1 - ea) + 60.0 * ea;  // back in the crouch, forward on the push
-      elbow = 10 + 15 * c;
-      for (int s = 0; s < 2; ++s) rocker(on_ledge[static_cast<size_t>(s)], 40.0 * e * e, ankle[static_cast<size_t>(s)], foot[static_cast<size_t>(s)]);
+      for (size_t s = 0; s < 2; ++s) {
+        arm[s] = lerp(arm_back[s] * c, arm_push[s], k);
+        elbow[s] = lerp(10 + 12 * c, s == 1 ? 25.0 : 14.0, k);
+      }
+      // Right foot: heel up over the ball as the push ends; left foot: leaves
+      // the ledge with the knee driven forward.
+      rocker(on_ledge[1], 45.0 * e, ankle[1], foot[1]);
+      rocker(on_ledge[0], 20.0 * k, ankle[0], foot[0]);
+      ankle[0] = lerp(ankle[0], root + knee_drive, std::pow(k, 1.5));
+      foot[0] = rx(lerp(0.0, 25.0, k));
     } else if (t < t_land) {
       double tau = t - t_takeoff;
       double u = tau / flight;
       root = takeoff_root + Eigen::Vector3d(0, vy * tau - 0.5 * g * tau * tau, vz * tau);
-      pitch = lerp(8.0, 14.0, u);
-      chest = 6.0 * bump(u, 0, 1);
-      head = -8.0;
-      arm = lerp(60.0, 45.0, smooth(u));
-      elbow = 20;
-      for (int s = 0; s < 2; ++s) {
-        // Legs tuck in the air, then reach down for the ground.
-        Eigen::Vector3d at_takeoff;
-        Eigen::Matrix3d unused;
-        rocker(on_ledge[static_cast<size_t>(s)], 40.0, at_takeoff, unused);
-        Eigen::Vector3d rel_takeoff = at_takeoff - takeoff_root;
-        Eigen::Vector3d rel_land = on_ground[static_cast<size_t>(s)] - land_root;
-        Eigen::Vector3d rel = lerp(rel_takeoff, rel_land, smooth(u));
-        rel.y() += 22.0 * bump(u, 0.05, 0.9);
-        rel.z() += 10.0 * bump(u, 0.05, 0.9);
-        ankle[static_cast<size_t>(s)] = root + rel;
-        foot[static_cast<size_t>(s)] = rx(lerp(40.0, 0.0, smooth(u * 1.3)));
+      double tuck = ramp(u, 0.18, 0.36), reach = ramp(u, 0.76, 1.0), fling = ramp(u, 0.16, 0.36);
+      pitch = lerp(23.0, 25.0, tuck);
+      chest = lerp(14.0, 17.0, tuck) * (1 - 0.5 * reach);
+      head = -10.0;
+      for (size_t s = 0; s < 2; ++s) {
+        arm[s] = lerp(arm_push[s], arm_air[s], fling) * (1 - 0.3 * reach);
+        elbow[s] = s == 1 ? lerp(25.0, 8.0, fling) : 20.0;
+        Eigen::Vector3d at_takeoff = s == 0 ? knee_drive
+                                            : lerp(Eigen::Vector3d(on_ledge[1] + kBall + rx(45.0) * (-kBall) - takeoff_root),
+                                                   trail_right, ramp(u, 0.0, 0.1));
+        Eigen::Vector3d tucked = s == 0 ? tuck_left : tuck_right;
+        Eigen::Vector3d rel_land = on_ground[s] - land_root;
+        Eigen::Vector3d rel = lerp(lerp(at_takeoff, tucked, tuck), rel_land, reach);
+        ankle[s] = root + rel;
+        double toe = s == 0 ? 25.0 : 45.0;
+        foot[s] = rx(lerp(lerp(toe, 30.0, tuck), 0.0, reach));
       }
     } else {
       double a = 1.0 - std::pow(1.0 - clamp01((t - t_land) / (t_squat - t_land)), 3.0);  // absorb, decelerating
@@ -397,14 +415,14 @@ Clip sample_jump_down() {
       Eigen::Vector3d squat(0, 64.0, land_root.z() + 8.0);
       Eigen::Vector3d stand(0, 96.0, land_root.z() + 6.0);
       root = lerp(lerp(land_root, squat, a), stand, r);
-      pitch = lerp(lerp(14.0, 38.0, a), 2.0, r);
-      chest = lerp(lerp(0.0, 14.0, a), 0.0, r);
+      pitch = lerp(lerp(22.0, 38.0, a), 2.0, r);
+      chest = lerp(lerp(8.0, 14.0, a), 0.0, r);
       head = -0.7 * (pitch + chest);
-      arm = lerp(lerp(45.0, 40.0, a), 4.0, r);
-      elbow = lerp(lerp(20.0, 35.0, a), 10.0, r);
-      for (int s = 0; s < 2; ++s) {
-        ankle[static_cast<size_t>(s)] = on_ground[static_cast<size_t>(s)];
-        foot[static_cast<size_t>(s)] = Eigen::Matrix3d::Identity();
+      for (size_t s = 0; s < 2; ++s) {
+        arm[s] = lerp(lerp(0.7 * arm_air[s], 40.0, a), 4.0, r);
+        elbow[s] = lerp(lerp(s == 1 ? 8.0 : 20.0, 35.0, a), 10.0, r);
+        ankle[s] = on_ground[s];
+        foot[s] = Eigen::Matrix3d::Identity();
       }
     }
     b.root(root, rot(pitch));
@@ -413,10 +431,10 @@ Clip sample_jump_down() {
     b.local(rig.head, rot(0.7 * head));
     for (int s = 0; s < 2; ++s) {
       double m = s == 0 ? 1.0 : -1.0;
-      b.reach(rig.upleg[s], rig.lowleg[s], rig.foot[s], ankle[static_cast<size_t>(s)], Eigen::Vector3d(m * 0.25, 0, 1),
-              foot[static_cast<size_t>(s)]);
+      auto i = static_cast<size_t>(s);
+      b.reach(rig.upleg[s], rig.lowleg[s], rig.foot[s], ankle[i], Eigen::Vector3d(m * 0.25, 0, 1), foot[i]);
       b.local(rig.collar[s], rot(0, 0, m * 2.0));
-      arm_swing(b, rig, s, arm, elbow, 10.0);
+      arm_swing(b, rig, s, arm[i], elbow[i], 10.0);
     }
     rows.push_back(b.row());
   }
@@ -462,7 +480,7 @@ Clip sample_climb_ladder() {
     double u = t / half - i;
     int moving_hand = i % 2 == 0 ? 0 : 1;
     int moving_foot = 1 - moving_hand;
-    double rise = ramp(u, 0.15, 0.8);
+    double rise = ramp(u, 0.05, 0.7);
     Eigen::Vector3d root(1.5 * (moving_hand == 0 ? -1 : 1) * bump(u, 0, 1), 121.0 + rung * (i + rise),
                          2.0 - 2.0 * bump(u, 0.0, 0.4));
     b.root(root, rot(6.0 + 4.0 * bump(u, 0.0, 0.4), 0, 0));
@@ -484,7 +502,7 @@ Clip sample_climb_ladder() {
       Eigen::Vector3d foot = step(s, foot_rung(s, i));
       double pitch = 0.0;
       if (s == moving_foot) {
-        double h = ramp(u, 0.0, 0.4);
+        double h = ramp(u, 0.0, 0.45);
         foot = lerp(step(s, foot_rung(s, i)), step(s, foot_rung(s, i + 1)), h);
         foot.z() -= 14.0 * bump(u, 0.0, 0.4);
         foot.y() += 6.0 * bump(u, 0.0, 0.4);

@@ -38,13 +38,29 @@ TEST(Samples, ThreeClipsOnThePapersSkeleton) {
     EXPECT_LE(seconds, 4.0) << c.name;
     EXPECT_NEAR(c.frame_time, 1.0 / 30.0, 1e-12);
     EXPECT_TRUE(c.frames.allFinite());
-    // Angles within ±180° and continuous: no wrapped or flipped joints (a
-    // flip shows as a 180° or 360° step; near gimbal lock — a thigh raised
-    // to 90° in ZXY order — the Euler angles legitimately move fast).
+    // Angles within ±180° and continuous: no wrapped or flipped channels (a
+    // wrap or a switch to the other Euler solution shows as a step of 180° or
+    // more).  Near the ZXY gimbal lock (a thigh or arm raised through 90° of
+    // flexion) the Euler angles legitimately move fast, so the joints' own
+    // rotations are checked separately: none turns by more than 45° between
+    // frames (1350°/s).
     EXPECT_LE(c.frames.rightCols(54).cwiseAbs().maxCoeff(), 180.0) << c.name;
-    for (int f = 1; f < c.frame_count(); ++f)
-      EXPECT_LT((c.frames.row(f).rightCols(54) - c.frames.row(f - 1).rightCols(54)).cwiseAbs().maxCoeff(), 60.0)
+    WorldPose prev, cur;
+    forward_kinematics(c.skeleton, c.frames.row(0).data(), prev);
+    for (int f = 1; f < c.frame_count(); ++f) {
+      EXPECT_LT((c.frames.row(f).rightCols(54) - c.frames.row(f - 1).rightCols(54)).cwiseAbs().maxCoeff(), 150.0)
           << c.name << " frame " << f;
+      forward_kinematics(c.skeleton, c.frames.row(f).data(), cur);
+      for (size_t k = 0; k < c.skeleton.joints.size(); ++k) {
+        int parent = c.skeleton.joints[k].parent;
+        auto local = [&](const WorldPose& w) -> Eigen::Matrix3d {
+          return parent < 0 ? w.rotation[k] : Eigen::Matrix3d(w.rotation[static_cast<size_t>(parent)].transpose() * w.rotation[k]);
+        };
+        double turn = Eigen::AngleAxisd(Eigen::Matrix3d(local(prev).transpose() * local(cur))).angle() * 180.0 / M_PI;
+        EXPECT_LT(turn, 45.0) << c.name << " frame " << f << " joint " << c.skeleton.joints[k].name;
+      }
+      prev = cur;
+    }
   }
   // One skeleton: the three make one dataset, as the paper trains on them.
   Dataset d = build_dataset(clips);

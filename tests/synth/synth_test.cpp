@@ -102,8 +102,10 @@ TEST(Synth, DataTempoFollowsTheTrainingClipsSpeed) {
 }
 
 TEST(Synth, PaperQueriesOnTheBuiltInSamples) {
-  // The demo's setting: the three built-in samples, maps against the walk's
-  // first frame, the paper's two queries with B = 5.
+  // The demo's setting (src/app/cmd_demo.cpp): the three built-in samples,
+  // continuous encoding, 1000 SCG iterations, maps against the walk's first
+  // frame normalised over the training poses, the paper's two queries with
+  // B = 5 and h(x) >= 100.
   std::vector<motion::Clip> clips = motion::sample_clips();
   motion::Dataset data = motion::build_dataset(clips, {});
   motion::Encoding enc = motion::Encoding::fit(motion::EncodingKind::Continuous, data);
@@ -111,28 +113,29 @@ TEST(Synth, PaperQueriesOnTheBuiltInSamples) {
   so.warn = [](const std::string&) {};
   gp::Sgplvm g = gp::Sgplvm::initialise(enc.encode(data), so);
   gp::TrainOptions to;
-  to.optimizer_options.max_iterations = 200;
+  to.optimizer_options.max_iterations = 1000;
   g.train(to);
   gp::PoseModel model(data.skeleton, data.frame_time, data.segments, enc, std::move(g));
   QueryContext ctx;
   ctx.base = "frame:walk:0";
-  ctx.threshold = maps::parse_threshold("p5");
-  ctx.nearest = true;
+  ctx.threshold = maps::parse_threshold("100");
+  ctx.normalization = maps::Normalization::Data;
   auto keys = keys_of(model, {"frame:walk:0", "query:L1,L1,L1,L2,L2", "query:L4,L2,L2,L5,L3", "frame:climb_ladder:-1"}, ctx);
+  const std::array<std::array<int, 5>, 2> wanted = {{{1, 1, 1, 2, 2}, {4, 2, 2, 5, 3}}};
   for (int k : {1, 2}) {
     ASSERT_TRUE(keys[static_cast<size_t>(k)].answer.has_value());
     const maps::QueryAnswer& a = *keys[static_cast<size_t>(k)].answer;
-    // Either an exact answer, or (the samples hold no such pose) the nearest
-    // match, with the reason.
-    if (a.empty()) {
-      EXPECT_FALSE(a.nearest.empty());
-      EXPECT_FALSE(a.message.empty());
-      EXPECT_GT(a.nearest_distance, 0);
-    } else {
-      EXPECT_GT(a.cells, 0);
+    ASSERT_FALSE(a.empty()) << "query " << k << ": " << a.message;
+    EXPECT_GT(a.cells, 0);
+    // Every candidate has the asked level in every part and clears the
+    // threshold.
+    for (const auto& c : a.candidates) {
+      EXPECT_GE(c.height, 100.0);
+      for (int p = 0; p < maps::kPartCount; ++p)
+        EXPECT_EQ(c.level[static_cast<size_t>(p)], wanted[static_cast<size_t>(k - 1)][static_cast<size_t>(p)])
+            << "query " << k << " part " << p;
     }
-    EXPECT_GE(model.height(keys[static_cast<size_t>(k)].x.transpose())(0),
-              maps::resolve_threshold(model, ctx.threshold) - 1e-9);
+    EXPECT_GE(model.height(keys[static_cast<size_t>(k)].x.transpose())(0), 100.0 - 1e-9);
   }
   SynthOptions o;
   o.path = PathKind::Confident;
