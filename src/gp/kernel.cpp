@@ -3,11 +3,15 @@
 namespace posemap::gp {
 
 Eigen::MatrixXd squared_distances(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B) {
-  // Direct differences rather than ‖a‖² + ‖b‖² − 2aᵀb: q is small, and this is
-  // exact (no cancellation) and exactly 0 on the diagonal.
-  Eigen::MatrixXd out(A.rows(), B.rows());
-  for (Eigen::Index j = 0; j < B.rows(); ++j)
-    for (Eigen::Index i = 0; i < A.rows(); ++i) out(i, j) = (A.row(i) - B.row(j)).squaredNorm();
+  // Direct differences rather than ‖a‖² + ‖b‖² − 2aᵀb: exact (no
+  // cancellation) and exactly 0 on the diagonal (the training K relies on it).
+  // q is small, so loop over the dimensions with whole-column array ops
+  // (vectorised over A's rows).
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(A.rows(), B.rows());
+  for (Eigen::Index k = 0; k < A.cols(); ++k) {
+    const auto a = A.col(k).array();
+    for (Eigen::Index j = 0; j < B.rows(); ++j) out.col(j).array() += (a - B(j, k)).square();
+  }
   return out;
 }
 

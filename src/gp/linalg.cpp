@@ -10,6 +10,8 @@ void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* inf
 void dpotri_(const char* uplo, const int* n, double* a, const int* lda, int* info, std::size_t);
 void cblas_dtrsm(int order, int side, int uplo, int transa, int diag, int m, int n, double alpha,
                  const double* a, int lda, double* b, int ldb);
+void cblas_dtrmm(int order, int side, int uplo, int transa, int diag, int m, int n, double alpha,
+                 const double* a, int lda, double* b, int ldb);
 void cblas_dsyrk(int order, int uplo, int trans, int n, int k, double alpha, const double* a,
                  int lda, double beta, double* c, int ldc);
 void cblas_dgemm(int order, int transa, int transb, int m, int n, int k, double alpha,
@@ -79,6 +81,26 @@ void gemm(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& C
   C.resize(A.rows(), B.cols());
   if (C.size() == 0) return;
   cblas_dgemm(kColMajor, kNoTrans, kNoTrans, as_int(A.rows()), as_int(B.cols()), as_int(A.cols()),
+              1.0, A.data(), std::max(1, as_int(A.outerStride())), B.data(),
+              std::max(1, as_int(B.outerStride())), 0.0, C.data(),
+              std::max(1, as_int(C.outerStride())));
+}
+
+void trmm_lower_transposed(const Eigen::MatrixXd& L, Eigen::MatrixXd& B) {
+  if (B.size() == 0) return;
+  cblas_dtrmm(kColMajor, kLeft, kLower, kTrans, kNonUnit, as_int(B.rows()), as_int(B.cols()), 1.0,
+              L.data(), std::max(1, as_int(L.outerStride())), B.data(),
+              std::max(1, as_int(B.outerStride())));
+}
+
+void gemm_tn(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& C) {
+  C.resize(A.cols(), B.cols());
+  if (C.size() == 0) return;
+  if (A.rows() == 0) {
+    C.setZero();
+    return;
+  }
+  cblas_dgemm(kColMajor, kTrans, kNoTrans, as_int(A.cols()), as_int(B.cols()), as_int(A.rows()),
               1.0, A.data(), std::max(1, as_int(A.outerStride())), B.data(),
               std::max(1, as_int(B.outerStride())), 0.0, C.data(),
               std::max(1, as_int(C.outerStride())));

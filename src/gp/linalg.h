@@ -28,6 +28,10 @@ void symm_lower(const Eigen::MatrixXd& S, const Eigen::MatrixXd& B, Eigen::Matri
 void syrk_lower(double alpha, const Eigen::MatrixXd& A, double beta, Eigen::MatrixXd& C);
 // C ← A B (plain GEMM, for the benchmark's reference figure).
 void gemm(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& C);
+// B ← Lᵀ B, L lower triangular.
+void trmm_lower_transposed(const Eigen::MatrixXd& L, Eigen::MatrixXd& B);
+// C ← Aᵀ B.
+void gemm_tn(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& C);
 // Mirrors the lower triangle into the upper one.
 void symmetrize_from_lower(Eigen::MatrixXd& A);
 

@@ -351,6 +351,7 @@ void Sgplvm::refresh() {
   linalg::solve_lower(L, KinvY_, false);
   linalg::solve_lower(L, KinvY_, true);
   Kinv_ = L;
+  L_ = std::move(L);
   linalg::inverse_from_cholesky(Kinv_);
   linalg::symmetrize_from_lower(Kinv_);
   (void)N;
@@ -404,10 +405,17 @@ void Sgplvm::predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features,
   if (X.cols() != latent_dim())
     fail("latent points have {} coordinates; the model has {}", X.cols(), latent_dim());
   const RbfKernel k = kernel();
-  Eigen::MatrixXd Ks = rbf_cross(k, X, X_);  // M × N
-  if (features) *features = (Ks * KinvY_).rowwise() + mean_.transpose();
+  // Transposed kernel block (N × M) so the triangular solve works on columns.
+  Eigen::MatrixXd KsT = rbf_cross(k, X_, X);
+  if (features) {
+    linalg::gemm_tn(KsT, KinvY_, *features);
+    features->rowwise() += mean_.transpose();
+  }
   if (variance) {
-    Eigen::VectorXd v = k.self() - ((Ks * Kinv_).cwiseProduct(Ks)).rowwise().sum().array();
+    // σ² = k(x,x) − ‖L⁻¹k_x‖²: half the flops of k_xᵀK⁻¹k_x and no explicit
+    // inverse (better conditioned); OpenBLAS.
+    linalg::solve_lower(L_, KsT, false);
+    Eigen::VectorXd v = k.self() - KsT.colwise().squaredNorm().transpose().array();
     *variance = v.cwiseMax(std::numeric_limits<double>::min());
   }
 }

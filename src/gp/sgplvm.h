@@ -137,6 +137,11 @@ class Sgplvm {
   const Eigen::MatrixXd& centred_data() const { return Y_; }
   // K⁻¹Y (N × D), for callers that batch f(x) themselves (the pose maps' grid).
   const Eigen::MatrixXd& kinv_y() const { return KinvY_; }
+  // K⁻¹ (N × N, both triangles), for the same (gp/grid_predict.h).
+  const Eigen::MatrixXd& kinv() const { return Kinv_; }
+  // The lower Cholesky factor L of K = LLᵀ (lower triangle; the upper one is
+  // not meaningful): σ²(x) = k(x,x) − ‖L⁻¹k_x‖², better conditioned than K⁻¹.
+  const Eigen::MatrixXd& cholesky_factor() const { return L_; }
   RbfKernel kernel() const;
   double alpha() const { return std::exp(log_alpha_); }
   double beta() const { return std::exp(log_beta_); }
@@ -183,6 +188,7 @@ class Sgplvm {
   // Caches for prediction.
   Eigen::MatrixXd Kinv_;   // K⁻¹
   Eigen::MatrixXd KinvY_;  // K⁻¹ Y
+  Eigen::MatrixXd L_;      // Cholesky factor of K (lower)
 };
 
 }  // namespace posemap::gp

@@ -3,8 +3,10 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <thread>
 
 #include "base/error.h"
+#include "gp/grid_predict.h"
 #include "maps/pictures.h"
 
 namespace posemap::maps {
@@ -23,7 +25,14 @@ LatentField latent_field_from(const Grid& grid, const Eigen::VectorXd& height) {
 
 LatentField compute_latent_field(const gp::PoseModel& model, int grid, double margin) {
   Grid g = make_grid(model, grid, margin);
-  return latent_field_from(g, model.height(g.points()));
+  Eigen::VectorXd xs(g.size), ys(g.size);
+  for (int a = 0; a < g.size; ++a) {
+    xs(a) = g.point(a, 0).x();
+    ys(a) = g.point(0, a).y();
+  }
+  // Tiled, exact to the bound of gp/grid_predict.h; two workers on big grids.
+  int threads = g.cells() >= 2000 ? static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 4u)) : 1;
+  return latent_field_from(g, gp::height_grid(model.gp(), xs, ys, threads));
 }
 
 nlohmann::json latent_field_to_json(const gp::PoseModel& model, const LatentField& field) {

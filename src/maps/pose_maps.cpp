@@ -14,7 +14,7 @@
 #include "base/error.h"
 #include "motion/bvh.h"
 #include "motion/fk.h"
-#include "gp/linalg.h"
+#include "gp/grid_predict.h"
 
 namespace posemap::maps {
 
@@ -363,60 +363,37 @@ GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& 
   const motion::Skeleton& s = model.skeleton();
   out.joints = static_cast<int>(s.joints.size());
   const int cells = out.grid.cells();
-  Eigen::MatrixXd X = out.grid.points();
   out.positions.resize(cells, 3 * out.joints);
   if (options.with_height) out.height.resize(cells);
   FastFk fk(s);
-  int threads = thread_count(options.threads, cells);
-  // f(x) on the grid by separability: the RBF factors over the two axes,
-  // k((gx_a, gy_b), x_i) = α e^{−γ/2 (gx_a − x_i1)²} · e^{−γ/2 (gy_b − x_i2)²},
-  // so f at row b of the grid is μ + Ex · (diag(Ey_b) K⁻¹Y): 2·G·N
-  // exponentials instead of G²·N, and one G × N × D product per row
-  // (OpenBLAS).  Equal to PoseModel::predict up to rounding.
+  // f(x) and σ²(x) tile by tile (gp/grid_predict.h: exact to a stated
+  // truncation bound), decoded and put through FK inside the same workers.
+  gp::GridPredictOptions po;
+  po.variance = options.with_height;
+  po.threads = thread_count(options.threads, cells);
+  Eigen::VectorXd xs(out.grid.size), ys(out.grid.size);
+  for (int a = 0; a < out.grid.size; ++a) {
+    xs(a) = out.grid.point(a, 0).x();
+    ys(a) = out.grid.point(0, a).y();
+  }
   const gp::Sgplvm& g = model.gp();
-  const Eigen::MatrixXd& Xt = model.latent();
-  const Eigen::MatrixXd& W = g.kinv_y();
-  const int G = out.grid.size;
-  const Eigen::Index N = Xt.rows();
-  const double gamma = g.gamma(), alpha = g.alpha();
-  Eigen::MatrixXd Ex(G, N), Ey(G, N);
-  for (int a = 0; a < G; ++a) {
-    Eigen::Vector2d p = out.grid.point(a, a);
-    Ex.row(a) = (alpha * (-0.5 * gamma * (Xt.col(0).array() - p.x()).square()).exp()).matrix().transpose();
-    Ey.row(a) = (-0.5 * gamma * (Xt.col(1).array() - p.y()).square()).exp().matrix().transpose();
-  }
-  const Eigen::RowVectorXd mu = g.mean().transpose();
-  Eigen::MatrixXd Mb(N, W.cols()), Fb(G, W.cols());
-  motion::FrameMatrix channels(cells, s.channel_count);
-  for (int b = 0; b < G; ++b) {
-    Mb = W.array().colwise() * Ey.row(b).transpose().array();
-    gp::linalg::gemm(Ex, Mb, Fb);
-    Fb.rowwise() += mu;
-    for (int r = 0; r < G; ++r) channels.row(b * G + r) = model.encoding().decode_pose(Fb.row(r));
-  }
-  // Heights in blocks, so the M × N kernel matrix of σ²(x) stays small.
-  if (options.with_height)
-    for (int b0 = 0; b0 < cells; b0 += 4096) {
-      int n = std::min(4096, cells - b0);
-      out.height.segment(b0, n) = model.height(X.middleRows(b0, n));
-    }
-  auto work = [&](int begin, int end) {
+  gp::predict_grid_tiles(g, xs, ys, po, [&](const gp::GridTile& t) {
     std::vector<Eigen::Vector3d> pos;
     std::vector<Eigen::Matrix3d> rot;
-    for (int c = begin; c < end; ++c)
-      fk.run(channels.row(c).data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
-        out.positions(c, 3 * k) = p.x();
-        out.positions(c, 3 * k + 1) = p.y();
-        out.positions(c, 3 * k + 2) = p.z();
-      });
-  };
-  if (threads == 1) {
-    work(0, cells);
-  } else {
-    std::vector<std::thread> pool;
-    for (int i = 0; i < threads; ++i) pool.emplace_back(work, cells * i / threads, cells * (i + 1) / threads);
-    for (auto& th : pool) th.join();
-  }
+    for (int ly = 0; ly < t.ny; ++ly)
+      for (int lx = 0; lx < t.nx; ++lx) {
+        const Eigen::Index local = static_cast<Eigen::Index>(ly) * t.nx + lx;
+        const int c = out.grid.index(t.ix0 + lx, t.iy0 + ly);
+        const Eigen::RowVectorXd channels = model.encoding().decode_pose(t.features.row(local));
+        fk.run(channels.data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
+          out.positions(c, 3 * k) = p.x();
+          out.positions(c, 3 * k + 1) = p.y();
+          out.positions(c, 3 * k + 2) = p.z();
+        });
+        if (options.with_height)
+          out.height(c) = gp::height_from_variance(g, xs(t.ix0 + lx), ys(t.iy0 + ly), t.variance(local));
+      }
+  });
   return out;
 }
 
