@@ -155,6 +155,8 @@ export class Viewer {
     const H = Math.max(sk.size * 0.6, (sk.top ?? sk.ground + sk.size) - sk.ground);
     const cy = sk.ground + H * 0.48;
     const d = (H * 0.52) / Math.tan((this.camera.fov * Math.PI) / 360);
+    this.frameCy = cy;
+    this.frameH = H;
     this.controls.target.set(0, cy, 0);
     this.camera.position.set(d * 0.5, cy + H * 0.18, d * 0.86);
     this.scene.fog.near = d * 1.2;
@@ -168,13 +170,16 @@ export class Viewer {
   // (hover poses), otherwise the camera follows the root (playback).
   setPose(positions, { centre = true, root = 0 } = {}) {
     const p = typeof positions[0] === 'number' ? [positions[3 * root], positions[3 * root + 2]] : [positions[root][0], positions[root][2]];
+    const ry = typeof positions[0] === 'number' ? positions[3 * root + 1] : positions[root][1];
     if (centre) {
       this.figure.set(positions, [p[0], 0, p[1]]);
       this.followTo(0, 0);
+      this.followHeight(null);
     } else {
       const o = this.origin ?? [0, 0];
       this.figure.set(positions, [o[0], 0, o[1]]);
       this.followTo(p[0] - o[0], p[1] - o[1]);
+      this.followHeight(ry);
     }
     this.lastPoseAt = performance.now();
     this.invalidate();
@@ -194,6 +199,21 @@ export class Viewer {
       this.ghost.visible = true;
     }
     this.invalidate();
+  }
+
+  // Playback: a root that leaves the framed band (a reconstruction far below
+  // the ground or above the highest training pose) pulls the camera along
+  // vertically; null returns to the framing of the training poses.
+  followHeight(y) {
+    if (this.frameCy === undefined) return;
+    let ty = this.frameCy;
+    const band = 0.2 * this.frameH;
+    if (y !== null && Number.isFinite(y)) ty = Math.min(Math.max(ty, y - band), y + band);
+    const dy = ty - this.controls.target.y;
+    if (dy) {
+      this.controls.target.y += dy;
+      this.camera.position.y += dy;
+    }
   }
 
   // Moves the camera target (and camera) so the figure stays in view.
