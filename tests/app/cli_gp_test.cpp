@@ -15,6 +15,7 @@
 #include "base/atomic_file.h"
 #include "gp/pose_model.h"
 #include "motion/bvh.h"
+#include "cli_runner.h"
 #include "test_support.h"
 
 namespace posemap {
@@ -22,30 +23,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CliResult {
-  int code = -1;
-  std::string output;
-};
-
-std::string shq(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-// stdout only (stderr dropped) when `merge` is false.
-CliResult run(const std::string& args, bool merge = true) {
-  std::string cmd = shq(testing::posemap_binary().string()) + " " + args + (merge ? " 2>&1" : " 2>/dev/null");
-  CliResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using testing::CliResult;
+std::string shq(const std::string& s) { return testing::shell_quote(s); }
+CliResult run(const std::string& args, bool merge = true) { return testing::run_cli(args, merge); }
 
 std::string walk() { return shq((testing::mocap_dir() / "cmu_mb" / "02_01.bvh").string()); }
 

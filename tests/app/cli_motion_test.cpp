@@ -14,6 +14,7 @@
 #include "base/atomic_file.h"
 #include "motion/bvh.h"
 #include "motion/fk.h"
+#include "cli_runner.h"
 #include "test_support.h"
 
 namespace posemap {
@@ -21,29 +22,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CliResult {
-  int code = -1;
-  std::string output;  // stdout and stderr
-};
-
-std::string quoted(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-CliResult posemap(const std::string& args) {
-  std::string cmd = quoted(testing::posemap_binary().string()) + " " + args + " 2>&1";
-  CliResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using testing::CliResult;
+std::string quoted(const std::string& s) { return testing::shell_quote(s); }
+CliResult posemap(const std::string& args) { return testing::run_cli(args); }
 
 class CliMotion : public ::testing::Test {
  protected:
