@@ -2,7 +2,8 @@
 // (CMU 131_01, 994 frames, 3dsMax rig) at 100×100 (target < 50 ms) and
 // 512×512 (target < 1 s).  "maps" = batched prediction of f(x) + FK of every
 // grid point + eqs. (9)-(10); the variants with h(x) add the σ²(x) the query
-// and the latent picture need.
+// and the latent picture need; "Height" is h(x) alone (compute_latent_field).
+// Times are wall clock; the CPU column is the whole process's (all threads).
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -11,6 +12,7 @@
 
 #include "gp/pose_model.h"
 #include "gp/sgplvm.h"
+#include "maps/latent_picture.h"
 #include "maps/parts.h"
 #include "maps/pose_maps.h"
 #include "motion/bvh.h"
@@ -60,17 +62,33 @@ void run(benchmark::State& state, int grid, bool heights, int threads) {
   state.counters["cells/s"] = benchmark::Counter(static_cast<double>(grid) * grid, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+void height(benchmark::State& state, int grid) {
+  const gp::PoseModel* m = model();
+  if (!m) {
+    state.SkipWithError("shared mocap folder absent");
+    return;
+  }
+  for (auto _ : state) {
+    maps::LatentField f = maps::compute_latent_field(*m, grid, 0.0);
+    benchmark::DoNotOptimize(f.height.data());
+  }
+}
+
 void BM_FiveMaps_100(benchmark::State& s) { run(s, 100, false, 0); }
 void BM_FiveMaps_100_1thread(benchmark::State& s) { run(s, 100, false, 1); }
 void BM_FiveMapsAndHeight_100(benchmark::State& s) { run(s, 100, true, 0); }
 void BM_FiveMaps_512(benchmark::State& s) { run(s, 512, false, 0); }
 void BM_FiveMapsAndHeight_512(benchmark::State& s) { run(s, 512, true, 0); }
+void BM_Height_100(benchmark::State& s) { height(s, 100); }
+void BM_Height_512(benchmark::State& s) { height(s, 512); }
 
 }  // namespace
 
-BENCHMARK(BM_FiveMaps_100)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_FiveMaps_100_1thread)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_FiveMapsAndHeight_100)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_FiveMaps_512)->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK(BM_FiveMapsAndHeight_512)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(BM_FiveMaps_100)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_FiveMaps_100_1thread)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_FiveMapsAndHeight_100)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Height_100)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_FiveMaps_512)->Unit(benchmark::kMillisecond)->Iterations(3)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_FiveMapsAndHeight_512)->Unit(benchmark::kMillisecond)->Iterations(3)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_Height_512)->Unit(benchmark::kMillisecond)->Iterations(3)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK_MAIN();

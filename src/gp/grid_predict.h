@@ -38,7 +38,10 @@ namespace posemap::gp {
 struct GridPredictOptions {
   bool features = true;      // f(x) (mean added)
   bool variance = true;      // σ²(x)
-  double tolerance = 1e-12;  // truncation bound on σ² relative to β⁻¹ (≤ σ²); 0: keep all points
+  // Truncation bound on σ² relative to β⁻¹ (≤ σ²), so on σ²'s relative error;
+  // 1e-10 is below the rounding of the K⁻¹ form itself (measured ~2e-10).
+  // 0: keep every point.
+  double tolerance = 1e-10;
   int threads = 1;           // workers (each runs OpenBLAS at one thread)
   int tile = 0;              // tile side in cells; 0: automatic
 };

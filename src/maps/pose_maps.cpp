@@ -132,6 +132,22 @@ struct FastFk {
     }
   }
 
+  // r ← r · R_axis(a).
+  static void right_rotate(Eigen::Matrix3d& r, int axis, double a) {
+    const double c = std::cos(a), s = std::sin(a);
+    int i = 1, k = 2;  // the two columns mixed: X (1, 2), Y (2, 0), Z (0, 1)
+    if (axis == 1) {
+      i = 2;
+      k = 0;
+    } else if (axis == 2) {
+      i = 0;
+      k = 1;
+    }
+    const Eigen::Vector3d ci = r.col(i), ck = r.col(k);
+    r.col(i) = c * ci + s * ck;
+    r.col(k) = c * ck - s * ci;
+  }
+
   static void elementary(int axis, double a, Eigen::Matrix3d& m) {
     double c = std::cos(a), s = std::sin(a);
     switch (axis) {
@@ -149,7 +165,6 @@ struct FastFk {
     size_t n = joints.size();
     pos.resize(n);
     rot.resize(n);
-    Eigen::Matrix3d e;
     for (size_t k = 0; k < n; ++k) {
       const J& j = joints[k];
       Eigen::Vector3d t = j.offset;
@@ -161,21 +176,19 @@ struct FastFk {
           else t[a] += frame[j.pos_col[a]];
         }
       }
-      Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
-      if (!j.end_site) {
-        for (int c = 0; c < j.rot_count; ++c) {
-          elementary(j.rot_axis[c], frame[j.rot_col[c]] * kDeg, e);
-          r = (r * e).eval();
-        }
-      }
+      // rot[k] = rot[parent] · R1 · R2 · R3, each elementary factor applied
+      // in place to two columns (no 3×3 products); End Sites need no rotation.
+      Eigen::Matrix3d& r = rot[k];
       if (j.parent < 0) {
         pos[k] = t;
-        rot[k] = r;
+        r.setIdentity();
       } else {
         auto p = static_cast<size_t>(j.parent);
         pos[k] = pos[p] + rot[p] * t;
-        rot[k] = rot[p] * r;
+        if (!j.end_site) r = rot[p];
       }
+      if (!j.end_site)
+        for (int c = 0; c < j.rot_count; ++c) right_rotate(r, j.rot_axis[c], frame[j.rot_col[c]] * kDeg);
     }
     const Eigen::Vector3d origin = pos[static_cast<size_t>(pelvis)];
     Eigen::Matrix3d undo = Eigen::Matrix3d::Identity();
@@ -380,19 +393,26 @@ GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& 
   gp::predict_grid_tiles(g, xs, ys, po, [&](const gp::GridTile& t) {
     std::vector<Eigen::Vector3d> pos;
     std::vector<Eigen::Matrix3d> rot;
-    for (int ly = 0; ly < t.ny; ++ly)
-      for (int lx = 0; lx < t.nx; ++lx) {
-        const Eigen::Index local = static_cast<Eigen::Index>(ly) * t.nx + lx;
-        const int c = out.grid.index(t.ix0 + lx, t.iy0 + ly);
-        const Eigen::RowVectorXd channels = model.encoding().decode_pose(t.features.row(local));
-        fk.run(channels.data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
-          out.positions(c, 3 * k) = p.x();
-          out.positions(c, 3 * k + 1) = p.y();
-          out.positions(c, 3 * k + 2) = p.z();
-        });
-        if (options.with_height)
-          out.height(c) = gp::height_from_variance(g, xs(t.ix0 + lx), ys(t.iy0 + ly), t.variance(local));
-      }
+    // Positions of the tile's cells, joint-major like out.positions, copied
+    // out in runs of whole tile rows (scattered single writes into the
+    // cells × 3J matrix miss the cache at every one).
+    Eigen::MatrixXd tp(static_cast<Eigen::Index>(t.nx) * t.ny, 3 * out.joints);
+    for (Eigen::Index local = 0; local < tp.rows(); ++local) {
+      const Eigen::RowVectorXd channels = model.encoding().decode_pose(t.features.row(local));
+      fk.run(channels.data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
+        tp(local, 3 * k) = p.x();
+        tp(local, 3 * k + 1) = p.y();
+        tp(local, 3 * k + 2) = p.z();
+      });
+    }
+    for (int ly = 0; ly < t.ny; ++ly) {
+      const int c0 = out.grid.index(t.ix0, t.iy0 + ly);
+      out.positions.block(c0, 0, t.nx, tp.cols()) = tp.middleRows(static_cast<Eigen::Index>(ly) * t.nx, t.nx);
+      if (options.with_height)
+        for (int lx = 0; lx < t.nx; ++lx)
+          out.height(c0 + lx) = gp::height_from_variance(g, xs(t.ix0 + lx), ys(t.iy0 + ly),
+                                                         t.variance(static_cast<Eigen::Index>(ly) * t.nx + lx));
+    }
   });
   return out;
 }

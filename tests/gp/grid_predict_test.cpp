@@ -130,8 +130,8 @@ TEST(GridPredict, MatchesDirectPredictionOnRealData) {
       // two differently ordered sums.
       EXPECT_LT(e.f_abs, 1e-9);
       EXPECT_LT(e.var_rel, 1e-9);
-      EXPECT_LE(p.info.variance_bound, 1e-12 / m.beta() * 1.0001);
-      EXPECT_LT(p.info.feature_bound, 1e-12);
+      EXPECT_LE(p.info.variance_bound, GridPredictOptions{}.tolerance / m.beta() * 1.0001);
+      EXPECT_LT(p.info.feature_bound, 1e-10);
       if (factor < 1 || G < 7) {
         EXPECT_GT(p.info.kept_fraction, 0.3);
       }
