@@ -96,17 +96,27 @@ struct Errors {
   double direct_rel = 0;   // Sgplvm::predict's σ² vs the same reference, for scale
 };
 
+// f against Sgplvm::predict at every cell; σ² against the long-double
+// reference at every `stride`-th cell (it is slow under the sanitizers).
 Errors compare(const Sgplvm& m, const Eigen::VectorXd& xs, const Eigen::VectorXd& ys,
-               const GridPrediction& p) {
+               const GridPrediction& p, int stride = 1) {
   Eigen::MatrixXd F;
   Eigen::VectorXd V;
   Eigen::MatrixXd P = points(xs, ys);
   m.predict(P, &F, &V);
-  Eigen::VectorXd R = reference_variance(m, P);
   Errors e;
   e.f_abs = (p.features - F).cwiseAbs().maxCoeff();
-  e.var_rel = ((p.variance - R).array().abs() / R.array()).maxCoeff();
-  e.direct_rel = ((V - R).array().abs() / R.array()).maxCoeff();
+  const Eigen::Index n = (P.rows() + stride - 1) / stride;
+  Eigen::MatrixXd Ps(n, 2);
+  Eigen::VectorXd grid(n), direct(n);
+  for (Eigen::Index r = 0; r < n; ++r) {
+    Ps.row(r) = P.row(r * stride);
+    grid(r) = p.variance(r * stride);
+    direct(r) = V(r * stride);
+  }
+  Eigen::VectorXd R = reference_variance(m, Ps);
+  e.var_rel = ((grid - R).array().abs() / R.array()).maxCoeff();
+  e.direct_rel = ((direct - R).array().abs() / R.array()).maxCoeff();
   return e;
 }
 
@@ -123,7 +133,7 @@ TEST(GridPredict, MatchesDirectPredictionOnRealData) {
       GridPrediction p = predict_grid(m, xs, ys);
       ASSERT_EQ(p.features.rows(), G * G);
       ASSERT_EQ(p.variance.size(), G * G);
-      Errors e = compare(m, xs, ys, p);
+      Errors e = compare(m, xs, ys, p, G == 100 ? 7 : 1);
       std::printf("gamma x%.3g G=%d kept %.3f: max |df| %.3g, max |dvar|/var %.3g (direct formula %.3g)\n",
                   factor, G, p.info.kept_fraction, e.f_abs, e.var_rel, e.direct_rel);
       // Truncation is bounded by info (far below); the rest is rounding of
