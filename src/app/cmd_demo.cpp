@@ -110,10 +110,6 @@ void run_demo(const DemoArgs& a) {
                      : fmt::format("samples: {} of {} generated in memory (no samples/ folder found)\n", generated,
                                    clips.size()));
   motion::Dataset data = motion::build_dataset(clips, {});
-  motion::Encoding encoding = motion::Encoding::fit(motion::parse_encoding_name(a.encoding), data);
-  Eigen::MatrixXd Y = encoding.encode(data);
-  gp::SgplvmOptions so;
-  gp::Sgplvm g = gp::Sgplvm::initialise(Y, so);
   gp::TrainOptions to;
   to.optimizer_options.max_iterations = a.iterations;
   Progress progress("training", a.iterations, !a.quiet);
@@ -121,9 +117,10 @@ void run_demo(const DemoArgs& a) {
     progress.update(info.iteration, fmt::format("objective {:.6g} |g| {:.3g}", info.objective, info.gradient_norm));
     return true;
   };
-  gp::TrainReport report = g.train(to);
+  gp::TrainedPoseModel trained = gp::train_pose_model(data, motion::parse_encoding_name(a.encoding), {}, to);
   progress.finish();
-  gp::PoseModel model(data.skeleton, data.frame_time, data.segments, encoding, std::move(g));
+  gp::PoseModel& model = trained.model;
+  const gp::TrainReport& report = trained.report;
   model.set_training_info({{"optimizer", "scg"}, {"iterations", report.iterations}, {"objective", report.objective},
                            {"seconds", report.seconds}, {"source", "posemap demo"}});
   fs::path model_path = dir / "model.json";

@@ -138,41 +138,33 @@ void run_train(const TrainArgs& args) {
   if (!args.matrix.empty() && (!args.frames.empty() || args.every != 1))
     fail("--frames and --every apply to BVH clips, not to --matrix");
 
-  // The data.
-  Eigen::MatrixXd Y;
-  std::optional<motion::Dataset> data;
-  std::optional<motion::Encoding> encoding;
-  std::vector<motion::Segment> segments;
-  if (!args.matrix.empty()) {
-    Y = read_matrix(args.matrix);
-    motion::Segment s;
-    s.name = std::filesystem::path(args.matrix).stem().string();
-    s.rows = static_cast<int>(Y.rows());
-    segments.push_back(s);
-  } else {
-    motion::EncodingKind kind = motion::parse_encoding_name(args.encoding);
-    std::vector<motion::Clip> clips;
-    for (const std::string& in : args.inputs) clips.push_back(motion::read_bvh(in));
-    motion::DatasetOptions options;
-    options.every = args.every;
-    for (const std::string& f : args.frames) apply_frames(f, clips, options);
-    data = motion::build_dataset(clips, options);
-    encoding = motion::Encoding::fit(kind, *data);
-    Y = encoding->encode(*data);
-    segments = data->segments;
-  }
-
   gp::SgplvmOptions options;
   options.latent_dim = args.latent_dim;
   options.plain = args.plain;
   options.scales = args.scales == "joint" ? gp::ScaleMode::Joint : gp::ScaleMode::Profile;
-  gp::Sgplvm gp = gp::Sgplvm::initialise(Y, options);
-
   gp::TrainOptions train;
   train.optimizer = optimizer;
   train.threads = args.threads;
   train.optimizer_options.max_iterations = args.iterations;
-  Progress progress(fmt::format("training {}×{}", Y.rows(), Y.cols()), args.iterations);
+
+  // The data: a plain matrix, or BVH clips through the motion pipeline.
+  Eigen::MatrixXd Y;
+  std::optional<motion::Dataset> data;
+  if (!args.matrix.empty()) {
+    Y = read_matrix(args.matrix);
+  } else {
+    motion::parse_encoding_name(args.encoding);  // an unknown name fails before the clips are read
+    std::vector<motion::Clip> clips;
+    for (const std::string& in : args.inputs) clips.push_back(motion::read_bvh(in));
+    motion::DatasetOptions dopt;
+    dopt.every = args.every;
+    for (const std::string& f : args.frames) apply_frames(f, clips, dopt);
+    data = motion::build_dataset(clips, dopt);
+  }
+
+  Progress progress(data ? fmt::format("training {} frames", data->rows())
+                         : fmt::format("training {}×{}", Y.rows(), Y.cols()),
+                    args.iterations);
   train.optimizer_options.callback = [&](const gp::IterationInfo& info) {
     progress.update(info.iteration, fmt::format("objective {:.6g} |g| {:.3g}", info.objective, info.gradient_norm));
     return true;
@@ -181,8 +173,26 @@ void run_train(const TrainArgs& args) {
   train.optimizer_options.stop = &g_stop;
   auto previous = std::signal(SIGINT, on_sigint);
   gp::TrainReport report;
+  std::optional<gp::PoseModel> model;
   try {
-    report = args.iterations > 0 ? gp.train(train) : gp::TrainReport{};
+    if (data) {
+      gp::TrainedPoseModel t = gp::train_pose_model(*data, motion::parse_encoding_name(args.encoding), options, train);
+      model.emplace(std::move(t.model));
+      report = t.report;
+    } else {
+      gp::Sgplvm g = gp::Sgplvm::initialise(Y, options);
+      if (args.iterations > 0) {
+        report = g.train(train);
+      } else {
+        report.objective = g.objective();
+        report.peer_objective = g.peer_objective();
+        report.initial_objective = report.objective;
+      }
+      motion::Segment seg;
+      seg.name = std::filesystem::path(args.matrix).stem().string();
+      seg.rows = static_cast<int>(Y.rows());
+      model.emplace(gp::PoseModel::matrix_model({seg}, std::move(g)));
+    }
   } catch (...) {
     std::signal(SIGINT, previous);
     throw;
@@ -192,11 +202,7 @@ void run_train(const TrainArgs& args) {
   progress.finish(interrupted ? fmt::format("interrupted at iteration {}; writing the best model so far",
                                             report.iterations)
                               : std::string());
-  if (args.iterations == 0) {
-    report.objective = gp.objective();
-    report.peer_objective = gp.peer_objective();
-    report.initial_objective = report.objective;
-  }
+  const gp::Sgplvm& gp = model->gp();
   // L_GP of method.md §3 at the final parameters (in plain mode w = 1).
   double l_gp = report.peer_objective + std::log(gp.alpha() * gp.beta() * gp.gamma()) -
                 static_cast<double>(gp.rows()) * gp.scales().array().log().sum();
@@ -211,12 +217,6 @@ void run_train(const TrainArgs& args) {
                          {"objective", report.objective},
                          {"L_GP", l_gp},
                          {"E", report.peer_objective}};
-  std::optional<gp::PoseModel> model;
-  if (data) {
-    model.emplace(data->skeleton, data->frame_time, segments, *encoding, gp);
-  } else {
-    model.emplace(gp::PoseModel::matrix_model(segments, gp));
-  }
   model->set_training_info(info);
   model->save(args.output);
 

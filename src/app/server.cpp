@@ -356,9 +356,9 @@ struct TrainSettings {
   gp::OptimizerKind optimizer = gp::OptimizerKind::Scg;
 };
 
-// The training pipeline of `posemap train` on clips in memory: dataset,
-// encoding, PCA start, SCG/L-BFGS, pose model.
-gp::PoseModel train_pose_model(const std::vector<motion::Clip>& clips, const TrainSettings& s,
+// The training pipeline (gp::train_pose_model) on clips in memory, with the
+// studio's limits on the dataset.
+gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const TrainSettings& s,
                                const gp::IterationCallback& callback, const std::atomic<bool>* stop,
                                const gp::WarningSink& warn) {
   motion::DatasetOptions dopt;
@@ -368,19 +368,15 @@ gp::PoseModel train_pose_model(const std::vector<motion::Clip>& clips, const Tra
   if (data.rows() > 3000) {
     fail("the dataset has {} frames; the studio trains on at most 3000 (raise 'subsample')", data.rows());
   }
-  motion::Encoding enc = motion::Encoding::fit(s.encoding, data);
-  const Eigen::MatrixXd Y = enc.encode(data);
   gp::SgplvmOptions so;
   so.latent_dim = 2;
   so.warn = warn;
-  gp::Sgplvm model = gp::Sgplvm::initialise(Y, so);
   gp::TrainOptions to;
   to.optimizer = s.optimizer;
   to.optimizer_options.max_iterations = s.iterations;
   to.optimizer_options.callback = callback;
   to.optimizer_options.stop = stop;
-  model.train(to);
-  return gp::PoseModel(data.skeleton, data.frame_time, data.segments, std::move(enc), std::move(model));
+  return gp::train_pose_model(data, s.encoding, so, to).model;
 }
 
 struct Job {
@@ -517,7 +513,7 @@ struct StudioServer::Impl {
       if (job.warnings.size() < 20) job.warnings.push_back(w);
     };
     try {
-      gp::PoseModel m = train_pose_model(clips_in, s, callback, &job.cancel, warn);
+      gp::PoseModel m = train_studio_model(clips_in, s, callback, &job.cancel, warn);
       std::string name;
       for (const auto& c : clips_in) name += (name.empty() ? "" : "+") + c.name;
       set_model(std::move(m), name);

@@ -241,4 +241,19 @@ PoseModel PoseModel::load(const std::filesystem::path& path) {
   }
 }
 
+TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingKind encoding,
+                                  const SgplvmOptions& model_options, const TrainOptions& train_options) {
+  motion::Encoding enc = motion::Encoding::fit(encoding, data);
+  Sgplvm g = Sgplvm::initialise(enc.encode(data), model_options);
+  TrainReport report;
+  if (train_options.optimizer_options.max_iterations > 0) {
+    report = g.train(train_options);
+  } else {
+    report.objective = g.objective();
+    report.peer_objective = g.peer_objective();
+    report.initial_objective = report.objective;
+  }
+  return {PoseModel(data.skeleton, data.frame_time, data.segments, std::move(enc), std::move(g)), report};
+}
+
 }  // namespace posemap::gp

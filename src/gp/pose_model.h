@@ -68,6 +68,17 @@ class PoseModel {
   nlohmann::json training_;
 };
 
+// The training pipeline on a motion dataset, shared by `posemap train`, the
+// demo and the studio: fit the encoding, encode, PCA start, optimise, and
+// wrap the result with the skeleton and segments.  With 0 iterations the
+// start is kept and the report holds its objective.
+struct TrainedPoseModel {
+  PoseModel model;
+  TrainReport report;
+};
+TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingKind encoding,
+                                  const SgplvmOptions& model_options, const TrainOptions& train_options);
+
 // The model file's format tag and the newest version this build reads.
 inline constexpr const char* kModelFormat = "posemap-model";
 inline constexpr int kModelVersion = 1;
