@@ -108,14 +108,11 @@ TEST(Synth, PaperQueriesOnTheBuiltInSamples) {
   // B = 5 and h(x) >= 100.
   std::vector<motion::Clip> clips = motion::sample_clips();
   motion::Dataset data = motion::build_dataset(clips, {});
-  motion::Encoding enc = motion::Encoding::fit(motion::EncodingKind::Continuous, data);
   gp::SgplvmOptions so;
   so.warn = [](const std::string&) {};
-  gp::Sgplvm g = gp::Sgplvm::initialise(enc.encode(data), so);
   gp::TrainOptions to;
   to.optimizer_options.max_iterations = 1000;
-  g.train(to);
-  gp::PoseModel model(data.skeleton, data.frame_time, data.segments, enc, std::move(g));
+  gp::PoseModel model = gp::train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
   QueryContext ctx;
   ctx.base = "frame:walk:0";
   ctx.threshold = maps::parse_threshold("100");
