@@ -6,10 +6,15 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <thread>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include "base/error.h"
 #include "motion/bvh.h"
@@ -206,6 +211,19 @@ struct FastFk {
   }
 };
 
+// Asks for transparent huge pages on a large output buffer (Linux, where THP
+// is "madvise"): the first touch of 4 KiB pages dominates the 512×512 grid
+// on virtual machines (~240 MB of positions).  Only a hint; errors ignored.
+void advise_huge_pages([[maybe_unused]] void* data, [[maybe_unused]] std::size_t bytes) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  constexpr std::uintptr_t kPage = 4096;
+  auto begin = (reinterpret_cast<std::uintptr_t>(data) + kPage - 1) & ~(kPage - 1);
+  auto end = (reinterpret_cast<std::uintptr_t>(data) + bytes) & ~(kPage - 1);
+  if (bytes >= (std::size_t{8} << 20) && end > begin)
+    (void)madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+#endif
+}
+
 int thread_count(int requested, int cells) {
   int hw = static_cast<int>(std::thread::hardware_concurrency());
   int t = requested > 0 ? requested : std::clamp(hw, 1, 4);
@@ -377,6 +395,7 @@ GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& 
   out.joints = static_cast<int>(s.joints.size());
   const int cells = out.grid.cells();
   out.positions.resize(cells, 3 * out.joints);
+  advise_huge_pages(out.positions.data(), static_cast<std::size_t>(out.positions.size()) * sizeof(double));
   if (options.with_height) out.height.resize(cells);
   FastFk fk(s);
   // f(x) and σ²(x) tile by tile (gp/grid_predict.h: exact to a stated
@@ -397,8 +416,10 @@ GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& 
     // out in runs of whole tile rows (scattered single writes into the
     // cells × 3J matrix miss the cache at every one).
     Eigen::MatrixXd tp(static_cast<Eigen::Index>(t.nx) * t.ny, 3 * out.joints);
+    Eigen::RowVectorXd frow(t.features.cols());
     for (Eigen::Index local = 0; local < tp.rows(); ++local) {
-      const Eigen::RowVectorXd channels = model.encoding().decode_pose(t.features.row(local));
+      frow = t.features.row(local);
+      const Eigen::RowVectorXd channels = model.encoding().decode_pose(frow);
       fk.run(channels.data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
         tp(local, 3 * k) = p.x();
         tp(local, 3 * k + 1) = p.y();
