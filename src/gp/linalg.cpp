@@ -1,6 +1,7 @@
 #include "gp/linalg.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <thread>
 
 // OpenBLAS's own prototypes (Fortran LAPACK with hidden string lengths, CBLAS);
@@ -28,8 +29,60 @@ namespace posemap::gp::linalg {
 namespace {
 // CBLAS enum values (cblas.h).
 constexpr int kColMajor = 102, kNoTrans = 111, kTrans = 112, kLower = 122, kLeft = 141,
-              kNonUnit = 131;
+              kRight = 142, kNonUnit = 131;
 int as_int(Eigen::Index i) { return static_cast<int>(i); }
+
+// Recursive halving (as in ReLAPACK) so nearly all the work is Level-3
+// TRMM/SYRK; OpenBLAS's dpotri runs its small cases through Level-2 code and
+// is 1.5-2.7× slower below N ≈ 400 (measured at N = 60-400, one thread).
+// Leaves of 24 rows are done by plain loops.
+constexpr int kLeaf = 24;
+
+// In place: lower-triangular L (n × n, leading dimension lda) → L⁻¹.
+// [A 0; B C]⁻¹ = [A⁻¹ 0; −C⁻¹ B A⁻¹  C⁻¹].
+void triangular_inverse(int n, double* a, int lda) {
+  if (n <= kLeaf) {
+    for (int j = 0; j < n; ++j) {
+      a[j + j * lda] = 1.0 / a[j + j * lda];
+      for (int i = j + 1; i < n; ++i) {
+        double s = 0;
+        for (int k = j; k < i; ++k) s += a[i + k * lda] * a[k + j * lda];
+        a[i + j * lda] = -s / a[i + i * lda];
+      }
+    }
+    return;
+  }
+  const int n1 = n / 2, n2 = n - n1;
+  double* A = a;
+  double* B = a + n1;
+  double* C = a + n1 + static_cast<std::ptrdiff_t>(n1) * lda;
+  triangular_inverse(n1, A, lda);
+  triangular_inverse(n2, C, lda);
+  cblas_dtrmm(kColMajor, kRight, kLower, kNoTrans, kNonUnit, n2, n1, 1.0, A, lda, B, lda);
+  cblas_dtrmm(kColMajor, kLeft, kLower, kNoTrans, kNonUnit, n2, n1, -1.0, C, lda, B, lda);
+}
+
+// In place: lower-triangular M → the lower triangle of MᵀM.
+// M = [A 0; B C]: MᵀM = [AᵀA + BᵀB  ·; CᵀB  CᵀC].
+void lower_gram(int n, double* a, int lda) {
+  if (n <= kLeaf) {
+    for (int j = 0; j < n; ++j)
+      for (int i = j; i < n; ++i) {
+        double s = 0;
+        for (int k = i; k < n; ++k) s += a[k + i * lda] * a[k + j * lda];
+        a[i + j * lda] = s;
+      }
+    return;
+  }
+  const int n1 = n / 2, n2 = n - n1;
+  double* A = a;
+  double* B = a + n1;
+  double* C = a + n1 + static_cast<std::ptrdiff_t>(n1) * lda;
+  lower_gram(n1, A, lda);
+  cblas_dsyrk(kColMajor, kLower, kTrans, n1, n2, 1.0, B, lda, 1.0, A, lda);
+  cblas_dtrmm(kColMajor, kLeft, kLower, kTrans, kNonUnit, n2, n1, 1.0, C, lda, B, lda);
+  lower_gram(n2, C, lda);
+}
 }  // namespace
 
 void set_threads(int threads, int problem_size) {
@@ -52,6 +105,12 @@ bool cholesky(Eigen::MatrixXd& A) {
 void inverse_from_cholesky(Eigen::MatrixXd& A) {
   int n = as_int(A.rows()), lda = std::max(1, as_int(A.outerStride())), info = 0;
   if (n == 0) return;
+  if (n < 400) {
+    // K⁻¹ = L⁻ᵀ L⁻¹.
+    triangular_inverse(n, A.data(), lda);
+    lower_gram(n, A.data(), lda);
+    return;
+  }
   dpotri_("L", &n, A.data(), &lda, &info, 1);
 }
 
