@@ -4,8 +4,8 @@
 // Why not low rank: trained models put the length scale 1/√γ far below the
 // latent box (CMU 131_01: γ ≈ 51, box ≈ 4 × 3.7, i.e. ~28 length scales per
 // axis), so the kernel rows k_x over the box have numerical rank ≈ N and a
-// Chebyshev interpolation of the 1-D factors needs r > 64 nodes for 1e-5
-// (measured) — no gain at G = 100.  What such models do have is locality:
+// Chebyshev interpolation of the 1-D factors at r = 64 nodes still errs by
+// 3e-5 (measured) — no gain at G = 100.  What such models do have is locality:
 // k(x, x_i) = α e^{−γ/2‖x − x_i‖²} is below α·τ beyond a radius R with
 // γR²/2 = ln(1/τ).
 //
