@@ -108,8 +108,9 @@ struct ConfidenceGrid {
   std::vector<double> penalty;  // per cell: 1 + λ·(h_max − h)/(h_max − h_min)
 
   ConfidenceGrid(const gp::PoseModel& model, int size, double lambda) {
-    grid = maps::make_grid(model, size, 0.1);
-    h = model.height(grid.points());
+    maps::LatentField field = maps::compute_latent_field(model, size, 0.1);  // tiled h(x), gp/grid_predict.h
+    grid = field.grid;
+    h = field.height;
     double lo = h.minCoeff(), hi = h.maxCoeff();
     penalty.resize(static_cast<size_t>(grid.cells()));
     for (int c = 0; c < grid.cells(); ++c) {
