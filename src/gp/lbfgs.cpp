@@ -5,7 +5,6 @@
 #include <deque>
 #include <limits>
 
-#include "base/error.h"
 
 namespace posemap::gp {
 
@@ -42,25 +41,17 @@ double cubic_step(const Trial& lo, const Trial& hi) {
 OptimizerResult lbfgs(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOptions& options,
                       const LbfgsOptions& lo) {
   const Eigen::Index n = x.size();
-  OptimizerResult result;
-  int evaluations = 0;
-  auto eval = [&](const Eigen::VectorXd& at, Eigen::VectorXd* g) {
-    ++evaluations;
-    double v = f(at, g);
-    if (!std::isfinite(v) || !g->allFinite()) return kInf;
-    return v;
-  };
+  OptimizerRun eval(f, options);
+  StopReason reason = StopReason::Iterations;
   Eigen::VectorXd g(n);
-  double fx = eval(x, &g);
-  if (!std::isfinite(fx)) fail("the objective is not finite at the starting point");
+  double fx = eval.start(x, &g);
   std::deque<Eigen::VectorXd> S, Y;
   std::deque<double> rho;
-  result.reason = StopReason::Iterations;
   Eigen::VectorXd d(n), xt(n);
   int k = 1;
   for (; k <= options.max_iterations; ++k) {
     if (g.squaredNorm() == 0.0) {
-      result.reason = StopReason::Converged;
+      reason = StopReason::Converged;
       --k;
       break;
     }
@@ -152,7 +143,7 @@ OptimizerResult lbfgs(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOp
         --k;
         continue;
       }
-      result.reason = StopReason::NoProgress;
+      reason = StopReason::NoProgress;
       --k;
       break;
     }
@@ -169,27 +160,20 @@ OptimizerResult lbfgs(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOp
       rho.push_back(1.0 / sy);
       if (static_cast<int>(S.size()) > lo.memory) S.pop_front(), Y.pop_front(), rho.pop_front();
     }
-    result.iterations = k;
-    IterationInfo info{k, fx, g.norm(), evaluations};
-    bool keep_going = !options.callback || options.callback(info);
+    bool keep_going = eval.report(k, fx, g.norm());
     // Converged on a small step and a small change whose gradient predicts no
     // larger first-order decrease over a step of the same length.
     if (s.cwiseAbs().maxCoeff() < options.x_tolerance && std::abs(fold - fx) < options.f_tolerance &&
         g.norm() * s.norm() < options.f_tolerance) {
-      result.reason = StopReason::Converged;
+      reason = StopReason::Converged;
       break;
     }
-    if (!keep_going || (options.stop && options.stop->load())) {
-      result.reason = StopReason::Stopped;
+    if (!keep_going) {
+      reason = StopReason::Stopped;
       break;
     }
   }
-  result.iterations = std::clamp(k, 0, options.max_iterations);
-  result.x = std::move(x);
-  result.objective = fx;
-  result.gradient_norm = g.norm();
-  result.evaluations = evaluations;
-  return result;
+  return eval.result(std::move(x), fx, g.norm(), std::clamp(k, 0, options.max_iterations), reason);
 }
 
 }  // namespace posemap::gp

@@ -49,4 +49,26 @@ struct OptimizerResult {
   StopReason reason = StopReason::Iterations;
 };
 
+// The bookkeeping both optimisers share: evaluations are counted, and a
+// non-finite value or gradient counts as +inf (a failed trial point); after
+// each iteration the progress callback and the stop flag are consulted.
+class OptimizerRun {
+ public:
+  OptimizerRun(const ObjectiveFn& f, const OptimizerOptions& options) : f_(f), options_(options) {}
+  double operator()(const Eigen::VectorXd& x, Eigen::VectorXd* grad);
+  // The first evaluation; throws Error when the start is not finite.
+  double start(const Eigen::VectorXd& x, Eigen::VectorXd* grad);
+  // After iteration `iteration`: false when the callback or the stop flag
+  // asks to stop.
+  bool report(int iteration, double objective, double gradient_norm);
+  int evaluations() const { return evaluations_; }
+  OptimizerResult result(Eigen::VectorXd x, double objective, double gradient_norm, int iterations,
+                         StopReason reason) const;
+
+ private:
+  const ObjectiveFn& f_;
+  const OptimizerOptions& options_;
+  int evaluations_ = 0;
+};
+
 }  // namespace posemap::gp

@@ -4,19 +4,8 @@
 #include <cmath>
 #include <limits>
 
-#include "base/error.h"
 
 namespace posemap::gp {
-
-std::string stop_reason_name(StopReason r) {
-  switch (r) {
-    case StopReason::Iterations: return "iterations";
-    case StopReason::Converged: return "converged";
-    case StopReason::Stopped: return "stopped";
-    case StopReason::NoProgress: return "no-progress";
-  }
-  return "?";
-}
 
 // Netlab's scg.m, step for step, with two deliberate differences from GPc's
 // C++ port (see ../shared/bench/README.md): the scale update uses β·κ with
@@ -29,24 +18,16 @@ OptimizerResult scg(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOpti
   constexpr double kSigma0 = 1e-4, kBetaMin = 1e-15, kBetaMax = 1e100;
   const double inf = std::numeric_limits<double>::infinity();
   const Eigen::Index n = x.size();
-  OptimizerResult result;
-  int evaluations = 0;
-  auto eval = [&](const Eigen::VectorXd& at, Eigen::VectorXd* g) {
-    ++evaluations;
-    double v = f(at, g);
-    if (!std::isfinite(v) || !g->allFinite()) return inf;
-    return v;
-  };
+  OptimizerRun eval(f, options);
+  StopReason reason = StopReason::Iterations;
 
   Eigen::VectorXd gradnew(n), gradold(n), gplus(n), gcand(n), xplus(n), xnew(n);
-  double fold = eval(x, &gradnew);
-  if (!std::isfinite(fold)) fail("the objective is not finite at the starting point");
+  double fold = eval.start(x, &gradnew);
   double fnow = fold;
   Eigen::VectorXd d = -gradnew;
   bool success = true;
   Eigen::Index nsuccess = 0;
   double beta = std::clamp(scg_options.initial_scale, kBetaMin, kBetaMax), mu = 0.0, kappa = 0.0, theta = 0.0;
-  result.reason = StopReason::Iterations;
   int j = 1;
   for (; j <= options.max_iterations; ++j) {
     if (success) {
@@ -57,7 +38,7 @@ OptimizerResult scg(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOpti
       }
       kappa = d.squaredNorm();
       if (kappa < std::numeric_limits<double>::epsilon()) {
-        result.reason = StopReason::Converged;  // the gradient is zero
+        reason = StopReason::Converged;  // the gradient is zero
         --j;
         break;
       }
@@ -103,28 +84,21 @@ OptimizerResult scg(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOpti
       double gamma = (gradold - gradnew).dot(gradnew) / mu;
       d = gamma * d - gradnew;
     }
-    result.iterations = j;
-    IterationInfo info{j, fnow, gradnew.norm(), evaluations};
-    bool keep_going = !options.callback || options.callback(info);
+    bool keep_going = eval.report(j, fnow, gradnew.norm());
     if (converged) {
-      result.reason = StopReason::Converged;
+      reason = StopReason::Converged;
       break;
     }
     if (!success && beta >= kBetaMax) {
-      result.reason = StopReason::NoProgress;  // the step is numerically zero
+      reason = StopReason::NoProgress;  // the step is numerically zero
       break;
     }
-    if (!keep_going || (options.stop && options.stop->load())) {
-      result.reason = StopReason::Stopped;
+    if (!keep_going) {
+      reason = StopReason::Stopped;
       break;
     }
   }
-  result.iterations = std::min(j, options.max_iterations);
-  result.x = std::move(x);
-  result.objective = fnow;
-  result.gradient_norm = gradnew.norm();
-  result.evaluations = evaluations;
-  return result;
+  return eval.result(std::move(x), fnow, gradnew.norm(), std::min(j, options.max_iterations), reason);
 }
 
 }  // namespace posemap::gp

@@ -1,0 +1,52 @@
+#include "gp/optimizer.h"
+
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "base/error.h"
+
+namespace posemap::gp {
+
+std::string stop_reason_name(StopReason r) {
+  switch (r) {
+    case StopReason::Iterations: return "iterations";
+    case StopReason::Converged: return "converged";
+    case StopReason::Stopped: return "stopped";
+    case StopReason::NoProgress: return "no-progress";
+  }
+  return "?";
+}
+
+double OptimizerRun::operator()(const Eigen::VectorXd& x, Eigen::VectorXd* grad) {
+  ++evaluations_;
+  double v = f_(x, grad);
+  if (!std::isfinite(v) || (grad && !grad->allFinite())) return std::numeric_limits<double>::infinity();
+  return v;
+}
+
+double OptimizerRun::start(const Eigen::VectorXd& x, Eigen::VectorXd* grad) {
+  double v = (*this)(x, grad);
+  if (!std::isfinite(v)) fail("the objective is not finite at the starting point");
+  return v;
+}
+
+bool OptimizerRun::report(int iteration, double objective, double gradient_norm) {
+  IterationInfo info{iteration, objective, gradient_norm, evaluations_};
+  bool keep_going = !options_.callback || options_.callback(info);
+  return keep_going && !(options_.stop && options_.stop->load());
+}
+
+OptimizerResult OptimizerRun::result(Eigen::VectorXd x, double objective, double gradient_norm, int iterations,
+                                     StopReason reason) const {
+  OptimizerResult r;
+  r.x = std::move(x);
+  r.objective = objective;
+  r.gradient_norm = gradient_norm;
+  r.iterations = iterations;
+  r.evaluations = evaluations_;
+  r.reason = reason;
+  return r;
+}
+
+}  // namespace posemap::gp
