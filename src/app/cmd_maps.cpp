@@ -9,6 +9,7 @@
 #include <string>
 
 #include "app/commands.h"
+#include "app/map_args.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "gp/pose_model.h"
@@ -22,31 +23,19 @@ namespace {
 
 struct MapsArgs {
   std::string model;
-  std::string base;
   std::string output;
-  std::string parts;
-  int grid = 100;
-  int levels = 5;
   int size = 400;
-  bool keep_heading = false;
-  std::string normalize = "grid";
+  MapArgs map;
 };
 
 void run_maps(const MapsArgs& a) {
   auto t0 = std::chrono::steady_clock::now();
   gp::PoseModel model = gp::PoseModel::load(a.model);
   model.require_motion("pose maps");
-  maps::Parts parts = a.parts.empty() ? maps::assign_parts(model.skeleton())
-                                      : maps::load_parts(model.skeleton(), a.parts);
-  for (const auto& w : parts.warnings) std::fprintf(stderr, "posemap: warning: %s\n", w.c_str());
-  maps::BasePose base = maps::resolve_base_pose(model, a.base);
-  maps::GridPoseOptions go;
-  go.grid = a.grid;
-  go.keep_heading = a.keep_heading;
-  maps::MapOptions map_options;
-  map_options.levels = a.levels;
-  map_options.normalization = maps::parse_normalization(a.normalize);
-  maps::PoseMaps m = maps::compute_pose_maps(model, maps::compute_grid_poses(model, go), parts, base, map_options);
+  ComputedMaps computed = compute_maps(model, a.map);
+  const maps::Parts& parts = computed.parts;
+  const maps::BasePose& base = computed.base;
+  const maps::PoseMaps& m = computed.maps;
   maps::LatentField field = maps::latent_field_from(m.grid, m.height);
   double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
@@ -55,8 +44,8 @@ void run_maps(const MapsArgs& a) {
   std::filesystem::create_directories(dir, ec);
   if (ec) fail("cannot create folder '{}': {}", dir.string(), ec.message());
   std::string out = fmt::format("pose maps of {} against {} ({}x{} grid, {} levels, heading {}; {:.2f} s)\n",
-                                a.model, base.description, a.grid, a.grid, a.levels,
-                                a.keep_heading ? "kept" : "removed", seconds);
+                                a.model, base.description, a.map.grid, a.map.grid, a.map.levels,
+                                a.map.keep_heading ? "kept" : "removed", seconds);
   maps::MapPictureOptions mo;
   mo.size = a.size;
   for (int p = 0; p < maps::kPartCount; ++p) {
@@ -89,16 +78,9 @@ void add_maps_command(CLI::App& app) {
   auto args = std::make_shared<MapsArgs>();
   auto* cmd = app.add_subcommand("maps", "Draw the five pose maps against a base pose, the latent picture and an overview");
   cmd->add_option("model", args->model, "Model file")->required();
-  cmd->add_option("--base", args->base, "Base pose: frame:CLIP:INDEX, rest, mean or pose:FILE.bvh:FRAME")->required();
   cmd->add_option("-o,--output", args->output, "Folder to write the PNGs and maps.json into")->required();
-  cmd->add_option("--grid", args->grid, "Grid points per axis (paper: 100)")->capture_default_str();
-  cmd->add_option("--levels", args->levels, "Number of levels B (paper: 5)")->capture_default_str();
+  args->map.add_options(cmd, "", true);
   cmd->add_option("--size", args->size, "Side of each map's plot area in pixels")->capture_default_str();
-  cmd->add_option("--parts", args->parts, "Body-part override (JSON, see posemap parts --json)");
-  cmd->add_flag("--keep-heading", args->keep_heading, "Compare poses with the root's heading kept (the paper's behaviour)");
-  cmd->add_option("--normalize", args->normalize,
-                  "Eq. (10) min/max over every grid cell (grid, method.md), over confident cells only (confident) or over the training poses (data)")
-      ->capture_default_str();
   cmd->callback([args] { run_maps(*args); });
 }
 

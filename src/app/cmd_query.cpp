@@ -7,6 +7,7 @@
 #include <string>
 
 #include "app/commands.h"
+#include "app/map_args.h"
 #include "base/error.h"
 #include "gp/pose_model.h"
 #include "maps/latent_picture.h"
@@ -21,16 +22,11 @@ namespace {
 struct QueryArgs {
   std::string model;
   std::string labels;
-  std::string base = "mean";
   std::string threshold;
   std::string mask;
-  std::string parts;
-  int levels = 5;
-  int grid = 100;
   int candidates = 10;
-  std::string normalize = "grid";
-  bool keep_heading = false;
   bool json = false;
+  MapArgs map;
 };
 
 void run_query_command(const QueryArgs& a) {
@@ -38,18 +34,11 @@ void run_query_command(const QueryArgs& a) {
   model.require_motion("a target-pose query");
   maps::Query q;
   q.labels = maps::parse_labels(a.labels);
-  q.levels = a.levels;
+  q.levels = a.map.levels;
   q.threshold = maps::parse_threshold(a.threshold);
-  maps::Parts parts = a.parts.empty() ? maps::assign_parts(model.skeleton())
-                                      : maps::load_parts(model.skeleton(), a.parts);
-  maps::BasePose base = maps::resolve_base_pose(model, a.base);
-  maps::GridPoseOptions go;
-  go.grid = a.grid;
-  go.keep_heading = a.keep_heading;
-  maps::MapOptions mo;
-  mo.levels = a.levels;
-  mo.normalization = maps::parse_normalization(a.normalize);
-  maps::PoseMaps m = maps::compute_pose_maps(model, maps::compute_grid_poses(model, go), parts, base, mo);
+  ComputedMaps computed = compute_maps(model, a.map);
+  const maps::BasePose& base = computed.base;
+  const maps::PoseMaps& m = computed.maps;
   maps::QueryAnswer ans = maps::run_query(model, m, q);
   if (!a.mask.empty()) {
     std::vector<Eigen::Vector2d> xs;
@@ -115,19 +104,11 @@ void add_query_command(CLI::App& app) {
   cmd->add_option("--labels", args->labels,
                   "Five labels: right leg, left leg, right arm, left arm, body (L0 any, L1 very different .. L5 very similar)")
       ->required();
-  cmd->add_option("--base", args->base, "Base pose: frame:CLIP:INDEX, rest, mean or pose:FILE.bvh:FRAME")
-      ->capture_default_str();
-  cmd->add_option("--levels", args->levels, "Number of levels B")->capture_default_str();
+  args->map.add_options(cmd, "", false);
   cmd->add_option("--threshold", args->threshold,
                   "Minimum height h(x): a number, or pP for the P-th percentile of the training points' heights");
-  cmd->add_option("--grid", args->grid, "Grid points per axis")->capture_default_str();
   cmd->add_option("--candidates", args->candidates, "How many candidates to list")->capture_default_str();
   cmd->add_option("--mask", args->mask, "Write the answer region as a PNG");
-  cmd->add_option("--parts", args->parts, "Body-part override (JSON)");
-  cmd->add_flag("--keep-heading", args->keep_heading, "Compare poses with the root's heading kept");
-  cmd->add_option("--normalize", args->normalize,
-                  "Eq. (10) min/max over every grid cell (grid, method.md), over confident cells only (confident) or over the training poses (data)")
-      ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print the answer as JSON");
   cmd->callback([args] { run_query_command(*args); });
 }

@@ -1,0 +1,59 @@
+#include "app/map_args.h"
+
+#include <cctype>
+#include <cstdio>
+
+namespace posemap::app {
+
+namespace {
+// "Query keys: base pose ..." or, without a prefix, "Base pose ...".
+std::string help(const std::string& prefix, std::string text) {
+  if (prefix.empty() && !text.empty()) text[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(text[0])));
+  return prefix + text;
+}
+}  // namespace
+
+void MapArgs::add_options(CLI::App* cmd, const std::string& prefix, bool base_required) {
+  auto* b = cmd->add_option("--base", base, help(prefix, "base pose: frame:CLIP:INDEX, rest, mean or pose:FILE.bvh:FRAME"));
+  if (base_required)
+    b->required();
+  else
+    b->capture_default_str();
+  cmd->add_option("--grid", grid, help(prefix, "grid points per axis (paper: 100)"))->capture_default_str();
+  cmd->add_option("--levels", levels, help(prefix, "number of levels B (paper: 5)"))->capture_default_str();
+  cmd->add_option("--parts", parts, help(prefix, "body-part override (JSON, see posemap parts --json)"));
+  cmd->add_flag("--keep-heading", keep_heading, help(prefix, "compare poses with the root's heading kept (the paper's behaviour)"));
+  cmd->add_option("--normalize", normalize,
+                  help(prefix, "eq. (10) min/max over every grid cell (grid, method.md), over confident cells only "
+                               "(confident) or over the training poses (data)"))
+      ->capture_default_str();
+}
+
+maps::Parts MapArgs::body_parts(const gp::PoseModel& model) const {
+  maps::Parts p = parts.empty() ? maps::assign_parts(model.skeleton()) : maps::load_parts(model.skeleton(), parts);
+  for (const auto& w : p.warnings) std::fprintf(stderr, "posemap: warning: %s\n", w.c_str());
+  return p;
+}
+
+maps::GridPoseOptions MapArgs::grid_options() const {
+  maps::GridPoseOptions go;
+  go.grid = grid;
+  go.keep_heading = keep_heading;
+  return go;
+}
+
+maps::MapOptions MapArgs::map_options() const {
+  maps::MapOptions mo;
+  mo.levels = levels;
+  mo.normalization = maps::parse_normalization(normalize);
+  return mo;
+}
+
+ComputedMaps compute_maps(const gp::PoseModel& model, const MapArgs& a) {
+  maps::MapOptions mo = a.map_options();  // option errors before any work
+  ComputedMaps out{a.body_parts(model), maps::resolve_base_pose(model, a.base), {}};
+  out.maps = maps::compute_pose_maps(model, maps::compute_grid_poses(model, a.grid_options()), out.parts, out.base, mo);
+  return out;
+}
+
+}  // namespace posemap::app

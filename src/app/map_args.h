@@ -1,0 +1,43 @@
+// The options that choose the pose maps a command works on (maps, query and
+// synth's query keys): base pose, grid, levels, body parts, heading and the
+// normalisation of eq. (10).  One definition, so their names, defaults and
+// help read the same everywhere.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <string>
+
+#include "gp/pose_model.h"
+#include "maps/parts.h"
+#include "maps/pose_maps.h"
+
+namespace posemap::app {
+
+struct MapArgs {
+  std::string base = "mean";
+  std::string parts;  // JSON override file; empty: automatic
+  int grid = 100;
+  int levels = 5;
+  bool keep_heading = false;
+  std::string normalize = "grid";
+
+  // Registers --base, --grid, --levels, --parts, --keep-heading and
+  // --normalize on `cmd`; `prefix` starts every help text (e.g. "Query
+  // keys: "); a required --base has no default.
+  void add_options(CLI::App* cmd, const std::string& prefix, bool base_required);
+  // The body parts: automatic, or the override file (warnings to stderr).
+  maps::Parts body_parts(const gp::PoseModel& model) const;
+  maps::GridPoseOptions grid_options() const;
+  maps::MapOptions map_options() const;  // throws Error for an unknown normalisation
+};
+
+struct ComputedMaps {
+  maps::Parts parts;
+  maps::BasePose base;
+  maps::PoseMaps maps;
+};
+// Parts, base pose, grid poses and eqs. (9)-(10) as `a` says.
+ComputedMaps compute_maps(const gp::PoseModel& model, const MapArgs& a);
+
+}  // namespace posemap::app
