@@ -37,6 +37,7 @@ struct TrainArgs {
   std::string optimizer = "scg";
   std::string scales = "joint";
   bool plain = false;
+  bool back_constraints = false;
   bool json = false;
   int threads = 0;
 };
@@ -145,6 +146,7 @@ void run_train(const TrainArgs& args) {
   gp::TrainOptions train;
   train.optimizer = optimizer;
   train.threads = args.threads;
+  train.back_constraints = args.back_constraints;
   train.optimizer_options.max_iterations = args.iterations;
 
   // The data: a plain matrix, or BVH clips through the motion pipeline.
@@ -209,6 +211,7 @@ void run_train(const TrainArgs& args) {
 
   nlohmann::json info = {{"optimizer", args.optimizer},
                          {"mode", args.plain ? "plain" : "scaled"},
+                         {"back_constraints", args.back_constraints},
                          {"iterations", report.iterations},
                          {"evaluations", report.evaluations},
                          {"seconds", report.seconds},
@@ -264,6 +267,8 @@ void add_train_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--threads", args->threads, "OpenBLAS threads (0: by problem size)");
   cmd->add_flag("--plain", args->plain, "Unscaled GPLVM of eq. (4), unit Gaussian prior on X only (as GPy/GPc)");
+  cmd->add_flag("--back-constraints", args->back_constraints,
+                "Train with X a smooth function of the data (x_i = sum_j a_j k(y_i, y_j)), so clips' trajectories do not tear");
   cmd->add_flag("--json", args->json, "Print a JSON summary");
   cmd->callback([args] { run_train(*args); });
 }

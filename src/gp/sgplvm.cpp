@@ -9,8 +9,10 @@
 #include <cstdio>
 #include <limits>
 #include <numeric>
+#include <optional>
 
 #include "base/error.h"
+#include "gp/back_constraint.h"
 #include "gp/lbfgs.h"
 #include "gp/linalg.h"
 #include "gp/scg.h"
@@ -378,9 +380,25 @@ TrainReport Sgplvm::train(const TrainOptions& options) {
   TrainReport report;
   Eigen::VectorXd p0 = parameters();
   report.initial_objective = f.evaluate(p0, nullptr);
+  std::optional<BackConstraint> bc;
+  if (options.back_constraints) {
+    // Over the modelled columns at unit variance, so no channel's units
+    // dominate the distances between poses.
+    Eigen::MatrixXd Z = active_data();
+    for (Eigen::Index k = 0; k < Z.cols(); ++k) {
+      double sd = std::sqrt(Z.col(k).squaredNorm() / static_cast<double>(Z.rows()));
+      if (sd > 0) Z.col(k) /= sd;
+    }
+    bc.emplace(Z, options.back_constraint_gamma);
+    const Eigen::Index nx = rows() * latent_dim();
+    Eigen::MatrixXd A = bc->weights_for(X_);
+    p0.head(nx) = Eigen::Map<const Eigen::VectorXd>(A.data(), nx);
+    fn = bc->wrap(fn, latent_dim());
+  }
   OptimizerResult r = options.optimizer == OptimizerKind::Scg
                           ? scg(fn, p0, options.optimizer_options)
                           : lbfgs(fn, p0, options.optimizer_options);
+  if (bc) r.x = bc->unwrap(r.x, latent_dim());
   report.objective = f.evaluate(r.x, nullptr);
   report.peer_objective = f.last_peer_objective();
   set_parameters(r.x, f.last_log_scales());

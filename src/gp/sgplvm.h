@@ -96,6 +96,11 @@ struct TrainOptions {
   // same data, options and thread count on the same CPU type (OpenBLAS picks
   // its kernels by CPU, so another CPU may differ in the last bits).
   int threads = 0;
+  // Back-constraints (gp/back_constraint.h): X = K_bc A while training, over
+  // the modelled columns standardised to unit variance.  γ_bc ≤ 0: one over
+  // the median squared distance between two poses.
+  bool back_constraints = false;
+  double back_constraint_gamma = 0.0;
 };
 
 struct TrainReport {

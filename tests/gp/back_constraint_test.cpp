@@ -1,0 +1,102 @@
+// Back-constraints: the chain-rule gradient against finite differences, the
+// start reproduced, and the outcome they exist for: clips' latent
+// trajectories without tears, on the built-in samples.
+#include "gp/back_constraint.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "base/error.h"
+#include "gp/pose_model.h"
+#include "gp/sgplvm.h"
+#include "gp_test_data.h"
+#include "motion/dataset.h"
+#include "motion/samples.h"
+
+namespace posemap::gp {
+namespace {
+
+void quiet(const std::string&) {}
+
+Eigen::MatrixXd standardised(Eigen::MatrixXd Z) {
+  Z = Z.rowwise() - Z.colwise().mean();
+  for (Eigen::Index k = 0; k < Z.cols(); ++k) {
+    double sd = std::sqrt(Z.col(k).squaredNorm() / static_cast<double>(Z.rows()));
+    if (sd > 0) Z.col(k) /= sd;
+  }
+  return Z;
+}
+
+TEST(BackConstraint, GradientMatchesFiniteDifferences) {
+  Eigen::MatrixXd Y = testing::synthetic_data(25, 6);
+  SgplvmOptions o;
+  o.warn = quiet;
+  Sgplvm m = Sgplvm::initialise(Y, o);
+  SgplvmObjective f(m.centred_data(), 2, false, ScaleMode::Joint, quiet);
+  BackConstraint bc(standardised(Y));
+  ObjectiveFn fn = bc.wrap([&f](const Eigen::VectorXd& p, Eigen::VectorXd* g) { return f.evaluate(p, g); }, 2);
+  Eigen::VectorXd z = m.parameters();
+  Eigen::MatrixXd A = bc.weights_for(m.latent());
+  z.head(A.size()) = Eigen::Map<const Eigen::VectorXd>(A.data(), A.size());
+  for (Eigen::Index i = 0; i < z.size(); ++i) z(i) += 0.03 * std::sin(0.7 * static_cast<double>(i) + 0.2);
+  Eigen::VectorXd g;
+  double f0 = fn(z, &g);
+  ASSERT_TRUE(std::isfinite(f0));
+  double worst = 0;
+  for (Eigen::Index i = 0; i < z.size(); ++i) {
+    double h = 1e-5 * std::max(1.0, std::abs(z(i)));
+    auto diff = [&](double s) {
+      Eigen::VectorXd a = z, b = z;
+      a(i) += s;
+      b(i) -= s;
+      return (fn(a, nullptr) - fn(b, nullptr)) / (2 * s);
+    };
+    double fd = (4.0 * diff(h / 2) - diff(h)) / 3.0;
+    double floor = 1e-7 * std::max(1.0, std::abs(f0)) / h;
+    worst = std::max(worst, std::abs(g(i) - fd) / std::max({std::abs(g(i)), std::abs(fd), floor}));
+  }
+  EXPECT_LT(worst, 1e-6);
+}
+
+TEST(BackConstraint, WeightsReproduceTheStartAndBadDataIsRefused) {
+  Eigen::MatrixXd Y = testing::synthetic_data(40, 5);
+  BackConstraint bc(standardised(Y));
+  EXPECT_GT(bc.gamma(), 0);
+  Eigen::MatrixXd X = Eigen::MatrixXd::Random(40, 2);
+  EXPECT_LT((bc.latent(bc.weights_for(X)) - X).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_THROW(BackConstraint(Eigen::MatrixXd::Zero(1, 3)), Error);
+  EXPECT_THROW(BackConstraint(Eigen::MatrixXd::Ones(10, 3)), Error);
+}
+
+// Consecutive frames' latent steps larger than 10% of the box diagonal.
+int tears(const PoseModel& model) {
+  const Eigen::MatrixXd& X = model.latent();
+  double diag = (X.colwise().maxCoeff() - X.colwise().minCoeff()).norm();
+  int n = 0;
+  for (const auto& s : model.segments())
+    for (int i = s.first_row; i + 1 < s.first_row + s.rows; ++i)
+      if ((X.row(i + 1) - X.row(i)).norm() > 0.1 * diag) ++n;
+  return n;
+}
+
+TEST(BackConstraint, SampleTrajectoriesDoNotTear) {
+  motion::DatasetOptions dopt;
+  dopt.every = 2;
+  motion::Dataset data = motion::build_dataset(motion::sample_clips(), dopt);
+  SgplvmOptions so;
+  so.warn = quiet;
+  TrainOptions to;
+  to.optimizer_options.max_iterations = 300;
+  PoseModel plain = train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
+  to.back_constraints = true;
+  PoseModel bc = train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
+  const int steps = static_cast<int>(data.rows()) - static_cast<int>(data.segments.size());
+  int t_plain = tears(plain), t_bc = tears(bc);
+  EXPECT_LT(3 * t_bc, t_plain) << "tears: " << t_plain << " without, " << t_bc << " with back-constraints";
+  EXPECT_LT(t_bc, steps / 10);
+}
+
+}  // namespace
+}  // namespace posemap::gp
