@@ -354,6 +354,7 @@ struct TrainSettings {
   motion::EncodingKind encoding = motion::EncodingKind::Paper;
   int iterations = 300;
   gp::OptimizerKind optimizer = gp::OptimizerKind::Scg;
+  bool back_constraints = false;
 };
 
 // The training pipeline (gp::train_pose_model) on clips in memory, with the
@@ -376,6 +377,7 @@ gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const T
   to.optimizer_options.max_iterations = s.iterations;
   to.optimizer_options.callback = callback;
   to.optimizer_options.stop = stop;
+  to.back_constraints = s.back_constraints;
   return gp::train_pose_model(data, s.encoding, so, to).model;
 }
 
@@ -919,12 +921,14 @@ struct StudioServer::Impl {
       s.iterations = body_int(body, "iterations", 300, 1, 100000);
       s.encoding = motion::parse_encoding_name(body_string(body, "encoding", "paper"));
       s.optimizer = gp::parse_optimizer_name(body_string(body, "optimizer", "scg"));
+      s.back_constraints = body_bool(body, "back_constraints", false);
       if (body.contains("latent_dim") && body_int(body, "latent_dim", 2, 1, 100) != 2) {
         http_fail(400, "the studio trains 2-D latent spaces (use `posemap train --latent-dim` for others)");
       }
       start_job(s, json{{"every", s.every}, {"iterations", s.iterations},
                         {"encoding", motion::encoding_name(s.encoding)},
-                        {"optimizer", body_string(body, "optimizer", "scg")}});
+                        {"optimizer", body_string(body, "optimizer", "scg")},
+                        {"back_constraints", s.back_constraints}});
       send_json(res, job_json(0), 202);
     }));
     http.Post("/api/train/cancel", guarded([this](const httplib::Request&, httplib::Response& res) {

@@ -57,12 +57,13 @@ json wait_job(httplib::Client& c, const std::function<bool(const json&)>& until)
   return json{{"state", "timeout"}};
 }
 
-// Uploads sprint.bvh and trains a small model (every 10th frame: 45 frames).
+// Uploads sprint.bvh and trains a small model (every 10th frame: 45 frames),
+// with back-constraints.
 void train_small_model(httplib::Client& c) {
   auto up = c.Post("/api/clips?name=sprint", sprint_text(), "text/plain");
   ASSERT_TRUE(up);
   ASSERT_EQ(up->status, 200) << up->body;
-  auto t = c.Post("/api/train", R"({"every": 10, "iterations": 40})", "application/json");
+  auto t = c.Post("/api/train", R"({"every": 10, "iterations": 40, "back_constraints": true})", "application/json");
   ASSERT_TRUE(t);
   ASSERT_EQ(t->status, 202) << t->body;
   const json j = wait_job(c, [](const json& j) { return j["state"] != "running"; });

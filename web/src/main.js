@@ -879,6 +879,7 @@ $('train').addEventListener('click', async () => {
     encoding: $('opt-encoding').value,
     iterations: Number($('opt-iterations').value),
     optimizer: $('opt-optimizer').value,
+    back_constraints: $('opt-bc').checked,
   };
   try {
     curve.reset(body.iterations);
