@@ -60,6 +60,9 @@ struct DemoArgs {
   // between the points do not reach.
   std::string threshold = "100";
   std::string normalize = "data";
+  // Smooth trajectories (gp/back_constraint.h): the latent picture reads like
+  // the paper's Fig. 1 and the query regions are wider.
+  bool back_constraints = true;
   bool quiet = false;
 };
 
@@ -112,6 +115,7 @@ void run_demo(const DemoArgs& a) {
   motion::Dataset data = motion::build_dataset(clips, {});
   gp::TrainOptions to;
   to.optimizer_options.max_iterations = a.iterations;
+  to.back_constraints = a.back_constraints;
   Progress progress("training", a.iterations, !a.quiet);
   to.optimizer_options.callback = [&](const gp::IterationInfo& info) {
     progress.update(info.iteration, fmt::format("objective {:.6g} |g| {:.3g}", info.objective, info.gradient_norm));
@@ -322,6 +326,8 @@ void add_demo_command(CLI::App& app) {
   cmd->add_option("--normalize", args->normalize,
                   "Eq. (10) min/max of the maps and queries: grid (method.md), confident or data (the training poses)")
       ->capture_default_str();
+  cmd->add_flag("--back-constraints,!--no-back-constraints", args->back_constraints,
+                "Train with back-constraints (the default; see posemap train --help)");
   cmd->add_flag("--quiet", args->quiet, "No progress line");
   cmd->callback([args] { run_demo(*args); });
 }

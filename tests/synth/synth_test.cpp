@@ -103,7 +103,7 @@ TEST(Synth, DataTempoFollowsTheTrainingClipsSpeed) {
 
 TEST(Synth, PaperQueriesOnTheBuiltInSamples) {
   // The demo's setting (src/app/cmd_demo.cpp): the three built-in samples,
-  // continuous encoding, 1000 SCG iterations, maps against the walk's first
+  // continuous encoding, 1000 SCG iterations with back-constraints, maps against the walk's first
   // frame normalised over the training poses, the paper's two queries with
   // B = 5 and h(x) >= 100.
   std::vector<motion::Clip> clips = motion::sample_clips();
@@ -112,6 +112,7 @@ TEST(Synth, PaperQueriesOnTheBuiltInSamples) {
   so.warn = [](const std::string&) {};
   gp::TrainOptions to;
   to.optimizer_options.max_iterations = 1000;
+  to.back_constraints = true;
   gp::PoseModel model = gp::train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
   QueryContext ctx;
   ctx.base = "frame:walk:0";
