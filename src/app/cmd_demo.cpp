@@ -5,10 +5,12 @@
 // an HTML report.
 #include <fmt/format.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <system_error>
 
@@ -165,6 +167,14 @@ void run_demo(const DemoArgs& a) {
   const std::array<std::string, 2> labels = {"L1,L1,L1,L2,L2", "L4,L2,L2,L5,L3"};
   std::array<maps::QueryAnswer, 2> answers;
   std::string html_queries;
+  // The same queries with eq. (10) over every grid cell (method.md as
+  // written), for comparison.
+  std::optional<maps::PoseMaps> grid_maps;
+  if (mo.normalization != maps::Normalization::Grid) {
+    maps::MapOptions go_grid = mo;
+    go_grid.normalization = maps::Normalization::Grid;
+    grid_maps = maps::compute_pose_maps(model, poses, parts, base, go_grid);
+  }
   for (size_t k = 0; k < labels.size(); ++k) {
     maps::Query q;
     q.labels = maps::parse_labels(labels[k]);
@@ -172,13 +182,9 @@ void run_demo(const DemoArgs& a) {
     q.threshold = maps::parse_threshold(a.threshold);
     answers[k] = maps::run_query(model, m, q);
     const maps::QueryAnswer& ans = answers[k];
-    // The same query with eq. (10) over every grid cell (method.md as
-    // written), for comparison.
     std::string other;
-    if (mo.normalization != maps::Normalization::Grid) {
-      maps::MapOptions go_grid = mo;
-      go_grid.normalization = maps::Normalization::Grid;
-      maps::QueryAnswer g = maps::run_query(model, maps::compute_pose_maps(model, poses, parts, base, go_grid), q);
+    if (grid_maps) {
+      maps::QueryAnswer g = maps::run_query(model, *grid_maps, q);
       other = g.empty() ? "; with eq. (10) over the whole grid it is empty" : fmt::format("; with eq. (10) over the whole grid: {} cells", g.cells);
     }
     fs::path mask = dir / fmt::format("query{}.png", k + 1);
