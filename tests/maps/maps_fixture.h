@@ -2,6 +2,7 @@
 // tests (trained once per test program).
 #pragma once
 
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -10,9 +11,11 @@
 
 #include "gp/pose_model.h"
 #include "gp/sgplvm.h"
+#include "maps/pose_maps.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 #include "motion/encoding.h"
+#include "motion/fk.h"
 #include "test_support.h"
 
 namespace posemap::testing {
@@ -43,6 +46,21 @@ inline const gp::PoseModel& cmu_model(motion::EncodingKind kind = motion::Encodi
     slot = std::make_unique<gp::PoseModel>(train_model(
         {mocap_dir() / "cmu_max/131_01.bvh", mocap_dir() / "cmu_max/131_03.bvh"}, 24, kind));
   return *slot;
+}
+
+// World joint positions by the motion layer's FK (independent of the maps'
+// fast FK), with the pelvis at the origin and its heading removed: the
+// reference for checking d_j.
+inline std::vector<Eigen::Vector3d> reference_positions(const motion::Skeleton& s, const double* row) {
+  motion::WorldPose w;
+  motion::forward_kinematics(s, row, w);
+  int p = maps::pelvis_joint(s);
+  Eigen::Quaterniond q(w.rotation[static_cast<size_t>(p)]);
+  double theta = 2.0 * std::atan2(q.y(), q.w());
+  Eigen::Matrix3d undo = Eigen::AngleAxisd(-theta, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& x : w.position) out.push_back(undo * (x - w.position[static_cast<size_t>(p)]));
+  return out;
 }
 
 }  // namespace posemap::testing

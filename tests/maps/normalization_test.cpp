@@ -15,17 +15,7 @@
 namespace posemap::maps {
 namespace {
 
-std::vector<Eigen::Vector3d> rooted(const motion::Skeleton& s, const double* row) {
-  motion::WorldPose w;
-  motion::forward_kinematics(s, row, w);
-  int p = pelvis_joint(s);
-  Eigen::Quaterniond q(w.rotation[static_cast<size_t>(p)]);
-  double theta = 2.0 * std::atan2(q.y(), q.w());
-  Eigen::Matrix3d undo = Eigen::AngleAxisd(-theta, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  std::vector<Eigen::Vector3d> out;
-  for (const auto& x : w.position) out.push_back(undo * (x - w.position[static_cast<size_t>(p)]));
-  return out;
-}
+using testing::reference_positions;
 
 TEST(Normalization, DataRangeIsTheTrainingPosesRange) {
   POSEMAP_REQUIRE_MOCAP();
@@ -41,13 +31,13 @@ TEST(Normalization, DataRangeIsTheTrainingPosesRange) {
   PoseMaps g = compute_pose_maps(model, poses, parts, base, MapOptions{});
   // Independent d_j of every training pose f(x_i).
   motion::FrameMatrix rows = model.pose_channels(model.latent());
-  auto ref = rooted(model.skeleton(), base.channels.data());
+  auto ref = reference_positions(model.skeleton(), base.channels.data());
   for (int j = 0; j < kPartCount; ++j) {
     SCOPED_TRACE(part_key(j));
     const auto ju = static_cast<size_t>(j);
     double lo = 1e300, hi = -1e300;
     for (Eigen::Index r = 0; r < rows.rows(); ++r) {
-      auto pos = rooted(model.skeleton(), rows.row(r).data());
+      auto pos = reference_positions(model.skeleton(), rows.row(r).data());
       double s = 0;
       for (int k : parts.joints[ju]) s += (pos[static_cast<size_t>(k)] - ref[static_cast<size_t>(k)]).squaredNorm();
       lo = std::min(lo, s);

@@ -18,19 +18,7 @@
 namespace posemap::maps {
 namespace {
 
-// d_j by the motion layer's FK (independent of the maps' fast FK), with the
-// pelvis at the origin and its heading removed.
-std::vector<Eigen::Vector3d> reference_positions(const motion::Skeleton& s, const double* row) {
-  motion::WorldPose w;
-  motion::forward_kinematics(s, row, w);
-  int p = pelvis_joint(s);
-  Eigen::Quaterniond q(w.rotation[static_cast<size_t>(p)]);
-  double theta = 2.0 * std::atan2(q.y(), q.w());
-  Eigen::Matrix3d undo = Eigen::AngleAxisd(-theta, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  std::vector<Eigen::Vector3d> out;
-  for (const auto& q : w.position) out.push_back(undo * (q - w.position[static_cast<size_t>(p)]));
-  return out;
-}
+using testing::reference_positions;
 
 TEST(PoseMaps, DarkestAndBrightestCellsAreFarthestAndNearestByFk) {
   POSEMAP_REQUIRE_MOCAP();
