@@ -135,7 +135,7 @@ void run_demo(const DemoArgs& a) {
                   a.encoding, model.latent().rows(), model.gp().features(), report.iterations, report.seconds));
 
   // 2. Maps for a base pose of the walk, the latent picture, the overview.
-  maps::Parts parts = maps::assign_parts(model.skeleton());
+  maps::Parts parts = maps::model_parts(model);
   maps::BasePose base = maps::resolve_base_pose(model, a.base);
   maps::GridPoseOptions go;
   go.grid = a.grid;

@@ -9,6 +9,7 @@
 #include "app/commands.h"
 #include "base/error.h"
 #include "motion/bvh.h"
+#include "motion/dataset.h"
 #include "motion/fk.h"
 
 namespace posemap::app {
@@ -17,6 +18,8 @@ namespace {
 struct InspectArgs {
   std::string input;
   std::string position_channels;
+  std::string skeleton;   // a reference BVH: say how the clip would be retargeted to it
+  std::string joint_map;
 };
 
 std::string rotation_order(const motion::Joint& j) {
@@ -107,6 +110,17 @@ void run_inspect(const InspectArgs& args) {
     }
     line(text);
   }
+  if (!args.skeleton.empty()) {
+    // What train would do with this clip beside the reference (refused: the error).
+    motion::DatasetOptions o;
+    o.reference = motion::read_bvh(args.skeleton).skeleton;
+    o.reference_name = args.skeleton;
+    o.drop_tpose = false;
+    if (!args.joint_map.empty()) o.joint_map = motion::load_joint_map(args.joint_map);
+    motion::Dataset d = motion::build_dataset({clip}, o);
+    line(d.notes.empty() ? fmt::format("retarget:    none needed (the skeleton of {})", args.skeleton)
+                         : "retarget:    " + d.notes.front());
+  }
   if (report.warnings.empty()) {
     line("warnings:    none");
   } else {
@@ -126,6 +140,9 @@ void add_inspect_command(CLI::App& app) {
                   "Force how position channels combine with OFFSET: add (three.js) or replace (Blender); "
                   "default: detect")
       ->check(CLI::IsMember({"add", "replace"}));
+  cmd->add_option("--skeleton", args->skeleton,
+                  "A reference BVH: say how this clip would be retargeted to its skeleton (or why it cannot be)");
+  cmd->add_option("--joint-map", args->joint_map, "JSON {\"clip joint name\": \"reference joint name\"} for --skeleton");
   cmd->callback([args] { run_inspect(*args); });
 }
 

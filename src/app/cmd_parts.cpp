@@ -12,6 +12,8 @@
 #include "gp/pose_model.h"
 #include "maps/parts.h"
 #include "motion/bvh.h"
+#include "motion/dataset.h"
+#include "motion/encoding.h"
 
 namespace posemap::app {
 namespace {
@@ -27,14 +29,24 @@ void run_parts(const PartsArgs& a) {
   std::string ext = in.extension().string();
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   motion::Skeleton skeleton;
+  maps::Parts parts;
   if (ext == ".bvh") {
-    skeleton = motion::read_bvh(in).skeleton;
+    // The clip's frames and its motion root (as the encoding finds it) are
+    // the evidence for the excluded joints.
+    motion::Clip clip = motion::read_bvh(in);
+    skeleton = clip.skeleton;
+    motion::DatasetOptions o;
+    o.drop_tpose = false;
+    motion::Dataset data = motion::build_dataset({clip}, o);
+    motion::Encoding enc = motion::Encoding::fit(motion::EncodingKind::Continuous, data);
+    maps::PartsEvidence ev{enc.motion_root(), &clip.frames};
+    parts = a.parts.empty() ? maps::assign_parts(skeleton, ev) : maps::load_parts(skeleton, a.parts, ev);
   } else {
     gp::PoseModel model = gp::PoseModel::load(in);
     model.require_motion("a body-part assignment");
     skeleton = model.skeleton();
+    parts = maps::model_parts(model, a.parts);
   }
-  maps::Parts parts = a.parts.empty() ? maps::assign_parts(skeleton) : maps::load_parts(skeleton, a.parts);
   if (a.json) {
     std::printf("%s\n", maps::parts_to_json(parts, skeleton).dump(2).c_str());
     return;
@@ -53,6 +65,15 @@ void run_parts(const PartsArgs& a) {
     }
     out += fmt::format("  {:<10} {:>2} joints: {}\n", maps::part_title(p), n, names.empty() ? "(none)" : names);
   }
+  std::string excluded;
+  int n_excluded = 0;
+  for (size_t k = 0; k < parts.excluded.size(); ++k) {
+    const motion::Joint& joint = skeleton.joints[static_cast<size_t>(parts.excluded[k])];
+    if (joint.end_site) continue;
+    excluded += fmt::format("{}{} ({})", excluded.empty() ? "" : ", ", joint.name, parts.exclusion_reasons[k]);
+    ++n_excluded;
+  }
+  out += fmt::format("  {:<10} {:>2} joints: {}\n", "Excluded", n_excluded, excluded.empty() ? "(none)" : excluded);
   for (const auto& w : parts.warnings) out += fmt::format("warning: {}\n", w);
   std::fputs(out.c_str(), stdout);
 }
@@ -63,7 +84,7 @@ void add_parts_command(CLI::App& app) {
   auto args = std::make_shared<PartsArgs>();
   auto* cmd = app.add_subcommand("parts", "Print the body-part assignment (right leg, left leg, right arm, left arm, body)");
   cmd->add_option("input", args->input, "A model file or a BVH clip")->required();
-  cmd->add_option("--parts", args->parts, "Override: JSON {\"right_leg\": [joint names], ...}");
+  cmd->add_option("--parts", args->parts, "Override: JSON {\"right_leg\": [joint names], ..., \"excluded\": [joint names]}");
   cmd->add_flag("--json", args->json, "Print JSON (the format --parts reads)");
   cmd->callback([args] { run_parts(*args); });
 }

@@ -13,6 +13,7 @@
 #include "base/error.h"
 #include "base/progress.h"
 #include "gp/pose_model.h"
+#include "gp/projection.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 
@@ -24,6 +25,9 @@ struct ProjectArgs {
   std::string input;
   std::string frames;
   bool json = false;
+  int threads = 0;
+  int starts = 3;
+  bool no_floor = false;
 };
 
 int parse_frame(std::string_view s, const std::string& spec) {
@@ -34,26 +38,14 @@ int parse_frame(std::string_view s, const std::string& spec) {
   return v;
 }
 
-// The clip must be on the model's skeleton (same joints and channels).
-void check_skeleton(const motion::Skeleton& model, const motion::Clip& clip) {
-  const auto& a = model.joints;
-  const auto& b = clip.skeleton.joints;
-  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
-    if (a[i].name != b[i].name)
-      fail("{}: joint {} is '{}' but the model's is '{}'", clip.source_path, i, b[i].name, a[i].name);
-    if (a[i].channels != b[i].channels || a[i].parent != b[i].parent)
-      fail("{}: joint '{}' differs from the model's (parent or channels)", clip.source_path, b[i].name);
-  }
-  if (a.size() != b.size())
-    fail("{}: {} joints but the model's skeleton has {}", clip.source_path, b.size(), a.size());
-}
-
 void run_project(const ProjectArgs& args) {
   gp::PoseModel model = gp::PoseModel::load(args.model);
   model.require_motion("project");
   motion::Clip clip = motion::read_bvh(args.input);
-  check_skeleton(model.skeleton(), clip);
+  // A clip of another performer is retargeted to the model's skeleton.
   motion::DatasetOptions options;
+  options.reference = model.skeleton();
+  options.reference_name = "the model's";
   if (!args.frames.empty()) {
     auto colon = args.frames.find(':');
     if (colon == std::string::npos) fail("--frames '{}': expected A:B (first frame, end frame excluded)", args.frames);
@@ -64,13 +56,18 @@ void run_project(const ProjectArgs& args) {
     options.selections.push_back(sel);
   }
   motion::Dataset data = motion::build_dataset({clip}, options);
+  for (const std::string& n : data.notes) std::fprintf(stderr, "posemap: note: %s\n", n.c_str());
   Eigen::MatrixXd Y = model.encoding().encode(data);
   Progress progress("projecting", Y.rows(), !args.json);
-  Eigen::MatrixXd X(Y.rows(), model.latent_dim());
-  for (Eigen::Index i = 0; i < Y.rows(); ++i) {
-    X.row(i) = model.project(Y.row(i));
-    progress.update(static_cast<long>(i + 1));
-  }
+  // Consecutive frames: each warm-starts from the previous one's point as
+  // well as from the nearest training frames; runs of frames in parallel.
+  gp::ProjectOptions po;
+  po.sequential = true;
+  po.threads = args.threads;
+  po.starts = args.starts;
+  po.noise_floor = !args.no_floor;
+  po.progress = [&](long done) { progress.update(done); };
+  Eigen::MatrixXd X = gp::project_features(model.gp(), Y, po);
   progress.finish();
   Eigen::MatrixXd F;
   Eigen::VectorXd var;
@@ -93,7 +90,9 @@ void run_project(const ProjectArgs& args) {
     double scaled = std::sqrt(r.cwiseProduct(w.transpose()).squaredNorm() / D);
     total += rms;
     int frame = seg.source_first_frame + static_cast<int>(i) * seg.step;
-    std::vector<double> x(X.row(i).data(), X.row(i).data() + X.cols());
+    // X is column-major: a row's coordinates are not contiguous.
+    std::vector<double> x(static_cast<std::size_t>(X.cols()));
+    for (Eigen::Index c = 0; c < X.cols(); ++c) x[static_cast<std::size_t>(c)] = X(i, c);
     rows.push_back({{"frame", frame}, {"latent", x}, {"rms_error", rms}, {"scaled_rms_error", scaled},
                     {"variance", var(i)}, {"height", h(i)}});
     std::string xs;
@@ -118,6 +117,10 @@ void add_project_command(CLI::App& app) {
   cmd->add_option("model", args->model, "Model file (from posemap train)")->required();
   cmd->add_option("input", args->input, "BVH clip on the model's skeleton")->required();
   cmd->add_option("--frames", args->frames, "Frame range A:B, 0-based, B excluded (after a T-pose frame is dropped)");
+  cmd->add_option("--threads", args->threads, "Worker threads (0: one per core)")->capture_default_str();
+  cmd->add_option("--starts", args->starts, "Nearest training frames each frame starts from")->capture_default_str();
+  cmd->add_flag("--no-noise-floor", args->no_floor,
+                "The plain inverse mapping of method.md §3 (no noise floor; docs/inverse-mapping.md)");
   cmd->add_flag("--json", args->json, "Print JSON");
   cmd->callback([args] { run_project(*args); });
 }

@@ -53,7 +53,7 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   ctx.keep_heading = a.keep_heading;
   ctx.nearest = a.nearest;
   ctx.normalization = maps::parse_normalization(a.normalize);
-  if (!a.parts.empty()) ctx.parts = maps::load_parts(model.skeleton(), a.parts);
+  if (!a.parts.empty()) ctx.parts = maps::model_parts(model, a.parts);
   synth::SynthOptions o;
   o.path = synth::parse_path_kind(a.path);
   o.frames_per_segment = a.frames_per_segment;

@@ -40,6 +40,8 @@ struct TrainArgs {
   bool back_constraints = false;
   bool json = false;
   int threads = 0;
+  std::string skeleton;   // reference skeleton (BVH) to retarget the clips to
+  std::string joint_map;  // JSON clip joint name → reference joint name
 };
 
 std::atomic<bool> g_stop{false};
@@ -161,7 +163,13 @@ void run_train(const TrainArgs& args) {
     motion::DatasetOptions dopt;
     dopt.every = args.every;
     for (const std::string& f : args.frames) apply_frames(f, clips, dopt);
+    if (!args.skeleton.empty()) {
+      dopt.reference = motion::read_bvh(args.skeleton).skeleton;
+      dopt.reference_name = args.skeleton;
+    }
+    if (!args.joint_map.empty()) dopt.joint_map = motion::load_joint_map(args.joint_map);
     data = motion::build_dataset(clips, dopt);
+    for (const std::string& n : data->notes) std::fprintf(stderr, "posemap: note: %s\n", n.c_str());
   }
 
   Progress progress(data ? fmt::format("training {} frames", data->rows())
@@ -220,6 +228,7 @@ void run_train(const TrainArgs& args) {
                          {"objective", report.objective},
                          {"L_GP", l_gp},
                          {"E", report.peer_objective}};
+  if (data && !data->notes.empty()) info["retargeted"] = data->notes;
   model->set_training_info(info);
   model->save(args.output);
 
@@ -269,6 +278,10 @@ void add_train_command(CLI::App& app) {
   cmd->add_flag("--plain", args->plain, "Unscaled GPLVM of eq. (4), unit Gaussian prior on X only (as GPy/GPc)");
   cmd->add_flag("--back-constraints", args->back_constraints,
                 "Train with X a smooth function of the data (x_i = sum_j a_j k(y_i, y_j)), so clips' trajectories do not tear");
+  cmd->add_option("--skeleton", args->skeleton,
+                  "Reference skeleton (a BVH file) the clips are retargeted to (default: the first clip's)");
+  cmd->add_option("--joint-map", args->joint_map,
+                  "JSON {\"clip joint name\": \"reference joint name\", ...} for renamed joints");
   cmd->add_flag("--json", args->json, "Print a JSON summary");
   cmd->callback([args] { run_train(*args); });
 }

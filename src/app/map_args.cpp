@@ -30,7 +30,7 @@ void MapArgs::add_options(CLI::App* cmd, const std::string& prefix, bool base_re
 }
 
 maps::Parts MapArgs::body_parts(const gp::PoseModel& model) const {
-  maps::Parts p = parts.empty() ? maps::assign_parts(model.skeleton()) : maps::load_parts(model.skeleton(), parts);
+  maps::Parts p = maps::model_parts(model, parts);
   for (const auto& w : p.warnings) std::fprintf(stderr, "posemap: warning: %s\n", w.c_str());
   return p;
 }

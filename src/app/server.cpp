@@ -255,7 +255,7 @@ struct ModelState {
   ModelState(gp::PoseModel m, std::string n) : model(std::move(m)), name(std::move(n)) {
     if (model.latent_dim() != 2) fail("the studio shows 2-D latent spaces; this model has q = {}", model.latent_dim());
     const auto& sk = model.skeleton();
-    parts = maps::assign_parts(sk);
+    parts = model.has_motion() ? maps::model_parts(model) : maps::assign_parts(sk);
     box = maps::latent_box(model, 0.0);
     const Eigen::MatrixXd& X = model.latent();
     const Eigen::VectorXd h = model.height(X);
@@ -277,7 +277,7 @@ struct ModelState {
     for (std::size_t j = 0; j < sk.joints.size(); ++j) {
       joints.push_back(sk.joints[j].name);
       parents.push_back(sk.joints[j].parent);
-      part_of.push_back(parts.part_of_joint[j]);
+      part_of.push_back(parts.part_of_joint[j] == maps::kNoPart ? maps::kBody : parts.part_of_joint[j]);  // drawn as body
       ends.push_back(sk.joints[j].end_site);
     }
     json segs = json::array();
@@ -365,6 +365,7 @@ gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const T
   motion::DatasetOptions dopt;
   dopt.every = s.every;
   motion::Dataset data = motion::build_dataset(clips, dopt);
+  for (const std::string& note : data.notes) warn(note);  // clips retargeted to the first one's skeleton
   if (data.rows() < 3) fail("the dataset has {} frames; training needs at least 3", data.rows());
   if (data.rows() > 3000) {
     fail("the dataset has {} frames; the studio trains on at most 3000 (raise 'subsample')", data.rows());

@@ -1,5 +1,7 @@
 #include "gp/sgplvm.h"
 
+#include "gp/projection.h"
+
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 
@@ -445,89 +447,15 @@ Eigen::VectorXd Sgplvm::height(const Eigen::MatrixXd& X) const {
          0.5 * X.rowwise().squaredNorm().array();
 }
 
-// The inverse mapping.  For a pose y (centred: y_c) and x with k = k_x,
-// a = K⁻¹k, σ² = k(x,x) − kᵀa, r = y_c − (K⁻¹Y)ᵀk, e = ‖W r‖², minimise
-//   φ(x) = e/(2σ²) + D/2 ln σ² + ½‖x‖².
-// With J = ∂k/∂x (rows −γ k_i (x − x_i)ᵀ): ∂σ²/∂x = −2 Jᵀa and
-// ∂e/∂x = −2 Jᵀ (K⁻¹Y) W² r, so
-//   ∂φ/∂x = ∂e/(2σ²) + (D/(2σ²) − e/(2σ⁴)) ∂σ² + x.
-namespace {
-struct Projection {
-  const Sgplvm& m;
-  Eigen::RowVectorXd yc;
-  Eigen::VectorXd w2;
-  const Eigen::MatrixXd& KinvY;
-  const Eigen::MatrixXd& Kinv;
-
-  double operator()(const Eigen::VectorXd& x, Eigen::VectorXd* grad) const {
-    const RbfKernel k = m.kernel();
-    const Eigen::MatrixXd& X = m.latent();
-    Eigen::VectorXd d2 = (X.rowwise() - x.transpose()).rowwise().squaredNorm();
-    Eigen::VectorXd kx = k.alpha * (-0.5 * k.gamma * d2.array()).exp();
-    Eigen::VectorXd a = Kinv * kx;
-    double s2 = k.self() - kx.dot(a);
-    if (!(s2 > 1e-300) || !std::isfinite(s2)) return kInf;
-    Eigen::VectorXd r = yc.transpose() - KinvY.transpose() * kx;
-    Eigen::VectorXd wr = w2.cwiseProduct(r);
-    double e = r.dot(wr);
-    const double D = static_cast<double>(m.modelled_features());
-    double phi = e / (2 * s2) + 0.5 * D * std::log(s2) + 0.5 * x.squaredNorm();
-    if (grad) {
-      // Jᵀ v = −γ Σ_i k_i v_i (x − x_i).
-      auto jt = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd {
-        Eigen::VectorXd kv = kx.cwiseProduct(v);
-        return -k.gamma * (kv.sum() * x - X.transpose() * kv);
-      };
-      Eigen::VectorXd ds2 = -2.0 * jt(a);
-      Eigen::VectorXd de = -2.0 * jt(KinvY * wr);
-      *grad = de / (2 * s2) + (0.5 * D / s2 - e / (2 * s2 * s2)) * ds2 + x;
-    }
-    return phi;
-  }
-};
-}  // namespace
-
+// The inverse mapping lives in gp/projection.cpp (noise floor, warm starts, threads).
 double Sgplvm::projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const {
-  Projection p{*this, y - mean_.transpose(), scales().array().square(), KinvY_, Kinv_};
-  return -p(x.transpose(), nullptr);
+  return projection_log_likelihood(*this, y, x, true);
 }
 
 Eigen::MatrixXd Sgplvm::project(const Eigen::MatrixXd& features, int starts) const {
-  if (features.cols() != this->features())
-    fail("poses have {} features; the model has {}", features.cols(), this->features());
-  const Eigen::VectorXd w2 = scales().array().square();
-  Eigen::MatrixXd out(features.rows(), latent_dim());
-  OptimizerOptions oo;
-  oo.max_iterations = 200;
-  oo.x_tolerance = 1e-9;
-  oo.f_tolerance = 1e-10;
-  for (Eigen::Index r = 0; r < features.rows(); ++r) {
-    if (!features.row(r).allFinite()) fail("pose {} has a non-finite feature", r + 1);
-    Projection p{*this, features.row(r) - mean_.transpose(), w2, KinvY_, Kinv_};
-    // Nearest training rows in the scaled feature space (ties: lower index).
-    Eigen::VectorXd dist =
-        ((Y_.rowwise() - p.yc).array().square().rowwise() * w2.transpose().array()).rowwise().sum();
-    std::vector<Eigen::Index> order(static_cast<std::size_t>(rows()));
-    std::iota(order.begin(), order.end(), 0);
-    int n_starts = std::clamp(starts, 1, rows());
-    std::partial_sort(order.begin(), order.begin() + n_starts, order.end(),
-                      [&](Eigen::Index a, Eigen::Index b) {
-                        return dist(a) < dist(b) || (dist(a) == dist(b) && a < b);
-                      });
-    double best = kInf;
-    Eigen::VectorXd best_x = X_.row(order[0]).transpose();
-    for (int s = 0; s < n_starts; ++s) {
-      Eigen::VectorXd x0 = X_.row(order[static_cast<std::size_t>(s)]).transpose();
-      if (!std::isfinite(p(x0, nullptr))) continue;
-      OptimizerResult res = lbfgs(p, x0, oo);
-      if (res.objective < best) {
-        best = res.objective;
-        best_x = res.x;
-      }
-    }
-    out.row(r) = best_x.transpose();
-  }
-  return out;
+  ProjectOptions o;
+  o.starts = starts;
+  return project_features(*this, features, o);
 }
 
 // ---------------------------------------------------------------------------

@@ -162,8 +162,9 @@ class Sgplvm {
   // h(x) = −D/2 ln σ²(x) − ½‖x‖².
   Eigen::VectorXd height(const Eigen::MatrixXd& X) const;
   // The inverse mapping of each row of `features` (uncentred, M × D): the
-  // latent point minimising ‖W(y − f(x))‖²/(2σ²(x)) + D/2 ln σ²(x) + ½‖x‖²,
-  // started from the latent points of the `starts` nearest training rows.
+  // latent point minimising ‖W(y − f(x))‖²/(2s²(x)) + D/2 ln s²(x) + ½‖x‖²,
+  // s² = σ²(x) + σ₀² (the noise floor), started from the latent points of the
+  // `starts` nearest training rows (gp/projection.h has the options).
   Eigen::MatrixXd project(const Eigen::MatrixXd& features, int starts = 3) const;
   // That objective (negated: the log-likelihood of the pose at x), for tests.
   double projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const;

@@ -9,6 +9,11 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "gp/pose_model.h"
+#include "maps/pose_maps.h"
+#include "motion/dataset.h"
+#include "motion/encoding.h"
+#include "motion/fk.h"
 
 namespace posemap::maps {
 namespace {
@@ -117,10 +122,68 @@ int part_for(Side side, Limb limb) {
 
 bool is_limb(int part) { return part != kBody; }
 
+// Why each joint carries no pose ("" where it does), from the evidence.
+std::vector<std::string> exclusions(const motion::Skeleton& s, const PartsEvidence& ev) {
+  std::vector<std::string> why(s.joints.size());
+  const int root = ev.motion_root;
+  if (root < 0 || root >= static_cast<int>(s.joints.size())) return why;
+  // Above the root: its ancestors and their other descendants (not below it).
+  std::vector<char> below(s.joints.size(), 0);
+  below[static_cast<size_t>(root)] = 1;
+  for (size_t i = 0; i < s.joints.size(); ++i)  // parents come before children
+    if (s.joints[i].parent >= 0 && below[static_cast<size_t>(s.joints[i].parent)]) below[i] = 1;
+  for (size_t i = 0; i < s.joints.size(); ++i)
+    if (!below[i])
+      why[i] = fmt::format("not below the motion root '{}'", s.joints[static_cast<size_t>(root)].name);
+  if (!ev.frames || ev.frames->rows() == 0 || ev.frames->cols() != s.channel_count) return why;
+  // Position in the frame the maps compare poses in (the pelvis at the
+  // origin, heading removed): a joint constant there adds nothing to any
+  // distance of eq. (9).
+  const Eigen::Index n = ev.frames->rows();
+  std::vector<Eigen::Vector3d> lo(s.joints.size(), Eigen::Vector3d::Constant(1e300));
+  std::vector<Eigen::Vector3d> hi(s.joints.size(), Eigen::Vector3d::Constant(-1e300));
+  double size = 0;
+  for (Eigen::Index r = 0; r < n; ++r) {
+    Eigen::MatrixX3d P = normalized_positions(s, ev.frames->row(r).data(), false);
+    for (size_t i = 0; i < s.joints.size(); ++i) {
+      if (!below[i]) continue;
+      Eigen::Vector3d p = P.row(static_cast<Eigen::Index>(i)).transpose();
+      lo[i] = lo[i].cwiseMin(p);
+      hi[i] = hi[i].cwiseMax(p);
+      size = std::max(size, p.norm());
+    }
+  }
+  // "Never moves": a range below 1e-5 of the body's size (text round-off).
+  const double tol = 1e-5 * std::max(size, 1e-12);
+  for (size_t i = 0; i < s.joints.size(); ++i)
+    if (below[i] && static_cast<int>(i) != root && (hi[i] - lo[i]).maxCoeff() <= tol)
+      why[i] = fmt::format("never moves relative to the motion root '{}' (pelvis frame, heading removed)",
+                           s.joints[static_cast<size_t>(root)].name);
+  return why;
+}
+
+void apply_exclusions(Parts& parts, const motion::Skeleton& s, const PartsEvidence& ev) {
+  std::vector<std::string> why = exclusions(s, ev);
+  for (size_t i = 0; i < s.joints.size(); ++i)
+    if (!why[i].empty()) parts.part_of_joint[i] = kNoPart;
+  parts.exclusion_reasons = std::move(why);
+}
+
 void finish(Parts& parts, const motion::Skeleton& skeleton) {
   for (auto& j : parts.joints) j.clear();
-  for (size_t i = 0; i < skeleton.joints.size(); ++i)
-    parts.joints[static_cast<size_t>(parts.part_of_joint[i])].push_back(static_cast<int>(i));
+  parts.excluded.clear();
+  std::vector<std::string> reasons;
+  if (parts.exclusion_reasons.size() != skeleton.joints.size()) parts.exclusion_reasons.assign(skeleton.joints.size(), "");
+  for (size_t i = 0; i < skeleton.joints.size(); ++i) {
+    int p = parts.part_of_joint[i];
+    if (p == kNoPart) {
+      parts.excluded.push_back(static_cast<int>(i));
+      reasons.push_back(parts.exclusion_reasons[i].empty() ? "excluded" : parts.exclusion_reasons[i]);
+    } else {
+      parts.joints[static_cast<size_t>(p)].push_back(static_cast<int>(i));
+    }
+  }
+  parts.exclusion_reasons = std::move(reasons);
   parts.warnings.clear();
   for (int p = 0; p < kPartCount; ++p)
     if (parts.joints[static_cast<size_t>(p)].empty())
@@ -153,7 +216,7 @@ int parse_part(std::string_view name) {
   fail("unknown body part '{}' (expected right_leg, left_leg, right_arm, left_arm or body)", name);
 }
 
-Parts assign_parts(const motion::Skeleton& skeleton) {
+Parts assign_parts(const motion::Skeleton& skeleton, const PartsEvidence& evidence) {
   Parts parts;
   parts.part_of_joint.assign(skeleton.joints.size(), kBody);
   for (size_t i = 0; i < skeleton.joints.size(); ++i) {
@@ -174,27 +237,38 @@ Parts assign_parts(const motion::Skeleton& skeleton) {
     else
       parts.part_of_joint[i] = kBody;
   }
+  apply_exclusions(parts, skeleton, evidence);
   finish(parts, skeleton);
   return parts;
 }
 
 Parts parts_from_json(const motion::Skeleton& skeleton, const nlohmann::json& root,
-                      const std::string& source_name) {
+                      const std::string& source_name, const PartsEvidence& evidence) {
   const nlohmann::json* j = &root;
-  if (j->is_object() && j->contains("parts")) j = &(*j)["parts"];
+  // parts_to_json's output: the excluded joints sit beside "parts".
+  nlohmann::json merged;
+  if (j->is_object() && j->contains("parts")) {
+    merged = (*j)["parts"];
+    if (merged.is_object() && j->contains("excluded") && !merged.contains("excluded")) merged["excluded"] = (*j)["excluded"];
+    j = &merged;
+  }
   if (!j->is_object())
-    fail("{}: expected an object with keys right_leg, left_leg, right_arm, left_arm, body",
+    fail("{}: expected an object with keys right_leg, left_leg, right_arm, left_arm, body, excluded",
          source_name);
-  Parts parts = assign_parts(skeleton);
+  Parts parts = assign_parts(skeleton, evidence);
   parts.source = source_name;
-  std::vector<int> listed(skeleton.joints.size(), -1);
+  std::vector<std::string> reasons = exclusions(skeleton, evidence);
+  constexpr int kUnlisted = -2;
+  std::vector<int> listed(skeleton.joints.size(), kUnlisted);
   for (const auto& [key, value] : j->items()) {
-    int part = -1;
-    try {
-      part = parse_part(key);
-    } catch (const Error&) {
-      fail("{}: unknown key '{}' (expected right_leg, left_leg, right_arm, left_arm, body)",
-           source_name, key);
+    int part = kNoPart;
+    if (key != "excluded") {
+      try {
+        part = parse_part(key);
+      } catch (const Error&) {
+        fail("{}: unknown key '{}' (expected right_leg, left_leg, right_arm, left_arm, body, excluded)",
+             source_name, key);
+      }
     }
     if (!value.is_array()) fail("{}: '{}' must be an array of joint names", source_name, key);
     for (size_t k = 0; k < value.size(); ++k) {
@@ -204,24 +278,29 @@ Parts parts_from_json(const motion::Skeleton& skeleton, const nlohmann::json& ro
       int joint = skeleton.find(name);
       if (joint < 0) fail("{}: {}[{}]: the skeleton has no joint named '{}'", source_name, key, k, name);
       auto ju = static_cast<size_t>(joint);
-      if (listed[ju] >= 0)
+      if (listed[ju] != kUnlisted)
         fail("{}: joint '{}' is assigned twice ({} and {})", source_name, name,
-             part_key(listed[ju]), key);
+             listed[ju] == kNoPart ? std::string_view("excluded") : part_key(listed[ju]), key);
       listed[ju] = part;
     }
   }
   for (size_t i = 0; i < skeleton.joints.size(); ++i) {
     const motion::Joint& joint = skeleton.joints[i];
-    if (listed[i] >= 0)
+    if (listed[i] != kUnlisted) {
       parts.part_of_joint[i] = listed[i];
-    else if (joint.end_site && joint.parent >= 0)
+      reasons[i] = listed[i] == kNoPart ? fmt::format("excluded by {}", source_name) : "";
+    } else if (joint.end_site && joint.parent >= 0 && listed[static_cast<size_t>(joint.parent)] != kUnlisted) {
       parts.part_of_joint[i] = parts.part_of_joint[static_cast<size_t>(joint.parent)];
+      reasons[i] = reasons[static_cast<size_t>(joint.parent)];
+    }
   }
+  parts.exclusion_reasons = std::move(reasons);
   finish(parts, skeleton);
   return parts;
 }
 
-Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& path) {
+Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& path,
+                 const PartsEvidence& evidence) {
   std::string text = read_file(path);
   nlohmann::json j;
   try {
@@ -229,7 +308,29 @@ Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& 
   } catch (const nlohmann::json::parse_error& e) {
     fail("{}: not valid JSON: {}", path.string(), e.what());
   }
-  return parts_from_json(skeleton, j, path.string());
+  return parts_from_json(skeleton, j, path.string(), evidence);
+}
+
+Parts model_parts(const gp::PoseModel& model, const std::string& parts_file) {
+  model.require_motion("a body-part assignment");
+  const motion::FrameMatrix rows = model.pose_channels(model.latent());
+  int root = model.encoding().motion_root();
+  if (root < 0 && rows.rows() > 1) {
+    // The paper encoding keeps no motion root: find it as the continuous
+    // encoding would, on the reconstructed poses (they keep the root's path).
+    motion::Dataset d;
+    d.skeleton = model.skeleton();
+    d.frame_time = model.frame_time();
+    d.frames = rows;
+    d.segments.push_back(motion::Segment{"model", 0, static_cast<int>(rows.rows()), 0, 1});
+    try {
+      root = motion::Encoding::fit(motion::EncodingKind::Continuous, d).motion_root();
+    } catch (const Error&) {
+      root = -1;  // no usable root: names alone decide
+    }
+  }
+  PartsEvidence ev{root, &rows};
+  return parts_file.empty() ? assign_parts(model.skeleton(), ev) : load_parts(model.skeleton(), parts_file, ev);
 }
 
 nlohmann::json parts_to_json(const Parts& parts, const motion::Skeleton& skeleton) {
@@ -241,7 +342,15 @@ nlohmann::json parts_to_json(const Parts& parts, const motion::Skeleton& skeleto
         names.push_back(skeleton.joints[static_cast<size_t>(joint)].name);
     p[std::string(part_key(k))] = names;
   }
-  return {{"source", parts.source}, {"parts", p}, {"warnings", parts.warnings}};
+  nlohmann::json excluded = nlohmann::json::array(), why = nlohmann::json::object();
+  for (size_t k = 0; k < parts.excluded.size(); ++k) {
+    const motion::Joint& joint = skeleton.joints[static_cast<size_t>(parts.excluded[k])];
+    if (joint.end_site) continue;
+    excluded.push_back(joint.name);
+    if (k < parts.exclusion_reasons.size()) why[joint.name] = parts.exclusion_reasons[k];
+  }
+  return {{"source", parts.source}, {"parts", p}, {"excluded", excluded}, {"excluded_why", why},
+          {"warnings", parts.warnings}};
 }
 
 }  // namespace posemap::maps

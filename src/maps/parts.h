@@ -8,6 +8,15 @@
 // Arm, Elbow, ForeArm, Wrist, Hand, Finger, Thumb, ...).  A joint without its
 // own words below a limb joint (fingers, "lhand", End Sites) follows its
 // parent; everything else is body.  A JSON file can override it.
+//
+// Joints that carry no pose belong to no part (part kNoPart): with the
+// motion's evidence (PartsEvidence), the joints above the motion root (a
+// Bandai joint_Root fixed at the world origin would make Body measure where
+// the actor stands) and the joints whose position in the maps' comparison
+// frame (normalized_positions: pelvis at the origin, heading removed) never
+// changes over the frames (zero-length bones at the root): they add nothing
+// to any distance.  The motion root itself stays in Body: it is the frame's origin.  A
+// parts file can exclude joints by name under the key "excluded".
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -20,10 +29,15 @@
 
 #include "motion/skeleton.h"
 
+namespace posemap::gp {
+class PoseModel;
+}
+
 namespace posemap::maps {
 
 inline constexpr int kPartCount = 5;
 enum Part : int { kRightLeg = 0, kLeftLeg = 1, kRightArm = 2, kLeftArm = 3, kBody = 4 };
+inline constexpr int kNoPart = -1;  // an excluded joint
 
 // "right_leg", "left_leg", "right_arm", "left_arm", "body" (the JSON keys).
 std::string_view part_key(int part);
@@ -33,28 +47,46 @@ std::string_view part_title(int part);
 int parse_part(std::string_view name);
 
 struct Parts {
-  std::vector<int> part_of_joint;                       // one per skeleton joint (End Sites too)
+  std::vector<int> part_of_joint;                       // one per skeleton joint (End Sites too); kNoPart: excluded
   std::array<std::vector<int>, kPartCount> joints;      // joint indices of each part, ascending
+  std::vector<int> excluded;                            // joints in no part, ascending
+  std::vector<std::string> exclusion_reasons;           // one per excluded joint (not End Sites' own)
   std::vector<std::string> warnings;                    // e.g. "part 'left arm' is empty"
   std::string source = "automatic";                     // "automatic" or the JSON file's name
 };
 
-// Automatic assignment from the joint names (never throws; an empty part
-// gives a warning).
-Parts assign_parts(const motion::Skeleton& skeleton);
+// What the motion says about the joints: the motion root (Encoding::
+// motion_root(), -1: unknown) and frames on the skeleton (BVH channel rows,
+// e.g. a clip's frames or a model's reconstructed training poses; null: none).
+struct PartsEvidence {
+  int motion_root = -1;
+  const motion::FrameMatrix* frames = nullptr;
+};
+
+// Automatic assignment from the joint names, then the exclusions the
+// evidence supports (never throws; an empty part gives a warning).
+Parts assign_parts(const motion::Skeleton& skeleton, const PartsEvidence& evidence = {});
 
 // Override: a JSON object whose keys are part keys (any subset) and whose
 // values are arrays of joint names, e.g. {"left_arm": ["LeftShoulder", ...]}.
 // Listed joints take the listed part; their End Sites follow them unless
-// listed themselves; joints not listed keep the automatic part.  The output
-// of parts_to_json is accepted too (the object under its "parts" key is read).  A joint
-// listed twice, a name the skeleton lacks or an unknown key throws Error
-// naming `source_name` and the field.
+// listed themselves; joints not listed keep the automatic part (with the
+// evidence's exclusions).  "excluded": [names] (in the object or beside it)
+// puts joints in no part.  The output of parts_to_json is accepted too (the
+// object under its "parts" key is read).  A joint listed twice, a name the
+// skeleton lacks or an unknown key throws Error naming `source_name` and the
+// field.
 Parts parts_from_json(const motion::Skeleton& skeleton, const nlohmann::json& j,
-                      const std::string& source_name);
-Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& path);
+                      const std::string& source_name, const PartsEvidence& evidence = {});
+Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& path,
+                 const PartsEvidence& evidence = {});
 
-// {"source": ..., "parts": {"right_leg": [names...], ...}, "warnings": [...]};
+// A model's parts (its motion root and reconstructed training poses as the
+// evidence), from `parts_file` when not empty.
+Parts model_parts(const gp::PoseModel& model, const std::string& parts_file = {});
+
+// {"source": ..., "parts": {"right_leg": [names...], ...}, "excluded": [names],
+//  "excluded_why": {name: reason}, "warnings": [...]};
 // End Sites are left out (they follow their joint), so the file can be edited
 // and fed back with --parts.
 nlohmann::json parts_to_json(const Parts& parts, const motion::Skeleton& skeleton);

@@ -17,60 +17,6 @@ std::string clip_label(const Clip& clip, size_t index) {
   return label;
 }
 
-std::string channel_list(const Joint& j) {
-  std::string s;
-  for (Channel c : j.channels) {
-    if (!s.empty()) s += ' ';
-    s += channel_name(c);
-  }
-  return s.empty() ? std::string("none") : s;
-}
-
-std::string joint_label(const Skeleton& s, int index) {
-  if (index < 0) return "none (a root)";
-  return fmt::format("'{}'", s.joints[static_cast<size_t>(index)].name);
-}
-
-// Empty when the skeletons match; otherwise the first difference in words.
-std::string first_difference(const Skeleton& a, const Skeleton& b) {
-  size_t n = std::min(a.joints.size(), b.joints.size());
-  for (size_t i = 0; i < n; ++i) {
-    const Joint& ja = a.joints[i];
-    const Joint& jb = b.joints[i];
-    if (ja.name != jb.name)
-      return fmt::format("joint {} is named '{}' instead of '{}'", i, jb.name, ja.name);
-    if (ja.end_site != jb.end_site)
-      return fmt::format("joint {} '{}' is {}an End Site here but {}in the first clip", i, ja.name,
-                         jb.end_site ? "" : "not ", ja.end_site ? "" : "not ");
-    if (ja.parent != jb.parent)
-      return fmt::format("joint '{}' has parent {} instead of {}", ja.name, joint_label(b, jb.parent),
-                         joint_label(a, ja.parent));
-    if (ja.channels != jb.channels)
-      return fmt::format("joint '{}' has channels [{}] instead of [{}]", ja.name, channel_list(jb),
-                         channel_list(ja));
-    // Offsets written to text by different tools differ in the last digits;
-    // anything beyond that is a different skeleton.
-    for (int k = 0; k < 3; ++k) {
-      double tol = 1e-6 * std::max(1.0, std::abs(ja.offset[k]));
-      if (std::abs(ja.offset[k] - jb.offset[k]) > tol)
-        return fmt::format("joint '{}' has OFFSET {} {} {} instead of {} {} {}", ja.name, jb.offset.x(),
-                           jb.offset.y(), jb.offset.z(), ja.offset.x(), ja.offset.y(), ja.offset.z());
-    }
-  }
-  if (a.joints.size() != b.joints.size()) {
-    if (b.joints.size() > n)
-      return fmt::format("it has {} joints instead of {}; the first extra one is '{}'", b.joints.size(),
-                         a.joints.size(), b.joints[n].name);
-    return fmt::format("it has {} joints instead of {}; joint '{}' is missing", b.joints.size(), a.joints.size(),
-                       a.joints[n].name);
-  }
-  if (a.position_reading != b.position_reading)
-    return fmt::format("its position channels are read as {} instead of {}",
-                       b.position_reading == PositionReading::Add ? "add" : "replace",
-                       a.position_reading == PositionReading::Add ? "add" : "replace");
-  return {};
-}
-
 }  // namespace
 
 Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& options) {
@@ -80,10 +26,53 @@ Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& opti
     fail("{} frame ranges given for {} clips", options.selections.size(), clips.size());
 
   const Clip& first = clips.front();
-  for (size_t i = 1; i < clips.size(); ++i) {
-    std::string diff = first_difference(first.skeleton, clips[i].skeleton);
-    if (!diff.empty())
+  const Skeleton& reference = options.reference ? *options.reference : first.skeleton;
+  const std::string ref_label =
+      options.reference ? fmt::format("the reference skeleton{}", options.reference_name.empty() ? std::string()
+                                                                     : fmt::format(" ({})", options.reference_name))
+                        : fmt::format("the skeleton of {}", clip_label(first, 0));
+  Dataset data;
+  // Clips on the reference: the given ones where nothing differs, else retargeted copies.
+  std::vector<Clip> retargeted(clips.size());
+  std::vector<const Clip*> on_ref(clips.size());
+  for (size_t i = 0; i < clips.size(); ++i) {
+    on_ref[i] = &clips[i];
+    if (!options.reference && i == 0) continue;
+    JointMatch match;
+    std::string diff = match_skeleton(reference, clips[i].skeleton, options.joint_map, match);
+    if (!diff.empty()) {
+      if (options.reference)
+        fail("{} cannot be put on {}: {}", clip_label(clips[i], i), ref_label, diff);
       fail("{} does not share the skeleton of {}: {}", clip_label(clips[i], i), clip_label(first, 0), diff);
+    }
+    if (match.identical) continue;
+    RetargetReport rep;
+    retargeted[i] = retarget_clip(clips[i], reference, match, &rep);
+    on_ref[i] = &retargeted[i];
+    std::string note = fmt::format("{} retargeted to {}", clip_label(clips[i], i), ref_label);
+    std::vector<std::string> what;
+    if (rep.offsets_changed > 0)
+      what.push_back(fmt::format("{} OFFSETs differ (largest: {})", rep.offsets_changed, rep.largest_change));
+    if (std::abs(rep.scale - 1.0) > 1e-9)
+      what.push_back(fmt::format("rotations kept, translations scaled by {:.4f} (leg length {:.4g} → {:.4g})",
+                                 rep.scale, rep.leg_clip, rep.leg_reference));
+    auto names = [](const std::vector<std::pair<std::string, std::string>>& v) {
+      std::string out;
+      for (size_t k = 0; k < v.size() && k < 6; ++k)
+        out += fmt::format("{}{} → {}", out.empty() ? "" : ", ", v[k].first, v[k].second);
+      if (v.size() > 6) out += fmt::format(" and {} more", v.size() - 6);
+      return out;
+    };
+    if (!match.by_place.empty())
+      what.push_back(fmt::format("{} joints of other names matched by their place in the tree and channels: {}",
+                                 match.by_place.size(), names(match.by_place)));
+    if (!match.by_map.empty())
+      what.push_back(fmt::format("{} joints renamed by the joint map: {}", match.by_map.size(), names(match.by_map)));
+    if (what.empty()) what.push_back("joints reordered");
+    for (const auto& w : what) note += "; " + w;
+    data.notes.push_back(std::move(note));
+  }
+  for (size_t i = 1; i < clips.size(); ++i) {
     // Rows of one dataset are equally spaced in time; mixing rates would make
     // every velocity and tempo wrong.
     double a = first.frame_time, b = clips[i].frame_time;
@@ -92,13 +81,12 @@ Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& opti
            clip_label(first, 0), a);
   }
 
-  Dataset data;
-  data.skeleton = first.skeleton;
+  data.skeleton = reference;
   data.frame_time = first.frame_time * options.every;
   int total = 0;
   std::vector<std::pair<int, int>> picked;  // (first source frame, rows) per clip
   for (size_t i = 0; i < clips.size(); ++i) {
-    const Clip& clip = clips[i];
+    const Clip& clip = *on_ref[i];
     if (clip.frames.cols() != clip.skeleton.channel_count)
       fail("{} has {} values per frame but its skeleton declares {} channels", clip_label(clip, i),
            clip.frames.cols(), clip.skeleton.channel_count);
@@ -116,7 +104,7 @@ Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& opti
     total += rows;
   }
 
-  data.frames.resize(total, first.skeleton.channel_count);
+  data.frames.resize(total, reference.channel_count);
   int row = 0;
   for (size_t i = 0; i < clips.size(); ++i) {
     auto [src, rows] = picked[i];
@@ -126,7 +114,7 @@ Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& opti
     seg.rows = rows;
     seg.source_first_frame = src;
     seg.step = options.every;
-    for (int r = 0; r < rows; ++r) data.frames.row(row + r) = clips[i].frames.row(src + r * options.every);
+    for (int r = 0; r < rows; ++r) data.frames.row(row + r) = on_ref[i]->frames.row(src + r * options.every);
     row += rows;
     data.segments.push_back(std::move(seg));
   }

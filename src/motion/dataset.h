@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "motion/retarget.h"
 #include "motion/skeleton.h"
 
 namespace posemap::motion {
@@ -19,6 +20,11 @@ struct DatasetOptions {
   int every = 1;                      // keep every K-th frame
   bool drop_tpose = true;             // drop a detected T-pose first frame
   std::vector<std::optional<ClipSelection>> selections;  // per clip, by index
+  // The skeleton every clip is retargeted to (motion/retarget.h); none: the
+  // first clip's.  `reference_name` names it in messages.
+  std::optional<Skeleton> reference;
+  std::string reference_name;
+  JointMap joint_map;  // clip joint names → reference names (--joint-map)
 };
 
 struct Segment {
@@ -34,11 +40,16 @@ struct Dataset {
   double frame_time = 1.0 / 30.0;  // of the rows: the clips' frame time × every
   std::vector<Segment> segments;
   FrameMatrix frames;  // all rows of all segments, in order
+  // What was retargeted or matched, one sentence per clip that needed it.
+  std::vector<std::string> notes;
 
   int rows() const { return static_cast<int>(frames.rows()); }
 };
 
-// Throws posemap::Error naming the first skeleton difference between clips.
+// Clips of other performers (other OFFSETs, joint names matched by place or
+// by the joint map) are retargeted onto the reference (see retarget.h) and
+// say so in Dataset::notes.  Throws posemap::Error naming the first
+// difference of a skeleton that cannot be matched.
 Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& options = {});
 
 }  // namespace posemap::motion

@@ -273,7 +273,7 @@ std::vector<ResolvedKey> resolve_keys(const gp::PoseModel& model, const std::vec
       }
       case KeySpec::Kind::Query: {
         if (!query_maps) {
-          maps::Parts parts = context.parts ? *context.parts : maps::assign_parts(model.skeleton());
+          maps::Parts parts = context.parts ? *context.parts : maps::model_parts(model);
           maps::BasePose base = maps::resolve_base_pose(model, context.base);
           maps::GridPoseOptions go;
           go.grid = context.grid;

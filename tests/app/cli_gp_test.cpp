@@ -15,6 +15,7 @@
 #include "base/atomic_file.h"
 #include "gp/pose_model.h"
 #include "motion/bvh.h"
+#include "motion/dataset.h"
 #include "cli_runner.h"
 #include "test_support.h"
 
@@ -95,6 +96,28 @@ TEST_F(CliGp, ProjectAndReconstruct) {
   // Frame 0 and 16 of the range are training rows: reconstructed closely.
   double train_err = j["frames"][16]["rms_error"].get<double>();
   EXPECT_LT(train_err, j["mean_rms_error"].get<double>() * 2.0);
+  // The printed points are the points projected: f(x) at them reproduces the
+  // printed errors (a row of the column-major X read as contiguous memory
+  // printed the next frame's first coordinate as the second).
+  {
+    gp::PoseModel m = gp::PoseModel::load(model);
+    Eigen::MatrixXd X(static_cast<Eigen::Index>(j["frames"].size()), 2);
+    for (Eigen::Index i = 0; i < X.rows(); ++i)
+      for (int c = 0; c < 2; ++c) X(i, c) = j["frames"][static_cast<size_t>(i)]["latent"][static_cast<size_t>(c)];
+    Eigen::MatrixXd F;
+    m.predict(X, &F, nullptr);
+    motion::Clip clip = motion::read_bvh((testing::mocap_dir() / "cmu_mb" / "02_01.bvh").string());
+    motion::DatasetOptions o;
+    o.selections.push_back(motion::ClipSelection{0, 33});
+    Eigen::MatrixXd Y = m.encoding().encode(motion::build_dataset({clip}, o));
+    for (Eigen::Index i = 0; i < X.rows(); ++i) {
+      double rms = std::sqrt((F.row(i) - Y.row(i)).squaredNorm() / static_cast<double>(Y.cols()));
+      EXPECT_NEAR(rms, j["frames"][static_cast<size_t>(i)]["rms_error"].get<double>(), 1e-6) << "frame " << i;
+    }
+    // Frame 16 of the range is training row 1 (every 16 after the T-pose frame).
+    EXPECT_LT((X.row(16) - m.latent().row(1)).norm(), 0.05 * (m.latent().colwise().maxCoeff() -
+                                                               m.latent().colwise().minCoeff()).norm());
+  }
   r = run(fmt::format("project {} {} --frames 0:5", shq(model), walk()), false);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("mean rms error"), std::string::npos);
@@ -194,6 +217,42 @@ TEST_F(CliGp, BadInputsGiveErrorsAndNoOutput) {
                       shq((testing::mocap_dir() / "bandai" / "dataset-1_run_normal_001.bvh").string())));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("joint"), std::string::npos) << r.output;
+}
+
+// Issue 11's target: a walk, a jump and a climb of three CMU performers in
+// one model, through maps, query and synth; a clip of a fourth projects.
+TEST_F(CliGp, SeveralCmuPerformersTrainTogetherAndRunThroughEveryCommand) {
+  POSEMAP_REQUIRE_MOCAP();
+  const fs::path mb = testing::mocap_dir() / "cmu_mb";
+  std::string model = path("three.json");
+  CliResult r = run(fmt::format("train {} {} {} --frames 01_14:0:600 --every 12 --iterations 30 -o {}",
+                                shq((mb / "02_01.bvh").string()), shq((mb / "49_04.bvh").string()),
+                                shq((mb / "01_14.bvh").string()), shq(model)));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("note: clip 1 '49_04'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("note: clip 2 '01_14'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("retargeted to the skeleton of clip 0 '02_01'"), std::string::npos) << r.output;
+  gp::PoseModel m = gp::PoseModel::load(model);
+  ASSERT_EQ(m.segments().size(), 3u);
+  EXPECT_EQ(m.training_info()["retargeted"].size(), 2u);
+  r = run(fmt::format("maps {} --base frame:49_04:5 -o {} --grid 30 --size 120", shq(model), shq(path("maps"))));
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run(fmt::format("query {} --labels L1,L1,L1,L1,L1 --base frame:01_14:10 --grid 30 --json", shq(model)), false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run(fmt::format("synth {} --key frame:02_01:0 --key frame:49_04:10 --key frame:01_14:-1 -o {}", shq(model),
+                      shq(path("three.bvh"))));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_GT(motion::read_bvh(path("three.bvh")).frame_count(), 3);
+  // Subject 12's walk on subject 2's model: retargeted, then projected.
+  r = run(fmt::format("project {} {} --frames 0:40 --json", shq(model), shq((mb / "12_01.bvh").string())));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("note: clip 0 '12_01'"), std::string::npos) << r.output;
+  // Another topology is refused, naming the first difference.
+  r = run(fmt::format("train {} {} --every 20 --iterations 2 -o {}", shq((mb / "02_01.bvh").string()),
+                      shq((testing::mocap_dir() / "cmu_max" / "131_01.bvh").string()), shq(path("no.json"))));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("joint 'LeftShoulder' has channels"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("no.json")));
 }
 
 }  // namespace

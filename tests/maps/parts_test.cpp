@@ -8,7 +8,10 @@
 #include <string>
 
 #include "base/error.h"
+#include "gp/pose_model.h"
 #include "motion/bvh.h"
+#include "motion/dataset.h"
+#include "motion/encoding.h"
 #include "motion/fk.h"
 #include "test_support.h"
 
@@ -141,6 +144,97 @@ TEST(Parts, JsonOverrideAndItsErrors) {
   EXPECT_NE(message(R"({"tail": []})").find("unknown key 'tail'"), std::string::npos);
   EXPECT_NE(message(R"({"body": "Hand"})").find("must be an array"), std::string::npos);
   EXPECT_NE(message(R"([1, 2])").find("p.json"), std::string::npos);
+}
+
+
+// The evidence of a clip: its frames and its motion root as the encoding finds it.
+struct ClipEvidence {
+  motion::Clip clip;
+  int root = -1;
+  PartsEvidence evidence() const { return {root, &clip.frames}; }
+};
+ClipEvidence clip_evidence(const fs::path& path) {
+  ClipEvidence c{motion::read_bvh(path)};
+  motion::DatasetOptions o;
+  o.drop_tpose = false;
+  c.root = motion::Encoding::fit(motion::EncodingKind::Continuous, motion::build_dataset({c.clip}, o)).motion_root();
+  return c;
+}
+
+TEST(Parts, JointsAboveTheMotionRootAndStaticOnesBelongToNoPart) {
+  POSEMAP_REQUIRE_MOCAP();
+  // Bandai: joint_Root stays at the world origin above the moving Hips.
+  ClipEvidence b = clip_evidence(testing::mocap_dir() / "bandai" / "dataset-1_walk_normal_001.bvh");
+  const motion::Skeleton& s = b.clip.skeleton;
+  ASSERT_EQ(s.joints[static_cast<size_t>(b.root)].name, "Hips");
+  EXPECT_EQ(part_of(s, assign_parts(s), "joint_Root"), kBody);  // names alone: body
+  Parts parts = assign_parts(s, b.evidence());
+  EXPECT_EQ(part_of(s, parts, "joint_Root"), kNoPart);
+  EXPECT_EQ(part_of(s, parts, "Hips"), kBody);
+  EXPECT_EQ(part_of(s, parts, "Spine"), kBody);
+  EXPECT_EQ(part_of(s, parts, "UpperLeg_L"), kLeftLeg);  // fixed on the pelvis, but the pelvis tilts
+  ASSERT_FALSE(parts.excluded.empty());
+  EXPECT_EQ(parts.excluded.front(), s.find("joint_Root"));
+  EXPECT_NE(parts.exclusion_reasons.front().find("not below the motion root 'Hips'"), std::string::npos);
+  for (int p = 0; p < kPartCount; ++p) EXPECT_FALSE(parts.joints[p].empty()) << part_key(p);
+  // The listing names it, and reading the listing back keeps it out.
+  nlohmann::json j = parts_to_json(parts, s);
+  ASSERT_EQ(j["excluded"].size(), 1u);
+  EXPECT_EQ(j["excluded"][0], "joint_Root");
+  Parts again = parts_from_json(s, j, "again.json");  // no evidence: the file says it
+  EXPECT_EQ(again.part_of_joint, parts.part_of_joint);
+
+  // CMU: the zero-length LHipJoint and RHipJoint sit on the root in every frame.
+  ClipEvidence c = clip_evidence(testing::mocap_dir() / "cmu_mb" / "02_01.bvh");
+  Parts cp = assign_parts(c.clip.skeleton, c.evidence());
+  EXPECT_EQ(part_of(c.clip.skeleton, cp, "LHipJoint"), kNoPart);
+  EXPECT_EQ(part_of(c.clip.skeleton, cp, "Hips"), kBody);
+  EXPECT_EQ(part_of(c.clip.skeleton, cp, "LeftUpLeg"), kLeftLeg);
+  EXPECT_EQ(part_of(c.clip.skeleton, cp, "LowerBack"), kNoPart);
+  EXPECT_EQ(part_of(c.clip.skeleton, cp, "Spine"), kBody);
+  for (int p = 0; p < kPartCount; ++p) EXPECT_FALSE(cp.joints[p].empty()) << part_key(p);
+}
+
+TEST(Parts, AModelsPartsUseItsPosesAsEvidenceInEitherEncoding) {
+  POSEMAP_REQUIRE_MOCAP();
+  motion::DatasetOptions o;
+  o.every = 8;
+  motion::Dataset d =
+      motion::build_dataset({motion::read_bvh(testing::mocap_dir() / "bandai" / "dataset-1_walk_normal_001.bvh")}, o);
+  gp::TrainOptions t;
+  t.optimizer_options.max_iterations = 3;
+  gp::SgplvmOptions so;
+  so.warn = [](const std::string&) {};
+  for (auto kind : {motion::EncodingKind::Paper, motion::EncodingKind::Continuous}) {
+    gp::PoseModel m = gp::train_pose_model(d, kind, so, t).model;
+    Parts p = model_parts(m);
+    EXPECT_EQ(part_of(m.skeleton(), p, "joint_Root"), kNoPart) << motion::encoding_name(kind);
+    EXPECT_EQ(part_of(m.skeleton(), p, "Hips"), kBody) << motion::encoding_name(kind);
+  }
+}
+
+TEST(Parts, AFileExcludesJointsExplicitly) {
+  POSEMAP_REQUIRE_MOCAP();
+  motion::Clip clip = motion::read_bvh(testing::mocap_dir() / "bandai" / "dataset-1_walk_normal_001.bvh");
+  const motion::Skeleton& s = clip.skeleton;
+  Parts parts = parts_from_json(s, nlohmann::json::parse(R"({"excluded": ["joint_Root", "Head"]})"), "p.json");
+  EXPECT_EQ(part_of(s, parts, "joint_Root"), kNoPart);
+  EXPECT_EQ(part_of(s, parts, "Head"), kNoPart);
+  EXPECT_EQ(part_of(s, parts, "Neck"), kBody);
+  // Head's End Site follows it.
+  for (size_t i = 0; i < s.joints.size(); ++i)
+    if (s.joints[i].end_site && s.joints[static_cast<size_t>(s.joints[i].parent)].name == "Head") {
+      EXPECT_EQ(parts.part_of_joint[i], kNoPart);
+    }
+  for (int k : parts.joints[kBody]) EXPECT_NE(k, s.find("joint_Root"));
+  EXPECT_EQ(parts.exclusion_reasons.front(), "excluded by p.json");
+  // Excluded and assigned at once is an error naming both.
+  try {
+    parts_from_json(s, nlohmann::json::parse(R"({"excluded": ["Head"], "body": ["Head"]})"), "p.json");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'Head' is assigned twice"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
+#include <cmath>
 #include <string>
 
 #include "base/error.h"
@@ -63,18 +66,16 @@ TEST(Dataset, MismatchNamesTheFirstDifference) {
   POSEMAP_REQUIRE_MOCAP();
   Clip mb = load("cmu_mb/02_01.bvh");
   Clip max = load("cmu_max/131_01.bvh");
+  // Same tree, other names (matched by place), but max's arms turn in
+  // another order: refused at the first arm joint.
   std::string e = error_of({mb, max});
-  EXPECT_NE(e.find("'LeftHip'"), std::string::npos) << e;  // mb has LeftUpLeg where max has LeftHip
+  EXPECT_NE(e.find("joint 'LeftShoulder' has channels [Zrotation Xrotation Yrotation] instead of "
+                   "[Zrotation Yrotation Xrotation]"),
+            std::string::npos)
+      << e;
   EXPECT_NE(e.find("131_01"), std::string::npos) << e;
 
   Clip c = mb;
-  c.name = "moved";
-  c.skeleton.joints[4].offset.x() += 1.0;
-  e = error_of({mb, c});
-  EXPECT_NE(e.find("OFFSET"), std::string::npos) << e;
-  EXPECT_NE(e.find(mb.skeleton.joints[4].name), std::string::npos) << e;
-
-  c = mb;
   std::swap(c.skeleton.joints[3].channels[0], c.skeleton.joints[3].channels[1]);
   e = error_of({mb, c});
   EXPECT_NE(e.find("channels"), std::string::npos) << e;
@@ -88,6 +89,96 @@ TEST(Dataset, MismatchNamesTheFirstDifference) {
   c.frame_time *= 2;
   e = error_of({mb, c});
   EXPECT_NE(e.find("frame time"), std::string::npos) << e;
+}
+
+double root_travel(const Clip& c) {
+  // Hips X/Z position channels: the planar path length.
+  double d = 0;
+  for (int f = 1; f < c.frame_count(); ++f)
+    d += std::hypot(c.frames(f, 0) - c.frames(f - 1, 0), c.frames(f, 2) - c.frames(f - 1, 2));
+  return d;
+}
+
+TEST(Dataset, ClipsOfOtherPerformersAreRetargetedToTheFirst) {
+  POSEMAP_REQUIRE_MOCAP();
+  Clip a = load("cmu_mb/02_01.bvh");  // subject 2
+  Clip b = load("cmu_mb/12_01.bvh");  // subject 12: other bone lengths
+  ASSERT_FALSE(a.skeleton.joints[3].offset.isApprox(b.skeleton.joints[3].offset));
+  Dataset d = build_dataset({a, b});
+  ASSERT_EQ(d.notes.size(), 1u);
+  const std::string& note = d.notes[0];
+  EXPECT_NE(note.find("clip 1 '12_01'"), std::string::npos) << note;
+  EXPECT_NE(note.find("retargeted to the skeleton of clip 0 '02_01'"), std::string::npos) << note;
+  EXPECT_NE(note.find("OFFSETs differ"), std::string::npos) << note;
+  EXPECT_NE(note.find("translations scaled by"), std::string::npos) << note;
+  for (size_t j = 0; j < a.skeleton.joints.size(); ++j) EXPECT_EQ(d.skeleton.joints[j].offset, a.skeleton.joints[j].offset);
+  // Rotations kept exactly; the root's travel scaled by the leg ratio.
+  const Segment& s1 = d.segments[1];
+  const int src = s1.source_first_frame;
+  for (int c = 3; c < b.skeleton.channel_count; ++c)
+    EXPECT_EQ(d.frames(s1.first_row + 5, c), b.frames(src + 5, c)) << "channel " << c;
+  JointMatch match;
+  ASSERT_EQ(match_skeleton(a.skeleton, b.skeleton, {}, match), "");
+  RetargetReport rep;
+  Clip rb = retarget_clip(b, a.skeleton, match, &rep);
+  EXPECT_EQ(d.frames.row(s1.first_row + 5), rb.frames.row(src + 5));
+  EXPECT_GT(std::abs(rep.scale - 1.0), 0.01);
+  EXPECT_NEAR(root_travel(rb), rep.scale * root_travel(b), 1e-9 * root_travel(b));
+  EXPECT_NE(note.find(fmt::format("{:.4f}", rep.scale)), std::string::npos) << note;
+  // The retargeted subject stands as tall as the reference does in its own clip.
+  EXPECT_NEAR(leg_length(a.skeleton, rb.frames), leg_length(a.skeleton, a.frames),
+              0.05 * leg_length(a.skeleton, a.frames));
+
+  // An OFFSET changed by hand is named.
+  Clip c = a;
+  c.name = "moved";
+  c.skeleton.joints[4].offset.x() += 1.0;
+  d = build_dataset({a, c});
+  ASSERT_EQ(d.notes.size(), 1u);
+  EXPECT_NE(d.notes[0].find("1 OFFSETs differ (largest: '" + a.skeleton.joints[4].name + "'"), std::string::npos)
+      << d.notes[0];
+  // The same clips need nothing.
+  EXPECT_TRUE(build_dataset({a, a}).notes.empty());
+}
+
+TEST(Dataset, RenamedJointsMatchByPlaceOrByTheJointMap) {
+  POSEMAP_REQUIRE_MOCAP();
+  Clip a = load("cmu_mb/02_01.bvh");
+  Clip c = a;
+  c.name = "renamed";
+  const int finger = a.skeleton.find("LeftHandIndex1");
+  ASSERT_GE(finger, 0);
+  c.skeleton.joints[static_cast<size_t>(finger)].name = "LFingers";
+  Dataset d = build_dataset({a, c});
+  ASSERT_EQ(d.notes.size(), 1u);
+  EXPECT_NE(d.notes[0].find("matched by their place in the tree and channels: LFingers → LeftHandIndex1"),
+            std::string::npos)
+      << d.notes[0];
+  EXPECT_EQ(d.frames.bottomRows(5), c.frames.bottomRows(5));  // nothing else changes
+
+  // A joint map renames explicitly; one that points elsewhere is refused.
+  DatasetOptions o;
+  o.joint_map = {{"LFingers", "LeftHandIndex1"}};
+  d = build_dataset({a, c}, o);
+  ASSERT_EQ(d.notes.size(), 1u);
+  EXPECT_NE(d.notes[0].find("renamed by the joint map: LFingers → LeftHandIndex1"), std::string::npos) << d.notes[0];
+  o.joint_map = {{"LFingers", "Head"}};
+  std::string e = error_of({a, c}, o);
+  EXPECT_NE(e.find("renames 'LFingers' to 'Head', which the reference skeleton already matched to another joint"),
+            std::string::npos)
+      << e;
+  o.joint_map = {{"LFingers", "Nose"}};
+  e = error_of({a, c}, o);
+  EXPECT_NE(e.find("renames 'LFingers' to 'Nose', which the reference skeleton lacks"), std::string::npos) << e;
+
+  // A reference skeleton given explicitly: every clip is matched to it.
+  o = {};
+  o.reference = c.skeleton;
+  o.reference_name = "ref.bvh";
+  d = build_dataset({a}, o);
+  ASSERT_EQ(d.notes.size(), 1u);
+  EXPECT_NE(d.notes[0].find("retargeted to the reference skeleton (ref.bvh)"), std::string::npos) << d.notes[0];
+  EXPECT_EQ(d.skeleton.joints[static_cast<size_t>(finger)].name, "LFingers");
 }
 
 TEST(Dataset, BadOptionsAreErrors) {

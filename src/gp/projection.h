@@ -1,0 +1,54 @@
+// The inverse mapping of method.md §3 made to generalise (docs/model-format.md
+// links here; the derivation is in docs/inverse-mapping.md):
+//
+//   x*(y) = argmin_x φ(x),  φ(x) = e(x) / (2 s²(x)) + D/2 ln s²(x) + ½‖x‖²,
+//   e(x) = ‖W (y − f(x))‖²,  s²(x) = σ²(x) + σ₀²
+//
+// σ₀² is the noise floor: the GP's leave-one-out squared residual per
+// feature, (1/(N D)) Σ_i Σ_k w_k² ([K⁻¹Y]_ik / [K⁻¹]_ii)² (Rasmussen and
+// Williams 2006, eq. 5.12).  A model that reproduces its own frames almost
+// exactly has σ²(x) ≈ β⁻¹ near the data, far below the residual of a pose it
+// never saw; with σ² alone φ then prefers the empty latent space, where σ²
+// grows to e/D, over the neighbourhood of similar frames.  The floor gives
+// unseen poses the residual the model actually makes on a frame it did not
+// train on.
+//
+// Starts: the latent points of the `starts` nearest training rows in the
+// scaled feature space (W y), plus, for consecutive frames (`sequential`),
+// the previous frame's answer.  The best φ of the optimised starts wins.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <functional>
+
+#include "gp/sgplvm.h"
+
+namespace posemap::gp {
+
+struct ProjectOptions {
+  int starts = 3;            // nearest training rows tried (≥ 1)
+  bool noise_floor = true;   // σ₀² as above; false: the plain eq. of method.md §3
+  bool sequential = false;   // rows are consecutive frames: warm-start from the previous row
+  int threads = 1;           // worker threads (0: the hardware's); rows split into contiguous runs
+  int max_iterations = 200;  // L-BFGS iterations per start
+  // Called on the calling thread with the number of rows done so far.
+  std::function<void(long)> progress;
+};
+
+// One latent row per feature row (uncentred, M × D); throws Error on a
+// non-finite feature or a width that is not the model's.
+Eigen::MatrixXd project_features(const Sgplvm& model, const Eigen::MatrixXd& features,
+                                 const ProjectOptions& options = {});
+
+// σ₀² (see above).
+double projection_noise_floor(const Sgplvm& model);
+
+// −φ(x) for the pose y (uncentred), for tests.
+double projection_log_likelihood(const Sgplvm& model, const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x,
+                                 bool noise_floor);
+
+// φ and its gradient for one pose, for the finite-difference test.
+ObjectiveFn projection_objective(const Sgplvm& model, const Eigen::RowVectorXd& y, bool noise_floor);
+
+}  // namespace posemap::gp

@@ -1,0 +1,130 @@
+#include "maps/heldout.h"
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "base/error.h"
+#include "gp/pose_model.h"
+#include "maps/pose_maps.h"
+#include "motion/bvh.h"
+#include "motion/dataset.h"
+
+namespace posemap::maps {
+namespace {
+
+ErrorSummary summarise(std::vector<double> e) {
+  ErrorSummary s;
+  if (e.empty()) return s;
+  double sum = 0;
+  for (double v : e) sum += v;
+  s.mean = sum / static_cast<double>(e.size());
+  std::sort(e.begin(), e.end());
+  s.p95 = e[static_cast<size_t>(std::floor(0.95 * static_cast<double>(e.size() - 1)))];
+  return s;
+}
+
+}  // namespace
+
+double shared_rig_cm_per_unit(const std::string& rig) {
+  if (rig.starts_with("cmu_mb") || rig.starts_with("cmu_max")) return 5.6444;  // "inches/0.45" (mocap README)
+  if (rig.starts_with("misc")) return 2.54;  // inches: a 38.7-unit leg
+  return 1.0;                                 // cmu_daz and bandai: cm
+}
+
+HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions& o) {
+  if (!(o.train_fraction > 0 && o.train_fraction < 1)) fail("the training fraction must be between 0 and 1");
+  motion::Dataset all = motion::build_dataset({clip});
+  const int n = all.rows();
+  const int cut = static_cast<int>(std::floor(o.train_fraction * n));
+  if (cut < 3 || n - cut < 1) fail("{}: {} frames are too few for a held-out evaluation", clip.name, n);
+  motion::DatasetOptions tr, te;
+  tr.every = te.every = o.every;
+  tr.selections.push_back(motion::ClipSelection{0, cut});
+  te.selections.push_back(motion::ClipSelection{cut, n});
+  motion::Dataset train = motion::build_dataset({clip}, tr);
+  motion::Dataset test = motion::build_dataset({clip}, te);
+
+  gp::TrainOptions to;
+  to.optimizer_options.max_iterations = o.iterations;
+  gp::SgplvmOptions so;
+  so.warn = [](const std::string&) {};
+  gp::PoseModel model = gp::train_pose_model(train, o.encoding, so, to).model;
+  const gp::Sgplvm& g = model.gp();
+  const motion::Encoding& enc = model.encoding();
+  const Eigen::MatrixXd Ytr = g.centred_data().rowwise() + g.mean().transpose();
+  const Eigen::MatrixXd Yte = enc.encode(test);
+
+  // The joints compared: below the motion root (as the continuous encoding
+  // finds it, for either encoding), not End Sites.
+  const motion::Skeleton& s = model.skeleton();
+  const int root = motion::Encoding::fit(motion::EncodingKind::Continuous, train).motion_root();
+  std::vector<char> below(s.joints.size(), root < 0 ? 1 : 0);
+  if (root >= 0) below[static_cast<size_t>(root)] = 1;
+  for (size_t j = 0; j < s.joints.size(); ++j)
+    if (s.joints[j].parent >= 0 && below[static_cast<size_t>(s.joints[j].parent)]) below[j] = 1;
+  auto positions = [&](const Eigen::RowVectorXd& features) {
+    Eigen::RowVectorXd ch = enc.decode_pose(features);
+    return normalized_positions(s, ch.data(), false);
+  };
+  auto errors = [&](const Eigen::MatrixXd& estimate, const Eigen::MatrixXd& truth, std::vector<double>& out) {
+    for (Eigen::Index r = 0; r < truth.rows(); ++r) {
+      Eigen::MatrixX3d a = positions(estimate.row(r)), b = positions(truth.row(r));
+      for (size_t j = 0; j < s.joints.size(); ++j)
+        if (below[j] && !s.joints[j].end_site)
+          out.push_back(o.cm_per_unit * (a.row(static_cast<Eigen::Index>(j)) - b.row(static_cast<Eigen::Index>(j))).norm());
+    }
+  };
+
+  HeldOutResult res;
+  res.train_rows = train.rows();
+  res.test_rows = test.rows();
+  res.noise_floor = gp::projection_noise_floor(g);
+
+  // posemap: f(x*(y)).
+  gp::ProjectOptions po = o.project;
+  po.sequential = true;
+  Eigen::MatrixXd X = gp::project_features(g, Yte, po);
+  Eigen::MatrixXd F;
+  g.predict(X, &F, nullptr);
+  std::vector<double> e;
+  errors(F, Yte, e);
+  res.posemap = summarise(std::move(e));
+
+  // The nearest training frame, scaled by w.
+  const Eigen::RowVectorXd w = g.scales().transpose();
+  Eigen::MatrixXd nn(Yte.rows(), Yte.cols());
+  for (Eigen::Index r = 0; r < Yte.rows(); ++r) {
+    Eigen::Index best = 0;
+    ((Ytr.rowwise() - Yte.row(r)).array().rowwise() * w.array()).matrix().rowwise().squaredNorm().minCoeff(&best);
+    nn.row(r) = Ytr.row(best);
+  }
+  e.clear();
+  errors(nn, Yte, e);
+  res.nearest = summarise(std::move(e));
+
+  // PCA to 2-D of the w-scaled training features.
+  const Eigen::RowVectorXd mu = Ytr.colwise().mean();
+  Eigen::MatrixXd Z = (Ytr.rowwise() - mu).array().rowwise() * w.array();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Z.transpose() * Z);
+  const Eigen::Index D = Z.cols();
+  Eigen::MatrixXd U = eig.eigenvectors().rightCols(std::min<Eigen::Index>(2, D));
+  Eigen::MatrixXd Zt = (Yte.rowwise() - mu).array().rowwise() * w.array();
+  Eigen::MatrixXd rec = (Zt * U) * U.transpose();
+  Eigen::MatrixXd pca = (rec.array().rowwise() / w.array()).matrix().rowwise() + mu;
+  e.clear();
+  errors(pca, Yte, e);
+  res.pca2 = summarise(std::move(e));
+
+  // The training frames at their own points.
+  Eigen::MatrixXd Ftr;
+  g.predict(g.latent(), &Ftr, nullptr);
+  e.clear();
+  errors(Ftr, Ytr, e);
+  res.fit = summarise(std::move(e));
+  return res;
+}
+
+}  // namespace posemap::maps
