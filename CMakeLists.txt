@@ -13,6 +13,8 @@ option(POSEMAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(POSEMAP_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(POSEMAP_BENCH "Build the benchmarks" ON)
 option(POSEMAP_WEB "Embed the built web front end (web/dist) in the binary" ON)
+# CTest's switch: -DBUILD_TESTING=OFF builds the library and the program only.
+option(BUILD_TESTING "Build the test programs" ON)
 
 # Where the shared mocap clips live; tests that need them skip when it is absent.
 set(POSEMAP_MOCAP_DIR "${CMAKE_SOURCE_DIR}/../shared/mocap" CACHE PATH "Folder of shared BVH clips")
@@ -33,11 +35,15 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
-find_package(GTest REQUIRED)
+if(BUILD_TESTING)
+  find_package(GTest REQUIRED)
+endif()
 find_path(HTTPLIB_INCLUDE_DIR httplib.h REQUIRED)
 find_path(STB_INCLUDE_DIR stb/stb_image_write.h REQUIRED)
 
-enable_testing()
+if(BUILD_TESTING)
+  enable_testing()
+endif()
 
 # One static library per layer; a layer links only the layers below it:
 # base < motion < gp < maps < synth < app.  tests/check_layers.sh enforces the
@@ -53,7 +59,14 @@ add_subdirectory(src/app)
 add_library(posemap_lib INTERFACE)
 target_link_libraries(posemap_lib INTERFACE posemap_synth posemap_maps posemap_gp posemap_motion posemap_base)
 
-add_subdirectory(tests)
+# `cmake --install`: the program, the sample clips, libposemap's static
+# libraries and headers, and a package config so that another project can
+# `find_package(posemap)` and link `posemap::posemap` (see examples/).
+include(cmake/install.cmake)
+
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
 if(POSEMAP_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)

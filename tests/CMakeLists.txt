@@ -14,7 +14,10 @@ function(posemap_layer_tests layer lib)
     POSEMAP_TEST_BENCH_DIR="${POSEMAP_BENCH_DIR}"
     POSEMAP_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     POSEMAP_TEST_BINARY="$<TARGET_FILE:posemap>")
-  add_dependencies(${layer}_tests posemap)
+  # Only the CLI tests run the program; the others need not wait for it.
+  if(layer STREQUAL "app")
+    add_dependencies(${layer}_tests posemap)
+  endif()
   gtest_discover_tests(${layer}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${layer})
 endfunction()
 
@@ -24,6 +27,14 @@ posemap_layer_tests(gp posemap_gp)
 posemap_layer_tests(maps posemap_maps)
 posemap_layer_tests(synth posemap_synth)
 posemap_layer_tests(app posemap_app)
+
+# The installed package used by an out-of-tree project (not under the
+# sanitizers: the example is built without them).
+if(NOT POSEMAP_SANITIZE)
+  add_test(NAME install_example COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_example.sh
+           ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(install_example PROPERTIES LABELS install TIMEOUT 300)
+endif()
 
 add_test(NAME layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.sh ${PROJECT_SOURCE_DIR}/src)
 

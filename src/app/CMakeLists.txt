@@ -4,8 +4,7 @@ list(REMOVE_ITEM POSEMAP_APP_SRC ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(posemap_app STATIC ${POSEMAP_APP_SRC})
 target_include_directories(posemap_app PUBLIC ${HTTPLIB_INCLUDE_DIR})
 target_link_libraries(posemap_app PUBLIC posemap_synth CLI11::CLI11)
-target_compile_definitions(posemap_app PUBLIC POSEMAP_VERSION="${PROJECT_VERSION}"
-  POSEMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(posemap_app PUBLIC POSEMAP_VERSION="${PROJECT_VERSION}")
 # The studio: web/dist embedded as a generated source; Debian's httplib is a
 # compiled library (libcpp-httplib) and needs threads.
 include(${CMAKE_CURRENT_SOURCE_DIR}/web_assets.cmake)
@@ -31,3 +30,8 @@ add_executable(posemap main.cpp)
 target_link_libraries(posemap PRIVATE posemap_app)
 # The program sits at the top of the build folder: build/posemap.
 set_target_properties(posemap PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# The sample clips beside the program (build/samples), where `posemap demo`
+# finds them without knowing the source tree.
+add_custom_command(TARGET posemap POST_BUILD
+  COMMAND ${CMAKE_COMMAND} -E copy_directory ${PROJECT_SOURCE_DIR}/samples ${PROJECT_BINARY_DIR}/samples
+  COMMENT "samples beside the program")

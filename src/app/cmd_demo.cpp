@@ -36,16 +36,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The committed samples: the source tree's samples/ (a build from a clone),
-// else samples/ next to the binary (an installed copy); empty if neither.
+// The committed samples: samples/ beside the program (the build copies them
+// there) or ../share/posemap/samples (an installed copy); empty if neither.
 fs::path find_samples_dir() {
   std::vector<fs::path> places;
-#ifdef POSEMAP_SOURCE_DIR
-  places.emplace_back(fs::path(POSEMAP_SOURCE_DIR) / "samples");
-#endif
   std::error_code ec;
   auto exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) places.push_back(exe.parent_path() / "samples");
+  if (!ec) {
+    places.push_back(exe.parent_path() / "samples");
+    places.push_back(exe.parent_path().parent_path() / "share" / "posemap" / "samples");
+  }
   for (const auto& p : places)
     if (fs::is_regular_file(p / motion::sample_file_names().front())) return p;
   return {};
