@@ -1,6 +1,6 @@
 // A small RGB raster for the pictures posemap writes (latent picture, pose
 // maps, overview sheets, masks): primitives, text (stb_easy_font), colour
-// maps and PNG output (libpng), nothing more.
+// maps and PNG input/output (stb_image, stb_image_write), nothing more.
 #pragma once
 
 #include <cstdint>
