@@ -204,7 +204,7 @@ void run_train(const TrainArgs& args) {
   progress.finish(interrupted ? fmt::format("interrupted at iteration {}; writing the best model so far",
                                             report.iterations)
                               : std::string());
-  const gp::Sgplvm& gp = model->gp();
+  const gp::LatentGp& gp = model->gp();
   // L_GP of method.md §3 at the final parameters (in plain mode w = 1).
   double l_gp = report.peer_objective + std::log(gp.alpha() * gp.beta() * gp.gamma()) -
                 static_cast<double>(gp.rows()) * gp.scales().array().log().sum();

@@ -29,7 +29,7 @@ class BlasThreads {
 };
 
 struct Context {
-  const Sgplvm& m;
+  const GridBasis& m;
   const Eigen::VectorXd& xs;
   const Eigen::VectorXd& ys;
   const GridPredictOptions& o;
@@ -54,7 +54,7 @@ void gather_kinv(const Eigen::MatrixXd& Kinv, const std::vector<int>& S, Eigen::
 }
 
 void compute_tile(const Context& c, int ix0, int iy0, int nx, int ny, Workspace& w, GridTile& t) {
-  const Eigen::MatrixXd& X = c.m.latent();
+  const Eigen::MatrixXd& X = *c.m.points;
   const auto N = static_cast<int>(X.rows());
   const double x0 = c.xs.segment(ix0, nx).minCoeff(), x1 = c.xs.segment(ix0, nx).maxCoeff();
   const double y0 = c.ys.segment(iy0, ny).minCoeff(), y1 = c.ys.segment(iy0, ny).maxCoeff();
@@ -87,7 +87,7 @@ void compute_tile(const Context& c, int ix0, int iy0, int nx, int ny, Workspace&
     for (int a = 0; a < nx; ++a)
       w.K.col(static_cast<Eigen::Index>(b) * nx + a) = c.alpha * w.ex.col(a).cwiseProduct(w.ey.col(b));
   if (c.o.features) {
-    const Eigen::MatrixXd& W = c.m.kinv_y();
+    const Eigen::MatrixXd& W = *c.m.weights;
     const Eigen::MatrixXd* Ws = &W;
     if (!all) {
       w.Ws.resize(s, W.cols());
@@ -95,21 +95,21 @@ void compute_tile(const Context& c, int ix0, int iy0, int nx, int ny, Workspace&
       Ws = &w.Ws;
     }
     linalg::gemm_tn(w.K, *Ws, t.features);  // T × D
-    t.features.rowwise() += c.m.mean().transpose();
+    t.features.rowwise() += c.m.mean->transpose();
   }
   if (c.o.variance) {
-    const Eigen::MatrixXd& Kinv = c.m.kinv();
-    if (!all) gather_kinv(Kinv, w.S, w.Kss);
+    const Eigen::MatrixXd& Kinv = *c.m.quad;
+    if (!all || !c.m.cholesky) gather_kinv(Kinv, w.S, w.Kss);
     t.variance.resize(T);
     bool done = false;
     if (s == 0) {
       t.variance.setConstant(c.self);
       done = true;
-    } else if (all) {
+    } else if (all && c.m.cholesky) {
       // Every point kept: ‖L⁻¹k‖² with K's own Cholesky factor (N²T flops,
       // no explicit inverse).
       w.C = w.K;
-      linalg::solve_lower(c.m.cholesky_factor(), w.C, false);
+      linalg::solve_lower(*c.m.cholesky, w.C, false);
       t.variance = c.self - w.C.colwise().squaredNorm().transpose().array();
       done = true;
     } else if (s < 3 * T) {
@@ -135,28 +135,30 @@ void compute_tile(const Context& c, int ix0, int iy0, int nx, int ny, Workspace&
 
 }  // namespace
 
-GridPredictInfo predict_grid_tiles(const Sgplvm& model, const Eigen::VectorXd& xs,
+GridPredictInfo predict_grid_tiles(const LatentGp& model, const Eigen::VectorXd& xs,
                                    const Eigen::VectorXd& ys, const GridPredictOptions& options,
                                    const GridTileSink& sink) {
   if (model.latent_dim() != 2)
     fail("grid prediction needs a 2-D latent space; this model has {} latent dimension(s)",
          model.latent_dim());
+  const GridBasis basis = model.grid_basis();
   const auto nx = static_cast<int>(xs.size()), ny = static_cast<int>(ys.size());
   GridPredictInfo info;
   if (nx == 0 || ny == 0) return info;
   if (!xs.allFinite() || !ys.allFinite()) fail("grid coordinates must be finite");
-  const Eigen::MatrixXd& X = model.latent();
+  const Eigen::MatrixXd& X = *basis.points;
   const auto N = static_cast<int>(X.rows());
-  Context c{model, xs, ys, options, {}, {}, model.alpha(), model.kernel().self()};
-  const double gamma = model.gamma(), alpha = model.alpha(), beta = model.beta();
+  Context c{basis, xs, ys, options, {}, {}, basis.alpha, basis.alpha + basis.noise};
+  const double gamma = basis.gamma, alpha = basis.alpha, pn = basis.quad_norm;
   if (options.tolerance > 0 && N > 0) {
-    // β α² N τ (2 + τ) ≤ tolerance · β⁻¹ (see the header).
-    double tau = options.tolerance / (beta * beta * alpha * alpha * N * 3.0);
+    // ‖P‖ α² n τ (2 + τ) ≤ tolerance · β⁻¹ (see the header; ‖P‖ ≤ β for
+    // the dense model).
+    double tau = options.tolerance * basis.noise / (pn * alpha * alpha * N * 3.0);
     tau = std::min(tau, 1.0);
     c.cut2 = 2.0 * std::log(1.0 / tau) / gamma;
     info.cutoff = tau;
-    info.variance_bound = beta * alpha * alpha * N * tau * (2.0 + tau);
-    info.feature_bound = alpha * tau * model.kinv_y().cwiseAbs().colwise().sum().maxCoeff();
+    info.variance_bound = pn * alpha * alpha * N * tau * (2.0 + tau);
+    info.feature_bound = alpha * tau * basis.weights->cwiseAbs().colwise().sum().maxCoeff();
   }
   c.Ex.resize(N, nx);
   c.Ey.resize(N, ny);
@@ -216,7 +218,7 @@ GridPredictInfo predict_grid_tiles(const Sgplvm& model, const Eigen::VectorXd& x
   return info;
 }
 
-GridPrediction predict_grid(const Sgplvm& model, const Eigen::VectorXd& xs, const Eigen::VectorXd& ys,
+GridPrediction predict_grid(const LatentGp& model, const Eigen::VectorXd& xs, const Eigen::VectorXd& ys,
                             const GridPredictOptions& options) {
   const Eigen::Index nx = xs.size(), cells = xs.size() * ys.size();
   GridPrediction out;
@@ -234,12 +236,12 @@ GridPrediction predict_grid(const Sgplvm& model, const Eigen::VectorXd& xs, cons
   return out;
 }
 
-double height_from_variance(const Sgplvm& model, double x, double y, double variance) {
+double height_from_variance(const LatentGp& model, double x, double y, double variance) {
   return -0.5 * static_cast<double>(model.modelled_features()) * std::log(variance) -
          0.5 * (x * x + y * y);
 }
 
-Eigen::VectorXd height_grid(const Sgplvm& model, const Eigen::VectorXd& xs, const Eigen::VectorXd& ys,
+Eigen::VectorXd height_grid(const LatentGp& model, const Eigen::VectorXd& xs, const Eigen::VectorXd& ys,
                             int threads) {
   GridPredictOptions o;
   o.features = false;

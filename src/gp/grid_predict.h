@@ -1,5 +1,8 @@
 // f(x) and σ²(x) (eqs. 6-8) on a rectangular grid of a 2-D latent space,
-// fast and exact to a stated bound.
+// fast and exact to a stated bound, for any LatentGp through its GridBasis
+// (written below for the dense model: points X, weights K⁻¹Y, P = K⁻¹; the
+// sparse model's points are its M inducing inputs, so a cell costs
+// O(M·(M + D)) whatever N).
 //
 // Why not low rank: trained models put the length scale 1/√γ far below the
 // latent box (CMU 131_01: γ ≈ 51, box ≈ 4 × 3.7, i.e. ~28 length scales per
@@ -20,7 +23,8 @@
 // Truncation bounds (rounding aside), every dropped k_i ≤ ατ:
 //   |δf_d| ≤ ατ ‖(K⁻¹Y)_{·d}‖₁
 //   |δσ²|  ≤ ‖K⁻¹‖₂ (2‖k_S‖‖k_S̄‖ + ‖k_S̄‖²) ≤ β α² N τ (2 + τ)
-// (‖K⁻¹‖₂ ≤ β since K ⪰ β⁻¹I; ‖k‖ ≤ α√N).  τ is chosen so the σ² bound is
+// (‖K⁻¹‖₂ ≤ β since K ⪰ β⁻¹I; ‖k‖ ≤ α√N; for another basis ‖P‖₂ takes
+// β's place: GridBasis::quad_norm).  τ is chosen so the σ² bound is
 // `tolerance` × β⁻¹, and σ² ≥ β⁻¹, so it is a bound on the relative error.
 //
 // Tiles are computed independently (OpenBLAS at one thread inside each), so
@@ -31,7 +35,7 @@
 
 #include <functional>
 
-#include "gp/sgplvm.h"
+#include "gp/latent_gp.h"
 
 namespace posemap::gp {
 
@@ -69,7 +73,7 @@ struct GridPredictInfo {
 // Throws Error for a model with q ≠ 2; an exception thrown by the sink is
 // rethrown here after the workers stop.
 using GridTileSink = std::function<void(const GridTile&)>;
-GridPredictInfo predict_grid_tiles(const Sgplvm& model, const Eigen::VectorXd& xs,
+GridPredictInfo predict_grid_tiles(const LatentGp& model, const Eigen::VectorXd& xs,
                                    const Eigen::VectorXd& ys, const GridPredictOptions& options,
                                    const GridTileSink& sink);
 
@@ -78,15 +82,15 @@ struct GridPrediction {
   Eigen::VectorXd variance;  // cells
   GridPredictInfo info;
 };
-GridPrediction predict_grid(const Sgplvm& model, const Eigen::VectorXd& xs, const Eigen::VectorXd& ys,
+GridPrediction predict_grid(const LatentGp& model, const Eigen::VectorXd& xs, const Eigen::VectorXd& ys,
                             const GridPredictOptions& options = {});
 
 // h(x) = −D/2 ln σ²(x) − ½‖x‖² (method.md §3) at one point from its σ², as
 // Sgplvm::height computes it.
-double height_from_variance(const Sgplvm& model, double x, double y, double variance);
+double height_from_variance(const LatentGp& model, double x, double y, double variance);
 
 // h(x) on the grid (cell (ix, iy) at iy·xs.size() + ix).
-Eigen::VectorXd height_grid(const Sgplvm& model, const Eigen::VectorXd& xs, const Eigen::VectorXd& ys,
+Eigen::VectorXd height_grid(const LatentGp& model, const Eigen::VectorXd& xs, const Eigen::VectorXd& ys,
                             int threads = 1);
 
 }  // namespace posemap::gp

@@ -6,6 +6,7 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "gp/sparse_sgplvm.h"
 
 namespace posemap::gp {
 
@@ -139,24 +140,35 @@ std::vector<motion::Segment> segments_from_json(const json& j, int rows) {
 }  // namespace
 
 PoseModel::PoseModel(motion::Skeleton skeleton, double frame_time, std::vector<motion::Segment> segments,
-                     motion::Encoding encoding, Sgplvm gp)
+                     motion::Encoding encoding, std::shared_ptr<const LatentGp> gp)
     : skeleton_(std::move(skeleton)),
       frame_time_(frame_time),
       segments_(std::move(segments)),
       encoding_(std::move(encoding)),
       gp_(std::move(gp)) {
-  if (encoding_.feature_count() != gp_.features())
-    fail("the encoding has {} features but the GP model {}", encoding_.feature_count(), gp_.features());
+  if (!gp_) fail("internal: a pose model without a GP");
+  if (encoding_.feature_count() != gp_->features())
+    fail("the encoding has {} features but the GP model {}", encoding_.feature_count(), gp_->features());
 }
 
-PoseModel PoseModel::matrix_model(std::vector<motion::Segment> segments, Sgplvm gp) {
+PoseModel::PoseModel(motion::Skeleton skeleton, double frame_time, std::vector<motion::Segment> segments,
+                     motion::Encoding encoding, Sgplvm gp)
+    : PoseModel(std::move(skeleton), frame_time, std::move(segments), std::move(encoding),
+                std::make_shared<const Sgplvm>(std::move(gp))) {}
+
+PoseModel PoseModel::matrix_model(std::vector<motion::Segment> segments, std::shared_ptr<const LatentGp> gp) {
   // Bypasses the motion checks: a default Encoding carries no state and is
   // never used (has_motion_ is false).
+  if (!gp) fail("internal: a pose model without a GP");
   PoseModel m(std::move(segments), std::move(gp));
   return m;
 }
 
-PoseModel::PoseModel(std::vector<motion::Segment> segments, Sgplvm gp)
+PoseModel PoseModel::matrix_model(std::vector<motion::Segment> segments, Sgplvm gp) {
+  return matrix_model(std::move(segments), std::make_shared<const Sgplvm>(std::move(gp)));
+}
+
+PoseModel::PoseModel(std::vector<motion::Segment> segments, std::shared_ptr<const LatentGp> gp)
     : frame_time_(1.0), segments_(std::move(segments)), gp_(std::move(gp)), has_motion_(false) {}
 
 void PoseModel::require_motion(const std::string& what) const {
@@ -165,15 +177,15 @@ void PoseModel::require_motion(const std::string& what) const {
 }
 
 void PoseModel::predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eigen::VectorXd* variance) const {
-  gp_.predict(X, features, variance);
+  gp_->predict(X, features, variance);
 }
 
-Eigen::VectorXd PoseModel::height(const Eigen::MatrixXd& X) const { return gp_.height(X); }
+Eigen::VectorXd PoseModel::height(const Eigen::MatrixXd& X) const { return gp_->height(X); }
 
 motion::FrameMatrix PoseModel::pose_channels(const Eigen::MatrixXd& X) const {
   require_motion("a pose");
   Eigen::MatrixXd F;
-  gp_.predict(X, &F, nullptr);
+  gp_->predict(X, &F, nullptr);
   motion::FrameMatrix out(F.rows(), skeleton_.channel_count);
   for (Eigen::Index i = 0; i < F.rows(); ++i) {
     Eigen::RowVectorXd row = encoding_.decode_pose(F.row(i));
@@ -184,12 +196,14 @@ motion::FrameMatrix PoseModel::pose_channels(const Eigen::MatrixXd& X) const {
   return out;
 }
 
-Eigen::MatrixXd PoseModel::project(const Eigen::MatrixXd& features) const { return gp_.project(features); }
+Eigen::MatrixXd PoseModel::project(const Eigen::MatrixXd& features) const { return gp_->project(features); }
 
 void PoseModel::save(const std::filesystem::path& path) const {
   json j;
   j["format"] = kModelFormat;
-  j["version"] = kModelVersion;
+  // Version 2 added the sparse GP ("gp.kind"); a dense model is still
+  // written as version 1, so older posemaps keep reading it.
+  j["version"] = gp_->kind() == "dense" ? 1 : kModelVersion;
   j["segments"] = segments_json(segments_);
   if (has_motion_) {
     j["motion"] = {{"skeleton", skeleton_json(skeleton_)},
@@ -198,7 +212,7 @@ void PoseModel::save(const std::filesystem::path& path) const {
   } else {
     j["motion"] = nullptr;
   }
-  j["gp"] = gp_.to_json();
+  j["gp"] = gp_->to_json();
   if (!training_.is_null()) j["training"] = training_;
   // Compact: a model holds N × D numbers; the key order is alphabetical.
   write_file_atomic(path, j.dump() + "\n");
@@ -221,8 +235,8 @@ PoseModel PoseModel::load(const std::filesystem::path& path) {
       fail("the file has format version {}, newer than this posemap reads ({}); update posemap", version,
            kModelVersion);
     if (version < 1) fail("field 'version' must be at least 1 (got {})", version);
-    Sgplvm gp = Sgplvm::from_json(need(j, "gp", "model"));
-    std::vector<motion::Segment> segments = segments_from_json(need(j, "segments", "model"), gp.rows());
+    std::shared_ptr<const LatentGp> gp = gp_from_json(need(j, "gp", "model"));
+    std::vector<motion::Segment> segments = segments_from_json(need(j, "segments", "model"), gp->rows());
     const json& motion_j = need(j, "motion", "model");
     PoseModel model = [&] {
       if (motion_j.is_null()) return PoseModel(std::move(segments), std::move(gp));
@@ -254,6 +268,45 @@ TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingK
     report.initial_objective = report.objective;
   }
   return {PoseModel(data.skeleton, data.frame_time, data.segments, std::move(enc), std::move(g)), report};
+}
+
+TrainedGp train_latent_gp(const Eigen::MatrixXd& features, const SgplvmOptions& model_options,
+                          const TrainOptions& train_options, const ModelChoice& choice) {
+  TrainedGp out;
+  TrainReport& report = out.report;
+  const bool train = train_options.optimizer_options.max_iterations > 0;
+  if (resolve_model_kind(choice, features.rows()) == ModelKind::Sparse) {
+    SparseOptions so;
+    so.inducing = choice.inducing;
+    SparseSgplvm g = SparseSgplvm::initialise(features, model_options, so);
+    if (train) {
+      report = g.train(train_options);
+    } else {
+      report.objective = g.objective();
+      report.peer_objective = g.peer_objective();
+      report.initial_objective = report.objective;
+    }
+    out.gp = std::make_shared<const SparseSgplvm>(std::move(g));
+    return out;
+  }
+  Sgplvm g = Sgplvm::initialise(features, model_options);
+  if (train) {
+    report = g.train(train_options);
+  } else {
+    report.objective = g.objective();
+    report.peer_objective = g.peer_objective();
+    report.initial_objective = report.objective;
+  }
+  out.gp = std::make_shared<const Sgplvm>(std::move(g));
+  return out;
+}
+
+TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingKind encoding,
+                                  const SgplvmOptions& model_options, const TrainOptions& train_options,
+                                  const ModelChoice& choice) {
+  motion::Encoding enc = motion::Encoding::fit(encoding, data);
+  TrainedGp t = train_latent_gp(enc.encode(data), model_options, train_options, choice);
+  return {PoseModel(data.skeleton, data.frame_time, data.segments, std::move(enc), std::move(t.gp)), t.report};
 }
 
 }  // namespace posemap::gp

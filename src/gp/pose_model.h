@@ -11,7 +11,11 @@
 #include <string>
 #include <vector>
 
+#include "gp/latent_gp.h"
 #include "gp/sgplvm.h"
+#include "gp/train_estimate.h"
+
+#include <memory>
 #include "motion/dataset.h"
 #include "motion/encoding.h"
 #include "motion/skeleton.h"
@@ -20,11 +24,15 @@ namespace posemap::gp {
 
 class PoseModel {
  public:
+  // The GP is held through LatentGp (dense or sparse), shared and immutable.
+  PoseModel(motion::Skeleton skeleton, double frame_time, std::vector<motion::Segment> segments,
+            motion::Encoding encoding, std::shared_ptr<const LatentGp> gp);
   PoseModel(motion::Skeleton skeleton, double frame_time, std::vector<motion::Segment> segments,
             motion::Encoding encoding, Sgplvm gp);
   // A model of a plain numeric matrix (`posemap train --matrix`): no skeleton
   // and no encoding; features are the matrix columns.  pose_channels() then
   // throws Error.
+  static PoseModel matrix_model(std::vector<motion::Segment> segments, std::shared_ptr<const LatentGp> gp);
   static PoseModel matrix_model(std::vector<motion::Segment> segments, Sgplvm gp);
   bool has_motion() const { return has_motion_; }
   // Throws Error saying `what` needs a model trained on motion (BVH clips).
@@ -39,8 +47,9 @@ class PoseModel {
   double frame_time() const { return frame_time_; }
   const std::vector<motion::Segment>& segments() const { return segments_; }
   const motion::Encoding& encoding() const { return encoding_; }
-  const Sgplvm& gp() const { return gp_; }
-  const Eigen::MatrixXd& latent() const { return gp_.latent(); }  // N × q training points
+  const LatentGp& gp() const { return *gp_; }
+  std::shared_ptr<const LatentGp> gp_shared() const { return gp_; }
+  const Eigen::MatrixXd& latent() const { return gp_->latent(); }  // N × q training points
   int latent_dim() const { return static_cast<int>(latent().cols()); }
 
   // f(x) in feature space (M × D, mean added back) and σ²(x) (M), eqs. (6)-(8).
@@ -57,13 +66,13 @@ class PoseModel {
   static PoseModel load(const std::filesystem::path& path);  // throws Error naming the file and field
 
  private:
-  PoseModel(std::vector<motion::Segment> segments, Sgplvm gp);  // matrix model
+  PoseModel(std::vector<motion::Segment> segments, std::shared_ptr<const LatentGp> gp);  // matrix model
 
   motion::Skeleton skeleton_;
   double frame_time_;
   std::vector<motion::Segment> segments_;
   motion::Encoding encoding_;
-  Sgplvm gp_;
+  std::shared_ptr<const LatentGp> gp_;
   bool has_motion_ = true;
   nlohmann::json training_;
 };
@@ -78,9 +87,23 @@ struct TrainedPoseModel {
 };
 TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingKind encoding,
                                   const SgplvmOptions& model_options, const TrainOptions& train_options);
+// The same with the GP chosen (dense, sparse, or by the number of rows).
+TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingKind encoding,
+                                  const SgplvmOptions& model_options, const TrainOptions& train_options,
+                                  const ModelChoice& choice);
+
+// The GP alone on a feature matrix (PCA start, then the optimiser; 0
+// iterations keep the start), dense or sparse.
+struct TrainedGp {
+  std::shared_ptr<const LatentGp> gp;
+  TrainReport report;
+};
+TrainedGp train_latent_gp(const Eigen::MatrixXd& features, const SgplvmOptions& model_options,
+                          const TrainOptions& train_options, const ModelChoice& choice);
 
 // The model file's format tag and the newest version this build reads.
 inline constexpr const char* kModelFormat = "posemap-model";
-inline constexpr int kModelVersion = 1;
+// 1: the dense GP; 2: adds the sparse GP (gp.kind "sparse", gp.inducing).
+inline constexpr int kModelVersion = 2;
 
 }  // namespace posemap::gp

@@ -235,6 +235,13 @@ Sgplvm::Sgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd la
 }
 
 Sgplvm Sgplvm::initialise(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
+  PcaStart st = pca_start(data, o);
+  return Sgplvm(std::move(st.mean), std::move(st.centred), std::move(st.latent), std::log(o.init_alpha),
+                std::log(o.init_beta), std::log(o.init_gamma), std::move(st.log_scales), o.plain, o.scales,
+                std::move(st.active));
+}
+
+PcaStart pca_start(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
   const Eigen::Index N = data.rows(), D = data.cols();
   const int q = o.latent_dim;
   if (q < 1) fail("the latent dimension must be at least 1 (got {})", q);
@@ -296,11 +303,22 @@ Sgplvm Sgplvm::initialise(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
     o.warn(fmt::format("the data span fewer than {} dimensions ({} rows, {} columns); {} latent "
                        "dimension(s) start at zero and stay unused",
                        q, N, D, degenerate));
-  return Sgplvm(mean, std::move(Y), std::move(X), std::log(o.init_alpha), std::log(o.init_beta),
-                std::log(o.init_gamma), log_w, o.plain, o.scales, std::move(active));
+  return PcaStart{std::move(mean), std::move(Y), std::move(X), std::move(log_w), std::move(active)};
 }
 
-RbfKernel Sgplvm::kernel() const { return RbfKernel{alpha(), beta(), gamma()}; }
+GridBasis Sgplvm::grid_basis() const {
+  GridBasis b;
+  b.points = &X_;
+  b.weights = &KinvY_;
+  b.quad = &Kinv_;
+  b.cholesky = &L_;
+  b.mean = &mean_;
+  b.alpha = alpha();
+  b.gamma = gamma();
+  b.noise = 1.0 / beta();
+  b.quad_norm = beta();  // ‖K⁻¹‖₂ ≤ β since K ⪰ β⁻¹I
+  return b;
+}
 
 Eigen::MatrixXd Sgplvm::active_data() const {
   if (static_cast<Eigen::Index>(active_.size()) == Y_.cols()) return Y_;
@@ -618,6 +636,12 @@ nlohmann::json Sgplvm::to_json() const {
 }
 
 Sgplvm Sgplvm::from_json(const nlohmann::json& j) {
+  DenseFields d = dense_fields_from_json(j);
+  return Sgplvm(std::move(d.mean), std::move(d.centred), std::move(d.latent), d.log_alpha, d.log_beta,
+                d.log_gamma, std::move(d.log_scales), d.plain, d.scales, std::move(d.active));
+}
+
+DenseFields dense_fields_from_json(const nlohmann::json& j) {
   const auto& mode = field(j, "mode");
   if (!mode.is_string() || (mode != "plain" && mode != "scaled"))
     fail("gp: field 'mode' must be \"plain\" or \"scaled\"");
@@ -643,9 +667,9 @@ Sgplvm Sgplvm::from_json(const nlohmann::json& j) {
     }
     if (active.empty()) fail("gp: field 'active_columns' is empty");
   }
-  return Sgplvm(vector(j, "mean", D), matrix(j, "centred_data", N, D), matrix(j, "latent", N, q),
-                la, lb, lg, vector(j, "log_scales", D), mode == "plain",
-                sc == "joint" ? ScaleMode::Joint : ScaleMode::Profile, std::move(active));
+  return DenseFields{vector(j, "mean", D), matrix(j, "centred_data", N, D), matrix(j, "latent", N, q),
+                     la, lb, lg, vector(j, "log_scales", D), mode == "plain",
+                     sc == "joint" ? ScaleMode::Joint : ScaleMode::Profile, std::move(active)};
 }
 
 }  // namespace posemap::gp

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "gp/kernel.h"
+#include "gp/latent_gp.h"
 #include "gp/optimizer.h"
 
 namespace posemap::gp {
@@ -113,7 +114,33 @@ struct TrainReport {
   StopReason reason = StopReason::Iterations;
 };
 
-class Sgplvm {
+// The start of training (shared by the dense and the sparse model): the
+// centred data, the active columns, the initial scales and the PCA latent
+// points of Sgplvm::initialise.
+struct PcaStart {
+  Eigen::VectorXd mean;
+  Eigen::MatrixXd centred;
+  Eigen::MatrixXd latent;
+  Eigen::VectorXd log_scales;
+  std::vector<int> active;
+};
+PcaStart pca_start(const Eigen::MatrixXd& data, const SgplvmOptions& options);
+
+// The fields of a model's "gp" object that the dense and the sparse model
+// share, read and checked (Error naming the field).
+struct DenseFields {
+  Eigen::VectorXd mean;
+  Eigen::MatrixXd centred, latent;
+  double log_alpha = 0, log_beta = 0, log_gamma = 0;
+  Eigen::VectorXd log_scales;
+  bool plain = false;
+  ScaleMode scales = ScaleMode::Joint;
+  std::vector<int> active;
+};
+DenseFields dense_fields_from_json(const nlohmann::json& j);
+
+// The dense model (LatentGp kind "dense").
+class Sgplvm final : public LatentGp {
  public:
   // PCA initialisation (X = Y_s U Λ^(-1/2), unit variance per latent column,
   // of the data scaled by the initial w); throws Error on unusable data.
@@ -126,19 +153,20 @@ class Sgplvm {
   // Optimises X, α, β, γ (and w) from the current state.
   TrainReport train(const TrainOptions& options = {});
 
-  int rows() const { return static_cast<int>(Y_.rows()); }
-  int features() const { return static_cast<int>(Y_.cols()); }
-  int latent_dim() const { return static_cast<int>(X_.cols()); }
-  bool plain() const { return plain_; }
+  std::string kind() const override { return "dense"; }
+  int rows() const override { return static_cast<int>(Y_.rows()); }
+  int features() const override { return static_cast<int>(Y_.cols()); }
+  int latent_dim() const override { return static_cast<int>(X_.cols()); }
+  bool plain() const override { return plain_; }
   // The columns the objective models (0-based).  In scaled mode a column
   // whose spread is below 1e-5 of the largest column's (standard deviation)
   // is left out: its scale would blow up on what is numerical noise.  Its
   // values are still reconstructed by f(x).
   const std::vector<int>& active_columns() const { return active_; }
-  int modelled_features() const { return static_cast<int>(active_.size()); }
+  int modelled_features() const override { return static_cast<int>(active_.size()); }
   ScaleMode scale_mode() const { return scale_mode_; }
-  const Eigen::MatrixXd& latent() const { return X_; }
-  const Eigen::VectorXd& mean() const { return mean_; }
+  const Eigen::MatrixXd& latent() const override { return X_; }
+  const Eigen::VectorXd& mean() const override { return mean_; }
   const Eigen::MatrixXd& centred_data() const { return Y_; }
   // K⁻¹Y (N × D), for callers that batch f(x) themselves (the pose maps' grid).
   const Eigen::MatrixXd& kinv_y() const { return KinvY_; }
@@ -147,28 +175,31 @@ class Sgplvm {
   // The lower Cholesky factor L of K = LLᵀ (lower triangle; the upper one is
   // not meaningful): σ²(x) = k(x,x) − ‖L⁻¹k_x‖², better conditioned than K⁻¹.
   const Eigen::MatrixXd& cholesky_factor() const { return L_; }
-  RbfKernel kernel() const;
-  double alpha() const { return std::exp(log_alpha_); }
-  double beta() const { return std::exp(log_beta_); }
-  double gamma() const { return std::exp(log_gamma_); }
-  Eigen::VectorXd scales() const { return log_w_.array().exp(); }  // w (D)
+  double alpha() const override { return std::exp(log_alpha_); }
+  double beta() const override { return std::exp(log_beta_); }
+  double gamma() const override { return std::exp(log_gamma_); }
+  Eigen::VectorXd scales() const override { return log_w_.array().exp(); }  // w (D)
 
   // L_GP and E at the current parameters.
   double objective() const;
   double peer_objective() const;
 
   // f(x) (M × D, the mean added back) and σ²(x) (M) at the rows of X, eqs. (6)-(8).
-  void predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eigen::VectorXd* variance) const;
+  void predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eigen::VectorXd* variance) const override;
   // h(x) = −D/2 ln σ²(x) − ½‖x‖².
-  Eigen::VectorXd height(const Eigen::MatrixXd& X) const;
+  Eigen::VectorXd height(const Eigen::MatrixXd& X) const override;
   // The inverse mapping of each row of `features` (uncentred, M × D): the
   // latent point minimising ‖W(y − f(x))‖²/(2σ²(x)) + D/2 ln σ²(x) + ½‖x‖²,
   // started from the latent points of the `starts` nearest training rows.
-  Eigen::MatrixXd project(const Eigen::MatrixXd& features, int starts = 3) const;
+  Eigen::MatrixXd project(const Eigen::MatrixXd& features, int starts = 3) const override;
   // That objective (negated: the log-likelihood of the pose at x), for tests.
-  double projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const;
+  double projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const override;
+  // The training points, K⁻¹Y, K⁻¹ and K's Cholesky factor.
+  GridBasis grid_basis() const override;
 
-  nlohmann::json to_json() const;                      // full precision
+  // Full precision; no "kind" field (the format of every file before the
+  // sparse model, which gp_from_json reads as dense).
+  nlohmann::json to_json() const override;
   static Sgplvm from_json(const nlohmann::json& j);    // throws Error naming the field
 
   // The parameter vector of the objective (on the active columns) and back;

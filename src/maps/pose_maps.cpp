@@ -408,7 +408,7 @@ GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& 
     xs(a) = out.grid.point(a, 0).x();
     ys(a) = out.grid.point(0, a).y();
   }
-  const gp::Sgplvm& g = model.gp();
+  const gp::LatentGp& g = model.gp();
   gp::predict_grid_tiles(g, xs, ys, po, [&](const gp::GridTile& t) {
     std::vector<Eigen::Vector3d> pos;
     std::vector<Eigen::Matrix3d> rot;

@@ -1,0 +1,157 @@
+// The sparse Scaled GPLVM (LatentGp kind "sparse"): the collapsed variational
+// bound of Titsias (2009), as in GPy's SparseGPLVM, with M inducing inputs Z
+// learned with the latent points, and the scales w, the priors on α, β, γ
+// and the latent prior of the dense model (method.md §3).
+//
+// With K_uu = α(e^{−γ/2‖z_m − z_n‖²} + ε I) (ε: a fixed jitter), K_uf the
+// M × N cross-kernel, Q = K_fu K_uu⁻¹ K_uf and Ŷ = Y W on the modelled columns:
+//   L = D/2 ln|Q + β⁻¹I| + ½ tr((Q + β⁻¹I)⁻¹ Ŷ Ŷᵀ) + βD/2 tr(K_ff − Q)
+//       + ½ Σ_i ‖x_i‖² + ln(α β γ) − N Σ_k ln w_k
+// (plain mode: w = 1 and no ln(αβγ)).  It is the dense L_GP with K replaced
+// by Q + β⁻¹I plus the trace term, which is zero when Z = X (M = N, ε = 0):
+// then L equals the dense objective exactly.
+//
+// Computed through Ψ = K_uf K_fu and Φ = K_uf Ŷ (K_uu = L Lᵀ, A = L⁻¹ Ψ L⁻ᵀ,
+// B = I + βA, S = K_uu + βΨ = L B Lᵀ):
+//   ln|Q + β⁻¹I| = ln|B| − N ln β,   tr(K_uu⁻¹Ψ) = tr A,
+//   tr((Q + β⁻¹I)⁻¹ŶŶᵀ) = β‖Ŷ‖² − β² tr(Φᵀ S⁻¹ Φ)      (Woodbury),
+// so one evaluation is two passes over row chunks (Ψ, Φ; then ∂L/∂K_uf) at
+// 3NM² + 4NMD flops and O(M³) in between; memory N·(M + D).  Chunks depend
+// on N only and are reduced in order, so results are bit-identical for any
+// thread count.
+//
+// Prediction, with P = K_uu⁻¹ − S⁻¹ and C = β S⁻¹ K_uf Y:
+//   f(x) = μ + Cᵀ k_u(x),   σ²(x) = α + β⁻¹ − k_u(x)ᵀ P k_u(x)
+// (GPy's SparseGP), O(M·(M + D)) per point whatever N.
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+#include "gp/latent_gp.h"
+#include "gp/sgplvm.h"
+
+namespace posemap::gp {
+
+struct SparseOptions {
+  int inducing = 200;     // M (at most N)
+  double jitter = 1e-6;   // ε, relative to α, on K_uu's diagonal
+  int kmeans_iterations = 25;
+};
+
+// The objective on fixed data; parameters [X (N·q, column-major), Z (M·q,
+// column-major), ln α, ln β, ln γ, ln w (joint scales only)].  Holds
+// workspace; evaluate() is not thread-safe (it runs its own threads).
+class SparseSgplvmObjective {
+ public:
+  SparseSgplvmObjective(Eigen::MatrixXd centred, int latent_dim, int inducing, bool plain,
+                        ScaleMode scales, double jitter, int threads = 1,
+                        WarningSink warn = default_warning);
+
+  int rows() const { return static_cast<int>(Y_.rows()); }
+  int features() const { return static_cast<int>(Y_.cols()); }
+  int inducing() const { return M_; }
+  int latent_dim() const { return q_; }
+  int parameter_count() const;
+  // Rows per chunk (a function of N only).
+  int chunk_rows() const { return chunk_; }
+  void set_threads(int threads) { threads_ = threads < 1 ? 1 : threads; }
+
+  double evaluate(const Eigen::VectorXd& params, Eigen::VectorXd* grad);
+  double last_peer_objective() const { return last_E_; }
+  const Eigen::VectorXd& last_log_scales() const { return last_lw_; }
+  int jitter_events() const { return jitter_events_; }
+
+ private:
+  Eigen::MatrixXd Y_;      // N × D, modelled columns, centred
+  Eigen::VectorXd ysq_;    // ‖Y_k‖²
+  int q_, M_;
+  bool plain_;
+  ScaleMode scales_;
+  double eps_;
+  int threads_;
+  int chunk_;
+  WarningSink warn_;
+  Eigen::MatrixXd Kuf_;    // M × N
+  std::vector<Eigen::MatrixXd> part_psi_, part_phi_, part_gz_;
+  std::vector<Eigen::Vector2d> part_sums_;
+  Eigen::VectorXd last_lw_;
+  double last_E_ = 0.0;
+  int jitter_events_ = 0;
+};
+
+class SparseSgplvm final : public LatentGp {
+ public:
+  // The dense model's PCA start (Sgplvm's), inducing inputs by k-means on it.
+  static SparseSgplvm initialise(const Eigen::MatrixXd& data, const SgplvmOptions& options,
+                                 const SparseOptions& sparse);
+  SparseSgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent,
+               Eigen::MatrixXd inducing, double log_alpha, double log_beta, double log_gamma,
+               Eigen::VectorXd log_scales, bool plain, ScaleMode scales, std::vector<int> active_columns,
+               double jitter);
+
+  // Optimises X, Z, α, β, γ (and w).  Back-constraints are not offered
+  // (their N × N kernel is what this model avoids): Error.
+  TrainReport train(const TrainOptions& options = {});
+
+  std::string kind() const override { return "sparse"; }
+  int rows() const override { return static_cast<int>(Y_.rows()); }
+  int features() const override { return static_cast<int>(Y_.cols()); }
+  int modelled_features() const override { return static_cast<int>(active_.size()); }
+  int latent_dim() const override { return static_cast<int>(X_.cols()); }
+  int inducing() const { return static_cast<int>(Z_.rows()); }
+  bool plain() const override { return plain_; }
+  ScaleMode scale_mode() const { return scale_mode_; }
+  const std::vector<int>& active_columns() const { return active_; }
+  const Eigen::MatrixXd& latent() const override { return X_; }
+  const Eigen::MatrixXd& inducing_inputs() const { return Z_; }
+  const Eigen::VectorXd& mean() const override { return mean_; }
+  const Eigen::MatrixXd& centred_data() const { return Y_; }
+  double alpha() const override { return std::exp(log_alpha_); }
+  double beta() const override { return std::exp(log_beta_); }
+  double gamma() const override { return std::exp(log_gamma_); }
+  double jitter() const { return eps_; }
+  Eigen::VectorXd scales() const override { return log_w_.array().exp(); }
+
+  double objective(int threads = 1) const;
+  double peer_objective(int threads = 1) const;
+
+  void predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eigen::VectorXd* variance) const override;
+  Eigen::MatrixXd project(const Eigen::MatrixXd& features, int starts = 3) const override;
+  double projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const override;
+  GridBasis grid_basis() const override;
+
+  nlohmann::json to_json() const override;
+  static SparseSgplvm from_json(const nlohmann::json& j);  // throws Error naming the field
+
+  Eigen::VectorXd parameters() const;
+  void set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales);
+  SparseSgplvmObjective objective_function(int threads = 1, WarningSink warn = default_warning) const;
+
+ private:
+  void refresh();
+  Eigen::MatrixXd active_data() const;
+
+  Eigen::VectorXd mean_;
+  Eigen::MatrixXd Y_, X_, Z_;
+  double log_alpha_, log_beta_, log_gamma_;
+  Eigen::VectorXd log_w_;
+  bool plain_;
+  ScaleMode scale_mode_;
+  std::vector<int> active_;
+  double eps_;
+  // Caches for prediction.
+  Eigen::MatrixXd C_;   // M × D: β S⁻¹ K_uf Y
+  Eigen::MatrixXd F_;   // M × M: P = Fᵀ F
+  Eigen::MatrixXd P_;   // M × M
+  double p_norm_ = 0.0; // ‖F‖²_F ≥ ‖P‖₂
+};
+
+// k-means (Lloyd) of the rows of X into k centres, started from rows spread
+// evenly through X (deterministic); empty clusters keep their centre.
+Eigen::MatrixXd kmeans_rows(const Eigen::MatrixXd& X, int k, int iterations);
+
+}  // namespace posemap::gp
