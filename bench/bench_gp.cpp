@@ -7,6 +7,15 @@
 //                            Google Benchmark timings of one evaluation
 //   bench_gp --quick         paper114 only in the table
 //   bench_gp --no-table      only the Google Benchmark timings
+//   bench_gp --sparse        the sparse model (gp/sparse_sgplvm.h) beside GPy's
+//                            SparseGPLVM on large3459 and the 20,000-row tiled
+//                            matrix: CPU and wall seconds per evaluation,
+//                            GFLOP/s against 3NM² + 4NMD; the dense/sparse
+//                            crossover; peak memory
+//   bench_gp --sparse-train N [ITERATIONS]
+//                            1000 (or ITERATIONS) SCG iterations of the sparse
+//                            model, M = 200, two threads, on the N-row tiled
+//                            matrix: wall time, evaluations, peak memory
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 
@@ -19,8 +28,13 @@
 #include <string>
 #include <vector>
 
+#include <ctime>
+#include <random>
+
+#include "gp/grid_predict.h"
 #include "gp/linalg.h"
 #include "gp/sgplvm.h"
+#include "gp/sparse_sgplvm.h"
 
 namespace {
 
@@ -138,6 +152,147 @@ void print_table(bool quick) {
             2);
 }
 
+// ---- the sparse model ------------------------------------------------------
+
+// Rows of large3459 repeated to N rows with Gaussian jitter of 1e-3 × the
+// column's standard deviation, re-centred (the bench README's construction;
+// seed 1).
+Eigen::MatrixXd tiled(const Eigen::MatrixXd& base, Eigen::Index N) {
+  Eigen::RowVectorXd sd = ((base.rowwise() - base.colwise().mean()).colwise().squaredNorm() /
+                           static_cast<double>(base.rows())).cwiseSqrt();
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd Y(N, base.cols());
+  for (Eigen::Index i = 0; i < N; ++i)
+    for (Eigen::Index k = 0; k < base.cols(); ++k) Y(i, k) = base(i % base.rows(), k) + 1e-3 * sd(k) * normal(rng);
+  return Y.rowwise() - Y.colwise().mean();
+}
+
+double peak_mib() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  return 0;
+}
+
+double sparse_flops(double N, double M, double D) { return 3 * N * M * M + 4 * N * M * D; }
+
+SparseSgplvm sparse_start(const Eigen::MatrixXd& Y, int M) {
+  SgplvmOptions o;  // the method's scaled model (scales and priors), PCA start
+  o.warn = [](const std::string&) {};
+  SparseOptions so;
+  so.inducing = M;
+  return SparseSgplvm::initialise(Y, o, so);
+}
+
+// CPU and wall seconds of one objective-and-gradient evaluation.
+std::pair<double, double> time_sparse(SparseSgplvmObjective& f, const Eigen::VectorXd& p, int reps) {
+  Eigen::VectorXd g;
+  f.evaluate(p, &g);
+  std::clock_t c0 = std::clock();
+  auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < reps; ++i) benchmark::DoNotOptimize(f.evaluate(p, &g));
+  double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / reps;
+  double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC / reps;
+  return {cpu, wall};
+}
+
+void sparse_row(const std::string& label, const Eigen::MatrixXd& Y, int M, const char* peer) {
+  SparseSgplvm m = sparse_start(Y, M);
+  const double N = static_cast<double>(Y.rows()), D = static_cast<double>(m.modelled_features());
+  const Eigen::VectorXd p = m.parameters();
+  SparseSgplvmObjective f = m.objective_function(1, [](const std::string&) {});
+  int reps = N > 10000 ? 5 : 15;
+  auto [cpu1, wall1] = time_sparse(f, p, reps);
+  f.set_threads(2);
+  auto [cpu2, wall2] = time_sparse(f, p, reps);
+  fmt::print("  {:<12} {:>6} {:>4} {:>12.4f} {:>10.1f} {:>12.4f} {:>10.1f} {:>14}\n", label, Y.rows(), M, cpu1,
+             sparse_flops(N, M, D) / cpu1 * 1e-9, wall2, sparse_flops(N, M, D) / wall2 * 1e-9, peer);
+}
+
+void print_sparse() {
+  Eigen::MatrixXd large = read_matrix("large3459");
+  if (large.size() == 0) {
+    fmt::print("large3459 absent in {}: skipped\n", data_dir().string());
+    return;
+  }
+  const double gemm1 = [] {
+    linalg::set_threads(1);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Random(800, 800), C;
+    linalg::gemm(A, A, C);
+    auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < 3; ++i) linalg::gemm(A, A, C);
+    return 3 * 2 * 800.0 * 800 * 800 / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() * 1e-9;
+  }();
+  fmt::print("\nSparse Scaled GPLVM (collapsed bound, scaled mode, PCA start, inducing inputs by k-means)\n"
+             "beside GPy 1.14.2 SparseGPLVM (CPU s per evaluation on one thread, ../shared/bench/README.md).\n"
+             "GFLOP/s against the 3NM² + 4NMD flops of the BLAS part; one 800² GEMM on one thread: {:.1f} GFLOP/s.\n",
+             gemm1);
+  fmt::print("  {:<12} {:>6} {:>4} {:>12} {:>10} {:>12} {:>10} {:>14}\n", "matrix", "N", "M", "CPU s, 1 th",
+             "GFLOP/s", "wall s, 2 th", "GFLOP/s", "GPy CPU s, 1 th");
+  sparse_row("large3459", large, 100, "0.09-0.11");
+  sparse_row("large3459", large, 200, "0.13-0.15");
+  Eigen::MatrixXd t20 = tiled(large, 20000);
+  sparse_row("tiled20000", t20, 100, "0.24-0.27");
+  sparse_row("tiled20000", t20, 200, "0.45-0.51");
+  fmt::print("  peak memory so far: {:.0f} MiB\n", peak_mib());
+
+  // Where the sparse evaluation (M = 200) becomes cheaper than the dense one,
+  // both on two threads, on the first N rows of the tiled matrix.
+  fmt::print("\nDense vs sparse (M = 200) wall s per evaluation, two threads:\n  {:>6} {:>10} {:>10}\n", "N", "dense",
+             "sparse");
+  for (Eigen::Index N : {400, 700, 1000, 1500, 2000, 3000}) {
+    Eigen::MatrixXd Y = t20.topRows(N);
+    Y = Y.rowwise() - Y.colwise().mean();
+    SgplvmOptions o;
+    o.warn = [](const std::string&) {};
+    Sgplvm d = Sgplvm::initialise(Y, o);
+    linalg::set_threads(2);
+    SgplvmObjective fd = d.objective_function([](const std::string&) {});
+    double td = seconds_per_eval(fd, d.parameters(), N < 1500 ? 5 : 2);
+    SparseSgplvm s = sparse_start(Y, 200);
+    SparseSgplvmObjective fs = s.objective_function(2, [](const std::string&) {});
+    double ts = time_sparse(fs, s.parameters(), 5).second;
+    fmt::print("  {:>6} {:>10.4f} {:>10.4f}\n", N, td, ts);
+  }
+}
+
+void sparse_train(Eigen::Index N, int iterations) {
+  Eigen::MatrixXd large = read_matrix("large3459");
+  if (large.size() == 0) {
+    fmt::print("large3459 absent in {}: skipped\n", data_dir().string());
+    return;
+  }
+  Eigen::MatrixXd Y = N == large.rows() ? Eigen::MatrixXd(large.rowwise() - large.colwise().mean()) : tiled(large, N);
+  large.resize(0, 0);
+  auto t0 = std::chrono::steady_clock::now();
+  SparseSgplvm m = sparse_start(Y, 200);
+  Y.resize(0, 0);
+  double t_init = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  TrainOptions t;
+  t.threads = 2;
+  t.optimizer_options.max_iterations = iterations;
+  TrainReport r = m.train(t);
+  fmt::print("sparse model, N = {}, M = 200, D = {}: start (PCA + k-means) {:.1f} s; {} SCG iterations "
+             "({} evaluations) in {:.1f} s ({:.3f} s per evaluation), objective {:.6g} from {:.6g}; "
+             "peak memory {:.0f} MiB\n",
+             N, m.modelled_features(), t_init, r.iterations, r.evaluations, r.seconds,
+             r.seconds / std::max(1, r.evaluations), r.objective, r.initial_objective, peak_mib());
+  // The latent picture's f and σ² at 100 × 100 on this model (tiled grid
+  // prediction, two threads).
+  Eigen::VectorXd xs = Eigen::VectorXd::LinSpaced(100, m.latent().col(0).minCoeff(), m.latent().col(0).maxCoeff());
+  Eigen::VectorXd ys = Eigen::VectorXd::LinSpaced(100, m.latent().col(1).minCoeff(), m.latent().col(1).maxCoeff());
+  GridPredictOptions go;
+  go.threads = 2;
+  predict_grid(m, xs, ys, go);
+  auto g0 = std::chrono::steady_clock::now();
+  const int reps = 5;
+  for (int i = 0; i < reps; ++i) predict_grid(m, xs, ys, go);
+  fmt::print("  f(x) and σ²(x) on a 100 × 100 grid: {:.1f} ms\n",
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - g0).count() / reps * 1e3);
+}
+
 void BM_Evaluate(benchmark::State& state, const char* name) {
   static std::map<std::string, Eigen::MatrixXd> cache;
   if (!cache.count(name)) cache[name] = read_matrix(name);
@@ -174,6 +329,14 @@ int main(int argc, char** argv) {
   bool quick = false, table = true;
   std::vector<char*> rest;
   for (int i = 0; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--sparse") == 0) {
+      print_sparse();
+      return 0;
+    }
+    if (std::strcmp(argv[i], "--sparse-train") == 0 && i + 1 < argc) {
+      sparse_train(std::atol(argv[i + 1]), i + 2 < argc ? std::atoi(argv[i + 2]) : 1000);
+      return 0;
+    }
     if (std::strcmp(argv[i], "--quick") == 0) {
       quick = true;
     } else if (std::strcmp(argv[i], "--no-table") == 0) {

@@ -3,7 +3,10 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
+#include <cmath>
 #include <charconv>
 #include <csignal>
 #include <cstdio>
@@ -18,6 +21,7 @@
 #include "base/error.h"
 #include "base/progress.h"
 #include "gp/pose_model.h"
+#include "gp/train_estimate.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 #include "motion/encoding.h"
@@ -40,6 +44,8 @@ struct TrainArgs {
   bool back_constraints = false;
   bool json = false;
   int threads = 0;
+  std::string model = "auto";
+  int inducing = gp::kDefaultInducing;
 };
 
 std::atomic<bool> g_stop{false};
@@ -126,6 +132,63 @@ Eigen::MatrixXd read_matrix(const std::string& path) {
   return m;
 }
 
+// The inputs: BVH files, and every .bvh under a folder (recursively, in
+// path order).  A folder's clip that cannot be read or has another rig (or
+// frame rate) than the first is skipped and reported; a named file must read.
+// Clips are parsed one at a time, so only one file's text is held at once.
+std::vector<motion::Clip> read_clips(const std::vector<std::string>& inputs) {
+  std::vector<motion::Clip> clips;
+  int skipped = 0;
+  auto skip = [&](const std::filesystem::path& p, const std::string& why) {
+    ++skipped;
+    std::fprintf(stderr, "posemap: skipped %s: %s\n", p.string().c_str(), why.c_str());
+  };
+  for (const std::string& in : inputs) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(in, ec)) {
+      clips.push_back(motion::read_bvh(in));
+      continue;
+    }
+    std::vector<std::filesystem::path> files;
+    for (auto it = std::filesystem::recursive_directory_iterator(
+             in, std::filesystem::directory_options::skip_permission_denied, ec);
+         !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
+      std::string ext = it->path().extension().string();
+      for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      if (ext == ".bvh" && it->is_regular_file(ec)) files.push_back(it->path());
+    }
+    if (ec) fail("{}: cannot list the folder: {}", in, ec.message());
+    std::sort(files.begin(), files.end());
+    if (files.empty()) fail("{}: no .bvh files in the folder", in);
+    for (const auto& f : files) {
+      motion::Clip clip;
+      try {
+        clip = motion::read_bvh(f);
+      } catch (const Error& e) {
+        skip(f, fmt::format("unreadable ({})", e.what()));
+        continue;
+      }
+      if (!clips.empty()) {
+        std::string diff = motion::skeleton_difference(clips.front().skeleton, clip.skeleton);
+        if (!diff.empty()) {
+          skip(f, fmt::format("another rig than {} ({})", clips.front().name, diff));
+          continue;
+        }
+        double a = clips.front().frame_time, b = clip.frame_time;
+        if (std::abs(a - b) > 1e-4 * std::max(std::abs(a), std::abs(b))) {
+          skip(f, fmt::format("frame time {} s, not the {} s of {}", b, a, clips.front().name));
+          continue;
+        }
+      }
+      clips.push_back(std::move(clip));
+    }
+  }
+  if (skipped > 0)
+    std::fprintf(stderr, "posemap: %d clip(s) skipped, %zu used\n", skipped, clips.size());
+  if (clips.empty()) fail("no clip could be used");
+  return clips;
+}
+
 void run_train(const TrainArgs& args) {
   if (args.latent_dim < 1) fail("--latent-dim {}: expected at least 1", args.latent_dim);
   if (args.iterations < 0) fail("--iterations {}: expected at least 0", args.iterations);
@@ -157,12 +220,29 @@ void run_train(const TrainArgs& args) {
   } else {
     motion::parse_encoding_name(args.encoding);  // an unknown name fails before the clips are read
     std::vector<motion::Clip> clips;
-    for (const std::string& in : args.inputs) clips.push_back(motion::read_bvh(in));
+    clips = read_clips(args.inputs);
     motion::DatasetOptions dopt;
     dopt.every = args.every;
     for (const std::string& f : args.frames) apply_frames(f, clips, dopt);
     data = motion::build_dataset(clips, dopt);
   }
+
+  // What training will cost, before anything large is allocated (the
+  // features of a motion model number about the skeleton's channels).
+  gp::ModelChoice choice;
+  choice.kind = gp::parse_model_kind(args.model);
+  choice.inducing = args.inducing;
+  if (args.inducing < 1) fail("--inducing {}: expected at least 1", args.inducing);
+  const long long rows = data ? data->rows() : Y.rows();
+  const int feature_count = data ? data->skeleton.channel_count : static_cast<int>(Y.cols());
+  const gp::ModelKind kind = gp::resolve_model_kind(choice, rows);
+  if (kind == gp::ModelKind::Sparse && args.back_constraints)
+    fail("--back-constraints needs the dense model (an N × N kernel); add --model dense, or leave it out");
+  choice.kind = kind;
+  gp::TrainEstimate estimate = gp::estimate_training(kind, rows, feature_count, args.latent_dim, args.inducing,
+                                                     args.iterations, args.threads);
+  gp::check_fits(estimate, gp::available_memory_bytes(), args.latent_dim);
+  std::fprintf(stderr, "posemap: training a %s\n", gp::describe(estimate).c_str());
 
   Progress progress(data ? fmt::format("training {} frames", data->rows())
                          : fmt::format("training {}×{}", Y.rows(), Y.cols()),
@@ -178,22 +258,17 @@ void run_train(const TrainArgs& args) {
   std::optional<gp::PoseModel> model;
   try {
     if (data) {
-      gp::TrainedPoseModel t = gp::train_pose_model(*data, motion::parse_encoding_name(args.encoding), options, train);
+      gp::TrainedPoseModel t =
+          gp::train_pose_model(*data, motion::parse_encoding_name(args.encoding), options, train, choice);
       model.emplace(std::move(t.model));
       report = t.report;
     } else {
-      gp::Sgplvm g = gp::Sgplvm::initialise(Y, options);
-      if (args.iterations > 0) {
-        report = g.train(train);
-      } else {
-        report.objective = g.objective();
-        report.peer_objective = g.peer_objective();
-        report.initial_objective = report.objective;
-      }
+      gp::TrainedGp g = gp::train_latent_gp(Y, options, train, choice);
+      report = g.report;
       motion::Segment seg;
       seg.name = std::filesystem::path(args.matrix).stem().string();
       seg.rows = static_cast<int>(Y.rows());
-      model.emplace(gp::PoseModel::matrix_model({seg}, std::move(g)));
+      model.emplace(gp::PoseModel::matrix_model({seg}, std::move(g.gp)));
     }
   } catch (...) {
     std::signal(SIGINT, previous);
@@ -210,6 +285,7 @@ void run_train(const TrainArgs& args) {
                 static_cast<double>(gp.rows()) * gp.scales().array().log().sum();
 
   nlohmann::json info = {{"optimizer", args.optimizer},
+                         {"model", gp.kind()},
                          {"mode", args.plain ? "plain" : "scaled"},
                          {"back_constraints", args.back_constraints},
                          {"iterations", report.iterations},
@@ -252,7 +328,9 @@ void run_train(const TrainArgs& args) {
 void add_train_command(CLI::App& app) {
   auto args = std::make_shared<TrainArgs>();
   auto* cmd = app.add_subcommand("train", "Train a Scaled GPLVM on BVH clips (or a numeric matrix) and write a model file");
-  cmd->add_option("inputs", args->inputs, "BVH clips sharing one skeleton");
+  cmd->add_option("inputs", args->inputs,
+                  "BVH clips sharing one skeleton, or folders: every .bvh under them (clips of another rig "
+                  "are skipped and reported)");
   cmd->add_option("-o,--output", args->output, "Model file to write (JSON)")->required();
   cmd->add_option("--matrix", args->matrix,
                   "Train on a numeric matrix instead (whitespace- or comma-separated, one row per point)");
@@ -265,7 +343,13 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--scales", args->scales,
                   "Scaled model: optimise the scales w jointly (joint) or at their closed form (profile)")
       ->capture_default_str();
-  cmd->add_option("--threads", args->threads, "OpenBLAS threads (0: by problem size)");
+  cmd->add_option("--threads", args->threads, "Threads (0: by problem size)");
+  cmd->add_option("--model", args->model,
+                  fmt::format("GP: dense (exact, O(N^3)), sparse (M inducing inputs, O(N M^2)) or auto "
+                              "(sparse above {} rows)",
+                              gp::kSparseAboveRows))
+      ->capture_default_str();
+  cmd->add_option("--inducing", args->inducing, "Inducing inputs M of the sparse model")->capture_default_str();
   cmd->add_flag("--plain", args->plain, "Unscaled GPLVM of eq. (4), unit Gaussian prior on X only (as GPy/GPc)");
   cmd->add_flag("--back-constraints", args->back_constraints,
                 "Train with X a smooth function of the data (x_i = sum_j a_j k(y_i, y_j)), so clips' trajectories do not tear");

@@ -34,6 +34,7 @@
 #include "base/error.h"
 #include "base/image.h"
 #include "gp/sgplvm.h"
+#include "gp/train_estimate.h"
 #include "maps/latent_picture.h"
 #include "maps/parts.h"
 #include "maps/pictures.h"
@@ -366,9 +367,17 @@ gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const T
   dopt.every = s.every;
   motion::Dataset data = motion::build_dataset(clips, dopt);
   if (data.rows() < 3) fail("the dataset has {} frames; training needs at least 3", data.rows());
-  if (data.rows() > 3000) {
-    fail("the dataset has {} frames; the studio trains on at most 3000 (raise 'subsample')", data.rows());
-  }
+  // The limits of `posemap train`: the sparse GP above gp::kSparseAboveRows
+  // rows, and a refusal (naming 'every') when even that would not fit.
+  gp::ModelChoice choice;
+  choice.kind = gp::resolve_model_kind({gp::ModelKind::Auto, gp::kDefaultInducing}, data.rows());
+  if (choice.kind == gp::ModelKind::Sparse && s.back_constraints)
+    fail("the dataset has {} frames: above {} the studio trains the sparse model, which has no back-constraints; "
+         "raise 'every' or turn back-constraints off",
+         data.rows(), gp::kSparseAboveRows);
+  gp::check_fits(gp::estimate_training(choice.kind, data.rows(), data.skeleton.channel_count, 2, choice.inducing,
+                                       s.iterations),
+                 gp::available_memory_bytes(), 2);
   gp::SgplvmOptions so;
   so.latent_dim = 2;
   so.warn = warn;
@@ -378,7 +387,7 @@ gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const T
   to.optimizer_options.callback = callback;
   to.optimizer_options.stop = stop;
   to.back_constraints = s.back_constraints;
-  return gp::train_pose_model(data, s.encoding, so, to).model;
+  return gp::train_pose_model(data, s.encoding, so, to, choice).model;
 }
 
 struct Job {

@@ -73,6 +73,8 @@ std::string first_difference(const Skeleton& a, const Skeleton& b) {
 
 }  // namespace
 
+std::string skeleton_difference(const Skeleton& a, const Skeleton& b) { return first_difference(a, b); }
+
 Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& options) {
   if (clips.empty()) fail("a dataset needs at least one clip");
   if (options.every < 1) fail("dataset option 'every' must be at least 1 (got {})", options.every);

@@ -38,6 +38,10 @@ struct Dataset {
   int rows() const { return static_cast<int>(frames.rows()); }
 };
 
+// Empty when two skeletons match (as build_dataset requires); otherwise the
+// first difference in words.
+std::string skeleton_difference(const Skeleton& a, const Skeleton& b);
+
 // Throws posemap::Error naming the first skeleton difference between clips.
 Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& options = {});
 
