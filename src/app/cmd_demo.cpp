@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <string>
 #include <system_error>
@@ -20,6 +21,7 @@
 #include "base/progress.h"
 #include "gp/pose_model.h"
 #include "gp/sgplvm.h"
+#include "maps/filmstrip.h"
 #include "maps/latent_picture.h"
 #include "maps/parts.h"
 #include "maps/pictures.h"
@@ -28,6 +30,7 @@
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 #include "motion/encoding.h"
+#include "motion/metrics.h"
 #include "motion/samples.h"
 #include "synth/synth.h"
 
@@ -65,6 +68,7 @@ struct DemoArgs {
   // Smooth trajectories (gp/back_constraint.h): the latent picture reads like
   // the paper's Fig. 1 and the query regions are wider.
   bool back_constraints = true;
+  bool foot_lock = true;
   bool quiet = false;
 };
 
@@ -155,6 +159,50 @@ void run_demo(const DemoArgs& a) {
     map_files.push_back(f.filename().string());
     say(fmt::format("wrote {}: pose map of the {} against {}\n", f.string(), maps::part_title(p), base.description));
   }
+  // Pose pictures (the paper's Fig. 3): per map, the base pose beside poses
+  // from its darkest (L1) and brightest (L5) regions, each the most
+  // confident cell of its band.
+  std::vector<motion::Clip> recon = synth::training_reconstruction(model);
+  std::vector<const motion::Clip*> recon_ptr;
+  for (const auto& c : recon) recon_ptr.push_back(&c);
+  const motion::Figure figure = motion::analyse_figure(recon_ptr);
+  double floor = std::numeric_limits<double>::infinity();
+  for (const auto& c : recon) floor = std::min(floor, motion::lowest_foot_point(motion::make_track(c, figure.root), figure));
+  if (!std::isfinite(floor)) floor = 0;
+  auto pose_strip = [&](const motion::FrameMatrix& poses, std::vector<std::string> labels, const std::string& title,
+                        const fs::path& file, int columns) {
+    maps::FilmstripOptions fo;
+    fo.labels = std::move(labels);
+    fo.title = title;
+    fo.floor = floor;
+    fo.columns = columns;
+    fo.cell = 200;
+    maps::render_poses(model.skeleton(), poses, parts, figure, fo).write_png(file);
+  };
+  std::vector<std::string> pose_files;
+  for (int p = 0; p < maps::kPartCount; ++p) {
+    auto best_in = [&](int level) {
+      int best = -1;
+      for (int c = 0; c < m.grid.cells(); ++c)
+        if (m.level[static_cast<size_t>(p)][static_cast<size_t>(c)] == level && (best < 0 || m.height(c) > m.height(best))) best = c;
+      return best;
+    };
+    int dark = best_in(1), bright = best_in(mo.levels);
+    motion::FrameMatrix poses(1, model.skeleton().channel_count);
+    poses.row(0) = base.channels;
+    std::vector<std::string> lab{"base pose"};
+    for (auto [cell, name] : {std::pair{dark, "darkest (L1)"}, std::pair{bright, "brightest (L5)"}}) {
+      if (cell < 0) continue;
+      Eigen::MatrixXd x = m.grid.point(cell).transpose();
+      poses.conservativeResize(poses.rows() + 1, Eigen::NoChange);
+      poses.row(poses.rows() - 1) = model.pose_channels(x).row(0);
+      lab.push_back(fmt::format("{} h={:.0f}", name, m.height(cell)));
+    }
+    fs::path f = dir / fmt::format("poses_{}.png", maps::part_key(p));
+    pose_strip(poses, lab, std::string(maps::part_title(p)), f, 3);
+    pose_files.push_back(f.filename().string());
+  }
+  say(fmt::format("wrote {}/poses_*.png: per map the base pose beside its darkest and brightest poses\n", dir.string()));
   fs::path overview = dir / "overview.png";
   maps::render_overview(model, m, field, {}).write_png(overview);
   say(fmt::format("wrote {}: the overview sheet\n", overview.string()));
@@ -208,7 +256,21 @@ void run_demo(const DemoArgs& a) {
     html_queries += fmt::format("<h3>Query {{{}}}</h3>\n<p>{}{}</p>\n", labels[k],
                                 ans.empty() ? html_escape(ans.message) : fmt::format("{} cells answer it.", ans.cells),
                                 html_escape(other));
-    html_queries += fmt::format("<p><img src=\"{}\" alt=\"answer region of query {}\"></p>\n", mask.filename().string(), k + 1);
+    html_queries += fmt::format("<p><img src=\"{}\" alt=\"answer region of query {}\">", mask.filename().string(), k + 1);
+    {
+      const auto& list = ans.empty() ? ans.nearest : ans.candidates;
+      if (!list.empty()) {
+        motion::FrameMatrix poses(2, model.skeleton().channel_count);
+        poses.row(0) = base.channels;
+        Eigen::MatrixXd x = list[0].x.transpose();
+        poses.row(1) = model.pose_channels(x).row(0);
+        fs::path f = dir / fmt::format("query{}_pose.png", k + 1);
+        pose_strip(poses, {"base pose", ans.empty() ? "nearest match" : "answer (rank 1)"}, fmt::format("{{{}}}", labels[k]), f, 2);
+        html_queries += fmt::format(" <img src=\"{}\" alt=\"answer pose of query {}\">", f.filename().string(), k + 1);
+        say(fmt::format("wrote {}: the answer pose beside the base pose\n", f.string()));
+      }
+    }
+    html_queries += "</p>\n";
     if (!ans.empty()) {
       html_queries += candidates_table(ans.candidates, 8);
     } else {
@@ -234,8 +296,26 @@ void run_demo(const DemoArgs& a) {
   o.path = synth::PathKind::Confident;
   o.tempo_data = true;
   o.grid = a.grid;
+  o.foot_lock = a.foot_lock;
+  o.frame_time = synth::source_frame_time(model);
   synth::SynthResult r = synth::synthesize(model, keys, o);
   r.clip.name = "demo_synth";
+  // The paper's Fig. 5: the generated motion as a row of poses.
+  fs::path strip = dir / "synth_poses.png";
+  {
+    const int n = r.clip.frame_count(), every = std::max(1, (n + 15) / 16);
+    std::vector<int> picked;
+    for (int f = 0; f < n; f += every) picked.push_back(f);
+    if (picked.back() != n - 1) picked.push_back(n - 1);
+    motion::FrameMatrix poses(static_cast<Eigen::Index>(picked.size()), r.clip.skeleton.channel_count);
+    std::vector<std::string> lab;
+    for (size_t i = 0; i < picked.size(); ++i) {
+      poses.row(static_cast<Eigen::Index>(i)) = r.clip.frames.row(picked[i]);
+      lab.push_back(fmt::format("{} ({:.2f} s)", picked[i], picked[i] * r.clip.frame_time));
+    }
+    pose_strip(poses, lab, "The synthesised motion", strip, 9);
+    say(fmt::format("wrote {}: the synthesised motion as a filmstrip\n", strip.string()));
+  }
   fs::path bvh = dir / "synth.bvh";
   motion::write_bvh(bvh, r.clip);
   say(fmt::format("wrote {}: {} frames ({:.2f} s at {:.4g} s/frame), confident path at the data's tempo\n",
@@ -257,8 +337,11 @@ void run_demo(const DemoArgs& a) {
   for (const auto& s : model.segments()) clip_list += fmt::format("{}{} ({} frames)", clip_list.empty() ? "" : ", ", s.name, s.rows);
   std::string maps_html;
   for (size_t p = 0; p < map_files.size(); ++p)
-    maps_html += fmt::format("<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>\n", map_files[p],
-                             maps::part_title(static_cast<int>(p)), maps::part_title(static_cast<int>(p)));
+    maps_html += fmt::format("<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>\n"
+                             "<figure><img src=\"{}\" alt=\"poses of the {} map\"><figcaption>{}: the base pose, the most "
+                             "confident pose of the darkest band and of the brightest band</figcaption></figure><br>\n",
+                             map_files[p], maps::part_title(static_cast<int>(p)), maps::part_title(static_cast<int>(p)),
+                             pose_files[p], maps::part_title(static_cast<int>(p)), maps::part_title(static_cast<int>(p)));
   std::string html = fmt::format(R"(<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>posemap demo</title>
 <style>
@@ -293,6 +376,12 @@ walk's first frame through both query targets to the climb's last frame. The pat
 training clips near it. Mean h(x) along it: <b>{:.4g}</b>; along the straight segments with the same timing:
 {:.4g}. Latent path and per-frame h(x): <code>synth.json</code>.</p>
 <p><img src="path.png" alt="latent path"></p>
+<p>The motion as stick figures (bones coloured by body part, dots = feet in contact; feet locked while in contact and
+kept above the floor by two-bone leg IK{}):</p>
+<p><img src="synth_poses.png" alt="the synthesised motion as a filmstrip"></p>
+<p>Motion figures against the model's reconstruction of its training clips at the same frame time
+(<code>posemap metrics</code>):</p>
+<pre>{}</pre>
 {}
 <h2>Open the studio</h2>
 <p>Explore the same samples interactively (click the latent space, pick base poses, run queries, play motions):</p>
@@ -308,7 +397,9 @@ training clips near it. Mean h(x) along it: <b>{:.4g}</b>; along the straight se
                                  html_escape(base.description), maps_html, html_escape(a.threshold),
                                  maps::normalization_name(mo.normalization), html_queries,
                                  r.clip.frame_count(), r.clip.frame_time, r.clip.frame_count() * r.clip.frame_time,
-                                 r.mean_height, r.straight_mean_height, keys_html, a.encoding, a.base, a.normalize, a.base, a.normalize,
+                                 r.mean_height, r.straight_mean_height,
+                                 a.foot_lock ? "" : " &mdash; off in this run (--no-foot-lock)",
+                                 r.metrics ? html_escape(motion::metrics_table(*r.metrics)) : std::string(), keys_html, a.encoding, a.base, a.normalize, a.base, a.normalize,
                                  a.threshold, a.base, a.normalize, a.threshold);
   fs::path report_path = dir / "report.html";
   write_file_atomic(report_path, html);
@@ -334,6 +425,8 @@ void add_demo_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--back-constraints,!--no-back-constraints", args->back_constraints,
                 "Train with back-constraints (the default; see posemap train --help)");
+  cmd->add_flag("--foot-lock,!--no-foot-lock", args->foot_lock,
+                "Lock feet in contact and keep them above the floor in the synthesised motion (the default)");
   cmd->add_flag("--quiet", args->quiet, "No progress line");
   cmd->callback([args] { run_demo(*args); });
 }

@@ -2,7 +2,9 @@
 // through key points in latent space (method.md §6).
 #include <fmt/format.h>
 
+#include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -22,9 +24,14 @@ struct SynthArgs {
   std::string model;
   std::vector<std::string> keys;
   std::string output;
-  std::string path = "linear";
+  std::string path = "spline";
   int frames_per_segment = 30;
   std::string tempo;
+  std::vector<double> seconds;
+  double duration = 0;
+  double fps = 0;
+  bool no_foot_lock = false;
+  double min_height = std::numeric_limits<double>::quiet_NaN();
   bool smooth = false;
   bool json = false;
   std::string picture;
@@ -57,11 +64,17 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   synth::SynthOptions o;
   o.path = synth::parse_path_kind(a.path);
   o.frames_per_segment = a.frames_per_segment;
-  if (!a.tempo.empty()) {
-    if (a.tempo != "data") fail("--tempo '{}': the only tempo is 'data'", a.tempo);
-    if (frames_given) fail("give either --frames-per-segment or --tempo data, not both");
-    o.tempo_data = true;
-  }
+  int timings = (frames_given ? 1 : 0) + (!a.tempo.empty() ? 1 : 0) + (!a.seconds.empty() ? 1 : 0) + (a.duration > 0 ? 1 : 0);
+  if (timings > 1) fail("give one of --frames-per-segment, --seconds, --duration and --tempo data, not both or more");
+  if (!a.tempo.empty() && a.tempo != "data") fail("--tempo '{}': the only tempo is 'data'", a.tempo);
+  // No timing given: the training clips' own tempo.
+  o.tempo_data = !a.tempo.empty() || timings == 0;
+  o.segment_seconds = a.seconds;
+  o.duration = a.duration;
+  if (a.fps < 0 || !std::isfinite(a.fps)) fail("--fps must be a positive number of frames per second (got {})", a.fps);
+  o.frame_time = a.fps > 0 ? 1.0 / a.fps : synth::source_frame_time(model);
+  o.foot_lock = !a.no_foot_lock;
+  o.min_height = a.min_height;
   o.smooth = a.smooth;
   o.grid = a.grid;
   std::vector<synth::ResolvedKey> keys = synth::resolve_keys(model, specs, ctx);
@@ -76,11 +89,28 @@ void run_synth(const SynthArgs& a, bool frames_given) {
     std::printf("%s\n", j.dump(2).c_str());
     return;
   }
-  std::string out = fmt::format("wrote {}: {} frames at {:.4g} s ({:.2f} s), {} path through {} keys\n", a.output,
-                                r.clip.frame_count(), r.clip.frame_time, r.clip.frame_count() * r.clip.frame_time,
-                                a.path, keys.size());
+  std::string out = fmt::format("wrote {}: {} frames at {:.4g} s ({:.4g} fps, {:.2f} s), {} path through {} keys\n", a.output,
+                                r.clip.frame_count(), r.clip.frame_time, 1.0 / r.clip.frame_time,
+                                (r.clip.frame_count() - 1) * r.clip.frame_time, a.path, keys.size());
+  const double cm = r.metrics ? r.metrics->figure.cm_per_unit : 1.0;
   for (size_t k = 0; k < keys.size(); ++k)
-    out += fmt::format("  key {} at frame {:>4}: {}\n", k + 1, r.key_frames[k], keys[k].description);
+    out += fmt::format("  key {} at frame {:>4}: {}{}\n", k + 1, r.key_frames[k], keys[k].description,
+                       r.key_change[k] > 0 ? fmt::format(" (foot lock moved it by up to {:.3g} cm)", r.key_change[k] * cm) : "");
+  if (r.foot_lock)
+    out += fmt::format("foot lock: {} locked leg-frames, {} out of reach, root lifted by up to {:.3g} cm\n",
+                       r.lock.locked_frames, r.lock.unreachable, r.lock.root_lift_max * cm);
+  if (!std::isnan(r.height_floor)) {
+    out += fmt::format("confident path: h(x) >= {:.5g} wanted; lowest along the curve {:.5g}", r.height_floor, r.min_path_height);
+    if (r.below_floor.empty()) out += " (kept)\n";
+    for (size_t i = 0; i < r.below_floor.size(); ++i)
+      out += fmt::format("{} below between frames {:.4g} and {:.4g}", i ? "," : "; not kept:", r.below_floor[i].first,
+                         r.below_floor[i].second);
+    if (!r.below_floor.empty()) out += "\n";
+  }
+  if (r.metrics) {
+    out += "against the model's reconstruction of its training clips at the same frame time:\n";
+    out += motion::metrics_table(*r.metrics);
+  }
   out += fmt::format("mean h along the path {:.5g} (straight segments: {:.5g}); latent length {:.4g}, {:.4g} per frame\n",
                      r.mean_height, r.straight_mean_height, r.latent_length, r.tempo);
   if (!a.picture.empty()) out += fmt::format("wrote {}: the path over the latent picture\n", a.picture);
@@ -97,13 +127,23 @@ void add_synth_command(CLI::App& app) {
                   "Key point, in order (repeat): x:X,Y, frame:CLIP:INDEX, query:LABELS[@RANK] or pose:FILE.bvh:FRAME")
       ->required();
   cmd->add_option("-o,--output", args->output, "BVH to write")->required();
-  cmd->add_option("--path", args->path, "linear (straight segments) or confident (stays where h is high)")
+  cmd->add_option("--path", args->path,
+                  "spline (a C² curve through the keys), linear (straight segments, the paper) or confident (C², stays "
+                  "where h is high)")
       ->capture_default_str();
-  auto* fps = cmd->add_option("--frames-per-segment", args->frames_per_segment, "Frames from one key to the next")
-                  ->capture_default_str();
-  cmd->add_option("--tempo", args->tempo, "data: space frames by the latent speed of the training clips near the path");
-  cmd->add_flag("--smooth", args->smooth, "Smooth the path through the keys (Catmull-Rom / extra smoothing)");
-  cmd->add_flag("--json", args->json, "Print the latent path and per-frame h(x) as JSON");
+  auto* fps = cmd->add_option("--frames-per-segment", args->frames_per_segment, "Frames from one key to the next");
+  cmd->add_option("--seconds", args->seconds, "Seconds from one key to the next: one value for all segments, or one per segment");
+  cmd->add_option("--duration", args->duration, "Seconds in all, split over the segments by latent length");
+  cmd->add_option("--tempo", args->tempo,
+                  "data: space frames by the latent speed of the training clips near the path (the default when no "
+                  "other timing is given)");
+  cmd->add_option("--fps", args->fps, "Output frame rate (default: the training clips' own)");
+  cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Do not lock feet in contact or clamp them to the floor");
+  cmd->add_option("--min-height", args->min_height,
+                  "Confident path: the h(x) floor to keep (default: the lower of the training points' 10th percentile "
+                  "and the lowest key, minus 5% of the range)");
+  cmd->add_flag("--smooth", args->smooth, "With --path linear: the same as --path spline; confident: smoother");
+  cmd->add_flag("--json", args->json, "Print the latent path, per-frame h(x), the foot lock and the motion metrics as JSON");
   cmd->add_option("--picture", args->picture, "Also draw the path over the latent picture (PNG)");
   cmd->add_option("--base", args->base, "Query keys: base pose")->capture_default_str();
   cmd->add_option("--levels", args->levels, "Query keys: number of levels")->capture_default_str();

@@ -31,7 +31,7 @@ struct TrainArgs {
   std::string matrix;
   int every = 1;
   std::vector<std::string> frames;
-  std::string encoding = "paper";
+  std::string encoding = "continuous";
   int latent_dim = 2;
   int iterations = 1000;
   std::string optimizer = "scg";
@@ -258,7 +258,7 @@ void add_train_command(CLI::App& app) {
                   "Train on a numeric matrix instead (whitespace- or comma-separated, one row per point)");
   cmd->add_option("--every", args->every, "Keep every K-th frame");
   cmd->add_option("--frames", args->frames, "CLIP:A:B frame range of one clip (name or 1-based number; repeatable)");
-  cmd->add_option("--encoding", args->encoding, "Feature encoding: paper or continuous")->capture_default_str();
+  cmd->add_option("--encoding", args->encoding, "Feature encoding: continuous (exponential maps, root height and planar velocity; the default) or paper (every channel as in the file, eq. (1)-(2))")->capture_default_str();
   cmd->add_option("--latent-dim", args->latent_dim, "Latent dimension q")->capture_default_str();
   cmd->add_option("--iterations", args->iterations, "Optimiser iterations")->capture_default_str();
   cmd->add_option("--optimizer", args->optimizer, "scg or lbfgs")->capture_default_str();

@@ -21,5 +21,7 @@ void add_latent_command(CLI::App& app);
 void add_maps_command(CLI::App& app);
 void add_query_command(CLI::App& app);
 void add_synth_command(CLI::App& app);
+void add_metrics_command(CLI::App& app);
+void add_render_command(CLI::App& app);
 
 }  // namespace posemap::app

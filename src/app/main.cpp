@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   posemap::app::add_maps_command(app);
   posemap::app::add_query_command(app);
   posemap::app::add_synth_command(app);
+  posemap::app::add_metrics_command(app);
+  posemap::app::add_render_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -823,6 +823,7 @@ struct StudioServer::Impl {
       if (tempo != "fixed" && tempo != "data") http_fail(400, "'tempo' must be \"fixed\" or \"data\"");
       o.tempo_data = tempo == "data";
       o.smooth = body_bool(body, "smooth", false);
+      o.foot_lock = body_bool(body, "foot_lock", true);
       const auto resolved = synth::resolve_keys(m->model, keys, ctx);
       const synth::SynthResult r = synth::synthesize(m->model, resolved, o);
       if (r.clip.frame_count() > 20000) http_fail(400, "the motion would have {} frames (at most 20000)", r.clip.frame_count());
@@ -919,7 +920,7 @@ struct StudioServer::Impl {
       TrainSettings s;
       s.every = body_int(body, "every", 1, 1, 1000);
       s.iterations = body_int(body, "iterations", 300, 1, 100000);
-      s.encoding = motion::parse_encoding_name(body_string(body, "encoding", "paper"));
+      s.encoding = motion::parse_encoding_name(body_string(body, "encoding", "continuous"));
       s.optimizer = gp::parse_optimizer_name(body_string(body, "optimizer", "scg"));
       s.back_constraints = body_bool(body, "back_constraints", false);
       if (body.contains("latent_dim") && body_int(body, "latent_dim", 2, 1, 100) != 2) {

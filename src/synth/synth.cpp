@@ -84,22 +84,48 @@ void smooth_inplace(Polyline& p, int iterations) {
   }
 }
 
-// Centripetal-free uniform Catmull-Rom between keys[k] and keys[k+1].
-Polyline catmull_rom(const std::vector<Eigen::Vector2d>& keys, size_t k, int n) {
-  const Eigen::Vector2d& p1 = keys[k];
-  const Eigen::Vector2d& p2 = keys[k + 1];
-  Eigen::Vector2d p0 = k > 0 ? keys[k - 1] : 2 * p1 - p2;
-  Eigen::Vector2d p3 = k + 2 < keys.size() ? keys[k + 2] : 2 * p2 - p1;
-  Polyline out;
-  for (int i = 0; i <= n; ++i) {
-    double t = static_cast<double>(i) / n, t2 = t * t, t3 = t2 * t;
-    out.push_back(0.5 * ((2 * p1) + (-p0 + p2) * t + (2 * p0 - 5 * p1 + 4 * p2 - p3) * t2 +
-                         (-p0 + 3 * p1 - 3 * p2 + p3) * t3));
+// A natural cubic spline through points, parameterised by chord length
+// (C² everywhere, zero curvature at the ends).
+struct Spline {
+  std::vector<double> t;
+  std::vector<Eigen::Vector2d> p, m;  // points and second derivatives
+
+  explicit Spline(std::vector<Eigen::Vector2d> pts) : p(std::move(pts)) {
+    const size_t n = p.size();
+    t.assign(n, 0.0);
+    for (size_t i = 1; i < n; ++i) t[i] = t[i - 1] + std::max((p[i] - p[i - 1]).norm(), 1e-12);
+    m.assign(n, Eigen::Vector2d::Zero());
+    if (n < 3) return;
+    // Tridiagonal system for the second derivatives (Thomas algorithm).
+    std::vector<double> c(n, 0.0);
+    std::vector<Eigen::Vector2d> d(n, Eigen::Vector2d::Zero());
+    for (size_t i = 1; i + 1 < n; ++i) {
+      double h0 = t[i] - t[i - 1], h1 = t[i + 1] - t[i];
+      double a = h0 / 6, b = (h0 + h1) / 3, cc = h1 / 6;
+      Eigen::Vector2d r = (p[i + 1] - p[i]) / h1 - (p[i] - p[i - 1]) / h0;
+      double den = b - a * c[i - 1];
+      c[i] = cc / den;
+      d[i] = (r - a * d[i - 1]) / den;
+    }
+    for (size_t i = n - 2; i >= 1; --i) {
+      m[i] = d[i] - c[i] * m[i + 1];
+      if (i == 1) break;
+    }
   }
-  out.front() = p1;
-  out.back() = p2;
-  return out;
-}
+  Eigen::Vector2d at(double u) const {
+    if (p.size() == 1) return p[0];
+    size_t i = static_cast<size_t>(std::upper_bound(t.begin(), t.end(), u) - t.begin());
+    i = std::clamp<size_t>(i, 1, t.size() - 1);
+    double h = t[i] - t[i - 1], a = (t[i] - u) / h, b = (u - t[i - 1]) / h;
+    return a * p[i - 1] + b * p[i] + ((a * a * a - a) * m[i - 1] + (b * b * b - b) * m[i]) * (h * h / 6);
+  }
+  // n+1 points from parameter u0 to u1.
+  Polyline piece(double u0, double u1, int n) const {
+    Polyline out;
+    for (int i = 0; i <= n; ++i) out.push_back(at(u0 + (u1 - u0) * i / n));
+    return out;
+  }
+};
 
 // The height field and Dijkstra on it, for confident paths.
 struct ConfidenceGrid {
@@ -160,6 +186,87 @@ struct ConfidenceGrid {
     p.push_back(a);
     for (size_t i = 1; i + 1 < cells.size(); ++i) p.push_back(grid.point(cells[i]));
     p.push_back(b);
+    return p;
+  }
+};
+
+// Confident paths on the training points: nodes are the training latent
+// points and the segment's two keys; edges join consecutive frames of a clip
+// and each node to its 6 nearest nodes; an edge costs its length × (1 + λ ×
+// how low h is at its midpoint + 100 × how far below the floor it is, both
+// as fractions of the h range).  The GP mean is trustworthy near the training points, and the
+// training trajectories are where the motion is known to be smooth.
+struct TrainingGraph {
+  std::vector<Eigen::Vector2d> node;
+  std::vector<std::vector<std::pair<int, double>>> edges;
+  int n_train = 0;
+
+  TrainingGraph(const gp::PoseModel& model, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double lambda,
+                double floor) {
+    const Eigen::MatrixXd& X = model.latent();
+    n_train = static_cast<int>(X.rows());
+    for (int i = 0; i < n_train; ++i) node.push_back(X.row(i).head<2>().transpose());
+    node.push_back(a);
+    node.push_back(b);
+    const int n = static_cast<int>(node.size());
+    std::vector<std::pair<int, int>> pairs;
+    for (const auto& seg : model.segments())
+      for (int i = seg.first_row; i + 1 < seg.first_row + seg.rows; ++i) pairs.push_back({i, i + 1});
+    constexpr int kNear = 6;
+    for (int i = 0; i < n; ++i) {
+      std::vector<std::pair<double, int>> d;
+      for (int j = 0; j < n; ++j)
+        if (j != i) d.push_back({(node[static_cast<size_t>(i)] - node[static_cast<size_t>(j)]).squaredNorm(), j});
+      int k = std::min<int>(kNear, static_cast<int>(d.size()));
+      std::partial_sort(d.begin(), d.begin() + k, d.end());
+      for (int t = 0; t < k; ++t) pairs.push_back({i, d[static_cast<size_t>(t)].second});
+    }
+    Eigen::MatrixXd mid(static_cast<Eigen::Index>(pairs.size()), 2);
+    for (size_t e = 0; e < pairs.size(); ++e)
+      mid.row(static_cast<Eigen::Index>(e)) =
+          0.5 * (node[static_cast<size_t>(pairs[e].first)] + node[static_cast<size_t>(pairs[e].second)]).transpose();
+    Eigen::VectorXd h = model.height(mid);
+    double hi = h.maxCoeff(), lo = h.minCoeff();
+    edges.resize(static_cast<size_t>(n));
+    for (size_t e = 0; e < pairs.size(); ++e) {
+      auto [i, j] = pairs[e];
+      double len = (node[static_cast<size_t>(i)] - node[static_cast<size_t>(j)]).norm();
+      double low = hi > lo ? (hi - h(static_cast<Eigen::Index>(e))) / (hi - lo) : 0.0;
+      double below = std::max(0.0, floor - h(static_cast<Eigen::Index>(e))) / std::max(hi - lo, 1e-12);
+      double w = len * (1.0 + lambda * low + 100.0 * below);
+      edges[static_cast<size_t>(i)].push_back({j, w});
+      edges[static_cast<size_t>(j)].push_back({i, w});
+    }
+  }
+
+  // The node points from key a to key b (both included).
+  Polyline path() const {
+    const int n = static_cast<int>(node.size()), s = n - 2, t = n - 1;
+    std::vector<double> dist(static_cast<size_t>(n), std::numeric_limits<double>::infinity());
+    std::vector<int> prev(static_cast<size_t>(n), -1);
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+    dist[static_cast<size_t>(s)] = 0;
+    queue.push({0.0, s});
+    while (!queue.empty()) {
+      auto [d, c] = queue.top();
+      queue.pop();
+      if (d > dist[static_cast<size_t>(c)]) continue;
+      if (c == t) break;
+      for (auto [m, w] : edges[static_cast<size_t>(c)])
+        if (d + w < dist[static_cast<size_t>(m)]) {
+          dist[static_cast<size_t>(m)] = d + w;
+          prev[static_cast<size_t>(m)] = c;
+          queue.push({d + w, m});
+        }
+    }
+    Polyline p;
+    if (prev[static_cast<size_t>(t)] < 0) return {node[static_cast<size_t>(s)], node[static_cast<size_t>(t)]};
+    for (int c = t; c >= 0; c = prev[static_cast<size_t>(c)]) {
+      p.push_back(node[static_cast<size_t>(c)]);
+      if (c == s) break;
+    }
+    std::reverse(p.begin(), p.end());
     return p;
   }
 };
@@ -311,13 +418,87 @@ std::vector<ResolvedKey> resolve_keys(const gp::PoseModel& model, const std::vec
 
 PathKind parse_path_kind(std::string_view text) {
   if (text == "linear") return PathKind::Linear;
+  if (text == "spline") return PathKind::Spline;
   if (text == "confident") return PathKind::Confident;
-  fail("unknown path '{}' (expected linear or confident)", text);
+  fail("unknown path '{}' (expected linear, spline or confident)", text);
+}
+
+std::string path_kind_name(PathKind kind) {
+  switch (kind) {
+    case PathKind::Linear: return "linear";
+    case PathKind::Spline: return "spline";
+    case PathKind::Confident: return "confident";
+  }
+  return "linear";
 }
 
 double latent_speed_near(const gp::PoseModel& model, const Eigen::Vector2d& x) {
   return TempoField(model).at(x);
 }
+
+std::vector<motion::Clip> training_reconstruction(const gp::PoseModel& model) {
+  model.require_motion("the training reconstruction");
+  std::vector<motion::Clip> out;
+  for (const auto& seg : model.segments()) {
+    Eigen::MatrixXd X = model.latent().middleRows(seg.first_row, seg.rows);
+    Eigen::MatrixXd F;
+    model.predict(X, &F, nullptr);
+    motion::Clip c;
+    c.name = seg.name;
+    c.skeleton = model.skeleton();
+    c.frame_time = model.frame_time();
+    c.frames = model.encoding().decode(F);
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+double source_frame_time(const gp::PoseModel& model) {
+  int step = model.segments().empty() ? 1 : std::max(1, model.segments().front().step);
+  return model.frame_time() / step;
+}
+
+namespace {
+
+// Foot contacts of the training rows, carried to latent points by kernel
+// weights (eq. (3) without α): p_l(x) = Σ w_i c_il / Σ w_i.
+struct TrainingFeet {
+  motion::Figure figure;
+  double floor = 0.0;
+  std::vector<Eigen::VectorXd> contact;  // per leg, per training row: 0 or 1
+  std::vector<motion::Clip> clips;
+
+  explicit TrainingFeet(const gp::PoseModel& model) : clips(training_reconstruction(model)) {
+    std::vector<const motion::Clip*> ptr;
+    for (const auto& c : clips) ptr.push_back(&c);
+    figure = motion::analyse_figure(ptr);
+    std::vector<motion::Track> tracks;
+    floor = std::numeric_limits<double>::infinity();
+    for (const auto& c : clips) {
+      tracks.push_back(motion::make_track(c, figure.root));
+      floor = std::min(floor, motion::lowest_foot_point(tracks.back(), figure));
+    }
+    if (!std::isfinite(floor)) floor = 0.0;
+    contact.assign(figure.legs.size(), Eigen::VectorXd::Zero(model.latent().rows()));
+    for (size_t s = 0; s < clips.size(); ++s) {
+      auto c = motion::detect_contacts(tracks[s], figure, floor);
+      for (size_t l = 0; l < c.size(); ++l)
+        for (size_t f = 0; f < c[l].size(); ++f)
+          contact[l](model.segments()[s].first_row + static_cast<int>(f)) = c[l][f] ? 1.0 : 0.0;
+    }
+  }
+};
+
+// Dense points of a segment's polyline and their heights, for the floor check.
+double min_height_on(const gp::PoseModel& model, const Polyline& p, std::vector<double>* h) {
+  Eigen::MatrixXd X(static_cast<Eigen::Index>(p.size()), 2);
+  for (size_t i = 0; i < p.size(); ++i) X.row(static_cast<Eigen::Index>(i)) = p[i].transpose();
+  Eigen::VectorXd v = model.height(X);
+  if (h) h->assign(v.data(), v.data() + v.size());
+  return v.minCoeff();
+}
+
+}  // namespace
 
 SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey>& keys,
                        const SynthOptions& o) {
@@ -325,56 +506,147 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
   if (keys.size() < 2) fail("synthesis needs at least two keys (a start and an end); got {}", keys.size());
   if (model.latent_dim() != 2)
     fail("synthesis needs a 2-D latent space; this model has {} latent dimension(s)", model.latent_dim());
-  if (!o.tempo_data && (o.frames_per_segment < 1 || o.frames_per_segment > 100000))
+  const bool timed = !o.segment_seconds.empty() || o.duration > 0;
+  if (!o.tempo_data && !timed && (o.frames_per_segment < 1 || o.frames_per_segment > 100000))
     fail("--frames-per-segment must be between 1 and 100000 (got {})", o.frames_per_segment);
   if (o.path == PathKind::Confident && (o.grid < 8 || o.grid > 1024))
     fail("the confident path's grid must be between 8 and 1024 (got {})", o.grid);
+  if (o.frame_time < 0 || !std::isfinite(o.frame_time) || (o.frame_time > 0 && o.frame_time < 1e-4))
+    fail("the output frame time must be at least 0.0001 s (--fps at most 10000); got {}", o.frame_time);
+  if (o.duration < 0 || !std::isfinite(o.duration)) fail("--duration must be a positive number of seconds (got {})", o.duration);
+  if (!o.segment_seconds.empty() && o.segment_seconds.size() != 1 && o.segment_seconds.size() != keys.size() - 1)
+    fail("--seconds: give one value for every segment or one per segment ({} segments); got {}", keys.size() - 1,
+         o.segment_seconds.size());
+  for (double v : o.segment_seconds)
+    if (!(v > 0) || !std::isfinite(v)) fail("--seconds: every segment needs a positive duration (got {})", v);
+  const double row_dt = model.frame_time();
+  const double out_dt = o.frame_time > 0 ? o.frame_time : row_dt;
   std::vector<Eigen::Vector2d> kx;
   for (const auto& k : keys) kx.push_back(k.x);
+  SynthResult r;
+  r.keys = keys;
 
-  // 1. One polyline per segment, from key k to key k+1.
+  // 1. One dense polyline per segment, from key k to key k+1.
   constexpr int kDense = 256;
+  const PathKind kind = o.path == PathKind::Linear && o.smooth ? PathKind::Spline : o.path;
   std::vector<Polyline> segs;
-  std::optional<ConfidenceGrid> conf;
-  if (o.path == PathKind::Confident) conf.emplace(model, o.grid, o.confidence);
-  for (size_t k = 0; k + 1 < kx.size(); ++k) {
-    Polyline p;
-    if (o.path == PathKind::Linear) {
-      p = o.smooth ? catmull_rom(kx, k, kDense) : resample({kx[k], kx[k + 1]}, kDense);
-    } else {
-      p = conf->path(kx[k], kx[k + 1]);
-      p = resample(p, std::max(kDense, static_cast<int>(p.size()) * 4));
-      // Smoothing removes the grid's staircase; the width is about two cells.
-      smooth_inplace(p, o.smooth ? 400 : 120);
-      p = resample(p, kDense);
+  if (kind == PathKind::Linear) {
+    for (size_t k = 0; k + 1 < kx.size(); ++k) segs.push_back(resample({kx[k], kx[k + 1]}, kDense));
+  } else if (kind == PathKind::Spline) {
+    Spline sp(kx);
+    for (size_t k = 0; k + 1 < kx.size(); ++k) segs.push_back(sp.piece(sp.t[k], sp.t[k + 1], kDense));
+  } else {
+    Eigen::VectorXd th = model.height(model.latent());
+    std::vector<double> tv(th.data(), th.data() + th.size());
+    std::nth_element(tv.begin(), tv.begin() + static_cast<long>(tv.size() / 10), tv.end());
+    double key_low = std::numeric_limits<double>::infinity();
+    {
+      Eigen::MatrixXd K(static_cast<Eigen::Index>(kx.size()), 2);
+      for (size_t k = 0; k < kx.size(); ++k) K.row(static_cast<Eigen::Index>(k)) = kx[k].transpose();
+      key_low = model.height(K).minCoeff();
     }
-    segs.push_back(std::move(p));
+    r.height_floor = std::isnan(o.min_height)
+                         ? std::min(tv[tv.size() / 10], key_low) - 0.05 * (th.maxCoeff() - th.minCoeff())
+                         : o.min_height;
+    // Two routes, each made one C² spline through its points and the keys:
+    // (a) Dijkstra on the training points (TrainingGraph), (b) Dijkstra on
+    // the grid of h, smoothed, with control points every 6 cells (closer,
+    // down to 0.75 cells, where it would cross the floor).  The one with the
+    // higher mean h along the curve is kept.
+    struct Route {
+      std::vector<Polyline> segs;
+      double low = 0, mean = 0;
+    };
+    auto make_route = [&](const std::vector<Eigen::Vector2d>& ctrl, const std::vector<size_t>& key_index) {
+      Route rt;
+      Spline sp(ctrl);
+      double sum = 0;
+      size_t count = 0;
+      rt.low = std::numeric_limits<double>::infinity();
+      for (size_t k = 0; k + 1 < kx.size(); ++k) {
+        rt.segs.push_back(sp.piece(sp.t[key_index[k]], sp.t[key_index[k + 1]], 1024));
+        std::vector<double> h;
+        rt.low = std::min(rt.low, min_height_on(model, rt.segs.back(), &h));
+        for (double v : h) sum += v;
+        count += h.size();
+      }
+      rt.mean = count ? sum / static_cast<double>(count) : 0.0;
+      return rt;
+    };
+    std::vector<Eigen::Vector2d> gctrl{kx[0]};
+    std::vector<size_t> gkeys{0};
+    for (size_t k = 0; k + 1 < kx.size(); ++k) {
+      Polyline p = TrainingGraph(model, kx[k], kx[k + 1], o.confidence, r.height_floor).path();
+      for (size_t i = 1; i + 1 < p.size(); ++i)
+        if ((p[i] - gctrl.back()).norm() > 1e-9) gctrl.push_back(p[i]);
+      gctrl.push_back(kx[k + 1]);
+      gkeys.push_back(gctrl.size() - 1);
+    }
+    Route best = make_route(gctrl, gkeys);
+    ConfidenceGrid conf(model, o.grid, o.confidence);
+    // Below the floor the cost grows steeply but stays graded, so a route
+    // that must dip takes the shallowest valley.
+    const double hspan = std::max(conf.h.maxCoeff() - conf.h.minCoeff(), 1e-12);
+    for (int c = 0; c < conf.grid.cells(); ++c)
+      if (conf.h(c) < r.height_floor) conf.penalty[static_cast<size_t>(c)] += 100.0 * (r.height_floor - conf.h(c)) / hspan;
+    std::vector<Polyline> raw;
+    for (size_t k = 0; k + 1 < kx.size(); ++k) {
+      Polyline p = conf.path(kx[k], kx[k + 1]);
+      p = resample(p, std::max(kDense, static_cast<int>(p.size()) * 4));
+      smooth_inplace(p, o.smooth ? 400 : 120);  // the grid's staircase
+      raw.push_back(std::move(p));
+    }
+    const double cell = std::max((conf.grid.box.x1 - conf.grid.box.x0), (conf.grid.box.y1 - conf.grid.box.y0)) / (o.grid - 1);
+    for (double spacing : {6.0 * cell, 3.0 * cell, 1.5 * cell, 0.75 * cell}) {
+      std::vector<Eigen::Vector2d> ctrl{kx[0]};
+      std::vector<size_t> key_index{0};
+      for (size_t k = 0; k < raw.size(); ++k) {
+        double L = length(raw[k]);
+        int inner = std::max(0, static_cast<int>(std::floor(L / spacing)) - 1);
+        std::vector<double> at;
+        for (int i = 1; i <= inner; ++i) at.push_back(L * i / (inner + 1));
+        Polyline pts = at_lengths(raw[k], at);
+        ctrl.insert(ctrl.end(), pts.begin(), pts.end());
+        ctrl.push_back(kx[k + 1]);
+        key_index.push_back(ctrl.size() - 1);
+      }
+      Route rt = make_route(ctrl, key_index);
+      if (rt.mean > best.mean) best = std::move(rt);
+      if (rt.low >= r.height_floor) break;
+    }
+    segs = std::move(best.segs);
   }
 
   // 2. Frames per segment, and where they fall.
   std::optional<TempoField> tempo;
   if (o.tempo_data) tempo.emplace(model);
-  SynthResult r;
-  r.keys = keys;
-  // Frames along polylines: per segment n frames (fixed, or from the data's
-  // tempo), the last exactly on the next key.
-  auto sample = [&](const std::vector<Polyline>& polylines, std::vector<int>* key_frames, double* total_length) {
+  double total_length = 0;
+  for (const auto& p : segs) total_length += length(p);
+  auto sample = [&](const std::vector<Polyline>& polylines, std::vector<int>* key_frames, double* total,
+                    std::vector<std::vector<double>>* at_out) {
     std::vector<Eigen::Vector2d> path{kx[0]};
     if (key_frames) key_frames->push_back(0);
     for (size_t k = 0; k < polylines.size(); ++k) {
       const Polyline& p = polylines[k];
-      if (total_length) *total_length += length(p);
-      // Cumulative arc length and "time" (arc length / local training speed).
+      if (total) *total += length(p);
+      // Cumulative arc length and "time" (arc length / local training speed,
+      // in output frames).
       std::vector<double> s(p.size(), 0.0), tau(p.size(), 0.0);
       for (size_t i = 1; i < p.size(); ++i) {
         double ds = (p[i] - p[i - 1]).norm();
         s[i] = s[i - 1] + ds;
-        tau[i] = tau[i - 1] + (tempo ? ds / tempo->at(0.5 * (p[i] + p[i - 1])) : ds);
+        tau[i] = tau[i - 1] + (tempo ? ds / tempo->at(0.5 * (p[i] + p[i - 1])) * (row_dt / out_dt) : ds);
       }
       int n = o.frames_per_segment;
+      double seconds = -1;
+      if (!o.segment_seconds.empty()) seconds = o.segment_seconds[o.segment_seconds.size() == 1 ? 0 : k];
+      else if (o.duration > 0) seconds = o.duration * (total_length > 0 ? length(p) / total_length : 1.0 / static_cast<double>(polylines.size()));
       if (tempo) {
         if (tau.back() > 100000) fail("the path needs {:.0f} frames at the data's tempo; that is too many", tau.back());
         n = std::max(1, static_cast<int>(std::lround(tau.back())));
+      } else if (seconds > 0) {
+        if (seconds / out_dt > 100000) fail("{:.4g} s at {:.4g} s per frame is too many frames", seconds, out_dt);
+        n = std::max(1, static_cast<int>(std::lround(seconds / out_dt)));
       }
       std::vector<double> at;
       for (int f = 1; f <= n; ++f) {
@@ -389,13 +661,39 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
       pts.back() = kx[k + 1];  // the key itself, exactly
       path.insert(path.end(), pts.begin(), pts.end());
       if (key_frames) key_frames->push_back(static_cast<int>(path.size()) - 1);
+      if (at_out) at_out->push_back(std::move(at));
     }
     return path;
   };
-  std::vector<Eigen::Vector2d> path = sample(segs, &r.key_frames, &r.latent_length);
+  std::vector<std::vector<double>> frame_lengths;
+  std::vector<Eigen::Vector2d> path = sample(segs, &r.key_frames, &r.latent_length, &frame_lengths);
   std::vector<Polyline> lines;
   for (size_t k = 0; k + 1 < kx.size(); ++k) lines.push_back(resample({kx[k], kx[k + 1]}, kDense));
-  std::vector<Eigen::Vector2d> straight = sample(lines, nullptr, nullptr);
+  std::vector<Eigen::Vector2d> straight = sample(lines, nullptr, nullptr, nullptr);
+
+  // The floor along the whole curve: 16 points per frame.
+  if (kind == PathKind::Confident) {
+    r.min_path_height = std::numeric_limits<double>::infinity();
+    for (size_t k = 0; k < segs.size(); ++k) {
+      const auto& at = frame_lengths[k];
+      std::vector<double> s;
+      double prev = 0;
+      for (double a : at) {
+        for (int i = 0; i < 16; ++i) s.push_back(prev + (a - prev) * i / 16.0);
+        prev = a;
+      }
+      s.push_back(prev);
+      std::vector<double> h;
+      r.min_path_height = std::min(r.min_path_height, min_height_on(model, at_lengths(segs[k], s), &h));
+      const double f0 = r.key_frames[k];
+      for (size_t i = 0; i < h.size(); ++i) {
+        if (h[i] >= r.height_floor) continue;
+        double f = f0 + static_cast<double>(i) / 16.0;
+        if (!r.below_floor.empty() && f - r.below_floor.back().second <= 1.0 / 16.0 + 1e-9) r.below_floor.back().second = f;
+        else r.below_floor.push_back({f, f});
+      }
+    }
+  }
 
   // 3. Heights, poses, the clip.
   auto to_matrix = [](const std::vector<Eigen::Vector2d>& v) {
@@ -410,10 +708,60 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
   r.tempo = path.size() > 1 ? r.latent_length / static_cast<double>(path.size() - 1) : 0.0;
   Eigen::MatrixXd features;
   model.predict(r.path, &features, nullptr);
+  {
+    // The GP mean between training points of a nearly noise-free model can
+    // overshoot far beyond anything captured (root heights of tens of
+    // metres): keep every feature within the training rows' range, widened
+    // by 10% of it.
+    Eigen::MatrixXd train;
+    model.predict(model.latent(), &train, nullptr);
+    for (Eigen::Index c = 0; c < features.cols(); ++c) {
+      double lo = train.col(c).minCoeff(), hi = train.col(c).maxCoeff(), pad = 0.1 * (hi - lo);
+      r.clamped_values += ((features.col(c).array() < lo - pad) || (features.col(c).array() > hi + pad)).count();
+      features.col(c) = features.col(c).cwiseMax(lo - pad).cwiseMin(hi + pad);
+    }
+  }
+  if (out_dt != row_dt) {
+    // Velocity features are per second and decode integrates them over the
+    // model's frame time: scale them so each output frame moves by v · out_dt.
+    std::vector<std::string> names = model.encoding().feature_names();
+    for (size_t c = 0; c < names.size(); ++c)
+      if (names[c].starts_with("root.v") || names[c] == "root.yaw_rate") features.col(static_cast<Eigen::Index>(c)) *= out_dt / row_dt;
+  }
   r.clip.name = "synth";
   r.clip.skeleton = model.skeleton();
-  r.clip.frame_time = model.frame_time();
+  r.clip.frame_time = out_dt;
   r.clip.frames = model.encoding().decode(features, o.start);
+
+  // 4. Feet: contacts from the training rows nearest in latent space, lock and clamp.
+  TrainingFeet feet(model);
+  r.key_change.assign(keys.size(), 0.0);
+  r.key_locked.assign(keys.size(), false);
+  if (o.foot_lock && !feet.figure.legs.empty()) {
+    const Eigen::MatrixXd& X = model.latent();
+    const double g = model.gp().gamma();
+    motion::Track pre = motion::make_track(r.clip, feet.figure.root);
+    std::vector<std::vector<bool>> contact(feet.figure.legs.size(), std::vector<bool>(path.size(), false));
+    for (size_t f = 0; f < path.size(); ++f) {
+      Eigen::VectorXd w = ((X.rowwise() - path[f].transpose()).rowwise().squaredNorm() * (-0.5 * g)).array().exp();
+      double sw = w.sum();
+      if (!(sw > 1e-12)) continue;
+      for (size_t l = 0; l < contact.size(); ++l) {
+        double p = w.dot(feet.contact[l]) / sw;
+        double low = std::numeric_limits<double>::infinity();
+        for (int j : feet.figure.legs[l].foot) low = std::min(low, pre.position[f][static_cast<size_t>(j)][feet.figure.up_axis]);
+        contact[l][f] = p > 0.5 && low - feet.floor < 0.15 * feet.figure.leg_length;
+      }
+    }
+    motion::FootLockOptions fo;
+    r.lock = motion::apply_foot_lock(r.clip, feet.figure, feet.floor, contact, fo);
+    r.foot_lock = true;
+    for (size_t k = 0; k < keys.size(); ++k) {
+      r.key_change[k] = r.lock.frame_change[static_cast<size_t>(r.key_frames[k])];
+      r.key_locked[k] = r.key_change[k] > 0;
+    }
+  }
+  r.metrics = motion::compare_motion(r.clip, feet.clips);
   return r;
 }
 
@@ -423,25 +771,52 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
   j["version"] = 1;
   j["frames"] = r.path.rows();
   j["frame_time"] = r.clip.frame_time;
+  j["fps"] = 1.0 / r.clip.frame_time;
+  j["seconds"] = static_cast<double>(r.path.rows() - 1) * r.clip.frame_time;
   nlohmann::json path = nlohmann::json::array();
   for (Eigen::Index i = 0; i < r.path.rows(); ++i) path.push_back({r.path(i, 0), r.path(i, 1)});
   j["path"] = path;
   j["height"] = std::vector<double>(r.height.data(), r.height.data() + r.height.size());
+  const double cm = r.metrics ? r.metrics->figure.cm_per_unit : 1.0;
   nlohmann::json keys = nlohmann::json::array();
   for (size_t k = 0; k < r.keys.size(); ++k)
     keys.push_back({{"spec", r.keys[k].spec.text},
                     {"x", {r.keys[k].x.x(), r.keys[k].x.y()}},
                     {"frame", r.key_frames[k]},
-                    {"description", r.keys[k].description}});
+                    {"description", r.keys[k].description},
+                    {"lock_change", k < r.key_change.size() ? r.key_change[k] : 0.0},
+                    {"lock_change_cm", (k < r.key_change.size() ? r.key_change[k] : 0.0) * cm}});
   j["keys"] = keys;
   j["mean_height"] = r.mean_height;
   j["straight_mean_height"] = r.straight_mean_height;
   j["latent_length"] = r.latent_length;
   j["tempo"] = r.tempo;
-  j["options"] = {{"path", o.path == PathKind::Linear ? "linear" : "confident"},
-                  {"frames_per_segment", o.tempo_data ? nlohmann::json(nullptr) : nlohmann::json(o.frames_per_segment)},
+  nlohmann::json timing = o.tempo_data ? nlohmann::json("data")
+                          : !o.segment_seconds.empty() ? nlohmann::json("seconds")
+                          : o.duration > 0 ? nlohmann::json("duration")
+                                           : nlohmann::json("frames");
+  j["options"] = {{"path", path_kind_name(o.path)},
+                  {"frames_per_segment", o.tempo_data || !o.segment_seconds.empty() || o.duration > 0
+                                             ? nlohmann::json(nullptr)
+                                             : nlohmann::json(o.frames_per_segment)},
                   {"tempo", o.tempo_data ? "data" : "fixed"},
-                  {"smooth", o.smooth}};
+                  {"timing", timing},
+                  {"smooth", o.smooth},
+                  {"foot_lock", o.foot_lock}};
+  if (!o.segment_seconds.empty()) j["options"]["seconds"] = o.segment_seconds;
+  if (o.duration > 0) j["options"]["duration"] = o.duration;
+  j["clamped_values"] = r.clamped_values;
+  j["foot_lock"] = {{"enabled", r.foot_lock},
+                    {"locked_frames", r.lock.locked_frames},
+                    {"unreachable", r.lock.unreachable},
+                    {"root_lift_max", r.lock.root_lift_max},
+                    {"root_lift_max_cm", r.lock.root_lift_max * cm}};
+  if (!std::isnan(r.height_floor)) {
+    nlohmann::json spans = nlohmann::json::array();
+    for (auto [a, b] : r.below_floor) spans.push_back({a, b});
+    j["confident"] = {{"floor", r.height_floor}, {"min_height", r.min_path_height}, {"below_floor", spans}};
+  }
+  if (r.metrics) j["metrics"] = motion::metrics_to_json(*r.metrics);
   return j;
 }
 

@@ -9,18 +9,30 @@
 //                                   context's base, levels and threshold
 //               pose:FILE.bvh:FRAME a pose, placed by the inverse mapping
 //   paths       linear     straight segments (the paper)
+//               spline     a natural cubic spline through the keys (C²)
 //               confident  per segment a shortest path on the grid whose step
-//                          cost grows as h(x) falls, then smoothed; keys kept
-//   timing      frames_per_segment N, or tempo from data: frames spaced by
-//               the latent speed of the training clips near the path
+//                          cost grows as h(x) falls (cells below the height
+//                          floor all but barred), smoothed, then one natural
+//                          cubic spline through it and the keys (C²); the
+//                          floor is checked densely along the curve
+//   timing      frames_per_segment N, seconds per segment, a total duration,
+//               or tempo from data: frames spaced by the latent speed of the
+//               training clips near the path; at any output frame time
+//   feet        contacts of the training rows (motion/metrics.h) carried to
+//               each frame by kernel weights over the nearest training points;
+//               feet locked while in contact and clamped to the floor by
+//               two-bone leg IK (motion/leg_ik.h)
 //
-// The frame at each key is f(key) exactly.  With the continuous encoding the
+// Before the foot lock the frame at each key is f(key) exactly; the lock
+// moves a key's legs only where a foot is locked or below the floor
+// (SynthResult::key_change says how far).  With the continuous encoding the
 // root travels by integrated velocity (Encoding::decode from `start`).
 #pragma once
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -31,6 +43,8 @@
 #include "maps/pose_maps.h"
 #include "maps/query.h"
 #include "motion/encoding.h"
+#include "motion/leg_ik.h"
+#include "motion/metrics.h"
 #include "motion/skeleton.h"
 
 namespace posemap::synth {
@@ -75,16 +89,25 @@ struct ResolvedKey {
 std::vector<ResolvedKey> resolve_keys(const gp::PoseModel& model, const std::vector<KeySpec>& keys,
                                       const QueryContext& context = {});
 
-enum class PathKind { Linear, Confident };
-PathKind parse_path_kind(std::string_view text);  // "linear" | "confident"; throws Error
+enum class PathKind { Linear, Spline, Confident };
+PathKind parse_path_kind(std::string_view text);  // "linear" | "spline" | "confident"; throws Error
+std::string path_kind_name(PathKind kind);
 
 struct SynthOptions {
   PathKind path = PathKind::Linear;
   int frames_per_segment = 30;  // frames from one key to the next (not counting the start)
   bool tempo_data = false;      // overrides frames_per_segment
-  bool smooth = false;          // Catmull-Rom through the keys (linear) / extra smoothing (confident)
+  std::vector<double> segment_seconds;  // one value for every segment, or one per segment (overrides frames)
+  double duration = 0.0;        // > 0: total seconds, split by latent length (overrides frames)
+  double frame_time = 0.0;      // output frame time; 0: the model's (its training rows')
+  bool smooth = false;          // linear: a C² spline through the keys (as PathKind::Spline); confident: smoother
   int grid = 100;               // grid of the confident path
   double confidence = 4.0;      // weight of the height term in the confident path's cost
+  // Confident path: the height floor; NaN: the lower of the 10th percentile
+  // of h at the training points and the lowest key's h, minus 5% of the
+  // training points' h range.
+  double min_height = std::numeric_limits<double>::quiet_NaN();
+  bool foot_lock = true;        // lock feet in contact and clamp them to the floor
   motion::RootStart start;      // continuous encoding: where the root starts
 };
 
@@ -98,6 +121,22 @@ struct SynthResult {
   double latent_length = 0.0;    // total length of the path in latent units
   double tempo = 0.0;            // latent units per frame used (mean), for reporting
   std::vector<ResolvedKey> keys;
+  // Confident path: the floor, the lowest h along the curve (checked at 16
+  // points per frame), and the frame spans where h is below the floor.
+  double height_floor = std::numeric_limits<double>::quiet_NaN();
+  double min_path_height = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::pair<double, double>> below_floor;
+  // Feature values of f(x) outside the training rows' range (widened by 10%)
+  // and clamped to it: the GP mean's overshoot between training points.
+  long clamped_values = 0;
+  // Foot lock (when on and the rig has legs).
+  bool foot_lock = false;
+  motion::FootLockReport lock;
+  std::vector<double> key_change;        // per key: largest joint displacement by the lock (units)
+  std::vector<bool> key_locked;          // per key: a foot was locked or clamped there
+  // The output against the model's reconstruction of its training rows at
+  // the output frame time (motion/metrics.h); empty for models without motion.
+  std::optional<motion::MetricsReport> metrics;
 };
 
 // Throws Error for fewer than two keys, bad options, or q ≠ 2 with a
@@ -106,8 +145,9 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
                        const SynthOptions& options = {});
 
 // {"format": "posemap-synth", "version": 1, "frames", "frame_time", "path": [[x, y]...],
-//  "height": [...], "keys": [{"spec", "x", "frame", "description"}...],
-//  "mean_height", "straight_mean_height", "latent_length", "tempo", "options": {...}}.
+//  "height": [...], "keys": [{"spec", "x", "frame", "description", "lock_change", "lock_change_cm"}...],
+//  "mean_height", "straight_mean_height", "latent_length", "tempo", "options": {...},
+//  "foot_lock": {...}, "confident": {"floor", "min_height", "below_floor"}, "metrics": {...}}.
 nlohmann::json synth_to_json(const SynthResult& result, const SynthOptions& options);
 
 // The latent picture with the path drawn over it (white-edged line, keys
@@ -121,5 +161,14 @@ Image render_path_picture(const gp::PoseModel& model, const SynthResult& result,
 // Gaussian around x whose width is the kernel length scale γ^(−1/2) (falls
 // back to the median step of all clips far from the data).
 double latent_speed_near(const gp::PoseModel& model, const Eigen::Vector2d& x);
+
+// The model's reconstruction f(x_i) of its training rows, one clip per
+// segment at the model's frame time: the reference the synthesised motion is
+// measured against, and where foot contacts are detected.
+std::vector<motion::Clip> training_reconstruction(const gp::PoseModel& model);
+
+// The frame time of the clips the model was trained on (the rows' frame time
+// over the subsampling step).
+double source_frame_time(const gp::PoseModel& model);
 
 }  // namespace posemap::synth

@@ -35,9 +35,14 @@ void expect_passes_through_keys(const gp::PoseModel& model, const SynthResult& r
     Eigen::RowVectorXd want = model.pose_channels(x).row(0);
     Eigen::RowVectorXd got = r.clip.frames.row(f);
     // Joint positions relative to the pelvis agree (heading removed when the
-    // root travels by integrated velocity).
+    // root travels by integrated velocity), unless the foot lock moved the
+    // legs there: then by no more than it says (twice: root-relative).
     Eigen::MatrixX3d a = maps::normalized_positions(model.skeleton(), want.data(), compare_root);
     Eigen::MatrixX3d b = maps::normalized_positions(model.skeleton(), got.data(), compare_root);
+    if (r.key_change[k] > 0) {
+      EXPECT_LE((a - b).rowwise().norm().maxCoeff(), 2 * r.key_change[k] + 1e-6 * size) << "key " << k;
+      continue;
+    }
     EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-6 * size) << "key " << k;
     if (compare_root) {
       EXPECT_LT((want - got).cwiseAbs().maxCoeff(), 1e-6) << "key " << k;
@@ -51,7 +56,9 @@ TEST(Synth, LinearPathPassesThroughItsKeysPaperEncoding) {
   auto keys = keys_of(model, {"frame:131_01:0", "frame:131_03:20", "x:0.1,-0.2", "frame:131_01:-1"});
   SynthOptions o;
   o.frames_per_segment = 12;
+  o.foot_lock = false;
   SynthResult r = synthesize(model, keys, o);
+  EXPECT_FALSE(r.foot_lock);
   EXPECT_EQ(r.path.rows(), 1 + 3 * 12);
   EXPECT_EQ(r.key_frames, (std::vector<int>{0, 12, 24, 36}));
   expect_passes_through_keys(model, r, true);

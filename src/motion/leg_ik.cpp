@@ -1,0 +1,217 @@
+#include "motion/leg_ik.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <optional>
+
+#include "base/error.h"
+#include "motion/encoding.h"
+#include "motion/fk.h"
+
+namespace posemap::motion {
+namespace {
+
+struct EulerJoint {
+  std::array<int, 3> axes{};
+  std::array<int, 3> cols{};
+};
+
+std::optional<EulerJoint> euler_joint(const Joint& j) {
+  EulerJoint e;
+  int n = 0;
+  for (size_t c = 0; c < j.channels.size(); ++c) {
+    if (!is_rotation(j.channels[c])) continue;
+    if (n == 3) return std::nullopt;
+    e.axes[static_cast<size_t>(n)] = channel_axis(j.channels[c]);
+    e.cols[static_cast<size_t>(n)] = j.first_channel + static_cast<int>(c);
+    ++n;
+  }
+  if (n != 3 || e.axes[0] == e.axes[1] || e.axes[1] == e.axes[2] || e.axes[0] == e.axes[2]) return std::nullopt;
+  return e;
+}
+
+void set_rotation(const EulerJoint& e, const Eigen::Matrix3d& r, double* frame) {
+  Eigen::Vector3d old(frame[e.cols[0]], frame[e.cols[1]], frame[e.cols[2]]);
+  Eigen::Vector3d rad = matrix_to_euler(r, e.axes, old * (M_PI / 180.0)) * (180.0 / M_PI);
+  for (int k = 0; k < 3; ++k) frame[e.cols[static_cast<size_t>(k)]] = rad[k];
+}
+
+double smoothstep(double t) {
+  t = std::clamp(t, 0.0, 1.0);
+  return t * t * (3 - 2 * t);
+}
+
+Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& u) {
+  Eigen::Vector3d a = std::abs(u.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  return (a - a.dot(u) * u).normalized();
+}
+
+}  // namespace
+
+bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const Eigen::Vector3d& ankle,
+                 const Eigen::Vector3d& target, const Eigen::Vector3d& pole, Eigen::Vector3d& new_knee,
+                 Eigen::Vector3d& new_ankle) {
+  const double a = (knee - hip).norm(), b = (ankle - knee).norm();
+  Eigen::Vector3d to = target - hip;
+  double d = to.norm();
+  Eigen::Vector3d u = d > 1e-12 ? Eigen::Vector3d(to / d) : Eigen::Vector3d((ankle - hip).normalized());
+  // A reachable distance keeps a sliver of bend (a straight knee has no plane).
+  const double lo = std::abs(a - b) + 1e-6 * (a + b), hi = (a + b) * (1 - 1e-6);
+  bool reach = d >= lo && d <= hi;
+  d = std::clamp(d, lo, hi);
+  // Side of the knee: the current knee off the hip-target line, else the pole.
+  Eigen::Vector3d v = (knee - hip) - (knee - hip).dot(u) * u;
+  if (v.norm() < 1e-6 * (a + b)) v = pole - pole.dot(u) * u;
+  v = v.norm() > 1e-12 ? Eigen::Vector3d(v.normalized()) : any_perpendicular(u);
+  // Law of cosines: the angle at the hip between the thigh and the hip-ankle line.
+  double cos_h = std::clamp((a * a + d * d - b * b) / (2 * a * d), -1.0, 1.0);
+  new_knee = hip + a * (cos_h * u + std::sqrt(1 - cos_h * cos_h) * v);
+  new_ankle = hip + d * u;
+  return reach;
+}
+
+FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
+                               const std::vector<std::vector<bool>>& contact, const FootLockOptions& o) {
+  FootLockReport rep;
+  const int F = clip.frame_count();
+  rep.frame_change.assign(static_cast<size_t>(F), 0.0);
+  if (fig.legs.empty() || F == 0 || (!o.lock && !o.clamp)) return rep;
+  const Skeleton& s = clip.skeleton;
+  const int up = fig.up_axis;
+  const size_t L = fig.legs.size();
+  std::vector<std::array<EulerJoint, 3>> ej(L);
+  for (size_t l = 0; l < L; ++l) {
+    const LegChain& leg = fig.legs[l];
+    std::array<int, 3> js{leg.hip, leg.knee, leg.ankle};
+    for (int k = 0; k < 3; ++k) {
+      auto e = euler_joint(s.joints[static_cast<size_t>(js[static_cast<size_t>(k)])]);
+      if (!e) fail("foot lock: joint '{}' lacks three rotation channels", s.joints[static_cast<size_t>(js[static_cast<size_t>(k)])].name);
+      ej[l][static_cast<size_t>(k)] = *e;
+    }
+  }
+  // Pass 1: where the ankles are, and how far each foot's lowest point sits
+  // below its ankle (the foot keeps its world orientation, so this stays).
+  std::vector<std::vector<Eigen::Vector3d>> ankle(L, std::vector<Eigen::Vector3d>(static_cast<size_t>(F)));
+  std::vector<std::vector<double>> below(L, std::vector<double>(static_cast<size_t>(F)));
+  std::vector<std::vector<Eigen::Vector3d>> before(static_cast<size_t>(F));
+  WorldPose pose;
+  for (int f = 0; f < F; ++f) {
+    forward_kinematics(s, clip.frames.row(f).data(), pose);
+    before[static_cast<size_t>(f)] = pose.position;
+    for (size_t l = 0; l < L; ++l) {
+      Eigen::Vector3d p = pose.position[static_cast<size_t>(fig.legs[l].ankle)];
+      ankle[l][static_cast<size_t>(f)] = p;
+      double low = p[up];
+      for (int j : fig.legs[l].foot) low = std::min(low, pose.position[static_cast<size_t>(j)][up]);
+      below[l][static_cast<size_t>(f)] = p[up] - low;
+    }
+  }
+  // Targets: per leg, the locks (intervals of contact) with blends whose
+  // length lets the foot catch up at no more than one leg length per second.
+  const double dt = clip.frame_time;
+  const int kmin = std::max(1, static_cast<int>(std::lround(o.blend_seconds / dt)));
+  std::vector<std::vector<Eigen::Vector3d>> target = ankle;
+  for (size_t l = 0; l < L && o.lock; ++l) {
+    const auto& c = contact[l];
+    std::vector<std::pair<int, int>> runs;
+    for (int f = 0; f < F; ++f)
+      if (c[static_cast<size_t>(f)] && (f == 0 || !c[static_cast<size_t>(f - 1)])) {
+        int e = f;
+        while (e + 1 < F && c[static_cast<size_t>(e + 1)]) ++e;
+        runs.push_back({f, e});
+      }
+    std::vector<double> weight(static_cast<size_t>(F), 0.0);
+    for (size_t r = 0; r < runs.size(); ++r) {
+      auto [a, b] = runs[r];
+      Eigen::Vector3d lock = ankle[l][static_cast<size_t>(a)];
+      int gap_before = r > 0 ? (a - runs[r - 1].second) / 2 : a;
+      int gap_after = r + 1 < runs.size() ? (runs[r + 1].first - b) / 2 : F - 1 - b;
+      auto catch_up = [&](int f) {
+        Eigen::Vector3d d = ankle[l][static_cast<size_t>(f)] - lock;
+        d[up] = 0;
+        return std::max(kmin, static_cast<int>(std::ceil(d.norm() / (fig.leg_length * dt))));
+      };
+      int kin = std::min(catch_up(std::max(a - kmin, 0)), gap_before);
+      int kout = std::min(catch_up(std::min(b + kmin, F - 1)), gap_after);
+      for (int f = std::max(0, a - kin); f <= std::min(F - 1, b + kout); ++f) {
+        double w = f < a ? smoothstep(1.0 - static_cast<double>(a - f) / (kin + 1))
+                 : f > b ? smoothstep(1.0 - static_cast<double>(f - b) / (kout + 1))
+                         : 1.0;
+        if (w <= weight[static_cast<size_t>(f)]) continue;
+        weight[static_cast<size_t>(f)] = w;
+        Eigen::Vector3d t = ankle[l][static_cast<size_t>(f)];
+        for (int k = 0; k < 3; ++k)
+          if (k != up) t[k] = (1 - w) * t[k] + w * lock[k];
+        target[l][static_cast<size_t>(f)] = t;
+        if (w >= 1.0) ++rep.locked_frames;
+      }
+    }
+  }
+  // Pass 2: IK per frame and leg, then lift the root by what is left below
+  // the floor.
+  int root_up_col = -1;
+  {
+    const Joint& r = s.joints[static_cast<size_t>(fig.root)];
+    for (size_t c = 0; c < r.channels.size(); ++c)
+      if (is_position(r.channels[c]) && channel_axis(r.channels[c]) == up) root_up_col = r.first_channel + static_cast<int>(c);
+  }
+  std::vector<Eigen::Vector3d> pole(L, Eigen::Vector3d::Zero());
+  for (int f = 0; f < F; ++f) {
+    double* frame = clip.frames.row(f).data();
+    forward_kinematics(s, frame, pose);
+    bool changed = false;
+    for (size_t l = 0; l < L; ++l) {
+      const LegChain& leg = fig.legs[l];
+      Eigen::Vector3d t = target[l][static_cast<size_t>(f)];
+      if (o.clamp) t[up] = std::max(t[up], floor + below[l][static_cast<size_t>(f)]);
+      const auto H = static_cast<size_t>(leg.hip), K = static_cast<size_t>(leg.knee), A = static_cast<size_t>(leg.ankle);
+      if ((t - pose.position[A]).norm() < 1e-9 * fig.leg_length) continue;
+      Eigen::Vector3d knee, ank;
+      Eigen::Vector3d side = (pose.position[K] - pose.position[H]) -
+                             (pose.position[K] - pose.position[H]).dot((pose.position[A] - pose.position[H]).normalized()) *
+                                 (pose.position[A] - pose.position[H]).normalized();
+      if (side.norm() > 1e-3 * fig.leg_length) pole[l] = side.normalized();
+      if (!two_bone_ik(pose.position[H], pose.position[K], pose.position[A], t, pole[l], knee, ank)) ++rep.unreachable;
+      // Hip: turn the thigh onto the new knee; knee: the shin onto the new
+      // ankle; ankle: its old world orientation.
+      Eigen::Matrix3d hip_w = pose.rotation[H], knee_w = pose.rotation[K], ankle_w = pose.rotation[A];
+      Eigen::Matrix3d qh = Eigen::Quaterniond::FromTwoVectors(pose.position[K] - pose.position[H], knee - pose.position[H])
+                               .toRotationMatrix();
+      Eigen::Matrix3d hip_new = qh * hip_w;
+      Eigen::Matrix3d knee_mid = qh * knee_w;
+      Eigen::Vector3d shin = qh * (pose.position[A] - pose.position[K]);
+      Eigen::Matrix3d qk = Eigen::Quaterniond::FromTwoVectors(shin, ank - knee).toRotationMatrix();
+      Eigen::Matrix3d knee_new = qk * knee_mid;
+      int hp = s.joints[H].parent;
+      Eigen::Matrix3d parent_w = hp >= 0 ? pose.rotation[static_cast<size_t>(hp)] : Eigen::Matrix3d::Identity();
+      set_rotation(ej[l][0], parent_w.transpose() * hip_new, frame);
+      // The knee's parent is the hip (analyse_figure); the ankle's the knee.
+      set_rotation(ej[l][1], hip_new.transpose() * knee_new, frame);
+      set_rotation(ej[l][2], knee_new.transpose() * ankle_w, frame);
+      changed = true;
+    }
+    if (o.clamp) {
+      if (changed) forward_kinematics(s, frame, pose);
+      double low = std::numeric_limits<double>::infinity();
+      for (const auto& leg : fig.legs)
+        for (int j : leg.foot) low = std::min(low, pose.position[static_cast<size_t>(j)][up]);
+      if (low < floor && root_up_col >= 0) {
+        frame[root_up_col] += floor - low;
+        rep.root_lift_max = std::max(rep.root_lift_max, floor - low);
+        changed = true;
+      }
+    }
+    if (changed) {
+      forward_kinematics(s, frame, pose);
+      double m = 0;
+      for (size_t j = 0; j < pose.position.size(); ++j)
+        m = std::max(m, (pose.position[j] - before[static_cast<size_t>(f)][j]).norm());
+      rep.frame_change[static_cast<size_t>(f)] = m;
+    }
+  }
+  return rep;
+}
+
+}  // namespace posemap::motion

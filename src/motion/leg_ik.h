@@ -1,0 +1,48 @@
+// Foot lock and floor clamp on a clip (issue 10 §2): while a foot is in
+// contact its ankle stays where the contact began (ground-plane position; the
+// height as the clip has it), with smooth blends in and out of each lock; no
+// foot point goes below the floor.  Each leg is moved by an analytic
+// two-bone IK (hip and knee rotations; the ankle keeps its world orientation,
+// so the whole foot follows the ankle), and only when a leg cannot reach is
+// the root lifted.  Rotations change, OFFSETs and the skeleton stay: the
+// result is a BVH on the same skeleton.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <vector>
+
+#include "motion/metrics.h"
+#include "motion/skeleton.h"
+
+namespace posemap::motion {
+
+// Hip at `hip`, knee at `knee`, ankle at `ankle`; the new knee and ankle
+// positions that put the ankle at `target` (or as close as the bone lengths
+// allow), with the knee kept in the plane of the leg (its side given by
+// `pole`, a direction from the hip-ankle line to the knee, used when the leg
+// is straight).  Returns false when the target is out of reach (the ankle
+// then stops short of it on the line from the hip).
+bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const Eigen::Vector3d& ankle,
+                 const Eigen::Vector3d& target, const Eigen::Vector3d& pole, Eigen::Vector3d& new_knee,
+                 Eigen::Vector3d& new_ankle);
+
+struct FootLockOptions {
+  bool lock = true;            // lock feet in contact
+  bool clamp = true;           // no foot point below the floor
+  double blend_seconds = 0.15; // shortest blend in and out of a lock
+};
+
+struct FootLockReport {
+  int locked_frames = 0;              // frame × leg pairs with a lock weight of 1
+  int unreachable = 0;                // frame × leg pairs where the IK stopped short
+  double root_lift_max = 0.0;         // units the root was lifted, max
+  std::vector<double> frame_change;   // per frame: largest joint displacement (units)
+};
+
+// contact[leg][frame] (legs as in `figure`).  Throws Error when a leg joint
+// lacks three rotation channels.
+FootLockReport apply_foot_lock(Clip& clip, const Figure& figure, double floor,
+                               const std::vector<std::vector<bool>>& contact, const FootLockOptions& options = {});
+
+}  // namespace posemap::motion

@@ -1,0 +1,193 @@
+// Motion metrics and the leg IK on real shared clips (skipped, saying so,
+// when ../shared/mocap is absent) and on the built-in samples.
+#include "motion/metrics.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "motion/bvh.h"
+#include "motion/fk.h"
+#include "motion/leg_ik.h"
+#include "motion/samples.h"
+#include "test_support.h"
+
+namespace posemap::motion {
+namespace {
+
+Clip read_motion(const std::string& rel) {
+  Clip c = read_bvh(testing::mocap_dir() / rel);
+  if (first_frame_is_tpose(c)) {
+    FrameMatrix rest = c.frames.bottomRows(c.frame_count() - 1);
+    c.frames = rest;
+  }
+  return c;
+}
+
+std::string joint_name(const Clip& c, int j) { return c.skeleton.joints[static_cast<size_t>(j)].name; }
+
+TEST(Metrics, FindsTheLegsUpAxisAndUnitsOfEveryRig) {
+  POSEMAP_REQUIRE_MOCAP();
+  struct Rig {
+    const char* file;
+    const char* ankle_word;  // in both ankle names
+    double cm_per_unit;      // known: CMU MotionBuilder/3dsMax 5.6444 (README), Bandai cm; 0: not documented
+  };
+  for (const Rig& rig : {Rig{"cmu_mb/02_01.bvh", "Foot", 5.6444}, Rig{"cmu_max/131_01.bvh", "Ankle", 5.6444},
+                         Rig{"cmu_daz/02_03.bvh", "Foot", 0.0}, Rig{"bandai/dataset-1_walk_normal_001.bvh", "Foot", 1.0},
+                         Rig{"misc/sprint.bvh", "Foot", 0.0}}) {
+    SCOPED_TRACE(rig.file);
+    Clip c = read_motion(rig.file);
+    Figure f = analyse_figure({&c});
+    EXPECT_EQ(f.up_axis, 1);  // every shared rig is Y up
+    ASSERT_EQ(f.legs.size(), 2u);
+    for (const auto& l : f.legs) {
+      EXPECT_NE(joint_name(c, l.ankle).find(rig.ankle_word), std::string::npos) << joint_name(c, l.ankle);
+      EXPECT_EQ(c.skeleton.joints[static_cast<size_t>(l.knee)].parent, l.hip);
+      EXPECT_EQ(c.skeleton.joints[static_cast<size_t>(l.ankle)].parent, l.knee);
+    }
+    // The 170 cm assumption lands within 15% of the rigs whose units are known.
+    if (rig.cm_per_unit > 0) {
+      EXPECT_NEAR(f.cm_per_unit / rig.cm_per_unit, 1.0, 0.15) << f.cm_per_unit;
+    }
+  }
+}
+
+TEST(Metrics, ACapturedWalkHasPlantedFeetAndNoPenetration) {
+  POSEMAP_REQUIRE_MOCAP();
+  Clip walk = read_motion("cmu_mb/02_01.bvh");
+  MetricsReport r = compare_motion(walk, {walk});
+  ASSERT_TRUE(r.reference.has_value());
+  const double cm = r.figure.cm_per_unit;
+  // A walk: each foot is down for a good part of the gait cycle and barely
+  // slides while down.
+  for (double share : r.clip.contact_fraction) {
+    EXPECT_GT(share, 0.25);
+    EXPECT_LT(share, 0.9);
+  }
+  EXPECT_LT(r.clip.slide_mean * cm, 30.0);
+  EXPECT_EQ(r.clip.penetration_max, 0.0);  // the floor is its own lowest foot point
+  EXPECT_LT(r.clip.bone_drift_max, 1e-9);  // OFFSETs only: rigid bones
+  EXPECT_LT(r.clip.root_turn_max, 10.0);
+  // Against itself at the same frame time every figure agrees.
+  EXPECT_DOUBLE_EQ(r.clip.joint_speed_p99, r.reference->joint_speed_p99);
+  EXPECT_DOUBLE_EQ(r.clip.slide_mean, r.reference->slide_mean);
+}
+
+TEST(Metrics, ReferencesAreResampledToTheClipsFrameTime) {
+  POSEMAP_REQUIRE_MOCAP();
+  Clip walk = read_motion("cmu_mb/02_01.bvh");
+  Clip slow = walk;  // every 4th frame: 30 Hz
+  slow.frame_time = walk.frame_time * 4;
+  FrameMatrix rows((walk.frame_count() + 3) / 4, walk.skeleton.channel_count);
+  for (Eigen::Index i = 0; i < rows.rows(); ++i) rows.row(i) = walk.frames.row(4 * i);
+  slow.frames = rows;
+  MetricsReport r = compare_motion(slow, {walk});
+  ASSERT_TRUE(r.reference.has_value());
+  EXPECT_NEAR(r.reference->frame_time, slow.frame_time, 1e-12);
+  EXPECT_NEAR(r.reference->frames, slow.frame_count(), 1);
+  EXPECT_NEAR(r.clip.joint_speed_p99 / r.reference->joint_speed_p99, 1.0, 0.02);
+  EXPECT_NEAR(r.clip.root_turn_max / r.reference->root_turn_max, 1.0, 0.05);
+}
+
+TEST(Metrics, SlideAndPenetrationAreMeasured) {
+  POSEMAP_REQUIRE_MOCAP();
+  Clip walk = read_motion("bandai/dataset-1_walk_normal_001.bvh");
+  Figure fig = analyse_figure({&walk});
+  MetricsReport base = compare_motion(walk, {walk});
+  // The body (root channel) drifts sideways at 40 cm/s and sinks by 5 cm:
+  // planted feet now slide by about that much and go below the floor.
+  Clip bad = walk;
+  const Joint& root = bad.skeleton.joints[static_cast<size_t>(fig.root)];
+  int side = -1, up = -1;
+  for (size_t c = 0; c < root.channels.size(); ++c) {
+    if (root.channels[c] == Channel::Xposition) side = root.first_channel + static_cast<int>(c);
+    if (root.channels[c] == Channel::Yposition) up = root.first_channel + static_cast<int>(c);
+  }
+  ASSERT_GE(side, 0);
+  ASSERT_GE(up, 0);
+  for (int f = 0; f < bad.frame_count(); ++f) {
+    bad.frames(f, side) += 40.0 * f * bad.frame_time;
+    bad.frames(f, up) -= 5.0;
+  }
+  MetricsOptions o;
+  o.floor = base.floor;
+  MetricsReport r = compare_motion(bad, {walk}, o);
+  EXPECT_NEAR(r.clip.penetration_max, 5.0, 1e-6);
+  // Contacts are still found (the feet are low and slow enough) and slide.
+  EXPECT_GT(r.clip.slide_mean, base.clip.slide_mean + 25.0);
+  EXPECT_LT(r.clip.slide_mean, base.clip.slide_mean + 45.0);
+}
+
+TEST(LegIk, TwoBoneReachesWhatIsInReachAndKeepsTheBones) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int t = 0; t < 200; ++t) {
+    Eigen::Vector3d hip(u(rng), u(rng), u(rng));
+    Eigen::Vector3d knee = hip + Eigen::Vector3d(u(rng), -1.0, u(rng) * 0.3);
+    Eigen::Vector3d ankle = knee + Eigen::Vector3d(u(rng) * 0.3, -1.0, u(rng));
+    const double a = (knee - hip).norm(), b = (ankle - knee).norm();
+    Eigen::Vector3d target = hip + Eigen::Vector3d(u(rng), u(rng) - 1.0, u(rng)) * (a + b) * 0.8;
+    Eigen::Vector3d k2, a2;
+    bool reach = two_bone_ik(hip, knee, ankle, target, Eigen::Vector3d::UnitZ(), k2, a2);
+    double d = (target - hip).norm();
+    EXPECT_EQ(reach, d >= std::abs(a - b) + 1e-6 * (a + b) && d <= (a + b) * (1 - 1e-6));
+    EXPECT_NEAR((k2 - hip).norm(), a, 1e-9);
+    EXPECT_NEAR((a2 - k2).norm(), b, 1e-9);
+    if (reach) {
+      EXPECT_LT((a2 - target).norm(), 1e-9);
+      // The knee stays on its side of the hip-ankle line.
+      Eigen::Vector3d line = (target - hip).normalized();
+      Eigen::Vector3d side0 = (knee - hip) - (knee - hip).dot(line) * line;
+      Eigen::Vector3d side1 = (k2 - hip) - (k2 - hip).dot(line) * line;
+      if (side0.norm() > 1e-3) {
+        EXPECT_GT(side0.dot(side1), 0.0);
+      }
+    } else {
+      EXPECT_LT(((a2 - hip).normalized() - (target - hip).normalized()).norm(), 1e-9);
+    }
+  }
+}
+
+TEST(LegIk, FootLockStopsTheSlideAndClampsToTheFloorOnEveryRig) {
+  POSEMAP_REQUIRE_MOCAP();
+  for (const char* file : {"cmu_mb/02_01.bvh", "cmu_max/131_01.bvh", "cmu_daz/02_03.bvh",
+                           "bandai/dataset-1_walk_normal_001.bvh", "misc/sprint.bvh"}) {
+    SCOPED_TRACE(file);
+    Clip walk = read_motion(file);
+    Figure fig = analyse_figure({&walk});
+    MetricsReport base = compare_motion(walk, {walk});
+    // The body drifts forward at 0.3 leg lengths per second and sinks by
+    // 5% of a leg: feet slide and go through the floor.
+    Clip bad = walk;
+    const Joint& root = bad.skeleton.joints[static_cast<size_t>(fig.root)];
+    int side = -1, up = -1;
+    for (size_t c = 0; c < root.channels.size(); ++c) {
+      if (root.channels[c] == Channel::Xposition) side = root.first_channel + static_cast<int>(c);
+      if (root.channels[c] == Channel::Yposition) up = root.first_channel + static_cast<int>(c);
+    }
+    ASSERT_GE(side, 0);
+    for (int f = 0; f < bad.frame_count(); ++f) {
+      bad.frames(f, side) += 0.3 * fig.leg_length * f * bad.frame_time;
+      bad.frames(f, up) -= 0.05 * fig.leg_length;
+    }
+    Track t = make_track(bad, fig.root);
+    // Contacts of the original (where the feet were planted).
+    auto contact = detect_contacts(make_track(walk, fig.root), fig, base.floor);
+    FootLockReport rep = apply_foot_lock(bad, fig, base.floor, contact);
+    EXPECT_GT(rep.locked_frames, 0);
+    MetricsOptions o;
+    o.floor = base.floor;
+    MetricsReport after = compare_motion(bad, {walk}, o);
+    EXPECT_LE(after.clip.penetration_max, 1e-6 * fig.leg_length);
+    EXPECT_LT(after.clip.bone_drift_max, 1e-6 * fig.leg_length);  // rotations only: bones keep their lengths
+    // Slide while in contact back to at most 1.5 × the capture's.
+    EXPECT_LE(after.clip.slide_mean, 1.5 * base.clip.slide_mean + 1e-9)
+        << "slide " << after.clip.slide_mean * fig.cm_per_unit << " cm/s vs captured "
+        << base.clip.slide_mean * fig.cm_per_unit;
+  }
+}
+
+}  // namespace
+}  // namespace posemap::motion
