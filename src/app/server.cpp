@@ -34,6 +34,7 @@
 #include "base/error.h"
 #include "base/image.h"
 #include "gp/sgplvm.h"
+#include "gp/train_estimate.h"
 #include "maps/latent_picture.h"
 #include "maps/parts.h"
 #include "maps/pictures.h"
@@ -367,9 +368,17 @@ gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const T
   motion::Dataset data = motion::build_dataset(clips, dopt);
   for (const std::string& note : data.notes) warn(note);  // clips retargeted to the first one's skeleton
   if (data.rows() < 3) fail("the dataset has {} frames; training needs at least 3", data.rows());
-  if (data.rows() > 3000) {
-    fail("the dataset has {} frames; the studio trains on at most 3000 (raise 'subsample')", data.rows());
-  }
+  // The limits of `posemap train`: the sparse GP above gp::kSparseAboveRows
+  // rows, and a refusal (naming 'every') when even that would not fit.
+  gp::ModelChoice choice;
+  choice.kind = gp::resolve_model_kind({gp::ModelKind::Auto, gp::kDefaultInducing}, data.rows());
+  if (choice.kind == gp::ModelKind::Sparse && s.back_constraints)
+    fail("the dataset has {} frames: above {} the studio trains the sparse model, which has no back-constraints; "
+         "raise 'every' or turn back-constraints off",
+         data.rows(), gp::kSparseAboveRows);
+  gp::check_fits(gp::estimate_training(choice.kind, data.rows(), data.skeleton.channel_count, 2, choice.inducing,
+                                       s.iterations),
+                 gp::available_memory_bytes(), 2);
   gp::SgplvmOptions so;
   so.latent_dim = 2;
   so.warn = warn;
@@ -379,7 +388,7 @@ gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const T
   to.optimizer_options.callback = callback;
   to.optimizer_options.stop = stop;
   to.back_constraints = s.back_constraints;
-  return gp::train_pose_model(data, s.encoding, so, to).model;
+  return gp::train_pose_model(data, s.encoding, so, to, choice).model;
 }
 
 struct Job {
@@ -824,6 +833,7 @@ struct StudioServer::Impl {
       if (tempo != "fixed" && tempo != "data") http_fail(400, "'tempo' must be \"fixed\" or \"data\"");
       o.tempo_data = tempo == "data";
       o.smooth = body_bool(body, "smooth", false);
+      o.foot_lock = body_bool(body, "foot_lock", true);
       const auto resolved = synth::resolve_keys(m->model, keys, ctx);
       const synth::SynthResult r = synth::synthesize(m->model, resolved, o);
       if (r.clip.frame_count() > 20000) http_fail(400, "the motion would have {} frames (at most 20000)", r.clip.frame_count());
@@ -920,7 +930,7 @@ struct StudioServer::Impl {
       TrainSettings s;
       s.every = body_int(body, "every", 1, 1, 1000);
       s.iterations = body_int(body, "iterations", 300, 1, 100000);
-      s.encoding = motion::parse_encoding_name(body_string(body, "encoding", "paper"));
+      s.encoding = motion::parse_encoding_name(body_string(body, "encoding", "continuous"));
       s.optimizer = gp::parse_optimizer_name(body_string(body, "optimizer", "scg"));
       s.back_constraints = body_bool(body, "back_constraints", false);
       if (body.contains("latent_dim") && body_int(body, "latent_dim", 2, 1, 100) != 2) {
