@@ -69,6 +69,16 @@ struct Projection {
 
 }  // namespace
 
+Eigen::MatrixXd project_features(const LatentGp& model, const Eigen::MatrixXd& features, const ProjectOptions& o) {
+  if (const auto* dense = dynamic_cast<const Sgplvm*>(&model)) return project_features(*dense, features, o);
+  Eigen::MatrixXd out(features.rows(), model.latent_dim());
+  for (Eigen::Index r = 0; r < features.rows(); ++r) {
+    out.row(r) = model.project(features.row(r), o.starts);
+    if (o.progress) o.progress(static_cast<long>(r + 1));
+  }
+  return out;
+}
+
 double projection_noise_floor(const Sgplvm& m) {
   const Eigen::MatrixXd& Kinv = m.kinv();
   const Eigen::MatrixXd& KinvY = m.kinv_y();

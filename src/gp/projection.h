@@ -41,6 +41,11 @@ struct ProjectOptions {
 Eigen::MatrixXd project_features(const Sgplvm& model, const Eigen::MatrixXd& features,
                                  const ProjectOptions& options = {});
 
+// Any latent GP: the dense model as above; another kind (the sparse model)
+// through its own LatentGp::project, row by row with progress.
+Eigen::MatrixXd project_features(const LatentGp& model, const Eigen::MatrixXd& features,
+                                 const ProjectOptions& options = {});
+
 // σ₀² (see above).
 double projection_noise_floor(const Sgplvm& model);
 
