@@ -315,25 +315,19 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
                 Eb.data(), static_cast<int>(M), Y_.data() + i0, static_cast<int>(N), 1.0, H.data(),
                 static_cast<int>(M));
     H.array() *= K.array();
+    // With h_i = Σ_m H_mi, r_m = Σ_i H_mi and HZ = Hᵀ Z (n × q):
+    //   ∂/∂x_i = x_i − γ (h_i x_i − HZ_i),  ∂/∂z_m += γ ((H X)_m − r_m z_m),
+    //   Σ H∘d² = Σ_i h_i‖x_i‖² + Σ_m r_m‖z_m‖² − 2 Σ_i x_i·HZ_i.
+    const Eigen::MatrixXd Xc = X.middleRows(i0, n);
+    const Eigen::VectorXd hs = H.colwise().sum().transpose();
+    const Eigen::VectorXd rs = H.rowwise().sum();
+    const Eigen::MatrixXd HZ = H.transpose() * Z;
+    gX.middleRows(i0, n) = Xc - gamma * (hs.asDiagonal() * Xc - HZ);
     Eigen::MatrixXd& gz = part_gz_[static_cast<std::size_t>(c)];
-    gz.setZero(M, q);
-    double sum_h = 0.0, sum_hd2 = 0.0;
-    Eigen::VectorXd d2(M);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const Eigen::Index r = i0 + i;
-      auto h = H.col(i);
-      d2 = (Z.col(0).array() - X(r, 0)).square();
-      for (Eigen::Index cc = 1; cc < q; ++cc) d2.array() += (Z.col(cc).array() - X(r, cc)).square();
-      const double hs = h.sum();
-      sum_h += hs;
-      sum_hd2 += h.dot(d2);
-      for (Eigen::Index cc = 0; cc < q; ++cc) {
-        // −γ Σ_m H_mi (x_i − z_m) on x_i; the opposite on each z_m.
-        const double hz = h.dot(Z.col(cc));
-        gX(r, cc) = X(r, cc) - gamma * (hs * X(r, cc) - hz);
-        gz.col(cc) += gamma * (h * X(r, cc) - h.cwiseProduct(Z.col(cc)));
-      }
-    }
+    gz = gamma * (H * Xc - rs.asDiagonal() * Z);
+    const double sum_h = hs.sum();
+    const double sum_hd2 = hs.dot(Xc.rowwise().squaredNorm()) + rs.dot(Z.rowwise().squaredNorm()) -
+                           2.0 * Xc.cwiseProduct(HZ).sum();
     part_sums_[static_cast<std::size_t>(c)] = Eigen::Vector2d(sum_h, sum_hd2);
   });
   Eigen::MatrixXd gZ = part_gz_[0];

@@ -15,9 +15,10 @@ ModelKind parse_model_kind(const std::string& name);  // "auto", "dense", "spars
 const char* model_kind_name(ModelKind kind);
 
 // Auto picks the sparse model above this many rows.  Measured with
-// `bench_gp --benchmark_filter=Crossover` (docs/benchmarks.md): at M = 200 the
-// sparse evaluation is cheaper than the dense one from N ≈ 1,000 up; below
-// 3,000 rows the dense model is kept since it is exact and still trains in
+// `bench_gp --sparse` (its crossover table, two threads): at M = 200 the
+// sparse evaluation is cheaper than the dense one from N ≈ 700 up (0.042 s
+// against 0.053 s there, 0.11 s against 2.2 s at N = 3,000); up to 3,000
+// rows the dense model is kept since it is exact and still trains in
 // minutes (the studio's old cap).
 inline constexpr int kSparseAboveRows = 3000;
 inline constexpr int kDefaultInducing = 200;

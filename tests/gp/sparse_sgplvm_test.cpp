@@ -13,6 +13,7 @@
 #include "gp/grid_predict.h"
 #include "gp/pose_model.h"
 #include "gp/sgplvm.h"
+#include "gp/train_estimate.h"
 #include "gp_test_data.h"
 #include "test_support.h"
 
@@ -244,6 +245,29 @@ TEST(SparseModel, FileErrorsNameTheField) {
   }
   j["kind"] = "bogus";
   EXPECT_THROW((void)gp_from_json(j), Error);
+}
+
+// A dense model whose N × N matrices cannot fit is refused before anything
+// is allocated, with the figure and the sparse option; the sparse model of
+// the same rows fits.
+TEST(TrainEstimate, RefusesADenseModelThatWouldNotFit) {
+  const std::uint64_t eight_gib = 8ull << 30;
+  TrainEstimate dense = estimate_training(ModelKind::Dense, 100000, 76, 2, 200, 1000);
+  EXPECT_GT(dense.bytes, 9.0 * 8 * 1e10);  // nine N × N matrices at the peak
+  try {
+    check_fits(dense, eight_gib, 2);
+    FAIL() << "a 100,000-row dense model was accepted in 8 GiB";
+  } catch (const Error& e) {
+    std::string m = e.what();
+    EXPECT_NE(m.find("--model sparse"), std::string::npos) << m;
+    EXPECT_NE(m.find("--every"), std::string::npos) << m;
+  }
+  TrainEstimate sparse = estimate_training(ModelKind::Sparse, 100000, 76, 2, 200, 1000);
+  EXPECT_LT(sparse.bytes, 2.0 * (1ull << 30));
+  EXPECT_NO_THROW(check_fits(sparse, eight_gib, 2));
+  EXPECT_EQ(resolve_model_kind({ModelKind::Auto, 200}, kSparseAboveRows), ModelKind::Dense);
+  EXPECT_EQ(resolve_model_kind({ModelKind::Auto, 200}, kSparseAboveRows + 1), ModelKind::Sparse);
+  EXPECT_NE(describe(sparse).find("sparse GP (M = 200)"), std::string::npos);
 }
 
 }  // namespace

@@ -1,0 +1,82 @@
+// The sparse model through the built CLI: `train DIR --model sparse` on the
+// built-in samples in a folder tree (with an unreadable clip and, when the
+// shared clips are present, one of another rig, both skipped and reported),
+// then maps, query, synth, project and reconstruct on the sparse model; and
+// the estimate printed before training.
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include <filesystem>
+#include <string>
+
+#include "base/atomic_file.h"
+#include "cli_runner.h"
+#include "test_support.h"
+
+namespace posemap {
+namespace {
+
+namespace fs = std::filesystem;
+
+using testing::CliResult;
+std::string shq(const std::string& s) { return testing::shell_quote(s); }
+CliResult run(const std::string& args, bool merge = true) { return testing::run_cli(args, merge); }
+
+TEST(CliSparse, TrainsAFolderAndEveryCommandUsesTheModel) {
+  fs::path dir = fs::temp_directory_path() / fmt::format("posemap_cli_sparse_{}", ::getpid());
+  fs::remove_all(dir);
+  fs::create_directories(dir / "lib" / "more");
+  CliResult r = run(fmt::format("samples -o {}", shq((dir / "lib").string())));
+  ASSERT_EQ(r.code, 0) << r.output;
+  // One clip one level down, a broken file and (if present) another rig.
+  fs::rename(dir / "lib" / "climb_ladder.bvh", dir / "lib" / "more" / "climb_ladder.bvh");
+  write_file_atomic(dir / "lib" / "more" / "broken.bvh", "HIERARCHY\nROOT Hips\n{\n");
+  fs::path other = testing::mocap_dir() / "cmu_mb" / "02_01.bvh";
+  bool have_other = fs::exists(other);
+  if (have_other) fs::copy_file(other, dir / "lib" / "more" / "other_rig.bvh");
+
+  std::string model = (dir / "sparse.json").string();
+  r = run(fmt::format("train {} --model sparse --inducing 24 --iterations 30 -o {}", shq((dir / "lib").string()),
+                      shq(model)));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("skipped " + (dir / "lib" / "more" / "broken.bvh").string() + ": unreadable"),
+            std::string::npos)
+      << r.output;
+  if (have_other) EXPECT_NE(r.output.find("other_rig.bvh: another rig"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("training a sparse GP (M = 24)"), std::string::npos) << r.output;
+  nlohmann::json j = nlohmann::json::parse(read_file(model));
+  EXPECT_EQ(j["version"], 2);
+  EXPECT_EQ(j["gp"]["kind"], "sparse");
+  EXPECT_EQ(j["gp"]["inducing"].size(), 24u);
+  EXPECT_EQ(j["segments"].size(), 3u);  // walk, jump_down, climb_ladder
+  EXPECT_EQ(j["training"]["model"], "sparse");
+
+  fs::path maps = dir / "maps";
+  r = run(fmt::format("maps {} --base frame:walk:0 -o {} --grid 40 --size 200", shq(model), shq(maps.string())));
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(maps));
+  r = run(fmt::format("query {} --labels L0,L0,L0,L0,L5 --base frame:walk:0 --grid 40 --json", shq(model)), false);
+  EXPECT_EQ(r.code, 0) << r.output;
+  r = run(fmt::format("synth {} --key frame:walk:0 --key frame:jump_down:10 -o {}", shq(model),
+                      shq((dir / "synth.bvh").string())));
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "synth.bvh"));
+  r = run(fmt::format("project {} {} --frames 0:5 --json", shq(model), shq((dir / "lib" / "walk.bvh").string())),
+          false);
+  EXPECT_EQ(r.code, 0) << r.output;
+  r = run(fmt::format("reconstruct {} --at 0,0 -o {}", shq(model), shq((dir / "pose.bvh").string())));
+  EXPECT_EQ(r.code, 0) << r.output;
+
+  // The dense model on the same folder says what it is going to cost first.
+  r = run(fmt::format("train {} --model dense --every 8 --iterations 2 -o {}", shq((dir / "lib").string()),
+                      shq((dir / "dense.json").string())));
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("training a dense GP"), std::string::npos) << r.output;
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace posemap
