@@ -45,7 +45,9 @@ TEST(CliSparse, TrainsAFolderAndEveryCommandUsesTheModel) {
   EXPECT_NE(r.output.find("skipped " + (dir / "lib" / "more" / "broken.bvh").string() + ": unreadable"),
             std::string::npos)
       << r.output;
-  if (have_other) EXPECT_NE(r.output.find("other_rig.bvh: another rig"), std::string::npos) << r.output;
+  if (have_other) {
+    EXPECT_NE(r.output.find("other_rig.bvh: another rig"), std::string::npos) << r.output;
+  }
   EXPECT_NE(r.output.find("training a sparse GP (M = 24)"), std::string::npos) << r.output;
   nlohmann::json j = nlohmann::json::parse(read_file(model));
   EXPECT_EQ(j["version"], 2);
