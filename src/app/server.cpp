@@ -256,7 +256,7 @@ struct ModelState {
   ModelState(gp::PoseModel m, std::string n) : model(std::move(m)), name(std::move(n)) {
     if (model.latent_dim() != 2) fail("the studio shows 2-D latent spaces; this model has q = {}", model.latent_dim());
     const auto& sk = model.skeleton();
-    parts = maps::assign_parts(sk);
+    parts = model.has_motion() ? maps::model_parts(model) : maps::assign_parts(sk);
     box = maps::latent_box(model, 0.0);
     const Eigen::MatrixXd& X = model.latent();
     const Eigen::VectorXd h = model.height(X);
@@ -278,7 +278,7 @@ struct ModelState {
     for (std::size_t j = 0; j < sk.joints.size(); ++j) {
       joints.push_back(sk.joints[j].name);
       parents.push_back(sk.joints[j].parent);
-      part_of.push_back(parts.part_of_joint[j]);
+      part_of.push_back(parts.part_of_joint[j] == maps::kNoPart ? maps::kBody : parts.part_of_joint[j]);  // drawn as body
       ends.push_back(sk.joints[j].end_site);
     }
     json segs = json::array();
@@ -366,6 +366,7 @@ gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const T
   motion::DatasetOptions dopt;
   dopt.every = s.every;
   motion::Dataset data = motion::build_dataset(clips, dopt);
+  for (const std::string& note : data.notes) warn(note);  // clips retargeted to the first one's skeleton
   if (data.rows() < 3) fail("the dataset has {} frames; training needs at least 3", data.rows());
   // The limits of `posemap train`: the sparse GP above gp::kSparseAboveRows
   // rows, and a refusal (naming 'every') when even that would not fit.
@@ -832,6 +833,7 @@ struct StudioServer::Impl {
       if (tempo != "fixed" && tempo != "data") http_fail(400, "'tempo' must be \"fixed\" or \"data\"");
       o.tempo_data = tempo == "data";
       o.smooth = body_bool(body, "smooth", false);
+      o.foot_lock = body_bool(body, "foot_lock", true);
       const auto resolved = synth::resolve_keys(m->model, keys, ctx);
       const synth::SynthResult r = synth::synthesize(m->model, resolved, o);
       if (r.clip.frame_count() > 20000) http_fail(400, "the motion would have {} frames (at most 20000)", r.clip.frame_count());
@@ -928,7 +930,7 @@ struct StudioServer::Impl {
       TrainSettings s;
       s.every = body_int(body, "every", 1, 1, 1000);
       s.iterations = body_int(body, "iterations", 300, 1, 100000);
-      s.encoding = motion::parse_encoding_name(body_string(body, "encoding", "paper"));
+      s.encoding = motion::parse_encoding_name(body_string(body, "encoding", "continuous"));
       s.optimizer = gp::parse_optimizer_name(body_string(body, "optimizer", "scg"));
       s.back_constraints = body_bool(body, "back_constraints", false);
       if (body.contains("latent_dim") && body_int(body, "latent_dim", 2, 1, 100) != 2) {
