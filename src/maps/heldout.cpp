@@ -52,7 +52,10 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
   gp::SgplvmOptions so;
   so.warn = [](const std::string&) {};
   gp::PoseModel model = gp::train_pose_model(train, o.encoding, so, to).model;
-  const gp::Sgplvm& g = model.gp();
+  // train_pose_model with these options trains the dense SGPLVM.
+  const auto* dense = dynamic_cast<const gp::Sgplvm*>(&model.gp());
+  if (!dense) fail("held-out evaluation needs the dense SGPLVM (got a {} model)", model.gp().kind());
+  const gp::Sgplvm& g = *dense;
   const motion::Encoding& enc = model.encoding();
   const Eigen::MatrixXd Ytr = g.centred_data().rowwise() + g.mean().transpose();
   const Eigen::MatrixXd Yte = enc.encode(test);
