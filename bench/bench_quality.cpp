@@ -45,12 +45,11 @@ std::vector<Case> cases(const fs::path& m) {
   c.push_back({{"cmu_daz", {m / "cmu_daz/02_03.bvh", m / "cmu_daz/salsa_10.bvh"}, {Sel{}, Sel{motion::ClipSelection{0, 800}}}, 4},
                {"frame:02_03:0", "frame:salsa_10:100", "query:L3,L3,L0,L0,L0", "frame:02_03:-1"}});
   c.push_back({{"bandai",
-                {m / "bandai/dataset-1_walk_normal_001.bvh", m / "bandai/dataset-1_walk_old_001.bvh",
-                 m / "bandai/dataset-1_run_normal_001.bvh", m / "bandai/dataset-1_kick_normal_001.bvh"},
+                {m / "bandai/dataset-1_walk_normal_001.bvh", m / "bandai/dataset-1_kick_normal_001.bvh"},
                 {},
                 2},
                {"frame:dataset-1_walk_normal_001:0", "frame:dataset-1_kick_normal_001:80", "query:L3,L3,L0,L0,L0",
-                "frame:dataset-1_walk_old_001:-1"}});
+                "frame:dataset-1_walk_normal_001:-1"}});
   c.push_back({{"misc", {m / "misc/sprint.bvh"}, {}, 2}, {"frame:sprint:0", "frame:sprint:100", "query:L3,L3,L0,L0,L0", "frame:sprint:-1"}});
   return c;
 }

@@ -67,7 +67,9 @@ void run_project(const ProjectArgs& args) {
   po.starts = args.starts;
   po.noise_floor = !args.no_floor;
   po.progress = [&](long done) { progress.update(done); };
-  Eigen::MatrixXd X = gp::project_features(model.gp(), Y, po);
+  // The options above are the dense SGPLVM's projection; other models use their own.
+  const auto* dense = dynamic_cast<const gp::Sgplvm*>(&model.gp());
+  Eigen::MatrixXd X = dense ? gp::project_features(*dense, Y, po) : model.gp().project(Y, args.starts);
   progress.finish();
   Eigen::MatrixXd F;
   Eigen::VectorXd var;
