@@ -22,7 +22,7 @@ namespace {
 struct QueryArgs {
   std::string model;
   std::string labels;
-  std::string threshold;
+  std::string threshold{maps::kDefaultThreshold};
   std::string mask;
   int candidates = 10;
   bool json = false;
@@ -106,7 +106,8 @@ void add_query_command(CLI::App& app) {
       ->required();
   args->map.add_options(cmd, "", false);
   cmd->add_option("--threshold", args->threshold,
-                  "Minimum height h(x): a number, or pP for the P-th percentile of the training points' heights");
+                  "Minimum height h(x): a number, pP for the P-th percentile of the training points' heights, or none")
+      ->capture_default_str();
   cmd->add_option("--candidates", args->candidates, "How many candidates to list")->capture_default_str();
   cmd->add_option("--mask", args->mask, "Write the answer region as a PNG");
   cmd->add_flag("--json", args->json, "Print the answer as JSON");

@@ -29,14 +29,14 @@ struct SynthArgs {
   bool json = false;
   std::string picture;
   // Query keys.
-  std::string base = "mean";
-  int levels = 5;
-  std::string threshold;
-  int grid = 100;
+  std::string base{maps::kDefaultBase};
+  int levels = maps::kDefaultLevels;
+  std::string threshold{maps::kDefaultThreshold};
+  int grid = maps::kDefaultGrid;
   std::string parts;
   bool keep_heading = false;
   bool nearest = false;
-  std::string normalize = "grid";
+  std::string normalize{maps::kDefaultNormalization};
 };
 
 void run_synth(const SynthArgs& a, bool frames_given) {
@@ -107,12 +107,12 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--picture", args->picture, "Also draw the path over the latent picture (PNG)");
   cmd->add_option("--base", args->base, "Query keys: base pose")->capture_default_str();
   cmd->add_option("--levels", args->levels, "Query keys: number of levels")->capture_default_str();
-  cmd->add_option("--threshold", args->threshold, "Query keys: height threshold (number or pP)");
+  cmd->add_option("--threshold", args->threshold, "Query keys: height threshold (number, pP or none)")->capture_default_str();
   cmd->add_option("--grid", args->grid, "Grid of the queries and of the confident path")->capture_default_str();
   cmd->add_option("--parts", args->parts, "Query keys: body-part override (JSON)");
   cmd->add_flag("--keep-heading", args->keep_heading, "Query keys: keep the root's heading");
   cmd->add_flag("--nearest", args->nearest, "Query keys: when a query has no answer, use its nearest match");
-  cmd->add_option("--normalize", args->normalize, "Query keys: eq. (10) over the grid, confident cells or the training poses (grid|confident|data)")
+  cmd->add_option("--normalize", args->normalize, "Query keys: level scale, balanced (quantiles of the captured poses) or eq. (10) over the grid, confident cells or the training poses (balanced|grid|confident|data)")
       ->capture_default_str();
   cmd->callback([args, fps] { run_synth(*args, fps->count() > 0); });
 }

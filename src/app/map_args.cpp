@@ -24,7 +24,8 @@ void MapArgs::add_options(CLI::App* cmd, const std::string& prefix, bool base_re
   cmd->add_option("--parts", parts, help(prefix, "body-part override (JSON, see posemap parts --json)"));
   cmd->add_flag("--keep-heading", keep_heading, help(prefix, "compare poses with the root's heading kept (the paper's behaviour)"));
   cmd->add_option("--normalize", normalize,
-                  help(prefix, "eq. (10) min/max over every grid cell (grid, method.md), over confident cells only "
+                  help(prefix, "level scale: bands at quantiles of the captured poses' distances (balanced), or eq. (10) "
+                               "min/max over every grid cell (grid, the paper), over confident cells only "
                                "(confident) or over the training poses (data)"))
       ->capture_default_str();
 }

@@ -11,16 +11,17 @@
 #include "gp/pose_model.h"
 #include "maps/parts.h"
 #include "maps/pose_maps.h"
+#include "maps/query.h"
 
 namespace posemap::app {
 
 struct MapArgs {
-  std::string base = "mean";
+  std::string base{maps::kDefaultBase};
   std::string parts;  // JSON override file; empty: automatic
-  int grid = 100;
-  int levels = 5;
+  int grid = maps::kDefaultGrid;
+  int levels = maps::kDefaultLevels;
   bool keep_heading = false;
-  std::string normalize = "grid";
+  std::string normalize{maps::kDefaultNormalization};
 
   // Registers --base, --grid, --levels, --parts, --keep-heading and
   // --normalize on `cmd`; `prefix` starts every help text (e.g. "Query

@@ -138,6 +138,45 @@ json parse_body(const httplib::Request& req) {
   return j;
 }
 
+// A misspelt field ({"iterationz": 5}) would otherwise be ignored and the
+// default used without a word: every body lists the fields it accepts.
+void check_fields(const json& body, std::initializer_list<const char*> allowed, const char* route) {
+  for (const auto& [key, value] : body.items()) {
+    bool known = false;
+    for (const char* a : allowed) known = known || key == a;
+    if (!known) {
+      std::string list;
+      for (const char* a : allowed) list += fmt::format("{}{}", list.empty() ? "" : ", ", a);
+      http_fail(400, "unknown field '{}' in the body of {} (accepted: {})", key.substr(0, 60), route, list);
+    }
+  }
+}
+
+// The query defaults (maps/query.h), shared by the CLI, this API and the page.
+json query_defaults_json() {
+  return json{{"levels", maps::kDefaultLevels}, {"grid", maps::kDefaultGrid},
+              {"base", std::string(maps::kDefaultBase)}, {"threshold", std::string(maps::kDefaultThreshold)},
+              {"normalize", std::string(maps::kDefaultNormalization)}, {"nearest", true}};
+}
+
+// The studio's one subsample limit (the page's field has the same maximum).
+constexpr int kMaxEvery = 100;
+
+// "threshold": "p25" | -12.5 | "none" | null (none); absent: the default.
+maps::Threshold body_threshold(const json& body) {
+  if (!body.contains("threshold")) return maps::parse_threshold(maps::kDefaultThreshold);
+  const json& t = body["threshold"];
+  if (t.is_null()) return maps::Threshold{};
+  if (t.is_string()) return maps::parse_threshold(t.get<std::string>());
+  if (t.is_number() && std::isfinite(t.get<double>())) {
+    maps::Threshold th;
+    th.kind = maps::Threshold::Kind::Absolute;
+    th.value = t.get<double>();
+    return th;
+  }
+  http_fail(400, "'threshold' must be a height, a percentile string like \"p25\", \"none\" or null");
+}
+
 int body_int(const json& j, const char* key, int fallback, int lo, int hi) {
   if (!j.contains(key) || j[key].is_null()) return fallback;
   const json& v = j[key];
@@ -326,9 +365,10 @@ struct ModelState {
     return slot;
   }
 
-  std::shared_ptr<const maps::PoseMaps> pose_maps(const std::string& spec, int grid, int levels) {
+  std::shared_ptr<const maps::PoseMaps> pose_maps(const std::string& spec, int grid, int levels,
+                                                  maps::Normalization norm = maps::parse_normalization(maps::kDefaultNormalization)) {
     auto gp = poses(grid);
-    const std::string key = fmt::format("{}|{}|{}", grid, levels, spec);
+    const std::string key = fmt::format("{}|{}|{}|{}", grid, levels, maps::normalization_name(norm), spec);
     {
       std::lock_guard lock(cache_mutex);
       for (auto it = maps_cache.begin(); it != maps_cache.end(); ++it) {
@@ -339,7 +379,10 @@ struct ModelState {
       }
     }
     const maps::BasePose base = maps::resolve_base_pose(model, spec);
-    auto m = std::make_shared<const maps::PoseMaps>(maps::compute_pose_maps(model, *gp, parts, base, levels));
+    maps::MapOptions mo;
+    mo.levels = levels;
+    mo.normalization = norm;
+    auto m = std::make_shared<const maps::PoseMaps>(maps::compute_pose_maps(model, *gp, parts, base, mo));
     std::lock_guard lock(cache_mutex);
     maps_cache.emplace_front(key, m);
     while (maps_cache.size() > 8) maps_cache.pop_back();
@@ -355,6 +398,7 @@ struct TrainSettings {
   int iterations = 300;
   gp::OptimizerKind optimizer = gp::OptimizerKind::Scg;
   bool back_constraints = false;
+  std::vector<std::optional<motion::ClipSelection>> selections;  // per clip of the snapshot
 };
 
 // The training pipeline (gp::train_pose_model) on clips in memory, with the
@@ -364,6 +408,7 @@ gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const T
                                const gp::WarningSink& warn) {
   motion::DatasetOptions dopt;
   dopt.every = s.every;
+  dopt.selections = s.selections;
   motion::Dataset data = motion::build_dataset(clips, dopt);
   if (data.rows() < 3) fail("the dataset has {} frames; training needs at least 3", data.rows());
   if (data.rows() > 3000) {
@@ -395,6 +440,8 @@ struct Job {
   bool model_ready = false;
   json settings;
   std::atomic<bool> cancel{false};
+  bool keep_partial = false;                     // Cancel: load the partial model
+  std::shared_ptr<gp::PoseModel> partial;        // a cancelled job's model, not loaded
 };
 
 }  // namespace
@@ -412,6 +459,8 @@ struct StudioServer::Impl {
   std::vector<motion::Clip> clips;
   std::map<int, std::string> synth_bvh;  // id -> BVH text (the newest few)
   int next_synth = 1;
+  int model_revision = 0;  // +1 per model change: pages poll /api/status for it
+  int clips_revision = 0;  // +1 per clip change
 
   Job job;
   std::thread job_thread;
@@ -445,7 +494,8 @@ struct StudioServer::Impl {
     std::lock_guard lock(job.m);
     json j = {{"id", job.id}, {"state", job.state}, {"iteration", job.iteration}, {"total", job.total},
               {"gradient_norm", job.gradient_norm}, {"settings", job.settings},
-              {"model_ready", job.model_ready}, {"warnings", job.warnings}};
+              {"model_ready", job.model_ready}, {"partial_available", job.partial != nullptr},
+              {"warnings", job.warnings}};
     double elapsed = job.seconds;
     if (job.state == "running") {
       elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
@@ -464,12 +514,14 @@ struct StudioServer::Impl {
   void set_model(gp::PoseModel m, std::string name) {
     auto s = std::make_shared<ModelState>(std::move(m), std::move(name));
     std::lock_guard lock(state_mutex);
+    s->summary["id"] = ++model_revision;
     model = std::move(s);
     synth_bvh.clear();
   }
 
   void add_clip(motion::Clip c) {
     std::lock_guard lock(state_mutex);
+    ++clips_revision;
     auto it = std::find_if(clips.begin(), clips.end(), [&](const motion::Clip& o) { return o.name == c.name; });
     if (it != clips.end()) *it = std::move(c);
     else clips.push_back(std::move(c));
@@ -499,6 +551,8 @@ struct StudioServer::Impl {
     job.model_ready = false;
     job.settings = std::move(settings);
     job.cancel = false;
+    job.keep_partial = false;
+    job.partial.reset();
     job_thread = std::thread([this, s, clips = std::move(snapshot)] { run_job(clips, s); });
   }
 
@@ -518,12 +572,26 @@ struct StudioServer::Impl {
       gp::PoseModel m = train_studio_model(clips_in, s, callback, &job.cancel, warn);
       std::string name;
       for (const auto& c : clips_in) name += (name.empty() ? "" : "+") + c.name;
-      set_model(std::move(m), name);
+      // A cancelled job keeps the previous model unless the user asked for
+      // the partial one (or there is no previous model).
+      bool keep_partial = false;
+      {
+        std::lock_guard lock(job.m);
+        keep_partial = job.keep_partial;
+      }
+      const bool load = !job.cancel || keep_partial || !current();
+      if (load) set_model(std::move(m), name);
       std::lock_guard lock(job.m);
-      job.model_ready = true;
+      job.model_ready = load;
+      if (!load) {
+        job.partial = std::make_shared<gp::PoseModel>(std::move(m));
+        job.settings["name"] = name;
+      }
       if (job.cancel) {
         job.state = "cancelled";
-        job.message = fmt::format("stopped at iteration {}; the model so far is loaded", job.iteration);
+        job.message = load ? fmt::format("stopped at iteration {}; the model so far is loaded", job.iteration)
+                           : fmt::format("stopped at iteration {}; the previous model is kept "
+                                         "(POST /api/train/partial loads the partial one)", job.iteration);
       } else {
         job.state = "done";
         job.message = fmt::format("{} iterations", job.iteration);
@@ -540,6 +608,115 @@ struct StudioServer::Impl {
   void stop_job() {
     job.cancel = true;
     if (job_thread.joinable()) job_thread.join();
+  }
+
+  // A clip that cannot be trained with the clips already added is refused
+  // when it is added, not at Train (the dataset's own check, so the message
+  // names the first difference).
+  void check_clip_fits(const motion::Clip& c) {
+    std::lock_guard lock(state_mutex);
+    for (const auto& o : clips) {
+      if (o.name == c.name) continue;  // replaced
+      try {
+        motion::DatasetOptions dopt;
+        dopt.drop_tpose = false;
+        dopt.selections = {motion::ClipSelection{0, 1}, motion::ClipSelection{0, 1}};
+        (void)motion::build_dataset({o, c}, dopt);
+      } catch (const Error& e) {
+        http_fail(400, "{}.bvh cannot be trained with the clips already added: {} (remove them first)", c.name, e.what());
+      }
+      return;
+    }
+  }
+
+  // "frames": {"CLIP": [begin, end]} (0-based, end exclusive, -1 = to the end).
+  std::vector<std::optional<motion::ClipSelection>> clip_selections(const json& body, json& echo) {
+    std::vector<std::optional<motion::ClipSelection>> out;
+    if (!body.contains("frames") || body["frames"].is_null()) return out;
+    const json& f = body["frames"];
+    if (!f.is_object()) http_fail(400, "'frames' must be an object {{\"CLIP\": [begin, end]}}");
+    std::lock_guard lock(state_mutex);
+    out.resize(clips.size());
+    for (const auto& [name, range] : f.items()) {
+      auto it = std::find_if(clips.begin(), clips.end(), [&](const motion::Clip& c) { return c.name == name; });
+      if (it == clips.end()) http_fail(400, "'frames': no clip named '{}'", name.substr(0, 80));
+      if (!range.is_array() || range.size() != 2 || !range[0].is_number_integer() || !range[1].is_number_integer())
+        http_fail(400, "'frames'.{} must be [begin, end] (integers; end -1 = to the end)", name.substr(0, 80));
+      const int n = it->frame_count();
+      const long long b = range[0].get<long long>(), e = range[1].get<long long>();
+      if (b < 0 || b >= n || (e != -1 && (e <= b || e > n)))
+        http_fail(400, "'frames'.{} = [{}, {}] is outside the clip's {} frames (0 <= begin < end <= {})",
+                  name.substr(0, 80), b, e, n, n);
+      out[static_cast<std::size_t>(it - clips.begin())] = motion::ClipSelection{static_cast<int>(b), static_cast<int>(e)};
+      echo[name] = {b, e};
+    }
+    return out;
+  }
+
+  // Keys far outside the latent box decode to extrapolated poses that no
+  // clip holds (and a key at 1e6 to the mean pose with h = −∞).
+  static void check_key_inside(const maps::LatentBox& b, const Eigen::Vector2d& x, const std::string& what) {
+    const double wx = b.x1 - b.x0, wy = b.y1 - b.y0;
+    if (x[0] < b.x0 - wx || x[0] > b.x1 + wx || x[1] < b.y0 - wy || x[1] > b.y1 + wy)
+      http_fail(400, "{} = ({:.4g}, {:.4g}) is far outside the latent box [{:.4g}, {:.4g}] x [{:.4g}, {:.4g}] "
+                     "(at most one box width beyond it)", what, x[0], x[1], b.x0, b.x1, b.y0, b.y1);
+  }
+
+  void handle_query(ModelState& m, const json& body, httplib::Response& res) {
+    check_fields(body, {"labels", "levels", "base", "threshold", "grid", "limit", "normalize", "nearest"},
+                 "POST /api/query");
+    const int grid = body_int(body, "grid", maps::kDefaultGrid, 2, options.max_grid);
+    const int levels = body_int(body, "levels", maps::kDefaultLevels, 1, 256);
+    const std::string base = body_string(body, "base", std::string(maps::kDefaultBase));
+    check_spec_is_local(base, "base");
+    const maps::Normalization norm =
+        maps::parse_normalization(body_string(body, "normalize", std::string(maps::kDefaultNormalization)));
+    const bool nearest = body_bool(body, "nearest", true);
+    maps::Query q;
+    q.levels = levels;
+    if (!body.contains("labels")) http_fail(400, "'labels' is required: five labels L0..L{} (right leg, left leg, right arm, left arm, body)", levels);
+    const json& lj = body["labels"];
+    if (lj.is_string()) {
+      q.labels = maps::parse_labels(lj.get<std::string>());
+    } else if (lj.is_array() && lj.size() == maps::kPartCount) {
+      for (int p = 0; p < maps::kPartCount; ++p) {
+        if (lj[p].is_string()) q.labels[p] = maps::parse_labels(fmt::format("{0},{0},{0},{0},{0}", lj[p].get<std::string>()))[0];
+        else if (lj[p].is_number_integer()) q.labels[p] = lj[p].get<int>();
+        else http_fail(400, "labels[{}] must be an integer 0..{} or a string like \"L2\"", p, levels);
+      }
+    } else {
+      http_fail(400, "'labels' must be five labels, e.g. [1, 1, 1, 2, 2] or \"L1,L1,L1,L2,L2\"");
+    }
+    for (int p = 0; p < maps::kPartCount; ++p) {
+      if (q.labels[p] < 0 || q.labels[p] > levels) http_fail(400, "labels[{}] = {} is outside L0..L{}", p, q.labels[p], levels);
+    }
+    q.threshold = body_threshold(body);
+    const auto maps = m.pose_maps(base, grid, levels, norm);
+    const maps::QueryAnswer a = maps::run_query(m.model, *maps, q);
+    std::string mask(a.mask.size(), '0');
+    for (std::size_t i = 0; i < a.mask.size(); ++i) if (a.mask[i]) mask[i] = '1';
+    const int limit = body_int(body, "limit", 20, 0, 1000);
+    auto list = [limit](const std::vector<maps::Candidate>& cs) {
+      json out = json::array();
+      for (const auto& c : cs) {
+        if (static_cast<int>(out.size()) >= limit) break;
+        out.push_back({{"rank", c.rank}, {"cell", c.cell}, {"x", {c.x[0], c.x[1]}}, {"height", c.height},
+                       {"score", c.score}, {"level", c.level}, {"region_cells", c.region_cells}});
+      }
+      return out;
+    };
+    json j = {{"grid", grid}, {"box", box_json(maps->grid.box)}, {"levels", levels},
+              {"normalization", std::string(maps::normalization_name(norm))},
+              {"labels", maps::format_labels(q.labels)}, {"threshold_height", a.threshold_height},
+              {"cells", a.cells}, {"mask", mask}, {"candidates", list(a.candidates)}, {"message", a.message},
+              {"binding", a.binding}};
+    if (q.threshold.kind == maps::Threshold::Kind::Percentile) j["threshold_percentile"] = q.threshold.value;
+    if (a.max_threshold) j["max_threshold"] = *a.max_threshold;
+    if (a.empty() && nearest) {
+      j["nearest"] = list(a.nearest);
+      j["nearest_distance"] = a.nearest_distance;
+    }
+    send_json(res, j);
   }
 
   // ------------------------------------------------------------- routes
@@ -593,17 +770,22 @@ struct StudioServer::Impl {
                                       "POST /api/query", "POST /api/synth", "GET /api/synth/{id}.bvh",
                                       "GET /api/clips", "POST /api/clips", "POST /api/clips/samples",
                                       "DELETE /api/clips", "DELETE /api/clips/{name}", "GET /api/train",
-                                      "POST /api/train", "POST /api/train/cancel"}}});
+                                      "POST /api/train", "POST /api/train/cancel", "POST /api/train/partial"}}});
     }));
 
     http.Get("/api/status", guarded([this](const httplib::Request&, httplib::Response& res) {
       json j = {{"version", POSEMAP_VERSION}, {"web", !web_assets().empty()}};
       auto m = current();
-      j["model"] = m ? json{{"name", m->name}, {"frames", m->model.latent().rows()}} : json(nullptr);
+      j["model"] = m ? json{{"name", m->name}, {"frames", m->model.latent().rows()}, {"id", m->summary.value("id", 0)}}
+                     : json(nullptr);
       {
         std::lock_guard lock(state_mutex);
         j["clips"] = clips_json();
+        j["model_revision"] = model_revision;
+        j["clips_revision"] = clips_revision;
       }
+      j["defaults"] = query_defaults_json();
+      j["max_every"] = kMaxEvery;
       j["job"] = job_json(SIZE_MAX);
       send_json(res, j);
     }));
@@ -649,9 +831,11 @@ struct StudioServer::Impl {
       auto m = require_model();
       const int grid = grid_param(req);
       const int levels = param_int(req, "levels", 5, 1, 256);
-      const std::string spec = req.has_param("base") ? req.get_param_value("base") : "mean";
+      const std::string spec = req.has_param("base") ? req.get_param_value("base") : std::string(maps::kDefaultBase);
       check_spec_is_local(spec, "base");
-      auto maps = m->pose_maps(spec, grid, levels);
+      const maps::Normalization norm = maps::parse_normalization(
+          req.has_param("normalize") ? req.get_param_value("normalize") : std::string(maps::kDefaultNormalization));
+      auto maps = m->pose_maps(spec, grid, levels, norm);
       const auto& sk = m->model.skeleton();
       motion::WorldPose wp;
       json base = {{"spec", maps->base.spec}, {"description", maps->base.description},
@@ -667,9 +851,11 @@ struct StudioServer::Impl {
         const auto [dmin, dmax] = std::minmax_element(maps->d[p].begin(), maps->d[p].end());
         parts.push_back({{"key", std::string(maps::part_key(p))}, {"title", std::string(maps::part_title(p))},
                          {"joints", names}, {"b", b}, {"level", maps->level[p]},
-                         {"d_min", maps->d[p].empty() ? 0.0 : *dmin}, {"d_max", maps->d[p].empty() ? 0.0 : *dmax}});
+                         {"d_min", maps->d[p].empty() ? 0.0 : *dmin}, {"d_max", maps->d[p].empty() ? 0.0 : *dmax},
+                         {"knots", maps->knots[p]}});
       }
       send_json(res, json{{"grid", grid}, {"box", box_json(maps->grid.box)}, {"levels", levels},
+                          {"normalization", std::string(maps::normalization_name(norm))},
                           {"base", base}, {"parts", parts}});
     }));
     http.Get(R"(/api/maps/([A-Za-z0-9_ ]+)\.png)", guarded([this](const httplib::Request& req, httplib::Response& res) {
@@ -680,11 +866,13 @@ struct StudioServer::Impl {
       else part = maps::parse_part(which);
       const int grid = grid_param(req);
       const int levels = param_int(req, "levels", 5, 1, 256);
-      const std::string spec = req.has_param("base") ? req.get_param_value("base") : "mean";
+      const std::string spec = req.has_param("base") ? req.get_param_value("base") : std::string(maps::kDefaultBase);
       check_spec_is_local(spec, "base");
+      const maps::Normalization norm = maps::parse_normalization(
+          req.has_param("normalize") ? req.get_param_value("normalize") : std::string(maps::kDefaultNormalization));
       maps::MapPictureOptions o;
       o.size = param_int(req, "size", 400, 32, 2048);
-      const Image img = maps::render_pose_map(m->model, *m->pose_maps(spec, grid, levels), part, o);
+      const Image img = maps::render_pose_map(m->model, *m->pose_maps(spec, grid, levels, norm), part, o);
       res.set_content(img.encode_png(), "image/png");
     }));
 
@@ -727,62 +915,15 @@ struct StudioServer::Impl {
     http.Post("/api/query", guarded([this](const httplib::Request& req, httplib::Response& res) {
       auto m = require_model();
       const json body = parse_body(req);
-      const int grid = body_int(body, "grid", 100, 2, options.max_grid);
-      const int levels = body_int(body, "levels", 5, 1, 256);
-      const std::string base = body_string(body, "base", "mean");
-      check_spec_is_local(base, "base");
-      maps::Query q;
-      q.levels = levels;
-      if (!body.contains("labels")) http_fail(400, "'labels' is required: five labels L0..L{} (right leg, left leg, right arm, left arm, body)", levels);
-      const json& lj = body["labels"];
-      if (lj.is_string()) {
-        q.labels = maps::parse_labels(lj.get<std::string>());
-      } else if (lj.is_array() && lj.size() == maps::kPartCount) {
-        for (int p = 0; p < maps::kPartCount; ++p) {
-          if (lj[p].is_string()) q.labels[p] = maps::parse_labels(fmt::format("{0},{0},{0},{0},{0}", lj[p].get<std::string>()))[0];
-          else if (lj[p].is_number_integer()) q.labels[p] = lj[p].get<int>();
-          else http_fail(400, "labels[{}] must be an integer 0..{} or a string like \"L2\"", p, levels);
-        }
-      } else {
-        http_fail(400, "'labels' must be five labels, e.g. [1, 1, 1, 2, 2] or \"L1,L1,L1,L2,L2\"");
-      }
-      for (int p = 0; p < maps::kPartCount; ++p) {
-        if (q.labels[p] < 0 || q.labels[p] > levels) http_fail(400, "labels[{}] = {} is outside L0..L{}", p, q.labels[p], levels);
-      }
-      if (body.contains("threshold") && !body["threshold"].is_null()) {
-        const json& t = body["threshold"];
-        if (t.is_string()) {
-          q.threshold = maps::parse_threshold(t.get<std::string>());
-        } else if (t.is_number() && std::isfinite(t.get<double>())) {
-          q.threshold.kind = maps::Threshold::Kind::Absolute;
-          q.threshold.value = t.get<double>();
-        } else {
-          http_fail(400, "'threshold' must be a height or a percentile string like \"p25\"");
-        }
-      }
-      const auto maps = m->pose_maps(base, grid, levels);
-      const maps::QueryAnswer a = maps::run_query(m->model, *maps, q);
-      std::string mask(a.mask.size(), '0');
-      for (std::size_t i = 0; i < a.mask.size(); ++i) if (a.mask[i]) mask[i] = '1';
-      json cands = json::array();
-      const int limit = body_int(body, "limit", 20, 0, 1000);
-      for (const auto& c : a.candidates) {
-        if (static_cast<int>(cands.size()) >= limit) break;
-        cands.push_back({{"rank", c.rank}, {"cell", c.cell}, {"x", {c.x[0], c.x[1]}}, {"height", c.height},
-                         {"score", c.score}, {"level", c.level}, {"region_cells", c.region_cells}});
-      }
-      json j = {{"grid", grid}, {"box", box_json(maps->grid.box)}, {"levels", levels},
-                {"labels", maps::format_labels(q.labels)}, {"threshold_height", a.threshold_height},
-                {"cells", a.cells}, {"mask", mask}, {"candidates", cands}, {"message", a.message},
-                {"binding", a.binding}};
-      if (a.max_threshold) j["max_threshold"] = *a.max_threshold;
-      send_json(res, j);
+      handle_query(*m, body, res);
     }));
 
     // ---- synthesis
     http.Post("/api/synth", guarded([this](const httplib::Request& req, httplib::Response& res) {
       auto m = require_model();
       const json body = parse_body(req);
+      check_fields(body, {"keys", "path", "tempo", "frames_per_segment", "smooth", "base", "levels", "threshold",
+                          "grid", "normalize", "nearest"}, "POST /api/synth");
       if (!body.contains("keys") || !body["keys"].is_array()) http_fail(400, "'keys' must be an array of key points");
       const json& kj = body["keys"];
       if (kj.size() < 2) http_fail(400, "at least two key points are needed (a start and an end)");
@@ -793,6 +934,7 @@ struct StudioServer::Impl {
         const std::string what = fmt::format("keys[{}]", i);
         if (k.is_object() && k.contains("x")) {
           const Eigen::Vector2d x = latent_point(k["x"], what + ".x");
+          check_key_inside(m->box, x, what);
           synth::KeySpec s;
           s.kind = synth::KeySpec::Kind::Latent;
           s.x = x;
@@ -810,12 +952,13 @@ struct StudioServer::Impl {
         }
       }
       synth::QueryContext ctx;
-      ctx.base = body_string(body, "base", "mean");
+      ctx.base = body_string(body, "base", std::string(maps::kDefaultBase));
       check_spec_is_local(ctx.base, "base");
-      ctx.levels = body_int(body, "levels", 5, 1, 256);
-      if (body.contains("threshold") && body["threshold"].is_string()) {
-        ctx.threshold = maps::parse_threshold(body["threshold"].get<std::string>());
-      }
+      ctx.levels = body_int(body, "levels", maps::kDefaultLevels, 1, 256);
+      ctx.threshold = body_threshold(body);
+      ctx.grid = body_int(body, "grid", maps::kDefaultGrid, 2, options.max_grid);
+      ctx.normalization = maps::parse_normalization(body_string(body, "normalize", std::string(maps::kDefaultNormalization)));
+      ctx.nearest = body_bool(body, "nearest", true);
       synth::SynthOptions o;
       o.path = synth::parse_path_kind(body_string(body, "path", "linear"));
       o.frames_per_segment = body_int(body, "frames_per_segment", 30, 1, 2000);
@@ -879,7 +1022,10 @@ struct StudioServer::Impl {
       send_json(res, json{{"clips", clips_json()}});
     }));
     http.Post("/api/clips/samples", guarded([this](const httplib::Request&, httplib::Response& res) {
-      for (auto& c : builtin_sample_clips()) add_clip(std::move(c));
+      for (auto& c : builtin_sample_clips()) {
+        check_clip_fits(c);
+        add_clip(std::move(c));
+      }
       std::lock_guard lock(state_mutex);
       send_json(res, json{{"clips", clips_json()}});
     }));
@@ -891,13 +1037,23 @@ struct StudioServer::Impl {
       motion::Clip c = motion::parse_bvh(req.body, name + ".bvh");
       c.name = name;
       if (c.frame_count() < 1) http_fail(400, "{}.bvh has no frames", name);
+      check_clip_fits(c);
+      json warnings = json::array();
+      // 120 Hz captures: neighbouring frames are nearly equal, and 3000 rows
+      // are 25 s.  Suggest the step that brings the clip near 30 Hz.
+      if (c.frame_time > 0 && 1.0 / c.frame_time > 45.0) {
+        const int every = std::max(2, static_cast<int>(std::lround(1.0 / (30.0 * c.frame_time))));
+        warnings.push_back(fmt::format("{} is captured at {:.0f} Hz: set Subsample to {} to train at about {:.0f} Hz",
+                                       name, 1.0 / c.frame_time, every, 1.0 / (every * c.frame_time)));
+      }
       add_clip(std::move(c));
       std::lock_guard lock(state_mutex);
-      send_json(res, json{{"clips", clips_json()}});
+      send_json(res, json{{"clips", clips_json()}, {"warnings", warnings}});
     }));
     http.Delete("/api/clips", guarded([this](const httplib::Request&, httplib::Response& res) {
       std::lock_guard lock(state_mutex);
       clips.clear();
+      ++clips_revision;
       send_json(res, json{{"clips", clips_json()}});
     }));
     http.Delete(R"(/api/clips/(.+))", guarded([this](const httplib::Request& req, httplib::Response& res) {
@@ -906,6 +1062,7 @@ struct StudioServer::Impl {
       auto it = std::find_if(clips.begin(), clips.end(), [&](const motion::Clip& c) { return c.name == name; });
       if (it == clips.end()) http_fail(404, "no clip named '{}'", name);
       clips.erase(it);
+      ++clips_revision;
       send_json(res, json{{"clips", clips_json()}});
     }));
 
@@ -916,8 +1073,10 @@ struct StudioServer::Impl {
     }));
     http.Post("/api/train", guarded([this](const httplib::Request& req, httplib::Response& res) {
       const json body = parse_body(req);
+      check_fields(body, {"every", "encoding", "iterations", "optimizer", "back_constraints", "latent_dim", "frames"},
+                   "POST /api/train");
       TrainSettings s;
-      s.every = body_int(body, "every", 1, 1, 1000);
+      s.every = body_int(body, "every", 1, 1, kMaxEvery);
       s.iterations = body_int(body, "iterations", 300, 1, 100000);
       s.encoding = motion::parse_encoding_name(body_string(body, "encoding", "paper"));
       s.optimizer = gp::parse_optimizer_name(body_string(body, "optimizer", "scg"));
@@ -925,19 +1084,41 @@ struct StudioServer::Impl {
       if (body.contains("latent_dim") && body_int(body, "latent_dim", 2, 1, 100) != 2) {
         http_fail(400, "the studio trains 2-D latent spaces (use `posemap train --latent-dim` for others)");
       }
+      json frames = json::object();
+      s.selections = clip_selections(body, frames);
       start_job(s, json{{"every", s.every}, {"iterations", s.iterations},
                         {"encoding", motion::encoding_name(s.encoding)},
                         {"optimizer", body_string(body, "optimizer", "scg")},
-                        {"back_constraints", s.back_constraints}});
+                        {"back_constraints", s.back_constraints}, {"frames", frames}});
       send_json(res, job_json(0), 202);
     }));
-    http.Post("/api/train/cancel", guarded([this](const httplib::Request&, httplib::Response& res) {
+    http.Post("/api/train/cancel", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      const json body = parse_body(req);
+      check_fields(body, {"keep_partial"}, "POST /api/train/cancel");
       {
         std::lock_guard lock(job.m);
         if (job.state != "running") http_fail(409, "no training job is running");
+        job.keep_partial = body_bool(body, "keep_partial", false);
         job.cancel = true;
       }
       send_json(res, job_json(SIZE_MAX));
+    }));
+    http.Post("/api/train/partial", guarded([this](const httplib::Request&, httplib::Response& res) {
+      std::shared_ptr<gp::PoseModel> partial;
+      std::string name;
+      {
+        std::lock_guard lock(job.m);
+        partial = std::move(job.partial);
+        job.partial.reset();
+        name = job.settings.value("name", std::string("partial"));
+        if (partial) {
+          job.model_ready = true;
+          job.message = fmt::format("stopped at iteration {}; the partial model is loaded", job.iteration);
+        }
+      }
+      if (!partial) http_fail(409, "no partial model: only a cancelled job keeps one, until the next job starts");
+      set_model(std::move(*partial), name);
+      send_json(res, current()->summary);
     }));
 
     // ---- unknown API routes, then the page and its assets

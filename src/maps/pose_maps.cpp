@@ -443,6 +443,35 @@ int level_of(double b, int levels) {
   return std::clamp(l, 1, levels);
 }
 
+double brightness_of(const std::vector<double>& knots, int levels, double d) {
+  if (knots.size() == 2) {  // eq. (10) between a min and a max
+    const double lo = knots[0], hi = knots[1];
+    return hi - lo > 0 ? std::clamp(255.0 * (hi - d) / (hi - lo), 0.0, 255.0) : 255.0;
+  }
+  if (knots.size() != static_cast<size_t>(levels) + 1) fail("a balanced scale needs {} knots (got {})", levels + 1, knots.size());
+  if (d <= knots.front()) return 255.0;
+  if (d >= knots.back()) return 0.0;
+  // Knot k sits at b = 256·(B−k)/B: the top of band B−k.  Ties (equal knots)
+  // are skipped, so d falls in the last band that starts at or below it.
+  size_t k = static_cast<size_t>(std::upper_bound(knots.begin(), knots.end(), d) - knots.begin()) - 1;
+  const double B = levels;
+  const double t = (d - knots[k]) / (knots[k + 1] - knots[k]);
+  return std::clamp(256.0 * (B - static_cast<double>(k) - t) / B, 0.0, 255.0);
+}
+
+std::vector<double> quantile_knots(std::vector<double> v, int levels) {
+  if (v.empty()) fail("a balanced scale needs captured poses");
+  std::sort(v.begin(), v.end());
+  std::vector<double> q(static_cast<size_t>(levels) + 1);
+  for (int k = 0; k <= levels; ++k) {
+    const double pos = static_cast<double>(k) / levels * static_cast<double>(v.size() - 1);
+    const auto i = static_cast<size_t>(std::floor(pos));
+    const size_t j = std::min(i + 1, v.size() - 1);
+    q[static_cast<size_t>(k)] = v[i] + (pos - static_cast<double>(i)) * (v[j] - v[i]);
+  }
+  return q;
+}
+
 PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
                            const BasePose& base, const MapOptions& options) {
   const int levels = options.levels;
@@ -479,7 +508,7 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
   // Data normalisation: the training points' reconstructions f(x_i), the
   // poses the model was shown, set the range.
   std::vector<Eigen::MatrixX3d> data_poses;
-  if (options.normalization == Normalization::Data) {
+  if (options.normalization == Normalization::Data || options.normalization == Normalization::Balanced) {
     const motion::FrameMatrix rows = model.pose_channels(model.latent());
     for (Eigen::Index r = 0; r < rows.rows(); ++r)
       data_poses.push_back(normalized_positions(s, rows.row(r).data(), poses.keep_heading));
@@ -501,25 +530,26 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
         hi = std::max(hi, d(c));
       }
     }
+    std::vector<double> knots;
     if (!data_poses.empty()) {
-      lo = std::numeric_limits<double>::infinity();
-      hi = -lo;
-      for (const Eigen::MatrixX3d& Q : data_poses) {
-        double e = 0;
-        for (int k : parts.joints[ju]) e += (Q.row(k) - P.row(k)).squaredNorm();
-        lo = std::min(lo, e);
-        hi = std::max(hi, e);
-      }
+      std::vector<double> e(data_poses.size(), 0.0);
+      for (size_t r = 0; r < data_poses.size(); ++r)
+        for (int k : parts.joints[ju]) e[r] += (data_poses[r].row(k) - P.row(k)).squaredNorm();
+      lo = *std::min_element(e.begin(), e.end());
+      hi = *std::max_element(e.begin(), e.end());
+      if (options.normalization == Normalization::Balanced) knots = quantile_knots(std::move(e), levels);
     }
+    if (knots.empty()) knots = {lo, hi};
     m.norm_min[ju] = lo;
     m.norm_max[ju] = hi;
     m.b[ju].resize(static_cast<size_t>(cells));
     m.level[ju].resize(static_cast<size_t>(cells));
     for (int c = 0; c < cells; ++c) {
-      double b = hi - lo > 0 ? std::clamp(255.0 * (hi - d(c)) / (hi - lo), 0.0, 255.0) : 255.0;
+      const double b = brightness_of(knots, levels, d(c));
       m.b[ju][static_cast<size_t>(c)] = b;
       m.level[ju][static_cast<size_t>(c)] = level_of(b, levels);
     }
+    m.knots[ju] = std::move(knots);
   }
   return m;
 }
@@ -532,14 +562,21 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
 }
 
 Normalization parse_normalization(std::string_view text) {
+  if (text == "balanced") return Normalization::Balanced;
   if (text == "grid") return Normalization::Grid;
   if (text == "confident") return Normalization::Confident;
   if (text == "data") return Normalization::Data;
-  fail("unknown normalisation '{}' (expected grid, confident or data)", text);
+  fail("unknown normalisation '{}' (expected balanced, grid, confident or data)", text);
 }
 
 std::string_view normalization_name(Normalization n) {
-  return n == Normalization::Grid ? "grid" : n == Normalization::Confident ? "confident" : "data";
+  switch (n) {
+    case Normalization::Balanced: return "balanced";
+    case Normalization::Grid: return "grid";
+    case Normalization::Confident: return "confident";
+    case Normalization::Data: return "data";
+  }
+  return "balanced";
 }
 
 PoseMaps compute_pose_maps(const gp::PoseModel& model, const Parts& parts, const BasePose& base,
@@ -577,6 +614,7 @@ nlohmann::json maps_to_json(const PoseMaps& maps, const motion::Skeleton& skelet
     e["d_max"] = *std::max_element(maps.d[pu].begin(), maps.d[pu].end());
     e["norm_min"] = maps.norm_min[pu];
     e["norm_max"] = maps.norm_max[pu];
+    e["knots"] = maps.knots[pu];
     if (include_grids) {
       e["d"] = maps.d[pu];
       e["b"] = maps.b[pu];

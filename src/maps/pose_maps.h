@@ -126,28 +126,33 @@ struct GridPoseOptions {
 // Batched prediction (matrix products) and FK of every grid point.
 GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& options = {});
 
-// Where eq. (10) takes its min and max of d_j:
-//   Grid       every grid cell (method.md §4 as written; the default).
-//   Confident  only cells with h(x) at least the `confident_percentile`-th
-//              percentile of the training points' heights; cells outside are
-//              clamped to 0..255.  Far from the data the GP mean can
-//              overshoot to poses no clip holds, and one such cell then
-//              squeezes every real pose into the brightest bands; this keeps
-//              the bands about the poses the model knows.
-//   Data       the min and max of d_j over the reconstructed training poses
-//              f(x_i): "very different" means as different as the most
-//              different captured pose; cells beyond are clamped.  The GP
-//              mean overshoots beside extreme clusters (on the built-in
-//              samples the right leg's maximum over the grid is 1.5× the
-//              largest in the data), so over the grid the bands of the real
-//              poses depend on extrapolation.
-enum class Normalization { Grid, Confident, Data };
-Normalization parse_normalization(std::string_view text);  // "grid" | "confident" | "data"; throws Error
+// How d_j becomes the brightness b_j and the level (eq. 10 and its variants):
+//   Balanced   (the default) bands at quantiles of the captured poses: the
+//              distances d_j(f(x_i)) of the reconstructed training poses
+//              give B+1 knots q_0..q_B (q_k = the k/B quantile), and b is
+//              piecewise linear in d through (q_k, 256·(B−k)/B), clamped to
+//              0..255.  So each level holds 1/B of the captured poses: L1 =
+//              the most different fifth, L5 the most similar fifth (B = 5),
+//              and a grid cell beyond every captured pose is L1 or L5.
+//              Eq. (10) stretched over the whole grid lets the low-confidence
+//              background (poses up to 4× farther than any captured one on
+//              CMU clips) take most of the scale, so real poses all land in
+//              the bright bands and "very different" never answers.
+//   Grid       eq. (10) over every grid cell (method.md §4 as written, the
+//              paper-exact option).
+//   Confident  eq. (10) over the cells with h(x) at least the
+//              `confident_percentile`-th percentile of the training points'
+//              heights; cells outside are clamped to 0..255.
+//   Data       eq. (10) over the reconstructed training poses f(x_i): "very
+//              different" means as different as the most different captured
+//              pose; cells beyond are clamped.
+enum class Normalization { Balanced, Grid, Confident, Data };
+Normalization parse_normalization(std::string_view text);  // "balanced" | "grid" | "confident" | "data"; throws Error
 std::string_view normalization_name(Normalization n);
 
 struct MapOptions {
   int levels = 5;
-  Normalization normalization = Normalization::Grid;
+  Normalization normalization = Normalization::Balanced;
   double confident_percentile = 5.0;
 };
 
@@ -155,8 +160,12 @@ struct PoseMaps {
   Grid grid;
   int levels = 5;        // B_p
   bool keep_heading = false;
-  Normalization normalization = Normalization::Grid;
+  Normalization normalization = Normalization::Balanced;
   std::array<double, kPartCount> norm_min{}, norm_max{};  // the min and max of d_j eq. (10) used
+  // The d_j of every level boundary: knots[j][k] is where b = 256·(B−k)/B
+  // (k = 0..B; linear in d between knots).  Two knots for the eq. (10)
+  // variants (norm_min, norm_max), B+1 for Balanced.
+  std::array<std::vector<double>, kPartCount> knots;
   BasePose base;
   Parts parts;
   std::array<std::vector<double>, kPartCount> d;    // eq. (9), per cell, skeleton units²
@@ -167,6 +176,14 @@ struct PoseMaps {
 
 // Level 1..levels of a brightness b (0..255) (method.md §4 step 7).
 int level_of(double b, int levels);
+
+// The brightness b (0..255) of a distance d on a part's scale (the maps'
+// knots), so a pose computed anywhere gets the level the maps would give it.
+double brightness_of(const std::vector<double>& knots, int levels, double d);
+
+// The B+1 balanced knots from the captured poses' distances (quantiles k/B,
+// linear between order statistics).
+std::vector<double> quantile_knots(std::vector<double> distances, int levels);
 
 // Maps from precomputed grid poses.  Throws Error for levels < 1 or > 256.
 PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,

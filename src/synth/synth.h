@@ -56,7 +56,7 @@ struct QueryContext {
   int grid = 100;
   bool keep_heading = false;
   std::optional<maps::Parts> parts;  // default: automatic
-  maps::Normalization normalization = maps::Normalization::Grid;
+  maps::Normalization normalization = maps::Normalization::Balanced;
   // An empty answer: use its nearest match (QueryAnswer::nearest) instead of
   // failing.  The key's description says so.
   bool nearest = false;

@@ -86,7 +86,7 @@ TEST_F(CliMaps, MapsWritesEveryPictureAndTheRawGrids) {
 }
 
 TEST_F(CliMaps, QueryJsonAndMask) {
-  CliResult r = run(fmt::format("query {} --labels L0,L0,L0,L0,L5 --base frame:walk:0 --threshold p20 --grid 50 --json --mask {}",
+  CliResult r = run(fmt::format("query {} --labels L0,L0,L0,L0,L5 --base frame:walk:0 --grid 50 --json --mask {}",
                                 shq(model()), shq(path("mask.png"))),
                     false);
   ASSERT_EQ(r.code, 0) << r.output;

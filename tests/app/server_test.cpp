@@ -126,6 +126,21 @@ TEST(Server, BadRequestsGet4xxWithAMessage) {
                     "application/json"),
              400, "frames_per_segment", "absurd frame count");
   expect_4xx(c.Post("/api/clips?name=junk", "HIERARCHY\nROOT Hips {\n", "text/plain"), 400, "junk", "broken BVH upload");
+  // Misspelt fields are refused, not ignored; so are keys far outside the
+  // latent box, a subsample beyond the page's limit, and a clip of another
+  // skeleton at upload (not at Train).
+  expect_4xx(c.Post("/api/train", R"({"iterationz": 5})", "application/json"), 400, "iterationz", "unknown train field");
+  expect_4xx(c.Post("/api/query", R"({"labels": "L1,L1,L1,L2,L2", "treshold": "p5"})", "application/json"), 400,
+             "treshold", "unknown query field");
+  expect_4xx(c.Post("/api/synth", R"({"keys": [{"x": [0, 0]}, {"x": [1, 1]}], "smoth": true})", "application/json"),
+             400, "smoth", "unknown synth field");
+  expect_4xx(c.Post("/api/synth", R"({"keys": [{"x": [0, 0]}, {"x": [1e6, 1]}]})", "application/json"), 400,
+             "keys[1]", "a key at 1e6");
+  expect_4xx(c.Post("/api/train", R"({"every": 500})", "application/json"), 400, "every", "subsample over 100");
+  expect_4xx(c.Post("/api/train", R"({"frames": {"sprint": [10, 5]}})", "application/json"), 400, "frames", "empty range");
+  expect_4xx(c.Post("/api/clips?name=other", read_file(testing::mocap_dir() / "bandai" / "dataset-1_run_normal_001.bvh"),
+                    "text/plain"),
+             400, "cannot be trained with the clips already added", "a clip of another skeleton");
   expect_4xx(c.Post("/api/model", "{\"format\": \"not-a-model\"}", "application/json"), 400, "", "foreign model file");
   expect_4xx(c.Get("/api/synth/999.bvh"), 404, "999", "unknown motion");
   expect_4xx(c.Get("/api/no/such/route"), 404, "no such API route", "unknown API route");
@@ -137,6 +152,21 @@ TEST(Server, BadRequestsGet4xxWithAMessage) {
   EXPECT_EQ(big->status, 413);
 
   // The server is still fine.
+  // An empty answer offers its nearest matches, on the default scale and threshold.
+  auto q = c.Post("/api/query", R"({"labels": "L1,L5,L1,L5,L1", "grid": 40})", "application/json");
+  ASSERT_TRUE(q);
+  ASSERT_EQ(q->status, 200) << q->body;
+  const json qa = body_of(q);
+  EXPECT_EQ(qa["normalization"], "balanced");
+  EXPECT_EQ(qa["threshold_percentile"], 5);
+  if (qa["cells"] == 0) {
+    ASSERT_FALSE(qa["nearest"].empty()) << qa.dump();
+    EXPECT_GT(qa["nearest_distance"].get<int>(), 0);
+  }
+  const json st = body_of(c.Get("/api/status"));
+  EXPECT_EQ(st["defaults"]["threshold"], "p5");
+  EXPECT_EQ(st["max_every"], 100);
+
   auto again = c.Get("/api/pose?x=0.1&y=-0.2");
   ASSERT_TRUE(again);
   EXPECT_EQ(again->status, 200);
@@ -178,10 +208,18 @@ TEST(Server, AnswersDuringTrainingAndCancels) {
   const json done = wait_job(c, [](const json& j) { return j["state"] != "running"; });
   EXPECT_EQ(done["state"], "cancelled") << done.dump();
   EXPECT_LT(done["iteration"].get<int>(), 100000);
-  EXPECT_TRUE(done["model_ready"].get<bool>());
-  // The model so far replaced the first one (every 3rd frame: about 150 rows, not 45).
+  // Cancel keeps the previous model; the partial one (every 3rd frame: about
+  // 150 rows, not 45) loads only when asked for.
+  EXPECT_FALSE(done["model_ready"].get<bool>());
+  EXPECT_TRUE(done["partial_available"].get<bool>());
+  EXPECT_EQ(body_of(c.Get("/api/model"))["frames"], first_model["frames"]);
+  auto partial = c.Post("/api/train/partial", "{}", "application/json");
+  ASSERT_TRUE(partial);
+  ASSERT_EQ(partial->status, 200) << partial->body;
   const json after = body_of(c.Get("/api/model"));
   EXPECT_GT(after["frames"].get<int>(), 100);
+  EXPECT_GT(after["id"].get<int>(), first_model["id"].get<int>());
+  expect_4xx(c.Post("/api/train/partial", "{}", "application/json"), 409, "no partial model", "partial twice");
 }
 
 TEST(Server, ModelFileRoundTripsThroughTheApi) {

@@ -27,7 +27,8 @@ TEST(PoseMaps, DarkestAndBrightestCellsAreFarthestAndNearestByFk) {
   BasePose base = resolve_base_pose(model, "frame:131_01:3");
   GridPoseOptions go;
   go.grid = 24;
-  PoseMaps m = compute_pose_maps(model, parts, base, 5, go);
+  // Eq. (10) over the whole grid (the paper-exact scale): the extremes of d are 0 and 255.
+  PoseMaps m = compute_pose_maps(model, compute_grid_poses(model, go), parts, base, MapOptions{5, Normalization::Grid});
   ASSERT_EQ(m.grid.cells(), 24 * 24);
   motion::FrameMatrix rows = model.pose_channels(m.grid.points());
   auto ref_base = reference_positions(model.skeleton(), base.channels.data());

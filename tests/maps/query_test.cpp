@@ -16,7 +16,10 @@ const PoseMaps& maps_of_model() {
     const gp::PoseModel& model = testing::cmu_model();
     GridPoseOptions go;
     go.grid = 40;
-    return compute_pose_maps(model, assign_parts(model.skeleton()), resolve_base_pose(model, "frame:131_01:10"), 5, go);
+    // The query's mechanics on the paper-exact scale (eq. 10 over the grid);
+    // balanced_test.cpp checks answers on the default scale.
+    return compute_pose_maps(model, compute_grid_poses(model, go), assign_parts(model.skeleton()),
+                             resolve_base_pose(model, "frame:131_01:10"), MapOptions{5, Normalization::Grid});
   }();
   return m;
 }
