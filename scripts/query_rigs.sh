@@ -2,7 +2,7 @@
 # The paper's two queries, {L1,L1,L1,L2,L2} and {L4,L2,L2,L5,L3}, with the
 # default query settings on the built-in samples and on one model per shared
 # rig (../shared/mocap), each with a standing or walking base frame.
-# Usage: scripts/query_rigs.sh [POSEMAP] [OUT_DIR] [NORMALIZE]
+# Usage: scripts/query_rigs.sh [POSEMAP] [OUT_DIR] [NORMALIZE] [THRESHOLD]
 # Models are trained once into OUT_DIR (300 SCG iterations, paper encoding)
 # and reused on later runs.  Prints: rig, base, cells of each query (and, when
 # empty, the nearest matches' level distance).
@@ -11,6 +11,7 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 P=${1:-$here/build/posemap}
 out=${2:-/tmp/posemap-query-rigs}
 norm=${3:-balanced}
+threshold=${4:-}  # empty: the default
 M=$here/../shared/mocap
 mkdir -p "$out"
 train() {  # NAME ARGS...
@@ -32,7 +33,7 @@ base() {
   esac
 }
 cells() {  # MODEL BASE LABELS
-  "$P" query "$1" --base "$2" --labels "$3" --normalize "$norm" --json |
+  "$P" query "$1" --base "$2" --labels "$3" --normalize "$norm" ${threshold:+--threshold "$threshold"} --json |
     node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",()=>{const j=JSON.parse(s);
       console.log(j.cells>0?`${j.cells} cells`:`empty (nearest ${j.nearest_distance} step${j.nearest_distance===1?"":"s"} off)`)})'
 }

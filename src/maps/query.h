@@ -25,13 +25,13 @@ namespace posemap::maps {
 using Labels = std::array<int, kPartCount>;  // 0 = L0 (any), 1..B
 
 // The query defaults: one set for `posemap query`/`synth`, the API and the
-// studio page (docs/maps-and-synthesis.md, docs/api.md).  p5: cells at
-// least as high as the 5th percentile of the training points' heights, the
+// studio page (docs/maps-and-synthesis.md, docs/api.md).  p1: cells at
+// least as high as the 1st percentile of the training points' heights, the
 // confident region, where the background's extrapolated poses are left out.
 inline constexpr int kDefaultLevels = 5;
 inline constexpr int kDefaultGrid = 100;
 inline constexpr std::string_view kDefaultBase = "mean";
-inline constexpr std::string_view kDefaultThreshold = "p5";
+inline constexpr std::string_view kDefaultThreshold = "p1";
 inline constexpr std::string_view kDefaultNormalization = "balanced";
 
 // "L1,L1,L1,L2,L2" (also "{L1, L1, ...}", "1,1,1,2,2", "L0" or "*" for any);

@@ -158,13 +158,13 @@ TEST(Server, BadRequestsGet4xxWithAMessage) {
   ASSERT_EQ(q->status, 200) << q->body;
   const json qa = body_of(q);
   EXPECT_EQ(qa["normalization"], "balanced");
-  EXPECT_EQ(qa["threshold_percentile"], 5);
+  EXPECT_EQ(qa["threshold_percentile"], 1);
   if (qa["cells"] == 0) {
     ASSERT_FALSE(qa["nearest"].empty()) << qa.dump();
     EXPECT_GT(qa["nearest_distance"].get<int>(), 0);
   }
   const json st = body_of(c.Get("/api/status"));
-  EXPECT_EQ(st["defaults"]["threshold"], "p5");
+  EXPECT_EQ(st["defaults"]["threshold"], "p1");
   EXPECT_EQ(st["max_every"], 100);
 
   auto again = c.Get("/api/pose?x=0.1&y=-0.2");

@@ -276,6 +276,23 @@ try {
   check(hover.length >= 30, `hover poses answered (${hover.length}/40)`);
   const parts = await page.evaluate(() => ({ fetch: window.studio.stats.poseFetch.slice(-40), render: window.studio.viewerRenderMs() }));
   console.log(`  of which: pose request (fetch + JSON) median ${median(parts.fetch).toFixed(1)} ms; one 3-D render ${parts.render.toFixed(1)} ms`);
+  const readout = await page.textContent('#readout');
+  check(/nearest: .+ · frame \d+/.test(readout), `hover names the nearest training frame: "${readout}"`);
+  // Latent zoom and pan, and back.
+  const view0 = await page.evaluate(() => ({ ...window.studio.latentView() }));
+  await page.evaluate(() => window.studio.zoomLatent(0.5));
+  const view1 = await page.evaluate(() => ({ ...window.studio.latentView() }));
+  check(view1.max[0] - view1.min[0] < 0.6 * (view0.max[0] - view0.min[0]), 'the latent picture zooms in');
+  await page.focus('#latent');
+  await page.keyboard.press('ArrowLeft');
+  const view2 = await page.evaluate(() => ({ ...window.studio.latentView() }));
+  check(view2.min[0] !== view1.min[0], 'arrow keys pan the zoomed latent picture');
+  await page.dblclick('#latent', { position: { x: 3, y: 3 } });
+  const view3 = await page.evaluate(() => ({ ...window.studio.latentView() }));
+  check(Math.abs(view3.min[0] - view0.min[0]) < 1e-12 && Math.abs(view3.max[1] - view0.max[1]) < 1e-12, 'double-click resets the view');
+  // Legend of the grey levels and a labelled colour bar.
+  check((await page.locator('#level-legend .lv').count()) === 5, 'a legend for the five grey levels');
+  check(/h\(x\)/.test(await page.textContent('#colorbar')), 'the colour bar is labelled h(x)');
 
   // ------------------------------------------------------------ base pose
   await page.click('.seg-btn[data-mode="base"]');
@@ -310,11 +327,11 @@ try {
   // Legs very similar to the base pose (L5): holds near the base frame itself.
   await page.selectOption('.map select[data-part="0"]', '5');
   await page.selectOption('.map select[data-part="1"]', '5');
-  await page.fill('#threshold', '5');
+  await page.fill('#threshold', '1');
   await page.dispatchEvent('#threshold', 'input');
   await waitFor(() => window.studio.state.region && window.studio.state.region.labels === 'L5,L5,L0,L0,L0');
   const region = await page.evaluate(() => ({ cells: window.studio.state.region.cells, cands: window.studio.state.region.candidates }));
-  check(region.cells > 0, `query {L5,L5,L0,L0,L0} h >= p5 gives a region of ${region.cells} cells, ${region.cands.length} candidates`);
+  check(region.cells > 0, `query {L5,L5,L0,L0,L0} h >= p1 gives a region of ${region.cells} cells, ${region.cands.length} candidates`);
   await sleep(150);
   const latentAfter = await canvasPixels('#latent');
   const changed = await differs(latentBefore, latentAfter);
@@ -326,14 +343,25 @@ try {
   const labelsPaper = ['1', '1', '1', '2', '2'];
   for (let p = 0; p < 5; p++) await page.selectOption(`.map select[data-part="${p}"]`, labelsPaper[p]);
   await waitFor(() => window.studio.state.region && window.studio.state.region.labels === 'L1,L1,L1,L2,L2');
-  const paper = await page.evaluate(() => window.studio.state.region.cells);
-  console.log(`query {L1,L1,L1,L2,L2} (base: middle frame): ${paper} cells`);
+  const paper = await page.evaluate(() => ({ cells: window.studio.state.region.cells, cands: window.studio.state.region.candidates.length }));
+  console.log(`query {L1,L1,L1,L2,L2} (base: middle frame): ${paper.cells} cells`);
+  const paperStatus = await page.textContent('#query-status');
+  check(paper.cells > 0 || (paper.cands > 0 && /Nearest matches/.test(paperStatus)), `an empty answer offers its nearest matches: "${paperStatus.slice(0, 120)}"`);
+  // Changing the levels drops the old answer at once (no stale region).
+  await page.selectOption('#levels', '4');
+  const stale = await page.evaluate(() => ({ region: window.studio.state.region, status: document.getElementById('query-status').textContent }));
+  check(stale.region === null && /computing/.test(stale.status), `levels changed: the old region is cleared ("${stale.status}")`);
+  await waitFor(() => window.studio.state.region && window.studio.state.region.levels === 4);
+  await page.selectOption('#levels', '5');
+  await waitFor(() => window.studio.state.region && window.studio.state.region.levels === 5);
+  for (let p = 0; p < 5; p++) await page.selectOption(`.map select[data-part="${p}"]`, labelsPaper[p]);
   // Back to the legs query for the target key.
   for (let p = 0; p < 5; p++) await page.selectOption(`.map select[data-part="${p}"]`, p < 2 ? '5' : '0');
   await waitFor(() => window.studio.state.region && window.studio.state.region.labels === 'L5,L5,L0,L0,L0');
 
   // ------------------------------------------------------------------ keys
   await page.click('.seg-btn[data-mode="key"]');
+  Object.assign(lbox, await latent.boundingBox()); // the page may have reflowed (status text)
   const start = await rowPixel(firstRow);
   await page.mouse.click(lbox.x + start[0], lbox.y + start[1]);
   const end = await rowPixel(lastRow);
@@ -383,6 +411,18 @@ try {
   check(keys[1][0] === dragged[0], 'and back');
   await page.mouse.move(lbox.x + 5, lbox.y + 5);
   await shot('keys');
+  // Undo the reorder, then redo it by hand.
+  await page.click('#key-list li:nth-child(2) .mv[data-d="-1"]');
+  await page.click('#undo');
+  const undone = await page.evaluate(() => window.studio.state.keys.map((k) => k.x));
+  check(JSON.stringify(undone) === JSON.stringify(keys), 'Undo restores the keys');
+
+  // ---------------------------------------------------- reload keeps work
+  const work = await page.evaluate(() => ({ labels: window.studio.state.labels.slice(), base: window.studio.state.base, keys: window.studio.state.keys.map((k) => k.x), iters: document.getElementById('opt-iterations').value }));
+  await page.reload();
+  await waitFor(() => window.studio && window.studio.ready && window.studio.state.maps && window.studio.state.region);
+  const after = await page.evaluate(() => ({ labels: window.studio.state.labels.slice(), base: window.studio.state.base, keys: window.studio.state.keys.map((k) => k.x), iters: document.getElementById('opt-iterations').value }));
+  check(JSON.stringify(after) === JSON.stringify(work), `reload keeps base, labels, keys and the form (${after.keys.length} keys, base ${after.base})`);
 
   // ------------------------------------------------------ generate & play
   await page.selectOption('#opt-path', 'confident');
@@ -405,6 +445,19 @@ try {
   await page.fill('#scrub', String(Math.floor(motion.frames / 2)));
   await page.dispatchEvent('#scrub', 'input');
   check((await page.evaluate(() => Math.floor(window.studio.state.frame))) === Math.floor(motion.frames / 2), 'scrub moves to the frame');
+  await page.focus('#play');
+  await page.keyboard.press('ArrowRight');
+  check((await page.evaluate(() => Math.floor(window.studio.state.frame))) === Math.floor(motion.frames / 2) + 1, 'the right arrow steps one frame');
+  await page.fill('#frame-input', '3');
+  await page.dispatchEvent('#frame-input', 'change');
+  check((await page.evaluate(() => Math.floor(window.studio.state.frame))) === 3, 'a typed frame number moves there');
+  check(/\d s \/ [\d.]+ s/.test(await page.textContent('#time')), `time in seconds: "${await page.textContent('#time')}"`);
+  for (const cam of ['front', 'side', 'top', 'frame', 'reset']) {
+    await page.click(`[data-cam="${cam}"]`);
+    await sleep(80);
+    const v = await viewerStats();
+    check(v.figure > 0.002, `camera "${cam}": the figure stays in view (${(v.figure * 100).toFixed(1)} %)`);
+  }
   await page.selectOption('#speed', '2');
   await page.click('#play');
   await sleep(300);
@@ -453,8 +506,67 @@ try {
   await saved.saveAs(modelPath);
   const framesBefore = await page.evaluate(() => window.studio.state.model.frames);
   await page.setInputFiles('#open-model', modelPath);
-  await waitFor(() => window.studio.state.model && window.studio.state.keys.length === 0 && window.studio.state.field, null, 20000);
+  await waitFor(() => window.studio.state.model && window.studio.state.field && !document.getElementById('restamp-keys').hidden, null, 20000);
   check((await page.evaluate(() => window.studio.state.model.frames)) === framesBefore, 'a saved model opens again');
+  check(await page.evaluate(() => document.getElementById('generate').disabled), 'keys of the older model are marked and do not generate until kept');
+
+  // ------------------------------------------------------- two pages at once
+  const page2 = await context.newPage();
+  page2.on('pageerror', (e) => consoleErrors.push(String(e)));
+  await page2.goto(url);
+  await page2.waitForFunction(() => window.studio && window.studio.ready && window.studio.state.model, null, { timeout: 30000 });
+  const model1 = await page.evaluate(() => window.studio.state.modelId);
+  check((await page2.evaluate(() => window.studio.state.modelId)) === model1, 'a second page shows the same model');
+  // A long job started in the second page: the first learns of it.
+  await page2.fill('#opt-iterations', '100000');
+  await page2.click('#train');
+  await waitFor(() => window.studio.state.job && window.studio.state.job.state === 'running', null, 10000);
+  const tab1 = await page.evaluate(() => ({ train: document.getElementById('train').disabled, cancel: document.getElementById('cancel').disabled }));
+  check(tab1.train && !tab1.cancel, 'the first page sees the job: Train disabled, Cancel enabled');
+  await page.click('#cancel');
+  await waitFor(() => window.studio.state.job && window.studio.state.job.state === 'cancelled', null, 20000);
+  await page2.waitForFunction(() => window.studio.state.job && window.studio.state.job.state === 'cancelled', null, { timeout: 10000 });
+  await sleep(1200);
+  check((await page.evaluate(() => window.studio.state.modelId)) === model1 && (await page2.evaluate(() => window.studio.state.modelId)) === model1,
+    'Cancel keeps the previous model in both pages');
+  check(!(await page2.locator('#load-partial').isHidden()), 'the partial model is offered, not loaded');
+  const settingsText = await page.textContent('#job-settings');
+  check(/100000 iterations/.test(settingsText), `the job's real settings are shown in the other page: "${settingsText}"`);
+  await page2.close();
+
+  // ------------------------------------------------- layout & accessibility
+  await page.setViewportSize({ width: 1280, height: 720 });
+  await sleep(300);
+  const vis = await page.evaluate(() => {
+    const inView = (el) => {
+      const r = el.getBoundingClientRect();
+      return r.width > 50 && r.height > 50 && r.top < innerHeight && r.bottom > 0 && r.left >= 0 && r.right <= innerWidth + 1;
+    };
+    return { latent: inView(document.getElementById('latent')), map: inView(document.querySelector('.map canvas')) };
+  });
+  check(vis.latent && vis.map, `1280×720: the latent picture and the maps are in view together (${JSON.stringify(vis)})`);
+  await shot('layout-1280x720');
+  await page.setViewportSize({ width: 800, height: 600 });
+  await sleep(300);
+  const sideways = await page.evaluate(() => ({ sw: document.documentElement.scrollWidth, w: innerWidth,
+    cut: [...document.querySelectorAll('button, select, input, canvas')].filter((e) => e.offsetParent && e.getBoundingClientRect().right > innerWidth + 1).map((e) => e.id || e.className).slice(0, 5) }));
+  check(sideways.sw <= sideways.w && sideways.cut.length === 0, `800×600: no sideways scroll, nothing cut off (${JSON.stringify(sideways)})`);
+  await shot('layout-800x600');
+  await page.setViewportSize({ width: 1600, height: 1000 });
+  const a11y = await page.evaluate(() => ({
+    canvases: [...document.querySelectorAll('canvas')].filter((c) => !(c.getAttribute('aria-label') || c.title || c.closest('[aria-label]'))).length,
+    live: ['train-status', 'query-status', 'synth-status'].every((id) => document.getElementById(id).getAttribute('aria-live')),
+    alert: document.getElementById('toast').getAttribute('role') === 'alert',
+  }));
+  check(a11y.canvases === 0 && a11y.live && a11y.alert, `canvases named, live regions for progress/results/errors (${JSON.stringify(a11y)})`);
+  await page.focus('body');
+  const reached = new Set();
+  for (let i = 0; i < 80; i++) {
+    await page.keyboard.press('Tab');
+    reached.add(await page.evaluate(() => document.activeElement?.id || ''));
+  }
+  const need = ['train', 'opt-iterations', 'clear-keys', 'threshold', 'levels', 'normalize', 'latent', 'speed'];
+  check(need.every((id) => reached.has(id)), `Tab reaches the controls (${need.filter((id) => !reached.has(id)).join(', ') || 'all'})`);
 
   check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);
 } catch (e) {

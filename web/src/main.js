@@ -16,7 +16,11 @@ const state = {
   base: 'mean',
   labels: [0, 0, 0, 0, 0],
   levels: 5,
-  thresholdP: 10,
+  thresholdP: 1,
+  normalize: 'balanced',
+  defaults: null, // /api/status defaults (the same as the CLI's)
+  modelId: null, // the summary's id (model revision) of the model shown
+  undo: [], // [{keys, motion}] before each key edit
   region: null, // /api/query answer
   keys: [], // [{x: [x, y], h}]
   motion: null, // /api/synth answer + decoded arrays
@@ -31,6 +35,47 @@ const state = {
 // Measurements the browser tests read (no assertions on them there).
 const stats = { hover: [], maps: [], query: [], poseFetch: [], mapsFetch: [], render: [], poseRequests: 0 };
 window.studio = { state, stats };
+
+// ------------------------------------------------------- session state
+// The user's work (base, labels, keys, form) survives reload and Back:
+// kept in localStorage, per server origin.
+const SESSION_KEY = 'posemap-studio-session';
+const FORM_IDS = ['opt-every', 'opt-encoding', 'opt-iterations', 'opt-optimizer', 'opt-bc', 'opt-path', 'opt-tempo', 'opt-fps', 'opt-smooth'];
+function saveSession() {
+  if (!window.studio?.ready) return;
+  const form = {};
+  for (const id of FORM_IDS) {
+    const el = document.getElementById(id);
+    form[id] = el.type === 'checkbox' ? el.checked : el.value;
+  }
+  const data = {
+    base: state.base, labels: state.labels, levels: state.levels, thresholdP: state.thresholdP,
+    normalize: state.normalize, keys: state.keys.map((k) => ({ x: k.x, model: k.model })), modelId: state.modelId, form,
+    ranges: typeof clipRanges === 'undefined' ? {} : clipRanges,
+  };
+  try {
+    localStorage.setItem(SESSION_KEY, JSON.stringify(data));
+  } catch {
+    /* storage full or disabled: the page still works */
+  }
+}
+function loadSession() {
+  try {
+    return JSON.parse(localStorage.getItem(SESSION_KEY) || 'null');
+  } catch {
+    return null;
+  }
+}
+function restoreForm(session) {
+  if (!session?.form) return;
+  for (const id of FORM_IDS) {
+    const el = document.getElementById(id);
+    if (!(id in session.form)) continue;
+    if (el.type === 'checkbox') el.checked = !!session.form[id];
+    else el.value = session.form[id];
+  }
+}
+for (const id of FORM_IDS) document.getElementById(id).addEventListener('change', () => saveSession());
 
 // ---------------------------------------------------------------- helpers
 function toast(message, kind = 'error') {
@@ -82,10 +127,28 @@ function buildMaps() {
       sel.classList.toggle('set', state.labels[p] !== 0);
       refreshMapOverlays();
       runQuery();
+      saveSession();
     });
     mapSelects.push(sel);
   }
   fillLabelOptions();
+}
+
+function renderLevelLegend() {
+  const B = state.levels;
+  const host = $('level-legend');
+  host.innerHTML = '<span class="muted small">levels:</span>';
+  for (let L = 1; L <= B; L++) {
+    const g = Math.round(18 + ((L - 1) / Math.max(1, B - 1)) * 222);
+    const el = document.createElement('span');
+    el.className = 'lv';
+    el.innerHTML = `<span class="sw" style="background:rgb(${g},${g},${g})"></span>${B === 5 ? LEVEL_NAMES[L] : `L${L}`}`;
+    host.appendChild(el);
+  }
+  const note = document.createElement('span');
+  note.className = 'muted small';
+  note.textContent = state.normalize === 'balanced' ? ' (each level: 1/' + B + ' of the captured poses)' : ` (eq. 10 over ${state.normalize})`;
+  host.appendChild(note);
 }
 
 function fillLabelOptions() {
@@ -102,6 +165,7 @@ function fillLabelOptions() {
     sel.value = state.labels[p];
     sel.classList.toggle('set', state.labels[p] !== 0);
   });
+  renderLevelLegend();
 }
 
 // ------------------------------------------------------- latent picture
@@ -337,7 +401,8 @@ const requestPose = latestOnly(async ({ at, t0 }) => {
   state.hoverPose = pose;
   if (!state.hover) return; // the pointer left meanwhile
   viewer.setPose(pose.positions, { centre: true, root: state.model.root });
-  $('readout').textContent = `x ${fmt(at[0])}, y ${fmt(at[1])} · h ${fmt(pose.height, 1)}`;
+  const near = nearestRow(at);
+  $('readout').textContent = `x ${fmt(at[0])}, y ${fmt(at[1])} · h ${fmt(pose.height, 1)}${near >= 0 ? ` · nearest: ${pointName(near)}` : ''}`;
   $('pose-caption').textContent = `f(x) at (${fmt(at[0])}, ${fmt(at[1])})`;
   await viewer.rendered();
   stats.hover.push(performance.now() - t0);
@@ -391,6 +456,22 @@ function installHover(plot, kind) {
   }
 }
 
+// The training row nearest to a latent point (in latent units).
+function nearestRow(at) {
+  const X = state.model?.latent;
+  if (!X) return -1;
+  let best = -1;
+  let bd = Infinity;
+  for (let i = 0; i < X.length; i++) {
+    const d = (X[i][0] - at[0]) ** 2 + (X[i][1] - at[1]) ** 2;
+    if (d < bd) {
+      bd = d;
+      best = i;
+    }
+  }
+  return best;
+}
+
 function pointName(row) {
   const s = segmentOfRow(row);
   const seg = state.model.segments[s];
@@ -406,6 +487,46 @@ function keyAt(px) {
 }
 
 installHover(latentPlot, 'latent');
+// Zoom (wheel) and pan (Alt-drag or middle button; arrow keys when focused);
+// double-click or "0" resets.
+latentPlot.canvas.addEventListener('wheel', (e) => {
+  if (!state.model) return;
+  e.preventDefault();
+  const r = latentPlot.canvas.getBoundingClientRect();
+  latentPlot.zoomAt(e.clientX - r.left, e.clientY - r.top, e.deltaY < 0 ? 0.8 : 1.25);
+}, { passive: false });
+let panFrom = null;
+latentPlot.canvas.addEventListener('pointerdown', (e) => {
+  if (e.button === 1 || e.altKey) {
+    panFrom = [e.clientX, e.clientY];
+    e.preventDefault();
+    e.stopImmediatePropagation();
+  }
+}, true);
+window.addEventListener('pointermove', (e) => {
+  if (!panFrom) return;
+  latentPlot.panBy(e.clientX - panFrom[0], e.clientY - panFrom[1]);
+  panFrom = [e.clientX, e.clientY];
+});
+window.addEventListener('pointerup', () => (panFrom = null));
+latentPlot.canvas.addEventListener('dblclick', () => latentPlot.resetView());
+latentPlot.canvas.addEventListener('keydown', (e) => {
+  const step = 20;
+  const moves = { ArrowLeft: [step, 0], ArrowRight: [-step, 0], ArrowUp: [0, step], ArrowDown: [0, -step] };
+  if (moves[e.key]) {
+    latentPlot.panBy(...moves[e.key]);
+    e.preventDefault();
+    e.stopPropagation();
+  } else if (e.key === '+' || e.key === '=' || e.key === '-') {
+    const p = latentPlot.rect();
+    latentPlot.zoomAt(p.x + p.w / 2, p.y + p.h / 2, e.key === '-' ? 1.25 : 0.8);
+  } else if (e.key === '0') latentPlot.resetView();
+});
+window.studio.zoomLatent = (f) => {
+  const p = latentPlot.rect();
+  latentPlot.zoomAt(p.x + p.w / 2, p.y + p.h / 2, f);
+};
+window.studio.latentView = () => latentPlot.box;
 // For the browser tests: the canvas pixel (CSS px) of a latent point.
 window.studio.latentPixel = (x, y) => latentPlot.toPixel(x, y);
 window.studio.viewerRenderMs = () => viewer.lastRenderMs;
@@ -415,6 +536,7 @@ latentPlot.on('down', (x, px, e) => {
   const k = keyAt(px);
   if (k != null && !e.shiftKey && state.mode === 'key') {
     state.dragKey = k;
+    state.dragFrom = { keys: state.keys.map((q) => ({ ...q, x: [...q.x] })), motion: state.motion };
     latentPlot.canvas.setPointerCapture(e.pointerId);
     return;
   }
@@ -433,6 +555,9 @@ latentPlot.on('down', (x, px, e) => {
 latentPlot.on('up', () => {
   if (state.dragKey != null) {
     const k = state.keys[state.dragKey];
+    if (state.dragFrom) state.undo.push(state.dragFrom);
+    state.dragFrom = null;
+    $('undo').disabled = state.undo.length === 0;
     state.dragKey = null;
     updateKeyHeight(k);
     renderKeys();
@@ -454,18 +579,32 @@ document.querySelectorAll('.seg-btn').forEach((b) =>
 
 // ------------------------------------------------------------ model load
 async function loadModel() {
+  $('latent-busy').hidden = false;
   const m = await getJson('/api/model');
+  const changed = state.modelId != null && m.id !== state.modelId;
   state.model = m;
+  state.modelId = m.id;
   state.motion = null;
-  state.keys = [];
   state.region = null;
+  state.field = null;
+  state.maps = null;
   stopPlayback();
+  // Keys survive a model change but are marked as placed on the older model
+  // (their latent points mean other poses now) until the user keeps them.
+  for (const k of state.keys) if (k.model == null) k.model = m.id;
   $('model-status').textContent = `${m.segments.length} clips · ${m.frames} frames · D = ${m.features} · ${m.encoding}`;
   $('model-status').classList.add('ready');
   $('save-model').classList.remove('disabled');
   $('latent-empty').style.display = 'none';
   viewer.setSkeleton({ parents: m.parents, part_of_joint: m.part_of_joint, size: m.size, ground: m.ground, top: m.top, root: m.root });
   const box = boxOf(m.box);
+  // Until the new heat map and maps arrive, nothing of the old model shows.
+  latentPlot.setGrid(2, [0, 0, 0, 0], () => [12, 13, 15]);
+  latentPlot.setOverlay(0, null);
+  for (const p of mapPlots) {
+    p.setGrid(2, [0, 0, 0, 0], () => [12, 13, 15]);
+    p.setOverlay(0, null);
+  }
   latentPlot.setBox(box);
   for (const p of mapPlots) p.setBox(box);
   renderLegend();
@@ -477,12 +616,15 @@ async function loadModel() {
   drawColorbar();
   renderKeys();
   const first = m.segments[0];
-  await setBase(state.base.startsWith('frame:') ? 'mean' : state.base);
+  const baseOk = !state.base.startsWith('frame:') || !changed ? state.base : 'mean';
+  await setBase(baseOk).catch(() => setBase('mean'));
+  $('latent-busy').hidden = true;
   // Show a pose at once: the first training frame.
   const pose = await getJson(`/api/pose?x=${m.latent[first.first_row][0]}&y=${m.latent[first.first_row][1]}`);
   viewer.setPose(pose.positions, { centre: true, root: m.root });
   $('pose-caption').textContent = `${first.name} · frame 0`;
-  if (state.labels.some((l) => l)) runQuery();
+  if (changed && state.keys.length) toast('The model changed: the keys were placed on the older model (see the key list).', 'info');
+  saveSession();
 }
 
 function renderLegend() {
@@ -498,13 +640,23 @@ function renderLegend() {
 
 function drawColorbar() {
   const c = $('cb');
-  c.width = 90;
-  c.height = 10;
+  c.width = 120;
+  c.height = 18;
   const ctx = c.getContext('2d');
-  for (let i = 0; i < 90; i++) {
-    const [r, g, b] = viridis(i / 89);
+  for (let i = 0; i < 120; i++) {
+    const [r, g, b] = viridis(i / 119);
     ctx.fillStyle = `rgb(${r},${g},${b})`;
     ctx.fillRect(i, 0, 1, 10);
+  }
+  // Ticks at the quarters of the range.
+  const f = state.field;
+  ctx.fillStyle = '#c9d1d9';
+  ctx.font = '8px system-ui';
+  ctx.textAlign = 'center';
+  for (let q = 0; q <= 4; q++) {
+    const x = Math.min(119, Math.round((q / 4) * 119));
+    ctx.fillRect(x, 10, 1, 3);
+    if (f && (q === 1 || q === 2 || q === 3)) ctx.fillText(fmt(f.min + (q / 4) * (f.max - f.min), 0), x, 18);
   }
 }
 
@@ -513,9 +665,12 @@ async function setBase(spec) {
   if (!state.model) return;
   const t0 = performance.now();
   state.base = spec;
-  const maps = await getJson(`/api/maps?grid=${GRID}&levels=${state.levels}&base=${encodeURIComponent(spec)}`);
+  const norm = state.normalize;
+  const levels = state.levels;
+  const maps = await getJson(`/api/maps?grid=${GRID}&levels=${levels}&normalize=${norm}&base=${encodeURIComponent(spec)}`);
   stats.mapsFetch.push(performance.now() - t0);
-  if (state.base !== spec) return; // a newer choice won
+  if (state.base !== spec || state.normalize !== norm || state.levels !== levels) return; // a newer choice won
+  saveSession();
   state.maps = maps;
   $('base-name').textContent = maps.base.description;
   $('base-name').title = maps.base.spec;
@@ -557,27 +712,40 @@ function refreshMapOverlays() {
 }
 
 // ----------------------------------------------------------------- query
+function clearRegion(message) {
+  state.region = null;
+  latentPlot.setOverlay(0, null);
+  $('query-status').textContent = message;
+}
+
 const runQuery = latestOnly(async () => {
   if (!state.model) return;
   if (!state.labels.some((l) => l)) {
-    state.region = null;
-    latentPlot.setOverlay(0, null);
-    $('query-status').textContent = 'Pick labels under the maps: the region where every part matches is shown on the latent picture.';
+    clearRegion('Pick labels under the maps: the region where every part matches is shown on the latent picture.');
     return;
   }
   const t0 = performance.now();
-  const body = { labels: state.labels, levels: state.levels, base: state.base, threshold: `p${state.thresholdP}`, grid: GRID };
+  const body = { labels: state.labels, levels: state.levels, base: state.base, threshold: `p${state.thresholdP}`, grid: GRID, normalize: state.normalize, nearest: true };
   const ans = await postJson('/api/query', body);
-  state.region = ans;
+  // A newer choice (labels, levels, scale) was made meanwhile: drop this one.
+  if (ans.labels !== state.labels.map((l) => `L${l}`).join(',') || ans.levels !== state.levels || ans.normalization !== state.normalize) return;
   const mask = new Uint8Array(ans.mask.length);
   for (let i = 0; i < mask.length; i++) mask[i] = ans.mask.charCodeAt(i) === 49 ? 1 : 0;
-  latentPlot.setOverlay(ans.grid, mask, [255, 77, 148, 105]);
   const labels = state.labels.map((l) => `L${l}`).join(', ');
   if (ans.cells > 0) {
+    state.region = ans;
+    latentPlot.setOverlay(ans.grid, mask, [255, 77, 148, 105]);
     $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP} (${fmt(ans.threshold_height, 1)}): <b>${ans.cells} cells</b> in ${ans.candidates.length} region${ans.candidates.length === 1 ? '' : 's'}. Click inside the pink region to add a target; ◆ = ranked candidates.`;
   } else {
-    $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP}: <b>no cells</b>. ${ans.message || ''}`;
+    // No exact answer: the nearest matches become the candidates (◆), marked as such.
+    state.region = { ...ans, candidates: ans.nearest || [], exact: false };
+    latentPlot.setOverlay(0, null);
+    const near = ans.nearest?.length
+      ? ` Nearest matches (${ans.nearest_distance} level step${ans.nearest_distance === 1 ? '' : 's'} off): ${ans.nearest.slice(0, 3).map((c) => `◆${c.rank} ${c.level.map((l) => `L${l}`).join(',')}`).join('; ')} — click a ◆ to add it as a key.`
+      : '';
+    $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP}: <b>no exact answer</b>. ${ans.message || ''}${near}`;
   }
+  latentPlot.invalidate();
   stats.query.push(performance.now() - t0);
 });
 
@@ -585,10 +753,19 @@ $('threshold').addEventListener('input', () => {
   state.thresholdP = Number($('threshold').value);
   $('threshold-val').textContent = `p${state.thresholdP}`;
   runQuery();
+  saveSession();
 });
+// Levels or scale: the old region and candidates are stale at once.
 $('levels').addEventListener('change', async () => {
   state.levels = Number($('levels').value);
   fillLabelOptions();
+  clearRegion('computing the maps for the new levels…');
+  await setBase(state.base);
+});
+$('normalize').addEventListener('change', async () => {
+  state.normalize = $('normalize').value;
+  renderLevelLegend();
+  clearRegion('computing the maps on the new scale…');
   await setBase(state.base);
 });
 $('clear-labels').addEventListener('click', () => {
@@ -609,8 +786,38 @@ async function updateKeyHeight(k) {
   }
 }
 
+// Undo: each key edit pushes the keys (and any motion it discards) first.
+function pushUndo() {
+  state.undo.push({ keys: state.keys.map((k) => ({ ...k })), motion: state.motion });
+  if (state.undo.length > 50) state.undo.shift();
+  $('undo').disabled = false;
+}
+function undo() {
+  const u = state.undo.pop();
+  if (!u) return;
+  state.keys = u.keys;
+  state.motion = u.motion;
+  state.frame = 0;
+  $('undo').disabled = state.undo.length === 0;
+  renderKeys();
+  updatePlayer();
+  if (state.motion) showMotionFrame();
+  saveSession();
+}
+$('undo').addEventListener('click', undo);
+$('restamp-keys').addEventListener('click', () => {
+  pushUndo();
+  for (const k of state.keys) {
+    k.model = state.modelId;
+    updateKeyHeight(k);
+  }
+  renderKeys();
+  saveSession();
+});
+
 function addKey(x) {
-  const k = { x };
+  pushUndo();
+  const k = { x, model: state.modelId };
   if (state.keys.length < 2) state.keys.push(k);
   else state.keys.splice(state.keys.length - 1, 0, k); // a new target before the end
   state.motion = null;
@@ -620,6 +827,7 @@ function addKey(x) {
 }
 
 function removeKey(i) {
+  pushUndo();
   state.keys.splice(i, 1);
   state.motion = null;
   stopPlayback();
@@ -629,6 +837,7 @@ function removeKey(i) {
 function moveKey(i, d) {
   const j = i + d;
   if (j < 0 || j >= state.keys.length) return;
+  pushUndo();
   [state.keys[i], state.keys[j]] = [state.keys[j], state.keys[i]];
   state.motion = null;
   stopPlayback();
@@ -643,10 +852,12 @@ function renderKeys() {
     const li = document.createElement('li');
     if (i === state.hoverKey || i === state.dragKey) li.className = 'hl';
     const role = keyRole(i, n);
+    const stale = k.model != null && k.model !== state.modelId;
+    if (stale) li.classList.add('stale');
     li.innerHTML = `<span class="key-badge" style="background:${KEY_COLORS[role]}">${keyLabel(i, n)}</span>
-      <span class="coords mono" title="${role}">(${fmt(k.x[0])}, ${fmt(k.x[1])})${k.h != null ? ` <span class="muted">h ${fmt(k.h, 0)}</span>` : ''}</span>
-      <button class="mv" data-d="-1" title="Move earlier">▲</button><button class="mv" data-d="1" title="Move later">▼</button>
-      <button class="x" title="Delete this key">×</button>`;
+      <span class="coords mono" title="${role}">(${fmt(k.x[0])}, ${fmt(k.x[1])})${k.h != null && !stale ? ` <span class="muted">h ${fmt(k.h, 0)}</span>` : ''}${stale ? ' <span class="warn">older model</span>' : ''}</span>
+      <button class="mv" data-d="-1" title="Move earlier" aria-label="Move key ${keyLabel(i, n)} earlier">▲</button><button class="mv" data-d="1" title="Move later" aria-label="Move key ${keyLabel(i, n)} later">▼</button>
+      <button class="x" title="Delete this key" aria-label="Delete key ${keyLabel(i, n)}">×</button>`;
     li.querySelectorAll('.mv').forEach((b) => b.addEventListener('click', () => moveKey(i, Number(b.dataset.d))));
     li.querySelector('.x').addEventListener('click', () => removeKey(i));
     li.addEventListener('mouseenter', () => {
@@ -659,11 +870,16 @@ function renderKeys() {
     });
     list.appendChild(li);
   });
-  $('generate').disabled = n < 2 || !state.model;
+  const stale = state.keys.some((k) => k.model != null && k.model !== state.modelId);
+  $('restamp-keys').hidden = !stale;
+  $('generate').disabled = n < 2 || !state.model || stale;
+  $('generate').title = stale ? 'Some keys were placed on an older model: keep them (button) or clear them first' : 'Synthesise a motion through the keys';
   latentPlot.redraw();
+  saveSession();
 }
 
 $('clear-keys').addEventListener('click', () => {
+  if (state.keys.length) pushUndo();
   state.keys = [];
   state.motion = null;
   stopPlayback();
@@ -675,6 +891,17 @@ $('opt-tempo').addEventListener('change', () => {
 });
 document.addEventListener('keydown', (e) => {
   if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement) return;
+  if ((e.ctrlKey || e.metaKey) && e.key === 'z') {
+    e.preventDefault();
+    undo();
+    return;
+  }
+  if ((e.key === 'ArrowLeft' || e.key === 'ArrowRight') && state.motion && e.target !== latentPlot.canvas) {
+    e.preventDefault();
+    stopPlayback();
+    setFrame(Math.floor(state.frame) + (e.key === 'ArrowRight' ? 1 : -1));
+    return;
+  }
   if ((e.key === 'Delete' || e.key === 'Backspace') && state.hoverKey != null) {
     removeKey(state.hoverKey);
     state.hoverKey = null;
@@ -740,6 +967,7 @@ function updatePlayer() {
   const has = !!m;
   $('play').disabled = !has;
   $('scrub').disabled = !has;
+  $('frame-input').disabled = !has;
   if (!has) {
     $('time').textContent = '0 / 0';
     $('download').classList.add('disabled');
@@ -748,7 +976,9 @@ function updatePlayer() {
   }
   $('scrub').max = m.frames - 1;
   $('scrub').value = Math.floor(state.frame);
-  $('time').textContent = `${Math.floor(state.frame)} / ${m.frames - 1}`;
+  $('frame-input').max = m.frames - 1;
+  if (document.activeElement !== $('frame-input')) $('frame-input').value = Math.floor(state.frame);
+  $('time').textContent = `${Math.floor(state.frame)} / ${m.frames - 1} · ${fmt(Math.floor(state.frame) * m.frame_time, 2)} s / ${fmt((m.frames - 1) * m.frame_time, 2)} s`;
   $('play').textContent = state.playing ? '❚❚' : '▶';
 }
 
@@ -788,6 +1018,21 @@ function togglePlay() {
   else startPlayback();
 }
 $('play').addEventListener('click', togglePlay);
+function setFrame(f) {
+  if (!state.motion) return;
+  state.frame = Math.min(state.motion.frames - 1, Math.max(0, f));
+  showMotionFrame();
+  updatePlayer();
+  redrawAll();
+}
+$('frame-input').addEventListener('change', () => {
+  stopPlayback();
+  setFrame(Number($('frame-input').value) || 0);
+});
+document.querySelectorAll('[data-cam]').forEach((b) => b.addEventListener('click', () => viewer.view(b.dataset.cam)));
+$('cam-follow').addEventListener('change', () => {
+  viewer.noFollow = !$('cam-follow').checked;
+});
 $('scrub').addEventListener('input', () => {
   state.frame = Number($('scrub').value);
   stopPlayback();
@@ -796,20 +1041,58 @@ $('scrub').addEventListener('input', () => {
 });
 
 // ---------------------------------------------------------- data & training
+let seen = { model: null, clips: null };
 async function refreshStatus() {
   const s = await getJson('/api/status');
-  renderClips(s.clips);
+  if (s.clips_revision !== seen.clips) {
+    seen.clips = s.clips_revision;
+    renderClips(s.clips);
+  }
   if (s.job) showJob(s.job);
   return s;
 }
 
+// Every page learns of models, clips and jobs changed elsewhere (another
+// tab, a script): /api/status carries revisions, polled once a second.
+async function syncWithServer() {
+  try {
+    const s = await refreshStatus();
+    const id = s.model?.id ?? null;
+    if (id !== null && id !== state.modelId && !loadingModel) {
+      loadingModel = true;
+      try {
+        await loadModel();
+      } finally {
+        loadingModel = false;
+      }
+    }
+  } catch {
+    /* the server went away for a moment: try again next time */
+  }
+}
+let loadingModel = false;
+
+// Frame range per clip (0-based, end exclusive), kept with the session.
+const clipRanges = loadSession()?.ranges || {};
 function renderClips(clips) {
   const list = $('clip-list');
   list.innerHTML = '';
+  state.clips = clips;
   clips.forEach((c) => {
     const li = document.createElement('li');
+    const r = clipRanges[c.name] || [0, c.frames];
     li.innerHTML = `<span class="name" title="${c.name}: ${c.frames} frames, ${c.joints} joints, ${fmt(1 / c.frame_time, 0)} fps">${c.name}</span>
-      <span class="muted small">${c.frames} fr</span><button class="x" title="Remove this clip">×</button>`;
+      <span class="range small" title="Frames to train on (first, one past the last)"><input class="r0" type="number" min="0" max="${c.frames - 1}" value="${r[0]}" aria-label="${c.name}: first frame">–<input class="r1" type="number" min="1" max="${c.frames}" value="${r[1]}" aria-label="${c.name}: end frame"></span>
+      <span class="muted small">${c.frames} fr</span><button class="x" title="Remove this clip" aria-label="Remove clip ${c.name}">×</button>`;
+    const onRange = () => {
+      const a = Math.max(0, Math.min(c.frames - 1, Number(li.querySelector('.r0').value) || 0));
+      const b = Math.max(a + 1, Math.min(c.frames, Number(li.querySelector('.r1').value) || c.frames));
+      if (a === 0 && b === c.frames) delete clipRanges[c.name];
+      else clipRanges[c.name] = [a, b];
+      saveSession();
+    };
+    li.querySelector('.r0').addEventListener('change', onRange);
+    li.querySelector('.r1').addEventListener('change', onRange);
     li.querySelector('.x').addEventListener('click', async () => {
       try {
         renderClips((await del(`/api/clips/${encodeURIComponent(c.name)}`)).clips);
@@ -820,6 +1103,7 @@ function renderClips(clips) {
     list.appendChild(li);
   });
   $('train').disabled = clips.length === 0 || state.job?.state === 'running';
+  saveSession();
 }
 
 async function addFiles(files) {
@@ -832,6 +1116,7 @@ async function addFiles(files) {
     try {
       const text = await f.text();
       last = await postText(`/api/clips?name=${encodeURIComponent(f.name.replace(/\.bvh$/i, ''))}`, text);
+      for (const w of last.warnings || []) toast(w, 'info');
     } catch (e) {
       toast(`${f.name}: ${e.message}`);
     }
@@ -881,6 +1166,9 @@ $('train').addEventListener('click', async () => {
     optimizer: $('opt-optimizer').value,
     back_constraints: $('opt-bc').checked,
   };
+  const frames = {};
+  for (const c of state.clips || []) if (clipRanges[c.name]) frames[c.name] = [clipRanges[c.name][0], clipRanges[c.name][1] >= c.frames ? -1 : clipRanges[c.name][1]];
+  if (Object.keys(frames).length) body.frames = frames;
   try {
     curve.reset(body.iterations);
     const job = await postJson('/api/train', body);
@@ -897,6 +1185,15 @@ $('cancel').addEventListener('click', async () => {
     toast(e.message);
   }
 });
+$('load-partial').addEventListener('click', async () => {
+  try {
+    await postJson('/api/train/partial', {});
+    $('load-partial').hidden = true;
+    await syncWithServer();
+  } catch (e) {
+    toast(e.message);
+  }
+});
 
 let polling = false;
 async function pollJob() {
@@ -908,7 +1205,7 @@ async function pollJob() {
       const job = await getJson(`/api/train?since=${since}`);
       showJob(job);
       if (job.state !== 'running') {
-        if (job.state === 'done' || (job.state === 'cancelled' && job.model_ready)) await loadModel();
+        if (job.state === 'done' || (job.state === 'cancelled' && job.model_ready)) await syncWithServer();
         if (job.state === 'failed') toast(`Training failed: ${job.error}`);
         break;
       }
@@ -921,13 +1218,22 @@ async function pollJob() {
 
 function showJob(job) {
   const prev = state.job?.state;
+  const prevId = state.job?.id;
   state.job = job;
-  if (job.objective && job.since != null) curve.append(job.since, job.objective, job.total);
+  // A job started elsewhere (or after a reload): its whole curve, on its own axis.
+  if (job.id !== prevId && job.id > 0) curve.reset(job.total);
+  if (job.objective && job.since != null && job.since <= curve.values.length) curve.append(job.since, job.objective, job.total);
+  $('load-partial').hidden = !job.partial_available;
+  const st = job.settings || {};
+  $('job-settings').textContent = job.id > 0
+    ? `job ${job.id}: ${st.iterations} iterations · subsample ${st.every} · ${st.encoding} · ${st.optimizer}${st.back_constraints ? ' · back-constraints' : ''}${st.frames && Object.keys(st.frames).length ? ` · ranges ${Object.entries(st.frames).map(([n, r]) => `${n} ${r[0]}–${r[1] < 0 ? 'end' : r[1]}`).join(', ')}` : ''}`
+    : '';
   const frac = job.total > 0 ? Math.min(1, job.iteration / job.total) : 0;
   $('progress-bar').style.width = `${(job.state === 'done' ? 1 : frac) * 100}%`;
   const running = job.state === 'running';
   $('cancel').disabled = !running;
-  $('train').disabled = running;
+  $('train').disabled = running || !(state.clips?.length);
+  $('train').title = running ? 'A training job is running (Cancel stops it)' : 'Train a Scaled GPLVM on the clips above';
   const tail = running && job.remaining != null ? ` · ~${fmt(job.remaining, 0)} s left` : '';
   const obj = job.objective_now != null ? ` · objective ${fmt(job.objective_now, 1)}` : '';
   $('train-status').textContent = `${job.state}${job.state === 'running' ? ` · iteration ${job.iteration}/${job.total}` : job.message ? ` · ${job.message}` : ''}${obj}${tail}`;
@@ -941,7 +1247,7 @@ $('open-model').addEventListener('change', async (e) => {
   if (!f) return;
   try {
     await postText('/api/model', await f.text());
-    await loadModel();
+    await syncWithServer();
     toast(`Opened ${f.name}`, 'info');
   } catch (err) {
     toast(`${f.name}: ${err.message}`);
@@ -951,15 +1257,48 @@ $('open-model').addEventListener('change', async (e) => {
 // ------------------------------------------------------------------ start
 buildMaps();
 (async () => {
+  const session = loadSession();
+  restoreForm(session);
   try {
-    const s = await refreshStatus();
-    if (s.model) await loadModel();
-    else {
+    const s = await getJson('/api/status');
+    state.defaults = s.defaults;
+    $('opt-every').max = s.max_every ?? 100;
+    // The page's query settings: the session's, else the server's defaults
+    // (the same as `posemap query`).
+    const d = s.defaults || {};
+    state.levels = session?.levels ?? d.levels ?? 5;
+    state.thresholdP = session?.thresholdP ?? Number(String(d.threshold ?? "p1").replace(/^p/, ''));
+    state.normalize = session?.normalize ?? d.normalize ?? 'balanced';
+    state.base = session?.base ?? d.base ?? 'mean';
+    if (Array.isArray(session?.labels) && session.labels.length === 5) state.labels = session.labels;
+    if (Array.isArray(session?.keys)) state.keys = session.keys.filter((k) => Array.isArray(k.x)).map((k) => ({ x: k.x, model: k.model ?? null }));
+    $('levels').value = String(state.levels);
+    $('threshold').value = String(state.thresholdP);
+    $('threshold-val').textContent = `p${state.thresholdP}`;
+    $('normalize').value = state.normalize;
+    fillLabelOptions();
+    await refreshStatus();
+    if (s.model) {
+      // Keys of the session belong to the model it showed; another model is
+      // "older" for them.
+      await loadModel();
+      if (session?.modelId != null && session.modelId !== state.modelId) {
+        for (const k of state.keys) k.model = session.modelId;
+        renderKeys();
+      }
+      for (const k of state.keys) if (k.model === state.modelId) updateKeyHeight(k);
+      if (state.labels.some((l) => l)) runQuery();
+    } else {
       $('latent-empty').style.display = 'flex';
       $('pose-caption').textContent = s.clips.length ? 'press Train' : 'add clips or the built-in samples';
     }
+    // The objective curve of the last job survives reload.
+    if (s.job?.id > 0) showJob(await getJson('/api/train?since=0'));
+    if (s.job?.state === 'running') pollJob();
   } catch (e) {
     toast(`Cannot reach the posemap server: ${e.message}`);
   }
   window.studio.ready = true;
+  saveSession();
+  setInterval(syncWithServer, 1000);
 })();

@@ -61,9 +61,42 @@ export class GridPlot {
     return px >= p.x - slack && px <= p.x + p.w + slack && py >= p.y - slack && py <= p.y + p.h + slack;
   }
 
+  // box: the data's latent box; the view (this.box) starts there and is
+  // changed by zoomAt / panBy (the grid images always span the data box).
   setBox(box) {
-    this.box = box;
+    this.dataBox = box;
+    this.box = { min: [...box.min], max: [...box.max] };
     this.invalidate();
+  }
+
+  // Zoom by `factor` (< 1: in) about the CSS pixel (px, py).
+  zoomAt(px, py, factor) {
+    if (!this.box) return;
+    const [cx, cy] = this.toLatent(px, py);
+    const b = this.box;
+    const full = this.dataBox.max[0] - this.dataBox.min[0];
+    const w = (b.max[0] - b.min[0]) * factor;
+    if (w < full / 50 || w > full * 4) return;
+    this.box = {
+      min: [cx - (cx - b.min[0]) * factor, cy - (cy - b.min[1]) * factor],
+      max: [cx + (b.max[0] - cx) * factor, cy + (b.max[1] - cy) * factor],
+    };
+    this.invalidate();
+  }
+  panBy(dpx, dpy) {
+    if (!this.box) return;
+    const p = this.rect();
+    const b = this.box;
+    const dx = (-dpx / p.w) * (b.max[0] - b.min[0]);
+    const dy = (dpy / p.h) * (b.max[1] - b.min[1]);
+    this.box = { min: [b.min[0] + dx, b.min[1] + dy], max: [b.max[0] + dx, b.max[1] + dy] };
+    this.invalidate();
+  }
+  resetView() {
+    if (this.dataBox) this.setBox(this.dataBox);
+  }
+  zoomed() {
+    return !!this.box && (this.box.min[0] !== this.dataBox.min[0] || this.box.max[0] !== this.dataBox.max[0] || this.box.min[1] !== this.dataBox.min[1]);
   }
 
   // Latent -> CSS pixel (y up in latent space, down on screen).
@@ -126,8 +159,9 @@ export class GridPlot {
   // The rectangle (CSS px) covered by grid cells: cell centres sit on the grid
   // points, so the image extends half a cell beyond the box on each side.
   gridRect(G) {
-    const [x0, y0] = this.toPixel(this.box.min[0], this.box.max[1]);
-    const [x1, y1] = this.toPixel(this.box.max[0], this.box.min[1]);
+    const db = this.dataBox ?? this.box;
+    const [x0, y0] = this.toPixel(db.min[0], db.max[1]);
+    const [x1, y1] = this.toPixel(db.max[0], db.min[1]);
     const hx = (x1 - x0) / (G - 1) / 2;
     const hy = (y1 - y0) / (G - 1) / 2;
     return { x: x0 - hx, y: y0 - hy, w: x1 - x0 + 2 * hx, h: y1 - y0 + 2 * hy };

@@ -16,6 +16,10 @@ class Figure {
     this.joints = null;
   }
 
+  bounds() {
+    return this.box;
+  }
+
   build(parents, partOf, size, root = 0) {
     this.group.clear();
     this.parents = parents;
@@ -64,6 +68,18 @@ class Figure {
       const p = positions[j];
       return [p[0] - offset[0], p[1] - offset[1], p[2] - offset[2]];
     };
+    // Bounds of the drawn figure (scene coordinates), for "frame".
+    const lo = [Infinity, Infinity, Infinity];
+    const hi = [-Infinity, -Infinity, -Infinity];
+    const n = typeof positions[0] === 'number' ? positions.length / 3 : positions.length;
+    for (let j = 0; j < n; j++) {
+      const q = P(j);
+      for (let k = 0; k < 3; k++) {
+        lo[k] = Math.min(lo[k], q[k]);
+        hi[k] = Math.max(hi[k], q[k]);
+      }
+    }
+    this.box = { min: lo, max: hi };
     const m = new THREE.Matrix4();
     const a = new THREE.Vector3();
     const b = new THREE.Vector3();
@@ -166,6 +182,39 @@ export class Viewer {
     this.invalidate();
   }
 
+  // Camera presets.  reset: the framing of the training poses; frame: the
+  // current figure's bounds; front/side/top: the same distance from those
+  // directions.
+  view(kind) {
+    const t = this.controls.target;
+    const d = this.camera.position.distanceTo(t);
+    if (kind === 'reset' && this.frameCy !== undefined) {
+      const H = this.frameH;
+      const dd = (H * 0.52) / Math.tan((this.camera.fov * Math.PI) / 360);
+      t.set(this.followX ?? 0, this.frameCy, this.followZ ?? 0);
+      this.camera.position.set(t.x + dd * 0.5, this.frameCy + H * 0.18, t.z + dd * 0.86);
+    } else if (kind === 'frame') {
+      const b = this.figure.bounds?.();
+      if (b) {
+        const c = [(b.min[0] + b.max[0]) / 2, (b.min[1] + b.max[1]) / 2, (b.min[2] + b.max[2]) / 2];
+        const r = Math.max(b.max[0] - b.min[0], b.max[1] - b.min[1], b.max[2] - b.min[2], 1e-6);
+        const dd = (r * 0.75) / Math.tan((this.camera.fov * Math.PI) / 360);
+        const dir = this.camera.position.clone().sub(t).normalize();
+        t.set(c[0], c[1], c[2]);
+        this.camera.position.set(c[0] + dir.x * dd, c[1] + dir.y * dd, c[2] + dir.z * dd);
+      }
+    } else if (kind === 'front') {
+      this.camera.position.set(t.x, t.y, t.z + d);
+    } else if (kind === 'side') {
+      this.camera.position.set(t.x + d, t.y, t.z);
+    } else if (kind === 'top') {
+      this.camera.position.set(t.x, t.y + d, t.z + d * 1e-3);
+    }
+    this.camera.lookAt(t);
+    this.controls.update();
+    this.invalidate();
+  }
+
   // Shows one pose; `centre` moves the root's ground position to the origin
   // (hover poses), otherwise the camera follows the root (playback).
   setPose(positions, { centre = true, root = 0 } = {}) {
@@ -218,6 +267,7 @@ export class Viewer {
 
   // Moves the camera target (and camera) so the figure stays in view.
   followTo(x, z) {
+    if (this.noFollow) return;
     const dx = x - (this.followX ?? 0);
     const dz = z - (this.followZ ?? 0);
     this.followX = x;
