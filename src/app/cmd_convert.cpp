@@ -6,6 +6,7 @@
 #include <string>
 
 #include "app/commands.h"
+#include "base/atomic_file.h"
 #include "base/error.h"
 #include "motion/bvh.h"
 
@@ -49,7 +50,8 @@ void run_convert(const ConvertArgs& args) {
   for (int i = 0; i < n; ++i) out.frames.row(i) = clip.frames.row(first + i * args.every);
   out.frame_time = clip.frame_time * args.every;
   motion::write_bvh(args.output, out);
-  std::printf("%s", fmt::format("wrote {}: {} frames (from {} of {}: {}..{} every {}), frame time {:.10g} s\n",
+  // With -o - the clip is on standard output; the summary goes to stderr.
+  std::fprintf(is_stdout_path(args.output) ? stderr : stdout, "%s", fmt::format("wrote {}: {} frames (from {} of {}: {}..{} every {}), frame time {:.10g} s\n",
                                 args.output, n, args.input, clip.frame_count(), first, last - 1, args.every,
                                 out.frame_time)
                         .c_str());
@@ -61,7 +63,7 @@ void add_convert_command(CLI::App& app) {
   auto args = std::make_shared<ConvertArgs>();
   auto* cmd = app.add_subcommand("convert", "Trim and subsample a BVH clip (keeps names, offsets, channels, orders)");
   cmd->add_option("input", args->input, "BVH file to read")->required();
-  cmd->add_option("-o,--output", args->output, "BVH file to write")->required();
+  cmd->add_option("-o,--output", args->output, "BVH file to write (- for standard output)")->required();
   cmd->add_option("--frames", args->frames, "Frame range A:B, 0-based, B excluded (e.g. 1: drops frame 0)");
   cmd->add_option("--every", args->every, "Keep every K-th frame (frame time is multiplied by K)");
   cmd->callback([args] { run_convert(*args); });

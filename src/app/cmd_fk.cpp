@@ -48,7 +48,7 @@ void run_fk(const FkArgs& args) {
   }
   out += "]}\n";
   write_file_atomic(args.output, out);
-  std::printf("%s", fmt::format("wrote {}: {} joints and End Sites x {} frames (position channels: {})\n",
+  std::fprintf(is_stdout_path(args.output) ? stderr : stdout, "%s", fmt::format("wrote {}: {} joints and End Sites x {} frames (position channels: {})\n",
                                 args.output, sk.joints.size(), clip.frame_count(),
                                 motion::position_reading_name(sk.position_reading))
                         .c_str());
@@ -60,7 +60,7 @@ void add_fk_command(CLI::App& app) {
   auto args = std::make_shared<FkArgs>();
   auto* cmd = app.add_subcommand("fk", "Write world joint positions of every frame as JSON");
   cmd->add_option("input", args->input, "BVH file")->required();
-  cmd->add_option("-o,--output", args->output, "JSON file to write: {\"joints\": [...], \"frames\": [[[x,y,z],...],...]}")
+  cmd->add_option("-o,--output", args->output, "JSON file to write (- for standard output): {\"joints\": [...], \"frames\": [[[x,y,z],...],...]}")
       ->required();
   cmd->add_option("--position-channels", args->position_channels,
                   "Force how position channels combine with OFFSET: add (three.js) or replace (Blender); "

@@ -30,6 +30,9 @@ struct MapsArgs {
 
 void run_maps(const MapsArgs& a) {
   auto t0 = std::chrono::steady_clock::now();
+  // The whole set goes into a temporary folder swapped in at the end
+  // (base/atomic_file.h): a failing or interrupted run leaves -o as it was.
+  OutputFolder folder(a.output);
   gp::PoseModel model = gp::PoseModel::load(a.model);
   model.require_motion("pose maps");
   ComputedMaps computed = compute_maps(model, a.map);
@@ -39,18 +42,15 @@ void run_maps(const MapsArgs& a) {
   maps::LatentField field = maps::latent_field_from(m.grid, m.height);
   double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  std::filesystem::path dir(a.output);
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) fail("cannot create folder '{}': {}", dir.string(), ec.message());
   std::string out = fmt::format("pose maps of {} against {} ({}x{} grid, {} levels, heading {}; {:.2f} s)\n",
                                 a.model, base.description, a.map.grid, a.map.grid, a.map.levels,
                                 a.map.keep_heading ? "kept" : "removed", seconds);
   maps::MapPictureOptions mo;
   mo.size = a.size;
   for (int p = 0; p < maps::kPartCount; ++p) {
-    std::filesystem::path f = dir / fmt::format("map_{}.png", maps::part_key(p));
-    maps::render_pose_map(model, m, p, mo).write_png(f);
+    const std::string name = fmt::format("map_{}.png", maps::part_key(p));
+    const std::filesystem::path f = folder.final_path(name);
+    maps::render_pose_map(model, m, p, mo).write_png(folder.file(name));
     const auto& d = m.d[static_cast<size_t>(p)];
     out += fmt::format("wrote {}: {} ({} joints), d from {:.4g} to {:.4g}\n", f.string(), maps::part_title(p),
                        parts.joints[static_cast<size_t>(p)].size(), *std::min_element(d.begin(), d.end()),
@@ -58,17 +58,18 @@ void run_maps(const MapsArgs& a) {
   }
   maps::LatentPictureOptions lo;
   lo.size = std::max(a.size, 480);
-  std::filesystem::path latent = dir / "latent.png";
-  maps::render_latent_picture(model, field, lo).write_png(latent);
+  std::filesystem::path latent = folder.final_path("latent.png");
+  maps::render_latent_picture(model, field, lo).write_png(folder.file("latent.png"));
   out += fmt::format("wrote {}: the latent picture, h from {:.5g} to {:.5g}\n", latent.string(), field.min, field.max);
   maps::OverviewOptions oo;
   oo.panel = std::clamp(a.size * 9 / 10, 200, 600);
-  std::filesystem::path overview = dir / "overview.png";
-  maps::render_overview(model, m, field, oo).write_png(overview);
+  std::filesystem::path overview = folder.final_path("overview.png");
+  maps::render_overview(model, m, field, oo).write_png(folder.file("overview.png"));
   out += fmt::format("wrote {}: latent picture and the five maps side by side\n", overview.string());
-  std::filesystem::path json = dir / "maps.json";
-  write_file_atomic(json, maps::maps_to_json(m, model.skeleton()).dump() + "\n");
+  std::filesystem::path json = folder.final_path("maps.json");
+  write_file_atomic(folder.file("maps.json"), maps::maps_to_json(m, model.skeleton()).dump() + "\n");
   out += fmt::format("wrote {}: raw d_j, b_j and levels per cell, h(x), the latent box\n", json.string());
+  folder.commit();
   std::fputs(out.c_str(), stdout);
 }
 

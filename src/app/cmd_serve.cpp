@@ -13,6 +13,7 @@
 #include "app/commands.h"
 #include "app/server.h"
 #include "app/web_assets.h"
+#include "base/atomic_file.h"
 #include "base/error.h"
 #include "gp/pose_model.h"
 #include "motion/bvh.h"
@@ -40,6 +41,7 @@ void add_serve_command(CLI::App& app) {
     int port = 8080;
     bool open = false;
     bool quiet = false;
+    std::vector<std::string> allow_hosts;
   };
   auto opts = std::make_shared<Opts>();
   auto* cmd = app.add_subcommand(
@@ -52,11 +54,17 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--port", opts->port, "TCP port (0: any free port)")->check(CLI::Range(0, 65535));
   cmd->add_flag("--open", opts->open, "Open the page in the default browser (xdg-open)");
   cmd->add_flag("--quiet", opts->quiet, "Do not log requests");
+  cmd->add_option("--allow-host", opts->allow_hosts,
+                  "Also answer requests addressed to this host name (besides localhost, IP addresses, --host and "
+                  "this machine's name; others are refused against DNS rebinding); repeatable");
   cmd->callback([opts] {
+    // The studio may save over a file it read (a model it opened).
+    set_input_tracking(false);
     ServerOptions so;
     so.host = opts->host;
     so.port = opts->port;
     so.quiet = opts->quiet;
+    so.allowed_hosts = opts->allow_hosts;
     StudioServer server(so);
     std::vector<std::string> bvhs, models;
     for (const auto& in : opts->inputs) (is_bvh(in) ? bvhs : models).push_back(in);

@@ -5,7 +5,6 @@
 
 #include <atomic>
 #include <charconv>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -16,6 +15,7 @@
 #include "app/commands.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/interrupt.h"
 #include "base/progress.h"
 #include "gp/pose_model.h"
 #include "motion/bvh.h"
@@ -40,10 +40,53 @@ struct TrainArgs {
   bool back_constraints = false;
   bool json = false;
   int threads = 0;
+  double checkpoint = 0;  // seconds between checkpoints (0: none)
+  std::string resume;     // a model (or checkpoint) to continue training
 };
 
 std::atomic<bool> g_stop{false};
-extern "C" void on_sigint(int) { g_stop.store(true); }
+
+// Real rigs have at most a few hundred joints and End Sites; 5,000 siblings
+// once ran train for minutes at 3.5 GB with nothing printed.  The reader
+// takes wide files (inspect, convert); training refuses them here.
+constexpr std::size_t kMaxTrainJoints = 2000;
+void check_rig_size(const motion::Clip& clip, const std::string& path) {
+  if (clip.skeleton.joints.size() > kMaxTrainJoints)
+    fail("{}: {} joints and End Sites; posemap trains on skeletons of at most {} (a motion-capture rig has a few "
+         "dozen)", path, clip.skeleton.joints.size(), kMaxTrainJoints);
+}
+
+// --checkpoint: the model so far is written to -o (atomically) every so
+// many seconds, so a run killed later can go on with --resume -o.
+void add_checkpoints(const TrainArgs& args, gp::TrainOptions& train,
+                     const std::function<gp::PoseModel(gp::Sgplvm)>& wrap) {
+  if (args.checkpoint <= 0) return;
+  train.checkpoint_seconds = args.checkpoint;
+  train.checkpoint = [&args, wrap](const gp::Sgplvm& g) {
+    gp::PoseModel m = wrap(g);
+    m.set_training_info({{"checkpoint", true}, {"optimizer", args.optimizer}});
+    m.save(args.output);
+  };
+}
+
+// --resume MODEL: the model's own data and parameters are the start; no
+// clips are read.  Writing the continuation over MODEL is allowed.
+std::optional<gp::PoseModel> load_resume(const TrainArgs& args) {
+  if (args.resume.empty()) return std::nullopt;
+  if (!args.inputs.empty() || !args.matrix.empty() || !args.frames.empty() || args.every != 1)
+    fail("--resume {}: the model holds its training data; give no clips, --matrix, --frames or --every",
+         args.resume);
+  gp::PoseModel m = gp::PoseModel::load(args.resume);
+  forget_input(args.resume);
+  return m;
+}
+
+// The model around trained GP parameters: the resumed model's skeleton and
+// segments, or a matrix model.
+gp::PoseModel rewrap(const gp::PoseModel& like, gp::Sgplvm g) {
+  if (!like.has_motion()) return gp::PoseModel::matrix_model(like.segments(), std::move(g));
+  return gp::PoseModel(like.skeleton(), like.frame_time(), like.segments(), like.encoding(), std::move(g));
+}
 
 int parse_int(std::string_view s, const std::string& what) {
   int v = 0;
@@ -133,9 +176,12 @@ void run_train(const TrainArgs& args) {
   gp::OptimizerKind optimizer = gp::parse_optimizer_name(args.optimizer);
   if (args.scales != "joint" && args.scales != "profile")
     fail("--scales '{}': expected joint or profile", args.scales);
+  check_output_path(args.output);  // before the work, not after it
+  if (args.checkpoint < 0) fail("--checkpoint {}: expected seconds > 0", args.checkpoint);
+  std::optional<gp::PoseModel> resumed = load_resume(args);
   if (!args.matrix.empty() && !args.inputs.empty())
     fail("give either BVH clips or --matrix FILE, not both");
-  if (args.matrix.empty() && args.inputs.empty()) fail("nothing to train on: give BVH clips or --matrix FILE");
+  if (!resumed && args.matrix.empty() && args.inputs.empty()) fail("nothing to train on: give BVH clips or --matrix FILE");
   if (!args.matrix.empty() && (!args.frames.empty() || args.every != 1))
     fail("--frames and --every apply to BVH clips, not to --matrix");
 
@@ -152,17 +198,26 @@ void run_train(const TrainArgs& args) {
   // The data: a plain matrix, or BVH clips through the motion pipeline.
   Eigen::MatrixXd Y;
   std::optional<motion::Dataset> data;
-  if (!args.matrix.empty()) {
+  if (resumed) {
+    options.plain = resumed->gp().plain();
+    options.latent_dim = resumed->latent_dim();
+    options.scales = resumed->gp().scale_mode();
+    Y = resumed->gp().centred_data();
+  } else if (!args.matrix.empty()) {
     Y = read_matrix(args.matrix);
   } else {
     motion::parse_encoding_name(args.encoding);  // an unknown name fails before the clips are read
     std::vector<motion::Clip> clips;
-    for (const std::string& in : args.inputs) clips.push_back(motion::read_bvh(in));
+    for (const std::string& in : args.inputs) {
+      clips.push_back(motion::read_bvh(in));
+      check_rig_size(clips.back(), in);
+    }
     motion::DatasetOptions dopt;
     dopt.every = args.every;
     for (const std::string& f : args.frames) apply_frames(f, clips, dopt);
     data = motion::build_dataset(clips, dopt);
   }
+  check_output_path(args.output);  // now also: not one of the inputs just read
 
   Progress progress(data ? fmt::format("training {} frames", data->rows())
                          : fmt::format("training {}×{}", Y.rows(), Y.cols()),
@@ -173,16 +228,34 @@ void run_train(const TrainArgs& args) {
   };
   g_stop = false;
   train.optimizer_options.stop = &g_stop;
-  auto previous = std::signal(SIGINT, on_sigint);
+  // Ctrl-C or SIGTERM: stop at the next step and write the best model so
+  // far; a second one ends the program (base/interrupt.h).
+  SoftStop soft_stop(&g_stop);
   gp::TrainReport report;
   std::optional<gp::PoseModel> model;
-  try {
-    if (data) {
+  {
+    if (resumed) {
+      gp::Sgplvm g = resumed->gp();
+      add_checkpoints(args, train, [&](gp::Sgplvm s) { return rewrap(*resumed, std::move(s)); });
+      report = g.train(train);
+      model.emplace(rewrap(*resumed, std::move(g)));
+    } else if (data) {
+      const motion::EncodingKind kind = motion::parse_encoding_name(args.encoding);
+      if (args.checkpoint > 0) {
+        auto enc = std::make_shared<motion::Encoding>(motion::Encoding::fit(kind, *data));
+        add_checkpoints(args, train, [&data, enc](gp::Sgplvm s) {
+          return gp::PoseModel(data->skeleton, data->frame_time, data->segments, *enc, std::move(s));
+        });
+      }
       gp::TrainedPoseModel t = gp::train_pose_model(*data, motion::parse_encoding_name(args.encoding), options, train);
       model.emplace(std::move(t.model));
       report = t.report;
     } else {
       gp::Sgplvm g = gp::Sgplvm::initialise(Y, options);
+      motion::Segment seg;
+      seg.name = std::filesystem::path(args.matrix).stem().string();
+      seg.rows = static_cast<int>(Y.rows());
+      add_checkpoints(args, train, [seg](gp::Sgplvm s) { return gp::PoseModel::matrix_model({seg}, std::move(s)); });
       if (args.iterations > 0) {
         report = g.train(train);
       } else {
@@ -190,19 +263,13 @@ void run_train(const TrainArgs& args) {
         report.peer_objective = g.peer_objective();
         report.initial_objective = report.objective;
       }
-      motion::Segment seg;
-      seg.name = std::filesystem::path(args.matrix).stem().string();
-      seg.rows = static_cast<int>(Y.rows());
       model.emplace(gp::PoseModel::matrix_model({seg}, std::move(g)));
     }
-  } catch (...) {
-    std::signal(SIGINT, previous);
-    throw;
   }
-  std::signal(SIGINT, previous);
   bool interrupted = report.reason == gp::StopReason::Stopped && g_stop.load();
-  progress.finish(interrupted ? fmt::format("interrupted at iteration {}; writing the best model so far",
-                                            report.iterations)
+  progress.finish(interrupted ? fmt::format("interrupted at iteration {}; writing the best model so far "
+                                            "(continue with: posemap train --resume {} -o MODEL)",
+                                            report.iterations, args.output)
                               : std::string());
   const gp::Sgplvm& gp = model->gp();
   // L_GP of method.md §3 at the final parameters (in plain mode w = 1).
@@ -220,6 +287,7 @@ void run_train(const TrainArgs& args) {
                          {"objective", report.objective},
                          {"L_GP", l_gp},
                          {"E", report.peer_objective}};
+  if (!args.resume.empty()) info["resumed_from"] = args.resume;
   model->set_training_info(info);
   model->save(args.output);
 
@@ -270,6 +338,10 @@ void add_train_command(CLI::App& app) {
   cmd->add_flag("--back-constraints", args->back_constraints,
                 "Train with X a smooth function of the data (x_i = sum_j a_j k(y_i, y_j)), so clips' trajectories do not tear");
   cmd->add_flag("--json", args->json, "Print a JSON summary");
+  cmd->add_option("--checkpoint", args->checkpoint,
+                  "Write the model so far to -o every SECONDS while training (continue a killed run with --resume)");
+  cmd->add_option("--resume", args->resume,
+                  "Continue training MODEL (a model or checkpoint file; its data are inside, so give no clips)");
   cmd->callback([args] { run_train(*args); });
 }
 

@@ -6,7 +6,9 @@
 #include <exception>
 
 #include "app/commands.h"
+#include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/interrupt.h"
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -28,6 +30,9 @@ int main(int argc, char** argv) {
   posemap::app::add_maps_command(app);
   posemap::app::add_query_command(app);
   posemap::app::add_synth_command(app);
+  // Ctrl-C / SIGTERM remove temporary outputs; -o may not name an input.
+  posemap::install_interrupt_handler();
+  posemap::set_input_tracking(true);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

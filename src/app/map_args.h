@@ -38,6 +38,10 @@ struct ComputedMaps {
   maps::PoseMaps maps;
 };
 // Parts, base pose, grid poses and eqs. (9)-(10) as `a` says.
+// Throws Error, before any work, when the grid's poses would not fit in
+// half of the machine's memory (maps --grid 4096 once ran 191 s to die).
+void check_grid_fits(const gp::PoseModel& model, int grid);
+
 ComputedMaps compute_maps(const gp::PoseModel& model, const MapArgs& a);
 
 }  // namespace posemap::app

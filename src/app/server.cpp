@@ -29,6 +29,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "app/server_guard.h"
 #include "app/web_assets.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
@@ -179,6 +180,14 @@ void check_spec_is_local(const std::string& spec, const char* what) {
   }
 }
 
+// An integer label 0..levels from JSON; 2^63 must not wrap to L0.
+int label_number(const json& v, int part, int levels) {
+  const bool huge = v.is_number_unsigned() && v.get<std::uint64_t>() > static_cast<std::uint64_t>(levels);
+  const long long n = huge ? -1 : v.get<long long>();
+  if (n < 0 || n > levels) http_fail(400, "labels[{}] = {} is outside L0..L{}", part, v.dump(), levels);
+  return static_cast<int>(n);
+}
+
 double round_to(double v, double scale) { return std::isfinite(v) ? std::round(v * scale) / scale : v; }
 
 std::string lower(std::string s) {
@@ -227,6 +236,12 @@ gp::PoseModel model_from_text(const std::string& text) {
 
 // ------------------------------------------------------------- the model
 
+constexpr std::size_t kMaxSynthFrames = 20000;
+// Grid pose sets kept per model (least recently used dropped): one at
+// G = 512 is G² poses, a few hundred MB; without a bound sweeping G took the
+// server from 0.4 to 3 GB.
+constexpr std::size_t kGridCacheEntries = 3;
+
 json positions_json(const motion::Skeleton& sk, const double* channels, motion::WorldPose& wp) {
   motion::forward_kinematics(sk, channels, wp);
   json out = json::array();
@@ -249,7 +264,7 @@ struct ModelState {
   std::vector<double> point_heights;
 
   std::mutex cache_mutex;  // guards the caches below (held while computing them)
-  std::map<std::pair<int, bool>, std::shared_ptr<const maps::GridPoses>> grid_poses;
+  std::list<std::pair<int, std::shared_ptr<const maps::GridPoses>>> grid_poses;  // newest first
   std::list<std::pair<std::string, std::shared_ptr<const maps::PoseMaps>>> maps_cache;  // newest first
 
   ModelState(gp::PoseModel m, std::string n) : model(std::move(m)), name(std::move(n)) {
@@ -317,13 +332,23 @@ struct ModelState {
 
   std::shared_ptr<const maps::GridPoses> poses(int grid) {
     std::lock_guard lock(cache_mutex);
-    auto& slot = grid_poses[{grid, false}];
-    if (!slot) {
-      maps::GridPoseOptions o;
-      o.grid = grid;
-      slot = std::make_shared<const maps::GridPoses>(maps::compute_grid_poses(model, o));
+    for (auto it = grid_poses.begin(); it != grid_poses.end(); ++it) {
+      if (it->first == grid) {
+        grid_poses.splice(grid_poses.begin(), grid_poses, it);
+        return grid_poses.front().second;
+      }
     }
-    return slot;
+    // Drop first, so the old set's memory is free before the new one is made
+    // (requests holding it keep their shared_ptr).
+    while (grid_poses.size() >= kGridCacheEntries) grid_poses.pop_back();
+    maps::GridPoseOptions o;
+    o.grid = grid;
+    grid_poses.emplace_front(grid, std::make_shared<const maps::GridPoses>(maps::compute_grid_poses(model, o)));
+    return grid_poses.front().second;
+  }
+  std::size_t cached_grids() {
+    std::lock_guard lock(cache_mutex);
+    return grid_poses.size();
   }
 
   std::shared_ptr<const maps::PoseMaps> pose_maps(const std::string& spec, int grid, int levels) {
@@ -362,12 +387,18 @@ struct TrainSettings {
 gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const TrainSettings& s,
                                const gp::IterationCallback& callback, const std::atomic<bool>* stop,
                                const gp::WarningSink& warn) {
+  for (const auto& c : clips) {
+    // As `posemap train`: a rig of thousands of joints would train for ages.
+    if (c.skeleton.joints.size() > 2000)
+      fail("clip '{}' has {} joints and End Sites; the studio trains on skeletons of at most 2000", c.name,
+           c.skeleton.joints.size());
+  }
   motion::DatasetOptions dopt;
   dopt.every = s.every;
   motion::Dataset data = motion::build_dataset(clips, dopt);
   if (data.rows() < 3) fail("the dataset has {} frames; training needs at least 3", data.rows());
   if (data.rows() > 3000) {
-    fail("the dataset has {} frames; the studio trains on at most 3000 (raise 'subsample')", data.rows());
+    fail("the dataset has {} frames; the studio trains on at most 3000 (raise 'every')", data.rows());
   }
   gp::SgplvmOptions so;
   so.latent_dim = 2;
@@ -403,7 +434,7 @@ struct Job {
 
 struct StudioServer::Impl {
   ServerOptions options;
-  httplib::Server http;
+  GuardedHttpServer http;
   int bound_port = -1;
   std::thread listener;
 
@@ -542,10 +573,37 @@ struct StudioServer::Impl {
     if (job_thread.joinable()) job_thread.join();
   }
 
+  // ------------------------------------------------------ guard (issue 14)
+  // Worker threads, timeouts and limits against idle sockets and big bodies;
+  // the Host/Origin/Content-Type checks are in server_guard.cpp.
+  void configure_guard() {
+    http.new_task_queue = [] { return new_elastic_task_queue(8, 1024); };
+    http.set_payload_max_length(options.max_body);
+    // A request's bytes arrive together on a working connection; a client
+    // that stops sending for 2 s is dropped (httplib's default is 5 s).
+    http.set_read_timeout(2, 0);
+    http.set_write_timeout(10, 0);
+    http.set_default_headers(security_headers());
+  }
+
+  bool refuse_request(const httplib::Request& req, httplib::Response& res) {
+    GuardOptions g;
+    g.bound_host = options.host;
+    g.allowed_hosts = options.allowed_hosts;
+    g.max_body = options.max_body;
+    int status = 0;
+    const std::string why = check_request(req, g, status);
+    if (why.empty()) return false;
+    // The body (if any) is left unread: close the connection rather than
+    // parse it as the next request.
+    res.set_header("Connection", "close");
+    send_error(res, status, why);
+    return true;
+  }
+
   // ------------------------------------------------------------- routes
   void routes() {
-    http.new_task_queue = [] { return new httplib::ThreadPool(16); };
-    http.set_payload_max_length(options.max_body);
+    configure_guard();
     // A page keeps a few connections open and sends many small requests
     // (one per hover): httplib's default of 5 requests per connection would
     // make it reconnect all the time.
@@ -563,7 +621,8 @@ struct StudioServer::Impl {
       ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
       ::setsockopt(sock, IPPROTO_TCP, TCP_NODELAY, &yes, sizeof(yes));
     });
-    http.set_pre_routing_handler([](const httplib::Request& req, httplib::Response&) {
+    http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      if (refuse_request(req, res)) return httplib::Server::HandlerResponse::Handled;
       const_cast<httplib::Request&>(req).headers.erase("Accept-Encoding");
       return httplib::Server::HandlerResponse::Unhandled;
     });
@@ -740,7 +799,7 @@ struct StudioServer::Impl {
       } else if (lj.is_array() && lj.size() == maps::kPartCount) {
         for (int p = 0; p < maps::kPartCount; ++p) {
           if (lj[p].is_string()) q.labels[p] = maps::parse_labels(fmt::format("{0},{0},{0},{0},{0}", lj[p].get<std::string>()))[0];
-          else if (lj[p].is_number_integer()) q.labels[p] = lj[p].get<int>();
+          else if (lj[p].is_number_integer()) q.labels[p] = label_number(lj[p], p, levels);
           else http_fail(400, "labels[{}] must be an integer 0..{} or a string like \"L2\"", p, levels);
         }
       } else {
@@ -823,9 +882,16 @@ struct StudioServer::Impl {
       if (tempo != "fixed" && tempo != "data") http_fail(400, "'tempo' must be \"fixed\" or \"data\"");
       o.tempo_data = tempo == "data";
       o.smooth = body_bool(body, "smooth", false);
+      // Before any work: a fixed tempo gives (keys - 1) × frames_per_segment frames.
+      if (!o.tempo_data && (kj.size() - 1) * static_cast<std::size_t>(o.frames_per_segment) > kMaxSynthFrames) {
+        http_fail(400, "the motion would have {} frames ({} keys × {} frames_per_segment; at most {})",
+                  (kj.size() - 1) * static_cast<std::size_t>(o.frames_per_segment), kj.size(),
+                  o.frames_per_segment, kMaxSynthFrames);
+      }
       const auto resolved = synth::resolve_keys(m->model, keys, ctx);
       const synth::SynthResult r = synth::synthesize(m->model, resolved, o);
-      if (r.clip.frame_count() > 20000) http_fail(400, "the motion would have {} frames (at most 20000)", r.clip.frame_count());
+      if (r.clip.frame_count() > static_cast<int>(kMaxSynthFrames))
+        http_fail(400, "the motion would have {} frames (at most {})", r.clip.frame_count(), kMaxSynthFrames);
       const auto& sk = m->model.skeleton();
       json positions = json::array();
       motion::WorldPose wp;
@@ -1001,6 +1067,7 @@ int StudioServer::bind() {
     }
     impl_->bound_port = o.port;
   }
+  impl_->http.widen_backlog();
   return impl_->bound_port;
 }
 
@@ -1022,6 +1089,11 @@ void StudioServer::stop() {
 }
 
 int StudioServer::port() const { return impl_->bound_port; }
+
+std::size_t StudioServer::cached_grids() const {
+  auto m = impl_->current();
+  return m ? m->cached_grids() : 0;
+}
 
 std::string StudioServer::url() const {
   const std::string& h = impl_->options.host;

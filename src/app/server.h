@@ -19,6 +19,7 @@ struct ServerOptions {
   std::size_t max_body = 64 * 1024 * 1024;  // request bodies (BVH uploads, model files)
   int max_grid = 512;                       // largest G of any grid request
   bool quiet = false;                       // no request log on stderr
+  std::vector<std::string> allowed_hosts;   // Host names admitted besides loopback/IP literals
 };
 
 class StudioServer {
@@ -42,6 +43,8 @@ class StudioServer {
   void stop();
 
   int port() const;
+  // Grid pose sets cached for the current model (bounded, least recently used).
+  std::size_t cached_grids() const;
   std::string url() const;
 
  private:

@@ -4,25 +4,48 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cstdlib>
+#include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <sstream>
+#include <mutex>
+#include <random>
+#include <set>
 #include <string>
+#include <utility>
 
 #include "base/error.h"
+#include "base/interrupt.h"
 
 namespace posemap {
 
-void write_file_atomic(const std::filesystem::path& path, std::string_view content) {
-  std::filesystem::path dir = path.parent_path();
-  if (!dir.empty() && !std::filesystem::is_directory(dir)) {
-    fail("cannot write {}: folder {} does not exist", path.string(), dir.string());
-  }
-  std::string tmpl = (dir.empty() ? std::filesystem::path(".") : dir).string() + "/." +
-                     path.filename().string() + ".tmpXXXXXX";
-  int fd = ::mkstemp(tmpl.data());
-  if (fd < 0) fail("cannot write {}: {}", path.string(), std::strerror(errno));
+namespace {
+
+std::mutex g_inputs_mutex;
+bool g_tracking = false;
+std::set<std::pair<dev_t, ino_t>> g_inputs;
+
+void note_input(const struct stat& st) {
+  std::lock_guard lock(g_inputs_mutex);
+  if (g_tracking) g_inputs.insert({st.st_dev, st.st_ino});
+}
+
+bool is_input(const struct stat& st) {
+  std::lock_guard lock(g_inputs_mutex);
+  return g_tracking && g_inputs.count({st.st_dev, st.st_ino}) > 0;
+}
+
+const char* kind_of(mode_t m) {
+  if (S_ISLNK(m)) return "a symbolic link";
+  if (S_ISDIR(m)) return "a folder";
+  if (S_ISFIFO(m)) return "a FIFO (named pipe)";
+  if (S_ISCHR(m) || S_ISBLK(m)) return "a device";
+  if (S_ISSOCK(m)) return "a socket";
+  return "not a regular file";
+}
+
+void write_all(int fd, std::string_view content, const std::filesystem::path& path, const std::string& tmp) {
   size_t done = 0;
   while (done < content.size()) {
     ssize_t n = ::write(fd, content.data() + done, content.size() - done);
@@ -30,16 +53,113 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
       if (errno == EINTR) continue;
       int e = errno;
       ::close(fd);
-      ::unlink(tmpl.c_str());
+      if (!tmp.empty()) ::unlink(tmp.c_str());
       fail("cannot write {}: {}", path.string(), std::strerror(e));
     }
     done += static_cast<size_t>(n);
   }
+}
+
+void write_stdout(std::string_view content) {
+  std::fflush(stdout);
+  write_all(STDOUT_FILENO, content, "standard output", {});
+}
+
+std::string random_suffix() {
+  static thread_local std::mt19937_64 rng{std::random_device{}()};
+  static const char* chars = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789";
+  std::string s(6, 'x');
+  for (auto& c : s) c = chars[rng() % 62];
+  return s;
+}
+
+}  // namespace
+
+void set_input_tracking(bool on) {
+  std::lock_guard lock(g_inputs_mutex);
+  g_tracking = on;
+  if (!on) g_inputs.clear();
+}
+
+void forget_input(const std::filesystem::path& path) {
+  struct stat st{};
+  if (::stat(path.c_str(), &st) != 0) return;
+  std::lock_guard lock(g_inputs_mutex);
+  g_inputs.erase({st.st_dev, st.st_ino});
+}
+
+void check_output_path(const std::filesystem::path& path, std::string_view option) {
+  if (is_stdout_path(path)) return;
+  struct stat st{};
+  if (::lstat(path.c_str(), &st) != 0) return;  // a new file
+  if (!S_ISREG(st.st_mode)) {
+    fail("{} {}: it is {}; posemap writes only regular files (it would replace it){}", option, path.string(),
+         kind_of(st.st_mode),
+         S_ISLNK(st.st_mode) ? " — give the path the link points to"
+                             : (S_ISDIR(st.st_mode) ? "" : " — use -o - to write to standard output"));
+  }
+  if (is_input(st)) fail("{} {}: that is an input of this command; give another output path", option, path.string());
+}
+
+void write_file_atomic(const std::filesystem::path& path, std::string_view content) {
+  if (is_stdout_path(path)) {
+    write_stdout(content);
+    return;
+  }
+  check_output_path(path, "cannot write");
+  std::filesystem::path dir = path.parent_path();
+  if (!dir.empty() && !std::filesystem::is_directory(dir)) {
+    fail("cannot write {}: folder {} does not exist", path.string(), dir.string());
+  }
+  const std::string dir_s = (dir.empty() ? std::filesystem::path(".") : dir).string();
+  const std::string stem = dir_s + "/." + path.filename().string() + ".tmp";
+
+  // An unnamed file first (O_TMPFILE): a write killed even by SIGKILL leaves
+  // nothing behind.  It gets a temporary name only for the moment of the
+  // rename.
+  int fd = ::open(dir_s.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0644);
+  if (fd >= 0) {
+    write_all(fd, content, path, {});
+    ::fchmod(fd, 0644);
+    const std::string proc = "/proc/self/fd/" + std::to_string(fd);
+    std::string tmp;
+    TempRegistration reg;
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      tmp = stem + random_suffix();
+      reg = TempRegistration(tmp);
+      if (::linkat(AT_FDCWD, proc.c_str(), AT_FDCWD, tmp.c_str(), AT_SYMLINK_FOLLOW) == 0) break;
+      int e = errno;
+      reg.release();
+      tmp.clear();
+      if (e != EEXIST) break;  // no /proc, say: fall back below
+    }
+    if (!tmp.empty()) {
+      if (::close(fd) != 0) {
+        int e = errno;
+        ::unlink(tmp.c_str());
+        fail("cannot write {}: {}", path.string(), std::strerror(e));
+      }
+      if (::rename(tmp.c_str(), path.c_str()) != 0) {
+        int e = errno;
+        ::unlink(tmp.c_str());
+        fail("cannot write {}: {}", path.string(), std::strerror(e));
+      }
+      return;
+    }
+    ::close(fd);
+  }
+
+  std::string tmpl = stem + "XXXXXX";
+  fd = ::mkstemp(tmpl.data());
+  if (fd < 0) fail("cannot write {}: {}", path.string(), std::strerror(errno));
+  TempRegistration reg(tmpl);
+  write_all(fd, content, path, tmpl);
   // mkstemp creates 0600; output files are ordinary user files.
   ::fchmod(fd, 0644);
   if (::close(fd) != 0) {
+    int e = errno;
     ::unlink(tmpl.c_str());
-    fail("cannot write {}: {}", path.string(), std::strerror(errno));
+    fail("cannot write {}: {}", path.string(), std::strerror(e));
   }
   if (::rename(tmpl.c_str(), path.c_str()) != 0) {
     int e = errno;
@@ -49,14 +169,119 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
 }
 
 std::string read_file(const std::filesystem::path& path) {
+  // O_NONBLOCK: opening a FIFO must not wait for a writer; it is refused below.
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) fail("cannot open {}: {}", path.string(), std::strerror(errno));
+  struct stat st{};
+  if (::fstat(fd, &st) != 0) {
+    int e = errno;
+    ::close(fd);
+    fail("cannot read {}: {}", path.string(), std::strerror(e));
+  }
+  if (S_ISDIR(st.st_mode)) {
+    ::close(fd);
+    fail("{}: is a folder, not a file", path.string());
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    fail("{}: is {}; posemap reads regular files only", path.string(), kind_of(st.st_mode));
+  }
+  if (static_cast<std::uintmax_t>(st.st_size) > kMaxInputBytes) {
+    ::close(fd);
+    fail("{}: {} bytes; posemap reads files of at most {} bytes (1 GiB)", path.string(), st.st_size, kMaxInputBytes);
+  }
+  note_input(st);
+  std::string out;
+  out.reserve(static_cast<size_t>(st.st_size));
+  char buf[1 << 16];
+  for (;;) {
+    ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0) {
+      if (errno == EINTR || errno == EAGAIN) continue;
+      int e = errno;
+      ::close(fd);
+      fail("cannot read {}: {}", path.string(), std::strerror(e));
+    }
+    if (n == 0) break;
+    out.append(buf, static_cast<size_t>(n));
+    if (out.size() > kMaxInputBytes) {  // grew while being read
+      ::close(fd);
+      fail("{}: more than {} bytes; posemap reads files of at most 1 GiB", path.string(), kMaxInputBytes);
+    }
+  }
+  ::close(fd);
+  return out;
+}
+
+}  // namespace posemap
+
+namespace posemap {
+
+OutputFolder::OutputFolder(std::filesystem::path dest) : dest_(std::move(dest)) {
+  if (dest_.empty()) fail("no output folder given");
+  while (!dest_.empty() && !dest_.has_filename() && dest_.has_relative_path()) dest_ = dest_.parent_path();  // "out/"
+  struct stat st{};
+  if (::lstat(dest_.c_str(), &st) == 0) {
+    if (S_ISLNK(st.st_mode)) fail("-o {}: it is a symbolic link; give the folder it points to", dest_.string());
+    if (!S_ISDIR(st.st_mode)) fail("-o {}: it exists and is {}, not a folder", dest_.string(), kind_of(st.st_mode));
+  }
+  std::filesystem::path parent = dest_.parent_path();
+  if (parent.empty()) parent = ".";
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) fail("{}: is a folder, not a file", path.string());
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail("cannot open {}: {}", path.string(), std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) fail("cannot read {}", path.string());
-  return ss.str();
+  std::filesystem::create_directories(parent, ec);
+  if (ec) fail("cannot create folder '{}': {}", parent.string(), ec.message());
+  std::string tmpl = (parent / ("." + dest_.filename().string() + ".tmpXXXXXX")).string();
+  if (!::mkdtemp(tmpl.data())) fail("cannot create a folder beside {}: {}", dest_.string(), std::strerror(errno));
+  ::chmod(tmpl.c_str(), 0755);  // mkdtemp makes 0700; the outputs are ordinary files
+  tmp_ = tmpl;
+  regs_.emplace_back(tmp_.string());
+}
+
+OutputFolder::~OutputFolder() {
+  if (!committed_) {
+    std::error_code ec;
+    std::filesystem::remove_all(tmp_, ec);
+  }
+}
+
+std::filesystem::path OutputFolder::file(const std::string& name) {
+  names_.push_back(name);
+  std::filesystem::path p = tmp_ / name;
+  regs_.emplace_back(p.string());
+  return p;
+}
+
+void OutputFolder::commit() {
+  auto fail_errno = [&](const char* what) {
+    fail("cannot {} {}: {}", what, dest_.string(), std::strerror(errno));
+  };
+  struct stat st{};
+  if (::lstat(dest_.c_str(), &st) != 0) {
+    if (::rename(tmp_.c_str(), dest_.c_str()) != 0) fail_errno("create");
+  } else {
+    bool only_ours = true;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(dest_, ec)) {
+      const std::string n = e.path().filename().string();
+      if (!e.is_regular_file() || std::find(names_.begin(), names_.end(), n) == names_.end()) {
+        only_ours = false;
+        break;
+      }
+    }
+    if (ec) fail("cannot read folder {}: {}", dest_.string(), ec.message());
+    if (only_ours && ::renameat2(AT_FDCWD, tmp_.c_str(), AT_FDCWD, dest_.c_str(), RENAME_EXCHANGE) == 0) {
+      // tmp_ now holds the old set.
+      committed_ = true;
+      std::filesystem::remove_all(tmp_, ec);
+    } else {
+      for (const auto& n : names_) {
+        if (::rename((tmp_ / n).c_str(), (dest_ / n).c_str()) != 0) fail_errno("write into");
+      }
+      ::rmdir(tmp_.c_str());
+    }
+  }
+  committed_ = true;
+  for (auto& r : regs_) r.release();
 }
 
 }  // namespace posemap

@@ -1,17 +1,84 @@
 // Output files appear whole or not at all: write to a temporary file beside
 // the target, then rename over it.  A failed command leaves no partial output.
+// Outputs are checked first (issue 14): posemap never writes onto a device,
+// FIFO, socket, symbolic link or folder, nor onto a file the same command
+// read; "-" means standard output.  Inputs must be regular files of at most
+// kMaxInputBytes.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
+#include <string>
 #include <string_view>
+#include <vector>
+
+#include "base/interrupt.h"
 
 namespace posemap {
 
-// Writes `content` to `path` atomically; throws posemap::Error naming the
-// path on failure.
+// Largest file read_file() accepts (a BVH of 1 GiB is far beyond any capture).
+inline constexpr std::uintmax_t kMaxInputBytes = std::uintmax_t{1} << 30;
+
+// Writes `content` to `path` atomically ("-": to standard output); throws
+// posemap::Error naming the path on failure or when check_output_path fails.
 void write_file_atomic(const std::filesystem::path& path, std::string_view content);
 
-// Reads a whole file; throws posemap::Error naming the path on failure.
+// Reads a whole regular file; throws posemap::Error naming the path on
+// failure, for a non-regular file (/dev/zero, a FIFO) or one over
+// kMaxInputBytes.
 std::string read_file(const std::filesystem::path& path);
+
+// Throws posemap::Error when `path` exists and is not a regular file (a
+// device, FIFO, socket, symbolic link or folder) or is a file read_file()
+// has read while input tracking is on.  "-" (standard output) passes.
+// Commands call it before long work so a bad -o fails at once.
+void check_output_path(const std::filesystem::path& path, std::string_view option = "-o");
+
+// Input tracking: while on, read_file() remembers each file it read (device
+// and inode), and writes onto them are refused.  main() turns it on for the
+// command-line tools; the server, which may save over a file it read, not.
+void set_input_tracking(bool on);
+// Drops one file from the inputs (train --resume MODEL -o MODEL goes on in place).
+void forget_input(const std::filesystem::path& path);
+
+// True for "-", the conventional name of standard output.
+inline bool is_stdout_path(const std::filesystem::path& path) { return path == "-"; }
+
+}  // namespace posemap
+
+namespace posemap {
+
+// A whole set of outputs (the PNGs and JSON of `maps`) written into a hidden
+// temporary folder beside `dest` and swapped in by commit(), so an
+// interrupted or failing command leaves `dest` as it was: never a part of
+// the set, never a mix of old and new files, never a new empty folder.
+// The temporary folder is removed on every exit path the program controls
+// (an exception, Ctrl-C, SIGTERM); only SIGKILL can leave a `.NAME.tmp*`
+// folder behind.
+class OutputFolder {
+ public:
+  // Throws Error when `dest` exists and is not a folder (or is a symbolic
+  // link), or when the temporary folder cannot be made.
+  explicit OutputFolder(std::filesystem::path dest);
+  ~OutputFolder();
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+
+  // Where to write output `name` now (inside the temporary folder).
+  std::filesystem::path file(const std::string& name);
+  // Where `name` will be after commit() (for messages).
+  std::filesystem::path final_path(const std::string& name) const { return dest_ / name; }
+  // Swaps the set in: a new `dest` is one rename; an existing folder holding
+  // only files of this set (an older run) is exchanged with the new one in
+  // one atomic rename (renameat2 RENAME_EXCHANGE) and the old set removed;
+  // a folder that also holds other files gets the new files one rename each.
+  void commit();
+
+ private:
+  std::filesystem::path dest_, tmp_;
+  std::vector<std::string> names_;
+  std::vector<TempRegistration> regs_;  // for Ctrl-C / SIGTERM
+  bool committed_ = false;
+};
 
 }  // namespace posemap

@@ -160,7 +160,7 @@ OptimizerResult lbfgs(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOp
       rho.push_back(1.0 / sy);
       if (static_cast<int>(S.size()) > lo.memory) S.pop_front(), Y.pop_front(), rho.pop_front();
     }
-    bool keep_going = eval.report(k, fx, g.norm());
+    bool keep_going = eval.report(k, fx, g.norm(), &x);
     // Converged on a small step and a small change whose gradient predicts no
     // larger first-order decrease over a step of the same length.
     if (s.cwiseAbs().maxCoeff() < options.x_tolerance && std::abs(fold - fx) < options.f_tolerance &&

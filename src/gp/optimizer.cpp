@@ -19,6 +19,11 @@ std::string stop_reason_name(StopReason r) {
 }
 
 double OptimizerRun::operator()(const Eigen::VectorXd& x, Eigen::VectorXd* grad) {
+  // Once a stop is asked for, the trial points left in this iteration (SCG's
+  // second evaluation, a line search's bracketing) count as failed without
+  // being evaluated: the iteration ends at the best point so far and
+  // report() stops, instead of a Ctrl-C waiting for the whole iteration.
+  if (options_.stop && options_.stop->load()) return std::numeric_limits<double>::infinity();
   ++evaluations_;
   double v = f_(x, grad);
   if (!std::isfinite(v) || (grad && !grad->allFinite())) return std::numeric_limits<double>::infinity();
@@ -26,13 +31,15 @@ double OptimizerRun::operator()(const Eigen::VectorXd& x, Eigen::VectorXd* grad)
 }
 
 double OptimizerRun::start(const Eigen::VectorXd& x, Eigen::VectorXd* grad) {
-  double v = (*this)(x, grad);
+  ++evaluations_;
+  double v = f_(x, grad);
+  if (grad && !grad->allFinite()) v = std::numeric_limits<double>::infinity();
   if (!std::isfinite(v)) fail("the objective is not finite at the starting point");
   return v;
 }
 
-bool OptimizerRun::report(int iteration, double objective, double gradient_norm) {
-  IterationInfo info{iteration, objective, gradient_norm, evaluations_};
+bool OptimizerRun::report(int iteration, double objective, double gradient_norm, const Eigen::VectorXd* x) {
+  IterationInfo info{iteration, objective, gradient_norm, evaluations_, x};
   bool keep_going = !options_.callback || options_.callback(info);
   return keep_going && !(options_.stop && options_.stop->load());
 }

@@ -19,6 +19,7 @@ struct IterationInfo {
   double objective = 0.0;  // at the current (best) point
   double gradient_norm = 0.0;
   int evaluations = 0;     // objective evaluations so far
+  const Eigen::VectorXd* x = nullptr;  // the current (best) point, for checkpoints
 };
 
 // Called after every iteration; returning false stops the optimiser there.
@@ -60,7 +61,7 @@ class OptimizerRun {
   double start(const Eigen::VectorXd& x, Eigen::VectorXd* grad);
   // After iteration `iteration`: false when the callback or the stop flag
   // asks to stop.
-  bool report(int iteration, double objective, double gradient_norm);
+  bool report(int iteration, double objective, double gradient_norm, const Eigen::VectorXd* x = nullptr);
   int evaluations() const { return evaluations_; }
   OptimizerResult result(Eigen::VectorXd x, double objective, double gradient_norm, int iterations,
                          StopReason reason) const;

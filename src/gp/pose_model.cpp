@@ -212,6 +212,12 @@ PoseModel PoseModel::load(const std::filesystem::path& path) {
     j = json::parse(text);
   } catch (const json::parse_error& e) {
     fail("{}: not a valid model file (truncated or corrupted JSON at byte {})", name, e.byte);
+  } catch (const json::exception& e) {
+    // A number beyond double range (1e999) is out_of_range, not parse_error.
+    std::string what = e.what();
+    if (auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    if (what.size() > 120) what = what.substr(0, 120) + "...";
+    fail("{}: not a valid model file ({})", name, what);
   }
   if (!j.is_object() || !j.contains("format") || j["format"] != kModelFormat)
     fail("{}: not a posemap model file (no \"format\": \"{}\" tag)", name, kModelFormat);

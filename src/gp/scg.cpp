@@ -84,7 +84,7 @@ OptimizerResult scg(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOpti
       double gamma = (gradold - gradnew).dot(gradnew) / mu;
       d = gamma * d - gradnew;
     }
-    bool keep_going = eval.report(j, fnow, gradnew.norm());
+    bool keep_going = eval.report(j, fnow, gradnew.norm(), &x);
     if (converged) {
       reason = StopReason::Converged;
       break;

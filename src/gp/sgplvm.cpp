@@ -395,9 +395,25 @@ TrainReport Sgplvm::train(const TrainOptions& options) {
     p0.head(nx) = Eigen::Map<const Eigen::VectorXd>(A.data(), nx);
     fn = bc->wrap(fn, latent_dim());
   }
-  OptimizerResult r = options.optimizer == OptimizerKind::Scg
-                          ? scg(fn, p0, options.optimizer_options)
-                          : lbfgs(fn, p0, options.optimizer_options);
+  OptimizerOptions oo = options.optimizer_options;
+  auto last = std::chrono::steady_clock::now();  // outlives the callback below
+  if (options.checkpoint) {
+    oo.callback = [&, user = options.optimizer_options.callback](const IterationInfo& info) {
+      const bool go = !user || user(info);
+      const auto now = std::chrono::steady_clock::now();
+      if (info.x && std::chrono::duration<double>(now - last).count() >= options.checkpoint_seconds) {
+        Sgplvm copy = *this;
+        const Eigen::VectorXd x = bc ? bc->unwrap(*info.x, latent_dim()) : *info.x;
+        SgplvmObjective g = copy.objective_function();
+        g.evaluate(x, nullptr);  // the scales at x (profile mode), without touching f's state
+        copy.set_parameters(x, g.last_log_scales());
+        options.checkpoint(copy);
+        last = std::chrono::steady_clock::now();
+      }
+      return go;
+    };
+  }
+  OptimizerResult r = options.optimizer == OptimizerKind::Scg ? scg(fn, p0, oo) : lbfgs(fn, p0, oo);
   if (bc) r.x = bc->unwrap(r.x, latent_dim());
   report.objective = f.evaluate(r.x, nullptr);
   report.peer_objective = f.last_peer_objective();

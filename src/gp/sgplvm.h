@@ -101,6 +101,11 @@ struct TrainOptions {
   // the median squared distance between two poses.
   bool back_constraints = false;
   double back_constraint_gamma = 0.0;
+  // Checkpoints (`posemap train --checkpoint`): after an iteration at least
+  // `checkpoint_seconds` after the last one, `checkpoint` gets a copy of the
+  // model at the current point.
+  std::function<void(const class Sgplvm&)> checkpoint;
+  double checkpoint_seconds = 0.0;
 };
 
 struct TrainReport {

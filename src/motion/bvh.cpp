@@ -21,6 +21,11 @@ namespace {
 // Deeper than any real rig (they stay below ~60); the parser is iterative, so
 // this only keeps later tree walks and messages sane.
 constexpr int kMaxDepth = 1000;
+// Joint names are quoted in messages and the model file; no rig needs more.
+constexpr std::size_t kMaxNameLength = 200;
+// Channel values beyond this magnitude (degrees or length units) are no
+// motion capture; 1e308 would overflow the squares of the training objective.
+constexpr double kMaxChannelValue = 1e7;
 
 inline bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f'; }
 inline bool is_newline(char c) { return c == '\n' || c == '\r'; }
@@ -207,6 +212,9 @@ void parse_hierarchy(Lexer& lex, Skeleton& sk, std::vector<int>& joint_lines) {
       if (name.empty()) lex.error(line, fmt::format("expected a joint name after {}", keyword));
       if (name.find_first_of("{}") != std::string_view::npos)
         lex.error(line, fmt::format("joint name {} contains a brace", shown(name)));
+      if (name.size() > kMaxNameLength)
+        lex.error(line, fmt::format("joint name {} is {} characters long (at most {})", shown(name), name.size(),
+                                    kMaxNameLength));
       j.name = std::string(name);
       auto [it, fresh] = seen.emplace(j.name, line);
       if (!fresh)
@@ -359,6 +367,16 @@ std::string_view after_label(Lexer& lex, std::string_view label, const char* exp
   return rest;
 }
 
+// "Hips Xrotation" for column k of a frame row.
+std::string column_name(const Skeleton& sk, std::size_t k) {
+  for (const auto& j : sk.joints) {
+    const auto first = static_cast<std::size_t>(j.first_channel);
+    if (k >= first && k < first + j.channels.size())
+      return fmt::format("{} {}", j.name, channel_name(j.channels[k - first]));
+  }
+  return fmt::format("column {}", k + 1);
+}
+
 void parse_motion(Lexer& lex, const Skeleton& sk, Clip& clip, int& frames_line) {
   std::string_view value = after_label(lex, "Frames:", "Frames: <count>", frames_line);
   std::uint64_t declared = 0;
@@ -412,6 +430,9 @@ void parse_motion(Lexer& lex, const Skeleton& sk, Clip& clip, int& frames_line) 
       if (rr == 2)
         lex.error(number, fmt::format("frame {}, value {}: {} is not a finite number", frames, k + 1,
                                       shown(parts[k])));
+      if (std::abs(v) > kMaxChannelValue)
+        lex.error(number, fmt::format("frame {}, value {} ({}): {} is out of range (at most {:g} in magnitude)",
+                                      frames, k + 1, column_name(sk, k), shown(parts[k]), kMaxChannelValue));
       values.push_back(v);
     }
     ++frames;
