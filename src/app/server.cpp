@@ -758,6 +758,8 @@ struct StudioServer::Impl {
       j["nearest_distance"] = a.nearest_distance;
     }
     send_json(res, j);
+  }
+
   // ------------------------------------------------------ guard (issue 14)
   // Worker threads, timeouts and limits against idle sockets and big bodies;
   // the Host/Origin/Content-Type checks are in server_guard.cpp.

@@ -114,9 +114,17 @@ TEST_F(CliGp, ProjectAndReconstruct) {
       double rms = std::sqrt((F.row(i) - Y.row(i)).squaredNorm() / static_cast<double>(Y.cols()));
       EXPECT_NEAR(rms, j["frames"][static_cast<size_t>(i)]["rms_error"].get<double>(), 1e-6) << "frame " << i;
     }
-    // Frame 16 of the range is training row 1 (every 16 after the T-pose frame).
-    EXPECT_LT((X.row(16) - m.latent().row(1)).norm(), 0.05 * (m.latent().colwise().maxCoeff() -
-                                                               m.latent().colwise().minCoeff()).norm());
+    // Frame 16 of the range is training row 1 (every 16 after the T-pose frame):
+    // its projection reconstructs it, in the model's scaled features, at
+    // least as well as that row's own latent point does (the inverse mapping
+    // starts there and keeps the better answer).
+    Eigen::MatrixXd F1;
+    m.predict(m.latent().row(1), &F1, nullptr);
+    const Eigen::RowVectorXd w = m.gp().scales().transpose();
+    auto scaled_rms = [&](const Eigen::RowVectorXd& f) {
+      return std::sqrt((f - Y.row(16)).cwiseProduct(w).squaredNorm() / static_cast<double>(Y.cols()));
+    };
+    EXPECT_LE(scaled_rms(F.row(16)), scaled_rms(F1.row(0)) * (1 + 1e-6) + 1e-12);
   }
   r = run(fmt::format("project {} {} --frames 0:5", shq(model), walk()), false);
   ASSERT_EQ(r.code, 0) << r.output;

@@ -279,7 +279,7 @@ TEST(ServerLimits, GridCacheLabelsSynthAndTheEveryField) {
   EXPECT_EQ(s->status, 400) << s->body;
   EXPECT_NE(error_of(s).find("198000 frames"), std::string::npos) << s->body;
 
-  // Over 3000 frames: the message names the field that exists.
+  // Over 3000 frames the studio trains the sparse model (no frame cap).
   motion::Clip longer = motion::sample_clips()[0];
   const Eigen::Index n = longer.frames.rows();
   motion::FrameMatrix frames(3001, longer.frames.cols());
@@ -289,8 +289,7 @@ TEST(ServerLimits, GridCacheLabelsSynthAndTheEveryField) {
   ASSERT_EQ(c.Post("/api/clips?name=long", motion::format_bvh(longer), "text/plain")->status, 200);
   ASSERT_EQ(c.Post("/api/train", R"({"iterations": 1})", "application/json")->status, 202);
   const json job = wait_job(c);
-  EXPECT_EQ(job["state"], "failed");
-  EXPECT_NE(job["error"].get<std::string>().find("'every'"), std::string::npos) << job.dump();
+  EXPECT_EQ(job["state"], "done") << job.dump();
 }
 
 }  // namespace

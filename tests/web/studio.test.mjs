@@ -213,6 +213,9 @@ try {
     await waitFor(() => document.querySelectorAll('#clip-list li').length > 0);
     check((await page.locator('#clip-list li').count()) > 0, 'clips listed');
     await page.fill('#opt-iterations', '200');
+    // The query checks below were measured on the paper-encoding model of the
+    // samples (the page's default is the continuous encoding).
+    await page.selectOption('#opt-encoding', 'paper');
     await page.click('#train');
     await waitFor(() => window.studio.state.job && window.studio.state.job.state === 'running', null, 10000).catch(() => {});
     await sleep(150);
