@@ -150,9 +150,13 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
   }
 
   std::string tmpl = stem + "XXXXXX";
-  fd = ::mkstemp(tmpl.data());
-  if (fd < 0) fail("cannot write {}: {}", path.string(), std::strerror(errno));
-  TempRegistration reg(tmpl);
+  TempRegistration reg;
+  {
+    SignalHold hold;  // no signal between creating the file and registering it
+    fd = ::mkstemp(tmpl.data());
+    if (fd < 0) fail("cannot write {}: {}", path.string(), std::strerror(errno));
+    reg = TempRegistration(tmpl);
+  }
   write_all(fd, content, path, tmpl);
   // mkstemp creates 0600; output files are ordinary user files.
   ::fchmod(fd, 0644);
@@ -231,6 +235,7 @@ OutputFolder::OutputFolder(std::filesystem::path dest) : dest_(std::move(dest)) 
   std::filesystem::create_directories(parent, ec);
   if (ec) fail("cannot create folder '{}': {}", parent.string(), ec.message());
   std::string tmpl = (parent / ("." + dest_.filename().string() + ".tmpXXXXXX")).string();
+  SignalHold hold;  // no signal between creating the folder and registering it
   if (!::mkdtemp(tmpl.data())) fail("cannot create a folder beside {}: {}", dest_.string(), std::strerror(errno));
   ::chmod(tmpl.c_str(), 0755);  // mkdtemp makes 0700; the outputs are ordinary files
   tmp_ = tmpl;

@@ -1,11 +1,14 @@
 #include "base/interrupt.h"
 
+#include <dirent.h>
 #include <fcntl.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <csignal>
 #include <cstring>
 #include <mutex>
+#include <pthread.h>
 
 namespace posemap {
 
@@ -26,6 +29,32 @@ void write_err(const char* s) {
   (void)r;
 }
 
+// Empties a folder one level deep and removes it, with async-signal-safe
+// calls only (open, getdents64, unlinkat, rmdir): a file the registry never
+// saw (a library's own temporary, say) must not keep the folder alive.
+void remove_folder(const char* path) {
+  int fd = ::open(path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd >= 0) {
+    alignas(8) char buf[4096];
+    for (;;) {
+      long n = ::syscall(SYS_getdents64, fd, buf, sizeof buf);
+      if (n <= 0) break;
+      for (long off = 0; off < n;) {
+        // struct linux_dirent64: u64 ino, s64 off, u16 reclen, u8 type, name
+        unsigned short reclen = 0;
+        std::memcpy(&reclen, buf + off + 16, sizeof reclen);
+        const char* name = buf + off + 19;
+        if (std::strcmp(name, ".") != 0 && std::strcmp(name, "..") != 0) {
+          if (::unlinkat(fd, name, 0) != 0) ::unlinkat(fd, name, AT_REMOVEDIR);
+        }
+        off += reclen;
+      }
+    }
+    ::close(fd);
+  }
+  ::rmdir(path);
+}
+
 void remove_temporaries() {
   // Reverse registration order: files inside a temporary folder first.
   for (;;) {
@@ -38,7 +67,7 @@ void remove_temporaries() {
     }
     if (best < 0) return;
     char* p = g_paths[best].exchange(nullptr);
-    if (p && ::unlink(p) != 0) ::rmdir(p);
+    if (p && ::unlink(p) != 0) remove_folder(p);
   }
 }
 
@@ -70,6 +99,17 @@ void install_interrupt_handler() {
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
 }
+
+SignalHold::SignalHold() {
+  static_assert(sizeof(sigset_t) <= sizeof(old_));
+  sigset_t block;
+  sigemptyset(&block);
+  sigaddset(&block, SIGINT);
+  sigaddset(&block, SIGTERM);
+  ::pthread_sigmask(SIG_BLOCK, &block, reinterpret_cast<sigset_t*>(old_));
+}
+
+SignalHold::~SignalHold() { ::pthread_sigmask(SIG_SETMASK, reinterpret_cast<sigset_t*>(old_), nullptr); }
 
 SoftStop::SoftStop(std::atomic<bool>* flag) { g_soft.store(flag); }
 SoftStop::~SoftStop() { g_soft.store(nullptr); }

@@ -24,7 +24,21 @@ class SoftStop {
   SoftStop& operator=(const SoftStop&) = delete;
 };
 
-// A path removed (unlink, or rmdir for an empty folder) if a signal ends
+// While alive, SIGINT/SIGTERM are held back (blocked, delivered when it
+// ends).  Wrap "create a temporary, then register it" in one so a signal
+// cannot fall between the two and leave an unregistered temporary.
+class SignalHold {
+ public:
+  SignalHold();
+  ~SignalHold();
+  SignalHold(const SignalHold&) = delete;
+  SignalHold& operator=(const SignalHold&) = delete;
+
+ private:
+  unsigned long long old_[16];  // the previous mask (a sigset_t, kept opaque here)
+};
+
+// A path removed (unlink, or for a folder: the files in it, then rmdir) if a signal ends
 // the program while the registration is alive.  Registrations are undone in
 // reverse order, so files registered after their folder go first.
 class TempRegistration {
