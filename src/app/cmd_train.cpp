@@ -21,6 +21,8 @@
 #include "base/interrupt.h"
 #include "base/progress.h"
 #include "gp/pose_model.h"
+#include "gp/sgplvm.h"
+#include "gp/sparse_sgplvm.h"
 #include "gp/train_estimate.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
@@ -67,12 +69,12 @@ void check_rig_size(const motion::Clip& clip, const std::string& path) {
 
 // --checkpoint: the model so far is written to -o (atomically) every so
 // many seconds, so a run killed later can go on with --resume -o.
-void add_checkpoints(const TrainArgs& args, gp::TrainOptions& train,
-                     const std::function<gp::PoseModel(gp::Sgplvm)>& wrap) {
+using GpPtr = std::shared_ptr<const gp::LatentGp>;
+void add_checkpoints(const TrainArgs& args, gp::TrainOptions& train, const std::function<gp::PoseModel(GpPtr)>& wrap) {
   if (args.checkpoint <= 0) return;
   train.checkpoint_seconds = args.checkpoint;
-  train.checkpoint = [&args, wrap](const gp::Sgplvm& g) {
-    gp::PoseModel m = wrap(g);
+  train.checkpoint = [&args, wrap](GpPtr g) {
+    gp::PoseModel m = wrap(std::move(g));
     m.set_training_info({{"checkpoint", true}, {"optimizer", args.optimizer}});
     m.save(args.output);
   };
@@ -92,16 +94,27 @@ std::optional<gp::PoseModel> load_resume(const TrainArgs& args) {
 
 // The model around trained GP parameters: the resumed model's skeleton and
 // segments, or a matrix model.
-// The dense GP of a model to resume (checkpoints hold dense models only).
-const gp::Sgplvm& dense_of(const gp::PoseModel& m, const std::string& path) {
-  const auto* d = dynamic_cast<const gp::Sgplvm*>(&m.gp());
-  if (d == nullptr) fail("--resume {}: a {} model; resuming continues dense models only", path, m.gp().kind());
-  return *d;
-}
-
-gp::PoseModel rewrap(const gp::PoseModel& like, gp::Sgplvm g) {
+gp::PoseModel rewrap(const gp::PoseModel& like, GpPtr g) {
   if (!like.has_motion()) return gp::PoseModel::matrix_model(like.segments(), std::move(g));
   return gp::PoseModel(like.skeleton(), like.frame_time(), like.segments(), like.encoding(), std::move(g));
+}
+
+// Continues training the resumed model's GP (dense or sparse) from its own
+// parameters; the options it was trained with (scales, inducing inputs) are
+// in the model.
+GpPtr train_resumed(const gp::PoseModel& m, const std::string& path, const gp::TrainOptions& train,
+                    gp::TrainReport& report) {
+  if (const auto* d = dynamic_cast<const gp::Sgplvm*>(&m.gp())) {
+    auto g = std::make_shared<gp::Sgplvm>(*d);
+    report = g->train(train);
+    return g;
+  }
+  if (const auto* s = dynamic_cast<const gp::SparseSgplvm*>(&m.gp())) {
+    auto g = std::make_shared<gp::SparseSgplvm>(*s);
+    report = g->train(train);
+    return g;
+  }
+  fail("--resume {}: a {} model, which posemap cannot train further", path, m.gp().kind());
 }
 
 int parse_int(std::string_view s, const std::string& what) {
@@ -275,11 +288,7 @@ void run_train(const TrainArgs& args) {
   Eigen::MatrixXd Y;
   std::optional<motion::Dataset> data;
   if (resumed) {
-    const gp::Sgplvm& g = dense_of(*resumed, args.resume);
-    options.plain = g.plain();
-    options.latent_dim = resumed->latent_dim();
-    options.scales = g.scale_mode();
-    Y = g.centred_data();
+    // Nothing to read: the sizes below come from the model.
   } else if (!args.matrix.empty()) {
     Y = read_matrix(args.matrix);
   } else {
@@ -306,9 +315,17 @@ void run_train(const TrainArgs& args) {
   choice.kind = gp::parse_model_kind(args.model);
   choice.inducing = args.inducing;
   if (args.inducing < 1) fail("--inducing {}: expected at least 1", args.inducing);
-  const long long rows = data ? data->rows() : Y.rows();
-  const int feature_count = data ? data->skeleton.channel_count : static_cast<int>(Y.cols());
-  const gp::ModelKind kind = resumed ? gp::ModelKind::Dense : gp::resolve_model_kind(choice, rows);
+  const long long rows = resumed ? resumed->gp().rows() : data ? data->rows() : Y.rows();
+  const int feature_count = resumed ? resumed->gp().features()
+                            : data  ? data->skeleton.channel_count
+                                    : static_cast<int>(Y.cols());
+  const gp::ModelKind kind = !resumed                          ? gp::resolve_model_kind(choice, rows)
+                             : resumed->gp().kind() == "sparse" ? gp::ModelKind::Sparse
+                                                                : gp::ModelKind::Dense;
+  if (resumed && kind == gp::ModelKind::Sparse) {
+    const auto* s = dynamic_cast<const gp::SparseSgplvm*>(&resumed->gp());
+    if (s) choice.inducing = s->inducing();
+  }
   if (kind == gp::ModelKind::Sparse && args.back_constraints)
     fail("--back-constraints needs the dense model (an N × N kernel); add --model dense, or leave it out");
   choice.kind = kind;
@@ -331,38 +348,28 @@ void run_train(const TrainArgs& args) {
   SoftStop soft_stop(&g_stop);
   gp::TrainReport report;
   std::optional<gp::PoseModel> model;
-  {
-    // Checkpoints and --resume hold the dense model's parameters.
-    const bool dense = choice.kind == gp::ModelKind::Dense;
-    if (args.checkpoint > 0 && !dense)
-      std::fprintf(stderr, "posemap: warning: --checkpoint applies to the dense model; the sparse model "
-                           "is written at the end (and on Ctrl-C)\n");
-    if (resumed) {
-      gp::Sgplvm g = dense_of(*resumed, args.resume);
-      add_checkpoints(args, train, [&](gp::Sgplvm s) { return rewrap(*resumed, std::move(s)); });
-      report = g.train(train);
-      model.emplace(rewrap(*resumed, std::move(g)));
-    } else if (data) {
-      const motion::EncodingKind kind = motion::parse_encoding_name(args.encoding);
-      if (args.checkpoint > 0 && dense) {
-        auto enc = std::make_shared<motion::Encoding>(motion::Encoding::fit(kind, *data));
-        add_checkpoints(args, train, [&data, enc](gp::Sgplvm s) {
-          return gp::PoseModel(data->skeleton, data->frame_time, data->segments, *enc, std::move(s));
-        });
-      }
-      gp::TrainedPoseModel t = gp::train_pose_model(*data, kind, options, train, choice);
-      model.emplace(std::move(t.model));
-      report = t.report;
-    } else {
-      motion::Segment seg;
-      seg.name = std::filesystem::path(args.matrix).stem().string();
-      seg.rows = static_cast<int>(Y.rows());
-      if (dense)
-        add_checkpoints(args, train, [seg](gp::Sgplvm s) { return gp::PoseModel::matrix_model({seg}, std::move(s)); });
-      gp::TrainedGp g = gp::train_latent_gp(Y, options, train, choice);
-      report = g.report;
-      model.emplace(gp::PoseModel::matrix_model({seg}, std::move(g.gp)));
+  if (resumed) {
+    add_checkpoints(args, train, [&](GpPtr g) { return rewrap(*resumed, std::move(g)); });
+    model.emplace(rewrap(*resumed, train_resumed(*resumed, args.resume, train, report)));
+  } else if (data) {
+    const motion::EncodingKind enc_kind = motion::parse_encoding_name(args.encoding);
+    if (args.checkpoint > 0) {
+      auto enc = std::make_shared<motion::Encoding>(motion::Encoding::fit(enc_kind, *data));
+      add_checkpoints(args, train, [&data, enc](GpPtr g) {
+        return gp::PoseModel(data->skeleton, data->frame_time, data->segments, *enc, std::move(g));
+      });
     }
+    gp::TrainedPoseModel t = gp::train_pose_model(*data, enc_kind, options, train, choice);
+    model.emplace(std::move(t.model));
+    report = t.report;
+  } else {
+    motion::Segment seg;
+    seg.name = std::filesystem::path(args.matrix).stem().string();
+    seg.rows = static_cast<int>(Y.rows());
+    add_checkpoints(args, train, [seg](GpPtr g) { return gp::PoseModel::matrix_model({seg}, std::move(g)); });
+    gp::TrainedGp g = gp::train_latent_gp(Y, options, train, choice);
+    report = g.report;
+    model.emplace(gp::PoseModel::matrix_model({seg}, std::move(g.gp)));
   }
   bool interrupted = report.reason == gp::StopReason::Stopped && g_stop.load();
   progress.finish(interrupted ? fmt::format("interrupted at iteration {}; writing the best model so far "

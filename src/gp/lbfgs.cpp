@@ -45,6 +45,7 @@ OptimizerResult lbfgs(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOp
   StopReason reason = StopReason::Iterations;
   Eigen::VectorXd g(n);
   double fx = eval.start(x, &g);
+  if (eval.stopped()) return eval.result(std::move(x), fx, 0.0, 0, StopReason::Stopped);
   std::deque<Eigen::VectorXd> S, Y;
   std::deque<double> rho;
   Eigen::VectorXd d(n), xt(n);

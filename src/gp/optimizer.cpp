@@ -34,6 +34,7 @@ double OptimizerRun::start(const Eigen::VectorXd& x, Eigen::VectorXd* grad) {
   ++evaluations_;
   double v = f_(x, grad);
   if (grad && !grad->allFinite()) v = std::numeric_limits<double>::infinity();
+  if (stopped()) return std::numeric_limits<double>::infinity();
   if (!std::isfinite(v)) fail("the objective is not finite at the starting point");
   return v;
 }

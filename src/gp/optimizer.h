@@ -34,7 +34,9 @@ struct OptimizerOptions {
   double x_tolerance = 1e-8;
   double f_tolerance = 1e-8;
   IterationCallback callback;
-  // Checked every iteration (a SIGINT handler sets it).
+  // Checked before every evaluation (a SIGINT handler sets it); objectives
+  // that take the same flag (SgplvmObjective::set_stop) also give up inside
+  // an evaluation, returning +inf.
   const std::atomic<bool>* stop = nullptr;
 };
 
@@ -57,8 +59,10 @@ class OptimizerRun {
  public:
   OptimizerRun(const ObjectiveFn& f, const OptimizerOptions& options) : f_(f), options_(options) {}
   double operator()(const Eigen::VectorXd& x, Eigen::VectorXd* grad);
-  // The first evaluation; throws Error when the start is not finite.
+  // The first evaluation; throws Error when the start is not finite, unless
+  // a stop was asked for during it (then +inf: the caller checks stopped()).
   double start(const Eigen::VectorXd& x, Eigen::VectorXd* grad);
+  bool stopped() const { return options_.stop && options_.stop->load(); }
   // After iteration `iteration`: false when the callback or the stop flag
   // asks to stop.
   bool report(int iteration, double objective, double gradient_norm, const Eigen::VectorXd* x = nullptr);

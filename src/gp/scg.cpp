@@ -23,6 +23,7 @@ OptimizerResult scg(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOpti
 
   Eigen::VectorXd gradnew(n), gradold(n), gplus(n), gcand(n), xplus(n), xnew(n);
   double fold = eval.start(x, &gradnew);
+  if (eval.stopped()) return eval.result(std::move(x), fold, 0.0, 0, StopReason::Stopped);
   double fnow = fold;
   Eigen::VectorXd d = -gradnew;
   bool success = true;

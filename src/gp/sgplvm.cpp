@@ -117,6 +117,7 @@ double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad
       d2.array() += (X.col(c).segment(j, N - j).array() - X(j, c)).square();
     Kf_.col(j).segment(j, N - j) = alpha * (-0.5 * gamma * d2.array()).exp();
   }
+  if (halted()) return kInf;
   auto refill = [&](Eigen::MatrixXd& L, double jitter) {
     for (Eigen::Index j = 0; j < N; ++j) {
       L.col(j).segment(j, N - j) = Kf_.col(j).segment(j, N - j);
@@ -135,6 +136,7 @@ double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad
                         jitter));
     ++jitter_events_;
   }
+  if (halted()) return kInf;
   double logdet = 0.0;
   for (Eigen::Index i = 0; i < N; ++i) logdet += std::log(L_(i, i));
   logdet *= 2.0;
@@ -148,6 +150,7 @@ double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad
   if (grad) {
     G_ = L_;
     linalg::inverse_from_cholesky(G_);
+    if (halted()) return kInf;
     linalg::symm_lower(G_, B_, A_);
     colsq = B_.cwiseProduct(A_).colwise().sum().transpose();
   } else {
@@ -171,17 +174,20 @@ double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad
   if (!plain_) value += la + lb + lg - static_cast<double>(N) * last_lw_.sum();
   if (!std::isfinite(value)) return kInf;
   if (!grad) return value;
+  if (halted()) return kInf;
 
   // G = ½ (D K⁻¹ − A Aᵀ) (lower triangle).
   const double half_d = 0.5 * static_cast<double>(D);
   for (Eigen::Index j = 0; j < N; ++j) G_.col(j).segment(j, N - j) *= half_d;
   linalg::syrk_lower(-0.5, A_, 1.0, G_);
+  if (halted()) return kInf;
 
   Eigen::Map<Eigen::MatrixXd> gX(grad->data(), N, q);
   gX = X;  // the prior ½‖x‖²
   double sum_m = 0.0, sum_md2 = 0.0, trace_g = 0.0;
   Eigen::VectorXd m(N), t(N);
   for (Eigen::Index j = 0; j < N; ++j) {
+    if ((j & 255) == 255 && halted()) return kInf;
     trace_g += G_(j, j);
     sum_m += G_(j, j) * Kf_(j, j);
     const Eigen::Index len = N - j - 1;
@@ -427,13 +433,15 @@ TrainReport Sgplvm::train(const TrainOptions& options) {
         SgplvmObjective g = copy.objective_function();
         g.evaluate(x, nullptr);  // the scales at x (profile mode), without touching f's state
         copy.set_parameters(x, g.last_log_scales());
-        options.checkpoint(copy);
+        options.checkpoint(std::make_shared<const Sgplvm>(std::move(copy)));
         last = std::chrono::steady_clock::now();
       }
       return go;
     };
   }
+  f.set_stop(oo.stop);
   OptimizerResult r = options.optimizer == OptimizerKind::Scg ? scg(fn, p0, oo) : lbfgs(fn, p0, oo);
+  f.set_stop(nullptr);  // the closing evaluation below must run whole
   if (bc) r.x = bc->unwrap(r.x, latent_dim());
   report.objective = f.evaluate(r.x, nullptr);
   report.peer_objective = f.last_peer_objective();

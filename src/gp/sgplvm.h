@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -65,6 +66,10 @@ class SgplvmObjective {
   // L_GP (or E in plain mode) and its gradient.  +inf where K cannot be
   // factored even with jitter or a parameter overflows.
   double evaluate(const Eigen::VectorXd& params, Eigen::VectorXd* grad);
+  // While set, evaluate() gives up between its stages (each one BLAS call
+  // or a block of columns) once *stop is true, returning +inf: Ctrl-C waits
+  // for at most one of those, not a whole evaluation (issue 14).
+  void set_stop(const std::atomic<bool>* stop) { stop_ = stop; }
   // E (the peers' form, with W² in the data term) at the last evaluation.
   double last_peer_objective() const { return last_E_; }
   // ln w at the last evaluation (the closed form in Profile mode).
@@ -84,6 +89,8 @@ class SgplvmObjective {
   Eigen::VectorXd last_lw_;
   double last_E_ = 0.0, last_jitter_ = 0.0;
   int jitter_events_ = 0;
+  const std::atomic<bool>* stop_ = nullptr;
+  bool halted() const { return stop_ && stop_->load(std::memory_order_relaxed); }
 };
 
 enum class OptimizerKind { Scg, Lbfgs };
@@ -104,8 +111,8 @@ struct TrainOptions {
   double back_constraint_gamma = 0.0;
   // Checkpoints (`posemap train --checkpoint`): after an iteration at least
   // `checkpoint_seconds` after the last one, `checkpoint` gets a copy of the
-  // model at the current point.
-  std::function<void(const class Sgplvm&)> checkpoint;
+  // model (dense or sparse) at the current point.
+  std::function<void(std::shared_ptr<const LatentGp>)> checkpoint;
   double checkpoint_seconds = 0.0;
 };
 

@@ -221,6 +221,7 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
   part_psi_.resize(static_cast<std::size_t>(chunks));
   part_phi_.resize(static_cast<std::size_t>(chunks));
   for_chunks(chunks, threads_, [&](int c) {
+    if (halted()) return;  // the whole evaluation is abandoned just below
     const Eigen::Index i0 = static_cast<Eigen::Index>(c) * chunk, n = std::min<Eigen::Index>(chunk, N - i0);
     double* k = Kuf_.data() + i0 * M;
     cross_kernel(X, Z, alpha, gamma, i0, n, k);
@@ -234,6 +235,7 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
                 1.0, k, static_cast<int>(M), Y_.data() + i0, static_cast<int>(N), 0.0, phi.data(),
                 static_cast<int>(M));
   });
+  if (halted()) return kInf;
   Eigen::MatrixXd Psi = part_psi_[0], Phi0 = part_phi_[0];
   for (int c = 1; c < chunks; ++c) {
     Psi += part_psi_[static_cast<std::size_t>(c)];
@@ -304,7 +306,9 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
   Eigen::Map<Eigen::MatrixXd> gX(grad->data(), N, q);
   part_gz_.resize(static_cast<std::size_t>(chunks));
   part_sums_.resize(static_cast<std::size_t>(chunks));
+  if (halted()) return kInf;
   for_chunks(chunks, threads_, [&](int c) {
+    if (halted()) return;
     const Eigen::Index i0 = static_cast<Eigen::Index>(c) * chunk, n = std::min<Eigen::Index>(chunk, N - i0);
     Eigen::Map<const Eigen::MatrixXd> K(Kuf_.data() + i0 * M, M, n);
     Eigen::MatrixXd H(M, n);
@@ -330,6 +334,7 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
                            2.0 * Xc.cwiseProduct(HZ).sum();
     part_sums_[static_cast<std::size_t>(c)] = Eigen::Vector2d(sum_h, sum_hd2);
   });
+  if (halted()) return kInf;
   Eigen::MatrixXd gZ = part_gz_[0];
   Eigen::Vector2d sums = part_sums_[0];
   for (int c = 1; c < chunks; ++c) {
@@ -532,8 +537,28 @@ TrainReport SparseSgplvm::train(const TrainOptions& options) {
   TrainReport report;
   Eigen::VectorXd p0 = parameters();
   report.initial_objective = f.evaluate(p0, nullptr);
-  OptimizerResult r = options.optimizer == OptimizerKind::Scg ? scg(fn, p0, options.optimizer_options)
-                                                              : lbfgs(fn, p0, options.optimizer_options);
+  OptimizerOptions oo = options.optimizer_options;
+  auto last = std::chrono::steady_clock::now();  // outlives the callback below
+  if (options.checkpoint) {
+    // As the dense model's (sgplvm.cpp): a copy at the current point, its
+    // scales from one evaluation there (profile mode) by a second objective.
+    oo.callback = [&, user = options.optimizer_options.callback](const IterationInfo& info) {
+      const bool go = !user || user(info);
+      const auto now = std::chrono::steady_clock::now();
+      if (info.x && std::chrono::duration<double>(now - last).count() >= options.checkpoint_seconds) {
+        SparseSgplvm copy = *this;
+        SparseSgplvmObjective g = copy.objective_function(threads);
+        g.evaluate(*info.x, nullptr);
+        copy.set_parameters(*info.x, g.last_log_scales());
+        options.checkpoint(std::make_shared<const SparseSgplvm>(std::move(copy)));
+        last = std::chrono::steady_clock::now();
+      }
+      return go;
+    };
+  }
+  f.set_stop(oo.stop);
+  OptimizerResult r = options.optimizer == OptimizerKind::Scg ? scg(fn, p0, oo) : lbfgs(fn, p0, oo);
+  f.set_stop(nullptr);  // the closing evaluation below must run whole
   report.objective = f.evaluate(r.x, nullptr);
   report.peer_objective = f.last_peer_objective();
   set_parameters(r.x, f.last_log_scales());

@@ -63,6 +63,8 @@ class SparseSgplvmObjective {
   double evaluate(const Eigen::VectorXd& params, Eigen::VectorXd* grad);
   double last_peer_objective() const { return last_E_; }
   const Eigen::VectorXd& last_log_scales() const { return last_lw_; }
+  // As SgplvmObjective::set_stop: +inf between passes and chunks once *stop.
+  void set_stop(const std::atomic<bool>* stop) { stop_ = stop; }
   int jitter_events() const { return jitter_events_; }
 
  private:
@@ -81,6 +83,8 @@ class SparseSgplvmObjective {
   Eigen::VectorXd last_lw_;
   double last_E_ = 0.0;
   int jitter_events_ = 0;
+  const std::atomic<bool>* stop_ = nullptr;
+  bool halted() const { return stop_ && stop_->load(std::memory_order_relaxed); }
 };
 
 class SparseSgplvm final : public LatentGp {

@@ -230,6 +230,33 @@ TEST_F(CliOutputs, SigtermEndsTrainWithTheModelSoFarAndResumeGoesOn) {
   EXPECT_EQ(m.code, 0) << m.output;
 }
 
+TEST_F(CliOutputs, SparseTrainingCheckpointsStopsOnSigtermAndResumes) {
+  const std::string out = path("sparse.json");
+  // All three samples with 60 inducing inputs: far from converged when the signal comes.
+  pid_t pid = spawn({"train", walk(), path("samples/jump_down.bvh"), path("samples/climb_ladder.bvh"), "-o", out,
+                     "--model", "sparse", "--inducing", "60", "--iterations", "100000", "--checkpoint", "0.05"},
+                    path("sparse.log"));
+  ASSERT_TRUE(wait_for([&] { return fs::exists(out); })) << read_file(path("sparse.log"));
+  const nlohmann::json checkpoint = nlohmann::json::parse(read_file(out));
+  EXPECT_TRUE(checkpoint["training"]["checkpoint"].get<bool>());
+  EXPECT_EQ(checkpoint["gp"]["kind"], "sparse") << checkpoint["gp"].dump().substr(0, 200);
+  ::kill(pid, SIGTERM);
+  const int status = wait_status(pid);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << "\n" << read_file(path("sparse.log"));
+  const nlohmann::json stopped = nlohmann::json::parse(read_file(out));
+  EXPECT_EQ(stopped["training"]["stop_reason"], "stopped");
+  EXPECT_EQ(stopped["gp"]["kind"], "sparse");
+  // --resume goes on with the sparse model and its 60 inducing inputs.
+  CliResult r = run(fmt::format("train --resume {0} -o {0} --iterations 3 --json", shq(out)), false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const nlohmann::json resumed = nlohmann::json::parse(r.output);
+  EXPECT_EQ(resumed["iterations"], 3);
+  EXPECT_LE(resumed["objective"].get<double>(), stopped["training"]["objective"].get<double>() + 1e-9);
+  const nlohmann::json file = nlohmann::json::parse(read_file(out));
+  EXPECT_EQ(file["gp"]["kind"], "sparse");
+  EXPECT_EQ(file["gp"]["inducing"].size(), 60u);
+}
+
 TEST_F(CliOutputs, AKilledTrainingResumesFromItsLastCheckpoint) {
   const std::string out = path("killed.json");
   pid_t pid = spawn({"train", walk(), "-o", out, "--iterations", "100000", "--checkpoint", "0.05"},
