@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
+#include <csignal>
 #include <cstdlib>
 #include <cstdio>
 #include <cstring>
@@ -221,6 +223,29 @@ std::string read_file(const std::filesystem::path& path) {
 
 namespace posemap {
 
+namespace {
+
+// Removes `prefix<PID>.*` folders in `parent` whose process is gone (kill(pid,
+// 0) says ESRCH): what a SIGKILLed run of the same command left.  A folder of
+// a live process, or one not named so, is never touched.
+void sweep_orphans(const std::filesystem::path& parent, const std::string& prefix) {
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(parent, ec)) {
+    const std::string n = e.path().filename().string();
+    if (!n.starts_with(prefix) || !e.is_directory(ec) || e.is_symlink(ec)) continue;
+    const std::string rest = n.substr(prefix.size());
+    const auto dot = rest.find('.');
+    if (dot == std::string::npos || dot == 0) continue;
+    long pid = 0;
+    auto [p, err] = std::from_chars(rest.data(), rest.data() + dot, pid);
+    if (err != std::errc() || p != rest.data() + dot || pid <= 0) continue;
+    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;
+    std::filesystem::remove_all(e.path(), ec);
+  }
+}
+
+}  // namespace
+
 OutputFolder::OutputFolder(std::filesystem::path dest) : dest_(std::move(dest)) {
   if (dest_.empty()) fail("no output folder given");
   while (!dest_.empty() && !dest_.has_filename() && dest_.has_relative_path()) dest_ = dest_.parent_path();  // "out/"
@@ -234,7 +259,11 @@ OutputFolder::OutputFolder(std::filesystem::path dest) : dest_(std::move(dest)) 
   std::error_code ec;
   std::filesystem::create_directories(parent, ec);
   if (ec) fail("cannot create folder '{}': {}", parent.string(), ec.message());
-  std::string tmpl = (parent / ("." + dest_.filename().string() + ".tmpXXXXXX")).string();
+  // `.NAME.tmp.PID.XXXXXX`: a folder a SIGKILL left behind names its owner,
+  // so a later run can tell it is nobody's and sweep it.
+  const std::string prefix = "." + dest_.filename().string() + ".tmp.";
+  sweep_orphans(parent, prefix);
+  std::string tmpl = (parent / (prefix + std::to_string(::getpid()) + ".XXXXXX")).string();
   SignalHold hold;  // no signal between creating the folder and registering it
   if (!::mkdtemp(tmpl.data())) fail("cannot create a folder beside {}: {}", dest_.string(), std::strerror(errno));
   ::chmod(tmpl.c_str(), 0755);  // mkdtemp makes 0700; the outputs are ordinary files

@@ -53,8 +53,9 @@ namespace posemap {
 // interrupted or failing command leaves `dest` as it was: never a part of
 // the set, never a mix of old and new files, never a new empty folder.
 // The temporary folder is removed on every exit path the program controls
-// (an exception, Ctrl-C, SIGTERM); only SIGKILL can leave a `.NAME.tmp*`
-// folder behind.
+// (an exception, Ctrl-C, SIGTERM); only SIGKILL can leave a
+// `.NAME.tmp.PID.*` folder behind, and the next run for the same `dest`
+// removes it once that process is gone.
 class OutputFolder {
  public:
   // Throws Error when `dest` exists and is not a folder (or is a symbolic

@@ -186,6 +186,26 @@ TEST_F(CliOutputs, MapsKilledMidwayLeavesTheDestinationAsItWas) {
     EXPECT_EQ(folder_contents(out), before) << "signal " << sig;
     EXPECT_TRUE(hidden_temporaries(dir_).empty()) << hidden_temporaries(dir_)[0];
   }
+  // SIGKILL cannot be caught: its temporary folder stays, named by the dead
+  // process, until the next run for the same folder sweeps it.
+  {
+    pid_t pid = spawn({"maps", model(), "--base", "rest", "--grid", "220", "--size", "900", "-o", out.string()},
+                      path("maps.log"));
+    ASSERT_TRUE(wait_for([&] { return !hidden_temporaries(dir_).empty(); })) << "no temporary folder appeared";
+    ::kill(pid, SIGKILL);
+    wait_status(pid);
+    EXPECT_EQ(folder_contents(out), before);
+    const auto left = hidden_temporaries(dir_);
+    ASSERT_EQ(left.size(), 1u);
+    EXPECT_NE(left[0].find(".maps.tmp." + std::to_string(pid) + "."), std::string::npos) << left[0];
+    // A live process's folder is not swept: this test's own, under its pid.
+    const fs::path mine = dir_ / fmt::format(".maps.tmp.{}.keepme", ::getpid());
+    fs::create_directory(mine);
+    CliResult next = run(fmt::format("maps {} --base mean --grid 12 --size 120 -o {}", shq(model()), shq(out.string())));
+    ASSERT_EQ(next.code, 0) << next.output;
+    EXPECT_EQ(hidden_temporaries(dir_), std::vector<std::string>{mine.filename().string()});
+    fs::remove(mine);
+  }
   // A failing run leaves no folder; a new folder appears whole.
   CliResult bad = run(fmt::format("maps {} --base frame:nosuch:0 -o {}", shq(model()), shq(path("never"))));
   EXPECT_EQ(bad.code, 1) << bad.output;
