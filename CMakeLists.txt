@@ -45,18 +45,19 @@ if(BUILD_TESTING)
 endif()
 
 # One static library per layer; a layer links only the layers below it:
-# base < motion < gp < maps < synth < app.  tests/check_layers.sh enforces the
+# base < motion, gp < model < maps < synth < app.  tests/check_layers.sh enforces the
 # same rule on #include lines.
 add_subdirectory(src/base)
 add_subdirectory(src/motion)
 add_subdirectory(src/gp)
+add_subdirectory(src/model)
 add_subdirectory(src/maps)
 add_subdirectory(src/synth)
 add_subdirectory(src/app)
 
 # libposemap: everything below the application layer, for programs that embed it.
 add_library(posemap_lib INTERFACE)
-target_link_libraries(posemap_lib INTERFACE posemap_synth posemap_maps posemap_gp posemap_motion posemap_base)
+target_link_libraries(posemap_lib INTERFACE posemap_synth posemap_maps posemap_model posemap_gp posemap_motion posemap_base)
 
 # `cmake --install`: the program, the sample clips, libposemap's static
 # libraries and headers, and a package config so that another project can

@@ -24,9 +24,9 @@
 #include <vector>
 
 #include "base/error.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "gp/projection.h"
-#include "maps/heldout.h"
+#include "model/heldout.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 
@@ -49,7 +49,7 @@ int project_speed() {
   motion::Dataset train = motion::build_dataset({motion::read_bvh(mocap_dir() / "cmu_mb" / "01_14.bvh")}, d);
   gp::TrainOptions to;
   to.optimizer_options.max_iterations = 30;
-  gp::PoseModel model = gp::train_pose_model(train, motion::EncodingKind::Continuous, {}, to).model;
+  model::PoseModel model = model::train_pose_model(train, motion::EncodingKind::Continuous, {}, to).model;
   motion::DatasetOptions q;
   q.reference = model.skeleton();
   q.selections.push_back(motion::ClipSelection{0, 240});
@@ -133,17 +133,17 @@ int main(int argc, char** argv) {
         if (!only.empty() && std::string(rig.clip).find(only) == std::string::npos) continue;
         auto t0 = std::chrono::steady_clock::now();
         motion::Clip clip = motion::read_bvh(mocap_dir() / rig.clip);
-        maps::HeldOutOptions o;
+        model::HeldOutOptions o;
         o.encoding = motion::parse_encoding_name(name);
         o.every = rig.every;
         o.iterations = iterations;
-        o.cm_per_unit = maps::shared_rig_cm_per_unit(rig.clip);
+        o.cm_per_unit = model::shared_rig_cm_per_unit(rig.clip);
         o.project.noise_floor = floor;
         o.project.threads = 0;
         o.project.starts = starts;
-        maps::HeldOutResult r = maps::held_out_evaluation(clip, o);
+        model::HeldOutResult r = model::held_out_evaluation(clip, o);
         double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        auto cell = [](const maps::ErrorSummary& e) { return fmt::format("{:.1f} / {:.1f}", e.mean, e.p95); };
+        auto cell = [](const model::ErrorSummary& e) { return fmt::format("{:.1f} / {:.1f}", e.mean, e.p95); };
         bool met = r.posemap.mean <= r.nearest.mean && r.posemap.p95 <= r.nearest.p95 &&
                    r.posemap.mean < r.pca2.mean && r.posemap.p95 < r.pca2.p95;
         std::printf("%s", fmt::format("| {:<38} | {:>5} | {:>15} | {:>15} | {:>15} | {:>13} | {:>6.1f} | {}\n",

@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <memory>
 
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "gp/sgplvm.h"
 #include "maps/latent_picture.h"
 #include "maps/parts.h"
@@ -23,10 +23,10 @@ namespace {
 
 using namespace posemap;
 
-const gp::PoseModel* model() {
-  static std::unique_ptr<gp::PoseModel> m = [] {
+const model::PoseModel* model() {
+  static std::unique_ptr<model::PoseModel> m = [] {
     std::filesystem::path f = std::filesystem::path(POSEMAP_BENCH_MOCAP_DIR) / "cmu_max/131_01.bvh";
-    if (!std::filesystem::exists(f)) return std::unique_ptr<gp::PoseModel>();
+    if (!std::filesystem::exists(f)) return std::unique_ptr<model::PoseModel>();
     motion::Clip clip = motion::read_bvh(f);
     motion::Dataset data = motion::build_dataset({clip}, {});
     motion::Encoding enc = motion::Encoding::fit(motion::EncodingKind::Paper, data);
@@ -37,13 +37,13 @@ const gp::PoseModel* model() {
     to.optimizer_options.max_iterations = 20;  // speed of the maps does not depend on convergence
     g.train(to);
     std::fprintf(stderr, "model: %d frames x %d features\n", g.rows(), g.features());
-    return std::make_unique<gp::PoseModel>(data.skeleton, data.frame_time, data.segments, enc, std::move(g));
+    return std::make_unique<model::PoseModel>(data.skeleton, data.frame_time, data.segments, enc, std::move(g));
   }();
   return m.get();
 }
 
 void run(benchmark::State& state, int grid, bool heights, int threads) {
-  const gp::PoseModel* m = model();
+  const model::PoseModel* m = model();
   if (!m) {
     state.SkipWithError("shared mocap folder absent");
     return;
@@ -63,7 +63,7 @@ void run(benchmark::State& state, int grid, bool heights, int threads) {
 }
 
 void height(benchmark::State& state, int grid) {
-  const gp::PoseModel* m = model();
+  const model::PoseModel* m = model();
   if (!m) {
     state.SkipWithError("shared mocap folder absent");
     return;

@@ -2,9 +2,9 @@
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-set(POSEMAP_LIB_TARGETS posemap_base posemap_motion posemap_gp posemap_maps posemap_synth posemap_lib)
+set(POSEMAP_LIB_TARGETS posemap_base posemap_motion posemap_gp posemap_model posemap_maps posemap_synth posemap_lib)
 # Exported names: posemap::base, posemap::motion, …, and posemap::posemap for the whole library.
-foreach(t base motion gp maps synth)
+foreach(t base motion gp model maps synth)
   set_target_properties(posemap_${t} PROPERTIES EXPORT_NAME ${t})
 endforeach()
 set_target_properties(posemap_lib PROPERTIES EXPORT_NAME posemap)

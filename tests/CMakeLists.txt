@@ -23,7 +23,9 @@ endfunction()
 
 posemap_layer_tests(base posemap_base)
 posemap_layer_tests(motion posemap_motion)
-posemap_layer_tests(gp posemap_gp)
+# The GP tests take some of their data from real clips (motion/ features).
+posemap_layer_tests(gp "posemap_gp;posemap_motion")
+posemap_layer_tests(model posemap_model)
 posemap_layer_tests(maps posemap_maps)
 posemap_layer_tests(synth posemap_synth)
 posemap_layer_tests(app posemap_app)

@@ -19,7 +19,7 @@
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/progress.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "gp/sgplvm.h"
 #include "maps/filmstrip.h"
 #include "maps/latent_picture.h"
@@ -127,9 +127,9 @@ void run_demo(const DemoArgs& a) {
     progress.update(info.iteration, fmt::format("objective {:.6g} |g| {:.3g}", info.objective, info.gradient_norm));
     return true;
   };
-  gp::TrainedPoseModel trained = gp::train_pose_model(data, motion::parse_encoding_name(a.encoding), {}, to);
+  model::TrainedPoseModel trained = model::train_pose_model(data, motion::parse_encoding_name(a.encoding), {}, to);
   progress.finish();
-  gp::PoseModel& model = trained.model;
+  model::PoseModel& model = trained.model;
   const gp::TrainReport& report = trained.report;
   model.set_training_info({{"optimizer", "scg"}, {"iterations", report.iterations}, {"objective", report.objective},
                            {"seconds", report.seconds}, {"source", "posemap demo"}});

@@ -9,7 +9,7 @@
 #include "app/commands.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/latent_picture.h"
 
 namespace posemap::app {
@@ -25,7 +25,7 @@ struct LatentArgs {
 };
 
 void run_latent(const LatentArgs& a) {
-  gp::PoseModel model = gp::PoseModel::load(a.model);
+  model::PoseModel model = model::PoseModel::load(a.model);
   if (a.margin < 0 || a.margin > 1) fail("--margin {}: expected a fraction between 0 and 1", a.margin);
   maps::LatentField field = maps::compute_latent_field(model, a.grid, a.margin);
   maps::LatentPictureOptions o;

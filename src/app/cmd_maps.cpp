@@ -12,7 +12,7 @@
 #include "app/map_args.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/latent_picture.h"
 #include "maps/parts.h"
 #include "maps/pictures.h"
@@ -33,7 +33,7 @@ void run_maps(const MapsArgs& a) {
   // The whole set goes into a temporary folder swapped in at the end
   // (base/atomic_file.h): a failing or interrupted run leaves -o as it was.
   OutputFolder folder(a.output);
-  gp::PoseModel model = gp::PoseModel::load(a.model);
+  model::PoseModel model = model::PoseModel::load(a.model);
   model.require_motion("pose maps");
   ComputedMaps computed = compute_maps(model, a.map);
   const maps::Parts& parts = computed.parts;

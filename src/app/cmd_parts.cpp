@@ -9,7 +9,7 @@
 
 #include "app/commands.h"
 #include "base/error.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/parts.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
@@ -42,7 +42,7 @@ void run_parts(const PartsArgs& a) {
     maps::PartsEvidence ev{enc.motion_root(), &clip.frames};
     parts = a.parts.empty() ? maps::assign_parts(skeleton, ev) : maps::load_parts(skeleton, a.parts, ev);
   } else {
-    gp::PoseModel model = gp::PoseModel::load(in);
+    model::PoseModel model = model::PoseModel::load(in);
     model.require_motion("a body-part assignment");
     skeleton = model.skeleton();
     parts = maps::model_parts(model, a.parts);

@@ -12,7 +12,7 @@
 #include "app/commands.h"
 #include "base/error.h"
 #include "base/progress.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "gp/projection.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
@@ -39,7 +39,7 @@ int parse_frame(std::string_view s, const std::string& spec) {
 }
 
 void run_project(const ProjectArgs& args) {
-  gp::PoseModel model = gp::PoseModel::load(args.model);
+  model::PoseModel model = model::PoseModel::load(args.model);
   model.require_motion("project");
   motion::Clip clip = motion::read_bvh(args.input);
   // A clip of another performer is retargeted to the model's skeleton.

@@ -9,7 +9,7 @@
 #include "app/commands.h"
 #include "app/map_args.h"
 #include "base/error.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/latent_picture.h"
 #include "maps/parts.h"
 #include "maps/pictures.h"
@@ -30,7 +30,7 @@ struct QueryArgs {
 };
 
 void run_query_command(const QueryArgs& a) {
-  gp::PoseModel model = gp::PoseModel::load(a.model);
+  model::PoseModel model = model::PoseModel::load(a.model);
   model.require_motion("a target-pose query");
   maps::Query q;
   q.labels = maps::parse_labels(a.labels);

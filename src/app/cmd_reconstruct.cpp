@@ -10,7 +10,7 @@
 
 #include "app/commands.h"
 #include "base/error.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "motion/bvh.h"
 
 namespace posemap::app {
@@ -23,7 +23,7 @@ struct ReconstructArgs {
 };
 
 void run_reconstruct(const ReconstructArgs& args) {
-  gp::PoseModel model = gp::PoseModel::load(args.model);
+  model::PoseModel model = model::PoseModel::load(args.model);
   model.require_motion("reconstruct");
   std::vector<double> coords;
   std::string_view rest(args.at);

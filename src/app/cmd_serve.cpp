@@ -15,7 +15,7 @@
 #include "app/web_assets.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "motion/bvh.h"
 
 namespace posemap::app {
@@ -73,7 +73,7 @@ void add_serve_command(CLI::App& app) {
       fail("give either a model file or BVH clips / --samples, not both");
     }
     if (!models.empty()) {
-      server.set_model(gp::PoseModel::load(models[0]), std::filesystem::path(models[0]).stem().string());
+      server.set_model(model::PoseModel::load(models[0]), std::filesystem::path(models[0]).stem().string());
     }
     for (const auto& b : bvhs) {
       motion::Clip c = motion::read_bvh(b);

@@ -11,7 +11,7 @@
 
 #include "app/commands.h"
 #include "base/error.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/parts.h"
 #include "maps/query.h"
 #include "motion/bvh.h"
@@ -47,7 +47,7 @@ struct SynthArgs {
 };
 
 void run_synth(const SynthArgs& a, bool frames_given) {
-  gp::PoseModel model = gp::PoseModel::load(a.model);
+  model::PoseModel model = model::PoseModel::load(a.model);
   model.require_motion("motion synthesis");
   if (a.keys.size() < 2) fail("give at least two --key options (a start and an end); got {}", a.keys.size());
   std::vector<synth::KeySpec> specs;

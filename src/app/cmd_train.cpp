@@ -20,7 +20,7 @@
 #include "base/error.h"
 #include "base/interrupt.h"
 #include "base/progress.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "gp/sgplvm.h"
 #include "gp/sparse_sgplvm.h"
 #include "gp/train_estimate.h"
@@ -70,11 +70,11 @@ void check_rig_size(const motion::Clip& clip, const std::string& path) {
 // --checkpoint: the model so far is written to -o (atomically) every so
 // many seconds, so a run killed later can go on with --resume -o.
 using GpPtr = std::shared_ptr<const gp::LatentGp>;
-void add_checkpoints(const TrainArgs& args, gp::TrainOptions& train, const std::function<gp::PoseModel(GpPtr)>& wrap) {
+void add_checkpoints(const TrainArgs& args, gp::TrainOptions& train, const std::function<model::PoseModel(GpPtr)>& wrap) {
   if (args.checkpoint <= 0) return;
   train.checkpoint_seconds = args.checkpoint;
   train.checkpoint = [&args, wrap](GpPtr g) {
-    gp::PoseModel m = wrap(std::move(g));
+    model::PoseModel m = wrap(std::move(g));
     m.set_training_info({{"checkpoint", true}, {"optimizer", args.optimizer}});
     m.save(args.output);
   };
@@ -82,27 +82,27 @@ void add_checkpoints(const TrainArgs& args, gp::TrainOptions& train, const std::
 
 // --resume MODEL: the model's own data and parameters are the start; no
 // clips are read.  Writing the continuation over MODEL is allowed.
-std::optional<gp::PoseModel> load_resume(const TrainArgs& args) {
+std::optional<model::PoseModel> load_resume(const TrainArgs& args) {
   if (args.resume.empty()) return std::nullopt;
   if (!args.inputs.empty() || !args.matrix.empty() || !args.frames.empty() || args.every != 1)
     fail("--resume {}: the model holds its training data; give no clips, --matrix, --frames or --every",
          args.resume);
-  gp::PoseModel m = gp::PoseModel::load(args.resume);
+  model::PoseModel m = model::PoseModel::load(args.resume);
   forget_input(args.resume);
   return m;
 }
 
 // The model around trained GP parameters: the resumed model's skeleton and
 // segments, or a matrix model.
-gp::PoseModel rewrap(const gp::PoseModel& like, GpPtr g) {
-  if (!like.has_motion()) return gp::PoseModel::matrix_model(like.segments(), std::move(g));
-  return gp::PoseModel(like.skeleton(), like.frame_time(), like.segments(), like.encoding(), std::move(g));
+model::PoseModel rewrap(const model::PoseModel& like, GpPtr g) {
+  if (!like.has_motion()) return model::PoseModel::matrix_model(like.segments(), std::move(g));
+  return model::PoseModel(like.skeleton(), like.frame_time(), like.segments(), like.encoding(), std::move(g));
 }
 
 // Continues training the resumed model's GP (dense or sparse) from its own
 // parameters; the options it was trained with (scales, inducing inputs) are
 // in the model.
-GpPtr train_resumed(const gp::PoseModel& m, const std::string& path, const gp::TrainOptions& train,
+GpPtr train_resumed(const model::PoseModel& m, const std::string& path, const gp::TrainOptions& train,
                     gp::TrainReport& report) {
   if (const auto* d = dynamic_cast<const gp::Sgplvm*>(&m.gp())) {
     auto g = std::make_shared<gp::Sgplvm>(*d);
@@ -267,7 +267,7 @@ void run_train(const TrainArgs& args) {
     fail("--scales '{}': expected joint or profile", args.scales);
   check_output_path(args.output);  // before the work, not after it
   if (args.checkpoint < 0) fail("--checkpoint {}: expected seconds > 0", args.checkpoint);
-  std::optional<gp::PoseModel> resumed = load_resume(args);
+  std::optional<model::PoseModel> resumed = load_resume(args);
   if (!args.matrix.empty() && !args.inputs.empty())
     fail("give either BVH clips or --matrix FILE, not both");
   if (!resumed && args.matrix.empty() && args.inputs.empty()) fail("nothing to train on: give BVH clips or --matrix FILE");
@@ -347,7 +347,7 @@ void run_train(const TrainArgs& args) {
   // far; a second one ends the program (base/interrupt.h).
   SoftStop soft_stop(&g_stop);
   gp::TrainReport report;
-  std::optional<gp::PoseModel> model;
+  std::optional<model::PoseModel> model;
   if (resumed) {
     add_checkpoints(args, train, [&](GpPtr g) { return rewrap(*resumed, std::move(g)); });
     model.emplace(rewrap(*resumed, train_resumed(*resumed, args.resume, train, report)));
@@ -356,20 +356,20 @@ void run_train(const TrainArgs& args) {
     if (args.checkpoint > 0) {
       auto enc = std::make_shared<motion::Encoding>(motion::Encoding::fit(enc_kind, *data));
       add_checkpoints(args, train, [&data, enc](GpPtr g) {
-        return gp::PoseModel(data->skeleton, data->frame_time, data->segments, *enc, std::move(g));
+        return model::PoseModel(data->skeleton, data->frame_time, data->segments, *enc, std::move(g));
       });
     }
-    gp::TrainedPoseModel t = gp::train_pose_model(*data, enc_kind, options, train, choice);
+    model::TrainedPoseModel t = model::train_pose_model(*data, enc_kind, options, train, choice);
     model.emplace(std::move(t.model));
     report = t.report;
   } else {
     motion::Segment seg;
     seg.name = std::filesystem::path(args.matrix).stem().string();
     seg.rows = static_cast<int>(Y.rows());
-    add_checkpoints(args, train, [seg](GpPtr g) { return gp::PoseModel::matrix_model({seg}, std::move(g)); });
+    add_checkpoints(args, train, [seg](GpPtr g) { return model::PoseModel::matrix_model({seg}, std::move(g)); });
     gp::TrainedGp g = gp::train_latent_gp(Y, options, train, choice);
     report = g.report;
-    model.emplace(gp::PoseModel::matrix_model({seg}, std::move(g.gp)));
+    model.emplace(model::PoseModel::matrix_model({seg}, std::move(g.gp)));
   }
   bool interrupted = report.reason == gp::StopReason::Stopped && g_stop.load();
   progress.finish(interrupted ? fmt::format("interrupted at iteration {}; writing the best model so far "

@@ -35,7 +35,7 @@ void MapArgs::add_options(CLI::App* cmd, const std::string& prefix, bool base_re
       ->capture_default_str();
 }
 
-maps::Parts MapArgs::body_parts(const gp::PoseModel& model) const {
+maps::Parts MapArgs::body_parts(const model::PoseModel& model) const {
   maps::Parts p = maps::model_parts(model, parts);
   for (const auto& w : p.warnings) std::fprintf(stderr, "posemap: warning: %s\n", w.c_str());
   return p;
@@ -55,7 +55,7 @@ maps::MapOptions MapArgs::map_options() const {
   return mo;
 }
 
-void check_grid_fits(const gp::PoseModel& model, int grid) {
+void check_grid_fits(const model::PoseModel& model, int grid) {
   if (grid < 2) fail("--grid {}: expected at least 2", grid);
   // Every cell's pose is held at once: 3 coordinates per joint and End Site
   // plus h and the five d_j, ×1.5 for the prediction's temporaries.
@@ -71,7 +71,7 @@ void check_grid_fits(const gp::PoseModel& model, int grid) {
   }
 }
 
-ComputedMaps compute_maps(const gp::PoseModel& model, const MapArgs& a) {
+ComputedMaps compute_maps(const model::PoseModel& model, const MapArgs& a) {
   maps::MapOptions mo = a.map_options();  // option errors before any work
   check_grid_fits(model, a.grid);
   ComputedMaps out{a.body_parts(model), maps::resolve_base_pose(model, a.base), {}};

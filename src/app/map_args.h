@@ -8,7 +8,7 @@
 
 #include <string>
 
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/parts.h"
 #include "maps/pose_maps.h"
 #include "maps/query.h"
@@ -28,7 +28,7 @@ struct MapArgs {
   // keys: "); a required --base has no default.
   void add_options(CLI::App* cmd, const std::string& prefix, bool base_required);
   // The body parts: automatic, or the override file (warnings to stderr).
-  maps::Parts body_parts(const gp::PoseModel& model) const;
+  maps::Parts body_parts(const model::PoseModel& model) const;
   maps::GridPoseOptions grid_options() const;
   maps::MapOptions map_options() const;  // throws Error for an unknown normalisation
 };
@@ -41,8 +41,8 @@ struct ComputedMaps {
 // Parts, base pose, grid poses and eqs. (9)-(10) as `a` says.
 // Throws Error, before any work, when the grid's poses would not fit in
 // half of the machine's memory (maps --grid 4096 once ran 191 s to die).
-void check_grid_fits(const gp::PoseModel& model, int grid);
+void check_grid_fits(const model::PoseModel& model, int grid);
 
-ComputedMaps compute_maps(const gp::PoseModel& model, const MapArgs& a);
+ComputedMaps compute_maps(const model::PoseModel& model, const MapArgs& a);
 
 }  // namespace posemap::app

@@ -235,44 +235,12 @@ std::string lower(std::string s) {
   return s;
 }
 
-// ------------------------------------------------------------ file adapters
-// PoseModel reads and writes paths only; the API moves model files as
-// request/response bodies, so they pass through a private temporary file.
+// ------------------------------------------------------------ model files
+// The API moves model files as request and response bodies.
 
-std::filesystem::path temp_path(const char* stem) {
-  static std::atomic<unsigned> counter{0};
-  std::random_device rd;
-  return std::filesystem::temp_directory_path() /
-         fmt::format("posemap-{}-{}-{}-{}.json", stem, static_cast<unsigned>(::getpid()), counter++, rd());
-}
+std::string model_to_text(const model::PoseModel& model) { return model.to_text(); }
 
-struct TempFile {
-  std::filesystem::path path;
-  ~TempFile() {
-    std::error_code ec;
-    std::filesystem::remove(path, ec);
-  }
-};
-
-std::string model_to_text(const gp::PoseModel& model) {
-  TempFile t{temp_path("save")};
-  model.save(t.path);
-  return read_file(t.path);
-}
-
-gp::PoseModel model_from_text(const std::string& text) {
-  TempFile t{temp_path("open")};
-  write_file_atomic(t.path, text);
-  try {
-    return gp::PoseModel::load(t.path);
-  } catch (const Error& e) {
-    // The temporary name means nothing to the user.
-    std::string m = e.what();
-    const std::string p = t.path.string();
-    for (auto pos = m.find(p); pos != std::string::npos; pos = m.find(p)) m.replace(pos, p.size(), "uploaded model");
-    throw Error(m);
-  }
-}
+model::PoseModel model_from_text(const std::string& text) { return model::PoseModel::from_text(text, "uploaded model"); }
 
 // ------------------------------------------------------------- the model
 
@@ -296,7 +264,7 @@ json positions_json(const motion::Skeleton& sk, const double* channels, motion::
 json box_json(const maps::LatentBox& b) { return json{{"x0", b.x0}, {"x1", b.x1}, {"y0", b.y0}, {"y1", b.y1}}; }
 
 struct ModelState {
-  gp::PoseModel model;
+  model::PoseModel model;
   std::string name;
   maps::Parts parts;
   maps::LatentBox box;
@@ -307,7 +275,7 @@ struct ModelState {
   std::list<std::pair<int, std::shared_ptr<const maps::GridPoses>>> grid_poses;  // newest first
   std::list<std::pair<std::string, std::shared_ptr<const maps::PoseMaps>>> maps_cache;  // newest first
 
-  ModelState(gp::PoseModel m, std::string n) : model(std::move(m)), name(std::move(n)) {
+  ModelState(model::PoseModel m, std::string n) : model(std::move(m)), name(std::move(n)) {
     if (model.latent_dim() != 2) fail("the studio shows 2-D latent spaces; this model has q = {}", model.latent_dim());
     const auto& sk = model.skeleton();
     parts = model.has_motion() ? maps::model_parts(model) : maps::assign_parts(sk);
@@ -359,7 +327,7 @@ struct ModelState {
         {"part_of_joint", part_of},
         {"parts", part_names},
         {"part_warnings", parts.warnings},
-        {"root", maps::pelvis_joint(sk)},
+        {"root", motion::pelvis_joint(sk)},
         {"size", motion::skeleton_size(sk)},
         {"ground", ground},
         {"top", top},
@@ -427,9 +395,9 @@ struct TrainSettings {
   std::vector<std::optional<motion::ClipSelection>> selections;  // per clip of the snapshot
 };
 
-// The training pipeline (gp::train_pose_model) on clips in memory, with the
+// The training pipeline (model::train_pose_model) on clips in memory, with the
 // studio's limits on the dataset.
-gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const TrainSettings& s,
+model::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const TrainSettings& s,
                                const gp::IterationCallback& callback, const std::atomic<bool>* stop,
                                const gp::WarningSink& warn) {
   for (const auto& c : clips) {
@@ -464,7 +432,7 @@ gp::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const T
   to.optimizer_options.callback = callback;
   to.optimizer_options.stop = stop;
   to.back_constraints = s.back_constraints;
-  return gp::train_pose_model(data, s.encoding, so, to, choice).model;
+  return model::train_pose_model(data, s.encoding, so, to, choice).model;
 }
 
 struct Job {
@@ -482,7 +450,7 @@ struct Job {
   json settings;
   std::atomic<bool> cancel{false};
   bool keep_partial = false;                     // Cancel: load the partial model
-  std::shared_ptr<gp::PoseModel> partial;        // a cancelled job's model, not loaded
+  std::shared_ptr<model::PoseModel> partial;        // a cancelled job's model, not loaded
 };
 
 }  // namespace
@@ -552,7 +520,7 @@ struct StudioServer::Impl {
     return j;
   }
 
-  void set_model(gp::PoseModel m, std::string name) {
+  void set_model(model::PoseModel m, std::string name) {
     auto s = std::make_shared<ModelState>(std::move(m), std::move(name));
     std::lock_guard lock(state_mutex);
     s->summary["id"] = ++model_revision;
@@ -610,7 +578,7 @@ struct StudioServer::Impl {
       if (job.warnings.size() < 20) job.warnings.push_back(w);
     };
     try {
-      gp::PoseModel m = train_studio_model(clips_in, s, callback, &job.cancel, warn);
+      model::PoseModel m = train_studio_model(clips_in, s, callback, &job.cancel, warn);
       std::string name;
       for (const auto& c : clips_in) name += (name.empty() ? "" : "+") + c.name;
       // A cancelled job keeps the previous model unless the user asked for
@@ -625,7 +593,7 @@ struct StudioServer::Impl {
       std::lock_guard lock(job.m);
       job.model_ready = load;
       if (!load) {
-        job.partial = std::make_shared<gp::PoseModel>(std::move(m));
+        job.partial = std::make_shared<model::PoseModel>(std::move(m));
         job.settings["name"] = name;
       }
       if (job.cancel) {
@@ -1181,7 +1149,7 @@ struct StudioServer::Impl {
       send_json(res, job_json(SIZE_MAX));
     }));
     http.Post("/api/train/partial", guarded([this](const httplib::Request&, httplib::Response& res) {
-      std::shared_ptr<gp::PoseModel> partial;
+      std::shared_ptr<model::PoseModel> partial;
       std::string name;
       {
         std::lock_guard lock(job.m);
@@ -1241,7 +1209,7 @@ StudioServer::StudioServer(ServerOptions options) : impl_(std::make_unique<Impl>
 
 StudioServer::~StudioServer() { stop(); }
 
-void StudioServer::set_model(gp::PoseModel model, std::string name) { impl_->set_model(std::move(model), std::move(name)); }
+void StudioServer::set_model(model::PoseModel model, std::string name) { impl_->set_model(std::move(model), std::move(name)); }
 void StudioServer::add_clip(motion::Clip clip) { impl_->add_clip(std::move(clip)); }
 void StudioServer::add_sample_clips() {
   for (auto& c : builtin_sample_clips()) impl_->add_clip(std::move(c));

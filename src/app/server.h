@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "motion/skeleton.h"
 
 namespace posemap::app {
@@ -29,7 +29,7 @@ class StudioServer {
   StudioServer(const StudioServer&) = delete;
   StudioServer& operator=(const StudioServer&) = delete;
 
-  void set_model(gp::PoseModel model, std::string name = "model");
+  void set_model(model::PoseModel model, std::string name = "model");
   void add_clip(motion::Clip clip);  // replaces a clip of the same name
   void add_sample_clips();           // the built-in samples
 

@@ -3,4 +3,4 @@ add_library(posemap_gp STATIC ${POSEMAP_GP_SRC})
 # OpenBLAS (Debian libopenblas-dev) for the Cholesky, inverse and products of
 # the GP objective; it dispatches on the CPU at run time.
 find_library(POSEMAP_OPENBLAS_LIB NAMES openblas REQUIRED)
-target_link_libraries(posemap_gp PUBLIC posemap_motion PRIVATE ${POSEMAP_OPENBLAS_LIB})
+target_link_libraries(posemap_gp PUBLIC posemap_base PRIVATE ${POSEMAP_OPENBLAS_LIB})

@@ -23,7 +23,7 @@ LatentField latent_field_from(const Grid& grid, const Eigen::VectorXd& height) {
   return f;
 }
 
-LatentField compute_latent_field(const gp::PoseModel& model, int grid, double margin) {
+LatentField compute_latent_field(const model::PoseModel& model, int grid, double margin) {
   Grid g = make_grid(model, grid, margin);
   Eigen::VectorXd xs(g.size), ys(g.size);
   for (int a = 0; a < g.size; ++a) {
@@ -35,7 +35,7 @@ LatentField compute_latent_field(const gp::PoseModel& model, int grid, double ma
   return latent_field_from(g, gp::height_grid(model.gp(), xs, ys, threads));
 }
 
-nlohmann::json latent_field_to_json(const gp::PoseModel& model, const LatentField& field) {
+nlohmann::json latent_field_to_json(const model::PoseModel& model, const LatentField& field) {
   nlohmann::json j;
   j["format"] = "posemap-latent";
   j["version"] = 1;

@@ -11,7 +11,7 @@
 #include <string>
 
 #include "base/image.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/pose_maps.h"
 
 namespace posemap::maps {
@@ -23,7 +23,7 @@ struct LatentField {
 };
 
 // h(x) on a G×G grid over the training box widened by `margin` (batched).
-LatentField compute_latent_field(const gp::PoseModel& model, int grid = 100, double margin = 0.0);
+LatentField compute_latent_field(const model::PoseModel& model, int grid = 100, double margin = 0.0);
 // The same from heights already computed on a grid (e.g. GridPoses::height).
 LatentField latent_field_from(const Grid& grid, const Eigen::VectorXd& height);
 
@@ -37,12 +37,12 @@ struct LatentPictureOptions {
   // PlotFrame from maps/pictures.h.
 };
 
-Image render_latent_picture(const gp::PoseModel& model, const LatentField& field,
+Image render_latent_picture(const model::PoseModel& model, const LatentField& field,
                             const LatentPictureOptions& options = {});
 
 // --values FILE.json: {"format": "posemap-latent", "version": 1, "grid": G,
 //  "box": {...}, "height": [cells], "min", "max",
 //  "points": [[x, y]...], "clips": [{"name", "first_row", "rows"}...]}.
-nlohmann::json latent_field_to_json(const gp::PoseModel& model, const LatentField& field);
+nlohmann::json latent_field_to_json(const model::PoseModel& model, const LatentField& field);
 
 }  // namespace posemap::maps

@@ -9,7 +9,7 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/pose_maps.h"
 #include "motion/dataset.h"
 #include "motion/encoding.h"
@@ -144,7 +144,7 @@ std::vector<std::string> exclusions(const motion::Skeleton& s, const PartsEviden
   std::vector<Eigen::Vector3d> hi(s.joints.size(), Eigen::Vector3d::Constant(-1e300));
   double size = 0;
   for (Eigen::Index r = 0; r < n; ++r) {
-    Eigen::MatrixX3d P = normalized_positions(s, ev.frames->row(r).data(), false);
+    Eigen::MatrixX3d P = motion::normalized_positions(s, ev.frames->row(r).data(), false);
     for (size_t i = 0; i < s.joints.size(); ++i) {
       if (!below[i]) continue;
       Eigen::Vector3d p = P.row(static_cast<Eigen::Index>(i)).transpose();
@@ -311,7 +311,7 @@ Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& 
   return parts_from_json(skeleton, j, path.string(), evidence);
 }
 
-Parts model_parts(const gp::PoseModel& model, const std::string& parts_file) {
+Parts model_parts(const model::PoseModel& model, const std::string& parts_file) {
   model.require_motion("a body-part assignment");
   const motion::FrameMatrix rows = model.pose_channels(model.latent());
   int root = model.encoding().motion_root();

@@ -29,7 +29,7 @@
 
 #include "motion/skeleton.h"
 
-namespace posemap::gp {
+namespace posemap::model {
 class PoseModel;
 }
 
@@ -83,7 +83,7 @@ Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& 
 
 // A model's parts (its motion root and reconstructed training poses as the
 // evidence), from `parts_file` when not empty.
-Parts model_parts(const gp::PoseModel& model, const std::string& parts_file = {});
+Parts model_parts(const model::PoseModel& model, const std::string& parts_file = {});
 
 // {"source": ..., "parts": {"right_leg": [names...], ...}, "excluded": [names],
 //  "excluded_why": {name: reason}, "warnings": [...]};

@@ -80,7 +80,7 @@ void draw_colorbar(Image& img, int x, int y, int w, int h, double lo, double hi,
 }
 
 // Clip legend (colour swatch + name), one per line; returns the height used.
-int draw_legend(Image& img, const gp::PoseModel& model, int x, int y, int max_width, int scale) {
+int draw_legend(Image& img, const model::PoseModel& model, int x, int y, int max_width, int scale) {
   int line = Image::text_height(scale) + 6;
   int yy = y;
   for (size_t s = 0; s < model.segments().size(); ++s) {
@@ -146,7 +146,7 @@ void PlotFrame::draw_cells(Image& image, int grid, const std::vector<Rgb>& colou
   }
 }
 
-void PlotFrame::draw_training_points(Image& image, const gp::PoseModel& model, double radius) const {
+void PlotFrame::draw_training_points(Image& image, const model::PoseModel& model, double radius) const {
   const Eigen::MatrixXd& X = model.latent();
   if (X.cols() < 2) return;
   for (size_t s = 0; s < model.segments().size(); ++s) {
@@ -209,7 +209,7 @@ void PlotFrame::draw_axes(Image& image, int scale) const {
 
 // ---- latent picture -----------------------------------------------------
 
-Image render_latent_picture(const gp::PoseModel& model, const LatentField& field,
+Image render_latent_picture(const model::PoseModel& model, const LatentField& field,
                             const LatentPictureOptions& o) {
   if (o.size < 64 || o.size > 8192) fail("the picture size must be between 64 and 8192 pixels (got {})", o.size);
   const int scale = o.size >= 480 ? 2 : 1;
@@ -246,7 +246,7 @@ Image render_latent_picture(const gp::PoseModel& model, const LatentField& field
 
 // ---- pose maps ------------------------------------------------------------
 
-Image render_pose_map(const gp::PoseModel& model, const PoseMaps& maps, int part,
+Image render_pose_map(const model::PoseModel& model, const PoseMaps& maps, int part,
                       const MapPictureOptions& o) {
   if (part < 0 || part >= kPartCount) fail("no body part {}", part);
   if (o.size < 64 || o.size > 8192) fail("the picture size must be between 64 and 8192 pixels (got {})", o.size);
@@ -272,7 +272,7 @@ Image render_pose_map(const gp::PoseModel& model, const PoseMaps& maps, int part
   return img;
 }
 
-Image render_overview(const gp::PoseModel& model, const PoseMaps& maps, const LatentField& field,
+Image render_overview(const model::PoseModel& model, const PoseMaps& maps, const LatentField& field,
                       const OverviewOptions& o) {
   const int P = o.panel;
   if (P < 96 || P > 4096) fail("the panel size must be between 96 and 4096 pixels (got {})", P);
@@ -344,7 +344,7 @@ Image render_overview(const gp::PoseModel& model, const PoseMaps& maps, const La
   return img;
 }
 
-Image render_mask(const gp::PoseModel& model, const LatentField& field,
+Image render_mask(const model::PoseModel& model, const LatentField& field,
                   const std::vector<std::uint8_t>& mask, const std::vector<Eigen::Vector2d>& candidates,
                   int size, const std::string& title) {
   if (static_cast<int>(mask.size()) != field.grid.cells())

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "base/image.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/latent_picture.h"
 #include "maps/pose_maps.h"
 
@@ -47,7 +47,7 @@ struct PlotFrame {
     }
   }
   // Training points coloured by clip (palette_color(segment)), joined along each clip.
-  void draw_training_points(Image& image, const gp::PoseModel& model, double radius = 2.5) const;
+  void draw_training_points(Image& image, const model::PoseModel& model, double radius = 2.5) const;
   // A polyline in latent coordinates (rows of `path`).
   void draw_path(Image& image, const Eigen::MatrixXd& path, Rgb colour, double thickness = 2.0) const;
   // A marker: ring + cross, readable on dark and bright backgrounds.
@@ -66,7 +66,7 @@ struct MapPictureOptions {
 
 // One part's pose map: grey levels (dark = different, bright = similar) with a
 // small level key L1..LB.
-Image render_pose_map(const gp::PoseModel& model, const PoseMaps& maps, int part,
+Image render_pose_map(const model::PoseModel& model, const PoseMaps& maps, int part,
                       const MapPictureOptions& options = {});
 
 struct OverviewOptions {
@@ -76,12 +76,12 @@ struct OverviewOptions {
 };
 
 // Latent picture + the five maps, 3 × 2, each titled, training points on all.
-Image render_overview(const gp::PoseModel& model, const PoseMaps& maps, const LatentField& field,
+Image render_overview(const model::PoseModel& model, const PoseMaps& maps, const LatentField& field,
                       const OverviewOptions& options = {});
 
 // A G×G mask (non-zero = inside) as a picture: the region bright over a dimmed
 // latent picture, candidates numbered.
-Image render_mask(const gp::PoseModel& model, const LatentField& field,
+Image render_mask(const model::PoseModel& model, const LatentField& field,
                   const std::vector<std::uint8_t>& mask, const std::vector<Eigen::Vector2d>& candidates,
                   int size = 480, const std::string& title = {});
 

@@ -17,15 +17,15 @@
 #endif
 
 #include "base/error.h"
-#include "motion/bvh.h"
-#include "motion/fk.h"
+#include "model/pose_source.h"
+#include "motion/fk_runtime.h"
 #include "gp/grid_predict.h"
 
 namespace posemap::maps {
 
 // ---- grid ----------------------------------------------------------------
 
-LatentBox latent_box(const gp::PoseModel& model, double margin) {
+LatentBox latent_box(const model::PoseModel& model, double margin) {
   const Eigen::MatrixXd& X = model.latent();
   if (X.cols() != 2)
     fail("pose maps and latent pictures need a 2-D latent space; this model has {} latent "
@@ -73,143 +73,14 @@ int Grid::nearest_cell(const Eigen::Vector2d& x) const {
   return index(cell(x.x(), box.x0, box.x1), cell(x.y(), box.y0, box.y1));
 }
 
-Grid make_grid(const gp::PoseModel& model, int size, double margin) {
+Grid make_grid(const model::PoseModel& model, int size, double margin) {
   if (size < 2 || size > 4096) fail("the grid size must be between 2 and 4096 (got {})", size);
   return Grid{latent_box(model, margin), size};
 }
 
 // ---- normalised positions ------------------------------------------------
 
-int pelvis_joint(const motion::Skeleton& skeleton) {
-  int j = skeleton.root();
-  for (;;) {
-    int children = 0, child = -1;
-    for (size_t k = 0; k < skeleton.joints.size(); ++k)
-      if (skeleton.joints[k].parent == j && !skeleton.joints[k].end_site) {
-        ++children;
-        child = static_cast<int>(k);
-      }
-    if (children != 1) return j;
-    j = child;
-  }
-}
-
 namespace {
-
-// FK specialised for the grid: per joint the rotation channels' axes and
-// columns, precomputed once, and sin/cos composed into the matrix directly.
-struct FastFk {
-  struct J {
-    int parent;
-    bool end_site;
-    Eigen::Vector3d offset;
-    int pos_col[3];  // column of X/Y/Z position channel, -1 if none
-    int rot_axis[3];
-    int rot_col[3];
-    int rot_count;
-  };
-  std::vector<J> joints;
-  bool replace = false;
-  int pelvis = 0;
-
-  explicit FastFk(const motion::Skeleton& s) {
-    replace = s.position_reading == motion::PositionReading::Replace;
-    pelvis = pelvis_joint(s);
-    for (const motion::Joint& joint : s.joints) {
-      J j{};
-      j.parent = joint.parent;
-      j.end_site = joint.end_site;
-      j.offset = joint.offset;
-      j.pos_col[0] = j.pos_col[1] = j.pos_col[2] = -1;
-      j.rot_count = 0;
-      for (size_t c = 0; c < joint.channels.size(); ++c) {
-        motion::Channel ch = joint.channels[c];
-        int col = joint.first_channel + static_cast<int>(c);
-        if (motion::is_position(ch)) {
-          j.pos_col[motion::channel_axis(ch)] = col;
-        } else if (j.rot_count < 3) {
-          j.rot_axis[j.rot_count] = motion::channel_axis(ch);
-          j.rot_col[j.rot_count] = col;
-          ++j.rot_count;
-        }
-      }
-      joints.push_back(j);
-    }
-  }
-
-  // r ← r · R_axis(a).
-  static void right_rotate(Eigen::Matrix3d& r, int axis, double a) {
-    const double c = std::cos(a), s = std::sin(a);
-    int i = 1, k = 2;  // the two columns mixed: X (1, 2), Y (2, 0), Z (0, 1)
-    if (axis == 1) {
-      i = 2;
-      k = 0;
-    } else if (axis == 2) {
-      i = 0;
-      k = 1;
-    }
-    const Eigen::Vector3d ci = r.col(i), ck = r.col(k);
-    r.col(i) = c * ci + s * ck;
-    r.col(k) = c * ck - s * ci;
-  }
-
-  static void elementary(int axis, double a, Eigen::Matrix3d& m) {
-    double c = std::cos(a), s = std::sin(a);
-    switch (axis) {
-      case 0: m << 1, 0, 0, 0, c, -s, 0, s, c; break;
-      case 1: m << c, 0, s, 0, 1, 0, -s, 0, c; break;
-      default: m << c, -s, 0, s, c, 0, 0, 0, 1; break;
-    }
-  }
-
-  // Positions of every joint, normalised, into out[3k .. 3k+2].
-  template <typename Out>
-  void run(const double* frame, bool keep_heading, std::vector<Eigen::Vector3d>& pos,
-           std::vector<Eigen::Matrix3d>& rot, Out&& out) const {
-    constexpr double kDeg = std::numbers::pi / 180.0;
-    size_t n = joints.size();
-    pos.resize(n);
-    rot.resize(n);
-    for (size_t k = 0; k < n; ++k) {
-      const J& j = joints[k];
-      Eigen::Vector3d t = j.offset;
-      bool any_pos = j.pos_col[0] >= 0 || j.pos_col[1] >= 0 || j.pos_col[2] >= 0;
-      if (any_pos) {
-        for (int a = 0; a < 3; ++a) {
-          if (j.pos_col[a] < 0) continue;
-          if (replace) t[a] = frame[j.pos_col[a]];
-          else t[a] += frame[j.pos_col[a]];
-        }
-      }
-      // rot[k] = rot[parent] · R1 · R2 · R3, each elementary factor applied
-      // in place to two columns (no 3×3 products); End Sites need no rotation.
-      Eigen::Matrix3d& r = rot[k];
-      if (j.parent < 0) {
-        pos[k] = t;
-        r.setIdentity();
-      } else {
-        auto p = static_cast<size_t>(j.parent);
-        pos[k] = pos[p] + rot[p] * t;
-        if (!j.end_site) r = rot[p];
-      }
-      if (!j.end_site)
-        for (int c = 0; c < j.rot_count; ++c) right_rotate(r, j.rot_axis[c], frame[j.rot_col[c]] * kDeg);
-    }
-    const Eigen::Vector3d origin = pos[static_cast<size_t>(pelvis)];
-    Eigen::Matrix3d undo = Eigen::Matrix3d::Identity();
-    if (!keep_heading) {
-      // Heading = the twist of the pelvis rotation about the vertical axis
-      // (swing-twist split): continuous, and exactly θ more after Ry(θ)·R.
-      Eigen::Quaterniond q(rot[static_cast<size_t>(pelvis)]);
-      double theta = 2.0 * std::atan2(q.y(), q.w());
-      elementary(1, -theta, undo);
-    }
-    for (size_t k = 0; k < n; ++k) {
-      Eigen::Vector3d p = undo * (pos[k] - origin);
-      out(static_cast<int>(k), p);
-    }
-  }
-};
 
 // Asks for transparent huge pages on a large output buffer (Linux, where THP
 // is "madvise"): the first touch of 4 KiB pages dominates the 512×512 grid
@@ -233,17 +104,6 @@ int thread_count(int requested, int cells) {
 
 }  // namespace
 
-Eigen::MatrixX3d normalized_positions(const motion::Skeleton& skeleton, const double* channels,
-                                      bool keep_heading) {
-  FastFk fk(skeleton);
-  Eigen::MatrixX3d out(static_cast<Eigen::Index>(skeleton.joints.size()), 3);
-  std::vector<Eigen::Vector3d> pos;
-  std::vector<Eigen::Matrix3d> rot;
-  fk.run(channels, keep_heading, pos, rot,
-         [&](int k, const Eigen::Vector3d& p) { out.row(k) = p.transpose(); });
-  return out;
-}
-
 // ---- base poses ----------------------------------------------------------
 
 namespace {
@@ -256,7 +116,7 @@ int parse_int(std::string_view s, std::string_view what, std::string_view spec) 
   return v;
 }
 
-std::string clip_names(const gp::PoseModel& model) {
+std::string clip_names(const model::PoseModel& model) {
   std::string out;
   for (const auto& s : model.segments()) out += (out.empty() ? "" : ", ") + s.name;
   return out;
@@ -275,24 +135,9 @@ Eigen::RowVectorXd rest_channels(const motion::Skeleton& s) {
   return row;
 }
 
-void check_same_skeleton(const motion::Skeleton& model, const motion::Skeleton& file,
-                         const std::string& path) {
-  if (model.joints.size() != file.joints.size())
-    fail("{}: the skeleton has {} joints; the model's has {}", path, file.joints.size(),
-         model.joints.size());
-  for (size_t k = 0; k < model.joints.size(); ++k) {
-    const motion::Joint& a = model.joints[k];
-    const motion::Joint& b = file.joints[k];
-    if (a.name != b.name)
-      fail("{}: joint {} is '{}'; the model's is '{}'", path, k + 1, b.name, a.name);
-    if (a.channels != b.channels)
-      fail("{}: joint '{}' has different channels from the model's", path, a.name);
-  }
-}
-
 }  // namespace
 
-int training_row(const gp::PoseModel& model, std::string_view clip, int index) {
+int training_row(const model::PoseModel& model, std::string_view clip, int index) {
   const auto& segs = model.segments();
   const motion::Segment* seg = nullptr;
   for (const auto& s : segs)
@@ -309,30 +154,7 @@ int training_row(const gp::PoseModel& model, std::string_view clip, int index) {
   return seg->first_row + i;
 }
 
-PoseFromFile read_pose_frame(const gp::PoseModel& model, const std::string& path, int frame) {
-  model.require_motion("a pose from a BVH file");
-  motion::Clip clip = motion::read_bvh(path);
-  check_same_skeleton(model.skeleton(), clip.skeleton, path);
-  if (frame < 0) frame += clip.frame_count();
-  if (frame < 0 || frame >= clip.frame_count())
-    fail("{}: frame {} is out of range (the file has {} frames, 0..{})", path, frame,
-         clip.frame_count(), clip.frame_count() - 1);
-  // Encode the frame with its neighbours so velocity features (continuous
-  // encoding) see the motion around it.
-  int a = std::max(0, frame - 1), b = std::min(clip.frame_count(), frame + 2);
-  motion::Dataset data;
-  data.skeleton = model.skeleton();
-  data.frame_time = clip.frame_time;
-  data.frames = clip.frames.middleRows(a, b - a);
-  data.segments.push_back(motion::Segment{clip.name, 0, b - a, a, 1});
-  Eigen::MatrixXd features = model.encoding().encode(data);
-  PoseFromFile out;
-  out.channels = clip.frames.row(frame);
-  out.features = features.row(frame - a);
-  return out;
-}
-
-BasePose resolve_base_pose(const gp::PoseModel& model, std::string_view spec) {
+BasePose resolve_base_pose(const model::PoseModel& model, std::string_view spec) {
   model.require_motion("a base pose");
   BasePose base;
   base.spec = std::string(spec);
@@ -374,7 +196,7 @@ BasePose resolve_base_pose(const gp::PoseModel& model, std::string_view spec) {
       fail("base pose '{}': expected pose:FILE.bvh:FRAME", spec);
     std::string path(rest.substr(0, colon));
     int frame = parse_int(rest.substr(colon + 1), "frame", spec);
-    PoseFromFile pose = read_pose_frame(model, path, frame);
+    model::PoseFromFile pose = model::read_pose_frame(model, path, frame);
     base.channels = pose.channels;
     Eigen::MatrixXd x = model.project(pose.features);
     if (x.cols() >= 2) base.latent = Eigen::Vector2d(x(0, 0), x(0, 1));
@@ -386,7 +208,7 @@ BasePose resolve_base_pose(const gp::PoseModel& model, std::string_view spec) {
 
 // ---- grid poses and maps -------------------------------------------------
 
-GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& options) {
+GridPoses compute_grid_poses(const model::PoseModel& model, const GridPoseOptions& options) {
   model.require_motion("pose maps");
   GridPoses out;
   out.grid = make_grid(model, options.grid, options.margin);
@@ -397,7 +219,7 @@ GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& 
   out.positions.resize(cells, 3 * out.joints);
   advise_huge_pages(out.positions.data(), static_cast<std::size_t>(out.positions.size()) * sizeof(double));
   if (options.with_height) out.height.resize(cells);
-  FastFk fk(s);
+  const motion::CompiledSkeleton fk(s);
   // f(x) and σ²(x) tile by tile (gp/grid_predict.h: exact to a stated
   // truncation bound), decoded and put through FK inside the same workers.
   gp::GridPredictOptions po;
@@ -420,7 +242,7 @@ GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& 
     for (Eigen::Index local = 0; local < tp.rows(); ++local) {
       frow = t.features.row(local);
       const Eigen::RowVectorXd channels = model.encoding().decode_pose(frow);
-      fk.run(channels.data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
+      fk.normalized(channels.data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
         tp(local, 3 * k) = p.x();
         tp(local, 3 * k + 1) = p.y();
         tp(local, 3 * k + 2) = p.z();
@@ -472,7 +294,7 @@ std::vector<double> quantile_knots(std::vector<double> v, int levels) {
   return q;
 }
 
-PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
+PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses, const Parts& parts,
                            const BasePose& base, const MapOptions& options) {
   const int levels = options.levels;
   if (levels < 1 || levels > 256) fail("the number of levels must be between 1 and 256 (got {})", levels);
@@ -504,14 +326,14 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
     for (int c = 0; c < m.grid.cells(); ++c)
       if (poses.height(c) >= thr) norm_cells.push_back(c);
   }
-  Eigen::MatrixX3d P = normalized_positions(s, base.channels.data(), poses.keep_heading);
+  Eigen::MatrixX3d P = motion::normalized_positions(s, base.channels.data(), poses.keep_heading);
   // Data normalisation: the training points' reconstructions f(x_i), the
   // poses the model was shown, set the range.
   std::vector<Eigen::MatrixX3d> data_poses;
   if (options.normalization == Normalization::Data || options.normalization == Normalization::Balanced) {
     const motion::FrameMatrix rows = model.pose_channels(model.latent());
     for (Eigen::Index r = 0; r < rows.rows(); ++r)
-      data_poses.push_back(normalized_positions(s, rows.row(r).data(), poses.keep_heading));
+      data_poses.push_back(motion::normalized_positions(s, rows.row(r).data(), poses.keep_heading));
   }
   const int cells = m.grid.cells();
   for (int j = 0; j < kPartCount; ++j) {
@@ -554,7 +376,7 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
   return m;
 }
 
-PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
+PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses, const Parts& parts,
                            const BasePose& base, int levels) {
   MapOptions o;
   o.levels = levels;
@@ -579,7 +401,7 @@ std::string_view normalization_name(Normalization n) {
   return "balanced";
 }
 
-PoseMaps compute_pose_maps(const gp::PoseModel& model, const Parts& parts, const BasePose& base,
+PoseMaps compute_pose_maps(const model::PoseModel& model, const Parts& parts, const BasePose& base,
                            int levels, const GridPoseOptions& options) {
   GridPoses poses = compute_grid_poses(model, options);
   return compute_pose_maps(model, poses, parts, base, levels);

@@ -25,7 +25,8 @@
 #include <string_view>
 #include <vector>
 
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
+#include "motion/fk_runtime.h"
 #include "maps/parts.h"
 #include "motion/skeleton.h"
 
@@ -41,7 +42,7 @@ struct LatentBox {
 // The box of the training latent points (method.md §4 step 1), widened on
 // each side by `margin` × its extent (0: exactly min..max).  Needs q = 2
 // (throws Error otherwise).  A degenerate axis gets a unit extent.
-LatentBox latent_box(const gp::PoseModel& model, double margin = 0.0);
+LatentBox latent_box(const model::PoseModel& model, double margin = 0.0);
 
 // G×G points spanning the box, corners included.  Cell (ix, iy) is at
 //   x = x0 + ix·(x1−x0)/(G−1),  y = y0 + iy·(y1−y0)/(G−1)
@@ -59,18 +60,11 @@ struct Grid {
   int nearest_cell(const Eigen::Vector2d& x) const;
 };
 
-Grid make_grid(const gp::PoseModel& model, int size, double margin = 0.0);  // throws for size < 2
+Grid make_grid(const model::PoseModel& model, int size, double margin = 0.0);  // throws for size < 2
 
 // ---- normalised joint positions -----------------------------------------
 
-// The pelvis joint used as the root of comparisons (see above).
-int pelvis_joint(const motion::Skeleton& skeleton);
-
-// World positions of every joint (End Sites included) of one channel row,
-// with the pelvis moved to the origin and, unless keep_heading, its heading
-// removed: J × 3.
-Eigen::MatrixX3d normalized_positions(const motion::Skeleton& skeleton, const double* channels,
-                                      bool keep_heading);
+// pelvis_joint and normalized_positions: motion/fk_runtime.h.
 
 // ---- base pose specs ------------------------------------------------------
 //   frame:CLIP:INDEX     training frame INDEX (0-based, negative from the end)
@@ -91,19 +85,10 @@ struct BasePose {
 
 // Training row of frame:CLIP:INDEX; throws Error naming the clip names or the
 // valid index range.
-int training_row(const gp::PoseModel& model, std::string_view clip, int index);
-
-// Reads frame FRAME of a BVH file, checks it is on the model's skeleton (same
-// joint names and channels; throws Error naming the first difference) and
-// returns its channel row and its feature row (the model's encoding).
-struct PoseFromFile {
-  Eigen::RowVectorXd channels;
-  Eigen::RowVectorXd features;
-};
-PoseFromFile read_pose_frame(const gp::PoseModel& model, const std::string& path, int frame);
+int training_row(const model::PoseModel& model, std::string_view clip, int index);
 
 // Parses and resolves a base pose spec (throws Error with the accepted forms).
-BasePose resolve_base_pose(const gp::PoseModel& model, std::string_view spec);
+BasePose resolve_base_pose(const model::PoseModel& model, std::string_view spec);
 
 // ---- grid poses and maps -------------------------------------------------
 
@@ -124,7 +109,7 @@ struct GridPoseOptions {
 };
 
 // Batched prediction (matrix products) and FK of every grid point.
-GridPoses compute_grid_poses(const gp::PoseModel& model, const GridPoseOptions& options = {});
+GridPoses compute_grid_poses(const model::PoseModel& model, const GridPoseOptions& options = {});
 
 // How d_j becomes the brightness b_j and the level (eq. 10 and its variants):
 //   Balanced   (the default) bands at quantiles of the captured poses: the
@@ -186,14 +171,14 @@ double brightness_of(const std::vector<double>& knots, int levels, double d);
 std::vector<double> quantile_knots(std::vector<double> distances, int levels);
 
 // Maps from precomputed grid poses.  Throws Error for levels < 1 or > 256.
-PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
+PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses, const Parts& parts,
                            const BasePose& base, int levels = 5);
 
-PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, const Parts& parts,
+PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses, const Parts& parts,
                            const BasePose& base, const MapOptions& options);
 
 // The whole job in one call: grid poses + maps.
-PoseMaps compute_pose_maps(const gp::PoseModel& model, const Parts& parts, const BasePose& base,
+PoseMaps compute_pose_maps(const model::PoseModel& model, const Parts& parts, const BasePose& base,
                            int levels = 5, const GridPoseOptions& options = {});
 
 // maps.json: {"format": "posemap-maps", "version": 1, "grid": G, "box": {...},

@@ -84,7 +84,7 @@ Threshold parse_threshold(std::string_view text) {
   return t;
 }
 
-double resolve_threshold(const gp::PoseModel& model, const Threshold& t) {
+double resolve_threshold(const model::PoseModel& model, const Threshold& t) {
   switch (t.kind) {
     case Threshold::Kind::None: return -std::numeric_limits<double>::infinity();
     case Threshold::Kind::Absolute: return t.value;
@@ -101,7 +101,7 @@ double resolve_threshold(const gp::PoseModel& model, const Threshold& t) {
   return 0.0;
 }
 
-QueryAnswer run_query(const gp::PoseModel& model, const PoseMaps& maps, const Query& query) {
+QueryAnswer run_query(const model::PoseModel& model, const PoseMaps& maps, const Query& query) {
   if (query.levels != maps.levels)
     fail("the query has {} levels but the maps were computed with {}", query.levels, maps.levels);
   for (int j = 0; j < kPartCount; ++j) {

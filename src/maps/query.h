@@ -16,7 +16,7 @@
 #include <string_view>
 #include <vector>
 
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/parts.h"
 #include "maps/pose_maps.h"
 
@@ -47,7 +47,7 @@ struct Threshold {
 // heights of the training points); throws Error.
 Threshold parse_threshold(std::string_view text);
 // The absolute height a threshold stands for (−∞ for None).
-double resolve_threshold(const gp::PoseModel& model, const Threshold& threshold);
+double resolve_threshold(const model::PoseModel& model, const Threshold& threshold);
 
 struct Query {
   Labels labels{};
@@ -99,7 +99,7 @@ struct QueryAnswer {
 };
 
 // Runs a query on maps (grid, levels, b and h from compute_pose_maps).
-QueryAnswer run_query(const gp::PoseModel& model, const PoseMaps& maps, const Query& query);
+QueryAnswer run_query(const model::PoseModel& model, const PoseMaps& maps, const Query& query);
 
 nlohmann::json query_to_json(const QueryAnswer& answer, int max_candidates = 20);
 

@@ -1,5 +1,7 @@
 #include "motion/fk.h"
 
+#include "motion/fk_runtime.h"
+
 #include <algorithm>
 
 namespace posemap::motion {
@@ -24,29 +26,15 @@ Eigen::Vector3d local_translation(const Skeleton& skeleton, int j, const double*
 }
 
 void forward_kinematics(const Skeleton& skeleton, const double* frame, WorldPose& out) {
-  size_t n = skeleton.joints.size();
-  out.position.resize(n);
-  out.rotation.resize(n);
-  for (size_t j = 0; j < n; ++j) {
-    const Joint& joint = skeleton.joints[j];
-    Eigen::Vector3d t = local_translation(skeleton, static_cast<int>(j), frame);
-    Eigen::Matrix3d r = joint.end_site ? Eigen::Matrix3d::Identity() : joint_rotation(joint, frame);
-    if (joint.parent < 0) {
-      out.position[j] = t;
-      out.rotation[j] = r;
-    } else {
-      auto p = static_cast<size_t>(joint.parent);
-      out.position[j] = out.position[p] + out.rotation[p] * t;
-      out.rotation[j] = out.rotation[p] * r;
-    }
-  }
+  CompiledSkeleton(skeleton).world(frame, out.position, out.rotation);
 }
 
 std::vector<std::vector<Eigen::Vector3d>> world_positions(const Clip& clip) {
   std::vector<std::vector<Eigen::Vector3d>> result(static_cast<size_t>(clip.frame_count()));
+  const CompiledSkeleton fk(clip.skeleton);
   WorldPose pose;
   for (int f = 0; f < clip.frame_count(); ++f) {
-    forward_kinematics(clip.skeleton, clip.frames.row(f).data(), pose);
+    fk.world(clip.frames.row(f).data(), pose.position, pose.rotation);
     result[static_cast<size_t>(f)] = pose.position;
   }
   return result;

@@ -17,7 +17,8 @@ struct WorldPose {
 // position channels according to the skeleton's PositionReading).
 Eigen::Vector3d local_translation(const Skeleton& skeleton, int joint, const double* frame);
 
-// World pose of one frame (a row of skeleton.channel_count values).
+// World pose of one frame (a row of skeleton.channel_count values), by the
+// FK runtime (fk_runtime.h); for many frames keep a CompiledSkeleton.
 void forward_kinematics(const Skeleton& skeleton, const double* frame, WorldPose& out);
 
 // World positions only, for every frame: result[f][j].

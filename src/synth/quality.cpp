@@ -24,7 +24,7 @@ TrainedRig train_rig(const RigSpec& spec, int iterations) {
   gp::TrainOptions to;
   to.optimizer_options.max_iterations = iterations;
   to.back_constraints = true;
-  gp::PoseModel model = gp::train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
+  model::PoseModel model = model::train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
   // The references: each clip's frames the dataset took, at the clip's rate.
   std::vector<motion::Clip> refs;
   for (size_t i = 0; i < clips.size(); ++i) {
@@ -56,8 +56,8 @@ QualityRun evaluate(const TrainedRig& rig, const std::vector<std::string>& keys,
     }
     Eigen::MatrixXd x = run.result.keys[k].x.transpose();
     Eigen::RowVectorXd want = rig.model.pose_channels(x).row(0);
-    Eigen::MatrixX3d a = maps::normalized_positions(s, want.data(), false);
-    Eigen::MatrixX3d b = maps::normalized_positions(s, run.result.clip.frames.row(run.result.key_frames[k]).data(), false);
+    Eigen::MatrixX3d a = motion::normalized_positions(s, want.data(), false);
+    Eigen::MatrixX3d b = motion::normalized_positions(s, run.result.clip.frames.row(run.result.key_frames[k]).data(), false);
     run.key_error_cm = std::max(run.key_error_cm, (a - b).rowwise().norm().maxCoeff() * cm);
   }
   return run;

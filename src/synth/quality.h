@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "motion/dataset.h"
 #include "motion/metrics.h"
 #include "synth/synth.h"
@@ -25,7 +25,7 @@ struct RigSpec {
 
 struct TrainedRig {
   RigSpec spec;
-  gp::PoseModel model;
+  model::PoseModel model;
   std::vector<motion::Clip> references;  // the training clips (selected frames) at their own frame time
 };
 // Continuous encoding, back-constraints, `iterations` SCG iterations.

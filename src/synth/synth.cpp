@@ -10,6 +10,7 @@
 #include <queue>
 
 #include "base/error.h"
+#include "model/pose_source.h"
 #include "maps/latent_picture.h"
 #include "maps/parts.h"
 #include "maps/pictures.h"
@@ -133,7 +134,7 @@ struct ConfidenceGrid {
   Eigen::VectorXd h;
   std::vector<double> penalty;  // per cell: 1 + λ·(h_max − h)/(h_max − h_min)
 
-  ConfidenceGrid(const gp::PoseModel& model, int size, double lambda) {
+  ConfidenceGrid(const model::PoseModel& model, int size, double lambda) {
     maps::LatentField field = maps::compute_latent_field(model, size, 0.1);  // tiled h(x), gp/grid_predict.h
     grid = field.grid;
     h = field.height;
@@ -201,7 +202,7 @@ struct TrainingGraph {
   std::vector<std::vector<std::pair<int, double>>> edges;
   int n_train = 0;
 
-  TrainingGraph(const gp::PoseModel& model, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double lambda,
+  TrainingGraph(const model::PoseModel& model, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double lambda,
                 double floor) {
     const Eigen::MatrixXd& X = model.latent();
     n_train = static_cast<int>(X.rows());
@@ -278,7 +279,7 @@ struct TempoField {
   double median = 0.0;
   double gamma = 1.0;
 
-  explicit TempoField(const gp::PoseModel& model) {
+  explicit TempoField(const model::PoseModel& model) {
     const Eigen::MatrixXd& X = model.latent();
     gamma = model.gp().gamma();
     for (const auto& s : model.segments())
@@ -351,7 +352,7 @@ KeySpec parse_key_spec(std::string_view text) {
   fail("key '{}': unknown form (expected {})", text, kKeyForms);
 }
 
-std::vector<ResolvedKey> resolve_keys(const gp::PoseModel& model, const std::vector<KeySpec>& keys,
+std::vector<ResolvedKey> resolve_keys(const model::PoseModel& model, const std::vector<KeySpec>& keys,
                                       const QueryContext& context) {
   if (model.latent_dim() != 2)
     fail("synthesis needs a 2-D latent space; this model has {} latent dimension(s)", model.latent_dim());
@@ -372,7 +373,7 @@ std::vector<ResolvedKey> resolve_keys(const gp::PoseModel& model, const std::vec
         break;
       }
       case KeySpec::Kind::Pose: {
-        maps::PoseFromFile pose = maps::read_pose_frame(model, k.file, k.index);
+        model::PoseFromFile pose = model::read_pose_frame(model, k.file, k.index);
         Eigen::MatrixXd x = model.project(pose.features);
         r.x = x.row(0).head<2>().transpose();
         r.description = fmt::format("{} frame {} (inverse mapping)", k.file, k.index);
@@ -432,11 +433,11 @@ std::string path_kind_name(PathKind kind) {
   return "linear";
 }
 
-double latent_speed_near(const gp::PoseModel& model, const Eigen::Vector2d& x) {
+double latent_speed_near(const model::PoseModel& model, const Eigen::Vector2d& x) {
   return TempoField(model).at(x);
 }
 
-std::vector<motion::Clip> training_reconstruction(const gp::PoseModel& model) {
+std::vector<motion::Clip> training_reconstruction(const model::PoseModel& model) {
   model.require_motion("the training reconstruction");
   std::vector<motion::Clip> out;
   for (const auto& seg : model.segments()) {
@@ -453,7 +454,7 @@ std::vector<motion::Clip> training_reconstruction(const gp::PoseModel& model) {
   return out;
 }
 
-double source_frame_time(const gp::PoseModel& model) {
+double source_frame_time(const model::PoseModel& model) {
   int step = model.segments().empty() ? 1 : std::max(1, model.segments().front().step);
   return model.frame_time() / step;
 }
@@ -468,7 +469,7 @@ struct TrainingFeet {
   std::vector<Eigen::VectorXd> contact;  // per leg, per training row: 0 or 1
   std::vector<motion::Clip> clips;
 
-  explicit TrainingFeet(const gp::PoseModel& model) : clips(training_reconstruction(model)) {
+  explicit TrainingFeet(const model::PoseModel& model) : clips(training_reconstruction(model)) {
     std::vector<const motion::Clip*> ptr;
     for (const auto& c : clips) ptr.push_back(&c);
     figure = motion::analyse_figure(ptr);
@@ -490,7 +491,7 @@ struct TrainingFeet {
 };
 
 // Dense points of a segment's polyline and their heights, for the floor check.
-double min_height_on(const gp::PoseModel& model, const Polyline& p, std::vector<double>* h) {
+double min_height_on(const model::PoseModel& model, const Polyline& p, std::vector<double>* h) {
   Eigen::MatrixXd X(static_cast<Eigen::Index>(p.size()), 2);
   for (size_t i = 0; i < p.size(); ++i) X.row(static_cast<Eigen::Index>(i)) = p[i].transpose();
   Eigen::VectorXd v = model.height(X);
@@ -500,7 +501,7 @@ double min_height_on(const gp::PoseModel& model, const Polyline& p, std::vector<
 
 }  // namespace
 
-SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey>& keys,
+SynthResult synthesize(const model::PoseModel& model, const std::vector<ResolvedKey>& keys,
                        const SynthOptions& o) {
   model.require_motion("motion synthesis");
   if (keys.size() < 2) fail("synthesis needs at least two keys (a start and an end); got {}", keys.size());
@@ -820,7 +821,7 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
   return j;
 }
 
-Image render_path_picture(const gp::PoseModel& model, const SynthResult& r, int size, const std::string& title) {
+Image render_path_picture(const model::PoseModel& model, const SynthResult& r, int size, const std::string& title) {
   maps::LatentField field = maps::compute_latent_field(model, 100, 0.0);
   // Widen the box so a path leaving the training box stays visible.
   maps::LatentBox box = field.grid.box;

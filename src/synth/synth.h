@@ -39,7 +39,7 @@
 #include <vector>
 
 #include "base/image.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "maps/pose_maps.h"
 #include "maps/query.h"
 #include "motion/encoding.h"
@@ -86,7 +86,7 @@ struct ResolvedKey {
 // Resolves every key (maps for query keys are computed once per context).
 // Throws Error for an empty query answer (with its diagnosis message) or a
 // rank beyond the candidates.
-std::vector<ResolvedKey> resolve_keys(const gp::PoseModel& model, const std::vector<KeySpec>& keys,
+std::vector<ResolvedKey> resolve_keys(const model::PoseModel& model, const std::vector<KeySpec>& keys,
                                       const QueryContext& context = {});
 
 enum class PathKind { Linear, Spline, Confident };
@@ -141,7 +141,7 @@ struct SynthResult {
 
 // Throws Error for fewer than two keys, bad options, or q ≠ 2 with a
 // confident path.
-SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey>& keys,
+SynthResult synthesize(const model::PoseModel& model, const std::vector<ResolvedKey>& keys,
                        const SynthOptions& options = {});
 
 // {"format": "posemap-synth", "version": 1, "frames", "frame_time", "path": [[x, y]...],
@@ -153,22 +153,22 @@ nlohmann::json synth_to_json(const SynthResult& result, const SynthOptions& opti
 // The latent picture with the path drawn over it (white-edged line, keys
 // numbered), and the straight segments dashed for comparison when the path is
 // not linear.
-Image render_path_picture(const gp::PoseModel& model, const SynthResult& result, int size = 560,
+Image render_path_picture(const model::PoseModel& model, const SynthResult& result, int size = 560,
                           const std::string& title = {});
 
 // The typical latent speed (units per frame) of the training clips near x:
 // steps between successive training points of one clip, weighted by a
 // Gaussian around x whose width is the kernel length scale γ^(−1/2) (falls
 // back to the median step of all clips far from the data).
-double latent_speed_near(const gp::PoseModel& model, const Eigen::Vector2d& x);
+double latent_speed_near(const model::PoseModel& model, const Eigen::Vector2d& x);
 
 // The model's reconstruction f(x_i) of its training rows, one clip per
 // segment at the model's frame time: the reference the synthesised motion is
 // measured against, and where foot contacts are detected.
-std::vector<motion::Clip> training_reconstruction(const gp::PoseModel& model);
+std::vector<motion::Clip> training_reconstruction(const model::PoseModel& model);
 
 // The frame time of the clips the model was trained on (the rows' frame time
 // over the subsampling step).
-double source_frame_time(const gp::PoseModel& model);
+double source_frame_time(const model::PoseModel& model);
 
 }  // namespace posemap::synth

@@ -13,7 +13,7 @@
 #include <string>
 
 #include "base/atomic_file.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 #include "cli_runner.h"
@@ -61,7 +61,7 @@ TEST_F(CliGp, TrainWritesAModelAndAJsonSummary) {
     EXPECT_TRUE(std::isfinite(j[key].get<double>())) << key;
   }
   EXPECT_LT(j["objective"].get<double>(), j["initial_objective"].get<double>());
-  gp::PoseModel m = gp::PoseModel::load(model);
+  model::PoseModel m = model::PoseModel::load(model);
   EXPECT_TRUE(m.has_motion());
   EXPECT_EQ(m.latent_dim(), 2);
   EXPECT_EQ(m.latent().rows(), j["rows"].get<int>());
@@ -76,7 +76,7 @@ TEST_F(CliGp, TrainWritesAModelAndAJsonSummary) {
   j = nlohmann::json::parse(r.output);
   EXPECT_EQ(j["mode"], "plain");
   EXPECT_DOUBLE_EQ(j["objective"].get<double>(), j["E"].get<double>());
-  gp::PoseModel m3 = gp::PoseModel::load(model3);
+  model::PoseModel m3 = model::PoseModel::load(model3);
   EXPECT_EQ(m3.latent_dim(), 3);
   EXPECT_EQ(m3.latent().rows(), 18);
   EXPECT_EQ(m3.segments().at(0).source_first_frame, 21);  // after the T-pose frame
@@ -100,7 +100,7 @@ TEST_F(CliGp, ProjectAndReconstruct) {
   // printed errors (a row of the column-major X read as contiguous memory
   // printed the next frame's first coordinate as the second).
   {
-    gp::PoseModel m = gp::PoseModel::load(model);
+    model::PoseModel m = model::PoseModel::load(model);
     Eigen::MatrixXd X(static_cast<Eigen::Index>(j["frames"].size()), 2);
     for (Eigen::Index i = 0; i < X.rows(); ++i)
       for (int c = 0; c < 2; ++c) X(i, c) = j["frames"][static_cast<size_t>(i)]["latent"][static_cast<size_t>(c)];
@@ -135,7 +135,7 @@ TEST_F(CliGp, ProjectAndReconstruct) {
   ASSERT_EQ(r.code, 0) << r.output;
   motion::Clip clip = motion::read_bvh(pose);
   EXPECT_EQ(clip.frame_count(), 1);
-  gp::PoseModel m = gp::PoseModel::load(model);
+  model::PoseModel m = model::PoseModel::load(model);
   EXPECT_EQ(clip.skeleton.channel_count, m.skeleton().channel_count);
   Eigen::MatrixXd x(1, 2);
   x << 0.2, -0.4;
@@ -152,7 +152,7 @@ TEST_F(CliGp, MatrixModels) {
   std::string model = path("points.json");
   CliResult r = run(fmt::format("train --matrix {} --iterations 30 --json -o {}", shq(data), shq(model)), false);
   ASSERT_EQ(r.code, 0) << r.output;
-  gp::PoseModel m = gp::PoseModel::load(model);
+  model::PoseModel m = model::PoseModel::load(model);
   EXPECT_FALSE(m.has_motion());
   EXPECT_EQ(m.latent().rows(), 30);
   EXPECT_EQ(m.gp().features(), 3);
@@ -240,7 +240,7 @@ TEST_F(CliGp, SeveralCmuPerformersTrainTogetherAndRunThroughEveryCommand) {
   EXPECT_NE(r.output.find("note: clip 1 '49_04'"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("note: clip 2 '01_14'"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("retargeted to the skeleton of clip 0 '02_01'"), std::string::npos) << r.output;
-  gp::PoseModel m = gp::PoseModel::load(model);
+  model::PoseModel m = model::PoseModel::load(model);
   ASSERT_EQ(m.segments().size(), 3u);
   EXPECT_EQ(m.training_info()["retargeted"].size(), 2u);
   r = run(fmt::format("maps {} --base frame:49_04:5 -o {} --grid 30 --size 120", shq(model), shq(path("maps"))));

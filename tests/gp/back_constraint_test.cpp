@@ -9,11 +9,8 @@
 #include <cmath>
 
 #include "base/error.h"
-#include "gp/pose_model.h"
 #include "gp/sgplvm.h"
 #include "gp_test_data.h"
-#include "motion/dataset.h"
-#include "motion/samples.h"
 
 namespace posemap::gp {
 namespace {
@@ -68,34 +65,6 @@ TEST(BackConstraint, WeightsReproduceTheStartAndBadDataIsRefused) {
   EXPECT_LT((bc.latent(bc.weights_for(X)) - X).cwiseAbs().maxCoeff(), 1e-4);
   EXPECT_THROW(BackConstraint(Eigen::MatrixXd::Zero(1, 3)), Error);
   EXPECT_THROW(BackConstraint(Eigen::MatrixXd::Ones(10, 3)), Error);
-}
-
-// Consecutive frames' latent steps larger than 10% of the box diagonal.
-int tears(const PoseModel& model) {
-  const Eigen::MatrixXd& X = model.latent();
-  double diag = (X.colwise().maxCoeff() - X.colwise().minCoeff()).norm();
-  int n = 0;
-  for (const auto& s : model.segments())
-    for (int i = s.first_row; i + 1 < s.first_row + s.rows; ++i)
-      if ((X.row(i + 1) - X.row(i)).norm() > 0.1 * diag) ++n;
-  return n;
-}
-
-TEST(BackConstraint, SampleTrajectoriesDoNotTear) {
-  motion::DatasetOptions dopt;
-  dopt.every = 2;
-  motion::Dataset data = motion::build_dataset(motion::sample_clips(), dopt);
-  SgplvmOptions so;
-  so.warn = quiet;
-  TrainOptions to;
-  to.optimizer_options.max_iterations = 300;
-  PoseModel plain = train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
-  to.back_constraints = true;
-  PoseModel bc = train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
-  const int steps = static_cast<int>(data.rows()) - static_cast<int>(data.segments.size());
-  int t_plain = tears(plain), t_bc = tears(bc);
-  EXPECT_LT(3 * t_bc, t_plain) << "tears: " << t_plain << " without, " << t_bc << " with back-constraints";
-  EXPECT_LT(t_bc, steps / 10);
 }
 
 }  // namespace

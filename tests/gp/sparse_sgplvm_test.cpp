@@ -11,7 +11,6 @@
 
 #include "base/error.h"
 #include "gp/grid_predict.h"
-#include "gp/pose_model.h"
 #include "gp/sgplvm.h"
 #include "gp/train_estimate.h"
 #include "gp_test_data.h"
@@ -177,17 +176,11 @@ TEST(SparseModel, TrainsAndSavesExactly) {
   EXPECT_LT(r.objective, r.initial_objective - 1.0);
   EXPECT_NEAR(m.objective(), r.objective, 1e-9 * std::abs(r.objective));
 
-  motion::Segment seg;
-  seg.name = "synthetic";
-  seg.rows = m.rows();
-  auto shared = std::make_shared<const SparseSgplvm>(m);
-  PoseModel pm = PoseModel::matrix_model({seg}, shared);
-  auto path = std::filesystem::temp_directory_path() / "posemap_sparse_model_test.json";
-  pm.save(path);
-  PoseModel back = PoseModel::load(path);
-  std::filesystem::remove(path);
-  ASSERT_EQ(back.gp().kind(), "sparse");
-  const auto& s = dynamic_cast<const SparseSgplvm&>(back.gp());
+  // The GP's own JSON, through text, restores it exactly (full precision).
+  std::shared_ptr<const LatentGp> read = gp_from_json(nlohmann::json::parse(m.to_json().dump()));
+  ASSERT_EQ(read->kind(), "sparse");
+  const LatentGp& back = *read;
+  const auto& s = dynamic_cast<const SparseSgplvm&>(back);
   EXPECT_TRUE(s.inducing_inputs() == m.inducing_inputs());
   EXPECT_TRUE(s.latent() == m.latent());
   EXPECT_EQ(s.jitter(), m.jitter());

@@ -41,7 +41,7 @@ int reference_level(const std::vector<double>& knots, double d) {
   return kLevels - below;
 }
 
-Reference reference_scale(const gp::PoseModel& model, const Parts& parts, const BasePose& base) {
+Reference reference_scale(const model::PoseModel& model, const Parts& parts, const BasePose& base) {
   Reference r;
   r.base = reference_positions(model.skeleton(), base.channels.data());
   motion::FrameMatrix rows = model.pose_channels(model.latent());
@@ -64,7 +64,7 @@ Reference reference_scale(const gp::PoseModel& model, const Parts& parts, const 
 }
 
 // Levels of the pose at latent point x, recomputed from scratch.
-std::array<int, kPartCount> levels_at(const gp::PoseModel& model, const Parts& parts, const Reference& ref,
+std::array<int, kPartCount> levels_at(const model::PoseModel& model, const Parts& parts, const Reference& ref,
                                       const Eigen::Vector2d& x) {
   Eigen::MatrixXd X(1, 2);
   X << x.x(), x.y();
@@ -78,7 +78,7 @@ std::array<int, kPartCount> levels_at(const gp::PoseModel& model, const Parts& p
 
 TEST(BalancedLevels, EachLevelHoldsItsShareOfTheCapturedPoses) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   Parts parts = assign_parts(model.skeleton());
   BasePose base = resolve_base_pose(model, "frame:131_01:10");  // walking
   GridPoseOptions go;
@@ -119,7 +119,7 @@ TEST(BalancedLevels, EachLevelHoldsItsShareOfTheCapturedPoses) {
 
 TEST(BalancedLevels, AnswersHaveTheAskedLevelsRecomputedFromTheirPose) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   Parts parts = assign_parts(model.skeleton());
   BasePose base = resolve_base_pose(model, "frame:131_01:10");
   GridPoseOptions go;

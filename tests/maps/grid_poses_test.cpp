@@ -16,7 +16,7 @@ namespace {
 
 TEST(GridPoses, SameMapsAndHeightsWithOneAndTwoThreads) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   Parts parts = assign_parts(model.skeleton());
   BasePose base = resolve_base_pose(model, "frame:131_03:5");
   GridPoseOptions go;
@@ -38,7 +38,7 @@ TEST(GridPoses, SameMapsAndHeightsWithOneAndTwoThreads) {
 
 TEST(GridPoses, PositionsAndHeightsMatchTheDirectFormulas) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   for (int G : {2, 7, 50}) {
     SCOPED_TRACE(G);
     GridPoseOptions go;
@@ -55,7 +55,7 @@ TEST(GridPoses, PositionsAndHeightsMatchTheDirectFormulas) {
     motion::FrameMatrix rows = model.pose_channels(X);
     double worst = 0;
     for (int c = 0; c < p.grid.cells(); ++c) {
-      Eigen::MatrixX3d q = normalized_positions(model.skeleton(), rows.row(c).data(), false);
+      Eigen::MatrixX3d q = motion::normalized_positions(model.skeleton(), rows.row(c).data(), false);
       for (int k = 0; k < p.joints; ++k)
         for (int a = 0; a < 3; ++a) worst = std::max(worst, std::abs(p.positions(c, 3 * k + a) - q(k, a)));
     }
@@ -65,7 +65,7 @@ TEST(GridPoses, PositionsAndHeightsMatchTheDirectFormulas) {
 
 TEST(GridPoses, LatentFieldIsTheGridHeight) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   LatentField f = compute_latent_field(model, 64, 0.05);
   Eigen::VectorXd h = model.height(f.grid.points());
   EXPECT_LT((f.height - h).cwiseAbs().maxCoeff(), 1e-9 * model.gp().modelled_features());

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "gp/sgplvm.h"
 #include "maps/pose_maps.h"
 #include "motion/bvh.h"
@@ -20,7 +20,7 @@
 
 namespace posemap::testing {
 
-inline gp::PoseModel train_model(const std::vector<std::filesystem::path>& files, int every,
+inline model::PoseModel train_model(const std::vector<std::filesystem::path>& files, int every,
                                  motion::EncodingKind kind, int iterations = 150) {
   std::vector<motion::Clip> clips;
   for (const auto& f : files) clips.push_back(motion::read_bvh(f));
@@ -35,15 +35,15 @@ inline gp::PoseModel train_model(const std::vector<std::filesystem::path>& files
   gp::TrainOptions to;
   to.optimizer_options.max_iterations = iterations;
   g.train(to);
-  return gp::PoseModel(data.skeleton, data.frame_time, data.segments, enc, std::move(g));
+  return model::PoseModel(data.skeleton, data.frame_time, data.segments, enc, std::move(g));
 }
 
 // CMU subject 131: start-walk-stop + start-hop-stop (3dsMax rig, mixed rotation orders), every 24th frame (~87 rows).
-inline const gp::PoseModel& cmu_model(motion::EncodingKind kind = motion::EncodingKind::Paper) {
-  static std::map<motion::EncodingKind, std::unique_ptr<gp::PoseModel>> cache;
+inline const model::PoseModel& cmu_model(motion::EncodingKind kind = motion::EncodingKind::Paper) {
+  static std::map<motion::EncodingKind, std::unique_ptr<model::PoseModel>> cache;
   auto& slot = cache[kind];
   if (!slot)
-    slot = std::make_unique<gp::PoseModel>(train_model(
+    slot = std::make_unique<model::PoseModel>(train_model(
         {mocap_dir() / "cmu_max/131_01.bvh", mocap_dir() / "cmu_max/131_03.bvh"}, 24, kind));
   return *slot;
 }
@@ -54,7 +54,7 @@ inline const gp::PoseModel& cmu_model(motion::EncodingKind kind = motion::Encodi
 inline std::vector<Eigen::Vector3d> reference_positions(const motion::Skeleton& s, const double* row) {
   motion::WorldPose w;
   motion::forward_kinematics(s, row, w);
-  int p = maps::pelvis_joint(s);
+  int p = motion::pelvis_joint(s);
   Eigen::Quaterniond q(w.rotation[static_cast<size_t>(p)]);
   double theta = 2.0 * std::atan2(q.y(), q.w());
   Eigen::Matrix3d undo = Eigen::AngleAxisd(-theta, Eigen::Vector3d::UnitY()).toRotationMatrix();

@@ -19,7 +19,7 @@ using testing::reference_positions;
 
 TEST(Normalization, DataRangeIsTheTrainingPosesRange) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   Parts parts = assign_parts(model.skeleton());
   BasePose base = resolve_base_pose(model, "frame:131_01:3");
   GridPoseOptions go;

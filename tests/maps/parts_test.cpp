@@ -8,7 +8,7 @@
 #include <string>
 
 #include "base/error.h"
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 #include "motion/encoding.h"
@@ -206,7 +206,7 @@ TEST(Parts, AModelsPartsUseItsPosesAsEvidenceInEitherEncoding) {
   gp::SgplvmOptions so;
   so.warn = [](const std::string&) {};
   for (auto kind : {motion::EncodingKind::Paper, motion::EncodingKind::Continuous}) {
-    gp::PoseModel m = gp::train_pose_model(d, kind, so, t).model;
+    model::PoseModel m = model::train_pose_model(d, kind, so, t).model;
     Parts p = model_parts(m);
     EXPECT_EQ(part_of(m.skeleton(), p, "joint_Root"), kNoPart) << motion::encoding_name(kind);
     EXPECT_EQ(part_of(m.skeleton(), p, "Hips"), kBody) << motion::encoding_name(kind);

@@ -22,7 +22,7 @@ using testing::reference_positions;
 
 TEST(PoseMaps, DarkestAndBrightestCellsAreFarthestAndNearestByFk) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   Parts parts = assign_parts(model.skeleton());
   BasePose base = resolve_base_pose(model, "frame:131_01:3");
   GridPoseOptions go;
@@ -64,7 +64,7 @@ TEST(PoseMaps, DarkestAndBrightestCellsAreFarthestAndNearestByFk) {
 
 TEST(PoseMaps, HeadingIsRemovedUnlessKept) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   Eigen::RowVectorXd row = resolve_base_pose(model, "frame:131_01:0").channels;
   // Turn the whole pose by 90° about the vertical axis and move it: the root
   // (Zrotation Yrotation Xrotation, positions first) gets Ry(90°)·R and Ry·p.
@@ -81,11 +81,11 @@ TEST(PoseMaps, HeadingIsRemovedUnlessKept) {
   turned(3) = e(0);
   turned(4) = e(1);
   turned(5) = e(2);
-  Eigen::MatrixX3d a = normalized_positions(model.skeleton(), row.data(), false);
-  Eigen::MatrixX3d b = normalized_positions(model.skeleton(), turned.data(), false);
-  Eigen::MatrixX3d c = normalized_positions(model.skeleton(), turned.data(), true);
-  EXPECT_NEAR(a.row(pelvis_joint(model.skeleton())).norm(), 0.0, 1e-9);
-  EXPECT_NEAR(c.row(pelvis_joint(model.skeleton())).norm(), 0.0, 1e-9);
+  Eigen::MatrixX3d a = motion::normalized_positions(model.skeleton(), row.data(), false);
+  Eigen::MatrixX3d b = motion::normalized_positions(model.skeleton(), turned.data(), false);
+  Eigen::MatrixX3d c = motion::normalized_positions(model.skeleton(), turned.data(), true);
+  EXPECT_NEAR(a.row(motion::pelvis_joint(model.skeleton())).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(c.row(motion::pelvis_joint(model.skeleton())).norm(), 0.0, 1e-9);
   double size = motion::skeleton_size(model.skeleton());
   EXPECT_LT((a - b).norm(), 1e-9 * size);  // heading removed: the same pose
   EXPECT_GT((a - c).norm(), 0.3 * size);   // kept: turned by 90°
@@ -104,7 +104,7 @@ TEST(PoseMaps, LevelsAndBands) {
 
 TEST(PoseMaps, BaseSpecsAndTheirErrors) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   EXPECT_EQ(resolve_base_pose(model, "frame:131_03:-1").training_row, model.latent().rows() - 1);
   EXPECT_EQ(resolve_base_pose(model, "frame:1:0").training_row, model.segments()[1].first_row);
   EXPECT_EQ(resolve_base_pose(model, "rest").channels.size(), model.skeleton().channel_count);
@@ -138,7 +138,7 @@ TEST(PoseMaps, BaseSpecsAndTheirErrors) {
 
 TEST(PoseMaps, PicturesAndJson) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   GridPoseOptions go;
   go.grid = 30;
   PoseMaps m = compute_pose_maps(model, assign_parts(model.skeleton()), resolve_base_pose(model, "mean"), 5, go);

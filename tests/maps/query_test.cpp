@@ -13,7 +13,7 @@ namespace {
 
 const PoseMaps& maps_of_model() {
   static PoseMaps m = [] {
-    const gp::PoseModel& model = testing::cmu_model();
+    const model::PoseModel& model = testing::cmu_model();
     GridPoseOptions go;
     go.grid = 40;
     // The query's mechanics on the paper-exact scale (eq. 10 over the grid);
@@ -33,7 +33,7 @@ bool satisfies(const PoseMaps& m, const Query& q, double threshold, int cell) {
 
 TEST(Query, CandidatesSatisfyEveryLabelAndCellsOutsideFailOne) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   const PoseMaps& m = maps_of_model();
   // Labels read off the map at a few training points, so answers exist;
   // plus L0 mixes and a percentile threshold.
@@ -79,7 +79,7 @@ TEST(Query, CandidatesSatisfyEveryLabelAndCellsOutsideFailOne) {
 
 TEST(Query, EmptyAnswersSayWhichConstraintEmptiesThem) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   const PoseMaps& m = maps_of_model();
   // A threshold above every height: the threshold binds.
   Query q;
@@ -139,7 +139,7 @@ TEST(Query, ParsingAndErrors) {
 
 TEST(Query, LabelsBeyondTheLevelsAreRejected) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   Query q;
   q.labels = {6, 0, 0, 0, 0};
   EXPECT_THROW(run_query(model, maps_of_model(), q), Error);

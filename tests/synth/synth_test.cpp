@@ -14,7 +14,7 @@
 namespace posemap::synth {
 namespace {
 
-std::vector<ResolvedKey> keys_of(const gp::PoseModel& model, const std::vector<std::string>& specs,
+std::vector<ResolvedKey> keys_of(const model::PoseModel& model, const std::vector<std::string>& specs,
                                  const QueryContext& ctx = {}) {
   std::vector<KeySpec> k;
   for (const auto& s : specs) k.push_back(parse_key_spec(s));
@@ -22,7 +22,7 @@ std::vector<ResolvedKey> keys_of(const gp::PoseModel& model, const std::vector<s
 }
 
 // The clip passes through its keys: the frame at each key is f(key).
-void expect_passes_through_keys(const gp::PoseModel& model, const SynthResult& r, bool compare_root) {
+void expect_passes_through_keys(const model::PoseModel& model, const SynthResult& r, bool compare_root) {
   ASSERT_EQ(r.key_frames.size(), r.keys.size());
   EXPECT_EQ(r.clip.frame_count(), r.path.rows());
   EXPECT_EQ(r.clip.frame_time, model.frame_time());
@@ -37,8 +37,8 @@ void expect_passes_through_keys(const gp::PoseModel& model, const SynthResult& r
     // Joint positions relative to the pelvis agree (heading removed when the
     // root travels by integrated velocity), unless the foot lock moved the
     // legs there: then by no more than it says (twice: root-relative).
-    Eigen::MatrixX3d a = maps::normalized_positions(model.skeleton(), want.data(), compare_root);
-    Eigen::MatrixX3d b = maps::normalized_positions(model.skeleton(), got.data(), compare_root);
+    Eigen::MatrixX3d a = motion::normalized_positions(model.skeleton(), want.data(), compare_root);
+    Eigen::MatrixX3d b = motion::normalized_positions(model.skeleton(), got.data(), compare_root);
     if (r.key_change[k] > 0) {
       EXPECT_LE((a - b).rowwise().norm().maxCoeff(), 2 * r.key_change[k] + 1e-6 * size) << "key " << k;
       continue;
@@ -52,7 +52,7 @@ void expect_passes_through_keys(const gp::PoseModel& model, const SynthResult& r
 
 TEST(Synth, LinearPathPassesThroughItsKeysPaperEncoding) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model(motion::EncodingKind::Paper);
+  const model::PoseModel& model = testing::cmu_model(motion::EncodingKind::Paper);
   auto keys = keys_of(model, {"frame:131_01:0", "frame:131_03:20", "x:0.1,-0.2", "frame:131_01:-1"});
   SynthOptions o;
   o.frames_per_segment = 12;
@@ -69,7 +69,7 @@ TEST(Synth, LinearPathPassesThroughItsKeysPaperEncoding) {
 
 TEST(Synth, ConfidentPathStaysHigherAndPassesThroughKeys) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model(motion::EncodingKind::Continuous);
+  const model::PoseModel& model = testing::cmu_model(motion::EncodingKind::Continuous);
   auto keys = keys_of(model, {"frame:131_01:0", "frame:131_03:-1", "frame:131_01:30"});
   SynthOptions o;
   o.path = PathKind::Confident;
@@ -88,7 +88,7 @@ TEST(Synth, ConfidentPathStaysHigherAndPassesThroughKeys) {
 
 TEST(Synth, DataTempoFollowsTheTrainingClipsSpeed) {
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   // A segment along a training clip: the frame count should be close to the
   // number of training steps it spans.
   int a = maps::training_row(model, "131_01", 5), b = maps::training_row(model, "131_01", 15);
@@ -120,7 +120,7 @@ TEST(Synth, PaperQueriesOnTheBuiltInSamples) {
   gp::TrainOptions to;
   to.optimizer_options.max_iterations = 1000;
   to.back_constraints = true;
-  gp::PoseModel model = gp::train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
+  model::PoseModel model = model::train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
   QueryContext ctx;
   ctx.base = "frame:walk:0";
   ctx.threshold = maps::parse_threshold("100");
@@ -160,7 +160,7 @@ TEST(Synth, BadInputsGiveClearErrors) {
   EXPECT_EQ(parse_key_spec("pose:/a/b:c.bvh:7").file, "/a/b:c.bvh");
   EXPECT_THROW(parse_path_kind("curvy"), Error);
   POSEMAP_REQUIRE_MOCAP();
-  const gp::PoseModel& model = testing::cmu_model();
+  const model::PoseModel& model = testing::cmu_model();
   EXPECT_THROW(synthesize(model, keys_of(model, {"x:0,0"}), {}), Error);
   SynthOptions o;
   o.frames_per_segment = 0;

@@ -13,7 +13,7 @@
 #include "motion/encoding.h"
 #include "motion/skeleton.h"
 
-namespace posemap::maps {
+namespace posemap::model {
 
 struct HeldOutOptions {
   motion::EncodingKind encoding = motion::EncodingKind::Continuous;
@@ -45,4 +45,4 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
 // file unit: CMU 0.056444 m, Bandai cm, ...); 1 for an unknown folder.
 double shared_rig_cm_per_unit(const std::string& rig_folder);
 
-}  // namespace posemap::maps
+}  // namespace posemap::model

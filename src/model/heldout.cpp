@@ -1,4 +1,4 @@
-#include "maps/heldout.h"
+#include "model/heldout.h"
 
 #include <Eigen/Eigenvalues>
 
@@ -7,12 +7,11 @@
 #include <vector>
 
 #include "base/error.h"
-#include "gp/pose_model.h"
-#include "maps/pose_maps.h"
-#include "motion/bvh.h"
+#include "model/pose_model.h"
+#include "motion/fk_runtime.h"
 #include "motion/dataset.h"
 
-namespace posemap::maps {
+namespace posemap::model {
 namespace {
 
 ErrorSummary summarise(std::vector<double> e) {
@@ -51,7 +50,7 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
   to.optimizer_options.max_iterations = o.iterations;
   gp::SgplvmOptions so;
   so.warn = [](const std::string&) {};
-  gp::PoseModel model = gp::train_pose_model(train, o.encoding, so, to).model;
+  model::PoseModel model = model::train_pose_model(train, o.encoding, so, to).model;
   const auto* dense = dynamic_cast<const gp::Sgplvm*>(&model.gp());
   if (!dense) fail("{}: the held-out evaluation needs a dense model", clip.name);
   const gp::Sgplvm& g = *dense;
@@ -69,7 +68,7 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
     if (s.joints[j].parent >= 0 && below[static_cast<size_t>(s.joints[j].parent)]) below[j] = 1;
   auto positions = [&](const Eigen::RowVectorXd& features) {
     Eigen::RowVectorXd ch = enc.decode_pose(features);
-    return normalized_positions(s, ch.data(), false);
+    return motion::normalized_positions(s, ch.data(), false);
   };
   auto errors = [&](const Eigen::MatrixXd& estimate, const Eigen::MatrixXd& truth, std::vector<double>& out) {
     for (Eigen::Index r = 0; r < truth.rows(); ++r) {
@@ -129,4 +128,4 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
   return res;
 }
 
-}  // namespace posemap::maps
+}  // namespace posemap::model

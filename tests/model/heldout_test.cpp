@@ -2,14 +2,14 @@
 // inverse mapping brings the last 30% back at least as well as the nearest
 // training frame and better than PCA to 2-D, in the same features (mean and
 // p95 of the per-joint world error).  bench/bench_heldout prints every rig.
-#include "maps/heldout.h"
+#include "model/heldout.h"
 
 #include <gtest/gtest.h>
 
 #include "motion/bvh.h"
 #include "test_support.h"
 
-namespace posemap::maps {
+namespace posemap::model {
 namespace {
 
 void expect_target(const char* rel, motion::EncodingKind kind, int every = 1) {
@@ -41,4 +41,4 @@ TEST(HeldOut, SprintBeatsTheNearestFrameAndPca) {
 }
 
 }  // namespace
-}  // namespace posemap::maps
+}  // namespace posemap::model

@@ -1,7 +1,8 @@
 // A trained pose model: everything needed to use an SGPLVM on motion without
 // the training clips (skeleton, encoding state, latent points, segments, GP
 // parameters and scales).  Built once by training, then immutable; the maps,
-// synthesis and application layers use only this interface.
+// synthesis and application layers use only this interface.  It is the
+// model layer: above gp/ (any LatentGp) and motion/ (skeleton, encoding).
 #pragma once
 
 #include <Eigen/Core>
@@ -11,16 +12,24 @@
 #include <string>
 #include <vector>
 
+#include <memory>
+
 #include "gp/latent_gp.h"
 #include "gp/sgplvm.h"
+#include "gp/train.h"
 #include "gp/train_estimate.h"
-
-#include <memory>
 #include "motion/dataset.h"
 #include "motion/encoding.h"
 #include "motion/skeleton.h"
 
-namespace posemap::gp {
+namespace posemap::model {
+
+using gp::LatentGp;
+using gp::ModelChoice;
+using gp::SgplvmOptions;
+using gp::Sgplvm;
+using gp::TrainOptions;
+using gp::TrainReport;
 
 class PoseModel {
  public:
@@ -64,6 +73,10 @@ class PoseModel {
   // One file: JSON, tagged "posemap-model", versioned, full precision.
   void save(const std::filesystem::path& path) const;  // atomic
   static PoseModel load(const std::filesystem::path& path);  // throws Error naming the file and field
+  // The same document as text (the studio's upload and download); `name`
+  // is what error messages call it.
+  std::string to_text() const;
+  static PoseModel from_text(const std::string& text, const std::string& name);
 
  private:
   PoseModel(std::vector<motion::Segment> segments, std::shared_ptr<const LatentGp> gp);  // matrix model
@@ -92,18 +105,9 @@ TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingK
                                   const SgplvmOptions& model_options, const TrainOptions& train_options,
                                   const ModelChoice& choice);
 
-// The GP alone on a feature matrix (PCA start, then the optimiser; 0
-// iterations keep the start), dense or sparse.
-struct TrainedGp {
-  std::shared_ptr<const LatentGp> gp;
-  TrainReport report;
-};
-TrainedGp train_latent_gp(const Eigen::MatrixXd& features, const SgplvmOptions& model_options,
-                          const TrainOptions& train_options, const ModelChoice& choice);
-
 // The model file's format tag and the newest version this build reads.
 inline constexpr const char* kModelFormat = "posemap-model";
 // 1: the dense GP; 2: adds the sparse GP (gp.kind "sparse", gp.inducing).
 inline constexpr int kModelVersion = 2;
 
-}  // namespace posemap::gp
+}  // namespace posemap::model

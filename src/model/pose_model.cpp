@@ -1,4 +1,4 @@
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 
 #include <fmt/format.h>
 
@@ -6,104 +6,19 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
-#include "gp/sparse_sgplvm.h"
+#include "base/json_fields.h"
+#include "gp/train.h"
+#include "motion/skeleton_json.h"
 
-namespace posemap::gp {
+namespace posemap::model {
+
+using namespace gp;
 
 namespace {
 
 using nlohmann::json;
+using namespace json_fields;
 
-
-json skeleton_json(const motion::Skeleton& s) {
-  json joints = json::array();
-  for (const motion::Joint& j : s.joints) {
-    json channels = json::array();
-    for (motion::Channel c : j.channels) channels.push_back(std::string(motion::channel_name(c)));
-    joints.push_back({{"name", j.name},
-                      {"parent", j.parent},
-                      {"offset", {j.offset.x(), j.offset.y(), j.offset.z()}},
-                      {"channels", channels},
-                      {"end_site", j.end_site}});
-  }
-  return {{"joints", joints},
-          {"position_reading", s.position_reading == motion::PositionReading::Add ? "add" : "replace"}};
-}
-
-const json& need(const json& j, const char* name, const std::string& where) {
-  if (!j.is_object()) fail("{}: expected an object", where);
-  auto it = j.find(name);
-  if (it == j.end()) fail("{}: missing field '{}'", where, name);
-  return *it;
-}
-
-std::string need_string(const json& j, const char* name, const std::string& where) {
-  const json& v = need(j, name, where);
-  if (!v.is_string()) fail("{}: field '{}' must be a string", where, name);
-  return v.get<std::string>();
-}
-
-long long need_int(const json& j, const char* name, const std::string& where) {
-  const json& v = need(j, name, where);
-  if (!v.is_number_integer()) fail("{}: field '{}' must be an integer", where, name);
-  return v.get<long long>();
-}
-
-double need_number(const json& j, const char* name, const std::string& where) {
-  const json& v = need(j, name, where);
-  if (!v.is_number()) fail("{}: field '{}' must be a number", where, name);
-  return v.get<double>();
-}
-
-motion::Skeleton skeleton_from_json(const json& j) {
-  motion::Skeleton s;
-  const json& joints = need(j, "joints", "skeleton");
-  if (!joints.is_array() || joints.empty()) fail("skeleton: field 'joints' must be a non-empty array");
-  int column = 0;
-  for (std::size_t i = 0; i < joints.size(); ++i) {
-    std::string where = fmt::format("skeleton.joints[{}]", i);
-    const json& e = joints[i];
-    motion::Joint joint;
-    joint.name = need_string(e, "name", where);
-    long long parent = need_int(e, "parent", where);
-    if (parent < -1 || parent >= static_cast<long long>(i) || (i > 0 && parent < 0) || (i == 0 && parent != -1))
-      fail("{}: parent {} must name an earlier joint", where, parent);
-    joint.parent = static_cast<int>(parent);
-    const json& off = need(e, "offset", where);
-    if (!off.is_array() || off.size() != 3 || !off[0].is_number() || !off[1].is_number() || !off[2].is_number())
-      fail("{}: field 'offset' must be 3 numbers", where);
-    joint.offset = Eigen::Vector3d(off[0].get<double>(), off[1].get<double>(), off[2].get<double>());
-    const json& ch = need(e, "channels", where);
-    if (!ch.is_array()) fail("{}: field 'channels' must be an array", where);
-    for (const json& c : ch) {
-      bool found = false;
-      for (int k = 0; k < 6 && c.is_string(); ++k) {
-        auto channel = static_cast<motion::Channel>(k);
-        if (c.get<std::string>() == motion::channel_name(channel)) {
-          joint.channels.push_back(channel);
-          found = true;
-        }
-      }
-      if (!found) fail("{}: unknown channel {}", where, c.dump());
-    }
-    const json& es = need(e, "end_site", where);
-    if (!es.is_boolean()) fail("{}: field 'end_site' must be true or false", where);
-    joint.end_site = es.get<bool>();
-    joint.first_channel = column;
-    column += static_cast<int>(joint.channels.size());
-    s.joints.push_back(std::move(joint));
-  }
-  s.channel_count = column;
-  std::string reading = need_string(j, "position_reading", "skeleton");
-  if (reading == "add") {
-    s.position_reading = motion::PositionReading::Add;
-  } else if (reading == "replace") {
-    s.position_reading = motion::PositionReading::Replace;
-  } else {
-    fail("skeleton: field 'position_reading' must be \"add\" or \"replace\"");
-  }
-  return s;
-}
 
 json segments_json(const std::vector<motion::Segment>& segments) {
   json a = json::array();
@@ -198,7 +113,7 @@ motion::FrameMatrix PoseModel::pose_channels(const Eigen::MatrixXd& X) const {
 
 Eigen::MatrixXd PoseModel::project(const Eigen::MatrixXd& features) const { return gp_->project(features); }
 
-void PoseModel::save(const std::filesystem::path& path) const {
+std::string PoseModel::to_text() const {
   json j;
   j["format"] = kModelFormat;
   // Version 2 added the sparse GP ("gp.kind"); a dense model is still
@@ -206,7 +121,7 @@ void PoseModel::save(const std::filesystem::path& path) const {
   j["version"] = gp_->kind() == "dense" ? 1 : kModelVersion;
   j["segments"] = segments_json(segments_);
   if (has_motion_) {
-    j["motion"] = {{"skeleton", skeleton_json(skeleton_)},
+    j["motion"] = {{"skeleton", motion::skeleton_to_json(skeleton_)},
                    {"frame_time", frame_time_},
                    {"encoding", encoding_.to_json()}};
   } else {
@@ -215,12 +130,14 @@ void PoseModel::save(const std::filesystem::path& path) const {
   j["gp"] = gp_->to_json();
   if (!training_.is_null()) j["training"] = training_;
   // Compact: a model holds N × D numbers; the key order is alphabetical.
-  write_file_atomic(path, j.dump() + "\n");
+  return j.dump() + "\n";
 }
 
-PoseModel PoseModel::load(const std::filesystem::path& path) {
-  const std::string name = path.string();
-  std::string text = read_file(path);
+void PoseModel::save(const std::filesystem::path& path) const { write_file_atomic(path, to_text()); }
+
+PoseModel PoseModel::load(const std::filesystem::path& path) { return from_text(read_file(path), path.string()); }
+
+PoseModel PoseModel::from_text(const std::string& text, const std::string& name) {
   json j;
   try {
     j = json::parse(text);
@@ -246,7 +163,7 @@ PoseModel PoseModel::load(const std::filesystem::path& path) {
     const json& motion_j = need(j, "motion", "model");
     PoseModel model = [&] {
       if (motion_j.is_null()) return PoseModel(std::move(segments), std::move(gp));
-      motion::Skeleton skeleton = skeleton_from_json(need(motion_j, "skeleton", "motion"));
+      motion::Skeleton skeleton = motion::skeleton_from_json(need(motion_j, "skeleton", "motion"));
       double frame_time = need_number(motion_j, "frame_time", "motion");
       if (!(frame_time > 0) || !std::isfinite(frame_time)) fail("motion: field 'frame_time' must be positive");
       motion::Encoding encoding = motion::Encoding::from_json(need(motion_j, "encoding", "motion"));
@@ -263,48 +180,7 @@ PoseModel PoseModel::load(const std::filesystem::path& path) {
 
 TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingKind encoding,
                                   const SgplvmOptions& model_options, const TrainOptions& train_options) {
-  motion::Encoding enc = motion::Encoding::fit(encoding, data);
-  Sgplvm g = Sgplvm::initialise(enc.encode(data), model_options);
-  TrainReport report;
-  if (train_options.optimizer_options.max_iterations > 0) {
-    report = g.train(train_options);
-  } else {
-    report.objective = g.objective();
-    report.peer_objective = g.peer_objective();
-    report.initial_objective = report.objective;
-  }
-  return {PoseModel(data.skeleton, data.frame_time, data.segments, std::move(enc), std::move(g)), report};
-}
-
-TrainedGp train_latent_gp(const Eigen::MatrixXd& features, const SgplvmOptions& model_options,
-                          const TrainOptions& train_options, const ModelChoice& choice) {
-  TrainedGp out;
-  TrainReport& report = out.report;
-  const bool train = train_options.optimizer_options.max_iterations > 0;
-  if (resolve_model_kind(choice, features.rows()) == ModelKind::Sparse) {
-    SparseOptions so;
-    so.inducing = choice.inducing;
-    SparseSgplvm g = SparseSgplvm::initialise(features, model_options, so);
-    if (train) {
-      report = g.train(train_options);
-    } else {
-      report.objective = g.objective();
-      report.peer_objective = g.peer_objective();
-      report.initial_objective = report.objective;
-    }
-    out.gp = std::make_shared<const SparseSgplvm>(std::move(g));
-    return out;
-  }
-  Sgplvm g = Sgplvm::initialise(features, model_options);
-  if (train) {
-    report = g.train(train_options);
-  } else {
-    report.objective = g.objective();
-    report.peer_objective = g.peer_objective();
-    report.initial_objective = report.objective;
-  }
-  out.gp = std::make_shared<const Sgplvm>(std::move(g));
-  return out;
+  return train_pose_model(data, encoding, model_options, train_options, ModelChoice{ModelKind::Dense});
 }
 
 TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingKind encoding,
@@ -315,4 +191,4 @@ TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingK
   return {PoseModel(data.skeleton, data.frame_time, data.segments, std::move(enc), std::move(t.gp)), t.report};
 }
 
-}  // namespace posemap::gp
+}  // namespace posemap::model

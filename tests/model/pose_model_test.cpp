@@ -1,4 +1,4 @@
-#include "gp/pose_model.h"
+#include "model/pose_model.h"
 
 #include <gtest/gtest.h>
 
@@ -7,11 +7,13 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
-#include "gp_test_data.h"
+#include "gp/gp_test_data.h"
 #include "motion/bvh.h"
 #include "test_support.h"
 
-namespace posemap::gp {
+namespace posemap::model {
+
+using namespace gp;
 namespace {
 
 namespace fs = std::filesystem;
@@ -166,4 +168,4 @@ TEST(PoseModel, MatrixModelHasNoMotion) {
 }
 
 }  // namespace
-}  // namespace posemap::gp
+}  // namespace posemap::model

@@ -1,0 +1,122 @@
+#include "motion/fk_runtime.h"
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <numbers>
+
+namespace posemap::motion {
+
+namespace {
+
+// r ← r · R_axis(a), applied in place to the two columns it mixes (no 3×3
+// product): X mixes columns (1, 2), Y (2, 0), Z (0, 1).
+void right_rotate(Eigen::Matrix3d& r, int axis, double a) {
+  const double c = std::cos(a), s = std::sin(a);
+  int i = 1, k = 2;
+  if (axis == 1) {
+    i = 2;
+    k = 0;
+  } else if (axis == 2) {
+    i = 0;
+    k = 1;
+  }
+  const Eigen::Vector3d ci = r.col(i), ck = r.col(k);
+  r.col(i) = c * ci + s * ck;
+  r.col(k) = c * ck - s * ci;
+}
+
+}  // namespace
+
+int pelvis_joint(const Skeleton& skeleton) {
+  int j = skeleton.root();
+  for (;;) {
+    int children = 0, child = -1;
+    for (size_t k = 0; k < skeleton.joints.size(); ++k)
+      if (skeleton.joints[k].parent == j && !skeleton.joints[k].end_site) {
+        ++children;
+        child = static_cast<int>(k);
+      }
+    if (children != 1) return j;
+    j = child;
+  }
+}
+
+CompiledSkeleton::CompiledSkeleton(const Skeleton& s) {
+  replace_ = s.position_reading == PositionReading::Replace;
+  pelvis_ = s.joints.empty() ? 0 : pelvis_joint(s);
+  joints_.reserve(s.joints.size());
+  for (const Joint& joint : s.joints) {
+    J j{};
+    j.parent = joint.parent;
+    j.end_site = joint.end_site;
+    j.offset = joint.offset;
+    j.pos_col[0] = j.pos_col[1] = j.pos_col[2] = -1;
+    j.rot_count = 0;
+    for (size_t c = 0; c < joint.channels.size() && c < 6; ++c) {
+      const Channel ch = joint.channels[c];
+      const int col = joint.first_channel + static_cast<int>(c);
+      if (is_position(ch)) {
+        j.pos_col[channel_axis(ch)] = col;
+      } else {
+        j.rot_axis[j.rot_count] = channel_axis(ch);
+        j.rot_col[j.rot_count] = col;
+        ++j.rot_count;
+      }
+    }
+    joints_.push_back(j);
+  }
+}
+
+void CompiledSkeleton::world(const double* frame, std::vector<Eigen::Vector3d>& pos,
+                             std::vector<Eigen::Matrix3d>& rot) const {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  const size_t n = joints_.size();
+  pos.resize(n);
+  rot.resize(n);
+  for (size_t k = 0; k < n; ++k) {
+    const J& j = joints_[k];
+    Eigen::Vector3d t = j.offset;
+    // Add reading: OFFSET + channel; Replace: the channel stands for the
+    // OFFSET on its axis (an axis without a channel keeps its OFFSET).
+    for (int a = 0; a < 3; ++a) {
+      if (j.pos_col[a] < 0) continue;
+      if (replace_) t[a] = frame[j.pos_col[a]];
+      else t[a] += frame[j.pos_col[a]];
+    }
+    Eigen::Matrix3d& r = rot[k];
+    if (j.parent < 0) {
+      pos[k] = t;
+      r.setIdentity();
+    } else {
+      const auto p = static_cast<size_t>(j.parent);
+      pos[k] = pos[p] + rot[p] * t;
+      r = rot[p];
+    }
+    if (!j.end_site)
+      for (int c = 0; c < j.rot_count; ++c) right_rotate(r, j.rot_axis[c], frame[j.rot_col[c]] * kDeg);
+  }
+}
+
+Eigen::Matrix3d CompiledSkeleton::heading_undo(const Eigen::Matrix3d& pelvis_rotation, bool keep_heading) {
+  if (keep_heading) return Eigen::Matrix3d::Identity();
+  // Heading = the twist of the pelvis rotation about the vertical axis
+  // (swing-twist split): continuous, and exactly θ more after Ry(θ)·R.
+  const Eigen::Quaterniond q(pelvis_rotation);
+  const double theta = 2.0 * std::atan2(q.y(), q.w());
+  const double c = std::cos(-theta), s = std::sin(-theta);
+  Eigen::Matrix3d m;
+  m << c, 0, s, 0, 1, 0, -s, 0, c;
+  return m;
+}
+
+Eigen::MatrixX3d normalized_positions(const Skeleton& skeleton, const double* channels, bool keep_heading) {
+  const CompiledSkeleton fk(skeleton);
+  Eigen::MatrixX3d out(fk.joint_count(), 3);
+  std::vector<Eigen::Vector3d> pos;
+  std::vector<Eigen::Matrix3d> rot;
+  fk.normalized(channels, keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) { out.row(k) = p.transpose(); });
+  return out;
+}
+
+}  // namespace posemap::motion
