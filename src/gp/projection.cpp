@@ -40,34 +40,40 @@ struct Projection {
   }
 
   double operator()(const Eigen::VectorXd& x, Eigen::VectorXd* grad) const {
-    const RbfKernel k = m.kernel();
-    const Eigen::MatrixXd& X = m.latent();
-    Eigen::VectorXd d2 = (X.rowwise() - x.transpose()).rowwise().squaredNorm();
-    Eigen::VectorXd kx = k.alpha * (-0.5 * k.gamma * d2.array()).exp();
-    Eigen::VectorXd a = m.kinv() * kx;
-    double sigma2 = k.self() - kx.dot(a);
-    if (!(sigma2 > 1e-300) || !std::isfinite(sigma2)) return kInf;
-    double s2 = sigma2 + floor;
-    Eigen::VectorXd r = yc.transpose() - m.kinv_y().transpose() * kx;
-    Eigen::VectorXd wr = w2.cwiseProduct(r);
-    double e = r.dot(wr);
-    const double D = static_cast<double>(m.modelled_features());
-    double phi = e / (2 * s2) + 0.5 * D * std::log(s2) + 0.5 * x.squaredNorm();
-    if (grad) {
-      // Jᵀ v = −γ Σ_i k_i v_i (x − x_i).
-      auto jt = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd {
-        Eigen::VectorXd kv = kx.cwiseProduct(v);
-        return -k.gamma * (kv.sum() * x - X.transpose() * kv);
-      };
-      Eigen::VectorXd ds2 = -2.0 * jt(a);
-      Eigen::VectorXd de = -2.0 * jt(m.kinv_y() * wr);
-      *grad = de / (2 * s2) + (0.5 * D / s2 - e / (2 * s2 * s2)) * ds2 + x;
-    }
-    return phi;
+    return projection_phi(ProjectionBasis{m.latent(), m.kinv(), m.kinv_y(), m.kernel(), m.modelled_features(), floor},
+                          yc, w2, x, grad);
   }
 };
 
 }  // namespace
+
+// φ(x) and ∂φ/∂x as derived above, for either basis.
+double projection_phi(const ProjectionBasis& b, const Eigen::RowVectorXd& yc, const Eigen::VectorXd& w2,
+                      const Eigen::VectorXd& x, Eigen::VectorXd* grad) {
+  const RbfKernel& k = b.kernel;
+  Eigen::VectorXd d2 = (b.centres.rowwise() - x.transpose()).rowwise().squaredNorm();
+  Eigen::VectorXd kx = k.alpha * (-0.5 * k.gamma * d2.array()).exp();
+  Eigen::VectorXd a = b.P * kx;
+  double sigma2 = k.self() - kx.dot(a);
+  if (!(sigma2 > 1e-300) || !std::isfinite(sigma2)) return kInf;
+  double s2 = sigma2 + b.floor;
+  Eigen::VectorXd r = yc.transpose() - b.C.transpose() * kx;
+  Eigen::VectorXd wr = w2.cwiseProduct(r);
+  double e = r.dot(wr);
+  const double D = static_cast<double>(b.modelled_features);
+  double phi = e / (2 * s2) + 0.5 * D * std::log(s2) + 0.5 * x.squaredNorm();
+  if (grad) {
+    // Jᵀ v = −γ Σ_i k_i v_i (x − c_i).
+    auto jt = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd {
+      Eigen::VectorXd kv = kx.cwiseProduct(v);
+      return -k.gamma * (kv.sum() * x - b.centres.transpose() * kv);
+    };
+    Eigen::VectorXd ds2 = -2.0 * jt(a);
+    Eigen::VectorXd de = -2.0 * jt(b.C * wr);
+    *grad = de / (2 * s2) + (0.5 * D / s2 - e / (2 * s2 * s2)) * ds2 + x;
+  }
+  return phi;
+}
 
 Eigen::MatrixXd project_features(const LatentGp& model, const Eigen::MatrixXd& features, const ProjectOptions& o) {
   if (const auto* dense = dynamic_cast<const Sgplvm*>(&model)) return project_features(*dense, features, o);

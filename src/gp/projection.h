@@ -46,6 +46,21 @@ Eigen::MatrixXd project_features(const Sgplvm& model, const Eigen::MatrixXd& fea
 Eigen::MatrixXd project_features(const LatentGp& model, const Eigen::MatrixXd& features,
                                  const ProjectOptions& options = {});
 
+// φ(x) (above) for a GP given by its basis: the dense model's training
+// points with P = K⁻¹ and C = K⁻¹Y, or the sparse model's inducing inputs
+// with its predictive P and C; `floor` is σ₀² (0 for none).  Returns +inf
+// where σ²(x) underflows; with `grad`, ∂φ/∂x too.
+struct ProjectionBasis {
+  const Eigen::MatrixXd& centres;  // rows: the points k(x, ·) is taken at
+  const Eigen::MatrixXd& P;        // σ²(x) = k(x,x) − kᵀ P k
+  const Eigen::MatrixXd& C;        // f(x) − μ = Cᵀ k
+  RbfKernel kernel;
+  int modelled_features;
+  double floor = 0.0;
+};
+double projection_phi(const ProjectionBasis& basis, const Eigen::RowVectorXd& centred_pose, const Eigen::VectorXd& w2,
+                      const Eigen::VectorXd& x, Eigen::VectorXd* grad);
+
 // σ₀² (see above).
 double projection_noise_floor(const Sgplvm& model);
 

@@ -532,8 +532,10 @@ Eigen::VectorXd vector(const nlohmann::json& j, const char* name, Eigen::Index s
   return out;
 }
 
-Eigen::MatrixXd matrix(const nlohmann::json& j, const char* name, Eigen::Index rows,
-                       Eigen::Index cols) {
+}  // namespace
+
+Eigen::MatrixXd matrix_from_json(const nlohmann::json& j, const char* name, Eigen::Index rows,
+                                 Eigen::Index cols) {
   const auto& v = field(j, name);
   if (!v.is_array() || static_cast<Eigen::Index>(v.size()) != rows)
     fail("gp: field '{}' must be an array of {} rows", name, rows);
@@ -561,6 +563,8 @@ nlohmann::json rows_json(const Eigen::MatrixXd& m) {
   return a;
 }
 
+namespace {
+
 nlohmann::json vector_json(const Eigen::VectorXd& v) {
   nlohmann::json a = nlohmann::json::array();
   for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v(i));
@@ -569,22 +573,29 @@ nlohmann::json vector_json(const Eigen::VectorXd& v) {
 
 }  // namespace
 
-nlohmann::json Sgplvm::to_json() const {
+nlohmann::json dense_fields_json(bool plain, ScaleMode scales, const Eigen::VectorXd& mean,
+                                 const Eigen::MatrixXd& centred, const Eigen::MatrixXd& latent, double log_alpha,
+                                 double log_beta, double log_gamma, const Eigen::VectorXd& log_scales,
+                                 const std::vector<int>& active) {
   nlohmann::json j;
-  j["mode"] = plain_ ? "plain" : "scaled";
-  j["scales"] = scale_mode_ == ScaleMode::Joint ? "joint" : "profile";
-  j["rows"] = rows();
-  j["features"] = features();
-  j["latent_dim"] = latent_dim();
-  j["log_alpha"] = log_alpha_;
-  j["log_beta"] = log_beta_;
-  j["log_gamma"] = log_gamma_;
-  j["mean"] = vector_json(mean_);
-  j["log_scales"] = vector_json(log_w_);
-  j["active_columns"] = active_;
-  j["latent"] = rows_json(X_);
-  j["centred_data"] = rows_json(Y_);
+  j["mode"] = plain ? "plain" : "scaled";
+  j["scales"] = scales == ScaleMode::Joint ? "joint" : "profile";
+  j["rows"] = centred.rows();
+  j["features"] = centred.cols();
+  j["latent_dim"] = latent.cols();
+  j["log_alpha"] = log_alpha;
+  j["log_beta"] = log_beta;
+  j["log_gamma"] = log_gamma;
+  j["mean"] = vector_json(mean);
+  j["log_scales"] = vector_json(log_scales);
+  j["active_columns"] = active;
+  j["latent"] = rows_json(latent);
+  j["centred_data"] = rows_json(centred);
   return j;
+}
+
+nlohmann::json Sgplvm::to_json() const {
+  return dense_fields_json(plain_, scale_mode_, mean_, Y_, X_, log_alpha_, log_beta_, log_gamma_, log_w_, active_);
 }
 
 Sgplvm Sgplvm::from_json(const nlohmann::json& j) {
@@ -619,7 +630,7 @@ DenseFields dense_fields_from_json(const nlohmann::json& j) {
     }
     if (active.empty()) fail("gp: field 'active_columns' is empty");
   }
-  return DenseFields{vector(j, "mean", D), matrix(j, "centred_data", N, D), matrix(j, "latent", N, q),
+  return DenseFields{vector(j, "mean", D), matrix_from_json(j, "centred_data", N, D), matrix_from_json(j, "latent", N, q),
                      la, lb, lg, vector(j, "log_scales", D), mode == "plain",
                      sc == "joint" ? ScaleMode::Joint : ScaleMode::Profile, std::move(active)};
 }

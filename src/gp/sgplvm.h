@@ -150,6 +150,15 @@ struct DenseFields {
   std::vector<int> active;
 };
 DenseFields dense_fields_from_json(const nlohmann::json& j);
+// The same fields written (Sgplvm::to_json; the sparse model adds its own).
+nlohmann::json dense_fields_json(bool plain, ScaleMode scales, const Eigen::VectorXd& mean,
+                                 const Eigen::MatrixXd& centred, const Eigen::MatrixXd& latent, double log_alpha,
+                                 double log_beta, double log_gamma, const Eigen::VectorXd& log_scales,
+                                 const std::vector<int>& active);
+// A matrix as an array of rows, and back (throws Error naming field, row and
+// entry; "gp: field 'latent' row 3 entry 1 is not a number").
+nlohmann::json rows_json(const Eigen::MatrixXd& m);
+Eigen::MatrixXd matrix_from_json(const nlohmann::json& j, const char* name, Eigen::Index rows, Eigen::Index cols);
 
 // The dense model (LatentGp kind "dense").
 class Sgplvm final : public LatentGp {

@@ -1,5 +1,7 @@
 #include "gp/sparse_sgplvm.h"
 
+#include "gp/projection.h"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
@@ -616,28 +618,8 @@ struct SparseProjection {
   const Eigen::MatrixXd& P;
 
   double operator()(const Eigen::VectorXd& x, Eigen::VectorXd* grad) const {
-    const RbfKernel k = m.kernel();
-    const Eigen::MatrixXd& Z = m.inducing_inputs();
-    Eigen::VectorXd d2 = (Z.rowwise() - x.transpose()).rowwise().squaredNorm();
-    Eigen::VectorXd kx = k.alpha * (-0.5 * k.gamma * d2.array()).exp();
-    Eigen::VectorXd a = P * kx;
-    double s2 = k.self() - kx.dot(a);
-    if (!(s2 > 1e-300) || !std::isfinite(s2)) return kInf;
-    Eigen::VectorXd r = yc.transpose() - C.transpose() * kx;
-    Eigen::VectorXd wr = w2.cwiseProduct(r);
-    double e = r.dot(wr);
-    const double D = static_cast<double>(m.modelled_features());
-    double phi = e / (2 * s2) + 0.5 * D * std::log(s2) + 0.5 * x.squaredNorm();
-    if (grad) {
-      auto jt = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd {
-        Eigen::VectorXd kv = kx.cwiseProduct(v);
-        return -k.gamma * (kv.sum() * x - Z.transpose() * kv);
-      };
-      Eigen::VectorXd ds2 = -2.0 * jt(a);
-      Eigen::VectorXd de = -2.0 * jt(C * wr);
-      *grad = de / (2 * s2) + (0.5 * D / s2 - e / (2 * s2 * s2)) * ds2 + x;
-    }
-    return phi;
+    return projection_phi(ProjectionBasis{m.inducing_inputs(), P, C, m.kernel(), m.modelled_features(), 0.0}, yc, w2,
+                          x, grad);
   }
 };
 }  // namespace
@@ -688,36 +670,9 @@ Eigen::MatrixXd SparseSgplvm::project(const Eigen::MatrixXd& features, int start
 // ---------------------------------------------------------------------------
 
 nlohmann::json SparseSgplvm::to_json() const {
-  // The dense model's fields (Sgplvm::to_json's layout), then the sparse ones.
-  auto rows_json = [](const Eigen::MatrixXd& m) {
-    nlohmann::json a = nlohmann::json::array();
-    for (Eigen::Index i = 0; i < m.rows(); ++i) {
-      nlohmann::json row = nlohmann::json::array();
-      for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(i, c));
-      a.push_back(std::move(row));
-    }
-    return a;
-  };
-  auto vector_json = [](const Eigen::VectorXd& v) {
-    nlohmann::json a = nlohmann::json::array();
-    for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v(i));
-    return a;
-  };
-  nlohmann::json j;
+  nlohmann::json j =
+      dense_fields_json(plain_, scale_mode_, mean_, Y_, X_, log_alpha_, log_beta_, log_gamma_, log_w_, active_);
   j["kind"] = "sparse";
-  j["mode"] = plain_ ? "plain" : "scaled";
-  j["scales"] = scale_mode_ == ScaleMode::Joint ? "joint" : "profile";
-  j["rows"] = rows();
-  j["features"] = features();
-  j["latent_dim"] = latent_dim();
-  j["log_alpha"] = log_alpha_;
-  j["log_beta"] = log_beta_;
-  j["log_gamma"] = log_gamma_;
-  j["mean"] = vector_json(mean_);
-  j["log_scales"] = vector_json(log_w_);
-  j["active_columns"] = active_;
-  j["latent"] = rows_json(X_);
-  j["centred_data"] = rows_json(Y_);
   j["inducing"] = rows_json(Z_);
   j["inducing_jitter"] = eps_;
   return j;
@@ -730,18 +685,8 @@ SparseSgplvm SparseSgplvm::from_json(const nlohmann::json& j) {
   if (it == j.end() || !it->is_array() || it->empty()) fail("gp: field 'inducing' must be an array of rows");
   const auto M = static_cast<Eigen::Index>(it->size());
   if (M > d.latent.rows()) fail("gp: field 'inducing' has {} rows, more than the {} training rows", M, d.latent.rows());
-  Eigen::MatrixXd Z(M, d.latent.cols());
-  for (Eigen::Index m = 0; m < M; ++m) {
-    const auto& row = (*it)[static_cast<std::size_t>(m)];
-    if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != Z.cols())
-      fail("gp: field 'inducing' row {} must have {} numbers", m, Z.cols());
-    for (Eigen::Index c = 0; c < Z.cols(); ++c) {
-      const auto& e = row[static_cast<std::size_t>(c)];
-      if (!e.is_number()) fail("gp: field 'inducing' row {} entry {} is not a number", m, c);
-      Z(m, c) = e.get<double>();
-      if (!std::isfinite(Z(m, c))) fail("gp: field 'inducing' row {} entry {} is not finite", m, c);
-    }
-  }
+  Eigen::MatrixXd Z = matrix_from_json(j, "inducing", M, d.latent.cols());
+  if (!Z.allFinite()) fail("gp: field 'inducing' holds a number that is not finite");
   auto jt = j.find("inducing_jitter");
   if (jt == j.end() || !jt->is_number()) fail("gp: field 'inducing_jitter' must be a number");
   return SparseSgplvm(std::move(d.mean), std::move(d.centred), std::move(d.latent), std::move(Z), d.log_alpha,
