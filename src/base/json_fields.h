@@ -5,8 +5,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
 #include <string>
 
+#include "base/atomic_file.h"
 #include "base/error.h"
 
 namespace posemap::json_fields {
@@ -44,6 +46,17 @@ inline bool need_bool(const json& j, const char* name, const std::string& where)
   const json& v = need(j, name, where);
   if (!v.is_boolean()) fail("{}: field '{}' must be true or false", where, name);
   return v.get<bool>();
+}
+
+// A whole file parsed as JSON; throws Error naming the file ("F: not valid
+// JSON: ...") or why it could not be read.
+inline json read_json_file(const std::filesystem::path& path) {
+  const std::string text = read_file(path);
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    fail("{}: not valid JSON: {}", path.string(), e.what());
+  }
 }
 
 }  // namespace posemap::json_fields

@@ -39,9 +39,7 @@ nlohmann::json latent_field_to_json(const model::PoseModel& model, const LatentF
   nlohmann::json j;
   j["format"] = "posemap-latent";
   j["version"] = 1;
-  j["grid"] = field.grid.size;
-  j["box"] = box_to_json(field.grid.box);
-  j["layout"] = "index = iy*grid + ix; x = x0 + ix*(x1-x0)/(grid-1); y = y0 + iy*(y1-y0)/(grid-1)";
+  put_grid_json(j, field.grid);
   j["height"] = std::vector<double>(field.height.data(), field.height.data() + field.height.size());
   j["min"] = field.min;
   j["max"] = field.max;

@@ -9,6 +9,7 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/json_fields.h"
 #include "model/pose_model.h"
 #include "maps/pose_maps.h"
 #include "motion/dataset.h"
@@ -301,13 +302,7 @@ Parts parts_from_json(const motion::Skeleton& skeleton, const nlohmann::json& ro
 
 Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& path,
                  const PartsEvidence& evidence) {
-  std::string text = read_file(path);
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    fail("{}: not valid JSON: {}", path.string(), e.what());
-  }
+  const nlohmann::json j = json_fields::read_json_file(path);
   return parts_from_json(skeleton, j, path.string(), evidence);
 }
 

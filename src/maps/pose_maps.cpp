@@ -411,13 +411,17 @@ nlohmann::json box_to_json(const LatentBox& box) {
   return {{"x0", box.x0}, {"x1", box.x1}, {"y0", box.y0}, {"y1", box.y1}};
 }
 
+void put_grid_json(nlohmann::json& j, const Grid& grid) {
+  j["grid"] = grid.size;
+  j["box"] = box_to_json(grid.box);
+  j["layout"] = "index = iy*grid + ix; x = x0 + ix*(x1-x0)/(grid-1); y = y0 + iy*(y1-y0)/(grid-1)";
+}
+
 nlohmann::json maps_to_json(const PoseMaps& maps, const motion::Skeleton& skeleton, bool include_grids) {
   nlohmann::json j;
   j["format"] = "posemap-maps";
   j["version"] = 1;
-  j["grid"] = maps.grid.size;
-  j["box"] = box_to_json(maps.grid.box);
-  j["layout"] = "index = iy*grid + ix; x = x0 + ix*(x1-x0)/(grid-1); y = y0 + iy*(y1-y0)/(grid-1)";
+  put_grid_json(j, maps.grid);
   j["levels"] = maps.levels;
   j["keep_heading"] = maps.keep_heading;
   j["normalization"] = std::string(normalization_name(maps.normalization));

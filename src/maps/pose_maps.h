@@ -188,5 +188,7 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const Parts& parts, co
 nlohmann::json maps_to_json(const PoseMaps& maps, const motion::Skeleton& skeleton,
                             bool include_grids = true);
 nlohmann::json box_to_json(const LatentBox& box);
+// "grid", "box" and "layout" (how a cell index maps to a latent point) into j.
+void put_grid_json(nlohmann::json& j, const Grid& grid);
 
 }  // namespace posemap::maps

@@ -8,6 +8,7 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/json_fields.h"
 #include "motion/fk.h"
 
 namespace posemap::motion {
@@ -57,13 +58,7 @@ int moving_root(const Skeleton& s, const FrameMatrix& f) {
 }  // namespace
 
 JointMap load_joint_map(const std::filesystem::path& path) {
-  std::string text = read_file(path);
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    fail("{}: not valid JSON: {}", path.string(), e.what());
-  }
+  const nlohmann::json j = json_fields::read_json_file(path);
   if (!j.is_object()) fail("{}: expected an object {{\"clip joint name\": \"reference joint name\", ...}}", path.string());
   JointMap map;
   for (const auto& [key, value] : j.items()) {
