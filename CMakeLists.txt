@@ -21,9 +21,6 @@ set(POSEMAP_MOCAP_DIR "${CMAKE_SOURCE_DIR}/../shared/mocap" CACHE PATH "Folder o
 set(POSEMAP_BENCH_DIR "${CMAKE_SOURCE_DIR}/../shared/bench" CACHE PATH "Folder of peer reference data")
 
 add_compile_options(-Wall -Wextra -Wpedantic -Werror)
-if(CMAKE_BUILD_TYPE STREQUAL "Release")
-  add_compile_options(-O2)
-endif()
 if(POSEMAP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

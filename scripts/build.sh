@@ -7,7 +7,10 @@ kind=${1:-release}
 jobs=${POSEMAP_JOBS:-$(nproc)}
 case "$kind" in
   release) dir=build; args=(-DCMAKE_BUILD_TYPE=Release) ;;
-  asan) dir=build-asan; args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOSEMAP_SANITIZE=ON -DPOSEMAP_BENCH=OFF) ;;
+  # Line tables only (-g1): enough for the sanitizers' stack traces, and a
+  # much lighter build than full debug information.
+  asan) dir=build-asan; args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG"
+                              -DPOSEMAP_SANITIZE=ON -DPOSEMAP_BENCH=OFF) ;;
   fuzz) dir=build-fuzz; args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOSEMAP_FUZZ=ON -DPOSEMAP_BENCH=OFF
                               -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++) ;;
   *) echo "build.sh: unknown kind '$kind' (release, asan or fuzz)" >&2; exit 2 ;;
