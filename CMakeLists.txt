@@ -21,6 +21,13 @@ set(POSEMAP_MOCAP_DIR "${CMAKE_SOURCE_DIR}/../shared/mocap" CACHE PATH "Folder o
 set(POSEMAP_BENCH_DIR "${CMAKE_SOURCE_DIR}/../shared/bench" CACHE PATH "Folder of peer reference data")
 
 add_compile_options(-Wall -Wextra -Wpedantic -Werror)
+# Release is -O2, stated here instead of overriding CMake's -O3 behind its
+# back: g++ 12 at -O3 reports false -Wrestrict errors inside std::string
+# (GCC bug 105329), and the heavy numbers run in OpenBLAS either way.
+# -DCMAKE_CXX_FLAGS_RELEASE=... still chooses otherwise.
+if(NOT DEFINED CACHE{CMAKE_CXX_FLAGS_RELEASE} OR CMAKE_CXX_FLAGS_RELEASE STREQUAL "-O3 -DNDEBUG")
+  set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG" CACHE STRING "Release flags (see above)" FORCE)
+endif()
 if(POSEMAP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -183,25 +183,95 @@ struct OpenJoint {
   bool has_channels = false;
 };
 
-void parse_hierarchy(Lexer& lex, Skeleton& sk, std::vector<int>& joint_lines) {
-  Lexer::Token tok = lex.next();
-  if (tok.text.empty()) lex.error(tok.line, "empty file: expected HIERARCHY");
-  if (!iequals(tok.text, "HIERARCHY"))
-    lex.error(tok.line, fmt::format("expected HIERARCHY, found {}", shown(tok.text)));
+// The HIERARCHY section, one keyword at a time; each handler checks its
+// keyword's place (inside a joint, not in an End Site, ...) and reports the
+// line of what is wrong.
+class HierarchyParser {
+ public:
+  HierarchyParser(Lexer& lex, Skeleton& sk, std::vector<int>& joint_lines)
+      : lex(lex), sk(sk), joint_lines(joint_lines) {}
 
-  std::vector<OpenJoint> stack;
-  std::unordered_map<std::string, int> seen;  // joint name -> line, ROOT/JOINT only
-  std::vector<std::string_view> parts;
-  int channels = 0;
+  void run() {
+    Lexer::Token tok = lex.next();
+    if (tok.text.empty()) lex.error(tok.line, "empty file: expected HIERARCHY");
+    if (!iequals(tok.text, "HIERARCHY"))
+      lex.error(tok.line, fmt::format("expected HIERARCHY, found {}", shown(tok.text)));
+    for (;;) {
+      tok = lex.next();
+      if (!keyword(tok)) break;
+    }
+    sk.channel_count = channels;
+  }
 
-  auto open = [&](std::string_view keyword, int line, bool end_site) {
+ private:
+  // One keyword; false after MOTION (the hierarchy is complete).
+  bool keyword(const Lexer::Token& tok) {
+    const std::string_view t = tok.text;
+    if (t.empty()) end_of_file(tok.line);
+    if (iequals(t, "ROOT")) {
+      if (!stack.empty())
+        lex.error(tok.line, fmt::format("ROOT inside joint {} (missing '}}'?)", open_joint().name));
+      open("ROOT", tok.line, false);
+    } else if (iequals(t, "JOINT")) {
+      if (stack.empty()) lex.error(tok.line, "JOINT outside any ROOT (unbalanced braces?)");
+      if (open_joint().end_site) lex.error(tok.line, "JOINT inside an End Site");
+      open("JOINT", tok.line, false);
+    } else if (iequals(t, "End")) {
+      if (stack.empty()) lex.error(tok.line, "End Site outside any joint (unbalanced braces?)");
+      if (open_joint().end_site) lex.error(tok.line, "End Site inside an End Site");
+      Lexer::Token site = lex.next();
+      if (!iequals(site.text, "Site"))
+        lex.error(site.line, fmt::format("expected 'Site' after 'End', found {}", shown(site.text)));
+      open("End Site", tok.line, true);
+    } else if (t == "}") {
+      if (stack.empty()) lex.error(tok.line, "unbalanced braces: '}' with no open joint");
+      if (!stack.back().has_offset)
+        lex.error(tok.line, fmt::format("{} (opened at line {}) has no OFFSET", open_joint().name, stack.back().line));
+      stack.pop_back();
+    } else if (iequals(t, "OFFSET")) {
+      if (stack.empty()) lex.error(tok.line, "OFFSET outside any joint");
+      read_offset(tok.line);
+    } else if (iequals(t, "CHANNELS")) {
+      if (stack.empty()) lex.error(tok.line, "CHANNELS outside any joint");
+      read_channels(tok.line);
+    } else if (iequals(t, "MOTION")) {
+      if (!stack.empty())
+        lex.error(tok.line, fmt::format("unbalanced braces: expected '}}' closing {} (opened at line {}) "
+                                        "before MOTION",
+                                        open_joint().name, stack.back().line));
+      if (sk.joints.empty()) lex.error(tok.line, "MOTION before any ROOT: the hierarchy is empty");
+      lex.end_line();
+      return false;
+    } else if (t == "{") {
+      lex.error(tok.line, "unexpected '{' (expected after a ROOT, JOINT or End Site line)");
+    } else {
+      lex.error(tok.line, fmt::format("expected ROOT, JOINT, End Site, OFFSET, CHANNELS, '}}' or MOTION, "
+                                      "found {}",
+                                      shown(t)));
+    }
+    return true;
+  }
+
+  const Joint& open_joint() const { return sk.joints[static_cast<size_t>(stack.back().joint)]; }
+
+  [[noreturn]] void end_of_file(int line) {
+    if (!stack.empty())
+      lex.error(line, fmt::format("unexpected end of file (truncated?): expected '}}' closing {} "
+                                  "opened at line {}",
+                                  open_joint().name, stack.back().line));
+    if (sk.joints.empty()) lex.error(line, "unexpected end of file: expected ROOT");
+    lex.error(line, "unexpected end of file: missing MOTION section after the hierarchy");
+  }
+
+  // ROOT NAME / JOINT NAME / End Site, then '{' (on the same line or the next).
+  void open(std::string_view keyword, int line, bool end_site) {
     std::string_view name = lex.rest_of_line();
     bool brace = false;
     if (!name.empty() && name.back() == '{') {  // "JOINT Hips {"
       brace = true;
       name.remove_suffix(1);
       while (!name.empty() && is_blank(name.back())) name.remove_suffix(1);
-    }
+  }
     Joint j;
     j.parent = stack.empty() ? -1 : stack.back().joint;
     j.end_site = end_site;
@@ -220,125 +290,81 @@ void parse_hierarchy(Lexer& lex, Skeleton& sk, std::vector<int>& joint_lines) {
       if (!fresh)
         lex.error(line, fmt::format("duplicate joint name '{}' (first defined at line {})", j.name,
                                     it->second));
-    }
+  }
     if (!brace) {
       Lexer::Token b = lex.next();
       if (b.text != "{")
         lex.error(b.line, fmt::format("expected '{{' after {} {}, found {}", keyword, j.name,
                                       b.text.empty() ? std::string("end of file") : shown(b.text)));
-    }
+  }
     if (static_cast<int>(stack.size()) >= kMaxDepth)
       lex.error(line, fmt::format("hierarchy nested deeper than {} joints", kMaxDepth));
     sk.joints.push_back(std::move(j));
     joint_lines.push_back(line);
     stack.push_back({static_cast<int>(sk.joints.size()) - 1, line});
-  };
-
-  for (;;) {
-    tok = lex.next();
-    std::string_view t = tok.text;
-    if (t.empty()) {
-      if (!stack.empty()) {
-        const Joint& j = sk.joints[static_cast<size_t>(stack.back().joint)];
-        lex.error(tok.line, fmt::format("unexpected end of file (truncated?): expected '}}' closing {} "
-                                        "opened at line {}",
-                                        j.name, stack.back().line));
-      }
-      if (sk.joints.empty()) lex.error(tok.line, "unexpected end of file: expected ROOT");
-      lex.error(tok.line, "unexpected end of file: missing MOTION section after the hierarchy");
-    }
-    if (iequals(t, "ROOT")) {
-      if (!stack.empty())
-        lex.error(tok.line, fmt::format("ROOT inside joint {} (missing '}}'?)",
-                                        sk.joints[static_cast<size_t>(stack.back().joint)].name));
-      open("ROOT", tok.line, false);
-    } else if (iequals(t, "JOINT")) {
-      if (stack.empty()) lex.error(tok.line, "JOINT outside any ROOT (unbalanced braces?)");
-      if (sk.joints[static_cast<size_t>(stack.back().joint)].end_site)
-        lex.error(tok.line, "JOINT inside an End Site");
-      open("JOINT", tok.line, false);
-    } else if (iequals(t, "End")) {
-      if (stack.empty()) lex.error(tok.line, "End Site outside any joint (unbalanced braces?)");
-      if (sk.joints[static_cast<size_t>(stack.back().joint)].end_site)
-        lex.error(tok.line, "End Site inside an End Site");
-      Lexer::Token site = lex.next();
-      if (!iequals(site.text, "Site"))
-        lex.error(site.line, fmt::format("expected 'Site' after 'End', found {}", shown(site.text)));
-      open("End Site", tok.line, true);
-    } else if (t == "}") {
-      if (stack.empty()) lex.error(tok.line, "unbalanced braces: '}' with no open joint");
-      const OpenJoint& o = stack.back();
-      const Joint& j = sk.joints[static_cast<size_t>(o.joint)];
-      if (!o.has_offset)
-        lex.error(tok.line, fmt::format("{} (opened at line {}) has no OFFSET", j.name, o.line));
-      stack.pop_back();
-    } else if (iequals(t, "OFFSET")) {
-      if (stack.empty()) lex.error(tok.line, "OFFSET outside any joint");
-      OpenJoint& o = stack.back();
-      Joint& j = sk.joints[static_cast<size_t>(o.joint)];
-      if (o.has_offset) lex.error(tok.line, fmt::format("second OFFSET for {}", j.name));
-      split(lex.rest_of_line(), parts);
-      if (parts.size() != 3)
-        lex.error(tok.line, fmt::format("expected 3 numbers after OFFSET, found {} values", parts.size()));
-      for (int k = 0; k < 3; ++k) {
-        int r = parse_number(parts[static_cast<size_t>(k)], j.offset[k]);
-        if (r == 1)
-          lex.error(tok.line, fmt::format("OFFSET of {}: expected a number, found {}", j.name,
-                                          shown(parts[static_cast<size_t>(k)])));
-        if (r == 2)
-          lex.error(tok.line, fmt::format("OFFSET of {}: {} is not a finite number", j.name,
-                                          shown(parts[static_cast<size_t>(k)])));
-      }
-      o.has_offset = true;
-    } else if (iequals(t, "CHANNELS")) {
-      if (stack.empty()) lex.error(tok.line, "CHANNELS outside any joint");
-      OpenJoint& o = stack.back();
-      Joint& j = sk.joints[static_cast<size_t>(o.joint)];
-      if (j.end_site) lex.error(tok.line, "an End Site cannot have CHANNELS");
-      if (o.has_channels) lex.error(tok.line, fmt::format("second CHANNELS line for {}", j.name));
-      split(lex.rest_of_line(), parts);
-      int n = -1;
-      if (!parts.empty()) {
-        auto [p, ec] = std::from_chars(parts[0].data(), parts[0].data() + parts[0].size(), n);
-        if (ec != std::errc() || p != parts[0].data() + parts[0].size()) n = -1;
-      }
-      if (n < 0 || n > 6)
-        lex.error(tok.line, fmt::format("expected a channel count from 0 to 6 after CHANNELS, found {}",
-                                        parts.empty() ? std::string("nothing") : shown(parts[0])));
-      if (static_cast<int>(parts.size()) - 1 != n)
-        lex.error(tok.line, fmt::format("CHANNELS declares {} channels but lists {}", n, parts.size() - 1));
-      for (int k = 1; k <= n; ++k) {
-        Channel c{};
-        if (!parse_channel(parts[static_cast<size_t>(k)], c))
-          lex.error(tok.line, fmt::format("unknown channel {} (expected Xposition, Yposition, Zposition, "
-                                          "Xrotation, Yrotation or Zrotation)",
-                                          shown(parts[static_cast<size_t>(k)])));
-        if (std::find(j.channels.begin(), j.channels.end(), c) != j.channels.end())
-          lex.error(tok.line, fmt::format("channel {} listed twice for {}", channel_name(c), j.name));
-        j.channels.push_back(c);
-      }
-      j.first_channel = channels;
-      channels += n;
-      o.has_channels = true;
-    } else if (iequals(t, "MOTION")) {
-      if (!stack.empty()) {
-        const Joint& j = sk.joints[static_cast<size_t>(stack.back().joint)];
-        lex.error(tok.line, fmt::format("unbalanced braces: expected '}}' closing {} (opened at line {}) "
-                                        "before MOTION",
-                                        j.name, stack.back().line));
-      }
-      if (sk.joints.empty()) lex.error(tok.line, "MOTION before any ROOT: the hierarchy is empty");
-      lex.end_line();
-      break;
-    } else if (t == "{") {
-      lex.error(tok.line, "unexpected '{' (expected after a ROOT, JOINT or End Site line)");
-    } else {
-      lex.error(tok.line, fmt::format("expected ROOT, JOINT, End Site, OFFSET, CHANNELS, '}}' or MOTION, "
-                                      "found {}",
-                                      shown(t)));
-    }
   }
-  sk.channel_count = channels;
+
+  void read_offset(int line) {
+    OpenJoint& o = stack.back();
+    Joint& j = sk.joints[static_cast<size_t>(o.joint)];
+    if (o.has_offset) lex.error(line, fmt::format("second OFFSET for {}", j.name));
+    split(lex.rest_of_line(), parts);
+    if (parts.size() != 3)
+      lex.error(line, fmt::format("expected 3 numbers after OFFSET, found {} values", parts.size()));
+    for (int k = 0; k < 3; ++k) {
+      int r = parse_number(parts[static_cast<size_t>(k)], j.offset[k]);
+      if (r == 1)
+        lex.error(line, fmt::format("OFFSET of {}: expected a number, found {}", j.name,
+                                    shown(parts[static_cast<size_t>(k)])));
+      if (r == 2)
+        lex.error(line, fmt::format("OFFSET of {}: {} is not a finite number", j.name,
+                                    shown(parts[static_cast<size_t>(k)])));
+    }
+    o.has_offset = true;
+  }
+
+  void read_channels(int line) {
+    OpenJoint& o = stack.back();
+    Joint& j = sk.joints[static_cast<size_t>(o.joint)];
+    if (j.end_site) lex.error(line, "an End Site cannot have CHANNELS");
+    if (o.has_channels) lex.error(line, fmt::format("second CHANNELS line for {}", j.name));
+    split(lex.rest_of_line(), parts);
+    int n = -1;
+    if (!parts.empty()) {
+      auto [p, ec] = std::from_chars(parts[0].data(), parts[0].data() + parts[0].size(), n);
+      if (ec != std::errc() || p != parts[0].data() + parts[0].size()) n = -1;
+    }
+    if (n < 0 || n > 6)
+      lex.error(line, fmt::format("expected a channel count from 0 to 6 after CHANNELS, found {}",
+                                      parts.empty() ? std::string("nothing") : shown(parts[0])));
+    if (static_cast<int>(parts.size()) - 1 != n)
+      lex.error(line, fmt::format("CHANNELS declares {} channels but lists {}", n, parts.size() - 1));
+    for (int k = 1; k <= n; ++k) {
+      Channel c{};
+      if (!parse_channel(parts[static_cast<size_t>(k)], c))
+        lex.error(line, fmt::format("unknown channel {} (expected Xposition, Yposition, Zposition, "
+                                    "Xrotation, Yrotation or Zrotation)",
+                                    shown(parts[static_cast<size_t>(k)])));
+      if (std::find(j.channels.begin(), j.channels.end(), c) != j.channels.end())
+        lex.error(line, fmt::format("channel {} listed twice for {}", channel_name(c), j.name));
+      j.channels.push_back(c);
+    }
+    j.first_channel = channels;
+    channels += n;
+    o.has_channels = true;
+  }
+
+  Lexer& lex;
+  Skeleton& sk;
+  std::vector<int>& joint_lines;
+  std::vector<OpenJoint> stack;
+  std::unordered_map<std::string, int> seen;  // joint name -> line, ROOT/JOINT only
+  std::vector<std::string_view> parts;
+  int channels = 0;
+};
+
+void parse_hierarchy(Lexer& lex, Skeleton& sk, std::vector<int>& joint_lines) {
+  HierarchyParser(lex, sk, joint_lines).run();
 }
 
 // "Frames: 344" / "Frame Time:\t.0083333": returns the text after the label.
