@@ -5,7 +5,7 @@
 // per segment), each measured against the training clips at the output frame
 // time (motion/metrics.h).  Prints one markdown table; not a timing benchmark.
 //
-//   bench_quality [--iterations N] [--rig NAME] [--out DIR]
+//   bench_quality [--iterations N] [--rig NAME] [--out DIR] [--no-foot-lock]
 //     --out DIR: also writes each motion (BVH) there
 #include <fmt/format.h>
 
@@ -17,6 +17,7 @@
 
 #include "base/error.h"
 #include "motion/bvh.h"
+#include "motion/metrics.h"
 #include "synth/quality.h"
 
 namespace fs = std::filesystem;
@@ -59,12 +60,14 @@ std::vector<Case> cases(const fs::path& m) {
 int main(int argc, char** argv) {
   int iterations = 200;
   std::string only, out;
+  bool foot_lock = true;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--iterations") && i + 1 < argc) iterations = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--rig") && i + 1 < argc) only = argv[++i];
     else if (!std::strcmp(argv[i], "--out") && i + 1 < argc) out = argv[++i];
+    else if (!std::strcmp(argv[i], "--no-foot-lock")) foot_lock = false;
     else {
-      std::fprintf(stderr, "usage: bench_quality [--iterations N] [--rig NAME] [--out DIR]\n");
+      std::fprintf(stderr, "usage: bench_quality [--iterations N] [--rig NAME] [--out DIR] [--no-foot-lock]\n");
       return 2;
     }
   }
@@ -78,12 +81,20 @@ int main(int argc, char** argv) {
     if (!only.empty() && c.rig.name != only) continue;
     try {
       synth::TrainedRig rig = synth::train_rig(c.rig, iterations);
+      if (std::getenv("QDEBUG")) {
+        auto rec = synth::training_reconstruction(rig.model);
+        for (size_t i = 0; i < rec.size(); ++i) {
+          auto a = motion::compare_motion(rec[i], {rig.references[i]});
+          std::printf("recon %zu: p99 %.0f max %.0f (source %.0f %.0f) frames %d/%d dt %.4f/%.4f\n", i, a.clip.joint_speed_p99 * a.figure.cm_per_unit, a.clip.joint_speed_max * a.figure.cm_per_unit, a.reference->joint_speed_p99 * a.figure.cm_per_unit, a.reference->joint_speed_max * a.figure.cm_per_unit, rec[i].frame_count(), rig.references[i].frame_count(), rec[i].frame_time, rig.references[i].frame_time);
+        }
+      }
       synth::QueryContext ctx;
       ctx.nearest = true;
       for (synth::PathKind path : {synth::PathKind::Linear, synth::PathKind::Spline, synth::PathKind::Confident})
         for (int timing = 0; timing < 2; ++timing) {
           synth::SynthOptions o;
           o.path = path;
+          o.foot_lock = foot_lock;
           o.frame_time = synth::source_frame_time(rig.model);
           if (timing == 0) o.tempo_data = true;
           else o.segment_seconds = {1.5};
@@ -101,6 +112,15 @@ int main(int argc, char** argv) {
                       r.joint_speed_max * cm, m.root_turn_max, r.root_turn_max, m.slide_mean * cm, r.slide_mean * cm,
                       m.penetration_max * cm, run.key_error_cm, run.key_lock_cm, verdict.c_str());
           std::fflush(stdout);
+          if (std::getenv("QDEBUG")) {
+            motion::Track t = motion::make_track(run.result.clip, run.metrics.figure.root);
+            std::printf("limit %.0f cm/s turn %.1f deg/s over %.2f lift %.2f cm unreach %d\n", run.result.speed_limit * cm, run.result.turn_limit, run.result.over_range, run.result.lock.root_lift_max * cm, run.result.lock.unreachable);
+            for (int f = 0; f + 1 < t.frames(); ++f) {
+              double mx = 0; int mj = 0;
+              for (size_t j = 0; j < t.position[f].size(); ++j) { double v = (t.position[f + 1][j] - t.position[f][j]).norm() / m.frame_time * cm; if (v > mx) { mx = v; mj = (int)j; } }
+              if (mx > 1.2 * r.joint_speed_p99 * cm) std::printf("  f%d %.0f %s change %.1f\n", f, mx, run.result.clip.skeleton.joints[mj].name.c_str(), run.result.lock.frame_change.empty() ? 0.0 : run.result.lock.frame_change[f] * cm);
+            }
+          }
           if (!out.empty()) {
             std::string name = fmt::format("{}_{}_{}.bvh", c.rig.name, path_kind_name(path), timing == 0 ? "data" : "seconds");
             run.result.clip.name = name;

@@ -72,6 +72,47 @@ bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const 
   return reach;
 }
 
+double anchor_root_to_contacts(Clip& clip, const Figure& fig, const std::vector<std::vector<bool>>& contact) {
+  const int F = clip.frame_count();
+  if (fig.legs.empty() || F < 2 || contact.size() != fig.legs.size()) return 0.0;
+  const Skeleton& s = clip.skeleton;
+  const int up = fig.up_axis;
+  const Joint& root = s.joints[static_cast<size_t>(fig.root)];
+  std::array<int, 3> col{-1, -1, -1};  // the root's position channel per world axis
+  for (size_t c = 0; c < root.channels.size(); ++c)
+    if (is_position(root.channels[c])) col[static_cast<size_t>(channel_axis(root.channels[c]))] = root.first_channel + static_cast<int>(c);
+  WorldPose pose;
+  std::vector<std::vector<Eigen::Vector3d>> ankle(fig.legs.size(), std::vector<Eigen::Vector3d>(static_cast<size_t>(F)));
+  Eigen::Matrix3d parent = Eigen::Matrix3d::Identity();
+  for (int f = 0; f < F; ++f) {
+    forward_kinematics(s, clip.frames.row(f).data(), pose);
+    for (size_t l = 0; l < fig.legs.size(); ++l) ankle[l][static_cast<size_t>(f)] = pose.position[static_cast<size_t>(fig.legs[l].ankle)];
+    if (f == 0 && root.parent >= 0) parent = pose.rotation[static_cast<size_t>(root.parent)];
+  }
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+  double largest = 0.0;
+  for (int f = 1; f < F; ++f) {
+    Eigen::Vector3d d = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (size_t l = 0; l < fig.legs.size(); ++l)
+      if (contact[l][static_cast<size_t>(f)] && contact[l][static_cast<size_t>(f - 1)]) {
+        d += ankle[l][static_cast<size_t>(f)] - ankle[l][static_cast<size_t>(f - 1)];
+        ++n;
+      }
+    if (n > 0) {
+      d /= n;
+      d[up] = 0;
+      shift -= d;
+      largest = std::max(largest, shift.norm());
+    }
+    // Frame f and every later one carry the shift accumulated so far.
+    Eigen::Vector3d local = parent.transpose() * shift;
+    for (int k = 0; k < 3; ++k)
+      if (col[static_cast<size_t>(k)] >= 0) clip.frames(f, col[static_cast<size_t>(k)]) += local[k];
+  }
+  return largest;
+}
+
 FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
                                const std::vector<std::vector<bool>>& contact, const FootLockOptions& o) {
   FootLockReport rep;

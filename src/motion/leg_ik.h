@@ -40,6 +40,14 @@ struct FootLockReport {
   std::vector<double> frame_change;   // per frame: largest joint displacement (units)
 };
 
+// The root's ground-plane travel taken from the feet in contact (method.md
+// §6.5): from each frame to the next where some foot is in contact at both,
+// the root is shifted so those feet's ankles keep their ground-plane
+// position (their mean step is taken off the root); elsewhere the root keeps
+// its own travel.  Only the root's position channels change.  Returns the
+// largest shift (units) from the clip's own root path.
+double anchor_root_to_contacts(Clip& clip, const Figure& figure, const std::vector<std::vector<bool>>& contact);
+
 // contact[leg][frame] (legs as in `figure`).  Throws Error when a leg joint
 // lacks three rotation channels.
 FootLockReport apply_foot_lock(Clip& clip, const Figure& figure, double floor,

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <queue>
 
 #include "base/error.h"
@@ -278,6 +279,12 @@ struct TempoField {
   double median = 0.0;
   double gamma = 1.0;
 
+  static bool possible(const gp::PoseModel& model) {
+    for (const auto& s : model.segments())
+      if (s.rows > 1) return true;
+    return false;
+  }
+
   explicit TempoField(const gp::PoseModel& model) {
     const Eigen::MatrixXd& X = model.latent();
     gamma = model.gp().gamma();
@@ -467,6 +474,32 @@ struct TrainingFeet {
   double floor = 0.0;
   std::vector<Eigen::VectorXd> contact;  // per leg, per training row: 0 or 1
   std::vector<motion::Clip> clips;
+  // The retiming limits (method.md §6.4): the reconstruction's joint speed
+  // p95 (units/s) and 0.9 × its largest root turn rate (degrees/s).
+  double speed_limit = std::numeric_limits<double>::infinity();
+  double turn_limit = std::numeric_limits<double>::infinity();
+
+  // Contacts along latent points whose decoded poses are `pre`: a leg is in
+  // contact where the kernel-weighted contact of the training rows exceeds
+  // 1/2 and its foot is within 0.15 leg lengths of the floor.
+  std::vector<std::vector<bool>> contacts_at(const gp::PoseModel& model, const std::vector<Eigen::Vector2d>& points,
+                                             const motion::Track& pre) const {
+    const Eigen::MatrixXd& X = model.latent();
+    const double g = model.gp().gamma();
+    std::vector<std::vector<bool>> c(figure.legs.size(), std::vector<bool>(points.size(), false));
+    for (size_t f = 0; f < points.size(); ++f) {
+      Eigen::VectorXd w = ((X.rowwise() - points[f].transpose()).rowwise().squaredNorm() * (-0.5 * g)).array().exp();
+      double sw = w.sum();
+      if (!(sw > 1e-12)) continue;
+      for (size_t l = 0; l < c.size(); ++l) {
+        double p = w.dot(contact[l]) / sw;
+        double low = std::numeric_limits<double>::infinity();
+        for (int j : figure.legs[l].foot) low = std::min(low, pre.position[f][static_cast<size_t>(j)][figure.up_axis]);
+        c[l][f] = p > 0.5 && low - floor < 0.15 * figure.leg_length;
+      }
+    }
+    return c;
+  }
 
   explicit TrainingFeet(const gp::PoseModel& model) : clips(training_reconstruction(model)) {
     std::vector<const motion::Clip*> ptr;
@@ -485,6 +518,26 @@ struct TrainingFeet {
       for (size_t l = 0; l < c.size(); ++l)
         for (size_t f = 0; f < c[l].size(); ++f)
           contact[l](model.segments()[s].first_row + static_cast<int>(f)) = c[l][f] ? 1.0 : 0.0;
+    }
+    std::vector<motion::Track> moving;
+    for (const auto& t : tracks)
+      if (t.frames() > 1) moving.push_back(t);
+    if (!moving.empty()) {
+      const motion::Skeleton& sk = model.skeleton();
+      motion::MotionMetrics m = motion::measure_tracks(
+          moving, sk, figure, floor, motion::bone_lengths(moving, static_cast<int>(sk.joints.size()), sk));
+      // p95 rather than p99: where the GP fits its rows loosely (repeated
+      // poses at different heights, as in the ladder sample) the
+      // reconstruction's fastest frames are faster than the capture.
+      std::vector<double> v;
+      for (const auto& t : moving)
+        for (int f = 0; f + 1 < t.frames(); ++f)
+          for (size_t j = 0; j < t.position[static_cast<size_t>(f)].size(); ++j)
+            v.push_back((t.position[static_cast<size_t>(f + 1)][j] - t.position[static_cast<size_t>(f)][j]).norm() / t.frame_time);
+      std::nth_element(v.begin(), v.begin() + static_cast<long>(0.95 * static_cast<double>(v.size() - 1)), v.end());
+      double p95 = v[static_cast<size_t>(0.95 * static_cast<double>(v.size() - 1))];
+      if (p95 > 0) speed_limit = p95;
+      if (m.root_turn_rate_max > 0) turn_limit = 0.9 * m.root_turn_rate_max;
     }
   }
 };
@@ -534,7 +587,7 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
     for (size_t k = 0; k + 1 < kx.size(); ++k) segs.push_back(resample({kx[k], kx[k + 1]}, kDense));
   } else if (kind == PathKind::Spline) {
     Spline sp(kx);
-    for (size_t k = 0; k + 1 < kx.size(); ++k) segs.push_back(sp.piece(sp.t[k], sp.t[k + 1], kDense));
+    for (size_t k = 0; k + 1 < kx.size(); ++k) segs.push_back(sp.piece(sp.t[k], sp.t[k + 1], 1024));
   } else {
     Eigen::VectorXd th = model.height(model.latent());
     std::vector<double> tv(th.data(), th.data() + th.size());
@@ -617,59 +670,144 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
     segs = std::move(best.segs);
   }
 
-  // 2. Frames per segment, and where they fall.
+  // 2. Retiming (method.md §6.4).  Each segment is resampled densely and
+  // decoded once at the data's tempo (every step lasting the time the
+  // training clips near it take for that latent distance); each step then
+  // lasts at least as long as keeps every joint under the training clips'
+  // p99 speed and the root under their largest turn rate.  Frames are spread
+  // evenly in that time, so the motion is a time warp of the data-tempo
+  // motion: the root travels v(x) × data time per step, consistent with the
+  // limbs, whatever the timing asks for.
+  TrainingFeet feet(model);
+  if (o.tempo_data && !TempoField::possible(model)) fail("--tempo data needs training clips of at least two frames");
   std::optional<TempoField> tempo;
-  if (o.tempo_data) tempo.emplace(model);
-  double total_length = 0;
-  for (const auto& p : segs) total_length += length(p);
-  auto sample = [&](const std::vector<Polyline>& polylines, std::vector<int>* key_frames, double* total,
-                    std::vector<std::vector<double>>* at_out) {
-    std::vector<Eigen::Vector2d> path{kx[0]};
-    if (key_frames) key_frames->push_back(0);
-    for (size_t k = 0; k < polylines.size(); ++k) {
-      const Polyline& p = polylines[k];
-      if (total) *total += length(p);
-      // Cumulative arc length and "time" (arc length / local training speed,
-      // in output frames).
-      std::vector<double> s(p.size(), 0.0), tau(p.size(), 0.0);
-      for (size_t i = 1; i < p.size(); ++i) {
-        double ds = (p[i] - p[i - 1]).norm();
-        s[i] = s[i - 1] + ds;
-        tau[i] = tau[i - 1] + (tempo ? ds / tempo->at(0.5 * (p[i] + p[i - 1])) * (row_dt / out_dt) : ds);
-      }
-      int n = o.frames_per_segment;
-      double seconds = -1;
-      if (!o.segment_seconds.empty()) seconds = o.segment_seconds[o.segment_seconds.size() == 1 ? 0 : k];
-      else if (o.duration > 0) seconds = o.duration * (total_length > 0 ? length(p) / total_length : 1.0 / static_cast<double>(polylines.size()));
-      if (tempo) {
-        if (tau.back() > 100000) fail("the path needs {:.0f} frames at the data's tempo; that is too many", tau.back());
-        n = std::max(1, static_cast<int>(std::lround(tau.back())));
-      } else if (seconds > 0) {
-        if (seconds / out_dt > 100000) fail("{:.4g} s at {:.4g} s per frame is too many frames", seconds, out_dt);
-        n = std::max(1, static_cast<int>(std::lround(seconds / out_dt)));
-      }
-      std::vector<double> at;
-      for (int f = 1; f <= n; ++f) {
-        double t = tau.back() * f / n;
-        auto it = std::lower_bound(tau.begin(), tau.end(), t);
-        size_t i = std::clamp<size_t>(static_cast<size_t>(it - tau.begin()), 1, tau.size() - 1);
-        double span = tau[i] - tau[i - 1];
-        double fr = span > 0 ? (t - tau[i - 1]) / span : 1.0;
-        at.push_back(s[i - 1] + fr * (s[i] - s[i - 1]));
-      }
-      Polyline pts = at_lengths(p, at);
-      pts.back() = kx[k + 1];  // the key itself, exactly
-      path.insert(path.end(), pts.begin(), pts.end());
-      if (key_frames) key_frames->push_back(static_cast<int>(path.size()) - 1);
-      if (at_out) at_out->push_back(std::move(at));
+  if (TempoField::possible(model)) tempo.emplace(model);
+  constexpr int kSteps = 1024;  // dense steps per segment
+  for (auto& p : segs) p = resample(p, kSteps);
+  std::vector<std::string> feature_names = model.encoding().feature_names();
+  std::vector<Eigen::Index> velocity_cols;
+  for (size_t c = 0; c < feature_names.size(); ++c)
+    if (feature_names[c].starts_with("root.v") || feature_names[c] == "root.yaw_rate")
+      velocity_cols.push_back(static_cast<Eigen::Index>(c));
+  Eigen::MatrixXd train_features;
+  model.predict(model.latent(), &train_features, nullptr);
+  // The GP mean between training points of a nearly noise-free model can
+  // overshoot far beyond anything captured (root heights of tens of
+  // metres): keep every feature within the training rows' range, widened by
+  // 10% of it (velocities and the yaw rate: within the range itself).
+  auto features_at = [&](const Eigen::MatrixXd& X, long* clamped) {
+    Eigen::MatrixXd F;
+    model.predict(X, &F, nullptr);
+    for (Eigen::Index c = 0; c < F.cols(); ++c) {
+      bool vel = std::find(velocity_cols.begin(), velocity_cols.end(), c) != velocity_cols.end();
+      double lo = train_features.col(c).minCoeff(), hi = train_features.col(c).maxCoeff(), pad = vel ? 0.0 : 0.1 * (hi - lo);
+      if (clamped) *clamped += ((F.col(c).array() < lo - pad) || (F.col(c).array() > hi + pad)).count();
+      F.col(c) = F.col(c).cwiseMax(lo - pad).cwiseMin(hi + pad);
     }
-    return path;
+    return F;
   };
-  std::vector<std::vector<double>> frame_lengths;
-  std::vector<Eigen::Vector2d> path = sample(segs, &r.key_frames, &r.latent_length, &frame_lengths);
-  std::vector<Polyline> lines;
-  for (size_t k = 0; k + 1 < kx.size(); ++k) lines.push_back(resample({kx[k], kx[k + 1]}, kDense));
-  std::vector<Eigen::Vector2d> straight = sample(lines, nullptr, nullptr, nullptr);
+  // Velocity features are per second and decode integrates them over the
+  // model's frame time: scale row i so it moves the root by v · data_dt(i).
+  auto decode_timed = [&](Eigen::MatrixXd F, const std::vector<double>& data_dt) {
+    for (Eigen::Index i = 0; i < F.rows(); ++i) {
+      double dt = data_dt.empty() ? row_dt : data_dt[std::min<size_t>(static_cast<size_t>(i), data_dt.size() - 1)];
+      for (Eigen::Index c : velocity_cols) F(i, c) *= dt / row_dt;
+    }
+    return model.encoding().decode(F, o.start);
+  };
+  auto to_matrix = [](const std::vector<Eigen::Vector2d>& v) {
+    Eigen::MatrixXd M(static_cast<Eigen::Index>(v.size()), 2);
+    for (size_t i = 0; i < v.size(); ++i) M.row(static_cast<Eigen::Index>(i)) = v[i].transpose();
+    return M;
+  };
+  // The dense profile: data time and the time the limits need, per step.
+  std::vector<Eigen::Vector2d> dense{kx[0]};
+  for (const auto& p : segs) dense.insert(dense.end(), p.begin() + 1, p.end());
+  const size_t nsteps = dense.size() - 1;
+  std::vector<double> data_dt(nsteps), need_dt(nsteps);
+  const double median_step = tempo ? tempo->median : std::max(length(dense) / static_cast<double>(nsteps), 1e-9);
+  for (size_t i = 0; i < nsteps; ++i) {
+    double ds = (dense[i + 1] - dense[i]).norm();
+    double speed = tempo ? tempo->at(0.5 * (dense[i] + dense[i + 1])) : median_step;
+    data_dt[i] = ds / speed * row_dt;
+  }
+  r.speed_limit = feet.speed_limit;
+  r.turn_limit = feet.turn_limit;
+  {
+    motion::Clip dc;
+    dc.skeleton = model.skeleton();
+    dc.frame_time = row_dt;
+    dc.frames = decode_timed(features_at(to_matrix(dense), nullptr), data_dt);
+    motion::Track tr = motion::make_track(dc, feet.figure.root);
+    if (o.foot_lock && !feet.figure.legs.empty()) {
+      // The root as the output will have it: anchored to the feet in contact.
+      motion::anchor_root_to_contacts(dc, feet.figure, feet.contacts_at(model, dense, tr));
+      tr = motion::make_track(dc, feet.figure.root);
+    }
+    for (size_t i = 0; i < nsteps; ++i) {
+      double disp = 0;
+      for (size_t j = 0; j < tr.position[i].size(); ++j) disp = std::max(disp, (tr.position[i + 1][j] - tr.position[i][j]).norm());
+      Eigen::AngleAxisd turn(tr.root_rotation[i].transpose() * tr.root_rotation[i + 1]);
+      double deg = std::abs(turn.angle()) * 180.0 / M_PI;
+      need_dt[i] = std::max({data_dt[i], disp / feet.speed_limit, deg / feet.turn_limit});
+    }
+  }
+  std::vector<double> seg_need(segs.size(), 0.0);
+  for (size_t k = 0; k < segs.size(); ++k)
+    for (size_t i = k * kSteps; i < (k + 1) * kSteps; ++i) seg_need[k] += need_dt[i];
+  const double total_need = std::accumulate(seg_need.begin(), seg_need.end(), 0.0);
+  for (const auto& p : segs) r.latent_length += length(p);
+
+  // Frames per segment, and where they fall (evenly in the needed time).
+  std::vector<std::vector<double>> frame_lengths;  // arc length along segs[k] of each frame after its start
+  std::vector<Eigen::Vector2d> path{kx[0]};
+  std::vector<double> frame_data_time{0.0};       // cumulative data time of each frame
+  std::vector<int> seg_frames;
+  r.key_frames.push_back(0);
+  double data_acc = 0;
+  for (size_t k = 0; k < segs.size(); ++k) {
+    const Polyline& p = segs[k];
+    std::vector<double> s(p.size(), 0.0), tau(p.size(), 0.0), dtime(p.size(), 0.0);
+    for (size_t i = 1; i < p.size(); ++i) {
+      s[i] = s[i - 1] + (p[i] - p[i - 1]).norm();
+      tau[i] = tau[i - 1] + need_dt[k * kSteps + i - 1];
+      dtime[i] = dtime[i - 1] + data_dt[k * kSteps + i - 1];
+    }
+    int n = o.frames_per_segment;
+    double seconds = -1;
+    if (!o.segment_seconds.empty()) seconds = o.segment_seconds[o.segment_seconds.size() == 1 ? 0 : k];
+    else if (o.duration > 0) seconds = o.duration * (total_need > 0 ? seg_need[k] / total_need : 1.0 / static_cast<double>(segs.size()));
+    if (o.tempo_data) seconds = seg_need[k];
+    if (seconds > 0) {
+      if (seconds / out_dt > 100000) fail("{:.4g} s at {:.4g} s per frame is too many frames", seconds, out_dt);
+      n = std::max(1, static_cast<int>(std::lround(seconds / out_dt)));
+    }
+    seg_frames.push_back(n);
+    r.segment_need_seconds.push_back(seg_need[k]);
+    r.segment_seconds.push_back(n * out_dt);
+    std::vector<double> at;
+    for (int f = 1; f <= n; ++f) {
+      double t = tau.back() * f / n;
+      auto it = std::lower_bound(tau.begin(), tau.end(), t);
+      size_t i = std::clamp<size_t>(static_cast<size_t>(it - tau.begin()), 1, tau.size() - 1);
+      double span = tau[i] - tau[i - 1];
+      double fr = span > 0 ? std::clamp((t - tau[i - 1]) / span, 0.0, 1.0) : 1.0;
+      at.push_back(s[i - 1] + fr * (s[i] - s[i - 1]));
+      frame_data_time.push_back(data_acc + dtime[i - 1] + fr * (dtime[i] - dtime[i - 1]));
+    }
+    data_acc += dtime.back();
+    Polyline pts = at_lengths(p, at);
+    pts.back() = kx[k + 1];  // the key itself, exactly
+    path.insert(path.end(), pts.begin(), pts.end());
+    r.key_frames.push_back(static_cast<int>(path.size()) - 1);
+    frame_lengths.push_back(std::move(at));
+  }
+  r.over_range = 0;
+  for (size_t k = 0; k < segs.size(); ++k) r.over_range = std::max(r.over_range, r.segment_need_seconds[k] / r.segment_seconds[k]);
+  // The straight segments with the same frames, for comparison.
+  std::vector<Eigen::Vector2d> straight{kx[0]};
+  for (size_t k = 0; k + 1 < kx.size(); ++k)
+    for (int f = 1; f <= seg_frames[k]; ++f) straight.push_back(kx[k] + (kx[k + 1] - kx[k]) * (static_cast<double>(f) / seg_frames[k]));
 
   // The floor along the whole curve: 16 points per frame.
   if (kind == PathKind::Confident) {
@@ -696,63 +834,24 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
   }
 
   // 3. Heights, poses, the clip.
-  auto to_matrix = [](const std::vector<Eigen::Vector2d>& v) {
-    Eigen::MatrixXd M(static_cast<Eigen::Index>(v.size()), 2);
-    for (size_t i = 0; i < v.size(); ++i) M.row(static_cast<Eigen::Index>(i)) = v[i].transpose();
-    return M;
-  };
   r.path = to_matrix(path);
   r.height = model.height(r.path);
   r.mean_height = r.height.mean();
   r.straight_mean_height = model.height(to_matrix(straight)).mean();
   r.tempo = path.size() > 1 ? r.latent_length / static_cast<double>(path.size() - 1) : 0.0;
-  Eigen::MatrixXd features;
-  model.predict(r.path, &features, nullptr);
-  {
-    // The GP mean between training points of a nearly noise-free model can
-    // overshoot far beyond anything captured (root heights of tens of
-    // metres): keep every feature within the training rows' range, widened
-    // by 10% of it.
-    Eigen::MatrixXd train;
-    model.predict(model.latent(), &train, nullptr);
-    for (Eigen::Index c = 0; c < features.cols(); ++c) {
-      double lo = train.col(c).minCoeff(), hi = train.col(c).maxCoeff(), pad = 0.1 * (hi - lo);
-      r.clamped_values += ((features.col(c).array() < lo - pad) || (features.col(c).array() > hi + pad)).count();
-      features.col(c) = features.col(c).cwiseMax(lo - pad).cwiseMin(hi + pad);
-    }
-  }
-  if (out_dt != row_dt) {
-    // Velocity features are per second and decode integrates them over the
-    // model's frame time: scale them so each output frame moves by v · out_dt.
-    std::vector<std::string> names = model.encoding().feature_names();
-    for (size_t c = 0; c < names.size(); ++c)
-      if (names[c].starts_with("root.v") || names[c] == "root.yaw_rate") features.col(static_cast<Eigen::Index>(c)) *= out_dt / row_dt;
-  }
+  std::vector<double> frame_dt;
+  for (size_t f = 0; f + 1 < frame_data_time.size(); ++f) frame_dt.push_back(frame_data_time[f + 1] - frame_data_time[f]);
   r.clip.name = "synth";
   r.clip.skeleton = model.skeleton();
   r.clip.frame_time = out_dt;
-  r.clip.frames = model.encoding().decode(features, o.start);
+  r.clip.frames = decode_timed(features_at(r.path, &r.clamped_values), frame_dt);
 
   // 4. Feet: contacts from the training rows nearest in latent space, lock and clamp.
-  TrainingFeet feet(model);
   r.key_change.assign(keys.size(), 0.0);
   r.key_locked.assign(keys.size(), false);
   if (o.foot_lock && !feet.figure.legs.empty()) {
-    const Eigen::MatrixXd& X = model.latent();
-    const double g = model.gp().gamma();
-    motion::Track pre = motion::make_track(r.clip, feet.figure.root);
-    std::vector<std::vector<bool>> contact(feet.figure.legs.size(), std::vector<bool>(path.size(), false));
-    for (size_t f = 0; f < path.size(); ++f) {
-      Eigen::VectorXd w = ((X.rowwise() - path[f].transpose()).rowwise().squaredNorm() * (-0.5 * g)).array().exp();
-      double sw = w.sum();
-      if (!(sw > 1e-12)) continue;
-      for (size_t l = 0; l < contact.size(); ++l) {
-        double p = w.dot(feet.contact[l]) / sw;
-        double low = std::numeric_limits<double>::infinity();
-        for (int j : feet.figure.legs[l].foot) low = std::min(low, pre.position[f][static_cast<size_t>(j)][feet.figure.up_axis]);
-        contact[l][f] = p > 0.5 && low - feet.floor < 0.15 * feet.figure.leg_length;
-      }
-    }
+    std::vector<std::vector<bool>> contact = feet.contacts_at(model, path, motion::make_track(r.clip, feet.figure.root));
+    r.root_anchor_shift = motion::anchor_root_to_contacts(r.clip, feet.figure, contact);
     motion::FootLockOptions fo;
     r.lock = motion::apply_foot_lock(r.clip, feet.figure, feet.floor, contact, fo);
     r.foot_lock = true;

@@ -129,9 +129,19 @@ struct SynthResult {
   // Feature values of f(x) outside the training rows' range (widened by 10%)
   // and clamped to it: the GP mean's overshoot between training points.
   long clamped_values = 0;
+  // Retiming (method.md §6.4): the limits each step was held to, and per
+  // segment the seconds they need against the seconds it was given.
+  // over_range > 1: the timing asked for is that many times faster than the
+  // training clips' range (the largest over the segments).
+  double speed_limit = 0.0;                 // units/s (the training reconstruction's joint speed p99)
+  double turn_limit = 0.0;                  // degrees/s
+  std::vector<double> segment_need_seconds;
+  std::vector<double> segment_seconds;
+  double over_range = 0.0;
   // Foot lock (when on and the rig has legs).
   bool foot_lock = false;
   motion::FootLockReport lock;
+  double root_anchor_shift = 0.0;        // largest root shift by anchoring it to the feet in contact (units)
   std::vector<double> key_change;        // per key: largest joint displacement by the lock (units)
   std::vector<bool> key_locked;          // per key: a foot was locked or clamped there
   // The output against the model's reconstruction of its training rows at
