@@ -482,8 +482,13 @@ struct TrainingFeet {
   // Contacts along latent points whose decoded poses are `pre`: a leg is in
   // contact where the kernel-weighted contact of the training rows exceeds
   // 1/2 and its foot is within 0.15 leg lengths of the floor.
+  // With `detected`, a foot the metrics' own rule finds in contact on `pre`
+  // (low and slow, motion/metrics.h) counts too, so no foot slides where the
+  // figures look for contact.
   std::vector<std::vector<bool>> contacts_at(const gp::PoseModel& model, const std::vector<Eigen::Vector2d>& points,
-                                             const motion::Track& pre) const {
+                                             const motion::Track& pre, bool detected = false) const {
+    std::vector<std::vector<bool>> seen;
+    if (detected) seen = motion::detect_contacts(pre, figure, floor);
     const Eigen::MatrixXd& X = model.latent();
     const double g = model.gp().gamma();
     std::vector<std::vector<bool>> c(figure.legs.size(), std::vector<bool>(points.size(), false));
@@ -495,7 +500,7 @@ struct TrainingFeet {
         double p = w.dot(contact[l]) / sw;
         double low = std::numeric_limits<double>::infinity();
         for (int j : figure.legs[l].foot) low = std::min(low, pre.position[f][static_cast<size_t>(j)][figure.up_axis]);
-        c[l][f] = p > 0.5 && low - floor < 0.15 * figure.leg_length;
+        c[l][f] = (p > 0.5 || (detected && seen[l][f])) && low - floor < 0.15 * figure.leg_length;
       }
     }
     return c;
@@ -506,12 +511,25 @@ struct TrainingFeet {
     for (const auto& c : clips) ptr.push_back(&c);
     figure = motion::analyse_figure(ptr);
     std::vector<motion::Track> tracks;
-    floor = std::numeric_limits<double>::infinity();
+    // The floor: the 2nd percentile of the frames' lowest foot points, not
+    // the lowest: where the GP fits its rows loosely the reconstruction's
+    // feet dip below the captured floor now and then.
+    std::vector<double> lows;
     for (const auto& c : clips) {
       tracks.push_back(motion::make_track(c, figure.root));
-      floor = std::min(floor, motion::lowest_foot_point(tracks.back(), figure));
+      for (const auto& p : tracks.back().position) {
+        double lo = std::numeric_limits<double>::infinity();
+        for (const auto& l : figure.legs)
+          for (int j : l.foot) lo = std::min(lo, p[static_cast<size_t>(j)][figure.up_axis]);
+        if (std::isfinite(lo)) lows.push_back(lo);
+      }
     }
-    if (!std::isfinite(floor)) floor = 0.0;
+    floor = 0.0;
+    if (!lows.empty()) {
+      auto k = static_cast<size_t>(0.02 * static_cast<double>(lows.size() - 1));
+      std::nth_element(lows.begin(), lows.begin() + static_cast<long>(k), lows.end());
+      floor = lows[k];
+    }
     contact.assign(figure.legs.size(), Eigen::VectorXd::Zero(model.latent().rows()));
     for (size_t s = 0; s < clips.size(); ++s) {
       auto c = motion::detect_contacts(tracks[s], figure, floor);
@@ -850,7 +868,7 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
   r.key_change.assign(keys.size(), 0.0);
   r.key_locked.assign(keys.size(), false);
   if (o.foot_lock && !feet.figure.legs.empty()) {
-    std::vector<std::vector<bool>> contact = feet.contacts_at(model, path, motion::make_track(r.clip, feet.figure.root));
+    std::vector<std::vector<bool>> contact = feet.contacts_at(model, path, motion::make_track(r.clip, feet.figure.root), true);
     r.root_anchor_shift = motion::anchor_root_to_contacts(r.clip, feet.figure, contact);
     motion::FootLockOptions fo;
     r.lock = motion::apply_foot_lock(r.clip, feet.figure, feet.floor, contact, fo);
