@@ -17,7 +17,6 @@
 
 #include "base/error.h"
 #include "motion/bvh.h"
-#include "motion/metrics.h"
 #include "synth/quality.h"
 
 namespace fs = std::filesystem;
@@ -74,20 +73,13 @@ int main(int argc, char** argv) {
   fs::path mocap = std::getenv("POSEMAP_MOCAP_DIR") ? fs::path(std::getenv("POSEMAP_MOCAP_DIR")) : fs::path(POSEMAP_BENCH_MOCAP_DIR);
   if (!fs::is_directory(mocap)) std::printf("(%s is absent: the samples only)\n", mocap.string().c_str());
   if (!out.empty()) fs::create_directories(out);
-  std::printf("| rig | rows | path / timing | frames | fps | speed p99 cm/s (train) | speed max (train) | turn/frame max ° (train) | slide mean cm/s (train) | below floor cm | key error cm | lock at keys cm | targets |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| rig | rows | path / timing | frames | fps | speed p99 cm/s (train) | speed max (train) | turn/frame max ° (train) | slide mean cm/s (train) | below floor cm | key error cm | lock at keys cm | over range | targets |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   int missed = 0;
   for (const Case& c : cases(mocap)) {
     if (!only.empty() && c.rig.name != only) continue;
     try {
       synth::TrainedRig rig = synth::train_rig(c.rig, iterations);
-      if (std::getenv("QDEBUG")) {
-        auto rec = synth::training_reconstruction(rig.model);
-        for (size_t i = 0; i < rec.size(); ++i) {
-          auto a = motion::compare_motion(rec[i], {rig.references[i]});
-          std::printf("recon %zu: p99 %.0f max %.0f (source %.0f %.0f) frames %d/%d dt %.4f/%.4f\n", i, a.clip.joint_speed_p99 * a.figure.cm_per_unit, a.clip.joint_speed_max * a.figure.cm_per_unit, a.reference->joint_speed_p99 * a.figure.cm_per_unit, a.reference->joint_speed_max * a.figure.cm_per_unit, rec[i].frame_count(), rig.references[i].frame_count(), rec[i].frame_time, rig.references[i].frame_time);
-        }
-      }
       synth::QueryContext ctx;
       ctx.nearest = true;
       for (synth::PathKind path : {synth::PathKind::Linear, synth::PathKind::Spline, synth::PathKind::Confident})
@@ -106,21 +98,12 @@ int main(int argc, char** argv) {
           missed += miss.empty() ? 0 : 1;
           std::string verdict = miss.empty() ? "met" : "missed: ";
           for (size_t i = 0; i < miss.size(); ++i) verdict += (i ? "; " : "") + miss[i];
-          std::printf("| %s | %d | %s | %d | %.0f | %.0f (%.0f) | %.0f (%.0f) | %.2f (%.2f) | %.1f (%.1f) | %.2f | %.3f | %.2f | %s |\n",
+          std::printf("| %s | %d | %s | %d | %.0f | %.0f (%.0f) | %.0f (%.0f) | %.2f (%.2f) | %.1f (%.1f) | %.2f | %.3f | %.2f | %.2f | %s |\n",
                       c.rig.name.c_str(), static_cast<int>(rig.model.latent().rows()), run.label.c_str(), m.frames,
                       1.0 / m.frame_time, m.joint_speed_p99 * cm, r.joint_speed_p99 * cm, m.joint_speed_max * cm,
                       r.joint_speed_max * cm, m.root_turn_max, r.root_turn_max, m.slide_mean * cm, r.slide_mean * cm,
-                      m.penetration_max * cm, run.key_error_cm, run.key_lock_cm, verdict.c_str());
+                      m.penetration_max * cm, run.key_error_cm, run.key_lock_cm, run.result.over_range, verdict.c_str());
           std::fflush(stdout);
-          if (std::getenv("QDEBUG")) {
-            motion::Track t = motion::make_track(run.result.clip, run.metrics.figure.root);
-            std::printf("limit %.0f cm/s turn %.1f deg/s over %.2f lift %.2f cm unreach %d\n", run.result.speed_limit * cm, run.result.turn_limit, run.result.over_range, run.result.lock.root_lift_max * cm, run.result.lock.unreachable);
-            for (int f = 0; f + 1 < t.frames(); ++f) {
-              double mx = 0; int mj = 0;
-              for (size_t j = 0; j < t.position[f].size(); ++j) { double v = (t.position[f + 1][j] - t.position[f][j]).norm() / m.frame_time * cm; if (v > mx) { mx = v; mj = (int)j; } }
-              if (mx > 1.2 * r.joint_speed_p99 * cm) std::printf("  f%d %.0f %s change %.1f\n", f, mx, run.result.clip.skeleton.joints[mj].name.c_str(), run.result.lock.frame_change.empty() ? 0.0 : run.result.lock.frame_change[f] * cm);
-            }
-          }
           if (!out.empty()) {
             std::string name = fmt::format("{}_{}_{}.bvh", c.rig.name, path_kind_name(path), timing == 0 ? "data" : "seconds");
             run.result.clip.name = name;

@@ -822,10 +822,12 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
   }
   r.over_range = 0;
   for (size_t k = 0; k < segs.size(); ++k) r.over_range = std::max(r.over_range, r.segment_need_seconds[k] / r.segment_seconds[k]);
-  // The straight segments with the same frames, for comparison.
+  // The straight segments at the same fractions of each segment, for comparison.
   std::vector<Eigen::Vector2d> straight{kx[0]};
-  for (size_t k = 0; k + 1 < kx.size(); ++k)
-    for (int f = 1; f <= seg_frames[k]; ++f) straight.push_back(kx[k] + (kx[k + 1] - kx[k]) * (static_cast<double>(f) / seg_frames[k]));
+  for (size_t k = 0; k + 1 < kx.size(); ++k) {
+    const double L = std::max(length(segs[k]), 1e-300);
+    for (double a : frame_lengths[k]) straight.push_back(kx[k] + (kx[k + 1] - kx[k]) * std::clamp(a / L, 0.0, 1.0));
+  }
 
   // The floor along the whole curve: 16 points per frame.
   if (kind == PathKind::Confident) {

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 
@@ -23,10 +24,14 @@ const TrainedRig& samples_rig() {
 const std::vector<std::string> kSampleKeys = {"frame:walk:0", "frame:jump_down:40", "query:L3,L3,L0,L0,L0",
                                               "frame:climb_ladder:-1"};
 
-// Asserted: no foot more than 1 cm below the floor, keys the lock leaves
-// alone reached within 1 cm, and feet locked somewhere.  The speed, turn and
-// slide targets are printed, not asserted: they are not met on every rig
-// and path yet (bench/bench_quality.cpp gives the table).
+// Asserted on every path: at the data's tempo every target of the issue
+// but one: the joint speed max (≤ 1.5 × training's) is asserted on the motion
+// before the foot lock (with either timing it is only printed after it), because the lock's blends still make a spike on some
+// CMU confident paths (printed; bench/bench_quality.cpp gives the table).
+// With 1.5 s per segment: no foot below the floor, the keys the lock leaves
+// alone reached, and where that timing is faster than the training clips'
+// range allows (a speed, turn or slide target missed) the result says so
+// (over_range > 1).  Feet locked somewhere.
 void expect_targets(const TrainedRig& rig, const std::vector<std::string>& keys) {
   int locked = 0;
   QueryContext ctx;
@@ -45,11 +50,32 @@ void expect_targets(const TrainedRig& rig, const std::vector<std::string>& keys)
       const auto& m = run.metrics.clip;
       const auto& ref = *run.metrics.reference;
       const double cm = run.metrics.figure.cm_per_unit;
-      EXPECT_LE(m.penetration_max * cm, 1.0);
-      EXPECT_LE(run.key_error_cm, 1.0);
+      std::vector<std::string> missed;
+      std::string all;
+      for (const auto& miss : missed_targets(run)) {
+        all += miss + "; ";
+        if (!miss.starts_with("joint speed max")) missed.push_back(miss);
+        else std::cout << "  after the foot lock (" << rig.spec.name << " " << run.label << "): " << miss << "\n";
+      }
+      if (timing == 0) {
+        EXPECT_TRUE(missed.empty()) << all;
+        int fewest = *std::min_element(run.result.key_frames.begin() + 1, run.result.key_frames.end());
+        for (size_t k = 1; k < run.result.key_frames.size(); ++k)
+          fewest = std::min(fewest, run.result.key_frames[k] - run.result.key_frames[k - 1]);
+        EXPECT_LE(run.result.over_range, 1.0 + 0.5 / fewest + 1e-9);  // frames are whole
+        SynthOptions off = o;
+        off.foot_lock = false;
+        QualityRun free = evaluate(rig, keys, off, ctx);
+        EXPECT_LE(free.metrics.clip.joint_speed_max, 1.5 * free.metrics.reference->joint_speed_max);
+      } else {
+        EXPECT_LE(m.penetration_max * cm, 1.0);
+        EXPECT_LE(run.key_error_cm, 1.0);
+        if (!missed.empty()) {
+          EXPECT_GT(run.result.over_range, 1.0) << all;
+        }
+      }
       EXPECT_GT(ref.slide_mean, 0.0);
       EXPECT_GT(m.joint_speed_max, 0.0);
-      for (const auto& miss : missed_targets(run)) std::cout << "  not met (" << run.label << "): " << miss << "\n";
     }
   EXPECT_GT(locked, 0);  // the feet were found and locked
 }

@@ -62,8 +62,19 @@ TEST(Synth, LinearPathPassesThroughItsKeysPaperEncoding) {
   EXPECT_EQ(r.path.rows(), 1 + 3 * 12);
   EXPECT_EQ(r.key_frames, (std::vector<int>{0, 12, 24, 36}));
   expect_passes_through_keys(model, r, true);
-  // Straight segments: evenly spaced within a segment.
-  EXPECT_NEAR((r.path.row(1) - r.path.row(0)).norm(), (r.path.row(12) - r.path.row(11)).norm(), 1e-9);
+  // Straight segments: every frame on its key-to-key line, in order (spaced
+  // by the retiming, not evenly).
+  for (int k = 0; k < 3; ++k) {
+    Eigen::RowVector2d a = r.path.row(12 * k), d = r.path.row(12 * (k + 1)) - a;
+    double last = 0;
+    for (int f = 12 * k + 1; f <= 12 * (k + 1); ++f) {
+      Eigen::RowVector2d v = r.path.row(f) - a;
+      double t = v.dot(d) / d.squaredNorm();
+      EXPECT_LT((v - t * d).norm(), 1e-9 * (1 + d.norm())) << "frame " << f;
+      EXPECT_GT(t, last) << "frame " << f;
+      last = t;
+    }
+  }
   EXPECT_NEAR(r.mean_height, r.straight_mean_height, 1e-9 * std::abs(r.mean_height) + 1e-9);
 }
 
@@ -104,7 +115,12 @@ TEST(Synth, DataTempoFollowsTheTrainingClipsSpeed) {
   // average of the training steps.
   double expected = chord / (along / 10.0);
   EXPECT_GE(frames, std::max(1.0, std::floor(expected / 3.0)));
-  EXPECT_LE(frames, std::ceil(expected * 3.0) + 1);
+  // The retiming only slows the data's tempo down (where the decoded joints
+  // would outrun the training clips), and the frames fill the time it needs.
+  ASSERT_EQ(r.segment_need_seconds.size(), 1u);
+  EXPECT_NEAR(frames, r.segment_need_seconds[0] / r.clip.frame_time, 0.5 + 1e-9);
+  EXPECT_LE(r.over_range, 1.0 + 0.5 / frames + 1e-9);
+  EXPECT_GT(r.speed_limit, 0.0);
   EXPECT_GT(latent_speed_near(model, model.latent().row(a + 2).transpose()), 0.0);
 }
 
