@@ -1,6 +1,7 @@
 // posemap synth MODEL --key SPEC --key SPEC ... -o OUT.bvh: a new motion
 // through key points in latent space (method.md §6).
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <cmath>
 #include <cstdio>
@@ -96,8 +97,20 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   for (size_t k = 0; k < keys.size(); ++k)
     out += fmt::format("  key {} at frame {:>4}: {}{}\n", k + 1, r.key_frames[k], keys[k].description,
                        r.key_change[k] > 0 ? fmt::format(" (foot lock moved it by up to {:.3g} cm)", r.key_change[k] * cm) : "");
+  out += fmt::format("retiming: joints held under {:.4g} cm/s, the root under {:.4g} deg/s (the training clips' range)",
+                     r.speed_limit * cm, r.turn_limit);
+  if (!o.tempo_data && r.over_range > 1.0 + 1e-6) {
+    std::vector<std::string> need;
+    for (double v : r.segment_need_seconds) need.push_back(fmt::format("{:.3g}", v));
+    out += fmt::format("\n  the timing asked for is {:.3g} x faster than that allows (the segments need {} s); --tempo data keeps "
+                       "within it\n",
+                       r.over_range, fmt::join(need, ", "));
+  } else {
+    out += "\n";
+  }
   if (r.foot_lock)
-    out += fmt::format("foot lock: {} locked leg-frames, {} out of reach, root lifted by up to {:.3g} cm\n",
+    out += fmt::format("foot lock: root anchored to the feet in contact (shifted by up to {:.3g} cm); ", r.root_anchor_shift * cm) +
+           fmt::format("{} locked leg-frames, {} out of reach, root lifted by up to {:.3g} cm\n",
                        r.lock.locked_frames, r.lock.unreachable, r.lock.root_lift_max * cm);
   if (!std::isnan(r.height_floor)) {
     out += fmt::format("confident path: h(x) >= {:.5g} wanted; lowest along the curve {:.5g}", r.height_floor, r.min_path_height);
@@ -133,10 +146,10 @@ void add_synth_command(CLI::App& app) {
       ->capture_default_str();
   auto* fps = cmd->add_option("--frames-per-segment", args->frames_per_segment, "Frames from one key to the next");
   cmd->add_option("--seconds", args->seconds, "Seconds from one key to the next: one value for all segments, or one per segment");
-  cmd->add_option("--duration", args->duration, "Seconds in all, split over the segments by latent length");
+  cmd->add_option("--duration", args->duration, "Seconds in all, split over the segments by the time each needs at the training clips' pace");
   cmd->add_option("--tempo", args->tempo,
-                  "data: space frames by the latent speed of the training clips near the path (the default when no "
-                  "other timing is given)");
+                  "data: the training clips' pace: frames spaced by their latent speed near the path, slowed where the "
+                  "joints or the root's turn would outrun the training clips (the default when no other timing is given)");
   cmd->add_option("--fps", args->fps, "Output frame rate (default: the training clips' own)");
   cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Do not lock feet in contact or clamp them to the floor");
   cmd->add_option("--min-height", args->min_height,

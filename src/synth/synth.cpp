@@ -925,11 +925,19 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
   if (!o.segment_seconds.empty()) j["options"]["seconds"] = o.segment_seconds;
   if (o.duration > 0) j["options"]["duration"] = o.duration;
   j["clamped_values"] = r.clamped_values;
+  j["retiming"] = {{"speed_limit", r.speed_limit},
+                   {"speed_limit_cm", r.speed_limit * cm},
+                   {"turn_limit_deg_per_s", r.turn_limit},
+                   {"segment_need_seconds", r.segment_need_seconds},
+                   {"segment_seconds", r.segment_seconds},
+                   {"over_range", r.over_range}};
   j["foot_lock"] = {{"enabled", r.foot_lock},
                     {"locked_frames", r.lock.locked_frames},
                     {"unreachable", r.lock.unreachable},
                     {"root_lift_max", r.lock.root_lift_max},
-                    {"root_lift_max_cm", r.lock.root_lift_max * cm}};
+                    {"root_lift_max_cm", r.lock.root_lift_max * cm},
+                    {"root_anchor_shift", r.root_anchor_shift},
+                    {"root_anchor_shift_cm", r.root_anchor_shift * cm}};
   if (!std::isnan(r.height_floor)) {
     nlohmann::json spans = nlohmann::json::array();
     for (auto [a, b] : r.below_floor) spans.push_back({a, b});

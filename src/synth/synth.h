@@ -16,12 +16,19 @@
 //                          cubic spline through it and the keys (C²); the
 //                          floor is checked densely along the curve
 //   timing      frames_per_segment N, seconds per segment, a total duration,
-//               or tempo from data: frames spaced by the latent speed of the
-//               training clips near the path; at any output frame time
+//               or tempo from data; at any output frame time.  Every timing
+//               spreads its frames evenly in the retimed time (method.md
+//               §6.4): each step of the path lasts the training clips' time
+//               for that latent distance, longer where the decoded joints or
+//               the root's turn would outrun the training clips; the data
+//               tempo takes that time as it is, the others say how far over
+//               it they are (SynthResult::over_range)
 //   feet        contacts of the training rows (motion/metrics.h) carried to
-//               each frame by kernel weights over the nearest training points;
-//               feet locked while in contact and clamped to the floor by
-//               two-bone leg IK (motion/leg_ik.h)
+//               each frame by kernel weights over the nearest training points
+//               (and any foot the metrics' rule finds low and slow); the
+//               root's travel taken from the feet in contact, then feet locked
+//               while in contact and clamped to the floor by two-bone leg IK
+//               (motion/leg_ik.h)
 //
 // Before the foot lock the frame at each key is f(key) exactly; the lock
 // moves a key's legs only where a foot is locked or below the floor
@@ -157,7 +164,9 @@ SynthResult synthesize(const gp::PoseModel& model, const std::vector<ResolvedKey
 // {"format": "posemap-synth", "version": 1, "frames", "frame_time", "path": [[x, y]...],
 //  "height": [...], "keys": [{"spec", "x", "frame", "description", "lock_change", "lock_change_cm"}...],
 //  "mean_height", "straight_mean_height", "latent_length", "tempo", "options": {...},
-//  "foot_lock": {...}, "confident": {"floor", "min_height", "below_floor"}, "metrics": {...}}.
+//  "retiming": {"speed_limit", "speed_limit_cm", "turn_limit_deg_per_s", "segment_need_seconds",
+//  "segment_seconds", "over_range"}, "foot_lock": {...}, "confident": {"floor", "min_height",
+//  "below_floor"}, "metrics": {...}}.
 nlohmann::json synth_to_json(const SynthResult& result, const SynthOptions& options);
 
 // The latent picture with the path drawn over it (white-edged line, keys
