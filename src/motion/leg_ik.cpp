@@ -61,9 +61,12 @@ bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const 
   const double lo = std::abs(a - b) + 1e-6 * (a + b), hi = (a + b) * (1 - 1e-6);
   bool reach = d >= lo && d <= hi;
   d = std::clamp(d, lo, hi);
-  // Side of the knee: the current knee off the hip-target line, else the pole.
+  // Side of the knee: the current knee off the hip-target line plus a tenth
+  // of the leg towards the pole, so a nearly straight knee bends towards the
+  // pole instead of flipping with the sign of a tiny offset.
   Eigen::Vector3d v = (knee - hip) - (knee - hip).dot(u) * u;
-  if (v.norm() < 1e-6 * (a + b)) v = pole - pole.dot(u) * u;
+  Eigen::Vector3d pp = pole - pole.dot(u) * u;
+  if (pp.norm() > 1e-12) v += 0.1 * (a + b) * pp.normalized();
   v = v.norm() > 1e-12 ? Eigen::Vector3d(v.normalized()) : any_perpendicular(u);
   // Law of cosines: the angle at the hip between the thigh and the hip-ankle line.
   double cos_h = std::clamp((a * a + d * d - b * b) / (2 * a * d), -1.0, 1.0);
@@ -199,6 +202,20 @@ FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
       if (is_position(r.channels[c]) && channel_axis(r.channels[c]) == up) root_up_col = r.first_channel + static_cast<int>(c);
   }
   std::vector<Eigen::Vector3d> pole(L, Eigen::Vector3d::Zero());
+  // Each knee's usual bend direction in the root's frame: its offsets from
+  // the hip-ankle line over the clip, summed (the more bent, the more weight).
+  std::vector<Eigen::Vector3d> usual(L, Eigen::Vector3d::Zero());
+  for (int f = 0; f < F; ++f) {
+    forward_kinematics(s, clip.frames.row(f).data(), pose);
+    for (size_t l = 0; l < L; ++l) {
+      const auto H = static_cast<size_t>(fig.legs[l].hip), K = static_cast<size_t>(fig.legs[l].knee),
+                 A = static_cast<size_t>(fig.legs[l].ankle);
+      Eigen::Vector3d line = (pose.position[A] - pose.position[H]).normalized();
+      Eigen::Vector3d side = (pose.position[K] - pose.position[H]) - (pose.position[K] - pose.position[H]).dot(line) * line;
+      usual[l] += pose.rotation[static_cast<size_t>(fig.root)].transpose() * side;
+    }
+  }
+  for (auto& u : usual) u = u.norm() > 1e-12 ? Eigen::Vector3d(u.normalized()) : Eigen::Vector3d::Zero();
   for (int f = 0; f < F; ++f) {
     double* frame = clip.frames.row(f).data();
     forward_kinematics(s, frame, pose);
@@ -213,7 +230,10 @@ FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
       Eigen::Vector3d side = (pose.position[K] - pose.position[H]) -
                              (pose.position[K] - pose.position[H]).dot((pose.position[A] - pose.position[H]).normalized()) *
                                  (pose.position[A] - pose.position[H]).normalized();
-      if (side.norm() > 1e-3 * fig.leg_length) pole[l] = side.normalized();
+      // The pole: this knee's own bend where it is clearly bent, else the
+      // leg's usual bend direction in the root's frame.
+      pole[l] = side.norm() > 0.1 * fig.leg_length ? Eigen::Vector3d(side.normalized())
+                                                   : Eigen::Vector3d(pose.rotation[static_cast<size_t>(fig.root)] * usual[l]);
       if (!two_bone_ik(pose.position[H], pose.position[K], pose.position[A], t, pole[l], knee, ank)) ++rep.unreachable;
       // Hip: turn the thigh onto the new knee; knee: the shin onto the new
       // ankle; ankle: its old world orientation.

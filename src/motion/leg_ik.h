@@ -19,9 +19,10 @@ namespace posemap::motion {
 
 // Hip at `hip`, knee at `knee`, ankle at `ankle`; the new knee and ankle
 // positions that put the ankle at `target` (or as close as the bone lengths
-// allow), with the knee kept in the plane of the leg (its side given by
-// `pole`, a direction from the hip-ankle line to the knee, used when the leg
-// is straight).  Returns false when the target is out of reach (the ankle
+// allow), with the knee on the side of the hip-target line where it is,
+// pulled by a tenth of the leg's length towards `pole` (a direction from the
+// hip-ankle line to the knee), so a nearly straight knee bends towards the
+// pole and never flips with the sign of a tiny offset.  Returns false when the target is out of reach (the ankle
 // then stops short of it on the line from the hip).
 bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const Eigen::Vector3d& ankle,
                  const Eigen::Vector3d& target, const Eigen::Vector3d& pole, Eigen::Vector3d& new_knee,

@@ -137,11 +137,12 @@ TEST(LegIk, TwoBoneReachesWhatIsInReachAndKeepsTheBones) {
     EXPECT_NEAR((a2 - k2).norm(), b, 1e-9);
     if (reach) {
       EXPECT_LT((a2 - target).norm(), 1e-9);
-      // The knee stays on its side of the hip-ankle line.
+      // The knee stays on its side of the hip-ankle line where it is bent by
+      // more than the tenth of the leg that pulls it towards the pole.
       Eigen::Vector3d line = (target - hip).normalized();
       Eigen::Vector3d side0 = (knee - hip) - (knee - hip).dot(line) * line;
       Eigen::Vector3d side1 = (k2 - hip) - (k2 - hip).dot(line) * line;
-      if (side0.norm() > 1e-3) {
+      if (side0.norm() > 0.1 * (a + b) + 1e-9) {
         EXPECT_GT(side0.dot(side1), 0.0);
       }
     } else {
