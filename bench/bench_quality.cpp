@@ -5,7 +5,7 @@
 // per segment), each measured against the training clips at the output frame
 // time (motion/metrics.h).  Prints one markdown table; not a timing benchmark.
 //
-//   bench_quality [--iterations N] [--rig NAME] [--out DIR]
+//   bench_quality [--iterations N] [--rig NAME] [--out DIR] [--no-foot-lock]
 //     --out DIR: also writes each motion (BVH) there
 #include <fmt/format.h>
 
@@ -59,20 +59,22 @@ std::vector<Case> cases(const fs::path& m) {
 int main(int argc, char** argv) {
   int iterations = 200;
   std::string only, out;
+  bool foot_lock = true;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--iterations") && i + 1 < argc) iterations = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--rig") && i + 1 < argc) only = argv[++i];
     else if (!std::strcmp(argv[i], "--out") && i + 1 < argc) out = argv[++i];
+    else if (!std::strcmp(argv[i], "--no-foot-lock")) foot_lock = false;
     else {
-      std::fprintf(stderr, "usage: bench_quality [--iterations N] [--rig NAME] [--out DIR]\n");
+      std::fprintf(stderr, "usage: bench_quality [--iterations N] [--rig NAME] [--out DIR] [--no-foot-lock]\n");
       return 2;
     }
   }
   fs::path mocap = std::getenv("POSEMAP_MOCAP_DIR") ? fs::path(std::getenv("POSEMAP_MOCAP_DIR")) : fs::path(POSEMAP_BENCH_MOCAP_DIR);
   if (!fs::is_directory(mocap)) std::printf("(%s is absent: the samples only)\n", mocap.string().c_str());
   if (!out.empty()) fs::create_directories(out);
-  std::printf("| rig | rows | path / timing | frames | fps | speed p99 cm/s (train) | speed max (train) | turn/frame max ° (train) | slide mean cm/s (train) | below floor cm | key error cm | lock at keys cm | targets |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| rig | rows | path / timing | frames | fps | speed p99 cm/s (train) | speed max (train) | turn/frame max ° (train) | slide mean cm/s (train) | below floor cm | key error cm | lock at keys cm | over range | targets |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   int missed = 0;
   for (const Case& c : cases(mocap)) {
     if (!only.empty() && c.rig.name != only) continue;
@@ -84,6 +86,7 @@ int main(int argc, char** argv) {
         for (int timing = 0; timing < 2; ++timing) {
           synth::SynthOptions o;
           o.path = path;
+          o.foot_lock = foot_lock;
           o.frame_time = synth::source_frame_time(rig.model);
           if (timing == 0) o.tempo_data = true;
           else o.segment_seconds = {1.5};
@@ -95,11 +98,11 @@ int main(int argc, char** argv) {
           missed += miss.empty() ? 0 : 1;
           std::string verdict = miss.empty() ? "met" : "missed: ";
           for (size_t i = 0; i < miss.size(); ++i) verdict += (i ? "; " : "") + miss[i];
-          std::printf("| %s | %d | %s | %d | %.0f | %.0f (%.0f) | %.0f (%.0f) | %.2f (%.2f) | %.1f (%.1f) | %.2f | %.3f | %.2f | %s |\n",
+          std::printf("| %s | %d | %s | %d | %.0f | %.0f (%.0f) | %.0f (%.0f) | %.2f (%.2f) | %.1f (%.1f) | %.2f | %.3f | %.2f | %.2f | %s |\n",
                       c.rig.name.c_str(), static_cast<int>(rig.model.latent().rows()), run.label.c_str(), m.frames,
                       1.0 / m.frame_time, m.joint_speed_p99 * cm, r.joint_speed_p99 * cm, m.joint_speed_max * cm,
                       r.joint_speed_max * cm, m.root_turn_max, r.root_turn_max, m.slide_mean * cm, r.slide_mean * cm,
-                      m.penetration_max * cm, run.key_error_cm, run.key_lock_cm, verdict.c_str());
+                      m.penetration_max * cm, run.key_error_cm, run.key_lock_cm, run.result.over_range, verdict.c_str());
           std::fflush(stdout);
           if (!out.empty()) {
             std::string name = fmt::format("{}_{}_{}.bvh", c.rig.name, path_kind_name(path), timing == 0 ? "data" : "seconds");

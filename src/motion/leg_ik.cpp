@@ -61,15 +61,59 @@ bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const 
   const double lo = std::abs(a - b) + 1e-6 * (a + b), hi = (a + b) * (1 - 1e-6);
   bool reach = d >= lo && d <= hi;
   d = std::clamp(d, lo, hi);
-  // Side of the knee: the current knee off the hip-target line, else the pole.
+  // Side of the knee: the current knee off the hip-target line plus a tenth
+  // of the leg towards the pole, so a nearly straight knee bends towards the
+  // pole instead of flipping with the sign of a tiny offset.
   Eigen::Vector3d v = (knee - hip) - (knee - hip).dot(u) * u;
-  if (v.norm() < 1e-6 * (a + b)) v = pole - pole.dot(u) * u;
+  Eigen::Vector3d pp = pole - pole.dot(u) * u;
+  if (pp.norm() > 1e-12) v += 0.1 * (a + b) * pp.normalized();
   v = v.norm() > 1e-12 ? Eigen::Vector3d(v.normalized()) : any_perpendicular(u);
   // Law of cosines: the angle at the hip between the thigh and the hip-ankle line.
   double cos_h = std::clamp((a * a + d * d - b * b) / (2 * a * d), -1.0, 1.0);
   new_knee = hip + a * (cos_h * u + std::sqrt(1 - cos_h * cos_h) * v);
   new_ankle = hip + d * u;
   return reach;
+}
+
+double anchor_root_to_contacts(Clip& clip, const Figure& fig, const std::vector<std::vector<bool>>& contact) {
+  const int F = clip.frame_count();
+  if (fig.legs.empty() || F < 2 || contact.size() != fig.legs.size()) return 0.0;
+  const Skeleton& s = clip.skeleton;
+  const int up = fig.up_axis;
+  const Joint& root = s.joints[static_cast<size_t>(fig.root)];
+  std::array<int, 3> col{-1, -1, -1};  // the root's position channel per world axis
+  for (size_t c = 0; c < root.channels.size(); ++c)
+    if (is_position(root.channels[c])) col[static_cast<size_t>(channel_axis(root.channels[c]))] = root.first_channel + static_cast<int>(c);
+  WorldPose pose;
+  std::vector<std::vector<Eigen::Vector3d>> ankle(fig.legs.size(), std::vector<Eigen::Vector3d>(static_cast<size_t>(F)));
+  Eigen::Matrix3d parent = Eigen::Matrix3d::Identity();
+  for (int f = 0; f < F; ++f) {
+    forward_kinematics(s, clip.frames.row(f).data(), pose);
+    for (size_t l = 0; l < fig.legs.size(); ++l) ankle[l][static_cast<size_t>(f)] = pose.position[static_cast<size_t>(fig.legs[l].ankle)];
+    if (f == 0 && root.parent >= 0) parent = pose.rotation[static_cast<size_t>(root.parent)];
+  }
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+  double largest = 0.0;
+  for (int f = 1; f < F; ++f) {
+    Eigen::Vector3d d = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (size_t l = 0; l < fig.legs.size(); ++l)
+      if (contact[l][static_cast<size_t>(f)] && contact[l][static_cast<size_t>(f - 1)]) {
+        d += ankle[l][static_cast<size_t>(f)] - ankle[l][static_cast<size_t>(f - 1)];
+        ++n;
+      }
+    if (n > 0) {
+      d /= n;
+      d[up] = 0;
+      shift -= d;
+      largest = std::max(largest, shift.norm());
+    }
+    // Frame f and every later one carry the shift accumulated so far.
+    Eigen::Vector3d local = parent.transpose() * shift;
+    for (int k = 0; k < 3; ++k)
+      if (col[static_cast<size_t>(k)] >= 0) clip.frames(f, col[static_cast<size_t>(k)]) += local[k];
+  }
+  return largest;
 }
 
 FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
@@ -158,6 +202,20 @@ FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
       if (is_position(r.channels[c]) && channel_axis(r.channels[c]) == up) root_up_col = r.first_channel + static_cast<int>(c);
   }
   std::vector<Eigen::Vector3d> pole(L, Eigen::Vector3d::Zero());
+  // Each knee's usual bend direction in the root's frame: its offsets from
+  // the hip-ankle line over the clip, summed (the more bent, the more weight).
+  std::vector<Eigen::Vector3d> usual(L, Eigen::Vector3d::Zero());
+  for (int f = 0; f < F; ++f) {
+    forward_kinematics(s, clip.frames.row(f).data(), pose);
+    for (size_t l = 0; l < L; ++l) {
+      const auto H = static_cast<size_t>(fig.legs[l].hip), K = static_cast<size_t>(fig.legs[l].knee),
+                 A = static_cast<size_t>(fig.legs[l].ankle);
+      Eigen::Vector3d line = (pose.position[A] - pose.position[H]).normalized();
+      Eigen::Vector3d side = (pose.position[K] - pose.position[H]) - (pose.position[K] - pose.position[H]).dot(line) * line;
+      usual[l] += pose.rotation[static_cast<size_t>(fig.root)].transpose() * side;
+    }
+  }
+  for (auto& u : usual) u = u.norm() > 1e-12 ? Eigen::Vector3d(u.normalized()) : Eigen::Vector3d::Zero();
   for (int f = 0; f < F; ++f) {
     double* frame = clip.frames.row(f).data();
     forward_kinematics(s, frame, pose);
@@ -172,7 +230,10 @@ FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
       Eigen::Vector3d side = (pose.position[K] - pose.position[H]) -
                              (pose.position[K] - pose.position[H]).dot((pose.position[A] - pose.position[H]).normalized()) *
                                  (pose.position[A] - pose.position[H]).normalized();
-      if (side.norm() > 1e-3 * fig.leg_length) pole[l] = side.normalized();
+      // The pole: this knee's own bend where it is clearly bent, else the
+      // leg's usual bend direction in the root's frame.
+      pole[l] = side.norm() > 0.1 * fig.leg_length ? Eigen::Vector3d(side.normalized())
+                                                   : Eigen::Vector3d(pose.rotation[static_cast<size_t>(fig.root)] * usual[l]);
       if (!two_bone_ik(pose.position[H], pose.position[K], pose.position[A], t, pole[l], knee, ank)) ++rep.unreachable;
       // Hip: turn the thigh onto the new knee; knee: the shin onto the new
       // ankle; ankle: its old world orientation.

@@ -19,9 +19,10 @@ namespace posemap::motion {
 
 // Hip at `hip`, knee at `knee`, ankle at `ankle`; the new knee and ankle
 // positions that put the ankle at `target` (or as close as the bone lengths
-// allow), with the knee kept in the plane of the leg (its side given by
-// `pole`, a direction from the hip-ankle line to the knee, used when the leg
-// is straight).  Returns false when the target is out of reach (the ankle
+// allow), with the knee on the side of the hip-target line where it is,
+// pulled by a tenth of the leg's length towards `pole` (a direction from the
+// hip-ankle line to the knee), so a nearly straight knee bends towards the
+// pole and never flips with the sign of a tiny offset.  Returns false when the target is out of reach (the ankle
 // then stops short of it on the line from the hip).
 bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const Eigen::Vector3d& ankle,
                  const Eigen::Vector3d& target, const Eigen::Vector3d& pole, Eigen::Vector3d& new_knee,
@@ -39,6 +40,14 @@ struct FootLockReport {
   double root_lift_max = 0.0;         // units the root was lifted, max
   std::vector<double> frame_change;   // per frame: largest joint displacement (units)
 };
+
+// The root's ground-plane travel taken from the feet in contact (method.md
+// §6.5): from each frame to the next where some foot is in contact at both,
+// the root is shifted so those feet's ankles keep their ground-plane
+// position (their mean step is taken off the root); elsewhere the root keeps
+// its own travel.  Only the root's position channels change.  Returns the
+// largest shift (units) from the clip's own root path.
+double anchor_root_to_contacts(Clip& clip, const Figure& figure, const std::vector<std::vector<bool>>& contact);
 
 // contact[leg][frame] (legs as in `figure`).  Throws Error when a leg joint
 // lacks three rotation channels.

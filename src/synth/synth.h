@@ -16,12 +16,19 @@
 //                          cubic spline through it and the keys (C²); the
 //                          floor is checked densely along the curve
 //   timing      frames_per_segment N, seconds per segment, a total duration,
-//               or tempo from data: frames spaced by the latent speed of the
-//               training clips near the path; at any output frame time
+//               or tempo from data; at any output frame time.  Every timing
+//               spreads its frames evenly in the retimed time (method.md
+//               §6.4): each step of the path lasts the training clips' time
+//               for that latent distance, longer where the decoded joints or
+//               the root's turn would outrun the training clips; the data
+//               tempo takes that time as it is, the others say how far over
+//               it they are (SynthResult::over_range)
 //   feet        contacts of the training rows (motion/metrics.h) carried to
-//               each frame by kernel weights over the nearest training points;
-//               feet locked while in contact and clamped to the floor by
-//               two-bone leg IK (motion/leg_ik.h)
+//               each frame by kernel weights over the nearest training points
+//               (and any foot the metrics' rule finds low and slow); the
+//               root's travel taken from the feet in contact, then feet locked
+//               while in contact and clamped to the floor by two-bone leg IK
+//               (motion/leg_ik.h)
 //
 // Before the foot lock the frame at each key is f(key) exactly; the lock
 // moves a key's legs only where a foot is locked or below the floor
@@ -129,9 +136,19 @@ struct SynthResult {
   // Feature values of f(x) outside the training rows' range (widened by 10%)
   // and clamped to it: the GP mean's overshoot between training points.
   long clamped_values = 0;
+  // Retiming (method.md §6.4): the limits each step was held to, and per
+  // segment the seconds they need against the seconds it was given.
+  // over_range > 1: the timing asked for is that many times faster than the
+  // training clips' range (the largest over the segments).
+  double speed_limit = 0.0;                 // units/s (the training reconstruction's joint speed p99)
+  double turn_limit = 0.0;                  // degrees/s
+  std::vector<double> segment_need_seconds;
+  std::vector<double> segment_seconds;
+  double over_range = 0.0;
   // Foot lock (when on and the rig has legs).
   bool foot_lock = false;
   motion::FootLockReport lock;
+  double root_anchor_shift = 0.0;        // largest root shift by anchoring it to the feet in contact (units)
   std::vector<double> key_change;        // per key: largest joint displacement by the lock (units)
   std::vector<bool> key_locked;          // per key: a foot was locked or clamped there
   // The output against the model's reconstruction of its training rows at
@@ -147,7 +164,9 @@ SynthResult synthesize(const model::PoseModel& model, const std::vector<Resolved
 // {"format": "posemap-synth", "version": 1, "frames", "frame_time", "path": [[x, y]...],
 //  "height": [...], "keys": [{"spec", "x", "frame", "description", "lock_change", "lock_change_cm"}...],
 //  "mean_height", "straight_mean_height", "latent_length", "tempo", "options": {...},
-//  "foot_lock": {...}, "confident": {"floor", "min_height", "below_floor"}, "metrics": {...}}.
+//  "retiming": {"speed_limit", "speed_limit_cm", "turn_limit_deg_per_s", "segment_need_seconds",
+//  "segment_seconds", "over_range"}, "foot_lock": {...}, "confident": {"floor", "min_height",
+//  "below_floor"}, "metrics": {...}}.
 nlohmann::json synth_to_json(const SynthResult& result, const SynthOptions& options);
 
 // The latent picture with the path drawn over it (white-edged line, keys
