@@ -91,6 +91,14 @@ void run_query_command(const QueryArgs& a) {
       }
     }
   }
+  if (!ans.captured.empty()) {
+    out += fmt::format("captured poses with these levels ({}), highest h first:\n", ans.captured.size());
+    int n = 0;
+    for (const auto& p : ans.captured) {
+      if (++n > a.candidates) break;
+      out += fmt::format("  frame:{}:{}  x = ({:.4f}, {:.4f})  h = {:.5g}\n", p.clip, p.index, p.x.x(), p.x.y(), p.height);
+    }
+  }
   if (!a.mask.empty()) out += fmt::format("wrote {}: the answer region\n", a.mask);
   std::fputs(out.c_str(), stdout);
 }

@@ -749,10 +749,12 @@ struct StudioServer::Impl {
     json j = {{"grid", grid}, {"box", box_json(maps->grid.box)}, {"levels", levels},
               {"normalization", std::string(maps::normalization_name(norm))},
               {"labels", maps::format_labels(q.labels)}, {"threshold_height", a.threshold_height},
-              {"cells", a.cells}, {"mask", mask}, {"candidates", list(a.candidates)}, {"message", a.message},
+              {"cells", a.cells}, {"captured_matches", a.captured_matches},
+              {"confident_cells", a.confident_cells}, {"mask", mask}, {"candidates", list(a.candidates)}, {"message", a.message},
               {"binding", a.binding}};
     if (q.threshold.kind == maps::Threshold::Kind::Percentile) j["threshold_percentile"] = q.threshold.value;
     if (a.max_threshold) j["max_threshold"] = *a.max_threshold;
+    j["captured"] = maps::query_to_json(a, limit)["captured"];
     if (a.empty() && nearest) {
       j["nearest"] = list(a.nearest);
       j["nearest_distance"] = a.nearest_distance;

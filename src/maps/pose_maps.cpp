@@ -507,12 +507,15 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
   Eigen::MatrixX3d P = normalized_positions(s, base.channels.data(), poses.keep_heading);
   // Data normalisation: the training points' reconstructions f(x_i), the
   // poses the model was shown, set the range.
+  // Every normalisation also gives the captured poses their levels.
+  const bool data_scale = options.normalization == Normalization::Data || options.normalization == Normalization::Balanced;
   std::vector<Eigen::MatrixX3d> data_poses;
-  if (options.normalization == Normalization::Data || options.normalization == Normalization::Balanced) {
+  {
     const motion::FrameMatrix rows = model.pose_channels(model.latent());
     for (Eigen::Index r = 0; r < rows.rows(); ++r)
       data_poses.push_back(normalized_positions(s, rows.row(r).data(), poses.keep_heading));
   }
+  m.captured_level.assign(data_poses.size(), {});
   const int cells = m.grid.cells();
   for (int j = 0; j < kPartCount; ++j) {
     auto ju = static_cast<size_t>(j);
@@ -531,15 +534,16 @@ PoseMaps compute_pose_maps(const gp::PoseModel& model, const GridPoses& poses, c
       }
     }
     std::vector<double> knots;
-    if (!data_poses.empty()) {
-      std::vector<double> e(data_poses.size(), 0.0);
-      for (size_t r = 0; r < data_poses.size(); ++r)
-        for (int k : parts.joints[ju]) e[r] += (data_poses[r].row(k) - P.row(k)).squaredNorm();
+    std::vector<double> e(data_poses.size(), 0.0);
+    for (size_t r = 0; r < data_poses.size(); ++r)
+      for (int k : parts.joints[ju]) e[r] += (data_poses[r].row(k) - P.row(k)).squaredNorm();
+    if (data_scale && !e.empty()) {
       lo = *std::min_element(e.begin(), e.end());
       hi = *std::max_element(e.begin(), e.end());
-      if (options.normalization == Normalization::Balanced) knots = quantile_knots(std::move(e), levels);
+      if (options.normalization == Normalization::Balanced) knots = quantile_knots(e, levels);
     }
     if (knots.empty()) knots = {lo, hi};
+    for (size_t r = 0; r < e.size(); ++r) m.captured_level[r][ju] = level_of(brightness_of(knots, levels, e[r]), levels);
     m.norm_min[ju] = lo;
     m.norm_max[ju] = hi;
     m.b[ju].resize(static_cast<size_t>(cells));

@@ -172,6 +172,10 @@ struct PoseMaps {
   std::array<std::vector<double>, kPartCount> b;    // eq. (10), 0..255 (255 where d is constant)
   std::array<std::vector<int>, kPartCount> level;   // 1..levels per cell
   Eigen::VectorXd height;                           // h(x) per cell
+  // The levels of the captured poses: the reconstructed training poses
+  // f(x_i) on the same scale, one row per training point (so a query can say
+  // whether its combination of levels was ever captured).
+  std::vector<std::array<int, kPartCount>> captured_level;
 };
 
 // Level 1..levels of a brightness b (0..255) (method.md §4 step 7).

@@ -190,6 +190,28 @@ QueryAnswer run_query(const gp::PoseModel& model, const PoseMaps& maps, const Qu
     for (size_t k = 0; k < out.size(); ++k) out[k].rank = static_cast<int>(k) + 1;
     return out;
   };
+  for (int c = 0; c < cells; ++c) a.confident_cells += maps.height(c) >= a.threshold_height;
+  for (size_t r = 0; r < maps.captured_level.size(); ++r) {
+    bool all = true;
+    for (int j = 0; j < kPartCount; ++j)
+      if (L[static_cast<size_t>(j)] != 0 && maps.captured_level[r][static_cast<size_t>(j)] != L[static_cast<size_t>(j)]) all = false;
+    if (all) a.captured.push_back({static_cast<int>(r), {}, 0, {0, 0}, 0.0});
+  }
+  a.captured_matches = static_cast<int>(a.captured.size());
+  if (!a.captured.empty() && model.latent_dim() == 2) {
+    const Eigen::VectorXd ht = model.height(model.latent());
+    for (auto& p : a.captured) {
+      p.x = model.latent().row(p.row).transpose();
+      p.height = ht(p.row);
+      for (const auto& s : model.segments())
+        if (p.row >= s.first_row && p.row < s.first_row + s.rows) {
+          p.clip = s.name;
+          p.index = p.row - s.first_row;
+        }
+    }
+    std::stable_sort(a.captured.begin(), a.captured.end(),
+                     [](const auto& p, const auto& q) { return p.height > q.height; });
+  }
   a.candidates = regions_of(a.mask);
   if (!a.empty()) {
     a.message = fmt::format("{} cells in {} region(s); best candidate at ({:.4g}, {:.4g}) with h = {:.4g}",
@@ -283,6 +305,10 @@ QueryAnswer run_query(const gp::PoseModel& model, const PoseMaps& maps, const Qu
     a.message = fmt::format("no cell passes, and relaxing any single label does not help: {}",
                             parts.empty() ? std::string("no labels") : parts);
   }
+  if (a.captured_matches == 0 && !maps.captured_level.empty())
+    a.message += fmt::format("; none of the {} captured poses has these levels either", maps.captured_level.size());
+  else if (a.captured_matches > 0)
+    a.message += fmt::format("; {} captured pose(s) have these levels (see 'captured')", a.captured_matches);
   return a;
 }
 
@@ -315,6 +341,14 @@ nlohmann::json query_to_json(const QueryAnswer& a, int max_candidates) {
   else j["threshold"] = nullptr;
   if (a.query.threshold.kind == Threshold::Kind::Percentile) j["threshold_percentile"] = a.query.threshold.value;
   j["cells"] = a.cells;
+  j["captured_matches"] = a.captured_matches;
+  j["confident_cells"] = a.confident_cells;
+  nlohmann::json cap = nlohmann::json::array();
+  for (const auto& p : a.captured) {
+    if (static_cast<int>(cap.size()) >= max_candidates) break;
+    cap.push_back({{"row", p.row}, {"clip", p.clip}, {"index", p.index}, {"x", {p.x.x(), p.x.y()}}, {"height", p.height}});
+  }
+  j["captured"] = cap;
   j["regions"] = a.candidates.size();
   j["empty"] = a.empty();
   j["message"] = a.message;

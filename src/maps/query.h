@@ -83,6 +83,22 @@ struct QueryAnswer {
   double threshold_height = 0.0;  // resolved (−inf when none)
   std::vector<std::uint8_t> mask; // cells(): 1 inside the answer
   int cells = 0;                  // cells inside
+  // Captured poses (reconstructed training frames) with the asked levels on
+  // the maps' scale: 0 says the combination was never captured, so an exact
+  // answer can only be a pose the model made up.
+  int captured_matches = 0;
+  // Those poses, highest h(x_i) first: the peaks of h are often narrower
+  // than a grid cell, so a captured pose can have the asked levels where no
+  // cell does.
+  struct CapturedPose {
+    int row = 0;          // training row
+    std::string clip;     // its clip and training-frame index: base/key spec frame:CLIP:INDEX
+    int index = 0;
+    Eigen::Vector2d x{0, 0};
+    double height = 0.0;  // h(x_i)
+  };
+  std::vector<CapturedPose> captured;
+  int confident_cells = 0;  // cells with h(x) ≥ the threshold, whatever their levels
   std::vector<Candidate> candidates;  // one per connected region (8-neighbour), ranked
   // When empty:
   std::vector<PartDiagnosis> diagnosis;

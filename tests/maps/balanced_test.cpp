@@ -169,3 +169,63 @@ TEST(BalancedLevels, AnswersHaveTheAskedLevelsRecomputedFromTheirPose) {
 
 }  // namespace
 }  // namespace posemap::maps
+
+namespace posemap::maps {
+namespace {
+
+// captured_matches counts the reconstructed training poses with the asked
+// levels; recomputed here with the motion layer's FK and the independent
+// quantiles.  The paper's two queries are counted too: on this model (as on
+// every shared rig, docs/method.md §5) few or no captured poses have their
+// combination of levels.
+TEST(BalancedLevels, CapturedMatchesCountTheTrainingPosesWithTheAskedLevels) {
+  POSEMAP_REQUIRE_MOCAP();
+  const gp::PoseModel& model = testing::cmu_model();
+  Parts parts = assign_parts(model.skeleton());
+  BasePose base = resolve_base_pose(model, "frame:131_01:10");
+  GridPoseOptions go;
+  go.grid = 40;
+  PoseMaps m = compute_pose_maps(model, compute_grid_poses(model, go), parts, base, MapOptions{});
+  Reference ref = reference_scale(model, parts, base);
+  ASSERT_EQ(m.captured_level.size(), static_cast<size_t>(model.latent().rows()));
+  std::vector<std::array<int, kPartCount>> levels;
+  for (Eigen::Index i = 0; i < model.latent().rows(); ++i)
+    levels.push_back(levels_at(model, parts, ref, model.latent().row(i).transpose()));
+  std::vector<Labels> queries = {parse_labels("L1,L1,L1,L2,L2"), parse_labels("L4,L2,L2,L5,L3"),
+                                 parse_labels("L0,L0,L0,L0,L5"), levels[5], levels[40]};
+  for (const Labels& labels : queries) {
+    SCOPED_TRACE(format_labels(labels));
+    int want = 0;
+    for (const auto& lv : levels) {
+      bool all = true;
+      for (int j = 0; j < kPartCount; ++j)
+        if (labels[static_cast<size_t>(j)] && lv[static_cast<size_t>(j)] != labels[static_cast<size_t>(j)]) all = false;
+      want += all;
+    }
+    QueryAnswer a = run_query(model, m, Query{labels, kLevels, parse_threshold("none")});
+    EXPECT_EQ(a.captured_matches, want);
+    EXPECT_EQ(query_to_json(a)["captured_matches"].get<int>(), want);
+    ASSERT_EQ(a.captured.size(), static_cast<size_t>(want));
+    for (size_t k = 0; k < a.captured.size(); ++k) {
+      const auto& p = a.captured[k];
+      EXPECT_EQ(training_row(model, p.clip, p.index), p.row);
+      EXPECT_EQ((p.x - model.latent().row(p.row).transpose()).norm(), 0.0);
+      if (k) {
+        EXPECT_GE(a.captured[k - 1].height, p.height);
+      }
+      // Its levels, recomputed from its decoded pose, are the ones asked.
+      for (int j = 0; j < kPartCount; ++j)
+        if (labels[static_cast<size_t>(j)]) {
+          EXPECT_EQ(levels[static_cast<size_t>(p.row)][static_cast<size_t>(j)], labels[static_cast<size_t>(j)]);
+        }
+    }
+    if (want == 0) {
+      EXPECT_NE(a.message.find("captured"), std::string::npos) << a.message;
+    }
+  }
+  // A training pose's own levels are captured at least once.
+  EXPECT_GE(run_query(model, m, Query{levels[5], kLevels, {}}).captured_matches, 1);
+}
+
+}  // namespace
+}  // namespace posemap::maps
