@@ -195,7 +195,7 @@ QueryAnswer run_query(const gp::PoseModel& model, const PoseMaps& maps, const Qu
     bool all = true;
     for (int j = 0; j < kPartCount; ++j)
       if (L[static_cast<size_t>(j)] != 0 && maps.captured_level[r][static_cast<size_t>(j)] != L[static_cast<size_t>(j)]) all = false;
-    if (all) a.captured.push_back({static_cast<int>(r), {}, 0, {0, 0}, 0.0});
+    if (all) a.captured.push_back({static_cast<int>(r), {}, 0, {0, 0}, 0.0, maps.captured_level[r]});
   }
   a.captured_matches = static_cast<int>(a.captured.size());
   if (!a.captured.empty() && model.latent_dim() == 2) {
@@ -346,7 +346,7 @@ nlohmann::json query_to_json(const QueryAnswer& a, int max_candidates) {
   nlohmann::json cap = nlohmann::json::array();
   for (const auto& p : a.captured) {
     if (static_cast<int>(cap.size()) >= max_candidates) break;
-    cap.push_back({{"row", p.row}, {"clip", p.clip}, {"index", p.index}, {"x", {p.x.x(), p.x.y()}}, {"height", p.height}});
+    cap.push_back({{"row", p.row}, {"clip", p.clip}, {"index", p.index}, {"x", {p.x.x(), p.x.y()}}, {"height", p.height}, {"level", p.level}});
   }
   j["captured"] = cap;
   j["regions"] = a.candidates.size();

@@ -96,6 +96,7 @@ struct QueryAnswer {
     int index = 0;
     Eigen::Vector2d x{0, 0};
     double height = 0.0;  // h(x_i)
+    std::array<int, kPartCount> level{};  // its levels on the maps' scale
   };
   std::vector<CapturedPose> captured;
   int confident_cells = 0;  // cells with h(x) ≥ the threshold, whatever their levels

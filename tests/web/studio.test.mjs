@@ -213,9 +213,8 @@ try {
     await waitFor(() => document.querySelectorAll('#clip-list li').length > 0);
     check((await page.locator('#clip-list li').count()) > 0, 'clips listed');
     await page.fill('#opt-iterations', '200');
-    // The query checks below were measured on the paper-encoding model of the
-    // samples (the page's default is the continuous encoding).
-    await page.selectOption('#opt-encoding', 'paper');
+    // The page's defaults (the continuous encoding) throughout.
+    check((await page.inputValue('#opt-encoding')) === 'continuous', 'the default encoding is continuous');
     await page.click('#train');
     await waitFor(() => window.studio.state.job && window.studio.state.job.state === 'running', null, 10000).catch(() => {});
     await sleep(150);
@@ -333,14 +332,19 @@ try {
   await page.fill('#threshold', '1');
   await page.dispatchEvent('#threshold', 'input');
   await waitFor(() => window.studio.state.region && window.studio.state.region.labels === 'L5,L5,L0,L0,L0');
-  const region = await page.evaluate(() => ({ cells: window.studio.state.region.cells, cands: window.studio.state.region.candidates }));
-  check(region.cells > 0, `query {L5,L5,L0,L0,L0} h >= p1 gives a region of ${region.cells} cells, ${region.cands.length} candidates`);
+  const region = await page.evaluate(() => ({ ...window.studio.state.region }));
+  // An answer: grid cells, or captured poses with exactly these levels (h
+  // peaks at the training points more narrowly than a grid cell).
+  check(region.cells > 0 || (region.exact && region.captured_matches > 0 && region.candidates.length > 0),
+    `query {L5,L5,L0,L0,L0} h >= p1 answers: ${region.cells} cells, ${region.captured_matches} captured poses, ${region.candidates.length} candidates`);
+  // Its candidates' levels are the ones asked (legs L5).
+  check(region.candidates.every((c) => c.level[0] === 5 && c.level[1] === 5), 'every candidate has legs at L5');
   await sleep(150);
   const latentAfter = await canvasPixels('#latent');
   const changed = await differs(latentBefore, latentAfter);
   check(changed > 20, `region overlaid on the latent picture (${changed} pixels changed)`);
   const status = await page.textContent('#query-status');
-  check(/cells/.test(status), `query status: "${status.slice(0, 90)}…"`);
+  check(/cells|captured pose/.test(status), `query status: "${status.slice(0, 90)}…"`);
   await shot('region');
   // The paper's query as well (its answer may be empty on other data; it is shown either way).
   const labelsPaper = ['1', '1', '1', '2', '2'];

@@ -85,6 +85,8 @@ function toast(message, kind = 'error') {
   clearTimeout(toast.timer);
   toast.timer = setTimeout(() => (t.className = 'toast'), kind === 'info' ? 2500 : 6000);
 }
+// Text for innerHTML templates (clip names come from uploads).
+const esc = (t) => String(t).replace(/[&<>"']/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;', "'": '&#39;' })[c]);
 const fmt = (v, d = 2) => (Number.isFinite(v) ? v.toFixed(d) : '—');
 const keyRole = (i, n) => (i === 0 ? 'start' : i === n - 1 && n > 1 ? 'end' : 'target');
 const keyLabel = (i, n) => (i === 0 ? 'S' : i === n - 1 && n > 1 ? 'E' : String(i));
@@ -632,7 +634,14 @@ function renderLegend() {
   host.innerHTML = '';
   state.model.segments.forEach((seg, s) => {
     const el = document.createElement('span');
-    el.innerHTML = `<span class="line" style="background:${clipColor(s)}"></span>${seg.name} <span class="muted">(${seg.rows})</span>`;
+    // Clip names come from uploads: text nodes only, never markup.
+    const line = document.createElement('span');
+    line.className = 'line';
+    line.style.background = clipColor(s);
+    const rows = document.createElement('span');
+    rows.className = 'muted';
+    rows.textContent = `(${seg.rows})`;
+    el.append(line, document.createTextNode(`${seg.name} `), rows);
     el.title = `${seg.name}: training rows ${seg.first_row}..${seg.first_row + seg.rows - 1}`;
     host.appendChild(el);
   });
@@ -736,6 +745,14 @@ const runQuery = latestOnly(async () => {
     state.region = ans;
     latentPlot.setOverlay(ans.grid, mask, [255, 77, 148, 105]);
     $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP} (${fmt(ans.threshold_height, 1)}): <b>${ans.cells} cells</b> in ${ans.candidates.length} region${ans.candidates.length === 1 ? '' : 's'}. Click inside the pink region to add a target; ◆ = ranked candidates.`;
+  } else if (ans.captured?.length) {
+    // No grid cell, but captured poses have exactly these levels (h peaks at
+    // the training points more narrowly than a cell): they are the answer.
+    const cands = ans.captured.map((c, i) => ({ rank: i + 1, x: c.x, height: c.height, level: c.level, clip: c.clip, index: c.index }));
+    state.region = { ...ans, candidates: cands, exact: true, captured: true };
+    latentPlot.setOverlay(0, null);
+    const names = cands.slice(0, 3).map((c) => `◆${c.rank} ${esc(c.clip)} · frame ${c.index}`).join('; ');
+    $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP}: no grid cell, but <b>${ans.captured_matches} captured pose${ans.captured_matches === 1 ? '' : 's'}</b> with these levels: ${names} — click a ◆ to add it as a key.`;
   } else {
     // No exact answer: the nearest matches become the candidates (◆), marked as such.
     state.region = { ...ans, candidates: ans.nearest || [], exact: false };
@@ -743,7 +760,7 @@ const runQuery = latestOnly(async () => {
     const near = ans.nearest?.length
       ? ` Nearest matches (${ans.nearest_distance} level step${ans.nearest_distance === 1 ? '' : 's'} off): ${ans.nearest.slice(0, 3).map((c) => `◆${c.rank} ${c.level.map((l) => `L${l}`).join(',')}`).join('; ')} — click a ◆ to add it as a key.`
       : '';
-    $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP}: <b>no exact answer</b>. ${ans.message || ''}${near}`;
+    $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP}: <b>no exact answer</b>. ${esc(ans.message || '')}${near}`;
   }
   latentPlot.invalidate();
   stats.query.push(performance.now() - t0);
@@ -1081,9 +1098,17 @@ function renderClips(clips) {
   clips.forEach((c) => {
     const li = document.createElement('li');
     const r = clipRanges[c.name] || [0, c.frames];
-    li.innerHTML = `<span class="name" title="${c.name}: ${c.frames} frames, ${c.joints} joints, ${fmt(1 / c.frame_time, 0)} fps">${c.name}</span>
-      <span class="range small" title="Frames to train on (first, one past the last)"><input class="r0" type="number" min="0" max="${c.frames - 1}" value="${r[0]}" aria-label="${c.name}: first frame">–<input class="r1" type="number" min="1" max="${c.frames}" value="${r[1]}" aria-label="${c.name}: end frame"></span>
-      <span class="muted small">${c.frames} fr</span><button class="x" title="Remove this clip" aria-label="Remove clip ${c.name}">×</button>`;
+    // The markup has no clip name in it; names (from uploads) are set as text
+    // and attributes below, so a name such as "<img onerror=…>" stays text.
+    li.innerHTML = `<span class="name"></span>
+      <span class="range small" title="Frames to train on (first, one past the last)"><input class="r0" type="number" min="0" max="${c.frames - 1}" value="${r[0]}">–<input class="r1" type="number" min="1" max="${c.frames}" value="${r[1]}"></span>
+      <span class="muted small">${c.frames} fr</span><button class="x" title="Remove this clip">×</button>`;
+    const nameEl = li.querySelector('.name');
+    nameEl.textContent = c.name;
+    nameEl.title = `${c.name}: ${c.frames} frames, ${c.joints} joints, ${fmt(1 / c.frame_time, 0)} fps`;
+    li.querySelector('.r0').setAttribute('aria-label', `${c.name}: first frame`);
+    li.querySelector('.r1').setAttribute('aria-label', `${c.name}: end frame`);
+    li.querySelector('.x').setAttribute('aria-label', `Remove clip ${c.name}`);
     const onRange = () => {
       const a = Math.max(0, Math.min(c.frames - 1, Number(li.querySelector('.r0').value) || 0));
       const b = Math.max(a + 1, Math.min(c.frames, Number(li.querySelector('.r1').value) || c.frames));
