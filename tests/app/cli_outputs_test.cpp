@@ -186,6 +186,26 @@ TEST_F(CliOutputs, MapsKilledMidwayLeavesTheDestinationAsItWas) {
     EXPECT_EQ(folder_contents(out), before) << "signal " << sig;
     EXPECT_TRUE(hidden_temporaries(dir_).empty()) << hidden_temporaries(dir_)[0];
   }
+  // SIGKILL cannot be caught: its temporary folder stays, named by the dead
+  // process, until the next run for the same folder sweeps it.
+  {
+    pid_t pid = spawn({"maps", model(), "--base", "rest", "--grid", "220", "--size", "900", "-o", out.string()},
+                      path("maps.log"));
+    ASSERT_TRUE(wait_for([&] { return !hidden_temporaries(dir_).empty(); })) << "no temporary folder appeared";
+    ::kill(pid, SIGKILL);
+    wait_status(pid);
+    EXPECT_EQ(folder_contents(out), before);
+    const auto left = hidden_temporaries(dir_);
+    ASSERT_EQ(left.size(), 1u);
+    EXPECT_NE(left[0].find(".maps.tmp." + std::to_string(pid) + "."), std::string::npos) << left[0];
+    // A live process's folder is not swept: this test's own, under its pid.
+    const fs::path mine = dir_ / fmt::format(".maps.tmp.{}.keepme", ::getpid());
+    fs::create_directory(mine);
+    CliResult next = run(fmt::format("maps {} --base mean --grid 12 --size 120 -o {}", shq(model()), shq(out.string())));
+    ASSERT_EQ(next.code, 0) << next.output;
+    EXPECT_EQ(hidden_temporaries(dir_), std::vector<std::string>{mine.filename().string()});
+    fs::remove(mine);
+  }
   // A failing run leaves no folder; a new folder appears whole.
   CliResult bad = run(fmt::format("maps {} --base frame:nosuch:0 -o {}", shq(model()), shq(path("never"))));
   EXPECT_EQ(bad.code, 1) << bad.output;
@@ -228,6 +248,33 @@ TEST_F(CliOutputs, SigtermEndsTrainWithTheModelSoFarAndResumeGoesOn) {
   // Still a full model: the maps of it can be drawn.
   CliResult m = run(fmt::format("latent {} -o {}", shq(out), shq(path("resumed.png"))));
   EXPECT_EQ(m.code, 0) << m.output;
+}
+
+TEST_F(CliOutputs, SparseTrainingCheckpointsStopsOnSigtermAndResumes) {
+  const std::string out = path("sparse.json");
+  // All three samples with 60 inducing inputs: far from converged when the signal comes.
+  pid_t pid = spawn({"train", walk(), path("samples/jump_down.bvh"), path("samples/climb_ladder.bvh"), "-o", out,
+                     "--model", "sparse", "--inducing", "60", "--iterations", "100000", "--checkpoint", "0.05"},
+                    path("sparse.log"));
+  ASSERT_TRUE(wait_for([&] { return fs::exists(out); })) << read_file(path("sparse.log"));
+  const nlohmann::json checkpoint = nlohmann::json::parse(read_file(out));
+  EXPECT_TRUE(checkpoint["training"]["checkpoint"].get<bool>());
+  EXPECT_EQ(checkpoint["gp"]["kind"], "sparse") << checkpoint["gp"].dump().substr(0, 200);
+  ::kill(pid, SIGTERM);
+  const int status = wait_status(pid);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << "\n" << read_file(path("sparse.log"));
+  const nlohmann::json stopped = nlohmann::json::parse(read_file(out));
+  EXPECT_EQ(stopped["training"]["stop_reason"], "stopped");
+  EXPECT_EQ(stopped["gp"]["kind"], "sparse");
+  // --resume goes on with the sparse model and its 60 inducing inputs.
+  CliResult r = run(fmt::format("train --resume {0} -o {0} --iterations 3 --json", shq(out)), false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const nlohmann::json resumed = nlohmann::json::parse(r.output);
+  EXPECT_EQ(resumed["iterations"], 3);
+  EXPECT_LE(resumed["objective"].get<double>(), stopped["training"]["objective"].get<double>() + 1e-9);
+  const nlohmann::json file = nlohmann::json::parse(read_file(out));
+  EXPECT_EQ(file["gp"]["kind"], "sparse");
+  EXPECT_EQ(file["gp"]["inducing"].size(), 60u);
 }
 
 TEST_F(CliOutputs, AKilledTrainingResumesFromItsLastCheckpoint) {
