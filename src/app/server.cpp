@@ -837,7 +837,7 @@ struct StudioServer::Impl {
       send_json(res, json{{"name", "posemap studio API"}, {"docs", "docs/api.md"},
                           {"routes", {"GET /api/status", "GET /api/model", "GET /api/model/file", "POST /api/model",
                                       "GET /api/latent/grid", "GET /api/latent.png", "GET /api/maps",
-                                      "GET /api/maps/{part}.png", "GET /api/pose", "GET /api/pose.bvh",
+                                      "GET /api/maps/{part}.png", "GET /api/pose", "GET /api/pose.bvh", "GET /api/clip",
                                       "POST /api/query", "POST /api/synth", "GET /api/synth/{id}.bvh",
                                       "GET /api/clips", "POST /api/clips", "POST /api/clips/samples",
                                       "DELETE /api/clips", "DELETE /api/clips/{name}", "GET /api/train",
@@ -967,6 +967,57 @@ struct StudioServer::Impl {
       for (Eigen::Index i = 0; i < ch.cols(); ++i) c.push_back(round_to(ch(0, i), 1e6));
       j["channels"] = c;
       send_json(res, j);
+    }));
+    // A training clip, to play it back: its frames' world positions and their
+    // latent points.  The captured frames when the clip the model was
+    // trained on is still loaded (same name, same joints, enough frames);
+    // otherwise the model's reconstruction f(x_i) of its rows, decoded as a
+    // sequence so the root moves as captured.
+    http.Get("/api/clip", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      auto m = require_model();
+      m->model.require_motion("a clip");
+      const auto& segs = m->model.segments();
+      const int k = param_int(req, "segment", 0, 0, static_cast<int>(segs.size()) - 1);
+      const motion::Segment& seg = segs[static_cast<std::size_t>(k)];
+      const auto& sk = m->model.skeleton();
+      motion::FrameMatrix frames;
+      std::string source = "reconstructed";
+      {
+        std::lock_guard lock(state_mutex);
+        for (const auto& c : clips) {
+          if (c.name != seg.name || c.skeleton.channel_count != sk.channel_count ||
+              c.skeleton.joints.size() != sk.joints.size())
+            continue;
+          bool same = true;
+          for (std::size_t j = 0; j < sk.joints.size(); ++j) same = same && c.skeleton.joints[j].name == sk.joints[j].name;
+          const long last = seg.source_first_frame + static_cast<long>(seg.rows - 1) * seg.step;
+          if (!same || last >= c.frame_count()) continue;
+          frames.resize(seg.rows, sk.channel_count);
+          for (int r = 0; r < seg.rows; ++r) frames.row(r) = c.frames.row(seg.source_first_frame + r * seg.step);
+          source = "captured";
+        }
+      }
+      const Eigen::MatrixXd X = m->model.latent().middleRows(seg.first_row, seg.rows);
+      if (source != "captured") {
+        Eigen::MatrixXd F;
+        m->model.predict(X, &F, nullptr);
+        frames = m->model.encoding().decode(F);
+      }
+      json positions = json::array();
+      motion::WorldPose wp;
+      for (Eigen::Index f = 0; f < frames.rows(); ++f) {
+        motion::forward_kinematics(sk, frames.row(f).data(), wp);
+        for (const auto& p : wp.position) {
+          positions.push_back(round_to(p.x(), 1e4));
+          positions.push_back(round_to(p.y(), 1e4));
+          positions.push_back(round_to(p.z(), 1e4));
+        }
+      }
+      json path = json::array();
+      for (Eigen::Index r = 0; r < X.rows(); ++r) path.push_back({X(r, 0), X(r, 1)});
+      send_json(res, json{{"segment", k}, {"name", seg.name}, {"first_row", seg.first_row}, {"frames", seg.rows},
+                          {"frame_time", m->model.frame_time()}, {"source", source}, {"positions", positions},
+                          {"path", path}});
     }));
     http.Get("/api/pose.bvh", guarded([this](const httplib::Request& req, httplib::Response& res) {
       auto m = require_model();

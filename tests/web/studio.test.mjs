@@ -494,6 +494,48 @@ try {
   check(framesLine && Number(framesLine[1]) === motion.frames, `BVH has ${framesLine?.[1]} frames = the motion's ${motion.frames}`);
   check(new RegExp(`\\b${motion.frames}\\b`).test(inspect), 'inspect reports the same frame count');
 
+  // ------------------------------------------------ training clip playback
+  const segs = await page.evaluate(() => window.studio.state.model.segments.map((g) => ({ name: g.name, rows: g.rows, first: g.first_row })));
+  const options = await page.locator('#clip-play option').count();
+  check(options === segs.length + 1, `the clip chooser lists the ${segs.length} training clips`);
+  const latentBeforeClip = await canvasPixels('#latent');
+  await page.selectOption('#clip-play', '1');
+  await waitFor(() => window.studio.state.motion && window.studio.state.motion.kind === 'clip', null, 20000);
+  const clip = await page.evaluate(() => {
+    const m = window.studio.state.motion;
+    const s = window.studio.state;
+    const seg = s.model.segments[1];
+    // Its latent path is the clip's own training points, in order.
+    let off = 0;
+    for (let r = 0; r < seg.rows; r++) off = Math.max(off, Math.hypot(m.path[r][0] - s.model.latent[seg.first_row + r][0], m.path[r][1] - s.model.latent[seg.first_row + r][1]));
+    return { name: m.name, frames: m.frames, source: m.source, pathLen: m.path.length, off, positions: m.positionsArr.length, J: m.J };
+  });
+  check(clip.name === segs[1].name && clip.frames === segs[1].rows && clip.pathLen === segs[1].rows && clip.off < 1e-9,
+    `training clip ${clip.name} plays: ${clip.frames} frames (${clip.source}), its latent path = its ${clip.pathLen} training points`);
+  check(clip.source === 'captured', 'the captured frames are played (the clips are still loaded)');
+  check(clip.positions === clip.frames * clip.J * 3, 'one pose per frame');
+  const c0 = await page.evaluate(() => window.studio.state.frame);
+  const vc1 = await viewerStats();
+  await sleep(600);
+  const c1 = await page.evaluate(() => window.studio.state.frame);
+  const vc2 = await viewerStats();
+  check(c1 !== c0 && vc1.hash !== vc2.hash && vc2.figure > 0.002, `the clip plays (frame ${c0.toFixed(1)} -> ${c1.toFixed(1)}), the figure animates`);
+  check(/training clip/.test(await page.textContent('#pose-caption')), `caption: "${await page.textContent('#pose-caption')}"`);
+  await page.click('#play'); // pause
+  const cp = await page.evaluate(() => window.studio.state.frame);
+  await sleep(250);
+  check((await page.evaluate(() => window.studio.state.frame)) === cp, 'pause holds the clip frame');
+  const scrubTo = Math.floor(clip.frames / 3);
+  await page.fill('#scrub', String(scrubTo));
+  await page.dispatchEvent('#scrub', 'input');
+  await sleep(80);
+  const vs = await viewerStats();
+  check((await page.evaluate(() => Math.floor(window.studio.state.frame))) === scrubTo && vs.hash !== vc2.hash, `scrub moves the clip to frame ${scrubTo}`);
+  const latentClip = await canvasPixels('#latent');
+  check((await differs(latentBeforeClip, latentClip)) > 20, 'the clip\'s latent path is drawn on the map');
+  check(await page.evaluate(() => document.getElementById('download').classList.contains('disabled')), 'no BVH download for a training clip');
+  await shot('clip-playback');
+
   // ------------------------------------------------ drag and drop, open model
   // Drop the downloaded BVH on the page: it joins the clip list.
   const before = await page.locator('#clip-list li').count();
@@ -507,6 +549,16 @@ try {
   await waitFor((n) => document.querySelectorAll('#clip-list li').length > n, before, 10000).catch(() => {});
   const names = await page.locator('#clip-list li .name').allTextContents();
   check(names.includes('dropped_motion'), `a dropped BVH joins the clips (${names.join(', ')})`);
+  // A clip name with markup stays text (names are set with textContent).
+  const evil = '<img src=x onerror="window.__xss=1">';
+  await page.evaluate(async ([bvh, name]) => {
+    await fetch(`/api/clips?name=${encodeURIComponent(name)}`, { method: 'POST', body: bvh, headers: { 'Content-Type': 'text/plain' } });
+  }, [text, evil]);
+  await waitFor((n) => document.querySelectorAll('#clip-list li').length > n, names.length, 10000).catch(() => {});
+  const names2 = await page.locator('#clip-list li .name').allTextContents();
+  check(names2.includes(evil) && (await page.locator('#clip-list img').count()) === 0 && !(await page.evaluate(() => window.__xss)),
+    'a clip name with markup is shown as text');
+  await page.evaluate(async (name) => { await fetch(`/api/clips/${encodeURIComponent(name)}`, { method: 'DELETE' }); }, evil);
   // Save the model, then open it again through the file picker.
   const [saved] = await Promise.all([page.waitForEvent('download'), page.click('#save-model')]);
   const modelPath = path.join(artifacts, 'studio-model.json');

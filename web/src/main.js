@@ -610,6 +610,7 @@ async function loadModel() {
   latentPlot.setBox(box);
   for (const p of mapPlots) p.setBox(box);
   renderLegend();
+  renderClipChooser();
   const field = await getJson(`/api/latent/grid?grid=${GRID}`);
   state.field = field;
   latentPlot.setGrid(field.grid, field.height, (v) => viridis((v - field.min) / (field.max - field.min || 1)));
@@ -947,6 +948,7 @@ $('generate').addEventListener('click', async () => {
     r.J = J;
     state.motion = r;
     state.frame = 0;
+    $('clip-play').value = '';
     $('download').href = r.bvh_url;
     $('download').classList.remove('disabled');
     $('synth-status').innerHTML = `${r.frames} frames · ${fmt(r.frames * r.frame_time, 1)} s · mean h ${fmt(r.mean_height, 1)} (straight ${fmt(r.straight_mean_height, 1)})`;
@@ -958,6 +960,49 @@ $('generate').addEventListener('click', async () => {
     $('synth-status').textContent = '';
   } finally {
     $('generate').disabled = state.keys.length < 2;
+  }
+});
+
+// ------------------------------------------------- training clip playback
+// The chosen clip replaces the generated motion in the player (the keys stay;
+// Generate makes a new motion).  Its frames come from /api/clip: the captured
+// frames when the server still has the clip, else the model's reconstruction.
+function renderClipChooser() {
+  const sel = $('clip-play');
+  sel.replaceChildren();
+  const none = document.createElement('option');
+  none.value = '';
+  none.textContent = 'training clip…';
+  sel.appendChild(none);
+  (state.model?.segments || []).forEach((seg, k) => {
+    const o = document.createElement('option');
+    o.value = String(k);
+    o.textContent = `${seg.name} (${seg.rows} frames)`;
+    sel.appendChild(o);
+  });
+  sel.disabled = !state.model;
+}
+async function playTrainingClip(k) {
+  const modelId = state.modelId;
+  const r = await getJson(`/api/clip?segment=${k}`);
+  if (state.modelId !== modelId) return;
+  r.kind = 'clip';
+  r.positionsArr = new Float32Array(r.positions);
+  r.J = state.model.parents.length;
+  state.motion = r;
+  state.frame = 0;
+  $('synth-status').textContent = `training clip ${r.name}: ${r.frames} frames · ${fmt(r.frames * r.frame_time, 1)} s (${r.source})`;
+  updatePlayer();
+  showMotionFrame();
+  startPlayback();
+}
+$('clip-play').addEventListener('change', async () => {
+  const v = $('clip-play').value;
+  if (v === '') return;
+  try {
+    await playTrainingClip(Number(v));
+  } catch (e) {
+    toast(`Play clip: ${e.message}`);
   }
 });
 
@@ -976,7 +1021,9 @@ function showMotionFrame() {
   const p0 = framePositions(0);
   viewer.setOrigin([p0[3 * root], p0[3 * root + 2]]);
   viewer.setPose(framePositions(f), { centre: false, root });
-  $('pose-caption').textContent = `generated motion · frame ${f}`;
+  $('pose-caption').textContent = m.kind === 'clip'
+    ? `training clip ${m.name} (${m.source}) · frame ${f}`
+    : `generated motion · frame ${f}`;
 }
 
 function updatePlayer() {
@@ -991,6 +1038,7 @@ function updatePlayer() {
     $('play').textContent = '▶';
     return;
   }
+  $('download').classList.toggle('disabled', m.kind === 'clip');
   $('scrub').max = m.frames - 1;
   $('scrub').value = Math.floor(state.frame);
   $('frame-input').max = m.frames - 1;
