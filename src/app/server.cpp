@@ -953,19 +953,20 @@ struct StudioServer::Impl {
       Eigen::MatrixXd X(1, 2);
       X(0, 0) = param_number(req, "x");
       X(0, 1) = param_number(req, "y");
-      Eigen::MatrixXd f;
-      Eigen::VectorXd var;
-      m->model.predict(X, &f, &var);
-      const motion::FrameMatrix ch = m->model.pose_channels(X);
-      const double height = m->model.height(X)[0];
-      json j = {{"x", {X(0, 0), X(0, 1)}}, {"height", height}, {"variance", var[0]}};
+      // One prediction gives f(x), σ²(x) and so h(x) (the hover calls this
+      // for every mouse move; it predicted three times before).
+      double height = 0.0, variance = 0.0;
+      const motion::FrameMatrix ch = m->model.pose_channels(X, &variance, &height);
+      json j = {{"x", {X(0, 0), X(0, 1)}}, {"height", height}, {"variance", variance}};
       if (req.get_param_value("positions") != "0") {
-        motion::WorldPose wp;
+        thread_local motion::WorldPose wp;  // no allocation per request
         j["positions"] = positions_json(m->model.skeleton(), ch.row(0).data(), wp);
       }
-      json c = json::array();
-      for (Eigen::Index i = 0; i < ch.cols(); ++i) c.push_back(round_to(ch(0, i), 1e6));
-      j["channels"] = c;
+      if (req.get_param_value("channels") != "0") {
+        json c = json::array();
+        for (Eigen::Index i = 0; i < ch.cols(); ++i) c.push_back(round_to(ch(0, i), 1e6));
+        j["channels"] = c;
+      }
       send_json(res, j);
     }));
     // A training clip, to play it back: its frames' world positions and their

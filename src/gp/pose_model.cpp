@@ -182,6 +182,24 @@ void PoseModel::predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eig
 
 Eigen::VectorXd PoseModel::height(const Eigen::MatrixXd& X) const { return gp_->height(X); }
 
+motion::FrameMatrix PoseModel::pose_channels(const Eigen::MatrixXd& X, double* variance, double* height) const {
+  require_motion("a pose");
+  if (X.rows() != 1) fail("internal: pose_channels with variance takes one latent point (got {})", X.rows());
+  Eigen::MatrixXd F;
+  Eigen::VectorXd var;
+  gp_->predict(X, &F, &var);
+  // h(x) as LatentGp::height (method.md §3).
+  if (variance) *variance = var(0);
+  if (height)
+    *height = -0.5 * static_cast<double>(gp_->modelled_features()) * std::log(var(0)) - 0.5 * X.row(0).squaredNorm();
+  Eigen::RowVectorXd row = encoding_.decode_pose(F.row(0));
+  if (row.size() != skeleton_.channel_count)
+    fail("internal: decoded pose has {} channels, the skeleton {}", row.size(), skeleton_.channel_count);
+  motion::FrameMatrix out(1, skeleton_.channel_count);
+  out.row(0) = row;
+  return out;
+}
+
 motion::FrameMatrix PoseModel::pose_channels(const Eigen::MatrixXd& X) const {
   require_motion("a pose");
   Eigen::MatrixXd F;

@@ -58,6 +58,9 @@ class PoseModel {
   Eigen::VectorXd height(const Eigen::MatrixXd& X) const;
   // The pose at latent points as BVH channel rows (encoding.decode_pose of f(x)).
   motion::FrameMatrix pose_channels(const Eigen::MatrixXd& X) const;
+  // The same for one latent point (X: 1 × q), with σ²(x) and h(x) from the
+  // same prediction.
+  motion::FrameMatrix pose_channels(const Eigen::MatrixXd& X, double* variance, double* height) const;
   // The inverse mapping of feature rows (method.md §3), one latent row each.
   Eigen::MatrixXd project(const Eigen::MatrixXd& features) const;
 

@@ -167,3 +167,27 @@ TEST(PoseModel, MatrixModelHasNoMotion) {
 
 }  // namespace
 }  // namespace posemap::gp
+
+namespace posemap::gp {
+namespace {
+
+// The one-point pose (the studio's hover route) equals pose_channels and
+// height from their own predictions, between and at training points.
+TEST(PoseModel, OnePointPoseCarriesItsVarianceAndHeight) {
+  POSEMAP_REQUIRE_MOCAP();
+  PoseModel m = walk_model(motion::EncodingKind::Continuous, 60);
+  for (int i = 0; i + 1 < 6; ++i) {
+    Eigen::MatrixXd X = 0.5 * (m.latent().row(i) + m.latent().row(i + 3));
+    double variance = 0, height = 0;
+    motion::FrameMatrix a = m.pose_channels(X, &variance, &height);
+    EXPECT_TRUE(a.isApprox(m.pose_channels(X), 1e-12));
+    Eigen::VectorXd var;
+    m.predict(X, nullptr, &var);
+    EXPECT_NEAR(variance, var(0), 1e-12 * var(0));
+    EXPECT_NEAR(height, m.height(X)(0), 1e-9 * std::abs(m.height(X)(0)) + 1e-12);
+  }
+  EXPECT_THROW(m.pose_channels(m.latent().topRows(2), nullptr, nullptr), Error);
+}
+
+}  // namespace
+}  // namespace posemap::gp

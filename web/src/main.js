@@ -398,7 +398,8 @@ function redrawAll() {
 const requestPose = latestOnly(async ({ at, t0 }) => {
   stats.poseRequests++;
   const tf = performance.now();
-  const pose = await getJson(`/api/pose?x=${at[0]}&y=${at[1]}`);
+  // channels=0: the hover draws joint positions only (a smaller answer).
+  const pose = await getJson(`/api/pose?x=${at[0]}&y=${at[1]}&channels=0`);
   stats.poseFetch.push(performance.now() - tf);
   state.hoverPose = pose;
   if (!state.hover) return; // the pointer left meanwhile
@@ -440,8 +441,9 @@ function installHover(plot, kind) {
       const pt = nearestPoint(plot, state.model.latent, px[0], px[1], 5);
       plot.canvas.title = pt >= 0 ? `${pointName(pt)} (click: base pose)` : `${PART_TITLES[plot.part]}`;
     }
-    redrawAll();
+    // The pose request first: the six canvases redraw while it is in flight.
     requestPose({ at: x, t0: performance.now() });
+    redrawAll();
   });
   plot.on('leave', () => {
     if (state.dragKey != null) return;
@@ -532,6 +534,7 @@ window.studio.latentView = () => latentPlot.box;
 // For the browser tests: the canvas pixel (CSS px) of a latent point.
 window.studio.latentPixel = (x, y) => latentPlot.toPixel(x, y);
 window.studio.viewerRenderMs = () => viewer.lastRenderMs;
+window.studio.plotDrawMs = () => GridPlot.drawMs.slice();
 window.studio.latentRect = () => latentPlot.rect();
 latentPlot.on('down', (x, px, e) => {
   if (!state.model || !latentPlot.inside(px[0], px[1])) return;

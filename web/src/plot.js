@@ -3,6 +3,7 @@
 // pose maps are both GridPlots.
 
 export class GridPlot {
+  static drawMs = [];  // time of each draw(), ms
   constructor(canvas, { margin = { l: 8, r: 8, t: 8, b: 8 } } = {}) {
     this.canvas = canvas;
     this.ctx = canvas.getContext('2d');
@@ -168,6 +169,13 @@ export class GridPlot {
   }
 
   draw() {
+    const t0 = performance.now();
+    this.drawBody();
+    GridPlot.drawMs.push(performance.now() - t0);  // for bench/hover_latency.mjs
+    if (GridPlot.drawMs.length > 500) GridPlot.drawMs.shift();
+  }
+
+  drawBody() {
     this.dirty = false;
     const dpr = window.devicePixelRatio || 1;
     const r = this.canvas.getBoundingClientRect();
