@@ -717,10 +717,12 @@ struct StudioServer::Impl {
     json j = {{"grid", grid}, {"box", box_json(maps->grid.box)}, {"levels", levels},
               {"normalization", std::string(maps::normalization_name(norm))},
               {"labels", maps::format_labels(q.labels)}, {"threshold_height", a.threshold_height},
-              {"cells", a.cells}, {"mask", mask}, {"candidates", list(a.candidates)}, {"message", a.message},
+              {"cells", a.cells}, {"captured_matches", a.captured_matches},
+              {"confident_cells", a.confident_cells}, {"mask", mask}, {"candidates", list(a.candidates)}, {"message", a.message},
               {"binding", a.binding}};
     if (q.threshold.kind == maps::Threshold::Kind::Percentile) j["threshold_percentile"] = q.threshold.value;
     if (a.max_threshold) j["max_threshold"] = *a.max_threshold;
+    j["captured"] = maps::query_to_json(a, limit)["captured"];
     if (a.empty() && nearest) {
       j["nearest"] = list(a.nearest);
       j["nearest_distance"] = a.nearest_distance;
@@ -803,7 +805,7 @@ struct StudioServer::Impl {
       send_json(res, json{{"name", "posemap studio API"}, {"docs", "docs/api.md"},
                           {"routes", {"GET /api/status", "GET /api/model", "GET /api/model/file", "POST /api/model",
                                       "GET /api/latent/grid", "GET /api/latent.png", "GET /api/maps",
-                                      "GET /api/maps/{part}.png", "GET /api/pose", "GET /api/pose.bvh",
+                                      "GET /api/maps/{part}.png", "GET /api/pose", "GET /api/pose.bvh", "GET /api/clip",
                                       "POST /api/query", "POST /api/synth", "GET /api/synth/{id}.bvh",
                                       "GET /api/clips", "POST /api/clips", "POST /api/clips/samples",
                                       "DELETE /api/clips", "DELETE /api/clips/{name}", "GET /api/train",
@@ -919,20 +921,72 @@ struct StudioServer::Impl {
       Eigen::MatrixXd X(1, 2);
       X(0, 0) = param_number(req, "x");
       X(0, 1) = param_number(req, "y");
-      Eigen::MatrixXd f;
-      Eigen::VectorXd var;
-      m->model.predict(X, &f, &var);
-      const motion::FrameMatrix ch = m->model.pose_channels(X);
-      const double height = m->model.height(X)[0];
-      json j = {{"x", {X(0, 0), X(0, 1)}}, {"height", height}, {"variance", var[0]}};
+      // One prediction gives f(x), σ²(x) and so h(x) (the hover calls this
+      // for every mouse move; it predicted three times before).
+      double height = 0.0, variance = 0.0;
+      const motion::FrameMatrix ch = m->model.pose_channels(X, &variance, &height);
+      json j = {{"x", {X(0, 0), X(0, 1)}}, {"height", height}, {"variance", variance}};
       if (req.get_param_value("positions") != "0") {
-        motion::WorldPose wp;
+        thread_local motion::WorldPose wp;  // no allocation per request
         j["positions"] = positions_json(m->model.skeleton(), ch.row(0).data(), wp);
       }
-      json c = json::array();
-      for (Eigen::Index i = 0; i < ch.cols(); ++i) c.push_back(round_to(ch(0, i), 1e6));
-      j["channels"] = c;
+      if (req.get_param_value("channels") != "0") {
+        json c = json::array();
+        for (Eigen::Index i = 0; i < ch.cols(); ++i) c.push_back(round_to(ch(0, i), 1e6));
+        j["channels"] = c;
+      }
       send_json(res, j);
+    }));
+    // A training clip, to play it back: its frames' world positions and their
+    // latent points.  The captured frames when the clip the model was
+    // trained on is still loaded (same name, same joints, enough frames);
+    // otherwise the model's reconstruction f(x_i) of its rows, decoded as a
+    // sequence so the root moves as captured.
+    http.Get("/api/clip", guarded([this](const httplib::Request& req, httplib::Response& res) {
+      auto m = require_model();
+      m->model.require_motion("a clip");
+      const auto& segs = m->model.segments();
+      const int k = param_int(req, "segment", 0, 0, static_cast<int>(segs.size()) - 1);
+      const motion::Segment& seg = segs[static_cast<std::size_t>(k)];
+      const auto& sk = m->model.skeleton();
+      motion::FrameMatrix frames;
+      std::string source = "reconstructed";
+      {
+        std::lock_guard lock(state_mutex);
+        for (const auto& c : clips) {
+          if (c.name != seg.name || c.skeleton.channel_count != sk.channel_count ||
+              c.skeleton.joints.size() != sk.joints.size())
+            continue;
+          bool same = true;
+          for (std::size_t j = 0; j < sk.joints.size(); ++j) same = same && c.skeleton.joints[j].name == sk.joints[j].name;
+          const long last = seg.source_first_frame + static_cast<long>(seg.rows - 1) * seg.step;
+          if (!same || last >= c.frame_count()) continue;
+          frames.resize(seg.rows, sk.channel_count);
+          for (int r = 0; r < seg.rows; ++r) frames.row(r) = c.frames.row(seg.source_first_frame + r * seg.step);
+          source = "captured";
+        }
+      }
+      const Eigen::MatrixXd X = m->model.latent().middleRows(seg.first_row, seg.rows);
+      if (source != "captured") {
+        Eigen::MatrixXd F;
+        m->model.predict(X, &F, nullptr);
+        frames = m->model.encoding().decode(F);
+      }
+      json positions = json::array();
+      motion::WorldPose wp;
+      for (Eigen::Index f = 0; f < frames.rows(); ++f) {
+        motion::forward_kinematics(sk, frames.row(f).data(), wp);
+        for (const auto& p : wp.position) {
+          positions.push_back(round_to(p.x(), 1e4));
+          positions.push_back(round_to(p.y(), 1e4));
+          positions.push_back(round_to(p.z(), 1e4));
+        }
+      }
+      json path = json::array();
+      for (Eigen::Index r = 0; r < X.rows(); ++r) path.push_back({X(r, 0), X(r, 1)});
+      send_json(res, json{{"segment", k}, {"name", seg.name}, {"first_row", seg.first_row}, {"frames", seg.rows},
+                          {"frame_time", m->model.frame_time()}, {"source", source}, {"positions", positions},
+                          {"path", path}});
     }));
     http.Get("/api/pose.bvh", guarded([this](const httplib::Request& req, httplib::Response& res) {
       auto m = require_model();
