@@ -11,6 +11,7 @@ add_executable(bvh_fuzzer
   bvh_fuzzer.cpp
   ${PROJECT_SOURCE_DIR}/src/motion/bvh.cpp
   ${PROJECT_SOURCE_DIR}/src/motion/fk.cpp
+  ${PROJECT_SOURCE_DIR}/src/motion/fk_runtime.cpp
   ${PROJECT_SOURCE_DIR}/src/motion/skeleton.cpp)
 target_include_directories(bvh_fuzzer PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(bvh_fuzzer PRIVATE ${fuzz_flags})
