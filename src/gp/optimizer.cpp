@@ -1,5 +1,8 @@
 #include "gp/optimizer.h"
 
+#include <chrono>
+#include <memory>
+
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -7,6 +10,20 @@
 #include "base/error.h"
 
 namespace posemap::gp {
+
+IterationCallback with_periodic(IterationCallback user, double seconds,
+                                std::function<void(const Eigen::VectorXd& x)> every) {
+  auto last = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+  return [user = std::move(user), seconds, every = std::move(every), last](const IterationInfo& info) {
+    const bool go = !user || user(info);
+    const auto now = std::chrono::steady_clock::now();
+    if (info.x && std::chrono::duration<double>(now - *last).count() >= seconds) {
+      every(*info.x);
+      *last = std::chrono::steady_clock::now();
+    }
+    return go;
+  };
+}
 
 std::string stop_reason_name(StopReason r) {
   switch (r) {

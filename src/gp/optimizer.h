@@ -40,6 +40,12 @@ struct OptimizerOptions {
   const std::atomic<bool>* stop = nullptr;
 };
 
+// `user` (may be empty), and after an iteration at least `seconds` after the
+// previous call (or the start), `every(x)` at the current point: training's
+// checkpoints.
+IterationCallback with_periodic(IterationCallback user, double seconds,
+                                std::function<void(const Eigen::VectorXd& x)> every);
+
 enum class StopReason { Iterations, Converged, Stopped, NoProgress };
 std::string stop_reason_name(StopReason r);
 

@@ -422,22 +422,17 @@ TrainReport Sgplvm::train(const TrainOptions& options) {
     fn = bc->wrap(fn, latent_dim());
   }
   OptimizerOptions oo = options.optimizer_options;
-  auto last = std::chrono::steady_clock::now();  // outlives the callback below
   if (options.checkpoint) {
-    oo.callback = [&, user = options.optimizer_options.callback](const IterationInfo& info) {
-      const bool go = !user || user(info);
-      const auto now = std::chrono::steady_clock::now();
-      if (info.x && std::chrono::duration<double>(now - last).count() >= options.checkpoint_seconds) {
-        Sgplvm copy = *this;
-        const Eigen::VectorXd x = bc ? bc->unwrap(*info.x, latent_dim()) : *info.x;
-        SgplvmObjective g = copy.objective_function();
-        g.evaluate(x, nullptr);  // the scales at x (profile mode), without touching f's state
-        copy.set_parameters(x, g.last_log_scales());
-        options.checkpoint(std::make_shared<const Sgplvm>(std::move(copy)));
-        last = std::chrono::steady_clock::now();
-      }
-      return go;
-    };
+    // A copy at the current point, its scales from one evaluation there
+    // (profile mode) by a second objective, so f's state is left alone.
+    oo.callback = with_periodic(oo.callback, options.checkpoint_seconds, [&](const Eigen::VectorXd& at) {
+      Sgplvm copy = *this;
+      const Eigen::VectorXd x = bc ? bc->unwrap(at, latent_dim()) : at;
+      SgplvmObjective g = copy.objective_function();
+      g.evaluate(x, nullptr);
+      copy.set_parameters(x, g.last_log_scales());
+      options.checkpoint(std::make_shared<const Sgplvm>(std::move(copy)));
+    });
   }
   f.set_stop(oo.stop);
   OptimizerResult r = options.optimizer == OptimizerKind::Scg ? scg(fn, p0, oo) : lbfgs(fn, p0, oo);

@@ -540,23 +540,15 @@ TrainReport SparseSgplvm::train(const TrainOptions& options) {
   Eigen::VectorXd p0 = parameters();
   report.initial_objective = f.evaluate(p0, nullptr);
   OptimizerOptions oo = options.optimizer_options;
-  auto last = std::chrono::steady_clock::now();  // outlives the callback below
   if (options.checkpoint) {
-    // As the dense model's (sgplvm.cpp): a copy at the current point, its
-    // scales from one evaluation there (profile mode) by a second objective.
-    oo.callback = [&, user = options.optimizer_options.callback](const IterationInfo& info) {
-      const bool go = !user || user(info);
-      const auto now = std::chrono::steady_clock::now();
-      if (info.x && std::chrono::duration<double>(now - last).count() >= options.checkpoint_seconds) {
-        SparseSgplvm copy = *this;
-        SparseSgplvmObjective g = copy.objective_function(threads);
-        g.evaluate(*info.x, nullptr);
-        copy.set_parameters(*info.x, g.last_log_scales());
-        options.checkpoint(std::make_shared<const SparseSgplvm>(std::move(copy)));
-        last = std::chrono::steady_clock::now();
-      }
-      return go;
-    };
+    // As the dense model's (sgplvm.cpp).
+    oo.callback = with_periodic(oo.callback, options.checkpoint_seconds, [&](const Eigen::VectorXd& x) {
+      SparseSgplvm copy = *this;
+      SparseSgplvmObjective g = copy.objective_function(threads);
+      g.evaluate(x, nullptr);
+      copy.set_parameters(x, g.last_log_scales());
+      options.checkpoint(std::make_shared<const SparseSgplvm>(std::move(copy)));
+    });
   }
   f.set_stop(oo.stop);
   OptimizerResult r = options.optimizer == OptimizerKind::Scg ? scg(fn, p0, oo) : lbfgs(fn, p0, oo);
