@@ -1,0 +1,20 @@
+// Route registration for the studio server: one function per resource,
+// each in its own file (server_routes_<resource>.cpp); StudioServer's
+// routes() calls them in order (the static pages' catch-all last).
+#pragma once
+
+#include "app/server_session.h"
+
+namespace posemap::app::studio {
+
+void add_status_routes(httplib::Server& http, Session& s);  // GET /api, GET /api/status
+void add_model_routes(httplib::Server& http, Session& s);   // /api/model, /api/train...
+void add_maps_routes(httplib::Server& http, Session& s);    // /api/latent..., /api/maps...
+void add_pose_routes(httplib::Server& http, Session& s);    // /api/pose, /api/pose.bvh, /api/clip
+void add_query_routes(httplib::Server& http, Session& s);   // POST /api/query
+void add_synth_routes(httplib::Server& http, Session& s);   // POST /api/synth, GET /api/synth/{id}.bvh
+void add_clip_routes(httplib::Server& http, Session& s);    // /api/clips...
+// Unknown /api routes (404 JSON) and the embedded front end: register last.
+void add_static_routes(httplib::Server& http);
+
+}  // namespace posemap::app::studio

@@ -1,0 +1,83 @@
+// The latent picture (/api/latent...) and the pose maps (/api/maps...).
+#include "app/server_routes.h"
+
+#include <algorithm>
+
+#include "base/image.h"
+#include "maps/latent_picture.h"
+#include "maps/parts.h"
+#include "maps/pictures.h"
+
+namespace posemap::app::studio {
+
+void add_maps_routes(httplib::Server& http, Session& s) {
+  http.Get("/api/latent/grid", guarded([&s](const httplib::Request& req, httplib::Response& res) {
+    auto m = s.require_model();
+    const int grid = s.grid_param(req);
+    auto poses = m->poses(grid);
+    const auto field = maps::latent_field_from(poses->grid, poses->height);
+    json h = json::array();
+    for (Eigen::Index i = 0; i < field.height.size(); ++i) h.push_back(round_to(field.height[i], 1e3));
+    send_json(res, json{{"grid", grid}, {"box", box_json(field.grid.box)}, {"height", h},
+                        {"min", field.min}, {"max", field.max}});
+  }));
+  http.Get("/api/latent.png", guarded([&s](const httplib::Request& req, httplib::Response& res) {
+    auto m = s.require_model();
+    const int grid = s.grid_param(req);
+    maps::LatentPictureOptions o;
+    o.size = param_int(req, "size", 640, 64, 2048);
+    auto poses = m->poses(grid);
+    const Image img = maps::render_latent_picture(m->model, maps::latent_field_from(poses->grid, poses->height), o);
+    res.set_content(img.encode_png(), "image/png");
+  }));
+
+  // ---- pose maps
+  http.Get("/api/maps", guarded([&s](const httplib::Request& req, httplib::Response& res) {
+    auto m = s.require_model();
+    const int grid = s.grid_param(req);
+    const int levels = param_int(req, "levels", 5, 1, 256);
+    const std::string spec = param_string(req, "base", std::string(maps::kDefaultBase));
+    check_spec_is_local(spec, "base");
+    const maps::Normalization norm = maps::parse_normalization(param_string(req, "normalize", std::string(maps::kDefaultNormalization)));
+    auto maps = m->pose_maps(spec, grid, levels, norm);
+    const auto& sk = m->model.skeleton();
+    motion::WorldPose wp;
+    json base = {{"spec", maps->base.spec}, {"description", maps->base.description},
+                 {"training_row", maps->base.training_row},
+                 {"positions", positions_json(sk, maps->base.channels.data(), wp)}};
+    base["latent"] = maps->base.latent ? json{(*maps->base.latent)[0], (*maps->base.latent)[1]} : json(nullptr);
+    json parts = json::array();
+    for (int p = 0; p < maps::kPartCount; ++p) {
+      json b = json::array();
+      for (double v : maps->b[p]) b.push_back(static_cast<int>(std::lround(v)));
+      json names = json::array();
+      for (int j : maps->parts.joints[p]) names.push_back(sk.joints[j].name);
+      const auto [dmin, dmax] = std::minmax_element(maps->d[p].begin(), maps->d[p].end());
+      parts.push_back({{"key", std::string(maps::part_key(p))}, {"title", std::string(maps::part_title(p))},
+                       {"joints", names}, {"b", b}, {"level", maps->level[p]},
+                       {"d_min", maps->d[p].empty() ? 0.0 : *dmin}, {"d_max", maps->d[p].empty() ? 0.0 : *dmax},
+                       {"knots", maps->knots[p]}});
+    }
+    send_json(res, json{{"grid", grid}, {"box", box_json(maps->grid.box)}, {"levels", levels},
+                        {"normalization", std::string(maps::normalization_name(norm))},
+                        {"base", base}, {"parts", parts}});
+  }));
+  http.Get(R"(/api/maps/([A-Za-z0-9_ ]+)\.png)", guarded([&s](const httplib::Request& req, httplib::Response& res) {
+    auto m = s.require_model();
+    const std::string which = req.matches[1];
+    int part = -1;
+    if (which.size() == 1 && which[0] >= '0' && which[0] <= '4') part = which[0] - '0';
+    else part = maps::parse_part(which);
+    const int grid = s.grid_param(req);
+    const int levels = param_int(req, "levels", 5, 1, 256);
+    const std::string spec = param_string(req, "base", std::string(maps::kDefaultBase));
+    check_spec_is_local(spec, "base");
+    const maps::Normalization norm = maps::parse_normalization(param_string(req, "normalize", std::string(maps::kDefaultNormalization)));
+    maps::MapPictureOptions o;
+    o.size = param_int(req, "size", 400, 32, 2048);
+    const Image img = maps::render_pose_map(m->model, *m->pose_maps(spec, grid, levels, norm), part, o);
+    res.set_content(img.encode_png(), "image/png");
+  }));
+}
+
+}  // namespace posemap::app::studio

@@ -1,0 +1,80 @@
+// Target-pose queries (POST /api/query).
+#include "app/server_routes.h"
+
+#include "maps/parts.h"
+#include "maps/query.h"
+
+namespace posemap::app::studio {
+
+namespace {
+
+void handle_query(ModelState& m, const json& body, int max_grid, httplib::Response& res) {
+  check_fields(body, {"labels", "levels", "base", "threshold", "grid", "limit", "normalize", "nearest"},
+               "POST /api/query");
+  const int grid = body_int(body, "grid", maps::kDefaultGrid, 2, max_grid);
+  const int levels = body_int(body, "levels", maps::kDefaultLevels, 1, 256);
+  const std::string base = body_string(body, "base", std::string(maps::kDefaultBase));
+  check_spec_is_local(base, "base");
+  const maps::Normalization norm =
+      maps::parse_normalization(body_string(body, "normalize", std::string(maps::kDefaultNormalization)));
+  const bool nearest = body_bool(body, "nearest", true);
+  maps::Query q;
+  q.levels = levels;
+  if (!body.contains("labels")) http_fail(400, "'labels' is required: five labels L0..L{} (right leg, left leg, right arm, left arm, body)", levels);
+  const json& lj = body["labels"];
+  if (lj.is_string()) {
+    q.labels = maps::parse_labels(lj.get<std::string>());
+  } else if (lj.is_array() && lj.size() == maps::kPartCount) {
+    for (int p = 0; p < maps::kPartCount; ++p) {
+      if (lj[p].is_string()) q.labels[p] = maps::parse_labels(fmt::format("{0},{0},{0},{0},{0}", lj[p].get<std::string>()))[0];
+      else if (lj[p].is_number_integer()) q.labels[p] = label_number(lj[p], p, levels);
+      else http_fail(400, "labels[{}] must be an integer 0..{} or a string like \"L2\"", p, levels);
+    }
+  } else {
+    http_fail(400, "'labels' must be five labels, e.g. [1, 1, 1, 2, 2] or \"L1,L1,L1,L2,L2\"");
+  }
+  for (int p = 0; p < maps::kPartCount; ++p) {
+    if (q.labels[p] < 0 || q.labels[p] > levels) http_fail(400, "labels[{}] = {} is outside L0..L{}", p, q.labels[p], levels);
+  }
+  q.threshold = body_threshold(body);
+  const auto maps = m.pose_maps(base, grid, levels, norm);
+  const maps::QueryAnswer a = maps::run_query(m.model, *maps, q);
+  std::string mask(a.mask.size(), '0');
+  for (std::size_t i = 0; i < a.mask.size(); ++i) if (a.mask[i]) mask[i] = '1';
+  const int limit = body_int(body, "limit", 20, 0, 1000);
+  auto list = [limit](const std::vector<maps::Candidate>& cs) {
+    json out = json::array();
+    for (const auto& c : cs) {
+      if (static_cast<int>(out.size()) >= limit) break;
+      out.push_back({{"rank", c.rank}, {"cell", c.cell}, {"x", {c.x[0], c.x[1]}}, {"height", c.height},
+                     {"score", c.score}, {"level", c.level}, {"region_cells", c.region_cells}});
+    }
+    return out;
+  };
+  json j = {{"grid", grid}, {"box", box_json(maps->grid.box)}, {"levels", levels},
+            {"normalization", std::string(maps::normalization_name(norm))},
+            {"labels", maps::format_labels(q.labels)}, {"threshold_height", a.threshold_height},
+            {"cells", a.cells}, {"captured_matches", a.captured_matches},
+            {"confident_cells", a.confident_cells}, {"mask", mask}, {"candidates", list(a.candidates)}, {"message", a.message},
+            {"binding", a.binding}};
+  if (q.threshold.kind == maps::Threshold::Kind::Percentile) j["threshold_percentile"] = q.threshold.value;
+  if (a.max_threshold) j["max_threshold"] = *a.max_threshold;
+  j["captured"] = maps::query_to_json(a, limit)["captured"];
+  if (a.empty() && nearest) {
+    j["nearest"] = list(a.nearest);
+    j["nearest_distance"] = a.nearest_distance;
+  }
+  send_json(res, j);
+}
+
+}  // namespace
+
+void add_query_routes(httplib::Server& http, Session& s) {
+  http.Post("/api/query", guarded([&s](const httplib::Request& req, httplib::Response& res) {
+    auto m = s.require_model();
+    const json body = parse_body(req);
+    handle_query(*m, body, s.options.max_grid, res);
+  }));
+}
+
+}  // namespace posemap::app::studio

@@ -1,0 +1,120 @@
+// Motion synthesis between key points (POST /api/synth) and its BVH files.
+#include "app/server_routes.h"
+
+#include "motion/bvh.h"
+#include "synth/synth.h"
+
+namespace posemap::app::studio {
+
+namespace {
+
+// Keys far outside the latent box decode to extrapolated poses that no
+// clip holds (and a key at 1e6 to the mean pose with h = −∞).
+void check_key_inside(const maps::LatentBox& b, const Eigen::Vector2d& x, const std::string& what) {
+  const double wx = b.x1 - b.x0, wy = b.y1 - b.y0;
+  if (x[0] < b.x0 - wx || x[0] > b.x1 + wx || x[1] < b.y0 - wy || x[1] > b.y1 + wy)
+    http_fail(400, "{} = ({:.4g}, {:.4g}) is far outside the latent box [{:.4g}, {:.4g}] x [{:.4g}, {:.4g}] "
+                   "(at most one box width beyond it)", what, x[0], x[1], b.x0, b.x1, b.y0, b.y1);
+}
+
+}  // namespace
+
+void add_synth_routes(httplib::Server& http, Session& s) {
+  http.Post("/api/synth", guarded([&s](const httplib::Request& req, httplib::Response& res) {
+    auto m = s.require_model();
+    const json body = parse_body(req);
+    check_fields(body, {"keys", "path", "tempo", "frames_per_segment", "smooth", "base", "levels", "threshold",
+                        "grid", "normalize", "nearest", "foot_lock"}, "POST /api/synth");
+    if (!body.contains("keys") || !body["keys"].is_array()) http_fail(400, "'keys' must be an array of key points");
+    const json& kj = body["keys"];
+    if (kj.size() < 2) http_fail(400, "at least two key points are needed (a start and an end)");
+    if (kj.size() > 200) http_fail(400, "at most 200 key points");
+    std::vector<synth::KeySpec> keys;
+    for (std::size_t i = 0; i < kj.size(); ++i) {
+      const json& k = kj[i];
+      const std::string what = fmt::format("keys[{}]", i);
+      if (k.is_object() && k.contains("x")) {
+        const Eigen::Vector2d x = latent_point(k["x"], what + ".x");
+        check_key_inside(m->box, x, what);
+        synth::KeySpec key;
+        key.kind = synth::KeySpec::Kind::Latent;
+        key.x = x;
+        key.text = fmt::format("x:{},{}", x[0], x[1]);
+        keys.push_back(key);
+      } else if (k.is_object() && k.contains("spec") && k["spec"].is_string()) {
+        const std::string spec = k["spec"].get<std::string>();
+        check_spec_is_local(spec, what.c_str());
+        keys.push_back(synth::parse_key_spec(spec));
+      } else if (k.is_string()) {
+        check_spec_is_local(k.get<std::string>(), what.c_str());
+        keys.push_back(synth::parse_key_spec(k.get<std::string>()));
+      } else {
+        http_fail(400, "{} must be {{\"x\": [x, y]}} or {{\"spec\": \"frame:CLIP:INDEX\"}}", what);
+      }
+    }
+    synth::QueryContext ctx;
+    ctx.base = body_string(body, "base", std::string(maps::kDefaultBase));
+    check_spec_is_local(ctx.base, "base");
+    ctx.levels = body_int(body, "levels", maps::kDefaultLevels, 1, 256);
+    ctx.threshold = body_threshold(body);
+    ctx.grid = body_int(body, "grid", maps::kDefaultGrid, 2, s.options.max_grid);
+    ctx.normalization = maps::parse_normalization(body_string(body, "normalize", std::string(maps::kDefaultNormalization)));
+    ctx.nearest = body_bool(body, "nearest", true);
+    synth::SynthOptions o;
+    o.path = synth::parse_path_kind(body_string(body, "path", "linear"));
+    o.frames_per_segment = body_int(body, "frames_per_segment", 30, 1, 2000);
+    const std::string tempo = body_string(body, "tempo", "fixed");
+    if (tempo != "fixed" && tempo != "data") http_fail(400, "'tempo' must be \"fixed\" or \"data\"");
+    o.tempo_data = tempo == "data";
+    o.smooth = body_bool(body, "smooth", false);
+    o.foot_lock = body_bool(body, "foot_lock", true);
+    // Before any work: a fixed tempo gives (keys - 1) × frames_per_segment frames.
+    if (!o.tempo_data && (kj.size() - 1) * static_cast<std::size_t>(o.frames_per_segment) > kMaxSynthFrames) {
+      http_fail(400, "the motion would have {} frames ({} keys × {} frames_per_segment; at most {})",
+                (kj.size() - 1) * static_cast<std::size_t>(o.frames_per_segment), kj.size(),
+                o.frames_per_segment, kMaxSynthFrames);
+    }
+    const auto resolved = synth::resolve_keys(m->model, keys, ctx);
+    const synth::SynthResult r = synth::synthesize(m->model, resolved, o);
+    if (r.clip.frame_count() > static_cast<int>(kMaxSynthFrames))
+      http_fail(400, "the motion would have {} frames (at most {})", r.clip.frame_count(), kMaxSynthFrames);
+    const auto& sk = m->model.skeleton();
+    const json positions = frames_positions_json(sk, r.clip.frames);
+    json path = json::array();
+    for (Eigen::Index i = 0; i < r.path.rows(); ++i) path.push_back({r.path(i, 0), r.path(i, 1)});
+    json rk = json::array();
+    for (std::size_t i = 0; i < r.keys.size(); ++i) {
+      rk.push_back({{"spec", r.keys[i].spec.text}, {"x", {r.keys[i].x[0], r.keys[i].x[1]}},
+                    {"description", r.keys[i].description},
+                    {"frame", i < r.key_frames.size() ? r.key_frames[i] : -1}});
+    }
+    int id = 0;
+    {
+      std::lock_guard lock(s.state_mutex);
+      id = s.next_synth++;
+      s.synth_bvh[id] = motion::format_bvh(r.clip);
+      while (s.synth_bvh.size() > 16) s.synth_bvh.erase(s.synth_bvh.begin());
+    }
+    json h = json::array();
+    for (Eigen::Index i = 0; i < r.height.size(); ++i) h.push_back(round_to(r.height[i], 1e3));
+    send_json(res, json{{"id", id}, {"frames", r.clip.frame_count()}, {"frame_time", r.clip.frame_time},
+                        {"joints", sk.joints.size()}, {"path", path}, {"height", h}, {"key_frames", r.key_frames},
+                        {"keys", rk}, {"mean_height", r.mean_height}, {"straight_mean_height", r.straight_mean_height},
+                        {"latent_length", r.latent_length}, {"tempo", r.tempo}, {"positions", positions},
+                        {"bvh_url", fmt::format("/api/synth/{}.bvh", id)}});
+  }));
+  http.Get(R"(/api/synth/(\d{1,9})\.bvh)", guarded([&s](const httplib::Request& req, httplib::Response& res) {
+    const int id = std::stoi(req.matches[1]);
+    std::string text;
+    {
+      std::lock_guard lock(s.state_mutex);
+      auto it = s.synth_bvh.find(id);
+      if (it == s.synth_bvh.end()) http_fail(404, "no generated motion {} (only the newest 16 are kept)", id);
+      text = it->second;
+    }
+    res.set_header("Content-Disposition", fmt::format("attachment; filename=\"motion-{}.bvh\"", id));
+    res.set_content(text, "text/plain; charset=utf-8");
+  }));
+}
+
+}  // namespace posemap::app::studio

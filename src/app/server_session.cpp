@@ -1,0 +1,356 @@
+// The studio server's state (server_session.h): the model and its caches,
+// clips, and the training job.
+#include "app/server_session.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "base/error.h"
+#include "gp/train.h"
+#include "gp/train_estimate.h"
+#include "maps/query.h"
+#include "motion/fk.h"
+
+namespace posemap::app::studio {
+
+// ------------------------------------------------------------- the model
+
+ModelState::ModelState(model::PoseModel m, std::string n) : model(std::move(m)), name(std::move(n)) {
+  if (model.latent_dim() != 2) fail("the studio shows 2-D latent spaces; this model has q = {}", model.latent_dim());
+  const auto& sk = model.skeleton();
+  parts = model.has_motion() ? maps::model_parts(model) : maps::assign_parts(sk);
+  box = maps::latent_box(model, 0.0);
+  const Eigen::MatrixXd& X = model.latent();
+  const Eigen::VectorXd h = model.height(X);
+  point_heights.assign(h.data(), h.data() + h.size());
+  // The ground: the lowest joint over the reconstructed training poses.
+  const motion::FrameMatrix rows = model.pose_channels(X);
+  motion::WorldPose wp;
+  double ground = std::numeric_limits<double>::infinity();
+  double top = -std::numeric_limits<double>::infinity();
+  for (Eigen::Index r = 0; r < rows.rows(); ++r) {
+    motion::forward_kinematics(sk, rows.row(r).data(), wp);
+    for (const auto& p : wp.position) {
+      ground = std::min(ground, p.y());
+      top = std::max(top, p.y());
+    }
+  }
+  if (!std::isfinite(ground) || !std::isfinite(top)) ground = top = 0;
+  json joints = json::array(), parents = json::array(), part_of = json::array(), ends = json::array();
+  for (std::size_t j = 0; j < sk.joints.size(); ++j) {
+    joints.push_back(sk.joints[j].name);
+    parents.push_back(sk.joints[j].parent);
+    part_of.push_back(parts.part_of_joint[j] == maps::kNoPart ? maps::kBody : parts.part_of_joint[j]);  // drawn as body
+    ends.push_back(sk.joints[j].end_site);
+  }
+  json segs = json::array();
+  for (const auto& s : model.segments()) {
+    segs.push_back({{"name", s.name}, {"first_row", s.first_row}, {"rows", s.rows},
+                    {"source_first_frame", s.source_first_frame}, {"step", s.step}});
+  }
+  json latent = json::array();
+  for (Eigen::Index i = 0; i < X.rows(); ++i) latent.push_back({X(i, 0), X(i, 1)});
+  json part_names = json::array();
+  for (int p = 0; p < maps::kPartCount; ++p) part_names.push_back(std::string(maps::part_title(p)));
+  const auto& g = model.gp();
+  summary = {
+      {"name", name},
+      {"frames", model.latent().rows()},
+      {"features", g.features()},
+      {"latent_dim", model.latent_dim()},
+      {"encoding", motion::encoding_name(model.encoding().kind())},
+      {"frame_time", model.frame_time()},
+      {"box", box_json(box)},
+      {"joints", joints},
+      {"parents", parents},
+      {"end_site", ends},
+      {"part_of_joint", part_of},
+      {"parts", part_names},
+      {"part_warnings", parts.warnings},
+      {"root", motion::pelvis_joint(sk)},
+      {"size", motion::skeleton_size(sk)},
+      {"ground", ground},
+      {"top", top},
+      {"segments", segs},
+      {"latent", latent},
+      {"point_heights", point_heights},
+      {"params", {{"alpha", g.alpha()}, {"beta", g.beta()}, {"gamma", g.gamma()}, {"plain", g.plain()}}},
+  };
+}
+
+std::shared_ptr<const maps::GridPoses> ModelState::poses(int grid) {
+  std::lock_guard lock(cache_mutex);
+  for (auto it = grid_poses.begin(); it != grid_poses.end(); ++it) {
+    if (it->first == grid) {
+      grid_poses.splice(grid_poses.begin(), grid_poses, it);
+      return grid_poses.front().second;
+    }
+  }
+  // Drop first, so the old set's memory is free before the new one is made
+  // (requests holding it keep their shared_ptr).
+  while (grid_poses.size() >= kGridCacheEntries) grid_poses.pop_back();
+  maps::GridPoseOptions o;
+  o.grid = grid;
+  grid_poses.emplace_front(grid, std::make_shared<const maps::GridPoses>(maps::compute_grid_poses(model, o)));
+  return grid_poses.front().second;
+}
+
+std::size_t ModelState::cached_grids() {
+  std::lock_guard lock(cache_mutex);
+  return grid_poses.size();
+}
+
+std::shared_ptr<const maps::PoseMaps> ModelState::pose_maps(const std::string& spec, int grid, int levels,
+                                                            maps::Normalization norm) {
+  auto gp = poses(grid);
+  const std::string key = fmt::format("{}|{}|{}|{}", grid, levels, maps::normalization_name(norm), spec);
+  {
+    std::lock_guard lock(cache_mutex);
+    for (auto it = maps_cache.begin(); it != maps_cache.end(); ++it) {
+      if (it->first == key) {
+        maps_cache.splice(maps_cache.begin(), maps_cache, it);
+        return maps_cache.front().second;
+      }
+    }
+  }
+  const maps::BasePose base = maps::resolve_base_pose(model, spec);
+  maps::MapOptions mo;
+  mo.levels = levels;
+  mo.normalization = norm;
+  auto m = std::make_shared<const maps::PoseMaps>(maps::compute_pose_maps(model, *gp, parts, base, mo));
+  std::lock_guard lock(cache_mutex);
+  maps_cache.emplace_front(key, m);
+  while (maps_cache.size() > 8) maps_cache.pop_back();
+  return m;
+}
+
+// ----------------------------------------------------------- training
+
+model::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, const TrainSettings& s,
+                                    const gp::IterationCallback& callback, const std::atomic<bool>* stop,
+                                    const gp::WarningSink& warn) {
+  for (const auto& c : clips) {
+    // As `posemap train`: a rig of thousands of joints would train for ages.
+    if (c.skeleton.joints.size() > 2000)
+      fail("clip '{}' has {} joints and End Sites; the studio trains on skeletons of at most 2000", c.name,
+           c.skeleton.joints.size());
+  }
+  motion::DatasetOptions dopt;
+  dopt.every = s.every;
+  dopt.selections = s.selections;
+  motion::Dataset data = motion::build_dataset(clips, dopt);
+  for (const std::string& note : data.notes) warn(note);  // clips retargeted to the first one's skeleton
+  if (data.rows() < 3) fail("the dataset has {} frames; training needs at least 3", data.rows());
+  // The limits of `posemap train`: the sparse GP above gp::kSparseAboveRows
+  // rows, and a refusal (naming 'every') when even that would not fit.
+  gp::ModelChoice choice;
+  choice.kind = gp::resolve_model_kind({gp::ModelKind::Auto, gp::kDefaultInducing}, data.rows());
+  if (choice.kind == gp::ModelKind::Sparse && s.back_constraints)
+    fail("the dataset has {} frames: above {} the studio trains the sparse model, which has no back-constraints; "
+         "raise 'every' or turn back-constraints off",
+         data.rows(), gp::kSparseAboveRows);
+  gp::check_fits(gp::estimate_training(choice.kind, data.rows(), data.skeleton.channel_count, 2, choice.inducing,
+                                       s.iterations),
+                 gp::available_memory_bytes(), 2);
+  gp::SgplvmOptions so;
+  so.latent_dim = 2;
+  so.warn = warn;
+  gp::TrainOptions to;
+  to.optimizer = s.optimizer;
+  to.optimizer_options.max_iterations = s.iterations;
+  to.optimizer_options.callback = callback;
+  to.optimizer_options.stop = stop;
+  to.back_constraints = s.back_constraints;
+  return model::train_pose_model(data, s.encoding, so, to, choice).model;
+}
+
+// ----------------------------------------------------------- the session
+
+std::shared_ptr<ModelState> Session::current() {
+  std::lock_guard lock(state_mutex);
+  return model;
+}
+
+std::shared_ptr<ModelState> Session::require_model() {
+  auto m = current();
+  if (!m) http_fail(409, "no model yet: train one (POST /api/train) or open one (POST /api/model)");
+  return m;
+}
+
+int Session::grid_param(const httplib::Request& req, int fallback) const {
+  return param_int(req, "grid", fallback, 2, options.max_grid);
+}
+
+json Session::clips_json() const {
+  json a = json::array();
+  for (const auto& c : clips) {
+    a.push_back({{"name", c.name}, {"frames", c.frame_count()}, {"frame_time", c.frame_time},
+                 {"joints", c.skeleton.joints.size()}, {"channels", c.skeleton.channel_count}});
+  }
+  return a;
+}
+
+json Session::job_json(std::size_t since) {
+  std::lock_guard lock(job.m);
+  json j = {{"id", job.id}, {"state", job.state}, {"iteration", job.iteration}, {"total", job.total},
+            {"gradient_norm", job.gradient_norm}, {"settings", job.settings},
+            {"model_ready", job.model_ready}, {"partial_available", job.partial != nullptr},
+            {"warnings", job.warnings}};
+  double elapsed = job.seconds;
+  if (job.state == "running") {
+    elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
+    if (job.iteration > 0 && job.total > 0) j["remaining"] = elapsed / job.iteration * (job.total - job.iteration);
+  }
+  j["elapsed"] = elapsed;
+  since = std::min(since, job.objective.size());
+  j["since"] = since;
+  j["objective"] = std::vector<double>(job.objective.begin() + static_cast<std::ptrdiff_t>(since), job.objective.end());
+  if (!job.objective.empty()) j["objective_now"] = job.objective.back();
+  if (!job.error.empty()) j["error"] = job.error;
+  if (!job.message.empty()) j["message"] = job.message;
+  return j;
+}
+
+void Session::set_model(model::PoseModel m, std::string name) {
+  auto s = std::make_shared<ModelState>(std::move(m), std::move(name));
+  std::lock_guard lock(state_mutex);
+  s->summary["id"] = ++model_revision;
+  model = std::move(s);
+  synth_bvh.clear();
+}
+
+void Session::add_clip(motion::Clip c) {
+  std::lock_guard lock(state_mutex);
+  ++clips_revision;
+  auto it = std::find_if(clips.begin(), clips.end(), [&](const motion::Clip& o) { return o.name == c.name; });
+  if (it != clips.end()) *it = std::move(c);
+  else clips.push_back(std::move(c));
+}
+
+// A clip that cannot be trained with the clips already added is refused
+// when it is added, not at Train (the dataset's own check, so the message
+// names the first difference).
+void Session::check_clip_fits(const motion::Clip& c) {
+  std::lock_guard lock(state_mutex);
+  for (const auto& o : clips) {
+    if (o.name == c.name) continue;  // replaced
+    try {
+      motion::DatasetOptions dopt;
+      dopt.drop_tpose = false;
+      dopt.selections = {motion::ClipSelection{0, 1}, motion::ClipSelection{0, 1}};
+      (void)motion::build_dataset({o, c}, dopt);
+    } catch (const Error& e) {
+      http_fail(400, "{}.bvh cannot be trained with the clips already added: {} (remove them first)", c.name, e.what());
+    }
+    return;
+  }
+}
+
+std::vector<std::optional<motion::ClipSelection>> Session::clip_selections(const json& body, json& echo) {
+  std::vector<std::optional<motion::ClipSelection>> out;
+  if (!body.contains("frames") || body["frames"].is_null()) return out;
+  const json& f = body["frames"];
+  if (!f.is_object()) http_fail(400, "'frames' must be an object {{\"CLIP\": [begin, end]}}");
+  std::lock_guard lock(state_mutex);
+  out.resize(clips.size());
+  for (const auto& [name, range] : f.items()) {
+    auto it = std::find_if(clips.begin(), clips.end(), [&](const motion::Clip& c) { return c.name == name; });
+    if (it == clips.end()) http_fail(400, "'frames': no clip named '{}'", name.substr(0, 80));
+    if (!range.is_array() || range.size() != 2 || !range[0].is_number_integer() || !range[1].is_number_integer())
+      http_fail(400, "'frames'.{} must be [begin, end] (integers; end -1 = to the end)", name.substr(0, 80));
+    const int n = it->frame_count();
+    const long long b = range[0].get<long long>(), e = range[1].get<long long>();
+    if (b < 0 || b >= n || (e != -1 && (e <= b || e > n)))
+      http_fail(400, "'frames'.{} = [{}, {}] is outside the clip's {} frames (0 <= begin < end <= {})",
+                name.substr(0, 80), b, e, n, n);
+    out[static_cast<std::size_t>(it - clips.begin())] = motion::ClipSelection{static_cast<int>(b), static_cast<int>(e)};
+    echo[name] = {b, e};
+  }
+  return out;
+}
+
+void Session::start_job(const TrainSettings& s, json settings) {
+  std::vector<motion::Clip> snapshot;
+  {
+    std::lock_guard lock(state_mutex);
+    snapshot = clips;
+  }
+  if (snapshot.empty()) http_fail(409, "no clips to train on: upload BVH clips (POST /api/clips) or load the samples");
+  std::lock_guard lock(job.m);
+  if (job.state == "running") http_fail(409, "a training job is already running (cancel it first)");
+  if (job_thread.joinable()) job_thread.join();  // the previous job has finished
+  job.id += 1;
+  job.state = "running";
+  job.iteration = 0;
+  job.total = s.iterations;
+  job.objective.clear();
+  job.gradient_norm = 0;
+  job.started = std::chrono::steady_clock::now();
+  job.seconds = 0;
+  job.error.clear();
+  job.message.clear();
+  job.warnings.clear();
+  job.model_ready = false;
+  job.settings = std::move(settings);
+  job.cancel = false;
+  job.keep_partial = false;
+  job.partial.reset();
+  job_thread = std::thread([this, s, clips = std::move(snapshot)] { run_job(clips, s); });
+}
+
+void Session::run_job(const std::vector<motion::Clip>& clips_in, const TrainSettings& s) {
+  auto callback = [this](const gp::IterationInfo& info) {
+    std::lock_guard lock(job.m);
+    job.iteration = info.iteration;
+    job.objective.push_back(info.objective);
+    job.gradient_norm = info.gradient_norm;
+    return !job.cancel.load();
+  };
+  auto warn = [this](const std::string& w) {
+    std::lock_guard lock(job.m);
+    if (job.warnings.size() < 20) job.warnings.push_back(w);
+  };
+  try {
+    model::PoseModel m = train_studio_model(clips_in, s, callback, &job.cancel, warn);
+    std::string name;
+    for (const auto& c : clips_in) name += (name.empty() ? "" : "+") + c.name;
+    // A cancelled job keeps the previous model unless the user asked for
+    // the partial one (or there is no previous model).
+    bool keep_partial = false;
+    {
+      std::lock_guard lock(job.m);
+      keep_partial = job.keep_partial;
+    }
+    const bool load = !job.cancel || keep_partial || !current();
+    if (load) set_model(std::move(m), name);
+    std::lock_guard lock(job.m);
+    job.model_ready = load;
+    if (!load) {
+      job.partial = std::make_shared<model::PoseModel>(std::move(m));
+      job.settings["name"] = name;
+    }
+    if (job.cancel) {
+      job.state = "cancelled";
+      job.message = load ? fmt::format("stopped at iteration {}; the model so far is loaded", job.iteration)
+                         : fmt::format("stopped at iteration {}; the previous model is kept "
+                                       "(POST /api/train/partial loads the partial one)", job.iteration);
+    } else {
+      job.state = "done";
+      job.message = fmt::format("{} iterations", job.iteration);
+    }
+  } catch (const std::exception& e) {
+    std::lock_guard lock(job.m);
+    job.state = job.cancel ? "cancelled" : "failed";
+    job.error = e.what();
+  }
+  std::lock_guard lock(job.m);
+  job.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
+}
+
+void Session::stop_job() {
+  job.cancel = true;
+  if (job_thread.joinable()) job_thread.join();
+}
+
+}  // namespace posemap::app::studio
