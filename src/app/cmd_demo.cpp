@@ -23,6 +23,7 @@
 #include "gp/sgplvm.h"
 #include "maps/filmstrip.h"
 #include "maps/latent_picture.h"
+#include "maps/map_spec.h"
 #include "maps/parts.h"
 #include "maps/pictures.h"
 #include "maps/pose_maps.h"
@@ -139,15 +140,16 @@ void run_demo(const DemoArgs& a) {
                   a.encoding, model.latent().rows(), model.gp().features(), report.iterations, report.seconds));
 
   // 2. Maps for a base pose of the walk, the latent picture, the overview.
-  maps::Parts parts = maps::model_parts(model);
-  maps::BasePose base = maps::resolve_base_pose(model, a.base);
-  maps::GridPoseOptions go;
-  go.grid = a.grid;
-  maps::GridPoses poses = maps::compute_grid_poses(model, go);
-  maps::MapOptions mo;
-  mo.levels = 5;
-  mo.normalization = maps::parse_normalization(a.normalize);
-  maps::PoseMaps m = maps::compute_pose_maps(model, poses, parts, base, mo);
+  maps::MapSpec spec;
+  spec.base = a.base;
+  spec.grid = a.grid;
+  spec.levels = 5;
+  spec.normalization = maps::parse_normalization(a.normalize);
+  spec.parts = maps::model_parts(model);  // once: both maps below use them
+  const maps::GridPoses poses = maps::compute_grid_poses(model, spec.grid_options());
+  const maps::PoseMaps m = maps::compute_maps(model, poses, spec);
+  const maps::Parts& parts = m.parts;
+  const maps::BasePose& base = m.base;
   maps::LatentField field = maps::latent_field_from(m.grid, m.height);
   fs::path latent = dir / "latent.png";
   maps::render_latent_picture(model, field, {}).write_png(latent);
@@ -187,7 +189,7 @@ void run_demo(const DemoArgs& a) {
         if (m.level[static_cast<size_t>(p)][static_cast<size_t>(c)] == level && (best < 0 || m.height(c) > m.height(best))) best = c;
       return best;
     };
-    int dark = best_in(1), bright = best_in(mo.levels);
+    int dark = best_in(1), bright = best_in(spec.levels);
     motion::FrameMatrix poses(1, model.skeleton().channel_count);
     poses.row(0) = base.channels;
     std::vector<std::string> lab{"base pose"};
@@ -218,10 +220,10 @@ void run_demo(const DemoArgs& a) {
   // The same queries with eq. (10) over every grid cell (method.md as
   // written), for comparison.
   std::optional<maps::PoseMaps> grid_maps;
-  if (mo.normalization != maps::Normalization::Grid) {
-    maps::MapOptions go_grid = mo;
-    go_grid.normalization = maps::Normalization::Grid;
-    grid_maps = maps::compute_pose_maps(model, poses, parts, base, go_grid);
+  if (spec.normalization != maps::Normalization::Grid) {
+    maps::MapSpec grid_spec = spec;
+    grid_spec.normalization = maps::Normalization::Grid;
+    grid_maps = maps::compute_maps(model, poses, grid_spec);
   }
   for (size_t k = 0; k < labels.size(); ++k) {
     maps::Query q;
@@ -286,10 +288,8 @@ void run_demo(const DemoArgs& a) {
                                        synth::parse_key_spec("query:" + labels[1]),
                                        synth::parse_key_spec("frame:climb_ladder:-1")};
   synth::QueryContext ctx;
-  ctx.base = a.base;
+  ctx.maps = spec;  // the maps above (the synthesis computes its own copy)
   ctx.threshold = maps::parse_threshold(a.threshold);
-  ctx.normalization = mo.normalization;
-  ctx.grid = a.grid;
   ctx.nearest = true;
   std::vector<synth::ResolvedKey> keys = synth::resolve_keys(model, specs, ctx);
   synth::SynthOptions o;
@@ -395,7 +395,7 @@ kept above the floor by two-bone leg IK{}):</p>
 )",
                                  a.encoding, report.iterations, report.seconds, html_escape(clip_list), elapsed(),
                                  html_escape(base.description), maps_html, html_escape(a.threshold),
-                                 maps::normalization_name(mo.normalization), html_queries,
+                                 maps::normalization_name(spec.normalization), html_queries,
                                  r.clip.frame_count(), r.clip.frame_time, r.clip.frame_count() * r.clip.frame_time,
                                  r.mean_height, r.straight_mean_height,
                                  a.foot_lock ? "" : " &mdash; off in this run (--no-foot-lock)",

@@ -35,10 +35,9 @@ void run_maps(const MapsArgs& a) {
   OutputFolder folder(a.output);
   model::PoseModel model = model::PoseModel::load(a.model);
   model.require_motion("pose maps");
-  ComputedMaps computed = compute_maps(model, a.map);
-  const maps::Parts& parts = computed.parts;
-  const maps::BasePose& base = computed.base;
-  const maps::PoseMaps& m = computed.maps;
+  const maps::PoseMaps m = maps::compute_maps(model, a.map.spec(model));
+  const maps::Parts& parts = m.parts;
+  const maps::BasePose& base = m.base;
   maps::LatentField field = maps::latent_field_from(m.grid, m.height);
   double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 

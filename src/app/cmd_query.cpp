@@ -36,9 +36,8 @@ void run_query_command(const QueryArgs& a) {
   q.labels = maps::parse_labels(a.labels);
   q.levels = a.map.levels;
   q.threshold = maps::parse_threshold(a.threshold);
-  ComputedMaps computed = compute_maps(model, a.map);
-  const maps::BasePose& base = computed.base;
-  const maps::PoseMaps& m = computed.maps;
+  const maps::PoseMaps m = maps::compute_maps(model, a.map.spec(model));
+  const maps::BasePose& base = m.base;
   maps::QueryAnswer ans = maps::run_query(model, m, q);
   if (!a.mask.empty()) {
     std::vector<Eigen::Vector2d> xs;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "app/commands.h"
+#include "app/map_args.h"
 #include "base/error.h"
 #include "model/pose_model.h"
 #include "maps/parts.h"
@@ -36,15 +37,10 @@ struct SynthArgs {
   bool smooth = false;
   bool json = false;
   std::string picture;
-  // Query keys.
-  std::string base{maps::kDefaultBase};
-  int levels = maps::kDefaultLevels;
+  // Query keys (and --grid: the confident path's grid too).
+  MapArgs map;
   std::string threshold{maps::kDefaultThreshold};
-  int grid = maps::kDefaultGrid;
-  std::string parts;
-  bool keep_heading = false;
   bool nearest = false;
-  std::string normalize{maps::kDefaultNormalization};
 };
 
 void run_synth(const SynthArgs& a, bool frames_given) {
@@ -54,14 +50,9 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   std::vector<synth::KeySpec> specs;
   for (const auto& k : a.keys) specs.push_back(synth::parse_key_spec(k));
   synth::QueryContext ctx;
-  ctx.base = a.base;
-  ctx.levels = a.levels;
+  ctx.maps = a.map.spec(model);
   ctx.threshold = maps::parse_threshold(a.threshold);
-  ctx.grid = a.grid;
-  ctx.keep_heading = a.keep_heading;
   ctx.nearest = a.nearest;
-  ctx.normalization = maps::parse_normalization(a.normalize);
-  if (!a.parts.empty()) ctx.parts = maps::model_parts(model, a.parts);
   synth::SynthOptions o;
   o.path = synth::parse_path_kind(a.path);
   o.frames_per_segment = a.frames_per_segment;
@@ -77,7 +68,7 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   o.foot_lock = !a.no_foot_lock;
   o.min_height = a.min_height;
   o.smooth = a.smooth;
-  o.grid = a.grid;
+  o.grid = a.map.grid;
   std::vector<synth::ResolvedKey> keys = synth::resolve_keys(model, specs, ctx);
   synth::SynthResult r = synth::synthesize(model, keys, o);
   r.clip.name = std::filesystem::path(a.output).stem().string();
@@ -158,15 +149,9 @@ void add_synth_command(CLI::App& app) {
   cmd->add_flag("--smooth", args->smooth, "With --path linear: the same as --path spline; confident: smoother");
   cmd->add_flag("--json", args->json, "Print the latent path, per-frame h(x), the foot lock and the motion metrics as JSON");
   cmd->add_option("--picture", args->picture, "Also draw the path over the latent picture (PNG)");
-  cmd->add_option("--base", args->base, "Query keys: base pose")->capture_default_str();
-  cmd->add_option("--levels", args->levels, "Query keys: number of levels")->capture_default_str();
+  args->map.add_options(cmd, "Query keys (and the confident path's --grid): ", false);
   cmd->add_option("--threshold", args->threshold, "Query keys: height threshold (number, pP or none)")->capture_default_str();
-  cmd->add_option("--grid", args->grid, "Grid of the queries and of the confident path")->capture_default_str();
-  cmd->add_option("--parts", args->parts, "Query keys: body-part override (JSON)");
-  cmd->add_flag("--keep-heading", args->keep_heading, "Query keys: keep the root's heading");
   cmd->add_flag("--nearest", args->nearest, "Query keys: when a query has no answer, use its nearest match");
-  cmd->add_option("--normalize", args->normalize, "Query keys: level scale, balanced (quantiles of the captured poses) or eq. (10) over the grid, confident cells or the training poses (balanced|grid|confident|data)")
-      ->capture_default_str();
   cmd->callback([args, fps] { run_synth(*args, fps->count() > 0); });
 }
 

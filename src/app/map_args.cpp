@@ -1,9 +1,6 @@
 #include "app/map_args.h"
 
-#include <unistd.h>
-
 #include <cctype>
-#include <cmath>
 #include <cstdio>
 
 #include "base/error.h"
@@ -35,48 +32,17 @@ void MapArgs::add_options(CLI::App* cmd, const std::string& prefix, bool base_re
       ->capture_default_str();
 }
 
-maps::Parts MapArgs::body_parts(const model::PoseModel& model) const {
-  maps::Parts p = maps::model_parts(model, parts);
-  for (const auto& w : p.warnings) std::fprintf(stderr, "posemap: warning: %s\n", w.c_str());
-  return p;
-}
-
-maps::GridPoseOptions MapArgs::grid_options() const {
-  maps::GridPoseOptions go;
-  go.grid = grid;
-  go.keep_heading = keep_heading;
-  return go;
-}
-
-maps::MapOptions MapArgs::map_options() const {
-  maps::MapOptions mo;
-  mo.levels = levels;
-  mo.normalization = maps::parse_normalization(normalize);
-  return mo;
-}
-
-void check_grid_fits(const model::PoseModel& model, int grid) {
-  if (grid < 2) fail("--grid {}: expected at least 2", grid);
-  // Every cell's pose is held at once: 3 coordinates per joint and End Site
-  // plus h and the five d_j, ×1.5 for the prediction's temporaries.
-  const double per_cell = (3.0 * static_cast<double>(model.skeleton().joints.size()) + 12.0) * 8.0 * 1.5;
-  const double bytes = per_cell * static_cast<double>(grid) * grid;
-  const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
-  const double budget = pages > 0 && page > 0 ? 0.5 * static_cast<double>(pages) * static_cast<double>(page) : 4e9;
-  if (bytes > budget) {
-    const int fits = static_cast<int>(std::sqrt(budget / per_cell));
-    fail("--grid {}: the {} poses of the grid need about {:.1f} GB, more than half of this machine's memory "
-         "({:.1f} GB); use --grid {} or less",
-         grid, static_cast<long long>(grid) * grid, bytes / 1e9, 2 * budget / 1e9, fits);
-  }
-}
-
-ComputedMaps compute_maps(const model::PoseModel& model, const MapArgs& a) {
-  maps::MapOptions mo = a.map_options();  // option errors before any work
-  check_grid_fits(model, a.grid);
-  ComputedMaps out{a.body_parts(model), maps::resolve_base_pose(model, a.base), {}};
-  out.maps = maps::compute_pose_maps(model, maps::compute_grid_poses(model, a.grid_options()), out.parts, out.base, mo);
-  return out;
+maps::MapSpec MapArgs::spec(const model::PoseModel& model) const {
+  maps::MapSpec s;
+  s.base = base;
+  s.grid = grid;
+  s.levels = levels;
+  s.keep_heading = keep_heading;
+  s.normalization = maps::parse_normalization(normalize);  // option errors before any work
+  maps::check_grid_fits(model, grid);
+  s.parts = maps::model_parts(model, parts);
+  for (const auto& w : s.parts->warnings) std::fprintf(stderr, "posemap: warning: %s\n", w.c_str());
+  return s;
 }
 
 }  // namespace posemap::app

@@ -9,8 +9,8 @@
 #include <string>
 
 #include "model/pose_model.h"
+#include "maps/map_spec.h"
 #include "maps/parts.h"
-#include "maps/pose_maps.h"
 #include "maps/query.h"
 
 namespace posemap::app {
@@ -27,22 +27,10 @@ struct MapArgs {
   // --normalize on `cmd`; `prefix` starts every help text (e.g. "Query
   // keys: "); a required --base has no default.
   void add_options(CLI::App* cmd, const std::string& prefix, bool base_required);
-  // The body parts: automatic, or the override file (warnings to stderr).
-  maps::Parts body_parts(const model::PoseModel& model) const;
-  maps::GridPoseOptions grid_options() const;
-  maps::MapOptions map_options() const;  // throws Error for an unknown normalisation
+  // The maps these options choose, for maps::compute_maps.  Throws Error,
+  // before any costly work, for an unknown normalisation, a grid that would
+  // not fit in memory or a bad parts file; the parts' warnings go to stderr.
+  maps::MapSpec spec(const model::PoseModel& model) const;
 };
-
-struct ComputedMaps {
-  maps::Parts parts;
-  maps::BasePose base;
-  maps::PoseMaps maps;
-};
-// Parts, base pose, grid poses and eqs. (9)-(10) as `a` says.
-// Throws Error, before any work, when the grid's poses would not fit in
-// half of the machine's memory (maps --grid 4096 once ran 191 s to die).
-void check_grid_fits(const model::PoseModel& model, int grid);
-
-ComputedMaps compute_maps(const model::PoseModel& model, const MapArgs& a);
 
 }  // namespace posemap::app

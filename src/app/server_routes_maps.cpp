@@ -34,12 +34,10 @@ void add_maps_routes(httplib::Server& http, Session& s) {
   // ---- pose maps
   http.Get("/api/maps", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     auto m = s.require_model();
-    const int grid = s.grid_param(req);
-    const int levels = param_int(req, "levels", 5, 1, 256);
-    const std::string spec = param_string(req, "base", std::string(maps::kDefaultBase));
-    check_spec_is_local(spec, "base");
-    const maps::Normalization norm = maps::parse_normalization(param_string(req, "normalize", std::string(maps::kDefaultNormalization)));
-    auto maps = m->pose_maps(spec, grid, levels, norm);
+    const maps::MapSpec spec = s.map_spec(req);
+    const int grid = spec.grid, levels = spec.levels;
+    const maps::Normalization norm = spec.normalization;
+    auto maps = m->pose_maps(spec);
     const auto& sk = m->model.skeleton();
     motion::WorldPose wp;
     json base = {{"spec", maps->base.spec}, {"description", maps->base.description},
@@ -68,14 +66,10 @@ void add_maps_routes(httplib::Server& http, Session& s) {
     int part = -1;
     if (which.size() == 1 && which[0] >= '0' && which[0] <= '4') part = which[0] - '0';
     else part = maps::parse_part(which);
-    const int grid = s.grid_param(req);
-    const int levels = param_int(req, "levels", 5, 1, 256);
-    const std::string spec = param_string(req, "base", std::string(maps::kDefaultBase));
-    check_spec_is_local(spec, "base");
-    const maps::Normalization norm = maps::parse_normalization(param_string(req, "normalize", std::string(maps::kDefaultNormalization)));
+    const maps::MapSpec spec = s.map_spec(req);
     maps::MapPictureOptions o;
     o.size = param_int(req, "size", 400, 32, 2048);
-    const Image img = maps::render_pose_map(m->model, *m->pose_maps(spec, grid, levels, norm), part, o);
+    const Image img = maps::render_pose_map(m->model, *m->pose_maps(spec), part, o);
     res.set_content(img.encode_png(), "image/png");
   }));
 }

@@ -8,15 +8,12 @@ namespace posemap::app::studio {
 
 namespace {
 
-void handle_query(ModelState& m, const json& body, int max_grid, httplib::Response& res) {
-  check_fields(body, {"labels", "levels", "base", "threshold", "grid", "limit", "normalize", "nearest"},
+void handle_query(const Session& s, ModelState& m, const json& body, httplib::Response& res) {
+  check_fields(body, {"labels", "levels", "base", "threshold", "grid", "limit", "normalize", "nearest", "keep_heading"},
                "POST /api/query");
-  const int grid = body_int(body, "grid", maps::kDefaultGrid, 2, max_grid);
-  const int levels = body_int(body, "levels", maps::kDefaultLevels, 1, 256);
-  const std::string base = body_string(body, "base", std::string(maps::kDefaultBase));
-  check_spec_is_local(base, "base");
-  const maps::Normalization norm =
-      maps::parse_normalization(body_string(body, "normalize", std::string(maps::kDefaultNormalization)));
+  const maps::MapSpec spec = s.map_spec(body);
+  const int grid = spec.grid, levels = spec.levels;
+  const maps::Normalization norm = spec.normalization;
   const bool nearest = body_bool(body, "nearest", true);
   maps::Query q;
   q.levels = levels;
@@ -37,7 +34,7 @@ void handle_query(ModelState& m, const json& body, int max_grid, httplib::Respon
     if (q.labels[p] < 0 || q.labels[p] > levels) http_fail(400, "labels[{}] = {} is outside L0..L{}", p, q.labels[p], levels);
   }
   q.threshold = body_threshold(body);
-  const auto maps = m.pose_maps(base, grid, levels, norm);
+  const auto maps = m.pose_maps(spec);
   const maps::QueryAnswer a = maps::run_query(m.model, *maps, q);
   std::string mask(a.mask.size(), '0');
   for (std::size_t i = 0; i < a.mask.size(); ++i) if (a.mask[i]) mask[i] = '1';
@@ -73,7 +70,7 @@ void add_query_routes(httplib::Server& http, Session& s) {
   http.Post("/api/query", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     auto m = s.require_model();
     const json body = parse_body(req);
-    handle_query(*m, body, s.options.max_grid, res);
+    handle_query(s, *m, body, res);
   }));
 }
 

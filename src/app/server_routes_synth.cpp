@@ -24,7 +24,7 @@ void add_synth_routes(httplib::Server& http, Session& s) {
     auto m = s.require_model();
     const json body = parse_body(req);
     check_fields(body, {"keys", "path", "tempo", "frames_per_segment", "smooth", "base", "levels", "threshold",
-                        "grid", "normalize", "nearest", "foot_lock"}, "POST /api/synth");
+                        "grid", "normalize", "nearest", "foot_lock", "keep_heading"}, "POST /api/synth");
     if (!body.contains("keys") || !body["keys"].is_array()) http_fail(400, "'keys' must be an array of key points");
     const json& kj = body["keys"];
     if (kj.size() < 2) http_fail(400, "at least two key points are needed (a start and an end)");
@@ -53,12 +53,9 @@ void add_synth_routes(httplib::Server& http, Session& s) {
       }
     }
     synth::QueryContext ctx;
-    ctx.base = body_string(body, "base", std::string(maps::kDefaultBase));
-    check_spec_is_local(ctx.base, "base");
-    ctx.levels = body_int(body, "levels", maps::kDefaultLevels, 1, 256);
+    ctx.maps = s.map_spec(body);
+    ctx.maps.parts = m->parts;
     ctx.threshold = body_threshold(body);
-    ctx.grid = body_int(body, "grid", maps::kDefaultGrid, 2, s.options.max_grid);
-    ctx.normalization = maps::parse_normalization(body_string(body, "normalize", std::string(maps::kDefaultNormalization)));
     ctx.nearest = body_bool(body, "nearest", true);
     synth::SynthOptions o;
     o.path = synth::parse_path_kind(body_string(body, "path", "linear"));

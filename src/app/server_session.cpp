@@ -79,10 +79,10 @@ ModelState::ModelState(model::PoseModel m, std::string n) : model(std::move(m)),
   };
 }
 
-std::shared_ptr<const maps::GridPoses> ModelState::poses(int grid) {
+std::shared_ptr<const maps::GridPoses> ModelState::poses(int grid, bool keep_heading) {
   std::lock_guard lock(cache_mutex);
   for (auto it = grid_poses.begin(); it != grid_poses.end(); ++it) {
-    if (it->first == grid) {
+    if (it->first == std::pair{grid, keep_heading}) {
       grid_poses.splice(grid_poses.begin(), grid_poses, it);
       return grid_poses.front().second;
     }
@@ -92,7 +92,9 @@ std::shared_ptr<const maps::GridPoses> ModelState::poses(int grid) {
   while (grid_poses.size() >= kGridCacheEntries) grid_poses.pop_back();
   maps::GridPoseOptions o;
   o.grid = grid;
-  grid_poses.emplace_front(grid, std::make_shared<const maps::GridPoses>(maps::compute_grid_poses(model, o)));
+  o.keep_heading = keep_heading;
+  grid_poses.emplace_front(std::pair{grid, keep_heading},
+                           std::make_shared<const maps::GridPoses>(maps::compute_grid_poses(model, o)));
   return grid_poses.front().second;
 }
 
@@ -101,10 +103,10 @@ std::size_t ModelState::cached_grids() {
   return grid_poses.size();
 }
 
-std::shared_ptr<const maps::PoseMaps> ModelState::pose_maps(const std::string& spec, int grid, int levels,
-                                                            maps::Normalization norm) {
-  auto gp = poses(grid);
-  const std::string key = fmt::format("{}|{}|{}|{}", grid, levels, maps::normalization_name(norm), spec);
+std::shared_ptr<const maps::PoseMaps> ModelState::pose_maps(maps::MapSpec spec) {
+  auto gp = poses(spec.grid, spec.keep_heading);
+  const std::string key = fmt::format("{}|{}|{}|{}|{}", spec.grid, spec.levels, maps::normalization_name(spec.normalization),
+                                      spec.keep_heading, spec.base);
   {
     std::lock_guard lock(cache_mutex);
     for (auto it = maps_cache.begin(); it != maps_cache.end(); ++it) {
@@ -114,11 +116,8 @@ std::shared_ptr<const maps::PoseMaps> ModelState::pose_maps(const std::string& s
       }
     }
   }
-  const maps::BasePose base = maps::resolve_base_pose(model, spec);
-  maps::MapOptions mo;
-  mo.levels = levels;
-  mo.normalization = norm;
-  auto m = std::make_shared<const maps::PoseMaps>(maps::compute_pose_maps(model, *gp, parts, base, mo));
+  spec.parts = parts;
+  auto m = std::make_shared<const maps::PoseMaps>(maps::compute_maps(model, *gp, spec));
   std::lock_guard lock(cache_mutex);
   maps_cache.emplace_front(key, m);
   while (maps_cache.size() > 8) maps_cache.pop_back();
@@ -180,6 +179,31 @@ std::shared_ptr<ModelState> Session::require_model() {
 
 int Session::grid_param(const httplib::Request& req, int fallback) const {
   return param_int(req, "grid", fallback, 2, options.max_grid);
+}
+
+maps::MapSpec Session::map_spec(const httplib::Request& req) const {
+  maps::MapSpec spec;
+  spec.grid = grid_param(req, maps::kDefaultGrid);
+  spec.levels = param_int(req, "levels", maps::kDefaultLevels, 1, 256);
+  spec.base = param_string(req, "base", std::string(maps::kDefaultBase));
+  check_spec_is_local(spec.base, "base");
+  spec.normalization = maps::parse_normalization(param_string(req, "normalize", std::string(maps::kDefaultNormalization)));
+  const std::string heading = param_string(req, "keep_heading", "0");
+  if (heading != "0" && heading != "1" && heading != "false" && heading != "true")
+    http_fail(400, "parameter 'keep_heading' must be 0, 1, false or true, got '{}'", heading.substr(0, 40));
+  spec.keep_heading = heading == "1" || heading == "true";
+  return spec;
+}
+
+maps::MapSpec Session::map_spec(const json& body) const {
+  maps::MapSpec spec;
+  spec.grid = body_int(body, "grid", maps::kDefaultGrid, 2, options.max_grid);
+  spec.levels = body_int(body, "levels", maps::kDefaultLevels, 1, 256);
+  spec.base = body_string(body, "base", std::string(maps::kDefaultBase));
+  check_spec_is_local(spec.base, "base");
+  spec.normalization = maps::parse_normalization(body_string(body, "normalize", std::string(maps::kDefaultNormalization)));
+  spec.keep_heading = body_bool(body, "keep_heading", false);
+  return spec;
 }
 
 json Session::clips_json() const {

@@ -20,6 +20,7 @@
 #include "app/server.h"
 #include "gp/optimizer.h"
 #include "gp/sgplvm.h"
+#include "maps/map_spec.h"
 #include "maps/parts.h"
 #include "maps/pose_maps.h"
 #include "model/pose_model.h"
@@ -46,16 +47,16 @@ struct ModelState {
   std::vector<double> point_heights;
 
   std::mutex cache_mutex;  // guards the caches below (held while computing them)
-  std::list<std::pair<int, std::shared_ptr<const maps::GridPoses>>> grid_poses;  // newest first
+  // Keyed by grid size and whether the heading is kept.
+  std::list<std::pair<std::pair<int, bool>, std::shared_ptr<const maps::GridPoses>>> grid_poses;  // newest first
   std::list<std::pair<std::string, std::shared_ptr<const maps::PoseMaps>>> maps_cache;  // newest first
 
   ModelState(model::PoseModel m, std::string n);
 
-  std::shared_ptr<const maps::GridPoses> poses(int grid);
+  std::shared_ptr<const maps::GridPoses> poses(int grid, bool keep_heading = false);
   std::size_t cached_grids();
-  std::shared_ptr<const maps::PoseMaps> pose_maps(
-      const std::string& spec, int grid, int levels,
-      maps::Normalization norm = maps::parse_normalization(maps::kDefaultNormalization));
+  // maps::compute_maps on the cached grid poses, with this model's parts.
+  std::shared_ptr<const maps::PoseMaps> pose_maps(maps::MapSpec spec);
 };
 
 struct TrainSettings {
@@ -112,6 +113,11 @@ struct Session {
   std::shared_ptr<ModelState> require_model();
   // ?grid=G within 2..max_grid.
   int grid_param(const httplib::Request& req, int fallback = 100) const;
+  // The maps a request asks for: ?base=&grid=&levels=&normalize=&keep_heading=
+  // (GET), or the same fields of a JSON body; base pose specs that would read
+  // server files are refused.
+  maps::MapSpec map_spec(const httplib::Request& req) const;
+  maps::MapSpec map_spec(const json& body) const;
 
   json clips_json() const;  // call with state_mutex held
   json job_json(std::size_t since);

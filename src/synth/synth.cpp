@@ -388,17 +388,9 @@ std::vector<ResolvedKey> resolve_keys(const model::PoseModel& model, const std::
       }
       case KeySpec::Kind::Query: {
         if (!query_maps) {
-          maps::Parts parts = context.parts ? *context.parts : maps::model_parts(model);
-          maps::BasePose base = maps::resolve_base_pose(model, context.base);
-          maps::GridPoseOptions go;
-          go.grid = context.grid;
-          go.keep_heading = context.keep_heading;
-          maps::MapOptions mo;
-          mo.levels = context.levels;
-          mo.normalization = context.normalization;
-          query_maps = maps::compute_pose_maps(model, maps::compute_grid_poses(model, go), parts, base, mo);
+          query_maps = maps::compute_maps(model, context.maps);
         }
-        maps::Query q{k.labels, context.levels, context.threshold};
+        maps::Query q{k.labels, context.maps.levels, context.threshold};
         maps::QueryAnswer a = maps::run_query(model, *query_maps, q);
         bool use_nearest = a.empty() && context.nearest && !a.nearest.empty();
         if (a.empty() && !use_nearest)

@@ -48,6 +48,7 @@
 #include "base/image.h"
 #include "model/pose_model.h"
 #include "maps/pose_maps.h"
+#include "maps/map_spec.h"
 #include "maps/query.h"
 #include "motion/encoding.h"
 #include "motion/leg_ik.h"
@@ -71,13 +72,8 @@ KeySpec parse_key_spec(std::string_view text);
 
 // What query keys are answered against (the same options as `posemap query`).
 struct QueryContext {
-  std::string base = "mean";      // base pose spec (maps/pose_maps.h)
-  int levels = 5;
-  maps::Threshold threshold;      // default none
-  int grid = 100;
-  bool keep_heading = false;
-  std::optional<maps::Parts> parts;  // default: automatic
-  maps::Normalization normalization = maps::Normalization::Balanced;
+  maps::MapSpec maps;          // the maps the queries run on (maps/map_spec.h)
+  maps::Threshold threshold;   // default none
   // An empty answer: use its nearest match (QueryAnswer::nearest) instead of
   // failing.  The key's description says so.
   bool nearest = false;

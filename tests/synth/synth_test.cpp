@@ -138,9 +138,9 @@ TEST(Synth, PaperQueriesOnTheBuiltInSamples) {
   to.back_constraints = true;
   model::PoseModel model = model::train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
   QueryContext ctx;
-  ctx.base = "frame:walk:0";
+  ctx.maps.base = "frame:walk:0";
   ctx.threshold = maps::parse_threshold("100");
-  ctx.normalization = maps::Normalization::Data;
+  ctx.maps.normalization = maps::Normalization::Data;
   auto keys = keys_of(model, {"frame:walk:0", "query:L1,L1,L1,L2,L2", "query:L4,L2,L2,L5,L3", "frame:climb_ladder:-1"}, ctx);
   const std::array<std::array<int, 5>, 2> wanted = {{{1, 1, 1, 2, 2}, {4, 2, 2, 5, 3}}};
   for (int k : {1, 2}) {
