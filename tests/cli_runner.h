@@ -37,4 +37,8 @@ inline CliResult run_cli(const std::string& args, bool merge = true) {
   return r;
 }
 
+// The short names the CLI tests use: shq("a b") is 'a b', run("train ...").
+inline std::string shq(const std::string& s) { return shell_quote(s); }
+inline CliResult run(const std::string& args, bool merge = true) { return run_cli(args, merge); }
+
 }  // namespace posemap::testing

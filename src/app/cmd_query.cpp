@@ -15,6 +15,7 @@
 #include "maps/pictures.h"
 #include "maps/pose_maps.h"
 #include "maps/query.h"
+#include "maps/query_json.h"
 
 namespace posemap::app {
 namespace {
@@ -47,9 +48,8 @@ void run_query_command(const QueryArgs& a) {
         .write_png(a.mask);
   }
   if (a.json) {
-    nlohmann::json j = maps::query_to_json(ans, a.candidates);
-    j["base"] = base.description;
-    if (!a.mask.empty()) j["mask"] = a.mask;
+    nlohmann::json j = maps::query_answer_json(ans, m, a.candidates);
+    if (!a.mask.empty()) j["mask_file"] = a.mask;
     std::printf("%s\n", j.dump(2).c_str());
     return;
   }

@@ -1,8 +1,6 @@
 // The latent picture (/api/latent...) and the pose maps (/api/maps...).
 #include "app/server_routes.h"
 
-#include <algorithm>
-
 #include "base/image.h"
 #include "maps/latent_picture.h"
 #include "maps/parts.h"
@@ -35,30 +33,8 @@ void add_maps_routes(httplib::Server& http, Session& s) {
   http.Get("/api/maps", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     auto m = s.require_model();
     const maps::MapSpec spec = s.map_spec(req);
-    const int grid = spec.grid, levels = spec.levels;
-    const maps::Normalization norm = spec.normalization;
-    auto maps = m->pose_maps(spec);
-    const auto& sk = m->model.skeleton();
-    motion::WorldPose wp;
-    json base = {{"spec", maps->base.spec}, {"description", maps->base.description},
-                 {"training_row", maps->base.training_row},
-                 {"positions", positions_json(sk, maps->base.channels.data(), wp)}};
-    base["latent"] = maps->base.latent ? json{(*maps->base.latent)[0], (*maps->base.latent)[1]} : json(nullptr);
-    json parts = json::array();
-    for (int p = 0; p < maps::kPartCount; ++p) {
-      json b = json::array();
-      for (double v : maps->b[p]) b.push_back(static_cast<int>(std::lround(v)));
-      json names = json::array();
-      for (int j : maps->parts.joints[p]) names.push_back(sk.joints[j].name);
-      const auto [dmin, dmax] = std::minmax_element(maps->d[p].begin(), maps->d[p].end());
-      parts.push_back({{"key", std::string(maps::part_key(p))}, {"title", std::string(maps::part_title(p))},
-                       {"joints", names}, {"b", b}, {"level", maps->level[p]},
-                       {"d_min", maps->d[p].empty() ? 0.0 : *dmin}, {"d_max", maps->d[p].empty() ? 0.0 : *dmax},
-                       {"knots", maps->knots[p]}});
-    }
-    send_json(res, json{{"grid", grid}, {"box", box_json(maps->grid.box)}, {"levels", levels},
-                        {"normalization", std::string(maps::normalization_name(norm))},
-                        {"base", base}, {"parts", parts}});
+    // The document `posemap maps` writes as maps.json (docs/formats.md).
+    send_json(res, maps::maps_to_json(*m->pose_maps(spec), m->model.skeleton()));
   }));
   http.Get(R"(/api/maps/([A-Za-z0-9_ ]+)\.png)", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     auto m = s.require_model();

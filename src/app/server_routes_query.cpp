@@ -3,6 +3,7 @@
 
 #include "maps/parts.h"
 #include "maps/query.h"
+#include "maps/query_json.h"
 
 namespace posemap::app::studio {
 
@@ -12,8 +13,7 @@ void handle_query(const Session& s, ModelState& m, const json& body, httplib::Re
   check_fields(body, {"labels", "levels", "base", "threshold", "grid", "limit", "normalize", "nearest", "keep_heading"},
                "POST /api/query");
   const maps::MapSpec spec = s.map_spec(body);
-  const int grid = spec.grid, levels = spec.levels;
-  const maps::Normalization norm = spec.normalization;
+  const int levels = spec.levels;
   const bool nearest = body_bool(body, "nearest", true);
   maps::Query q;
   q.levels = levels;
@@ -36,30 +36,11 @@ void handle_query(const Session& s, ModelState& m, const json& body, httplib::Re
   q.threshold = body_threshold(body);
   const auto maps = m.pose_maps(spec);
   const maps::QueryAnswer a = maps::run_query(m.model, *maps, q);
-  std::string mask(a.mask.size(), '0');
-  for (std::size_t i = 0; i < a.mask.size(); ++i) if (a.mask[i]) mask[i] = '1';
   const int limit = body_int(body, "limit", 20, 0, 1000);
-  auto list = [limit](const std::vector<maps::Candidate>& cs) {
-    json out = json::array();
-    for (const auto& c : cs) {
-      if (static_cast<int>(out.size()) >= limit) break;
-      out.push_back({{"rank", c.rank}, {"cell", c.cell}, {"x", {c.x[0], c.x[1]}}, {"height", c.height},
-                     {"score", c.score}, {"level", c.level}, {"region_cells", c.region_cells}});
-    }
-    return out;
-  };
-  json j = {{"grid", grid}, {"box", box_json(maps->grid.box)}, {"levels", levels},
-            {"normalization", std::string(maps::normalization_name(norm))},
-            {"labels", maps::format_labels(q.labels)}, {"threshold_height", a.threshold_height},
-            {"cells", a.cells}, {"captured_matches", a.captured_matches},
-            {"confident_cells", a.confident_cells}, {"mask", mask}, {"candidates", list(a.candidates)}, {"message", a.message},
-            {"binding", a.binding}};
-  if (q.threshold.kind == maps::Threshold::Kind::Percentile) j["threshold_percentile"] = q.threshold.value;
-  if (a.max_threshold) j["max_threshold"] = *a.max_threshold;
-  j["captured"] = maps::query_to_json(a, limit)["captured"];
-  if (a.empty() && nearest) {
-    j["nearest"] = list(a.nearest);
-    j["nearest_distance"] = a.nearest_distance;
+  json j = maps::query_answer_json(a, *maps, limit);
+  if (!nearest) {
+    j.erase("nearest");
+    j.erase("nearest_distance");
   }
   send_json(res, j);
 }

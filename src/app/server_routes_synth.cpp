@@ -75,16 +75,6 @@ void add_synth_routes(httplib::Server& http, Session& s) {
     const synth::SynthResult r = synth::synthesize(m->model, resolved, o);
     if (r.clip.frame_count() > static_cast<int>(kMaxSynthFrames))
       http_fail(400, "the motion would have {} frames (at most {})", r.clip.frame_count(), kMaxSynthFrames);
-    const auto& sk = m->model.skeleton();
-    const json positions = frames_positions_json(sk, r.clip.frames);
-    json path = json::array();
-    for (Eigen::Index i = 0; i < r.path.rows(); ++i) path.push_back({r.path(i, 0), r.path(i, 1)});
-    json rk = json::array();
-    for (std::size_t i = 0; i < r.keys.size(); ++i) {
-      rk.push_back({{"spec", r.keys[i].spec.text}, {"x", {r.keys[i].x[0], r.keys[i].x[1]}},
-                    {"description", r.keys[i].description},
-                    {"frame", i < r.key_frames.size() ? r.key_frames[i] : -1}});
-    }
     int id = 0;
     {
       std::lock_guard lock(s.state_mutex);
@@ -92,13 +82,13 @@ void add_synth_routes(httplib::Server& http, Session& s) {
       s.synth_bvh[id] = motion::format_bvh(r.clip);
       while (s.synth_bvh.size() > 16) s.synth_bvh.erase(s.synth_bvh.begin());
     }
-    json h = json::array();
-    for (Eigen::Index i = 0; i < r.height.size(); ++i) h.push_back(round_to(r.height[i], 1e3));
-    send_json(res, json{{"id", id}, {"frames", r.clip.frame_count()}, {"frame_time", r.clip.frame_time},
-                        {"joints", sk.joints.size()}, {"path", path}, {"height", h}, {"key_frames", r.key_frames},
-                        {"keys", rk}, {"mean_height", r.mean_height}, {"straight_mean_height", r.straight_mean_height},
-                        {"latent_length", r.latent_length}, {"tempo", r.tempo}, {"positions", positions},
-                        {"bvh_url", fmt::format("/api/synth/{}.bvh", id)}});
+    // `posemap synth --json`'s document, with the motion's world positions
+    // and where to download its BVH.
+    json j = synth::synth_to_json(r, o);
+    j["id"] = id;
+    j["positions"] = frames_positions_json(m->model.skeleton(), r.clip.frames);
+    j["bvh_url"] = fmt::format("/api/synth/{}.bvh", id);
+    send_json(res, j);
   }));
   http.Get(R"(/api/synth/(\d{1,9})\.bvh)", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     const int id = std::stoi(req.matches[1]);

@@ -18,6 +18,7 @@
 
 #include "base/error.h"
 #include "model/pose_source.h"
+#include "motion/fk.h"
 #include "motion/fk_runtime.h"
 #include "gp/grid_predict.h"
 
@@ -430,8 +431,17 @@ nlohmann::json maps_to_json(const PoseMaps& maps, const motion::Skeleton& skelet
   j["keep_heading"] = maps.keep_heading;
   j["normalization"] = std::string(normalization_name(maps.normalization));
   nlohmann::json base = {{"spec", maps.base.spec}, {"description", maps.base.description}};
-  if (maps.base.latent) base["latent"] = {maps.base.latent->x(), maps.base.latent->y()};
-  if (maps.base.training_row >= 0) base["training_row"] = maps.base.training_row;
+  base["latent"] = maps.base.latent ? nlohmann::json{maps.base.latent->x(), maps.base.latent->y()} : nlohmann::json(nullptr);
+  base["training_row"] = maps.base.training_row;  // -1: not a training frame
+  // World positions of the base pose, x y z per joint (the studio's ghost).
+  nlohmann::json positions = nlohmann::json::array();
+  if (maps.base.channels.size() == skeleton.channel_count) {
+    motion::WorldPose wp;
+    motion::forward_kinematics(skeleton, maps.base.channels.data(), wp);
+    for (const auto& p : wp.position)
+      for (int k = 0; k < 3; ++k) positions.push_back(std::isfinite(p[k]) ? std::round(p[k] * 1e5) / 1e5 : p[k]);
+  }
+  base["positions"] = positions;
   j["base"] = base;
   j["parts"] = parts_to_json(maps.parts, skeleton)["parts"];
   if (include_grids && maps.height.size() > 0)

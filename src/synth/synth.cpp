@@ -882,6 +882,8 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
   j["format"] = "posemap-synth";
   j["version"] = 1;
   j["frames"] = r.path.rows();
+  j["joints"] = r.clip.skeleton.joints.size();
+  j["key_frames"] = r.key_frames;
   j["frame_time"] = r.clip.frame_time;
   j["fps"] = 1.0 / r.clip.frame_time;
   j["seconds"] = static_cast<double>(r.path.rows() - 1) * r.clip.frame_time;

@@ -4,6 +4,7 @@
 // 200 idle or trickling sockets do not starve a normal request.  Everything
 // runs on loopback with bounded loops.
 #include "app/server.h"
+#include "app/server_fixture.h"
 #include "app/server_guard.h"
 #include "base/atomic_file.h"
 #include "motion/bvh.h"
@@ -32,25 +33,8 @@ namespace {
 
 using nlohmann::json;
 
-struct Fixture {
-  StudioServer server;
-  int port = 0;
-  explicit Fixture(std::size_t max_body = 1024 * 1024)
-      : server([max_body] {
-          ServerOptions o;
-          o.port = 0;
-          o.quiet = true;
-          o.max_body = max_body;
-          return o;
-        }()) {
-    port = server.start();
-  }
-  httplib::Client client(int timeout_s = 30) const {
-    httplib::Client c("127.0.0.1", port);
-    c.set_read_timeout(timeout_s, 0);
-    c.set_connection_timeout(timeout_s, 0);
-    return c;
-  }
+struct Fixture : testing::ServerFixture {
+  explicit Fixture(std::size_t max_body = 1024 * 1024) : ServerFixture(max_body) {}
 };
 
 int connect_loopback(int port) {

@@ -4,6 +4,7 @@
 // Eigen (via app/server.h) before httplib.h: glibc's <resolv.h>, which
 // httplib includes, defines a macro _res that breaks Eigen's headers.
 #include "app/server.h"
+#include "app/server_fixture.h"
 #include "base/atomic_file.h"
 #include "test_support.h"
 
@@ -20,24 +21,8 @@ namespace {
 
 using nlohmann::json;
 
-struct Fixture {
-  StudioServer server;
-  int port = 0;
-  explicit Fixture(std::size_t max_body = 8 * 1024 * 1024)
-      : server([max_body] {
-          ServerOptions o;
-          o.port = 0;
-          o.quiet = true;
-          o.max_body = max_body;
-          return o;
-        }()) {
-    port = server.start();
-  }
-  httplib::Client client() const {
-    httplib::Client c("127.0.0.1", port);
-    c.set_read_timeout(60, 0);
-    return c;
-  }
+struct Fixture : testing::ServerFixture {
+  explicit Fixture(std::size_t max_body = 8 * 1024 * 1024) : ServerFixture(max_body) {}
 };
 
 std::string sprint_text() { return read_file(testing::mocap_dir() / "misc" / "sprint.bvh"); }

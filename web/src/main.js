@@ -300,9 +300,11 @@ function ring(ctx, x, y, r, colour, w) {
   ctx.stroke();
 }
 
-function crosshair(ctx, x, y, p) {
+// Lines through (x, y) across the plot rect p, and a ring at the point: the
+// latent picture's in white, the maps' in the hover colour.
+function crosshair(ctx, x, y, p, line = 'rgba(255,255,255,0.35)', colour = '#ffffff', radius = 5) {
   ctx.save();
-  ctx.strokeStyle = 'rgba(255,255,255,0.35)';
+  ctx.strokeStyle = line;
   ctx.lineWidth = 1;
   ctx.beginPath();
   ctx.moveTo(p.x, y);
@@ -310,7 +312,7 @@ function crosshair(ctx, x, y, p) {
   ctx.moveTo(x, p.y);
   ctx.lineTo(x, p.y + p.h);
   ctx.stroke();
-  ring(ctx, x, y, 5, '#ffffff', 1.5);
+  ring(ctx, x, y, radius, colour, 1.5);
   ctx.restore();
 }
 
@@ -365,18 +367,7 @@ function drawMapOverlays(plot, ctx) {
   if (!state.model) return;
   if (state.hover && plot.inside(...plot.toPixel(state.hover[0], state.hover[1]), 0)) {
     const [x, y] = plot.toPixel(state.hover[0], state.hover[1]);
-    const p = plot.rect();
-    ctx.save();
-    ctx.strokeStyle = 'rgba(46,230,255,0.55)';
-    ctx.lineWidth = 1;
-    ctx.beginPath();
-    ctx.moveTo(p.x, y);
-    ctx.lineTo(p.x + p.w, y);
-    ctx.moveTo(x, p.y);
-    ctx.lineTo(x, p.y + p.h);
-    ctx.stroke();
-    ring(ctx, x, y, 4, '#2ee6ff', 1.5);
-    ctx.restore();
+    crosshair(ctx, x, y, plot.rect(), 'rgba(46,230,255,0.55)', '#2ee6ff', 4);
   }
   if (state.motion) {
     const f = Math.min(state.motion.path.length - 1, Math.max(0, Math.floor(state.frame)));
@@ -673,6 +664,16 @@ function drawColorbar() {
   }
 }
 
+// The parts in the order of the labels and the maps (docs/api.md: JSON keyed
+// by part name).
+const PART_KEYS = ['right_leg', 'left_leg', 'right_arm', 'left_arm', 'body'];
+// Query answers give a candidate's levels by part name; the page indexes them
+// in label order.
+function withLevelArrays(ans) {
+  const toArray = (c) => (Array.isArray(c.level) ? c : { ...c, level: PART_KEYS.map((k) => c.level[k]) });
+  return { ...ans, candidates: (ans.candidates || []).map(toArray), nearest: ans.nearest ? ans.nearest.map(toArray) : ans.nearest };
+}
+
 // ------------------------------------------------------------- base pose
 async function setBase(spec) {
   if (!state.model) return;
@@ -688,7 +689,7 @@ async function setBase(spec) {
   $('base-name').textContent = maps.base.description;
   $('base-name').title = maps.base.spec;
   mapPlots.forEach((plot, p) => {
-    const part = maps.parts[p];
+    const part = maps.maps[PART_KEYS[p]];
     const B = maps.levels;
     plot.setGrid(maps.grid, part.level, (L) => {
       const g = 18 + ((L - 1) / Math.max(1, B - 1)) * 222;
@@ -717,7 +718,7 @@ function refreshMapOverlays() {
       plot.setOverlay(0, null);
       return;
     }
-    const lv = state.maps.parts[p].level;
+    const lv = state.maps.maps[PART_KEYS[p]].level;
     const mask = new Uint8Array(lv.length);
     for (let i = 0; i < lv.length; i++) mask[i] = lv[i] === L ? 1 : 0;
     plot.setOverlay(state.maps.grid, mask, [255, 77, 148, 110]);
@@ -739,7 +740,7 @@ const runQuery = latestOnly(async () => {
   }
   const t0 = performance.now();
   const body = { labels: state.labels, levels: state.levels, base: state.base, threshold: `p${state.thresholdP}`, grid: GRID, normalize: state.normalize, nearest: true };
-  const ans = await postJson('/api/query', body);
+  const ans = withLevelArrays(await postJson('/api/query', body));
   // A newer choice (labels, levels, scale) was made meanwhile: drop this one.
   if (ans.labels !== state.labels.map((l) => `L${l}`).join(',') || ans.levels !== state.levels || ans.normalization !== state.normalize) return;
   const mask = new Uint8Array(ans.mask.length);
@@ -748,7 +749,7 @@ const runQuery = latestOnly(async () => {
   if (ans.cells > 0) {
     state.region = ans;
     latentPlot.setOverlay(ans.grid, mask, [255, 77, 148, 105]);
-    $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP} (${fmt(ans.threshold_height, 1)}): <b>${ans.cells} cells</b> in ${ans.candidates.length} region${ans.candidates.length === 1 ? '' : 's'}. Click inside the pink region to add a target; ◆ = ranked candidates.`;
+    $('query-status').innerHTML = `{${labels}}, h ≥ p${state.thresholdP} (${fmt(ans.threshold, 1)}): <b>${ans.cells} cells</b> in ${ans.candidates.length} region${ans.candidates.length === 1 ? '' : 's'}. Click inside the pink region to add a target; ◆ = ranked candidates.`;
   } else if (ans.captured?.length) {
     // No grid cell, but captured poses have exactly these levels (h peaks at
     // the training points more narrowly than a cell): they are the answer.
