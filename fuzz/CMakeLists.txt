@@ -10,6 +10,7 @@ set(fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefin
 add_executable(bvh_fuzzer
   bvh_fuzzer.cpp
   ${PROJECT_SOURCE_DIR}/src/motion/bvh.cpp
+  ${PROJECT_SOURCE_DIR}/src/motion/bvh_clip.cpp
   ${PROJECT_SOURCE_DIR}/src/motion/fk.cpp
   ${PROJECT_SOURCE_DIR}/src/motion/fk_runtime.cpp
   ${PROJECT_SOURCE_DIR}/src/motion/skeleton.cpp)

@@ -39,6 +39,12 @@ if(NOT POSEMAP_SANITIZE)
 endif()
 
 add_test(NAME layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.sh ${PROJECT_SOURCE_DIR}/src)
+# No file in src/ over 600 lines, no function over 120 (issue 9), with a
+# short allow-list in the script (files others are reworking).
+find_program(POSEMAP_PYTHON3 python3)
+if(POSEMAP_PYTHON3)
+  add_test(NAME sizes COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_sizes.sh ${PROJECT_SOURCE_DIR}/src)
+endif()
 
 # The studio end to end in a real browser (tests/web/studio.test.mjs, Debian's
 # chromium + playwright-core from web/node_modules); it exits 77 (skipped)

@@ -258,6 +258,75 @@ std::vector<motion::Clip> read_clips(const std::vector<std::string>& inputs) {
   return clips;
 }
 
+// BVH clips through the motion pipeline: read, trimmed (--frames),
+// subsampled (--every), retargeted (--skeleton, --joint-map) and stacked.
+motion::Dataset read_dataset(const TrainArgs& args) {
+  motion::parse_encoding_name(args.encoding);  // an unknown name fails before the clips are read
+  std::vector<motion::Clip> clips;
+  clips = read_clips(args.inputs);
+  for (const motion::Clip& c : clips) check_rig_size(c, c.source_path);
+  motion::DatasetOptions dopt;
+  dopt.every = args.every;
+  for (const std::string& f : args.frames) apply_frames(f, clips, dopt);
+  if (!args.skeleton.empty()) {
+    dopt.reference = motion::read_bvh(args.skeleton).skeleton;
+    dopt.reference_name = args.skeleton;
+  }
+  if (!args.joint_map.empty()) dopt.joint_map = motion::load_joint_map(args.joint_map);
+  motion::Dataset data = motion::build_dataset(clips, dopt);
+  for (const std::string& n : data.notes) std::fprintf(stderr, "posemap: note: %s\n", n.c_str());
+  return data;
+}
+
+// Saves the model with its training record and prints the summary (or JSON).
+void write_and_report(const TrainArgs& args, model::PoseModel& model, const gp::TrainReport& report,
+                      const motion::Dataset* data, bool interrupted) {
+  const gp::LatentGp& gp = model.gp();
+  // L_GP of method.md §3 at the final parameters (in plain mode w = 1).
+  double l_gp = report.peer_objective + std::log(gp.alpha() * gp.beta() * gp.gamma()) -
+                static_cast<double>(gp.rows()) * gp.scales().array().log().sum();
+
+  nlohmann::json info = {{"optimizer", args.optimizer},
+                         {"model", gp.kind()},
+                         {"mode", args.plain ? "plain" : "scaled"},
+                         {"back_constraints", args.back_constraints},
+                         {"iterations", report.iterations},
+                         {"evaluations", report.evaluations},
+                         {"seconds", report.seconds},
+                         {"stop_reason", gp::stop_reason_name(report.reason)},
+                         {"initial_objective", report.initial_objective},
+                         {"objective", report.objective},
+                         {"L_GP", l_gp},
+                         {"E", report.peer_objective}};
+  if (data && !data->notes.empty()) info["retargeted"] = data->notes;
+  if (!args.resume.empty()) info["resumed_from"] = args.resume;
+  model.set_training_info(info);
+  model.save(args.output);
+
+  if (args.json) {
+    nlohmann::json out = info;
+    out["model"] = args.output;
+    out["rows"] = gp.rows();
+    out["features"] = gp.features();
+    out["latent_dim"] = gp.latent_dim();
+    out["alpha"] = gp.alpha();
+    out["beta"] = gp.beta();
+    out["gamma"] = gp.gamma();
+    out["interrupted"] = interrupted;
+    std::printf("%s\n", out.dump(2).c_str());
+  } else {
+    std::printf("%s", fmt::format("wrote {}: {} rows × {} features, latent dimension {}, {} model\n"
+                                  "{} {} iterations ({} evaluations, {:.2f} s, {}): L_GP {:.6g}, E {:.6g} "
+                                  "(from {:.6g})\nα {:.6g}, β {:.6g} (noise variance {:.3g}), γ {:.6g}\n",
+                                  args.output, gp.rows(), gp.features(), gp.latent_dim(),
+                                  args.plain ? "plain" : "scaled", args.optimizer, report.iterations,
+                                  report.evaluations, report.seconds, gp::stop_reason_name(report.reason), l_gp,
+                                  report.peer_objective, report.initial_objective, gp.alpha(), gp.beta(),
+                                  1.0 / gp.beta(), gp.gamma())
+                          .c_str());
+  }
+}
+
 void run_train(const TrainArgs& args) {
   if (args.latent_dim < 1) fail("--latent-dim {}: expected at least 1", args.latent_dim);
   if (args.iterations < 0) fail("--iterations {}: expected at least 0", args.iterations);
@@ -292,20 +361,7 @@ void run_train(const TrainArgs& args) {
   } else if (!args.matrix.empty()) {
     Y = read_matrix(args.matrix);
   } else {
-    motion::parse_encoding_name(args.encoding);  // an unknown name fails before the clips are read
-    std::vector<motion::Clip> clips;
-    clips = read_clips(args.inputs);
-    for (const motion::Clip& c : clips) check_rig_size(c, c.source_path);
-    motion::DatasetOptions dopt;
-    dopt.every = args.every;
-    for (const std::string& f : args.frames) apply_frames(f, clips, dopt);
-    if (!args.skeleton.empty()) {
-      dopt.reference = motion::read_bvh(args.skeleton).skeleton;
-      dopt.reference_name = args.skeleton;
-    }
-    if (!args.joint_map.empty()) dopt.joint_map = motion::load_joint_map(args.joint_map);
-    data = motion::build_dataset(clips, dopt);
-    for (const std::string& n : data->notes) std::fprintf(stderr, "posemap: note: %s\n", n.c_str());
+    data = read_dataset(args);
   }
   check_output_path(args.output);  // now also: not one of the inputs just read
 
@@ -376,50 +432,7 @@ void run_train(const TrainArgs& args) {
                                             "(continue with: posemap train --resume {} -o MODEL)",
                                             report.iterations, args.output)
                               : std::string());
-  const gp::LatentGp& gp = model->gp();
-  // L_GP of method.md §3 at the final parameters (in plain mode w = 1).
-  double l_gp = report.peer_objective + std::log(gp.alpha() * gp.beta() * gp.gamma()) -
-                static_cast<double>(gp.rows()) * gp.scales().array().log().sum();
-
-  nlohmann::json info = {{"optimizer", args.optimizer},
-                         {"model", gp.kind()},
-                         {"mode", args.plain ? "plain" : "scaled"},
-                         {"back_constraints", args.back_constraints},
-                         {"iterations", report.iterations},
-                         {"evaluations", report.evaluations},
-                         {"seconds", report.seconds},
-                         {"stop_reason", gp::stop_reason_name(report.reason)},
-                         {"initial_objective", report.initial_objective},
-                         {"objective", report.objective},
-                         {"L_GP", l_gp},
-                         {"E", report.peer_objective}};
-  if (data && !data->notes.empty()) info["retargeted"] = data->notes;
-  if (!args.resume.empty()) info["resumed_from"] = args.resume;
-  model->set_training_info(info);
-  model->save(args.output);
-
-  if (args.json) {
-    nlohmann::json out = info;
-    out["model"] = args.output;
-    out["rows"] = gp.rows();
-    out["features"] = gp.features();
-    out["latent_dim"] = gp.latent_dim();
-    out["alpha"] = gp.alpha();
-    out["beta"] = gp.beta();
-    out["gamma"] = gp.gamma();
-    out["interrupted"] = interrupted;
-    std::printf("%s\n", out.dump(2).c_str());
-  } else {
-    std::printf("%s", fmt::format("wrote {}: {} rows × {} features, latent dimension {}, {} model\n"
-                                  "{} {} iterations ({} evaluations, {:.2f} s, {}): L_GP {:.6g}, E {:.6g} "
-                                  "(from {:.6g})\nα {:.6g}, β {:.6g} (noise variance {:.3g}), γ {:.6g}\n",
-                                  args.output, gp.rows(), gp.features(), gp.latent_dim(),
-                                  args.plain ? "plain" : "scaled", args.optimizer, report.iterations,
-                                  report.evaluations, report.seconds, gp::stop_reason_name(report.reason), l_gp,
-                                  report.peer_objective, report.initial_objective, gp.alpha(), gp.beta(),
-                                  1.0 / gp.beta(), gp.gamma())
-                          .c_str());
-  }
+  write_and_report(args, *model, report, data ? &*data : nullptr, interrupted);
 }
 
 }  // namespace

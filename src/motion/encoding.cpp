@@ -1,4 +1,5 @@
 #include "motion/encoding.h"
+#include "motion/encoding_state.h"
 
 #include <fmt/format.h>
 
@@ -10,68 +11,6 @@
 #include "motion/fk.h"
 
 namespace posemap::motion {
-namespace {
-
-constexpr double kPi = std::numbers::pi;
-constexpr double kTwoPi = 2.0 * std::numbers::pi;
-constexpr double kDeg = kPi / 180.0;
-// A feature whose range over the training set is below this is constant
-// (method.md §2): dropped before training, restored on decode.
-constexpr double kConstantRange = 1e-9;
-
-double wrap(double x) { return x - kTwoPi * std::round(x / kTwoPi); }  // into [-π, π]
-double nearest(double x, double ref) { return x + kTwoPi * std::round((ref - x) / kTwoPi); }
-
-// How the continuous encoding stores one joint's rotation channels.
-enum class RotationMode { None, ExpMap, Angles };
-
-enum class FeatureType { Position, Angle, Exp, RootHeight, RootVelocity, RootYawRate, RootTilt };
-
-struct RawFeature {
-  FeatureType type;
-  int joint = -1;
-  int column = -1;  // frame column (Position, Angle)
-  int comp = 0;     // component (Exp, RootTilt: 0..2; RootVelocity: 0, 1 = ground axes)
-  std::string name;
-};
-
-// The three rotation axes of a joint with exactly three rotation channels on
-// distinct axes, and their columns.
-bool euler_axes(const Joint& j, std::array<int, 3>& axes, std::array<int, 3>& cols) {
-  int n = 0;
-  for (size_t c = 0; c < j.channels.size(); ++c) {
-    if (!is_rotation(j.channels[c])) continue;
-    if (n == 3) return false;
-    axes[static_cast<size_t>(n)] = channel_axis(j.channels[c]);
-    cols[static_cast<size_t>(n)] = j.first_channel + static_cast<int>(c);
-    ++n;
-  }
-  return n == 3 && axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2];
-}
-
-int rotation_channel_count(const Joint& j) {
-  return static_cast<int>(std::count_if(j.channels.begin(), j.channels.end(), is_rotation));
-}
-
-// Three position channels, one per axis: the joint can carry the root motion.
-bool has_full_position(const Joint& j) {
-  int mask = 0;
-  for (Channel c : j.channels)
-    if (is_position(c)) {
-      int bit = 1 << channel_axis(c);
-      if (mask & bit) return false;
-      mask |= bit;
-    }
-  return mask == 7;
-}
-
-Eigen::Matrix3d yaw_matrix(int up, double angle) {
-  return Eigen::AngleAxisd(angle, Eigen::Vector3d::Unit(up)).toRotationMatrix();
-}
-
-const char* axis_letter(int a) { return a == 0 ? "x" : a == 1 ? "y" : "z"; }
-
-}  // namespace
 
 // ---------------------------------------------------------------------------
 // Rotation helpers
@@ -142,88 +81,6 @@ EncodingKind parse_encoding_name(const std::string& name) {
   if (name == "continuous") return EncodingKind::Continuous;
   fail("unknown encoding '{}' (expected 'paper' or 'continuous')", name);
 }
-
-struct Encoding::State {
-  EncodingKind kind = EncodingKind::Paper;
-  Skeleton skeleton;
-  double frame_time = 1.0 / 30.0;
-  std::vector<double> channel_mean;  // circular mean (radians) of each rotation channel; 0 for positions
-  // Continuous encoding only.
-  int motion_root = -1;
-  int up_axis = 1;
-  int heading_axis = 2;                        // the root's local axis whose ground projection is the heading
-  std::vector<Eigen::Vector3d> exp_reference;  // per joint: where each segment's exp map starts near
-  // Features.
-  std::vector<int> kept;          // raw feature indices kept, ascending
-  std::vector<double> constant;   // per raw feature: the value restored when dropped
-
-  // Derived from the above (not serialised).
-  std::vector<RotationMode> mode;  // per joint
-  std::vector<RawFeature> raw;
-
-  int ground1() const { return (up_axis + 1) % 3; }
-  int ground2() const { return (up_axis + 2) % 3; }
-
-  void build_layout() {
-    const auto& joints = skeleton.joints;
-    mode.assign(joints.size(), RotationMode::None);
-    raw.clear();
-    for (size_t jj = 0; jj < joints.size(); ++jj) {
-      const Joint& j = joints[jj];
-      int ji = static_cast<int>(jj);
-      if (kind == EncodingKind::Paper) {
-        for (size_t c = 0; c < j.channels.size(); ++c) {
-          int col = j.first_channel + static_cast<int>(c);
-          raw.push_back({is_rotation(j.channels[c]) ? FeatureType::Angle : FeatureType::Position, ji, col, 0,
-                         fmt::format("{}.{}", j.name, channel_name(j.channels[c]))});
-        }
-        continue;
-      }
-      std::array<int, 3> axes{}, cols{};
-      if (rotation_channel_count(j) > 0) mode[jj] = euler_axes(j, axes, cols) ? RotationMode::ExpMap : RotationMode::Angles;
-      if (ji == motion_root) {
-        raw.push_back({FeatureType::RootHeight, ji, -1, 0, "root.height"});
-        raw.push_back({FeatureType::RootVelocity, ji, -1, 0, fmt::format("root.v{}", axis_letter(ground1()))});
-        raw.push_back({FeatureType::RootVelocity, ji, -1, 1, fmt::format("root.v{}", axis_letter(ground2()))});
-        raw.push_back({FeatureType::RootYawRate, ji, -1, 0, "root.yaw_rate"});
-        for (int c = 0; c < 3; ++c)
-          raw.push_back({FeatureType::RootTilt, ji, -1, c, fmt::format("{}.tilt_{}", j.name, axis_letter(c))});
-        continue;
-      }
-      for (size_t c = 0; c < j.channels.size(); ++c)
-        if (is_position(j.channels[c]))
-          raw.push_back({FeatureType::Position, ji, j.first_channel + static_cast<int>(c), 0,
-                         fmt::format("{}.{}", j.name, channel_name(j.channels[c]))});
-      if (mode[jj] == RotationMode::ExpMap) {
-        for (int c = 0; c < 3; ++c)
-          raw.push_back({FeatureType::Exp, ji, -1, c, fmt::format("{}.exp_{}", j.name, axis_letter(c))});
-      } else if (mode[jj] == RotationMode::Angles) {
-        for (size_t c = 0; c < j.channels.size(); ++c)
-          if (is_rotation(j.channels[c]))
-            raw.push_back({FeatureType::Angle, ji, j.first_channel + static_cast<int>(c), 0,
-                           fmt::format("{}.{}", j.name, channel_name(j.channels[c]))});
-      }
-    }
-  }
-
-  double heading(const Eigen::Matrix3d& world_rot) const {
-    Eigen::Vector3d h = world_rot.col(heading_axis);
-    return std::atan2(h[ground2()], h[ground1()]);
-  }
-
-  // The local rotation of joint j in one frame (radians from degrees).
-  Eigen::Matrix3d local_rotation(int j, const double* frame) const {
-    return joint_rotation(skeleton.joints[static_cast<size_t>(j)], frame);
-  }
-
-  // N × raw features of every row (segments handled separately).
-  Eigen::MatrixXd raw_features(const Dataset& data) const;
-  // One row of raw features -> one frame.  `pos`/`psi` are the root's ground
-  // position and heading for this row; `prev` holds the previous decoded
-  // angles (radians, per channel) and is updated.
-  void decode_row(const double* raw_row, const Eigen::Vector3d& pos, double psi, std::vector<double>& prev,
-                  double* frame) const;
-};
 
 Eigen::MatrixXd Encoding::State::raw_features(const Dataset& data) const {
   const int n = data.rows();
@@ -384,6 +241,124 @@ void Encoding::State::decode_row(const double* x, const Eigen::Vector3d& pos, do
   }
 }
 
+void Encoding::State::fit_channel_means(const Dataset& data) {
+  const int n = data.rows();
+  const auto& joints = skeleton.joints;
+  channel_mean.assign(static_cast<size_t>(data.skeleton.channel_count), 0.0);
+  for (const Joint& j : joints)
+    for (size_t c = 0; c < j.channels.size(); ++c) {
+      if (!is_rotation(j.channels[c])) continue;
+      int col = j.first_channel + static_cast<int>(c);
+      double s = 0.0, co = 0.0;
+      for (int r = 0; r < n; ++r) {
+        s += std::sin(data.frames(r, col) * kDeg);
+        co += std::cos(data.frames(r, col) * kDeg);
+      }
+      channel_mean[static_cast<size_t>(col)] = (std::abs(s) + std::abs(co) < 1e-12 * n) ? 0.0 : std::atan2(s, co);
+    }
+}
+
+void Encoding::State::fit_continuous(const Dataset& data) {
+  const int n = data.rows();
+  const auto& joints = skeleton.joints;
+  // The moving root: the first joint with X, Y and Z position channels and
+  // three Euler rotations whose position varies (Bandai rigs keep a
+  // constant joint_Root and move its child Hips); else the first such joint.
+  std::vector<int> candidates;
+  for (size_t jj = 0; jj < joints.size(); ++jj) {
+    std::array<int, 3> axes{}, cols{};
+    if (has_full_position(joints[jj]) && euler_axes(joints[jj], axes, cols)) candidates.push_back(static_cast<int>(jj));
+  }
+  auto moves = [&](int c) {
+    const Joint& j = joints[static_cast<size_t>(c)];
+    for (size_t k = 0; k < j.channels.size(); ++k)
+      if (is_position(j.channels[k])) {
+        auto column = data.frames.col(j.first_channel + static_cast<int>(k));
+        if (column.maxCoeff() - column.minCoeff() > kConstantRange) return true;
+      }
+    return false;
+  };
+  for (int c : candidates)
+    if (moves(c)) {
+      motion_root = c;
+      break;
+    }
+  // Descend while the joint has a single child that also moves: the Bandai
+  // run and dash clips put the travel in joint_Root and the sway in Hips;
+  // the body's frame is the Hips.
+  while (motion_root >= 0) {
+    int only = -1, count = 0;
+    for (size_t jj = 0; jj < joints.size(); ++jj)
+      if (joints[jj].parent == motion_root && !joints[jj].end_site) {
+        only = static_cast<int>(jj);
+        ++count;
+      }
+    if (count != 1 || std::find(candidates.begin(), candidates.end(), only) == candidates.end() || !moves(only)) break;
+    motion_root = only;
+  }
+  if (motion_root < 0 && !candidates.empty()) motion_root = candidates.front();
+
+  // The up axis: the one along which the body extends most, on average
+  // over the frames (a standing, walking or climbing person is taller than
+  // wide or deep).  Y on every rig in ../shared/mocap and the samples.
+  WorldPose pose;
+  Eigen::Vector3d extent = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Matrix3d> root_rot(static_cast<size_t>(n));
+  for (int r = 0; r < n; ++r) {
+    forward_kinematics(skeleton, data.frames.row(r).data(), pose);
+    // Over the moving root's subtree only: a Bandai joint_Root left at the
+    // origin while the body walks away would otherwise dominate.
+    int top = std::max(motion_root, 0);
+    Eigen::Vector3d lo = pose.position[static_cast<size_t>(top)], hi = lo;
+    for (size_t jj = static_cast<size_t>(top); jj < joints.size(); ++jj) {
+      int a = static_cast<int>(jj);
+      while (a > top) a = joints[static_cast<size_t>(a)].parent;
+      if (a != top) continue;
+      lo = lo.cwiseMin(pose.position[jj]);
+      hi = hi.cwiseMax(pose.position[jj]);
+    }
+    extent += hi - lo;
+    if (motion_root >= 0) root_rot[static_cast<size_t>(r)] = pose.rotation[static_cast<size_t>(motion_root)];
+  }
+  Eigen::Index up = 1;
+  extent.maxCoeff(&up);
+  up_axis = static_cast<int>(up);
+
+  if (motion_root >= 0) {
+    // Heading: the ground projection of the root axis that follows the
+    // root's most vertical local axis (Y up on CMU hips gives Z, the
+    // facing direction; Bandai hips point X up the spine, giving Y).
+    Eigen::Vector3d vertical = Eigen::Vector3d::Zero();
+    for (const auto& rr : root_rot) vertical += rr.row(up_axis).cwiseAbs().transpose();
+    Eigen::Index body_up = 0;
+    vertical.maxCoeff(&body_up);
+    heading_axis = static_cast<int>((body_up + 1) % 3);
+  }
+
+  // Each segment's exp maps start at the representative nearest the
+  // joint's mean rotation, so segments agree on the branch near π.
+  for (size_t jj = 0; jj < joints.size(); ++jj) {
+    std::array<int, 3> axes{}, cols{};
+    bool root = static_cast<int>(jj) == motion_root;
+    if (!euler_axes(joints[jj], axes, cols)) continue;
+    Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+    Eigen::Quaterniond first = Eigen::Quaterniond::Identity();
+    for (int r = 0; r < n; ++r) {
+      Eigen::Matrix3d m = root ? Eigen::Matrix3d(yaw_matrix(up_axis, -heading(root_rot[static_cast<size_t>(r)])) *
+                                                 root_rot[static_cast<size_t>(r)])
+                               : local_rotation(static_cast<int>(jj), data.frames.row(r).data());
+      Eigen::Quaterniond q(m);
+      if (r == 0) first = q;
+      Eigen::Vector4d c = q.coeffs();
+      if (c.dot(first.coeffs()) < 0) c = -c;
+      sum += c;
+    }
+    Eigen::Quaterniond mean;
+    mean.coeffs() = sum.norm() > 1e-12 ? Eigen::Vector4d(sum.normalized()) : Eigen::Vector4d(first.coeffs());
+    exp_reference[jj] = log_rotation(mean.toRotationMatrix());
+  }
+}
+
 Encoding Encoding::fit(EncodingKind kind, const Dataset& data) {
   if (data.rows() == 0) fail("cannot fit an encoding on a dataset with no frames");
   if (data.frames.cols() != data.skeleton.channel_count)
@@ -394,121 +369,11 @@ Encoding Encoding::fit(EncodingKind kind, const Dataset& data) {
   st->kind = kind;
   st->skeleton = data.skeleton;
   st->frame_time = data.frame_time;
-  const int n = data.rows();
   const auto& joints = st->skeleton.joints;
 
-  st->channel_mean.assign(static_cast<size_t>(data.skeleton.channel_count), 0.0);
-  for (const Joint& j : joints)
-    for (size_t c = 0; c < j.channels.size(); ++c) {
-      if (!is_rotation(j.channels[c])) continue;
-      int col = j.first_channel + static_cast<int>(c);
-      double s = 0.0, co = 0.0;
-      for (int r = 0; r < n; ++r) {
-        s += std::sin(data.frames(r, col) * kDeg);
-        co += std::cos(data.frames(r, col) * kDeg);
-      }
-      st->channel_mean[static_cast<size_t>(col)] = (std::abs(s) + std::abs(co) < 1e-12 * n) ? 0.0 : std::atan2(s, co);
-    }
-
+  st->fit_channel_means(data);
   st->exp_reference.assign(joints.size(), Eigen::Vector3d::Zero());
-  if (kind == EncodingKind::Continuous) {
-    // The moving root: the first joint with X, Y and Z position channels and
-    // three Euler rotations whose position varies (Bandai rigs keep a
-    // constant joint_Root and move its child Hips); else the first such joint.
-    std::vector<int> candidates;
-    for (size_t jj = 0; jj < joints.size(); ++jj) {
-      std::array<int, 3> axes{}, cols{};
-      if (has_full_position(joints[jj]) && euler_axes(joints[jj], axes, cols)) candidates.push_back(static_cast<int>(jj));
-    }
-    auto moves = [&](int c) {
-      const Joint& j = joints[static_cast<size_t>(c)];
-      for (size_t k = 0; k < j.channels.size(); ++k)
-        if (is_position(j.channels[k])) {
-          auto column = data.frames.col(j.first_channel + static_cast<int>(k));
-          if (column.maxCoeff() - column.minCoeff() > kConstantRange) return true;
-        }
-      return false;
-    };
-    for (int c : candidates)
-      if (moves(c)) {
-        st->motion_root = c;
-        break;
-      }
-    // Descend while the joint has a single child that also moves: the Bandai
-    // run and dash clips put the travel in joint_Root and the sway in Hips;
-    // the body's frame is the Hips.
-    while (st->motion_root >= 0) {
-      int only = -1, count = 0;
-      for (size_t jj = 0; jj < joints.size(); ++jj)
-        if (joints[jj].parent == st->motion_root && !joints[jj].end_site) {
-          only = static_cast<int>(jj);
-          ++count;
-        }
-      if (count != 1 || std::find(candidates.begin(), candidates.end(), only) == candidates.end() || !moves(only)) break;
-      st->motion_root = only;
-    }
-    if (st->motion_root < 0 && !candidates.empty()) st->motion_root = candidates.front();
-
-    // The up axis: the one along which the body extends most, on average
-    // over the frames (a standing, walking or climbing person is taller than
-    // wide or deep).  Y on every rig in ../shared/mocap and the samples.
-    WorldPose pose;
-    Eigen::Vector3d extent = Eigen::Vector3d::Zero();
-    std::vector<Eigen::Matrix3d> root_rot(static_cast<size_t>(n));
-    for (int r = 0; r < n; ++r) {
-      forward_kinematics(st->skeleton, data.frames.row(r).data(), pose);
-      // Over the moving root's subtree only: a Bandai joint_Root left at the
-      // origin while the body walks away would otherwise dominate.
-      int top = std::max(st->motion_root, 0);
-      Eigen::Vector3d lo = pose.position[static_cast<size_t>(top)], hi = lo;
-      for (size_t jj = static_cast<size_t>(top); jj < joints.size(); ++jj) {
-        int a = static_cast<int>(jj);
-        while (a > top) a = joints[static_cast<size_t>(a)].parent;
-        if (a != top) continue;
-        lo = lo.cwiseMin(pose.position[jj]);
-        hi = hi.cwiseMax(pose.position[jj]);
-      }
-      extent += hi - lo;
-      if (st->motion_root >= 0) root_rot[static_cast<size_t>(r)] = pose.rotation[static_cast<size_t>(st->motion_root)];
-    }
-    Eigen::Index up = 1;
-    extent.maxCoeff(&up);
-    st->up_axis = static_cast<int>(up);
-
-    if (st->motion_root >= 0) {
-      // Heading: the ground projection of the root axis that follows the
-      // root's most vertical local axis (Y up on CMU hips gives Z, the
-      // facing direction; Bandai hips point X up the spine, giving Y).
-      Eigen::Vector3d vertical = Eigen::Vector3d::Zero();
-      for (const auto& rr : root_rot) vertical += rr.row(st->up_axis).cwiseAbs().transpose();
-      Eigen::Index body_up = 0;
-      vertical.maxCoeff(&body_up);
-      st->heading_axis = static_cast<int>((body_up + 1) % 3);
-    }
-
-    // Each segment's exp maps start at the representative nearest the
-    // joint's mean rotation, so segments agree on the branch near π.
-    for (size_t jj = 0; jj < joints.size(); ++jj) {
-      std::array<int, 3> axes{}, cols{};
-      bool root = static_cast<int>(jj) == st->motion_root;
-      if (!euler_axes(joints[jj], axes, cols)) continue;
-      Eigen::Vector4d sum = Eigen::Vector4d::Zero();
-      Eigen::Quaterniond first = Eigen::Quaterniond::Identity();
-      for (int r = 0; r < n; ++r) {
-        Eigen::Matrix3d m = root ? Eigen::Matrix3d(yaw_matrix(st->up_axis, -st->heading(root_rot[static_cast<size_t>(r)])) *
-                                                   root_rot[static_cast<size_t>(r)])
-                                 : st->local_rotation(static_cast<int>(jj), data.frames.row(r).data());
-        Eigen::Quaterniond q(m);
-        if (r == 0) first = q;
-        Eigen::Vector4d c = q.coeffs();
-        if (c.dot(first.coeffs()) < 0) c = -c;
-        sum += c;
-      }
-      Eigen::Quaterniond mean;
-      mean.coeffs() = sum.norm() > 1e-12 ? Eigen::Vector4d(sum.normalized()) : Eigen::Vector4d(first.coeffs());
-      st->exp_reference[jj] = log_rotation(mean.toRotationMatrix());
-    }
-  }
+  if (kind == EncodingKind::Continuous) st->fit_continuous(data);
 
   st->build_layout();
   Eigen::MatrixXd raw = st->raw_features(data);
@@ -592,169 +457,6 @@ Eigen::RowVectorXd Encoding::decode_pose(const Eigen::RowVectorXd& features) con
   Eigen::RowVectorXd frame = Eigen::RowVectorXd::Zero(st.skeleton.channel_count);
   st.decode_row(raw_row.data(), Eigen::Vector3d::Zero(), 0.0, prev, frame.data());
   return frame;
-}
-
-// ---------------------------------------------------------------------------
-// JSON
-
-namespace {
-
-const nlohmann::json& field(const nlohmann::json& j, const std::string& path, const char* key) {
-  if (!j.is_object()) fail("encoding JSON: '{}' must be an object", path.empty() ? "(top level)" : path);
-  auto it = j.find(key);
-  if (it == j.end()) fail("encoding JSON: field '{}{}' is missing", path.empty() ? "" : path + ".", key);
-  return *it;
-}
-
-double number(const nlohmann::json& j, const std::string& where) {
-  if (!j.is_number()) fail("encoding JSON: field '{}' must be a number", where);
-  double v = j.get<double>();
-  if (!std::isfinite(v)) fail("encoding JSON: field '{}' is not finite", where);
-  return v;
-}
-
-int integer(const nlohmann::json& j, const std::string& where, int lo, int hi) {
-  if (!j.is_number_integer()) fail("encoding JSON: field '{}' must be an integer", where);
-  auto v = j.get<long long>();
-  if (v < lo || v > hi) fail("encoding JSON: field '{}' = {} is outside {}..{}", where, v, lo, hi);
-  return static_cast<int>(v);
-}
-
-const nlohmann::json& array(const nlohmann::json& j, const std::string& where, size_t size = SIZE_MAX) {
-  if (!j.is_array()) fail("encoding JSON: field '{}' must be an array", where);
-  if (size != SIZE_MAX && j.size() != size)
-    fail("encoding JSON: field '{}' has {} entries, expected {}", where, j.size(), size);
-  return j;
-}
-
-Eigen::Vector3d vec3(const nlohmann::json& j, const std::string& where) {
-  array(j, where, 3);
-  return {number(j[0], where + "[0]"), number(j[1], where + "[1]"), number(j[2], where + "[2]")};
-}
-
-Channel parse_channel(const std::string& s, const std::string& where) {
-  for (int c = 0; c < 6; ++c)
-    if (channel_name(static_cast<Channel>(c)) == s) return static_cast<Channel>(c);
-  fail("encoding JSON: field '{}' has unknown channel '{}'", where, s);
-}
-
-}  // namespace
-
-nlohmann::json Encoding::to_json() const {
-  const State& st = *state_;
-  nlohmann::json j;
-  j["format"] = "posemap-encoding";
-  j["version"] = 1;
-  j["kind"] = encoding_name(st.kind);
-  nlohmann::json sk;
-  sk["position_reading"] = st.skeleton.position_reading == PositionReading::Add ? "add" : "replace";
-  sk["joints"] = nlohmann::json::array();
-  for (const Joint& jt : st.skeleton.joints) {
-    nlohmann::json o;
-    o["name"] = jt.name;
-    o["parent"] = jt.parent;
-    o["offset"] = {jt.offset.x(), jt.offset.y(), jt.offset.z()};
-    o["channels"] = nlohmann::json::array();
-    for (Channel c : jt.channels) o["channels"].push_back(std::string(channel_name(c)));
-    o["end_site"] = jt.end_site;
-    sk["joints"].push_back(o);
-  }
-  j["skeleton"] = sk;
-  j["frame_time"] = st.frame_time;
-  j["channel_mean"] = st.channel_mean;
-  j["motion_root"] = st.motion_root;
-  j["up_axis"] = st.up_axis;
-  j["heading_axis"] = st.heading_axis;
-  nlohmann::json refs = nlohmann::json::array();
-  for (const auto& v : st.exp_reference) refs.push_back({v.x(), v.y(), v.z()});
-  j["exp_reference"] = refs;
-  j["kept"] = st.kept;
-  j["constant"] = st.constant;
-  j["feature_names"] = feature_names();  // for readers; recomputed on load
-  return j;
-}
-
-Encoding Encoding::from_json(const nlohmann::json& j) {
-  auto st = std::make_shared<State>();
-  const nlohmann::json& fmt_field = field(j, "", "format");
-  if (!fmt_field.is_string() || fmt_field.get<std::string>() != "posemap-encoding")
-    fail("encoding JSON: field 'format' must be \"posemap-encoding\"");
-  if (integer(field(j, "", "version"), "version", 0, 1000000) != 1)
-    fail("encoding JSON: field 'version' = {} is not supported (expected 1)", field(j, "", "version").dump());
-  const nlohmann::json& kind = field(j, "", "kind");
-  if (!kind.is_string()) fail("encoding JSON: field 'kind' must be a string");
-  try {
-    st->kind = parse_encoding_name(kind.get<std::string>());
-  } catch (const Error& e) {
-    fail("encoding JSON: field 'kind': {}", e.what());
-  }
-  const nlohmann::json& sk = field(j, "", "skeleton");
-  const nlohmann::json& pr = field(sk, "skeleton", "position_reading");
-  if (pr == "add")
-    st->skeleton.position_reading = PositionReading::Add;
-  else if (pr == "replace")
-    st->skeleton.position_reading = PositionReading::Replace;
-  else
-    fail("encoding JSON: field 'skeleton.position_reading' must be \"add\" or \"replace\"");
-  const nlohmann::json& joints = array(field(sk, "skeleton", "joints"), "skeleton.joints");
-  if (joints.empty()) fail("encoding JSON: field 'skeleton.joints' is empty");
-  int channel = 0;
-  for (size_t i = 0; i < joints.size(); ++i) {
-    std::string where = fmt::format("skeleton.joints[{}]", i);
-    const nlohmann::json& o = joints[i];
-    Joint jt;
-    const nlohmann::json& name = field(o, where, "name");
-    if (!name.is_string()) fail("encoding JSON: field '{}.name' must be a string", where);
-    jt.name = name.get<std::string>();
-    jt.parent = integer(field(o, where, "parent"), where + ".parent", -1, static_cast<int>(i) - 1);
-    if (i > 0 && jt.parent < 0) fail("encoding JSON: field '{}.parent': only joint 0 may be a root", where);
-    if (i == 0 && jt.parent != -1) fail("encoding JSON: field '{}.parent' must be -1", where);
-    jt.offset = vec3(field(o, where, "offset"), where + ".offset");
-    const nlohmann::json& chans = array(field(o, where, "channels"), where + ".channels");
-    for (size_t c = 0; c < chans.size(); ++c) {
-      std::string cw = fmt::format("{}.channels[{}]", where, c);
-      if (!chans[c].is_string()) fail("encoding JSON: field '{}' must be a string", cw);
-      jt.channels.push_back(parse_channel(chans[c].get<std::string>(), cw));
-    }
-    const nlohmann::json& es = field(o, where, "end_site");
-    if (!es.is_boolean()) fail("encoding JSON: field '{}.end_site' must be true or false", where);
-    jt.end_site = es.get<bool>();
-    if (jt.end_site && !jt.channels.empty()) fail("encoding JSON: field '{}': an End Site has no channels", where);
-    jt.first_channel = channel;
-    channel += static_cast<int>(jt.channels.size());
-    st->skeleton.joints.push_back(std::move(jt));
-  }
-  st->skeleton.channel_count = channel;
-  st->frame_time = number(field(j, "", "frame_time"), "frame_time");
-  if (!(st->frame_time > 0.0)) fail("encoding JSON: field 'frame_time' must be positive");
-  const nlohmann::json& means = array(field(j, "", "channel_mean"), "channel_mean", static_cast<size_t>(channel));
-  for (size_t c = 0; c < means.size(); ++c) st->channel_mean.push_back(number(means[c], fmt::format("channel_mean[{}]", c)));
-  const int nj = static_cast<int>(st->skeleton.joints.size());
-  st->motion_root = integer(field(j, "", "motion_root"), "motion_root", -1, nj - 1);
-  st->up_axis = integer(field(j, "", "up_axis"), "up_axis", 0, 2);
-  st->heading_axis = integer(field(j, "", "heading_axis"), "heading_axis", 0, 2);
-  if (st->motion_root >= 0) {
-    std::array<int, 3> axes{}, cols{};
-    const Joint& mr = st->skeleton.joints[static_cast<size_t>(st->motion_root)];
-    if (!has_full_position(mr) || !euler_axes(mr, axes, cols))
-      fail("encoding JSON: field 'motion_root': joint '{}' lacks three position and three rotation channels", mr.name);
-    if (st->kind == EncodingKind::Paper) fail("encoding JSON: field 'motion_root' must be -1 for the paper encoding");
-  }
-  const nlohmann::json& refs = array(field(j, "", "exp_reference"), "exp_reference", static_cast<size_t>(nj));
-  for (size_t i = 0; i < refs.size(); ++i) st->exp_reference.push_back(vec3(refs[i], fmt::format("exp_reference[{}]", i)));
-  st->build_layout();
-  const int nraw = static_cast<int>(st->raw.size());
-  const nlohmann::json& cons = array(field(j, "", "constant"), "constant", st->raw.size());
-  for (size_t i = 0; i < cons.size(); ++i) st->constant.push_back(number(cons[i], fmt::format("constant[{}]", i)));
-  const nlohmann::json& kept = array(field(j, "", "kept"), "kept");
-  for (size_t i = 0; i < kept.size(); ++i) {
-    int k = integer(kept[i], fmt::format("kept[{}]", i), 0, nraw - 1);
-    if (!st->kept.empty() && k <= st->kept.back()) fail("encoding JSON: field 'kept[{}]' is not ascending", i);
-    st->kept.push_back(k);
-  }
-  Encoding e;
-  e.state_ = std::move(st);
-  return e;
 }
 
 }  // namespace posemap::motion

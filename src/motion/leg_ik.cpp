@@ -116,6 +116,82 @@ double anchor_root_to_contacts(Clip& clip, const Figure& fig, const std::vector<
   return largest;
 }
 
+namespace {
+
+// The ankles' targets: per leg, the locks (intervals of contact) with blends
+// whose length lets the foot catch up at no more than one leg length per
+// second; `locked_frames` counts the leg-frames held fully.
+std::vector<std::vector<Eigen::Vector3d>> lock_targets(const std::vector<std::vector<Eigen::Vector3d>>& ankle,
+                                                       const std::vector<std::vector<bool>>& contact, const Figure& fig,
+                                                       double dt, const FootLockOptions& o, int& locked_frames) {
+  const size_t L = fig.legs.size();
+  const int F = ankle.empty() ? 0 : static_cast<int>(ankle[0].size());
+  const int up = fig.up_axis;
+  const int kmin = std::max(1, static_cast<int>(std::lround(o.blend_seconds / dt)));
+  std::vector<std::vector<Eigen::Vector3d>> target = ankle;
+  for (size_t l = 0; l < L; ++l) {
+    const auto& c = contact[l];
+    std::vector<std::pair<int, int>> runs;
+    for (int f = 0; f < F; ++f)
+      if (c[static_cast<size_t>(f)] && (f == 0 || !c[static_cast<size_t>(f - 1)])) {
+        int e = f;
+        while (e + 1 < F && c[static_cast<size_t>(e + 1)]) ++e;
+        runs.push_back({f, e});
+      }
+    std::vector<double> weight(static_cast<size_t>(F), 0.0);
+    for (size_t r = 0; r < runs.size(); ++r) {
+      auto [a, b] = runs[r];
+      Eigen::Vector3d lock = ankle[l][static_cast<size_t>(a)];
+      int gap_before = r > 0 ? (a - runs[r - 1].second) / 2 : a;
+      int gap_after = r + 1 < runs.size() ? (runs[r + 1].first - b) / 2 : F - 1 - b;
+      auto catch_up = [&](int f) {
+        Eigen::Vector3d d = ankle[l][static_cast<size_t>(f)] - lock;
+        d[up] = 0;
+        return std::max(kmin, static_cast<int>(std::ceil(d.norm() / (fig.leg_length * dt))));
+      };
+      int kin = std::min(catch_up(std::max(a - kmin, 0)), gap_before);
+      int kout = std::min(catch_up(std::min(b + kmin, F - 1)), gap_after);
+      for (int f = std::max(0, a - kin); f <= std::min(F - 1, b + kout); ++f) {
+        double w = f < a ? smoothstep(1.0 - static_cast<double>(a - f) / (kin + 1))
+                 : f > b ? smoothstep(1.0 - static_cast<double>(f - b) / (kout + 1))
+                         : 1.0;
+        if (w <= weight[static_cast<size_t>(f)]) continue;
+        weight[static_cast<size_t>(f)] = w;
+        Eigen::Vector3d t = ankle[l][static_cast<size_t>(f)];
+        for (int k = 0; k < 3; ++k)
+          if (k != up) t[k] = (1 - w) * t[k] + w * lock[k];
+        target[l][static_cast<size_t>(f)] = t;
+        if (w >= 1.0) ++locked_frames;
+      }
+    }
+  }
+  return target;
+}
+
+// Each knee's usual bend direction in the root's frame: its offsets from the
+// hip-ankle line over the clip, summed (the more bent, the more weight).
+std::vector<Eigen::Vector3d> usual_knee_bends(const Clip& clip, const Figure& fig) {
+  const Skeleton& s = clip.skeleton;
+  const int F = clip.frame_count();
+  const size_t L = fig.legs.size();
+  WorldPose pose;
+  std::vector<Eigen::Vector3d> usual(L, Eigen::Vector3d::Zero());
+  for (int f = 0; f < F; ++f) {
+    forward_kinematics(s, clip.frames.row(f).data(), pose);
+    for (size_t l = 0; l < L; ++l) {
+      const auto H = static_cast<size_t>(fig.legs[l].hip), K = static_cast<size_t>(fig.legs[l].knee),
+                 A = static_cast<size_t>(fig.legs[l].ankle);
+      Eigen::Vector3d line = (pose.position[A] - pose.position[H]).normalized();
+      Eigen::Vector3d side = (pose.position[K] - pose.position[H]) - (pose.position[K] - pose.position[H]).dot(line) * line;
+      usual[l] += pose.rotation[static_cast<size_t>(fig.root)].transpose() * side;
+    }
+  }
+  for (auto& u : usual) u = u.norm() > 1e-12 ? Eigen::Vector3d(u.normalized()) : Eigen::Vector3d::Zero();
+  return usual;
+}
+
+}  // namespace
+
 FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
                                const std::vector<std::vector<bool>>& contact, const FootLockOptions& o) {
   FootLockReport rep;
@@ -152,47 +228,9 @@ FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
       below[l][static_cast<size_t>(f)] = p[up] - low;
     }
   }
-  // Targets: per leg, the locks (intervals of contact) with blends whose
-  // length lets the foot catch up at no more than one leg length per second.
-  const double dt = clip.frame_time;
-  const int kmin = std::max(1, static_cast<int>(std::lround(o.blend_seconds / dt)));
-  std::vector<std::vector<Eigen::Vector3d>> target = ankle;
-  for (size_t l = 0; l < L && o.lock; ++l) {
-    const auto& c = contact[l];
-    std::vector<std::pair<int, int>> runs;
-    for (int f = 0; f < F; ++f)
-      if (c[static_cast<size_t>(f)] && (f == 0 || !c[static_cast<size_t>(f - 1)])) {
-        int e = f;
-        while (e + 1 < F && c[static_cast<size_t>(e + 1)]) ++e;
-        runs.push_back({f, e});
-      }
-    std::vector<double> weight(static_cast<size_t>(F), 0.0);
-    for (size_t r = 0; r < runs.size(); ++r) {
-      auto [a, b] = runs[r];
-      Eigen::Vector3d lock = ankle[l][static_cast<size_t>(a)];
-      int gap_before = r > 0 ? (a - runs[r - 1].second) / 2 : a;
-      int gap_after = r + 1 < runs.size() ? (runs[r + 1].first - b) / 2 : F - 1 - b;
-      auto catch_up = [&](int f) {
-        Eigen::Vector3d d = ankle[l][static_cast<size_t>(f)] - lock;
-        d[up] = 0;
-        return std::max(kmin, static_cast<int>(std::ceil(d.norm() / (fig.leg_length * dt))));
-      };
-      int kin = std::min(catch_up(std::max(a - kmin, 0)), gap_before);
-      int kout = std::min(catch_up(std::min(b + kmin, F - 1)), gap_after);
-      for (int f = std::max(0, a - kin); f <= std::min(F - 1, b + kout); ++f) {
-        double w = f < a ? smoothstep(1.0 - static_cast<double>(a - f) / (kin + 1))
-                 : f > b ? smoothstep(1.0 - static_cast<double>(f - b) / (kout + 1))
-                         : 1.0;
-        if (w <= weight[static_cast<size_t>(f)]) continue;
-        weight[static_cast<size_t>(f)] = w;
-        Eigen::Vector3d t = ankle[l][static_cast<size_t>(f)];
-        for (int k = 0; k < 3; ++k)
-          if (k != up) t[k] = (1 - w) * t[k] + w * lock[k];
-        target[l][static_cast<size_t>(f)] = t;
-        if (w >= 1.0) ++rep.locked_frames;
-      }
-    }
-  }
+  // Targets: per leg, the locks (intervals of contact) with blends.
+  const std::vector<std::vector<Eigen::Vector3d>> target =
+      o.lock ? lock_targets(ankle, contact, fig, clip.frame_time, o, rep.locked_frames) : ankle;
   // Pass 2: IK per frame and leg, then lift the root by what is left below
   // the floor.
   int root_up_col = -1;
@@ -202,20 +240,7 @@ FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
       if (is_position(r.channels[c]) && channel_axis(r.channels[c]) == up) root_up_col = r.first_channel + static_cast<int>(c);
   }
   std::vector<Eigen::Vector3d> pole(L, Eigen::Vector3d::Zero());
-  // Each knee's usual bend direction in the root's frame: its offsets from
-  // the hip-ankle line over the clip, summed (the more bent, the more weight).
-  std::vector<Eigen::Vector3d> usual(L, Eigen::Vector3d::Zero());
-  for (int f = 0; f < F; ++f) {
-    forward_kinematics(s, clip.frames.row(f).data(), pose);
-    for (size_t l = 0; l < L; ++l) {
-      const auto H = static_cast<size_t>(fig.legs[l].hip), K = static_cast<size_t>(fig.legs[l].knee),
-                 A = static_cast<size_t>(fig.legs[l].ankle);
-      Eigen::Vector3d line = (pose.position[A] - pose.position[H]).normalized();
-      Eigen::Vector3d side = (pose.position[K] - pose.position[H]) - (pose.position[K] - pose.position[H]).dot(line) * line;
-      usual[l] += pose.rotation[static_cast<size_t>(fig.root)].transpose() * side;
-    }
-  }
-  for (auto& u : usual) u = u.norm() > 1e-12 ? Eigen::Vector3d(u.normalized()) : Eigen::Vector3d::Zero();
+  const std::vector<Eigen::Vector3d> usual = usual_knee_bends(clip, fig);
   for (int f = 0; f < F; ++f) {
     double* frame = clip.frames.row(f).data();
     forward_kinematics(s, frame, pose);
