@@ -25,8 +25,8 @@ namespace {
 namespace fs = std::filesystem;
 
 using testing::CliResult;
-std::string shq(const std::string& s) { return testing::shell_quote(s); }
-CliResult run(const std::string& args, bool merge = true) { return testing::run_cli(args, merge); }
+using testing::shq;
+using testing::run;
 
 std::string walk() { return shq((testing::mocap_dir() / "cmu_mb" / "02_01.bvh").string()); }
 

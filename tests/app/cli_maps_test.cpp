@@ -23,8 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 
 using testing::CliResult;
-std::string shq(const std::string& s) { return testing::shell_quote(s); }
-CliResult run(const std::string& args, bool merge = true) { return testing::run_cli(args, merge); }
+using testing::shq;
+using testing::run;
 
 // One small model of the built-in samples for the whole suite.
 class CliMaps : public ::testing::Test {

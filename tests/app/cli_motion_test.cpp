@@ -23,8 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 
 using testing::CliResult;
-std::string quoted(const std::string& s) { return testing::shell_quote(s); }
-CliResult posemap(const std::string& args) { return testing::run_cli(args); }
+using testing::shq;
+using testing::run;
 
 class CliMotion : public ::testing::Test {
  protected:
@@ -41,7 +41,7 @@ std::string mocap(const char* file) { return (testing::mocap_dir() / file).strin
 
 TEST_F(CliMotion, InspectReportsTheSkeletonAndWarnings) {
   POSEMAP_REQUIRE_MOCAP();
-  CliResult r = posemap("inspect " + quoted(mocap("cmu_mb/02_01.bvh")));
+  CliResult r = run("inspect " + shq(mocap("cmu_mb/02_01.bvh")));
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("frames:      344"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("31 joints, 7 End Sites, 96 channels"), std::string::npos) << r.output;
@@ -53,15 +53,15 @@ TEST_F(CliMotion, InspectReportsTheSkeletonAndWarnings) {
   EXPECT_NE(r.output.find("position channels: add (detected"), std::string::npos);
   EXPECT_NE(r.output.find("height:"), std::string::npos);
 
-  CliResult b = posemap("inspect " + quoted(mocap("bandai/dataset-1_dash_normal_001.bvh")));
+  CliResult b = run("inspect " + shq(mocap("bandai/dataset-1_dash_normal_001.bvh")));
   ASSERT_EQ(b.code, 0) << b.output;
   EXPECT_NE(b.output.find("position channels: replace (detected"), std::string::npos) << b.output;
   EXPECT_NE(b.output.find("warnings:    none"), std::string::npos) << b.output;
-  CliResult forced = posemap("inspect --position-channels add " + quoted(mocap("bandai/dataset-1_dash_normal_001.bvh")));
+  CliResult forced = run("inspect --position-channels add " + shq(mocap("bandai/dataset-1_dash_normal_001.bvh")));
   ASSERT_EQ(forced.code, 0) << forced.output;
   EXPECT_NE(forced.output.find("position channels: add (forced"), std::string::npos) << forced.output;
 
-  CliResult max = posemap("inspect " + quoted(mocap("cmu_max/131_01.bvh")));
+  CliResult max = run("inspect " + shq(mocap("cmu_max/131_01.bvh")));
   EXPECT_NE(max.output.find("order ZXY"), std::string::npos);
   EXPECT_NE(max.output.find("order ZYX"), std::string::npos);
 }
@@ -70,7 +70,7 @@ TEST_F(CliMotion, InspectWarnsAboutAnOddFrameTime) {
   write_file_atomic(path("slow.bvh"),
                     "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\n"
                     "Frame Time: 30\n0\n");
-  CliResult r = posemap("inspect " + quoted(path("slow.bvh")));
+  CliResult r = run("inspect " + shq(path("slow.bvh")));
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("frame rate written in place of seconds"), std::string::npos) << r.output;
 }
@@ -79,30 +79,30 @@ TEST_F(CliMotion, BadInputFailsNamingTheLineAndWritesNothing) {
   write_file_atomic(path("bad.bvh"),
                     "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 2 Xrotation Yrotation\n}\nMOTION\nFrames: 2\n"
                     "Frame Time: 0.1\n0 0\n0 zero\n");
-  const std::string bad = quoted(path("bad.bvh"));
-  for (const std::string& cmd : {"inspect " + bad, "fk " + bad + " -o " + quoted(path("out.json")),
-                                 "convert " + bad + " -o " + quoted(path("out.bvh"))}) {
+  const std::string bad = shq(path("bad.bvh"));
+  for (const std::string& cmd : {"inspect " + bad, "fk " + bad + " -o " + shq(path("out.json")),
+                                 "convert " + bad + " -o " + shq(path("out.bvh"))}) {
     SCOPED_TRACE(cmd);
-    CliResult r = posemap(cmd);
+    CliResult r = run(cmd);
     EXPECT_EQ(r.code, 1) << r.output;
     EXPECT_NE(r.output.find("bad.bvh:11: frame 1, value 2: expected a number, found 'zero'"), std::string::npos)
         << r.output;
   }
   EXPECT_FALSE(fs::exists(path("out.json")));
   EXPECT_FALSE(fs::exists(path("out.bvh")));
-  CliResult missing = posemap("inspect " + quoted(path("nope.bvh")));
+  CliResult missing = run("inspect " + shq(path("nope.bvh")));
   EXPECT_EQ(missing.code, 1);
   EXPECT_NE(missing.output.find("nope.bvh"), std::string::npos) << missing.output;
-  CliResult usage = posemap("fk " + bad);  // no -o
+  CliResult usage = run("fk " + bad);  // no -o
   EXPECT_NE(usage.code, 0);
-  CliResult reading = posemap("inspect --position-channels sideways " + bad);
+  CliResult reading = run("inspect --position-channels sideways " + bad);
   EXPECT_NE(reading.code, 0);
 }
 
 TEST_F(CliMotion, ConvertTrimsAndSubsamples) {
   POSEMAP_REQUIRE_MOCAP();
   const std::string in = mocap("cmu_max/131_01.bvh");
-  CliResult r = posemap("convert " + quoted(in) + " -o " + quoted(path("out.bvh")) + " --frames 10:101 --every 4");
+  CliResult r = run("convert " + shq(in) + " -o " + shq(path("out.bvh")) + " --frames 10:101 --every 4");
   ASSERT_EQ(r.code, 0) << r.output;
   motion::Clip a = motion::read_bvh(in);
   motion::Clip b = motion::read_bvh(path("out.bvh"));
@@ -118,14 +118,14 @@ TEST_F(CliMotion, ConvertTrimsAndSubsamples) {
     EXPECT_LE((b.frames.row(i) - a.frames.row(10 + 4 * i)).cwiseAbs().maxCoeff(), 1e-6) << i;
 
   // Open-ended ranges and the whole clip.
-  ASSERT_EQ(posemap("convert " + quoted(in) + " -o " + quoted(path("tail.bvh")) + " --frames 990:").code, 0);
+  ASSERT_EQ(run("convert " + shq(in) + " -o " + shq(path("tail.bvh")) + " --frames 990:").code, 0);
   EXPECT_EQ(motion::read_bvh(path("tail.bvh")).frame_count(), 4);
-  ASSERT_EQ(posemap("convert " + quoted(in) + " -o " + quoted(path("all.bvh"))).code, 0);
+  ASSERT_EQ(run("convert " + shq(in) + " -o " + shq(path("all.bvh"))).code, 0);
   EXPECT_EQ(motion::read_bvh(path("all.bvh")).frames, a.frames);
 
   for (const char* bad : {"--frames 5:5", "--frames 0:995", "--frames x:3", "--frames 7", "--every 0"}) {
     SCOPED_TRACE(bad);
-    CliResult e = posemap("convert " + quoted(in) + " -o " + quoted(path("bad.bvh")) + " " + bad);
+    CliResult e = run("convert " + shq(in) + " -o " + shq(path("bad.bvh")) + " " + bad);
     EXPECT_EQ(e.code, 1) << e.output;
     EXPECT_NE(e.output.find("error:"), std::string::npos) << e.output;
     EXPECT_FALSE(fs::exists(path("bad.bvh")));
@@ -136,7 +136,7 @@ TEST_F(CliMotion, FkWritesWorldPositionsInTheAgreedForm) {
   POSEMAP_REQUIRE_MOCAP();
   for (const char* file : {"misc/sprint.bvh", "bandai/dataset-1_run_normal_001.bvh"}) {
     SCOPED_TRACE(file);
-    CliResult r = posemap("fk " + quoted(mocap(file)) + " -o " + quoted(path("fk.json")));
+    CliResult r = run("fk " + shq(mocap(file)) + " -o " + shq(path("fk.json")));
     ASSERT_EQ(r.code, 0) << r.output;
     nlohmann::json j = nlohmann::json::parse(read_file(path("fk.json")));
     ASSERT_TRUE(j.is_object());
@@ -158,9 +158,9 @@ TEST_F(CliMotion, FkWritesWorldPositionsInTheAgreedForm) {
     EXPECT_LE(worst, 1e-9 * motion::skeleton_size(clip.skeleton));
   }
   // Bandai: detected Replace puts the hips near 90 cm; forcing add doubles it.
-  const std::string bandai = quoted(mocap("bandai/dataset-1_run_normal_001.bvh"));
-  ASSERT_EQ(posemap("fk " + bandai + " -o " + quoted(path("r.json"))).code, 0);
-  ASSERT_EQ(posemap("fk --position-channels add " + bandai + " -o " + quoted(path("a.json"))).code, 0);
+  const std::string bandai = shq(mocap("bandai/dataset-1_run_normal_001.bvh"));
+  ASSERT_EQ(run("fk " + bandai + " -o " + shq(path("r.json"))).code, 0);
+  ASSERT_EQ(run("fk --position-channels add " + bandai + " -o " + shq(path("a.json"))).code, 0);
   auto hips_y = [&](const std::string& p) {
     return nlohmann::json::parse(read_file(p)).at("frames")[0][1][1].get<double>();
   };

@@ -31,8 +31,8 @@ namespace {
 
 namespace fs = std::filesystem;
 using testing::CliResult;
-std::string shq(const std::string& s) { return testing::shell_quote(s); }
-CliResult run(const std::string& args, bool merge = true) { return testing::run_cli(args, merge); }
+using testing::shq;
+using testing::run;
 
 // posemap ARGS in the background, stdout and stderr into `log`.
 pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {

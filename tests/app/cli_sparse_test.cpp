@@ -22,8 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 
 using testing::CliResult;
-std::string shq(const std::string& s) { return testing::shell_quote(s); }
-CliResult run(const std::string& args, bool merge = true) { return testing::run_cli(args, merge); }
+using testing::shq;
+using testing::run;
 
 TEST(CliSparse, TrainsAFolderAndEveryCommandUsesTheModel) {
   fs::path dir = fs::temp_directory_path() / fmt::format("posemap_cli_sparse_{}", ::getpid());
