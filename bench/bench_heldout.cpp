@@ -7,6 +7,7 @@
 //   bench_heldout                  both encodings, every rig
 //   bench_heldout --encoding E     paper or continuous only
 //   bench_heldout --no-floor       the plain inverse mapping (no noise floor)
+//   bench_heldout --no-joint-guard x*(y) alone, without the joint-position guard (eq. I4)
 //   bench_heldout --iterations N   SCG iterations (default 1000, as posemap train)
 //   bench_heldout --starts N       nearest training frames each frame starts from (3)
 //   bench_heldout --only TEXT      the rigs whose clip path contains TEXT
@@ -87,6 +88,7 @@ int main(int argc, char** argv) {
   using namespace posemap;
   std::vector<std::string> encodings = {"paper", "continuous"};
   bool floor = true;
+  bool guard = true;
   int iterations = 1000;
   int starts = 3;
   std::string only;
@@ -94,12 +96,13 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--encoding") && i + 1 < argc) encodings = {argv[++i]};
     else if (!std::strcmp(argv[i], "--no-floor")) floor = false;
+    else if (!std::strcmp(argv[i], "--no-joint-guard")) guard = false;
     else if (!std::strcmp(argv[i], "--iterations") && i + 1 < argc) iterations = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--starts") && i + 1 < argc) starts = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) only = argv[++i];
     else if (!std::strcmp(argv[i], "--project-speed")) speed = true;
     else {
-      std::fprintf(stderr, "usage: bench_heldout [--encoding paper|continuous] [--no-floor] [--iterations N] [--starts N] [--only CLIP] [--project-speed]\n");
+      std::fprintf(stderr, "usage: bench_heldout [--encoding paper|continuous] [--no-floor] [--no-joint-guard] [--iterations N] [--starts N] [--only CLIP] [--project-speed]\n");
       return 2;
     }
   }
@@ -122,8 +125,8 @@ int main(int argc, char** argv) {
                                  {"misc/sprint.bvh", 2}};
   try {
     for (const std::string& name : encodings) {
-      std::printf("%s", fmt::format("\nencoding {}, noise floor {}, {} SCG iterations; cm, mean / p95\n", name,
-                                    floor ? "on" : "off", iterations)
+      std::printf("%s", fmt::format("\nencoding {}, noise floor {}, joint guard {}, {} SCG iterations; cm, mean / p95\n",
+                                    name, floor ? "on" : "off", guard ? "on" : "off", iterations)
                             .c_str());
       std::printf("%s", fmt::format("| {:<38} | {:>5} | {:>15} | {:>15} | {:>15} | {:>13} | {:>6} |\n", "clip (rig)",
                                     "train", "posemap", "nearest frame", "PCA-2", "training fit", "s")
@@ -139,6 +142,7 @@ int main(int argc, char** argv) {
         o.iterations = iterations;
         o.cm_per_unit = model::shared_rig_cm_per_unit(rig.clip);
         o.project.noise_floor = floor;
+        o.joint_guard = guard;
         o.project.threads = 0;
         o.project.starts = starts;
         model::HeldOutResult r = model::held_out_evaluation(clip, o);

@@ -13,6 +13,7 @@
 #include "base/error.h"
 #include "base/progress.h"
 #include "model/pose_model.h"
+#include "model/projection.h"
 #include "gp/projection.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
@@ -28,6 +29,7 @@ struct ProjectArgs {
   int threads = 0;
   int starts = 3;
   bool no_floor = false;
+  bool no_guard = false;
 };
 
 int parse_frame(std::string_view s, const std::string& spec) {
@@ -67,7 +69,8 @@ void run_project(const ProjectArgs& args) {
   po.starts = args.starts;
   po.noise_floor = !args.no_floor;
   po.progress = [&](long done) { progress.update(done); };
-  Eigen::MatrixXd X = gp::project_features(model.gp(), Y, po);
+  model::PoseProjection proj = model::project_poses(model, Y, po, !args.no_guard);
+  const Eigen::MatrixXd& X = proj.latent;
   progress.finish();
   Eigen::MatrixXd F;
   Eigen::VectorXd var;
@@ -101,10 +104,13 @@ void run_project(const ProjectArgs& args) {
   }
   if (args.json) {
     nlohmann::json out = {{"model", args.model}, {"input", args.input}, {"frames", rows},
-                          {"mean_rms_error", total / static_cast<double>(Y.rows())}};
+                          {"mean_rms_error", total / static_cast<double>(Y.rows())},
+                          {"from_training", proj.from_training}, {"polished", proj.polished}};
     std::printf("%s\n", out.dump(2).c_str());
   } else {
-    text += fmt::format("mean rms error {:.6g} (feature units)\n", total / static_cast<double>(Y.rows()));
+    text += fmt::format("mean rms error {:.6g} (feature units); joint guard: {} of {} frames at a training "
+                        "frame's point (nearer in joint positions than x*), {} polished\n",
+                        total / static_cast<double>(Y.rows()), proj.from_training, Y.rows(), proj.polished);
     std::printf("%s", text.c_str());
   }
 }
@@ -121,6 +127,9 @@ void add_project_command(CLI::App& app) {
   cmd->add_option("--starts", args->starts, "Nearest training frames each frame starts from")->capture_default_str();
   cmd->add_flag("--no-noise-floor", args->no_floor,
                 "The plain inverse mapping of method.md §3 (no noise floor; docs/inverse-mapping.md)");
+  cmd->add_flag("--no-joint-guard", args->no_guard,
+                "Keep x*(y) even where a training frame's point is nearer in joint positions "
+                "(docs/inverse-mapping.md, eq. I4)");
   cmd->add_flag("--json", args->json, "Print JSON");
   cmd->callback([args] { run_project(*args); });
 }

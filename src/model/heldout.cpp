@@ -8,6 +8,7 @@
 
 #include "base/error.h"
 #include "model/pose_model.h"
+#include "model/projection.h"
 #include "motion/fk_runtime.h"
 #include "motion/dataset.h"
 
@@ -87,7 +88,7 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
   // posemap: f(x*(y)).
   gp::ProjectOptions po = o.project;
   po.sequential = true;
-  Eigen::MatrixXd X = gp::project_features(g, Yte, po);
+  Eigen::MatrixXd X = project_poses(model, Yte, po, o.joint_guard).latent;
   Eigen::MatrixXd F;
   g.predict(X, &F, nullptr);
   std::vector<double> e;

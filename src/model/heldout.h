@@ -22,6 +22,7 @@ struct HeldOutOptions {
   int iterations = 1000;        // SCG iterations (posemap train's default)
   double cm_per_unit = 1.0;     // the clip's length unit in cm
   gp::ProjectOptions project;   // sequential and threads are set by the evaluation
+  bool joint_guard = true;      // model::project_poses's guard (eq. I4)
 };
 
 struct ErrorSummary {

@@ -8,6 +8,7 @@
 #include "base/error.h"
 #include "base/json_fields.h"
 #include "gp/train.h"
+#include "model/projection.h"
 #include "motion/skeleton_json.h"
 
 namespace posemap::model {
@@ -129,7 +130,9 @@ motion::FrameMatrix PoseModel::pose_channels(const Eigen::MatrixXd& X) const {
   return out;
 }
 
-Eigen::MatrixXd PoseModel::project(const Eigen::MatrixXd& features) const { return gp_->project(features); }
+Eigen::MatrixXd PoseModel::project(const Eigen::MatrixXd& features) const {
+  return project_poses(*this, features).latent;
+}
 
 std::string PoseModel::to_text() const {
   json j;

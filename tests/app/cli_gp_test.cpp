@@ -85,10 +85,15 @@ TEST_F(CliGp, TrainWritesAModelAndAJsonSummary) {
 TEST_F(CliGp, ProjectAndReconstruct) {
   POSEMAP_REQUIRE_MOCAP();
   std::string model = walk_model();
-  CliResult r = run(fmt::format("project {} {} --frames 0:33 --json", shq(model), walk()), false);
+  // x*(y) alone (--no-joint-guard): the GP's own guard, in its scaled
+  // features, is checked below; the joint guard trades a little of that
+  // error for joint positions (tests/model/heldout_test.cpp).
+  CliResult r = run(fmt::format("project {} {} --frames 0:33 --no-joint-guard --json", shq(model), walk()), false);
   ASSERT_EQ(r.code, 0) << r.output;
   nlohmann::json j = nlohmann::json::parse(r.output);
   ASSERT_EQ(j["frames"].size(), 33u);
+  EXPECT_EQ(j["from_training"], 0);
+  EXPECT_EQ(j["polished"], 0);
   for (const auto& f : j["frames"]) {
     ASSERT_EQ(f["latent"].size(), 2u);
     EXPECT_TRUE(std::isfinite(f["rms_error"].get<double>()));

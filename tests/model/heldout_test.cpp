@@ -40,5 +40,17 @@ TEST(HeldOut, SprintBeatsTheNearestFrameAndPca) {
   expect_target("misc/sprint.bvh", motion::EncodingKind::Continuous, 2);
 }
 
+// The rigs where x*(y) alone lost to the nearest frame (docs/inverse-mapping.md):
+// the joint guard and polish (eqs. I4-I5) bring them under it.
+TEST(HeldOut, DazRunBeatsTheNearestFrameAndPca) {
+  POSEMAP_REQUIRE_MOCAP();
+  expect_target("cmu_daz/02_03.bvh", motion::EncodingKind::Continuous);
+}
+
+TEST(HeldOut, CmuMaxHopWithThePaperEncodingBeatsTheNearestFrameAndPca) {
+  POSEMAP_REQUIRE_MOCAP();
+  expect_target("cmu_max/131_03.bvh", motion::EncodingKind::Paper, 4);
+}
+
 }  // namespace
 }  // namespace posemap::model

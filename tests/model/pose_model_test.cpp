@@ -8,7 +8,9 @@
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "gp/gp_test_data.h"
+#include "model/projection.h"
 #include "motion/bvh.h"
+#include "motion/fk_runtime.h"
 #include "test_support.h"
 
 namespace posemap::model {
@@ -93,11 +95,29 @@ TEST(PoseModel, PosesAtTrainingPointsResembleTrainingFrames) {
   double diff = (poses - data.frames).cwiseAbs().mean();
   double spread = (data.frames.rowwise() - data.frames.colwise().mean()).cwiseAbs().mean();
   EXPECT_LT(diff, 0.25 * spread);
-  // The inverse mapping of training features lands where the model scores them well.
+  // The GP's inverse mapping of training features (no joint guard) lands
+  // where the model scores them well.
   Eigen::MatrixXd Y = m.encoding().encode(data);
-  Eigen::MatrixXd P = m.project(Y.topRows(4));
+  Eigen::MatrixXd P = project_poses(m, Y.topRows(4), {}, false).latent;
   for (int i = 0; i < 4; ++i)
     EXPECT_GE(m.gp().projection_score(Y.row(i), P.row(i)), m.gp().projection_score(Y.row(i), m.latent().row(i)) - 1e-6);
+  // With the joint guard (the default), the answer's pose is at least as
+  // near the frame in joint positions as the pose at the frame's own point
+  // (eqs. I4-I5; the CMU root is the pelvis, so every joint counts).
+  Eigen::MatrixXd G = m.project(Y.topRows(4));
+  const motion::Skeleton& s = m.skeleton();
+  auto joint_error = [&](const Eigen::MatrixXd& x, int i) {
+    motion::FrameMatrix ch = m.pose_channels(x);
+    Eigen::MatrixX3d a = motion::normalized_positions(s, ch.row(0).data(), false);
+    Eigen::RowVectorXd truth = data.frames.row(i);
+    Eigen::MatrixX3d b = motion::normalized_positions(s, truth.data(), false);
+    double e = 0;
+    for (size_t j = 0; j < s.joints.size(); ++j)
+      if (!s.joints[j].end_site) e += (a.row(static_cast<Eigen::Index>(j)) - b.row(static_cast<Eigen::Index>(j))).squaredNorm();
+    return e;
+  };
+  for (int i = 0; i < 4; ++i)
+    EXPECT_LE(joint_error(G.row(i), i), joint_error(m.latent().row(i), i) * (1 + 1e-9) + 1e-12) << "frame " << i;
 }
 
 TEST(PoseModel, BadFilesGiveClearErrors) {

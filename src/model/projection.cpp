@@ -1,0 +1,121 @@
+#include "model/projection.h"
+
+#include <vector>
+
+#include "motion/fk_runtime.h"
+
+namespace posemap::model {
+namespace {
+
+// Joint positions of decoded poses, flattened: the joints of the pelvis's
+// subtree (a root above the pelvis only carries the world position, which
+// the comparison leaves out), End Sites excluded.
+class JointFeatures {
+ public:
+  explicit JointFeatures(const PoseModel& model) : model_(model), fk_(model.skeleton()) {
+    const motion::Skeleton& s = model.skeleton();
+    const int pelvis = fk_.pelvis();
+    std::vector<char> below(s.joints.size(), 0);
+    below[static_cast<size_t>(pelvis)] = 1;
+    for (size_t j = 0; j < s.joints.size(); ++j) {
+      const int p = s.joints[j].parent;
+      if (p >= 0 && below[static_cast<size_t>(p)]) below[j] = 1;
+      if (below[j] && !s.joints[j].end_site) joints_.push_back(static_cast<int>(j));
+    }
+  }
+  int width() const { return 3 * static_cast<int>(joints_.size()); }
+
+  // One row of `out` per feature row.
+  void positions(const Eigen::MatrixXd& features, Eigen::MatrixXd& out) {
+    out.resize(features.rows(), width());
+    std::vector<Eigen::Vector3d> all(static_cast<size_t>(fk_.joint_count()));
+    for (Eigen::Index r = 0; r < features.rows(); ++r) {
+      const Eigen::RowVectorXd ch = model_.encoding().decode_pose(features.row(r));
+      fk_.normalized(ch.data(), false, pos_, rot_, [&](int k, const Eigen::Vector3d& p) { all[static_cast<size_t>(k)] = p; });
+      for (size_t j = 0; j < joints_.size(); ++j)
+        out.block<1, 3>(r, static_cast<Eigen::Index>(3 * j)) = all[static_cast<size_t>(joints_[j])].transpose();
+    }
+  }
+
+ private:
+  const PoseModel& model_;
+  motion::CompiledSkeleton fk_;
+  std::vector<int> joints_;
+  std::vector<Eigen::Vector3d> pos_;
+  std::vector<Eigen::Matrix3d> rot_;
+};
+
+}  // namespace
+
+PoseProjection project_poses(const PoseModel& model, const Eigen::MatrixXd& features,
+                             const gp::ProjectOptions& options, bool joint_guard) {
+  PoseProjection out;
+  out.latent = gp::project_features(model.gp(), features, options);
+  out.kept_optimum = static_cast<int>(features.rows());
+  if (!joint_guard || !model.has_motion() || features.rows() == 0) return out;
+
+  // Eq. (I4): x̂(y) = argmin over c ∈ {x*(y), x_n} of ‖P(y) − P(f(c))‖²,
+  // P the joint positions above and n the training frame whose
+  // reconstruction f(x_n) is nearest to y in P (the poses the model actually
+  // returns at its points; a farther frame cannot win on this measure).
+  JointFeatures joints(model);
+  const Eigen::MatrixXd& Xtr = model.latent();
+  Eigen::MatrixXd Ftr, Ptr, Py, Fx, Px;
+  model.predict(Xtr, &Ftr, nullptr);
+  joints.positions(Ftr, Ptr);
+  joints.positions(features, Py);
+  model.predict(out.latent, &Fx, nullptr);
+  joints.positions(Fx, Px);
+  out.kept_optimum = 0;
+  for (Eigen::Index r = 0; r < Py.rows(); ++r) {
+    const double own = (Px.row(r) - Py.row(r)).squaredNorm();
+    Eigen::VectorXd dist = (Ptr.rowwise() - Py.row(r)).rowwise().squaredNorm();
+    Eigen::Index best = 0;
+    const double nearest = dist.minCoeff(&best);
+    if (nearest < own) {
+      out.latent.row(r) = Xtr.row(best);
+      ++out.from_training;
+    } else {
+      ++out.kept_optimum;
+    }
+  }
+  // Eq. (I5): a local polish of x̂ on the same joint error, by compass
+  // search (the four axis moves, the step halved when none improves),
+  // confined to a disc of radius 0.05 of the latent box around x̂: the
+  // pose's own error is measured, not modelled, so it is only trusted
+  // near where the GP put the pose.
+  Eigen::MatrixXd one(1, model.latent_dim()), F1, P1;
+  auto joint_error = [&](Eigen::Index r, const Eigen::RowVectorXd& x) {
+    one.row(0) = x;
+    model.predict(one, &F1, nullptr);
+    joints.positions(F1, P1);
+    return (P1.row(0) - Py.row(r)).squaredNorm();
+  };
+  const double box = (Xtr.colwise().maxCoeff() - Xtr.colwise().minCoeff()).maxCoeff();
+  const double radius = 0.05 * box;
+  for (Eigen::Index r = 0; r < Py.rows(); ++r) {
+    const Eigen::RowVectorXd start = out.latent.row(r);
+    Eigen::RowVectorXd x = start;
+    double e = joint_error(r, x), step = 0.02 * box;
+    for (int it = 0; it < 40 && step > 1e-4 * box; ++it) {
+      bool moved = false;
+      for (Eigen::Index d = 0; d < 2 * x.size() && !moved; ++d) {
+        Eigen::RowVectorXd c = x;
+        c(d / 2) += d % 2 ? -step : step;
+        if ((c - start).norm() > radius) continue;
+        const double ec = joint_error(r, c);
+        if (ec < e) {
+          e = ec;
+          x = c;
+          moved = true;
+        }
+      }
+      if (!moved) step *= 0.5;
+    }
+    if (x != start) ++out.polished;
+    out.latent.row(r) = x;
+  }
+  return out;
+}
+
+}  // namespace posemap::model
