@@ -85,6 +85,12 @@ class SparseSgplvmObjective {
   int jitter_events_ = 0;
   const std::atomic<bool>* stop_ = nullptr;
   bool halted() const { return stop_ && stop_->load(std::memory_order_relaxed); }
+  // The two passes over the rows (gp/sparse_objective.cpp).
+  bool statistics(const Eigen::Ref<const Eigen::MatrixXd>& X, const Eigen::MatrixXd& Z, double alpha,
+                  double gamma, Eigen::MatrixXd& Psi, Eigen::MatrixXd& Phi0);
+  bool cross_gradient(const Eigen::Ref<const Eigen::MatrixXd>& X, const Eigen::MatrixXd& Z, double gamma,
+                      const Eigen::MatrixXd& Gpsi2, const Eigen::MatrixXd& Eb, Eigen::Ref<Eigen::MatrixXd> gX,
+                      Eigen::MatrixXd& gZ, Eigen::Vector2d& sums);
 };
 
 class SparseSgplvm final : public LatentGp {

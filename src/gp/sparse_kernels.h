@@ -1,0 +1,129 @@
+// Internal to the sparse model (gp/sparse_sgplvm.cpp and
+// gp/sparse_objective.cpp): the chunked kernels and the BLAS calls they
+// share.  Not part of the library's interface.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <atomic>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "gp/linalg.h"
+
+// OpenBLAS's CBLAS prototypes (as in linalg.cpp): the row blocks of Y are
+// strided views (leading dimension N), which linalg.h's whole-matrix
+// wrappers do not take.
+extern "C" {
+void cblas_dsyrk(int order, int uplo, int trans, int n, int k, double alpha, const double* a,
+                 int lda, double beta, double* c, int ldc);
+void cblas_dgemm(int order, int transa, int transb, int m, int n, int k, double alpha,
+                 const double* a, int lda, const double* b, int ldb, double beta, double* c,
+                 int ldc);
+}
+
+namespace posemap::gp::sparse_detail {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kColMajor = 102, kNoTrans = 111, kTrans = 112, kLower = 122;
+
+// OpenBLAS at one thread for a scope (the chunk workers are the threads).
+class BlasOneThread {
+ public:
+  BlasOneThread() : saved_(linalg::threads()) { linalg::set_threads(1); }
+  ~BlasOneThread() { linalg::set_threads(saved_); }
+  BlasOneThread(const BlasOneThread&) = delete;
+  BlasOneThread& operator=(const BlasOneThread&) = delete;
+
+ private:
+  int saved_;
+};
+
+// Runs f(c) for c in [0, chunks) on `threads` workers; the first exception
+// is rethrown after they stop.
+template <typename F>
+void for_chunks(int chunks, int threads, F f) {
+  threads = std::clamp(threads, 1, std::max(1, chunks));
+  if (threads == 1) {
+    for (int c = 0; c < chunks; ++c) f(c);
+    return;
+  }
+  std::atomic<int> next{0};
+  std::exception_ptr error;
+  std::mutex m;
+  auto work = [&] {
+    for (;;) {
+      int c = next.fetch_add(1);
+      if (c >= chunks) return;
+      try {
+        f(c);
+      } catch (...) {
+        std::lock_guard lock(m);
+        if (!error) error = std::current_exception();
+        next = chunks;
+        return;
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(work);
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+// At most 64 chunks of at least 256 rows: a function of N only.
+inline int chunk_rows_for(Eigen::Index N) {
+  return static_cast<int>(std::max<Eigen::Index>(256, (N + 63) / 64));
+}
+
+// K_uf columns [i0, i0 + n): α e^{−γ/2 ‖x_i − z_m‖²} into out (M × n).
+template <typename XMat>
+void cross_kernel(const XMat& X, const Eigen::MatrixXd& Z, double alpha, double gamma, Eigen::Index i0,
+                  Eigen::Index n, double* out) {
+  const Eigen::Index M = Z.rows(), q = Z.cols();
+  Eigen::Map<Eigen::MatrixXd> K(out, M, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    auto col = K.col(i).array();
+    col = (Z.col(0).array() - X(i0 + i, 0)).square();
+    for (Eigen::Index c = 1; c < q; ++c) col += (Z.col(c).array() - X(i0 + i, c)).square();
+    col = alpha * (-0.5 * gamma * col).exp();
+  }
+}
+
+// K_uu = α (e^{−γ/2 d²} + ε I) (full), and d² (full).
+inline void inducing_kernel(const Eigen::MatrixXd& Z, double alpha, double gamma, double eps, Eigen::MatrixXd& K,
+                     Eigen::MatrixXd& D2) {
+  const Eigen::Index M = Z.rows();
+  D2.resize(M, M);
+  for (Eigen::Index j = 0; j < M; ++j)
+    D2.col(j) = (Z.rowwise() - Z.row(j)).rowwise().squaredNorm();
+  K = alpha * (-0.5 * gamma * D2.array()).exp();
+  K.diagonal().array() += alpha * eps;
+}
+
+// Lower Cholesky of K_uu with growing jitter (as the dense model's factor):
+// returns the extra jitter added (0: none), −1 when even that failed.
+inline double factor_uu(const Eigen::MatrixXd& K, Eigen::MatrixXd& L) {
+  L = K;
+  if (linalg::cholesky(L)) return 0.0;
+  const double mean_diag = K.diagonal().mean();
+  if (!std::isfinite(mean_diag) || mean_diag <= 0) return -1.0;
+  for (double j = 1e-8 * mean_diag; j <= 0.1 * mean_diag; j *= 10.0) {
+    L = K;
+    L.diagonal().array() += j;
+    if (linalg::cholesky(L)) return j;
+  }
+  return -1.0;
+}
+
+inline Eigen::MatrixXd lower_inverse(const Eigen::MatrixXd& L) {
+  Eigen::MatrixXd I = Eigen::MatrixXd::Identity(L.rows(), L.cols());
+  linalg::solve_lower(L, I, false);
+  return I.triangularView<Eigen::Lower>();
+}
+
+}  // namespace posemap::gp::sparse_detail

@@ -1,0 +1,263 @@
+// The sparse model's objective and gradient (gp/sparse_sgplvm.h gives the
+// bound): two chunked passes over the rows and the M × M algebra between.
+#include "gp/sparse_sgplvm.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "base/error.h"
+#include "gp/sparse_kernels.h"
+
+namespace posemap::gp {
+
+using namespace sparse_detail;
+
+// ---------------------------------------------------------------------------
+// The objective (see the header for the formulas).  Gradients, with
+// C = S⁻¹Φ (M × D), Σ = S⁻¹, K_uu⁻¹ = L⁻ᵀL⁻¹:
+//   ∂L/∂Ψ   = βD/2 (Σ − K_uu⁻¹) + β³/2 C Cᵀ
+//   ∂L/∂Φ   = −β² C
+//   ∂L/∂K_uu (Ψ, Φ fixed) = D/2 (Σ − K_uu⁻¹) + β²/2 C Cᵀ + βD/2 K_uu⁻¹ Ψ K_uu⁻¹
+//   ∂L/∂K_uf = 2 (∂L/∂Ψ) K_uf − β² C W Yᵀ                 (M × N, chunk by chunk)
+//   ∂L/∂β   = D/2 (tr(ΣΨ) − N/β) + ½‖Ŷ‖² − β tr(ΦᵀΣΦ) + β²/2 tr(CᵀΨC)
+//             + D/2 (Nα − tr A)
+//   ∂L/∂ln w_k = β‖Ŷ_k‖² − β² (ΦᵀC)_kk − N
+// and through the kernels, with H = ∂L/∂K_uf ∘ K_uf and H_u = ∂L/∂K_uu ∘ K_uu:
+//   ∂L/∂x_i = −γ Σ_m H_mi (x_i − z_m) + x_i
+//   ∂L/∂z_m = γ Σ_i H_mi (x_i − z_m) − 2γ Σ_n (H_u)_mn (z_m − z_n)
+//   ∂L/∂ln α = Σ H + Σ H_u + βDNα/2 (+1),  ∂L/∂ln γ = −γ/2 (Σ H∘d² + Σ H_u∘d²) (+1).
+// ---------------------------------------------------------------------------
+
+SparseSgplvmObjective::SparseSgplvmObjective(Eigen::MatrixXd centred, int latent_dim, int inducing,
+                                             bool plain, ScaleMode scales, double jitter, int threads,
+                                             WarningSink warn)
+    : Y_(std::move(centred)),
+      q_(latent_dim),
+      M_(inducing),
+      plain_(plain),
+      scales_(scales),
+      eps_(jitter),
+      threads_(std::max(1, threads)),
+      warn_(std::move(warn)) {
+  if (q_ < 1) fail("the latent dimension must be at least 1 (got {})", q_);
+  if (M_ < 1 || M_ > Y_.rows())
+    fail("the sparse model needs 1 to {} inducing inputs (got {})", Y_.rows(), M_);
+  if (!(eps_ >= 0)) fail("the inducing jitter must be ≥ 0");
+  ysq_ = Y_.colwise().squaredNorm().transpose();
+  last_lw_ = Eigen::VectorXd::Zero(Y_.cols());
+  chunk_ = chunk_rows_for(Y_.rows());
+}
+
+int SparseSgplvmObjective::parameter_count() const {
+  int n = (rows() + M_) * q_ + 3;
+  if (!plain_ && scales_ == ScaleMode::Joint) n += features();
+  return n;
+}
+
+// Pass 1: K_uf (kept in Kuf_ for pass 2), Ψ = K_uf K_ufᵀ and Φ₀ = K_uf Y
+// (unscaled), by chunks of rows.  False when stopped.
+bool SparseSgplvmObjective::statistics(const Eigen::Ref<const Eigen::MatrixXd>& X, const Eigen::MatrixXd& Z,
+                                       double alpha, double gamma, Eigen::MatrixXd& Psi, Eigen::MatrixXd& Phi0) {
+  const Eigen::Index N = Y_.rows(), D = Y_.cols(), M = M_;
+  const int chunk = chunk_;
+  const int chunks = static_cast<int>((N + chunk - 1) / chunk);
+  Kuf_.resize(M, N);
+  part_psi_.resize(static_cast<std::size_t>(chunks));
+  part_phi_.resize(static_cast<std::size_t>(chunks));
+  for_chunks(chunks, threads_, [&](int c) {
+    if (halted()) return;  // the whole evaluation is abandoned just below
+    const Eigen::Index i0 = static_cast<Eigen::Index>(c) * chunk, n = std::min<Eigen::Index>(chunk, N - i0);
+    double* k = Kuf_.data() + i0 * M;
+    cross_kernel(X, Z, alpha, gamma, i0, n, k);
+    Eigen::MatrixXd& psi = part_psi_[static_cast<std::size_t>(c)];
+    Eigen::MatrixXd& phi = part_phi_[static_cast<std::size_t>(c)];
+    psi.resize(M, M);
+    phi.resize(M, D);
+    cblas_dsyrk(kColMajor, kLower, kNoTrans, static_cast<int>(M), static_cast<int>(n), 1.0, k,
+                static_cast<int>(M), 0.0, psi.data(), static_cast<int>(M));
+    cblas_dgemm(kColMajor, kNoTrans, kNoTrans, static_cast<int>(M), static_cast<int>(D), static_cast<int>(n),
+                1.0, k, static_cast<int>(M), Y_.data() + i0, static_cast<int>(N), 0.0, phi.data(),
+                static_cast<int>(M));
+  });
+  if (halted()) return false;
+  Psi = part_psi_[0];
+  Phi0 = part_phi_[0];
+  for (int c = 1; c < chunks; ++c) {
+    Psi += part_psi_[static_cast<std::size_t>(c)];
+    Phi0 += part_phi_[static_cast<std::size_t>(c)];
+  }
+  linalg::symmetrize_from_lower(Psi);
+  return true;
+}
+
+// Pass 2: H = ∂L/∂K_uf ∘ K_uf by chunks, with ∂L/∂K_uf = Gpsi2 K_uf + Eb Yᵀ;
+// the X gradient into gX, the Z gradient through K_uf into gZ, and
+// sums = (Σ H, Σ H∘d²) for α and γ.  False when stopped.
+bool SparseSgplvmObjective::cross_gradient(const Eigen::Ref<const Eigen::MatrixXd>& X, const Eigen::MatrixXd& Z,
+                                           double gamma, const Eigen::MatrixXd& Gpsi2, const Eigen::MatrixXd& Eb,
+                                           Eigen::Ref<Eigen::MatrixXd> gX, Eigen::MatrixXd& gZ,
+                                           Eigen::Vector2d& sums) {
+  const Eigen::Index N = Y_.rows(), D = Y_.cols(), M = M_;
+  const int chunk = chunk_;
+  const int chunks = static_cast<int>((N + chunk - 1) / chunk);
+  part_gz_.resize(static_cast<std::size_t>(chunks));
+  part_sums_.resize(static_cast<std::size_t>(chunks));
+  for_chunks(chunks, threads_, [&](int c) {
+    if (halted()) return;
+    const Eigen::Index i0 = static_cast<Eigen::Index>(c) * chunk, n = std::min<Eigen::Index>(chunk, N - i0);
+    Eigen::Map<const Eigen::MatrixXd> K(Kuf_.data() + i0 * M, M, n);
+    Eigen::MatrixXd H(M, n);
+    cblas_dgemm(kColMajor, kNoTrans, kNoTrans, static_cast<int>(M), static_cast<int>(n), static_cast<int>(M),
+                1.0, Gpsi2.data(), static_cast<int>(M), K.data(), static_cast<int>(M), 0.0, H.data(),
+                static_cast<int>(M));
+    cblas_dgemm(kColMajor, kNoTrans, kTrans, static_cast<int>(M), static_cast<int>(n), static_cast<int>(D), 1.0,
+                Eb.data(), static_cast<int>(M), Y_.data() + i0, static_cast<int>(N), 1.0, H.data(),
+                static_cast<int>(M));
+    H.array() *= K.array();
+    // With h_i = Σ_m H_mi, r_m = Σ_i H_mi and HZ = Hᵀ Z (n × q):
+    //   ∂/∂x_i = x_i − γ (h_i x_i − HZ_i),  ∂/∂z_m += γ ((H X)_m − r_m z_m),
+    //   Σ H∘d² = Σ_i h_i‖x_i‖² + Σ_m r_m‖z_m‖² − 2 Σ_i x_i·HZ_i.
+    const Eigen::MatrixXd Xc = X.middleRows(i0, n);
+    const Eigen::VectorXd hs = H.colwise().sum().transpose();
+    const Eigen::VectorXd rs = H.rowwise().sum();
+    const Eigen::MatrixXd HZ = H.transpose() * Z;
+    gX.middleRows(i0, n) = Xc - gamma * (hs.asDiagonal() * Xc - HZ);
+    Eigen::MatrixXd& gz = part_gz_[static_cast<std::size_t>(c)];
+    gz = gamma * (H * Xc - rs.asDiagonal() * Z);
+    const double sum_h = hs.sum();
+    const double sum_hd2 = hs.dot(Xc.rowwise().squaredNorm()) + rs.dot(Z.rowwise().squaredNorm()) -
+                           2.0 * Xc.cwiseProduct(HZ).sum();
+    part_sums_[static_cast<std::size_t>(c)] = Eigen::Vector2d(sum_h, sum_hd2);
+  });
+  if (halted()) return false;
+  gZ = part_gz_[0];
+  sums = part_sums_[0];
+  for (int c = 1; c < chunks; ++c) {
+    gZ += part_gz_[static_cast<std::size_t>(c)];
+    sums += part_sums_[static_cast<std::size_t>(c)];
+  }
+  return true;
+}
+
+double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad) {
+  const Eigen::Index N = Y_.rows(), D = Y_.cols(), q = q_, M = M_;
+  if (p.size() != parameter_count())
+    fail("internal: {} parameters given, {} expected", p.size(), parameter_count());
+  if (grad) grad->setZero(p.size());
+  if (!p.allFinite()) return kInf;
+  Eigen::Map<const Eigen::MatrixXd> X(p.data(), N, q);
+  const Eigen::MatrixXd Z = Eigen::Map<const Eigen::MatrixXd>(p.data() + N * q, M, q);
+  const Eigen::Index o = (N + M) * q;
+  const double la = p(o), lb = p(o + 1), lg = p(o + 2);
+  const double alpha = std::exp(la), beta = std::exp(lb), gamma = std::exp(lg);
+  if (!(alpha > 0 && std::isfinite(alpha) && beta > 0 && std::isfinite(beta) && gamma > 0 &&
+        std::isfinite(gamma)))
+    return kInf;
+  const bool joint = !plain_ && scales_ == ScaleMode::Joint;
+  const bool profile = !plain_ && scales_ == ScaleMode::Profile;
+  if (joint) {
+    last_lw_ = p.segment(o + 3, D);
+  } else {
+    last_lw_.setZero(D);
+  }
+  BlasOneThread blas;
+  const double dD = static_cast<double>(D), dN = static_cast<double>(N);
+
+  // K_uu and its factor.
+  Eigen::MatrixXd Kuu, D2u, L;
+  inducing_kernel(Z, alpha, gamma, eps_, Kuu, D2u);
+  const double extra = factor_uu(Kuu, L);
+  if (extra < 0) return kInf;
+  if (extra > 0) {
+    if (jitter_events_ == 0)
+      warn_(fmt::format("the inducing kernel matrix was not positive definite; added jitter {:.3g} "
+                        "(reported once)",
+                        extra));
+    ++jitter_events_;
+    Kuu.diagonal().array() += extra;
+  }
+
+  Eigen::MatrixXd Psi, Phi0;
+  if (!statistics(X, Z, alpha, gamma, Psi, Phi0)) return kInf;
+
+  // The M × M algebra.
+  const Eigen::MatrixXd Li = lower_inverse(L);
+  Eigen::MatrixXd A = Li * Psi * Li.transpose();
+  A = 0.5 * (A + A.transpose());
+  Eigen::MatrixXd B = beta * A;
+  B.diagonal().array() += 1.0;
+  Eigen::MatrixXd LB = B;
+  if (!linalg::cholesky(LB)) return kInf;
+  double logdetB = 0.0;
+  for (Eigen::Index m = 0; m < M; ++m) logdetB += std::log(LB(m, m));
+  logdetB *= 2.0;
+  Eigen::MatrixXd Bi = LB;
+  linalg::inverse_from_cholesky(Bi);
+  linalg::symmetrize_from_lower(Bi);
+  const Eigen::MatrixXd Sigma = Li.transpose() * Bi * Li;  // S⁻¹
+  const Eigen::MatrixXd C0 = Sigma * Phi0;
+  const Eigen::VectorXd q0 = Phi0.cwiseProduct(C0).colwise().sum().transpose();  // (Φ₀ᵀ S⁻¹ Φ₀)_kk
+  Eigen::VectorXd colsq0 = beta * ysq_ - beta * beta * q0;  // Y_kᵀ (Q + β⁻¹I)⁻¹ Y_k
+  Eigen::VectorXd w2(D);
+  for (Eigen::Index k = 0; k < D; ++k) {
+    if (profile) {
+      if (!(colsq0(k) > 0)) return kInf;
+      w2(k) = dN / colsq0(k);
+      last_lw_(k) = 0.5 * std::log(w2(k));
+    } else {
+      w2(k) = std::exp(2.0 * last_lw_(k));
+    }
+  }
+  const Eigen::VectorXd colsq = colsq0.cwiseProduct(w2);
+  const double trA = A.trace();
+  const double logdet = logdetB - dN * lb;
+  const double trace_term = 0.5 * beta * dD * (dN * alpha - trA);
+  const double xsq = X.squaredNorm();
+  last_E_ = 0.5 * dD * logdet + 0.5 * colsq.sum() + trace_term + 0.5 * xsq;
+  double value = last_E_;
+  if (!plain_) value += la + lb + lg - dN * last_lw_.sum();
+  if (!std::isfinite(value)) return kInf;
+  if (!grad) return value;
+
+  const Eigen::MatrixXd C = C0 * w2.cwiseSqrt().asDiagonal();  // S⁻¹Φ, Φ = Φ₀W
+  const Eigen::MatrixXd Kuui = Li.transpose() * Li;
+  const Eigen::MatrixXd CCt = C * C.transpose();
+  Eigen::MatrixXd Gpsi = 0.5 * beta * dD * (Sigma - Kuui) + 0.5 * beta * beta * beta * CCt;
+  Eigen::MatrixXd Bm = B;
+  Bm.diagonal().array() -= 1.0;
+  const Eigen::MatrixXd Guu = 0.5 * dD * (Sigma - Kuui) + 0.5 * beta * beta * CCt +
+                              0.5 * dD * (Li.transpose() * Bm * Li);
+  const Eigen::MatrixXd E = C0 * w2.asDiagonal();  // C W (M × D)
+
+  // ∂/∂β.
+  const Eigen::MatrixXd PsiC = Psi * C;
+  const double trSigmaPsi = (static_cast<double>(M) - Bi.trace()) / beta;
+  const double dbeta = 0.5 * dD * (trSigmaPsi - dN / beta) + 0.5 * (w2.cwiseProduct(ysq_)).sum() -
+                       beta * w2.cwiseProduct(q0).sum() + 0.5 * beta * beta * C.cwiseProduct(PsiC).sum() +
+                       0.5 * dD * (dN * alpha - trA);
+
+  Eigen::Map<Eigen::MatrixXd> gX(grad->data(), N, q);
+  Eigen::MatrixXd gZ;
+  Eigen::Vector2d sums;
+  if (halted() || !cross_gradient(X, Z, gamma, 2.0 * Gpsi, -beta * beta * E, gX, gZ, sums)) return kInf;
+  // Through K_uu: H_u = ∂L/∂K_uu ∘ K_uu (the ε and extra jitter scale with α
+  // for ε only: the extra jitter is a constant).
+  Eigen::MatrixXd Hu = Guu.cwiseProduct(Kuu);
+  double sum_hu = Hu.sum() - extra * Guu.trace();
+  double sum_hud2 = Hu.cwiseProduct(D2u).sum();
+  for (Eigen::Index cc = 0; cc < q; ++cc) {
+    // −2γ Σ_n (H_u)_mn (z_m − z_n).
+    Eigen::VectorXd rs = Hu.rowwise().sum();
+    gZ.col(cc) -= 2.0 * gamma * (rs.cwiseProduct(Z.col(cc)) - Hu * Z.col(cc));
+  }
+  grad->segment(N * q, M * q) = Eigen::Map<const Eigen::VectorXd>(gZ.data(), M * q);
+  const double prior = plain_ ? 0.0 : 1.0;
+  (*grad)(o) = sums(0) + sum_hu + 0.5 * beta * dD * dN * alpha + prior;
+  (*grad)(o + 1) = beta * dbeta + prior;
+  (*grad)(o + 2) = -0.5 * gamma * (sums(1) + sum_hud2) + prior;
+  if (joint) grad->segment(o + 3, D) = colsq.array() - dN;
+  return value;
+}
+
+}  // namespace posemap::gp
