@@ -201,7 +201,8 @@ try {
   // ---------------------------------------------------------------- start
   await page.goto(url);
   await waitFor(() => window.studio && window.studio.ready);
-  check(true, 'page loaded from the binary');
+  const title = await page.title();
+  check(/posemap/i.test(title), `page loaded from the binary (title "${title}")`);
   await shot('start');
 
   // ---------------------------------------------------------------- train
@@ -486,7 +487,7 @@ try {
   let inspect = '';
   try {
     inspect = execFileSync(posemap, ['inspect', bvhPath], { encoding: 'utf8' });
-    check(true, '`posemap inspect` reads the downloaded BVH');
+    check(/joints?/i.test(inspect), '`posemap inspect` reads the downloaded BVH and describes its joints');
   } catch (e) {
     check(false, `posemap inspect failed: ${e.stderr || e.message}`);
   }

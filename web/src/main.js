@@ -300,9 +300,11 @@ function ring(ctx, x, y, r, colour, w) {
   ctx.stroke();
 }
 
-function crosshair(ctx, x, y, p) {
+// The hover crosshair over a plot rectangle p: white on the latent
+// picture, cyan on the pose maps.
+function crosshair(ctx, x, y, p, line = 'rgba(255,255,255,0.35)', dot = '#ffffff', r = 5) {
   ctx.save();
-  ctx.strokeStyle = 'rgba(255,255,255,0.35)';
+  ctx.strokeStyle = line;
   ctx.lineWidth = 1;
   ctx.beginPath();
   ctx.moveTo(p.x, y);
@@ -310,7 +312,7 @@ function crosshair(ctx, x, y, p) {
   ctx.moveTo(x, p.y);
   ctx.lineTo(x, p.y + p.h);
   ctx.stroke();
-  ring(ctx, x, y, 5, '#ffffff', 1.5);
+  ring(ctx, x, y, r, dot, 1.5);
   ctx.restore();
 }
 
@@ -365,18 +367,7 @@ function drawMapOverlays(plot, ctx) {
   if (!state.model) return;
   if (state.hover && plot.inside(...plot.toPixel(state.hover[0], state.hover[1]), 0)) {
     const [x, y] = plot.toPixel(state.hover[0], state.hover[1]);
-    const p = plot.rect();
-    ctx.save();
-    ctx.strokeStyle = 'rgba(46,230,255,0.55)';
-    ctx.lineWidth = 1;
-    ctx.beginPath();
-    ctx.moveTo(p.x, y);
-    ctx.lineTo(p.x + p.w, y);
-    ctx.moveTo(x, p.y);
-    ctx.lineTo(x, p.y + p.h);
-    ctx.stroke();
-    ring(ctx, x, y, 4, '#2ee6ff', 1.5);
-    ctx.restore();
+    crosshair(ctx, x, y, plot.rect(), 'rgba(46,230,255,0.55)', '#2ee6ff', 4);
   }
   if (state.motion) {
     const f = Math.min(state.motion.path.length - 1, Math.max(0, Math.floor(state.frame)));
