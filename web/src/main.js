@@ -300,9 +300,9 @@ function ring(ctx, x, y, r, colour, w) {
   ctx.stroke();
 }
 
-// Lines through (x, y) across the plot rect p, and a ring at the point: the
-// latent picture's in white, the maps' in the hover colour.
-function crosshair(ctx, x, y, p, line = 'rgba(255,255,255,0.35)', colour = '#ffffff', radius = 5) {
+// The hover crosshair over a plot rectangle p: white on the latent
+// picture, cyan on the pose maps.
+function crosshair(ctx, x, y, p, line = 'rgba(255,255,255,0.35)', dot = '#ffffff', r = 5) {
   ctx.save();
   ctx.strokeStyle = line;
   ctx.lineWidth = 1;
@@ -312,7 +312,7 @@ function crosshair(ctx, x, y, p, line = 'rgba(255,255,255,0.35)', colour = '#fff
   ctx.moveTo(x, p.y);
   ctx.lineTo(x, p.y + p.h);
   ctx.stroke();
-  ring(ctx, x, y, radius, colour, 1.5);
+  ring(ctx, x, y, r, dot, 1.5);
   ctx.restore();
 }
 
