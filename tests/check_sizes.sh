@@ -11,16 +11,15 @@ MAX_FILE_LINES=600
 MAX_FUNCTION_LINES=120
 # Allowed over the limits, each for a reason (paths relative to SRC_DIR):
 allow=(
-  # The dense Scaled GPLVM's objective and gradients: being reworked for named
-  # kernel parameters and GPDM dynamics by their owner this session.
+  # The dense Scaled GPLVM (633 lines; evaluate 125): being reworked for GPDM
+  # dynamics by the owner of gp/ this session (its objective is moving out).
   gp/sgplvm.cpp
-  # The sparse (inducing point) model: the same rework, the same owner.
-  gp/sparse_sgplvm.cpp
-  # Two more of gp/ (the GPDM helper owns the folder this session): L-BFGS's
-  # main loop (138 lines) and the projection's loop (121 lines).
+  # Two more of gp/, the same owner: L-BFGS's main loop (138 lines) and the
+  # projection's loop (121 lines).
   gp/lbfgs.cpp
   gp/projection.cpp
-  # Target-pose queries: the lead is rewriting the query engine this session.
+  # Target-pose queries (run_query, 210 lines): the lead is rewriting the
+  # query engine this session.
   maps/query.cpp
 )
 command -v python3 >/dev/null || { echo "check_sizes: python3 not found" >&2; exit 2; }
