@@ -24,9 +24,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-using testing::CliResult;
-using testing::shq;
-using testing::run;
+// shq, run, CliResult, mocap_dir, ... (cli_runner.h, test_support.h).
+using namespace testing;
 
 std::string walk() { return shq((testing::mocap_dir() / "cmu_mb" / "02_01.bvh").string()); }
 

@@ -22,9 +22,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-using testing::CliResult;
-using testing::shq;
-using testing::run;
+// shq, run, CliResult, mocap_dir, ... (cli_runner.h, test_support.h).
+using namespace testing;
 
 // One small model of the built-in samples for the whole suite.
 class CliMaps : public ::testing::Test {

@@ -30,9 +30,8 @@ namespace posemap {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::CliResult;
-using testing::shq;
-using testing::run;
+// shq, run, CliResult, mocap_dir, ... (cli_runner.h, test_support.h).
+using namespace testing;
 
 // posemap ARGS in the background, stdout and stderr into `log`.
 pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {

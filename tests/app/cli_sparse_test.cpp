@@ -21,9 +21,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-using testing::CliResult;
-using testing::shq;
-using testing::run;
+// shq, run, CliResult, mocap_dir, ... (cli_runner.h, test_support.h).
+using namespace testing;
 
 TEST(CliSparse, TrainsAFolderAndEveryCommandUsesTheModel) {
   fs::path dir = fs::temp_directory_path() / fmt::format("posemap_cli_sparse_{}", ::getpid());
