@@ -38,6 +38,16 @@ int as_int(Eigen::Index i) { return static_cast<int>(i); }
 // Leaves of 24 rows are done by plain loops.
 constexpr int kLeaf = 24;
 
+// The halves of an n × n lower-triangular block: [A 0; B C], A n1 × n1.
+struct Halves {
+  int n1, n2;
+  double *A, *B, *C;
+};
+Halves halves(int n, double* a, int lda) {
+  const int n1 = n / 2;
+  return {n1, n - n1, a, a + n1, a + n1 + static_cast<std::ptrdiff_t>(n1) * lda};
+}
+
 // In place: lower-triangular L (n × n, leading dimension lda) → L⁻¹.
 // [A 0; B C]⁻¹ = [A⁻¹ 0; −C⁻¹ B A⁻¹  C⁻¹].
 void triangular_inverse(int n, double* a, int lda) {
@@ -52,10 +62,7 @@ void triangular_inverse(int n, double* a, int lda) {
     }
     return;
   }
-  const int n1 = n / 2, n2 = n - n1;
-  double* A = a;
-  double* B = a + n1;
-  double* C = a + n1 + static_cast<std::ptrdiff_t>(n1) * lda;
+  const auto [n1, n2, A, B, C] = halves(n, a, lda);
   triangular_inverse(n1, A, lda);
   triangular_inverse(n2, C, lda);
   cblas_dtrmm(kColMajor, kRight, kLower, kNoTrans, kNonUnit, n2, n1, 1.0, A, lda, B, lda);
@@ -74,10 +81,7 @@ void lower_gram(int n, double* a, int lda) {
       }
     return;
   }
-  const int n1 = n / 2, n2 = n - n1;
-  double* A = a;
-  double* B = a + n1;
-  double* C = a + n1 + static_cast<std::ptrdiff_t>(n1) * lda;
+  const auto [n1, n2, A, B, C] = halves(n, a, lda);
   lower_gram(n1, A, lda);
   cblas_dsyrk(kColMajor, kLower, kTrans, n1, n2, 1.0, B, lda, 1.0, A, lda);
   cblas_dtrmm(kColMajor, kLeft, kLower, kTrans, kNonUnit, n2, n1, 1.0, C, lda, B, lda);
