@@ -16,6 +16,7 @@
 #include "maps/parts.h"
 #include "maps/query.h"
 #include "motion/bvh.h"
+#include "synth/continuation.h"
 #include "synth/synth.h"
 
 namespace posemap::app {
@@ -35,6 +36,7 @@ struct SynthArgs {
   double min_height = std::numeric_limits<double>::quiet_NaN();
   bool smooth = false;
   bool json = false;
+  double continue_seconds = 0;  // > 0: continue from the one key by the dynamics
   std::string picture;
   // Query keys.
   std::string base{maps::kDefaultBase};
@@ -50,7 +52,11 @@ struct SynthArgs {
 void run_synth(const SynthArgs& a, bool frames_given) {
   model::PoseModel model = model::PoseModel::load(a.model);
   model.require_motion("motion synthesis");
-  if (a.keys.size() < 2) fail("give at least two --key options (a start and an end); got {}", a.keys.size());
+  const bool cont = a.continue_seconds != 0;
+  if (cont && a.keys.size() != 1)
+    fail("--continue SECONDS continues from one --key by the model's dynamics; got {} keys", a.keys.size());
+  if (!cont && a.keys.size() < 2)
+    fail("give at least two --key options (a start and an end), or one with --continue SECONDS; got {}", a.keys.size());
   std::vector<synth::KeySpec> specs;
   for (const auto& k : a.keys) specs.push_back(synth::parse_key_spec(k));
   synth::QueryContext ctx;
@@ -67,6 +73,9 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   o.frames_per_segment = a.frames_per_segment;
   int timings = (frames_given ? 1 : 0) + (!a.tempo.empty() ? 1 : 0) + (!a.seconds.empty() ? 1 : 0) + (a.duration > 0 ? 1 : 0);
   if (timings > 1) fail("give one of --frames-per-segment, --seconds, --duration and --tempo data, not both or more");
+  if (cont && timings > 0)
+    fail("--continue sets its own timing (the training clips' pace); leave out "
+         "--frames-per-segment, --seconds, --duration and --tempo");
   if (!a.tempo.empty() && a.tempo != "data") fail("--tempo '{}': the only tempo is 'data'", a.tempo);
   // No timing given: the training clips' own tempo.
   o.tempo_data = !a.tempo.empty() || timings == 0;
@@ -79,7 +88,16 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   o.smooth = a.smooth;
   o.grid = a.grid;
   std::vector<synth::ResolvedKey> keys = synth::resolve_keys(model, specs, ctx);
-  synth::SynthResult r = synth::synthesize(model, keys, o);
+  if (cont) {
+    if (!model.gp().dynamics())
+      fail("--continue needs a model trained with dynamics (posemap train --dynamics 1 or 2); {} has none", a.model);
+  }
+  synth::SynthResult r = cont ? synth::synthesize_continuation(model, keys.front(), a.continue_seconds, o)
+                              : synth::synthesize(model, keys, o);
+  if (cont) {
+    keys = r.keys;
+    o.path = synth::PathKind::Spline;  // as synthesize_continuation draws it
+  }
   r.clip.name = std::filesystem::path(a.output).stem().string();
   motion::write_bvh(a.output, r.clip);
   if (!a.picture.empty()) synth::render_path_picture(model, r).write_png(a.picture);
@@ -94,7 +112,10 @@ void run_synth(const SynthArgs& a, bool frames_given) {
                                 r.clip.frame_count(), r.clip.frame_time, 1.0 / r.clip.frame_time,
                                 (r.clip.frame_count() - 1) * r.clip.frame_time, a.path, keys.size());
   const double cm = r.metrics ? r.metrics->figure.cm_per_unit : 1.0;
-  for (size_t k = 0; k < keys.size(); ++k)
+  if (cont)
+    out += fmt::format("  from {}, continued by {} steps of the order-{} dynamics' mean, at the training clips' pace\n",
+                       keys.front().description, keys.size() - 1, model.gp().dynamics()->order());
+  for (size_t k = 0; k < (cont ? 0 : keys.size()); ++k)
     out += fmt::format("  key {} at frame {:>4}: {}{}\n", k + 1, r.key_frames[k], keys[k].description,
                        r.key_change[k] > 0 ? fmt::format(" (foot lock moved it by up to {:.3g} cm)", r.key_change[k] * cm) : "");
   out += fmt::format("retiming: joints held under {:.4g} cm/s, the root under {:.4g} deg/s (the training clips' range)",
@@ -137,7 +158,7 @@ void add_synth_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("synth", "Synthesise a BVH motion through key points in latent space");
   cmd->add_option("model", args->model, "Model file")->required();
   cmd->add_option("--key", args->keys,
-                  "Key point, in order (repeat): x:X,Y, frame:CLIP:INDEX, query:LABELS[@RANK] or pose:FILE.bvh:FRAME")
+                  "Key point, in order (repeat; one with --continue): x:X,Y, frame:CLIP:INDEX, query:LABELS[@RANK] or pose:FILE.bvh:FRAME")
       ->required();
   cmd->add_option("-o,--output", args->output, "BVH to write")->required();
   cmd->add_option("--path", args->path,
@@ -150,6 +171,9 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--tempo", args->tempo,
                   "data: the training clips' pace: frames spaced by their latent speed near the path, slowed where the "
                   "joints or the root's turn would outrun the training clips (the default when no other timing is given)");
+  cmd->add_option("--continue", args->continue_seconds,
+                  "With one --key: continue the motion from it for SECONDS by the mean prediction of the model's "
+                  "dynamics (a model trained with --dynamics 1 or 2)");
   cmd->add_option("--fps", args->fps, "Output frame rate (default: the training clips' own)");
   cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Do not lock feet in contact or clamp them to the floor");
   cmd->add_option("--min-height", args->min_height,

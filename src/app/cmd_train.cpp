@@ -21,6 +21,7 @@
 #include "base/interrupt.h"
 #include "base/progress.h"
 #include "model/pose_model.h"
+#include "gp/gpdm.h"
 #include "gp/sgplvm.h"
 #include "gp/sparse_sgplvm.h"
 #include "gp/train_estimate.h"
@@ -45,6 +46,8 @@ struct TrainArgs {
   std::string scales = "joint";
   bool plain = false;
   bool back_constraints = false;
+  std::string dynamics = "none";  // GPDM: none, 1 or 2 (method.md §3.1)
+  bool balanced = false;
   bool json = false;
   int threads = 0;
   std::string model = "auto";
@@ -275,6 +278,13 @@ void run_train(const TrainArgs& args) {
     fail("--frames and --every apply to BVH clips, not to --matrix");
 
   gp::SgplvmOptions options;
+  options.dynamics = gp::parse_dynamics(args.dynamics);
+  if (args.balanced) {
+    if (options.dynamics.order == 0) fail("--balanced weighs the dynamics term: give it with --dynamics 1 or 2");
+    options.dynamics.balanced = true;
+  }
+  if (!args.resume.empty() && options.dynamics.order > 0)
+    fail("--dynamics with --resume: the model keeps the dynamics it was trained with");
   options.latent_dim = args.latent_dim;
   options.plain = args.plain;
   options.scales = args.scales == "joint" ? gp::ScaleMode::Joint : gp::ScaleMode::Profile;
@@ -326,6 +336,10 @@ void run_train(const TrainArgs& args) {
     const auto* s = dynamic_cast<const gp::SparseSgplvm*>(&resumed->gp());
     if (s) choice.inducing = s->inducing();
   }
+  if (kind == gp::ModelKind::Sparse && options.dynamics.order > 0)
+    fail("--dynamics needs the dense model (the sparse model has no dynamics term); add --model dense, or thin "
+         "the {} rows with --every K",
+         rows);
   if (kind == gp::ModelKind::Sparse && args.back_constraints)
     fail("--back-constraints needs the dense model (an N × N kernel); add --model dense, or leave it out");
   choice.kind = kind;
@@ -385,6 +399,7 @@ void run_train(const TrainArgs& args) {
                          {"model", gp.kind()},
                          {"mode", args.plain ? "plain" : "scaled"},
                          {"back_constraints", args.back_constraints},
+                         {"dynamics", gp.dynamics() ? gp.dynamics()->name() : "none"},
                          {"iterations", report.iterations},
                          {"evaluations", report.evaluations},
                          {"seconds", report.seconds},
@@ -410,11 +425,13 @@ void run_train(const TrainArgs& args) {
     out["interrupted"] = interrupted;
     std::printf("%s\n", out.dump(2).c_str());
   } else {
-    std::printf("%s", fmt::format("wrote {}: {} rows × {} features, latent dimension {}, {} model\n"
+    std::printf("%s", fmt::format("wrote {}: {} rows × {} features, latent dimension {}, {} model{}\n"
                                   "{} {} iterations ({} evaluations, {:.2f} s, {}): L_GP {:.6g}, E {:.6g} "
                                   "(from {:.6g})\nα {:.6g}, β {:.6g} (noise variance {:.3g}), γ {:.6g}\n",
                                   args.output, gp.rows(), gp.features(), gp.latent_dim(),
-                                  args.plain ? "plain" : "scaled", args.optimizer, report.iterations,
+                                  args.plain ? "plain" : "scaled",
+                                  gp.dynamics() ? ", GPDM dynamics " + gp.dynamics()->name() : std::string(),
+                                  args.optimizer, report.iterations,
                                   report.evaluations, report.seconds, gp::stop_reason_name(report.reason), l_gp,
                                   report.peer_objective, report.initial_objective, gp.alpha(), gp.beta(),
                                   1.0 / gp.beta(), gp.gamma())
@@ -452,6 +469,12 @@ void add_train_command(CLI::App& app) {
   cmd->add_flag("--plain", args->plain, "Unscaled GPLVM of eq. (4), unit Gaussian prior on X only (as GPy/GPc)");
   cmd->add_flag("--back-constraints", args->back_constraints,
                 "Train with X a smooth function of the data (x_i = sum_j a_j k(y_i, y_j)), so clips' trajectories do not tear");
+  cmd->add_option("--dynamics", args->dynamics,
+                  "GPDM dynamics on each clip's latent trajectory: none, 1 (x_t from x_t-1) or 2 (from x_t-1 and "
+                  "x_t-2); dense model only (method.md 3.1)")
+      ->capture_default_str();
+  cmd->add_flag("--balanced", args->balanced,
+                "With --dynamics: the balanced GPDM, the dynamics term weighted by D/q");
   cmd->add_option("--skeleton", args->skeleton,
                   "Reference skeleton (a BVH file) the clips are retargeted to (default: the first clip's)");
   cmd->add_option("--joint-map", args->joint_map,

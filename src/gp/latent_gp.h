@@ -19,6 +19,7 @@
 #include <memory>
 #include <string>
 
+#include "gp/gpdm.h"
 #include "gp/kernel.h"
 
 namespace posemap::gp {
@@ -57,6 +58,8 @@ class LatentGp {
   virtual double gamma() const = 0;
   virtual Eigen::VectorXd scales() const = 0;  // w (D)
   RbfKernel kernel() const { return RbfKernel{alpha(), beta(), gamma()}; }
+  // The GPDM dynamics trained with the model (method.md §3.1), or null.
+  virtual const GpdmDynamics* dynamics() const { return nullptr; }
 
   // f(x) (M × D, the mean added back) and σ²(x) (M) at the rows of X, eqs. (6)-(8).
   virtual void predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features,

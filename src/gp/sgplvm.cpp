@@ -15,202 +15,15 @@
 
 #include "base/error.h"
 #include "gp/back_constraint.h"
+#include "gp/jitter.h"
 #include "gp/lbfgs.h"
 #include "gp/linalg.h"
 #include "gp/scg.h"
 
 namespace posemap::gp {
 
-namespace {
+using detail::factor_with_jitter;
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// Factors the lower triangle of `L` (holding K) in place.  When K is not
-// numerically positive definite, adds jitter to the diagonal, starting at
-// 1e-10 of its mean and growing tenfold up to 1e-1 of it, re-filling K from
-// `refill`.  Returns the jitter added (0: none) or -1 when even that failed.
-template <typename Refill>
-double factor_with_jitter(Eigen::MatrixXd& L, Refill refill) {
-  if (linalg::cholesky(L)) return 0.0;
-  refill(L, 0.0);
-  double mean_diag = L.diagonal().mean();
-  if (!std::isfinite(mean_diag) || mean_diag <= 0) return -1.0;
-  for (double jitter = 1e-10 * mean_diag; jitter <= 0.1 * mean_diag; jitter *= 10.0) {
-    refill(L, jitter);
-    if (linalg::cholesky(L)) return jitter;
-  }
-  return -1.0;
-}
-
-}  // namespace
-
-void default_warning(const std::string& message) {
-  std::fprintf(stderr, "posemap: warning: %s\n", message.c_str());
-}
-
-OptimizerKind parse_optimizer_name(const std::string& name) {
-  if (name == "scg") return OptimizerKind::Scg;
-  if (name == "lbfgs") return OptimizerKind::Lbfgs;
-  fail("unknown optimizer '{}' (expected scg or lbfgs)", name);
-}
-
-// ---------------------------------------------------------------------------
-// The objective and its gradient.
-//
-// With K = K_f + β⁻¹ I, K_f(i,j) = α exp(−γ/2 d²_ij), d²_ij = ‖x_i − x_j‖²,
-// Ŷ = Y W and the Cholesky factor K = L Lᵀ:
-//   ln|K| = 2 Σ ln L_ii,   Σ_k w_k² Y_kᵀK⁻¹Y_k = ‖B‖²_F with B = L⁻¹ Ŷ.
-// Treating K's entries as free, dL/dK = G = ½ (D K⁻¹ − A Aᵀ) with A = K⁻¹Ŷ
-// = L⁻ᵀ B (from d ln|K| = tr(K⁻¹dK), d tr(K⁻¹S) = −tr(K⁻¹SK⁻¹dK)).  Then by
-// the chain rule through each parameter (M = G ∘ K_f, sums over all i, j):
-//   ∂L/∂ln α = Σ M_ij                         (+1 from the prior ln α)
-//   ∂L/∂ln β = −β⁻¹ tr G                      (+1 from the prior)
-//   ∂L/∂ln γ = −γ/2 Σ M_ij d²_ij              (+1 from the prior)
-//   ∂L/∂x_i  = −2γ Σ_j M_ij (x_i − x_j) + x_i (K_ij and K_ji both move)
-//   ∂L/∂ln w_k = w_k² Y_kᵀK⁻¹Y_k − N = ‖B_k‖² − N
-// (setting the last to zero gives the closed form w_k² = N / Y_kᵀK⁻¹Y_k).
-// Cost: Cholesky N³/3, inverse 2N³/3, a symmetric product and a rank-D
-// update 3N²D, all in OpenBLAS; the O(N²q) rest is done on one triangle.
-// ---------------------------------------------------------------------------
-
-SgplvmObjective::SgplvmObjective(Eigen::MatrixXd centred, int latent_dim, bool plain,
-                                 ScaleMode scales, WarningSink warn)
-    : Y_(std::move(centred)), q_(latent_dim), plain_(plain), scales_(scales), warn_(std::move(warn)) {
-  if (q_ < 1) fail("the latent dimension must be at least 1 (got {})", q_);
-  last_lw_ = Eigen::VectorXd::Zero(Y_.cols());
-}
-
-int SgplvmObjective::parameter_count() const {
-  int n = rows() * q_ + 3;
-  if (!plain_ && scales_ == ScaleMode::Joint) n += features();
-  return n;
-}
-
-double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad) {
-  const Eigen::Index N = Y_.rows(), D = Y_.cols(), q = q_;
-  if (p.size() != parameter_count())
-    fail("internal: {} parameters given, {} expected", p.size(), parameter_count());
-  if (grad) grad->setZero(p.size());
-  if (!p.allFinite()) return kInf;
-  Eigen::Map<const Eigen::MatrixXd> X(p.data(), N, q);
-  const double la = p(N * q), lb = p(N * q + 1), lg = p(N * q + 2);
-  const double alpha = std::exp(la), beta = std::exp(lb), gamma = std::exp(lg);
-  const double noise = 1.0 / beta;
-  if (!(alpha > 0 && std::isfinite(alpha) && noise > 0 && std::isfinite(noise) && gamma > 0 &&
-        std::isfinite(gamma)))
-    return kInf;
-  const bool joint = !plain_ && scales_ == ScaleMode::Joint;
-  const bool profile = !plain_ && scales_ == ScaleMode::Profile;
-  if (joint) {
-    last_lw_ = p.segment(N * q + 3, D);
-  } else {
-    last_lw_.setZero(D);
-  }
-
-  // Squared distances and K_f on the lower triangle, one column at a time.
-  D2_.resize(N, N);
-  Kf_.resize(N, N);
-  for (Eigen::Index j = 0; j < N; ++j) {
-    auto d2 = D2_.col(j).segment(j, N - j);
-    d2.setZero();
-    for (Eigen::Index c = 0; c < q; ++c)
-      d2.array() += (X.col(c).segment(j, N - j).array() - X(j, c)).square();
-    Kf_.col(j).segment(j, N - j) = alpha * (-0.5 * gamma * d2.array()).exp();
-  }
-  if (halted()) return kInf;
-  auto refill = [&](Eigen::MatrixXd& L, double jitter) {
-    for (Eigen::Index j = 0; j < N; ++j) {
-      L.col(j).segment(j, N - j) = Kf_.col(j).segment(j, N - j);
-      L(j, j) += noise + jitter;
-    }
-  };
-  L_.resize(N, N);
-  refill(L_, 0.0);
-  double jitter = factor_with_jitter(L_, refill);
-  if (jitter < 0) return kInf;
-  last_jitter_ = jitter;
-  if (jitter > 0) {
-    if (jitter_events_ == 0)
-      warn_(fmt::format("the kernel matrix was not positive definite; added jitter {:.3g} to its "
-                        "diagonal (reported once)",
-                        jitter));
-    ++jitter_events_;
-  }
-  if (halted()) return kInf;
-  double logdet = 0.0;
-  for (Eigen::Index i = 0; i < N; ++i) logdet += std::log(L_(i, i));
-  logdet *= 2.0;
-
-  // Ŷ = Y W.  With a gradient wanted, K⁻¹ is needed anyway, and A = K⁻¹Ŷ by
-  // one symmetric product is cheaper than two triangular solves; for the
-  // value alone, B = L⁻¹Ŷ and ‖B‖² suffice.
-  B_ = Y_;
-  if (joint) B_ *= last_lw_.array().exp().matrix().asDiagonal();
-  Eigen::VectorXd colsq(D);  // w_k² Y_kᵀK⁻¹Y_k
-  if (grad) {
-    G_ = L_;
-    linalg::inverse_from_cholesky(G_);
-    if (halted()) return kInf;
-    linalg::symm_lower(G_, B_, A_);
-    colsq = B_.cwiseProduct(A_).colwise().sum().transpose();
-  } else {
-    linalg::solve_lower(L_, B_, false);
-    colsq = B_.colwise().squaredNorm().transpose();
-  }
-  if (profile) {
-    // w_k² = N / Y_kᵀK⁻¹Y_k; a column with Y_kᵀK⁻¹Y_k = 0 is constant and was
-    // rejected at initialisation.
-    for (Eigen::Index k = 0; k < D; ++k) {
-      double w2 = static_cast<double>(N) / colsq(k);
-      last_lw_(k) = 0.5 * std::log(w2);
-      if (grad) A_.col(k) *= std::sqrt(w2);
-      colsq(k) *= w2;
-    }
-  }
-  const double data = colsq.sum();
-  const double xsq = X.squaredNorm();
-  last_E_ = 0.5 * static_cast<double>(D) * logdet + 0.5 * data + 0.5 * xsq;
-  double value = last_E_;
-  if (!plain_) value += la + lb + lg - static_cast<double>(N) * last_lw_.sum();
-  if (!std::isfinite(value)) return kInf;
-  if (!grad) return value;
-  if (halted()) return kInf;
-
-  // G = ½ (D K⁻¹ − A Aᵀ) (lower triangle).
-  const double half_d = 0.5 * static_cast<double>(D);
-  for (Eigen::Index j = 0; j < N; ++j) G_.col(j).segment(j, N - j) *= half_d;
-  linalg::syrk_lower(-0.5, A_, 1.0, G_);
-  if (halted()) return kInf;
-
-  Eigen::Map<Eigen::MatrixXd> gX(grad->data(), N, q);
-  gX = X;  // the prior ½‖x‖²
-  double sum_m = 0.0, sum_md2 = 0.0, trace_g = 0.0;
-  Eigen::VectorXd m(N), t(N);
-  for (Eigen::Index j = 0; j < N; ++j) {
-    if ((j & 255) == 255 && halted()) return kInf;
-    trace_g += G_(j, j);
-    sum_m += G_(j, j) * Kf_(j, j);
-    const Eigen::Index len = N - j - 1;
-    if (len == 0) continue;
-    auto mj = m.head(len);
-    mj = G_.col(j).tail(len).cwiseProduct(Kf_.col(j).tail(len));
-    sum_m += 2.0 * mj.sum();
-    sum_md2 += 2.0 * mj.dot(D2_.col(j).tail(len));
-    for (Eigen::Index c = 0; c < q; ++c) {
-      // Pairs (i > j): −2γ M_ij (x_i − x_j) on x_i, the opposite on x_j.
-      auto tj = t.head(len).array();
-      tj = mj.array() * (X.col(c).tail(len).array() - X(j, c));
-      gX.col(c).tail(len).array() -= 2.0 * gamma * tj;
-      gX(j, c) += 2.0 * gamma * tj.sum();
-    }
-  }
-  const double prior = plain_ ? 0.0 : 1.0;
-  (*grad)(N * q) = sum_m + prior;
-  (*grad)(N * q + 1) = -noise * trace_g + prior;
-  (*grad)(N * q + 2) = -0.5 * gamma * sum_md2 + prior;
-  if (joint) grad->segment(N * q + 3, D) = colsq.array() - static_cast<double>(N);
-  return value;
-}
 
 // ---------------------------------------------------------------------------
 // The model.
@@ -244,9 +57,11 @@ Sgplvm::Sgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd la
 
 Sgplvm Sgplvm::initialise(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
   PcaStart st = pca_start(data, o);
-  return Sgplvm(std::move(st.mean), std::move(st.centred), std::move(st.latent), std::log(o.init_alpha),
-                std::log(o.init_beta), std::log(o.init_gamma), std::move(st.log_scales), o.plain, o.scales,
-                std::move(st.active));
+  Sgplvm m(std::move(st.mean), std::move(st.centred), std::move(st.latent), std::log(o.init_alpha),
+           std::log(o.init_beta), std::log(o.init_gamma), std::move(st.log_scales), o.plain, o.scales,
+           std::move(st.active));
+  if (o.dynamics.order > 0) m.set_dynamics(o.dynamics);
+  return m;
 }
 
 PcaStart pca_start(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
@@ -336,13 +151,34 @@ Eigen::MatrixXd Sgplvm::active_data() const {
 }
 
 SgplvmObjective Sgplvm::objective_function(WarningSink warn) const {
-  return SgplvmObjective(active_data(), latent_dim(), plain_, scale_mode_, std::move(warn));
+  SgplvmObjective f(active_data(), latent_dim(), plain_, scale_mode_, std::move(warn));
+  if (dynamics_) {
+    // The balanced GPDM weighs the dynamics as D/q latent dimensions'
+    // worth against the D modelled features (method.md §3.1).
+    DynamicsOptions o{dynamics_->order(), dynamics_->balanced(), dynamics_->clip_rows()};
+    const double lambda = o.balanced ? static_cast<double>(modelled_features()) / latent_dim() : 1.0;
+    f.set_dynamics(GpdmPrior(o, rows(), latent_dim(), lambda));
+  }
+  return f;
+}
+
+void Sgplvm::set_dynamics(const DynamicsOptions& options) {
+  if (options.order == 0) {
+    dynamics_.reset();
+    return;
+  }
+  const bool same = dynamics_ && dynamics_->order() == options.order && dynamics_->balanced() == options.balanced &&
+                    dynamics_->clip_rows() == options.clip_rows;
+  Eigen::VectorXd lt = same ? dynamics_->log_theta() : default_dynamics_parameters();
+  dynamics_ = GpdmDynamics(options.order, options.balanced, options.clip_rows, std::move(lt), X_);
 }
 
 Eigen::VectorXd Sgplvm::parameters() const {
   const Eigen::Index N = rows(), q = latent_dim(), D = modelled_features();
   const bool joint = !plain_ && scale_mode_ == ScaleMode::Joint;
-  Eigen::VectorXd p(N * q + 3 + (joint ? D : 0));
+  const Eigen::Index nd = dynamics_ ? kDynamicsParameters : 0;
+  Eigen::VectorXd p(N * q + 3 + (joint ? D : 0) + nd);
+  if (dynamics_) p.tail(nd) = dynamics_->log_theta();
   p.head(N * q) = Eigen::Map<const Eigen::VectorXd>(X_.data(), N * q);
   p(N * q) = log_alpha_;
   p(N * q + 1) = log_beta_;
@@ -359,6 +195,11 @@ void Sgplvm::set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log
   log_beta_ = p(N * q + 1);
   log_gamma_ = p(N * q + 2);
   for (std::size_t a = 0; a < active_.size(); ++a) log_w_(active_[a]) = log_scales(static_cast<Eigen::Index>(a));
+  if (dynamics_) {
+    // Built before the old one goes: emplace would destroy what it reads.
+    GpdmDynamics d(dynamics_->order(), dynamics_->balanced(), dynamics_->clip_rows(), p.tail(kDynamicsParameters), X_);
+    dynamics_ = std::move(d);
+  }
   refresh();
 }
 
@@ -493,141 +334,6 @@ Eigen::MatrixXd Sgplvm::project(const Eigen::MatrixXd& features, int starts) con
   ProjectOptions o;
   o.starts = starts;
   return project_features(*this, features, o);
-}
-
-// ---------------------------------------------------------------------------
-// JSON.
-// ---------------------------------------------------------------------------
-
-namespace {
-
-const nlohmann::json& field(const nlohmann::json& j, const char* name) {
-  if (!j.is_object()) fail("gp: expected an object");
-  auto it = j.find(name);
-  if (it == j.end()) fail("gp: missing field '{}'", name);
-  return *it;
-}
-
-double number(const nlohmann::json& j, const char* name) {
-  const auto& v = field(j, name);
-  if (!v.is_number()) fail("gp: field '{}' must be a number", name);
-  return v.get<double>();
-}
-
-Eigen::VectorXd vector(const nlohmann::json& j, const char* name, Eigen::Index size) {
-  const auto& v = field(j, name);
-  if (!v.is_array() || static_cast<Eigen::Index>(v.size()) != size)
-    fail("gp: field '{}' must be an array of {} numbers", name, size);
-  Eigen::VectorXd out(size);
-  for (Eigen::Index i = 0; i < size; ++i) {
-    const auto& e = v[static_cast<std::size_t>(i)];
-    if (!e.is_number()) fail("gp: field '{}' entry {} is not a number", name, i);
-    out(i) = e.get<double>();
-  }
-  return out;
-}
-
-}  // namespace
-
-Eigen::MatrixXd matrix_from_json(const nlohmann::json& j, const char* name, Eigen::Index rows,
-                                 Eigen::Index cols) {
-  const auto& v = field(j, name);
-  if (!v.is_array() || static_cast<Eigen::Index>(v.size()) != rows)
-    fail("gp: field '{}' must be an array of {} rows", name, rows);
-  Eigen::MatrixXd out(rows, cols);
-  for (Eigen::Index i = 0; i < rows; ++i) {
-    const auto& row = v[static_cast<std::size_t>(i)];
-    if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != cols)
-      fail("gp: field '{}' row {} must have {} numbers", name, i, cols);
-    for (Eigen::Index c = 0; c < cols; ++c) {
-      const auto& e = row[static_cast<std::size_t>(c)];
-      if (!e.is_number()) fail("gp: field '{}' row {} entry {} is not a number", name, i, c);
-      out(i, c) = e.get<double>();
-    }
-  }
-  return out;
-}
-
-nlohmann::json rows_json(const Eigen::MatrixXd& m) {
-  nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < m.rows(); ++i) {
-    nlohmann::json row = nlohmann::json::array();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(i, c));
-    a.push_back(std::move(row));
-  }
-  return a;
-}
-
-namespace {
-
-nlohmann::json vector_json(const Eigen::VectorXd& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v(i));
-  return a;
-}
-
-}  // namespace
-
-nlohmann::json dense_fields_json(bool plain, ScaleMode scales, const Eigen::VectorXd& mean,
-                                 const Eigen::MatrixXd& centred, const Eigen::MatrixXd& latent, double log_alpha,
-                                 double log_beta, double log_gamma, const Eigen::VectorXd& log_scales,
-                                 const std::vector<int>& active) {
-  nlohmann::json j;
-  j["mode"] = plain ? "plain" : "scaled";
-  j["scales"] = scales == ScaleMode::Joint ? "joint" : "profile";
-  j["rows"] = centred.rows();
-  j["features"] = centred.cols();
-  j["latent_dim"] = latent.cols();
-  j["log_alpha"] = log_alpha;
-  j["log_beta"] = log_beta;
-  j["log_gamma"] = log_gamma;
-  j["mean"] = vector_json(mean);
-  j["log_scales"] = vector_json(log_scales);
-  j["active_columns"] = active;
-  j["latent"] = rows_json(latent);
-  j["centred_data"] = rows_json(centred);
-  return j;
-}
-
-nlohmann::json Sgplvm::to_json() const {
-  return dense_fields_json(plain_, scale_mode_, mean_, Y_, X_, log_alpha_, log_beta_, log_gamma_, log_w_, active_);
-}
-
-Sgplvm Sgplvm::from_json(const nlohmann::json& j) {
-  DenseFields d = dense_fields_from_json(j);
-  return Sgplvm(std::move(d.mean), std::move(d.centred), std::move(d.latent), d.log_alpha, d.log_beta,
-                d.log_gamma, std::move(d.log_scales), d.plain, d.scales, std::move(d.active));
-}
-
-DenseFields dense_fields_from_json(const nlohmann::json& j) {
-  const auto& mode = field(j, "mode");
-  if (!mode.is_string() || (mode != "plain" && mode != "scaled"))
-    fail("gp: field 'mode' must be \"plain\" or \"scaled\"");
-  const auto& sc = field(j, "scales");
-  if (!sc.is_string() || (sc != "joint" && sc != "profile"))
-    fail("gp: field 'scales' must be \"joint\" or \"profile\"");
-  auto count = [&](const char* name, int min) {
-    const auto& v = field(j, name);
-    if (!v.is_number_integer() || v.get<long long>() < min || v.get<long long>() > 10'000'000)
-      fail("gp: field '{}' must be an integer ≥ {}", name, min);
-    return static_cast<Eigen::Index>(v.get<long long>());
-  };
-  Eigen::Index N = count("rows", 1), D = count("features", 1), q = count("latent_dim", 1);
-  double la = number(j, "log_alpha"), lb = number(j, "log_beta"), lg = number(j, "log_gamma");
-  std::vector<int> active;
-  if (j.contains("active_columns")) {
-    const auto& a = j["active_columns"];
-    if (!a.is_array()) fail("gp: field 'active_columns' must be an array of column numbers");
-    for (const auto& e : a) {
-      if (!e.is_number_integer() || e.get<long long>() < 0 || e.get<long long>() >= D)
-        fail("gp: field 'active_columns' must hold column numbers below {}", D);
-      active.push_back(static_cast<int>(e.get<long long>()));
-    }
-    if (active.empty()) fail("gp: field 'active_columns' is empty");
-  }
-  return DenseFields{vector(j, "mean", D), matrix_from_json(j, "centred_data", N, D), matrix_from_json(j, "latent", N, q),
-                     la, lb, lg, vector(j, "log_scales", D), mode == "plain",
-                     sc == "joint" ? ScaleMode::Joint : ScaleMode::Profile, std::move(active)};
 }
 
 }  // namespace posemap::gp

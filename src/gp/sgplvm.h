@@ -6,7 +6,9 @@
 //   L_GP = D/2 ln|K| + ½ Σ_k w_k² Y_kᵀ K⁻¹ Y_k + ½ Σ_i ‖x_i‖² + ln(α β γ) − N Σ_k ln w_k
 // Plain mode (`plain`, as GPy / GPc, for comparison with their figures):
 //   E    = D/2 ln|K| + ½ tr(K⁻¹ Y Yᵀ) + ½ Σ_i ‖x_i‖²     (w = 1, no priors on α, β, γ)
-// Parameters are optimised as [X (column-major), ln α, ln β, ln γ, ln w].
+// Parameters are optimised as [X (column-major), ln α, ln β, ln γ, ln w], and
+// with GPDM dynamics (gp/gpdm.h, method.md §3.1) ln θ (4) last; the
+// dynamics term (M8) then replaces the prior ½ Σ_i ‖x_i‖².
 #pragma once
 
 #include <Eigen/Core>
@@ -14,9 +16,11 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "gp/gpdm.h"
 #include "gp/kernel.h"
 #include "gp/latent_gp.h"
 #include "gp/optimizer.h"
@@ -44,6 +48,8 @@ struct SgplvmOptions {
   double init_alpha = 1.0;
   double init_gamma = 1.0;
   double init_beta = 7.38905609893065;  // β⁻¹ = e⁻²
+  // GPDM dynamics on the clips' trajectories (dense model only).
+  DynamicsOptions dynamics;
   WarningSink warn = default_warning;
 };
 
@@ -60,8 +66,11 @@ class SgplvmObjective {
   int latent_dim() const { return q_; }
   bool plain() const { return plain_; }
   ScaleMode scales() const { return scales_; }
-  // N·q + 3 (+ D with joint scales).
+  // N·q + 3 (+ D with joint scales) (+ 4 with dynamics).
   int parameter_count() const;
+  // Adds the dynamics term (M8); its ln θ are the last 4 parameters.
+  void set_dynamics(GpdmPrior prior) { dyn_.emplace(std::move(prior)); }
+  bool has_dynamics() const { return dyn_.has_value(); }
 
   // L_GP (or E in plain mode) and its gradient.  +inf where K cannot be
   // factored even with jitter or a parameter overflows.
@@ -84,6 +93,7 @@ class SgplvmObjective {
   bool plain_;
   ScaleMode scales_;
   WarningSink warn_;
+  std::optional<GpdmPrior> dyn_;
   // Workspace.
   Eigen::MatrixXd D2_, Kf_, L_, B_, A_, G_;
   Eigen::VectorXd last_lw_;
@@ -91,6 +101,7 @@ class SgplvmObjective {
   int jitter_events_ = 0;
   const std::atomic<bool>* stop_ = nullptr;
   bool halted() const { return stop_ && stop_->load(std::memory_order_relaxed); }
+  double factor_kernel(const Eigen::Map<const Eigen::MatrixXd>& X, double alpha, double gamma, double noise);
 };
 
 enum class OptimizerKind { Scg, Lbfgs };
@@ -200,6 +211,10 @@ class Sgplvm final : public LatentGp {
   double beta() const override { return std::exp(log_beta_); }
   double gamma() const override { return std::exp(log_gamma_); }
   Eigen::VectorXd scales() const override { return log_w_.array().exp(); }  // w (D)
+  const GpdmDynamics* dynamics() const override { return dynamics_ ? &*dynamics_ : nullptr; }
+  // Trains with GPDM dynamics from now on (order 0: without), ln θ at the
+  // start values unless the model already has dynamics of that kind.
+  void set_dynamics(const DynamicsOptions& options);
 
   // L_GP and E at the current parameters.
   double objective() const;
@@ -225,7 +240,7 @@ class Sgplvm final : public LatentGp {
   static Sgplvm from_json(const nlohmann::json& j);    // throws Error naming the field
 
   // The parameter vector of the objective (on the active columns) and back;
-  // `log_scales` holds ln w of the active columns.
+  // `log_scales` holds ln w of the active columns; with dynamics ln θ last.
   Eigen::VectorXd parameters() const;
   void set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales);
   // The objective on this model's data (active columns), for tests and benchmarks.
@@ -243,6 +258,7 @@ class Sgplvm final : public LatentGp {
   bool plain_;
   ScaleMode scale_mode_;
   std::vector<int> active_;
+  std::optional<GpdmDynamics> dynamics_;
   // Caches for prediction.
   Eigen::MatrixXd Kinv_;   // K⁻¹
   Eigen::MatrixXd KinvY_;  // K⁻¹ Y

@@ -1,5 +1,6 @@
 #include "gp/train.h"
 
+#include "base/error.h"
 #include "gp/sparse_sgplvm.h"
 
 namespace posemap::gp {
@@ -26,6 +27,10 @@ TrainedGp train_or_keep(Model g, const TrainOptions& options) {
 TrainedGp train_latent_gp(const Eigen::MatrixXd& features, const SgplvmOptions& model_options,
                           const TrainOptions& train_options, const ModelChoice& choice) {
   if (resolve_model_kind(choice, features.rows()) == ModelKind::Sparse) {
+    if (model_options.dynamics.order > 0)
+      fail("--dynamics needs the dense model (the sparse model has no dynamics term); add --model dense, or "
+           "thin the rows with --every K ({} rows here)",
+           features.rows());
     SparseOptions so;
     so.inducing = choice.inducing;
     return train_or_keep(SparseSgplvm::initialise(features, model_options, so), train_options);

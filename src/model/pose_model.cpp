@@ -134,9 +134,10 @@ Eigen::MatrixXd PoseModel::project(const Eigen::MatrixXd& features) const { retu
 std::string PoseModel::to_text() const {
   json j;
   j["format"] = kModelFormat;
-  // Version 2 added the sparse GP ("gp.kind"); a dense model is still
-  // written as version 1, so older posemaps keep reading it.
-  j["version"] = gp_->kind() == "dense" ? 1 : kModelVersion;
+  // Version 2 added the sparse GP ("gp.kind"), version 3 the GPDM dynamics
+  // ("gp.dynamics"); a file is written with the oldest version that holds
+  // it, so older posemaps keep reading what they can.
+  j["version"] = gp_->dynamics() ? 3 : gp_->kind() == "dense" ? 1 : 2;
   j["segments"] = segments_json(segments_);
   if (has_motion_) {
     j["motion"] = {{"skeleton", motion::skeleton_to_json(skeleton_)},
@@ -205,7 +206,11 @@ TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingK
                                   const SgplvmOptions& model_options, const TrainOptions& train_options,
                                   const ModelChoice& choice) {
   motion::Encoding enc = motion::Encoding::fit(encoding, data);
-  TrainedGp t = train_latent_gp(enc.encode(data), model_options, train_options, choice);
+  // GPDM dynamics run along each clip (the segments), never across two.
+  SgplvmOptions options = model_options;
+  options.dynamics.clip_rows.clear();
+  for (const motion::Segment& s : data.segments) options.dynamics.clip_rows.push_back(s.rows);
+  TrainedGp t = train_latent_gp(enc.encode(data), options, train_options, choice);
   return {PoseModel(data.skeleton, data.frame_time, data.segments, std::move(enc), std::move(t.gp)), t.report};
 }
 

@@ -110,7 +110,8 @@ TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingK
 
 // The model file's format tag and the newest version this build reads.
 inline constexpr const char* kModelFormat = "posemap-model";
-// 1: the dense GP; 2: adds the sparse GP (gp.kind "sparse", gp.inducing).
-inline constexpr int kModelVersion = 2;
+// 1: the dense GP; 2: adds the sparse GP (gp.kind "sparse", gp.inducing);
+// 3: adds the GPDM dynamics (gp.dynamics).
+inline constexpr int kModelVersion = 3;
 
 }  // namespace posemap::model

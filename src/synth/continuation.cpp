@@ -1,0 +1,111 @@
+#include "synth/continuation.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "base/error.h"
+#include "maps/pose_maps.h"
+
+namespace posemap::synth {
+
+namespace {
+
+const gp::GpdmDynamics& need_dynamics(const model::PoseModel& model) {
+  const gp::GpdmDynamics* d = model.gp().dynamics();
+  if (!d)
+    fail("--continue needs a model trained with dynamics (posemap train --dynamics 1 or 2); this model has none");
+  return *d;
+}
+
+// The row before `row` in its clip, or -1 at a clip's start.
+int previous_row(const model::PoseModel& model, int row) {
+  for (const motion::Segment& s : model.segments())
+    if (row >= s.first_row && row < s.first_row + s.rows) return row > s.first_row ? row - 1 : -1;
+  return -1;
+}
+
+}  // namespace
+
+Eigen::MatrixXd continuation_history(const model::PoseModel& model, const ResolvedKey& key) {
+  const int order = need_dynamics(model).order();
+  const Eigen::MatrixXd& X = model.latent();
+  Eigen::MatrixXd h(order, X.cols());
+  h.row(order - 1) = key.x.transpose();
+  if (order == 1) return h;
+  int row = -1;
+  if (key.spec.kind == KeySpec::Kind::Frame) row = maps::training_row(model, key.spec.clip, key.spec.index);
+  if (row >= 0 && previous_row(model, row) >= 0) {
+    h.row(0) = X.row(previous_row(model, row));
+    return h;
+  }
+  // The nearest training point that has one before it in its clip.
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < X.rows(); ++i) {
+    if (previous_row(model, i) < 0) continue;
+    const double d = (X.row(i) - key.x.transpose()).squaredNorm();
+    if (d < best_d) best_d = d, best = i;
+  }
+  h.row(0) = key.x.transpose();
+  if (best >= 0) h.row(0) -= X.row(best) - X.row(previous_row(model, best));
+  return h;
+}
+
+Eigen::MatrixXd continue_latent(const model::PoseModel& model, const ResolvedKey& key, int steps) {
+  const gp::GpdmDynamics& d = need_dynamics(model);
+  if (steps < 1 || steps > 100000) fail("--continue: {} steps of the dynamics (expected 1 to 100000)", steps);
+  return d.rollout(continuation_history(model, key), steps);
+}
+
+std::vector<ResolvedKey> continuation_keys(const model::PoseModel& model, const ResolvedKey& key, int steps,
+                                           int stride) {
+  const Eigen::MatrixXd X = continue_latent(model, key, steps);
+  std::vector<ResolvedKey> keys{key};
+  stride = std::max(stride, 1);
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    if ((i + 1) % stride != 0 && i + 1 != X.rows()) continue;
+    ResolvedKey k;
+    k.x = X.row(i).head<2>().transpose();
+    k.spec.kind = KeySpec::Kind::Latent;
+    k.spec.x = k.x;
+    k.spec.text = fmt::format("x:{},{}", k.x.x(), k.x.y());
+    k.description = fmt::format("dynamics step {} at ({:.4g}, {:.4g})", i + 1, k.x.x(), k.x.y());
+    keys.push_back(std::move(k));
+  }
+  return keys;
+}
+
+SynthResult synthesize_continuation(const model::PoseModel& model, const ResolvedKey& key, double seconds,
+                                    SynthOptions o) {
+  need_dynamics(model);
+  if (!(seconds > 0) || !std::isfinite(seconds) || seconds > 3600)
+    fail("--continue {}: expected a positive number of seconds (at most 3600)", seconds);
+  if (model.latent_dim() != 2)
+    fail("synthesis needs a 2-D latent space; this model has {} latent dimension(s)", model.latent_dim());
+  o.path = PathKind::Spline;
+  o.tempo_data = true;
+  o.duration = 0;
+  o.segment_seconds.clear();
+  // Keys every quarter second or so: the data tempo gives each segment a
+  // whole number of frames, which on a segment of one or two frames is far
+  // from the time it needs; the spline through them keeps to the predicted
+  // points in between, which lie close together.
+  const int stride = std::max(1, static_cast<int>(std::lround(0.25 / model.frame_time())));
+  // Pass 1: as many steps as training frames in `seconds`; pass 2: scaled
+  // by the time pass 1 took at the training clips' pace.
+  // (Whole strides, so the last segment is no shorter than the others.)
+  auto whole = [stride](double n) { return std::max(1, static_cast<int>(std::lround(n / stride))) * stride; };
+  int steps = whole(seconds / model.frame_time());
+  SynthResult r = synthesize(model, continuation_keys(model, key, steps, stride), o);
+  const double took = r.clip.frame_count() > 1 ? (r.clip.frame_count() - 1) * r.clip.frame_time : 0.0;
+  if (took > 0 && std::abs(took - seconds) > stride * model.frame_time() / 2) {
+    steps = std::min(whole(steps * seconds / took), 100000);
+    r = synthesize(model, continuation_keys(model, key, steps, stride), o);
+  }
+  return r;
+}
+
+}  // namespace posemap::synth
