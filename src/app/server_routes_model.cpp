@@ -28,7 +28,8 @@ void add_model_routes(httplib::Server& http, Session& s) {
   }));
   http.Post("/api/train", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     const json body = parse_body(req);
-    check_fields(body, {"every", "encoding", "iterations", "optimizer", "back_constraints", "latent_dim", "frames"},
+    check_fields(body, {"every", "encoding", "iterations", "optimizer", "back_constraints", "dynamics", "latent_dim",
+                        "frames"},
                  "POST /api/train");
     TrainSettings t;
     t.every = body_int(body, "every", 1, 1, kMaxEvery);
@@ -36,6 +37,8 @@ void add_model_routes(httplib::Server& http, Session& s) {
     t.encoding = motion::parse_encoding_name(body_string(body, "encoding", "continuous"));
     t.optimizer = gp::parse_optimizer_name(body_string(body, "optimizer", "scg"));
     t.back_constraints = body_bool(body, "back_constraints", false);
+    // GPDM (method.md §3.1): "none", "1", "2", "1-balanced" or "2-balanced".
+    t.dynamics = gp::parse_dynamics(body_string(body, "dynamics", "none"));
     if (body.contains("latent_dim") && body_int(body, "latent_dim", 2, 1, 100) != 2) {
       http_fail(400, "the studio trains 2-D latent spaces (use `posemap train --latent-dim` for others)");
     }
@@ -44,7 +47,8 @@ void add_model_routes(httplib::Server& http, Session& s) {
     s.start_job(t, json{{"every", t.every}, {"iterations", t.iterations},
                       {"encoding", motion::encoding_name(t.encoding)},
                       {"optimizer", body_string(body, "optimizer", "scg")},
-                      {"back_constraints", t.back_constraints}, {"frames", frames}});
+                      {"back_constraints", t.back_constraints},
+                      {"dynamics", gp::dynamics_name(t.dynamics.order, t.dynamics.balanced)}, {"frames", frames}});
     send_json(res, s.job_json(0), 202);
   }));
   http.Post("/api/train/cancel", guarded([&s](const httplib::Request& req, httplib::Response& res) {

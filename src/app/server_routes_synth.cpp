@@ -2,6 +2,7 @@
 #include "app/server_routes.h"
 
 #include "motion/bvh.h"
+#include "synth/continuation.h"
 #include "synth/synth.h"
 
 namespace posemap::app::studio {
@@ -24,10 +25,21 @@ void add_synth_routes(httplib::Server& http, Session& s) {
     auto m = s.require_model();
     const json body = parse_body(req);
     check_fields(body, {"keys", "path", "tempo", "frames_per_segment", "smooth", "base", "levels", "threshold",
-                        "grid", "normalize", "nearest", "foot_lock", "keep_heading"}, "POST /api/synth");
+                        "grid", "normalize", "nearest", "foot_lock", "keep_heading", "continue"}, "POST /api/synth");
     if (!body.contains("keys") || !body["keys"].is_array()) http_fail(400, "'keys' must be an array of key points");
     const json& kj = body["keys"];
-    if (kj.size() < 2) http_fail(400, "at least two key points are needed (a start and an end)");
+    // "continue": seconds of the dynamics' mean from the one key (method.md §6.6).
+    double cont = 0.0;
+    if (body.contains("continue")) {
+      const json& c = body["continue"];
+      if (!c.is_number() || !(c.get<double>() >= 0.1 && c.get<double>() <= 30.0))
+        http_fail(400, "'continue' must be a number of seconds from 0.1 to 30");
+      cont = c.get<double>();
+    }
+    if (cont > 0 && !m->model.gp().dynamics())
+      http_fail(400, "'continue' needs a model trained with dynamics (train with \"dynamics\": \"1\" or \"2\")");
+    if (cont > 0 && kj.size() != 1) http_fail(400, "'continue' continues from one key point; got {}", kj.size());
+    if (cont == 0 && kj.size() < 2) http_fail(400, "at least two key points are needed (a start and an end)");
     if (kj.size() > 200) http_fail(400, "at most 200 key points");
     std::vector<synth::KeySpec> keys;
     for (std::size_t i = 0; i < kj.size(); ++i) {
@@ -72,7 +84,8 @@ void add_synth_routes(httplib::Server& http, Session& s) {
                 o.frames_per_segment, kMaxSynthFrames);
     }
     const auto resolved = synth::resolve_keys(m->model, keys, ctx);
-    const synth::SynthResult r = synth::synthesize(m->model, resolved, o);
+    const synth::SynthResult r = cont > 0 ? synth::synthesize_continuation(m->model, resolved.front(), cont, o)
+                                          : synth::synthesize(m->model, resolved, o);
     if (r.clip.frame_count() > static_cast<int>(kMaxSynthFrames))
       http_fail(400, "the motion would have {} frames (at most {})", r.clip.frame_count(), kMaxSynthFrames);
     const auto& sk = m->model.skeleton();

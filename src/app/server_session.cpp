@@ -59,6 +59,7 @@ ModelState::ModelState(model::PoseModel m, std::string n) : model(std::move(m)),
       {"frames", model.latent().rows()},
       {"features", g.features()},
       {"latent_dim", model.latent_dim()},
+      {"dynamics", g.dynamics() ? g.dynamics()->name() : "none"},
       {"encoding", motion::encoding_name(model.encoding().kind())},
       {"frame_time", model.frame_time()},
       {"box", box_json(box)},
@@ -149,11 +150,16 @@ model::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, cons
     fail("the dataset has {} frames: above {} the studio trains the sparse model, which has no back-constraints; "
          "raise 'every' or turn back-constraints off",
          data.rows(), gp::kSparseAboveRows);
+  if (choice.kind == gp::ModelKind::Sparse && s.dynamics.order > 0)
+    fail("the dataset has {} frames: above {} the studio trains the sparse model, which has no dynamics; "
+         "raise 'every' or set dynamics to none",
+         data.rows(), gp::kSparseAboveRows);
   gp::check_fits(gp::estimate_training(choice.kind, data.rows(), data.skeleton.channel_count, 2, choice.inducing,
                                        s.iterations),
                  gp::available_memory_bytes(), 2);
   gp::SgplvmOptions so;
   so.latent_dim = 2;
+  so.dynamics = s.dynamics;
   so.warn = warn;
   gp::TrainOptions to;
   to.optimizer = s.optimizer;

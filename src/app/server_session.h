@@ -65,6 +65,7 @@ struct TrainSettings {
   int iterations = 300;
   gp::OptimizerKind optimizer = gp::OptimizerKind::Scg;
   bool back_constraints = false;
+  gp::DynamicsOptions dynamics;  // GPDM on the clips' trajectories (dense model only)
   std::vector<std::optional<motion::ClipSelection>> selections;  // per clip of the snapshot
 };
 

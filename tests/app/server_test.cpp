@@ -263,5 +263,38 @@ TEST(Server, SynthesisGivesABvhThatReadsBack) {
   EXPECT_NE(bvh->body.find("Frames: 25"), std::string::npos);
 }
 
+// GPDM through the API: "dynamics" in the training settings and the model
+// summary, and "continue" in a synthesis request (docs/api.md).
+TEST(Server, DynamicsTrainAndContinue) {
+  Fixture f;
+  auto c = f.client();
+  const std::string walk = read_file(std::filesystem::path(POSEMAP_TEST_SOURCE_DIR) / "samples" / "walk.bvh");
+  auto up = c.Post("/api/clips?name=walk", walk, "text/plain");
+  ASSERT_TRUE(up);
+  ASSERT_EQ(up->status, 200) << up->body;
+  const char* cont = R"({"keys": [{"spec": "frame:walk:5"}], "continue": 1})";
+  for (const char* dynamics : {"none", "2-balanced"}) {
+    auto t = c.Post("/api/train", json{{"every", 3}, {"iterations", 30}, {"dynamics", dynamics}}.dump(),
+                    "application/json");
+    ASSERT_TRUE(t);
+    ASSERT_EQ(t->status, 202) << t->body;
+    const json j = wait_job(c, [](const json& j) { return j["state"] != "running"; });
+    ASSERT_EQ(j["state"], "done") << j.dump();
+    EXPECT_EQ(j["settings"]["dynamics"], dynamics);
+    EXPECT_EQ(body_of(c.Get("/api/model"))["dynamics"], dynamics);
+    if (std::string(dynamics) == "none") {
+      expect_4xx(c.Post("/api/synth", cont, "application/json"), 400, "dynamics", "continue without dynamics");
+      continue;
+    }
+    auto r = c.Post("/api/synth", cont, "application/json");
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 200) << r->body;
+    EXPECT_GT(body_of(r)["frames"].get<int>(), 5);
+    expect_4xx(c.Post("/api/synth", R"({"keys": [{"spec": "frame:walk:5"}], "continue": 99})", "application/json"), 400,
+               "continue", "continue too long");
+  }
+  expect_4xx(c.Post("/api/train", R"({"dynamics": "3"})", "application/json"), 400, "dynamics", "bad dynamics");
+}
+
 }  // namespace
 }  // namespace posemap::app

@@ -40,7 +40,7 @@ window.studio = { state, stats };
 // The user's work (base, labels, keys, form) survives reload and Back:
 // kept in localStorage, per server origin.
 const SESSION_KEY = 'posemap-studio-session';
-const FORM_IDS = ['opt-every', 'opt-encoding', 'opt-iterations', 'opt-optimizer', 'opt-bc', 'opt-path', 'opt-tempo', 'opt-fps', 'opt-smooth'];
+const FORM_IDS = ['opt-every', 'opt-encoding', 'opt-iterations', 'opt-optimizer', 'opt-bc', 'opt-dynamics', 'opt-continue', 'opt-path', 'opt-tempo', 'opt-fps', 'opt-smooth'];
 function saveSession() {
   if (!window.studio?.ready) return;
   const form = {};
@@ -894,6 +894,7 @@ function renderKeys() {
   const stale = state.keys.some((k) => k.model != null && k.model !== state.modelId);
   $('restamp-keys').hidden = !stale;
   $('generate').disabled = n < 2 || !state.model || stale;
+  $('continue').disabled = n < 1 || !state.model || stale || !state.model.dynamics || state.model.dynamics === 'none';
   $('generate').title = stale ? 'Some keys were placed on an older model: keep them (button) or clear them first' : 'Synthesise a motion through the keys';
   latentPlot.redraw();
   saveSession();
@@ -933,14 +934,20 @@ document.addEventListener('keydown', (e) => {
 });
 
 // ------------------------------------------------------------- synthesis
-$('generate').addEventListener('click', async () => {
-  const body = {
-    keys: state.keys.map((k) => ({ x: k.x })),
-    path: $('opt-path').value,
-    tempo: $('opt-tempo').value,
-    frames_per_segment: Number($('opt-fps').value),
-    smooth: $('opt-smooth').checked,
-  };
+$('generate').addEventListener('click', () => generateMotion({
+  keys: state.keys.map((k) => ({ x: k.x })),
+  path: $('opt-path').value,
+  tempo: $('opt-tempo').value,
+  frames_per_segment: Number($('opt-fps').value),
+  smooth: $('opt-smooth').checked,
+}));
+// Continue: the model's dynamics from the last key (docs/api.md, "continue").
+$('continue').addEventListener('click', () => generateMotion({
+  keys: [{ x: state.keys[state.keys.length - 1].x }],
+  continue: Number($('opt-continue').value),
+}));
+
+async function generateMotion(body) {
   $('generate').disabled = true;
   $('synth-status').textContent = 'generating…';
   try {
@@ -964,7 +971,7 @@ $('generate').addEventListener('click', async () => {
   } finally {
     $('generate').disabled = state.keys.length < 2;
   }
-});
+}
 
 // ------------------------------------------------- training clip playback
 // The chosen clip replaces the generated motion in the player (the keys stay;
@@ -1241,6 +1248,7 @@ $('train').addEventListener('click', async () => {
     iterations: Number($('opt-iterations').value),
     optimizer: $('opt-optimizer').value,
     back_constraints: $('opt-bc').checked,
+    dynamics: $('opt-dynamics').value,
   };
   const frames = {};
   for (const c of state.clips || []) if (clipRanges[c.name]) frames[c.name] = [clipRanges[c.name][0], clipRanges[c.name][1] >= c.frames ? -1 : clipRanges[c.name][1]];
@@ -1302,7 +1310,7 @@ function showJob(job) {
   $('load-partial').hidden = !job.partial_available;
   const st = job.settings || {};
   $('job-settings').textContent = job.id > 0
-    ? `job ${job.id}: ${st.iterations} iterations · subsample ${st.every} · ${st.encoding} · ${st.optimizer}${st.back_constraints ? ' · back-constraints' : ''}${st.frames && Object.keys(st.frames).length ? ` · ranges ${Object.entries(st.frames).map(([n, r]) => `${n} ${r[0]}–${r[1] < 0 ? 'end' : r[1]}`).join(', ')}` : ''}`
+    ? `job ${job.id}: ${st.iterations} iterations · subsample ${st.every} · ${st.encoding} · ${st.optimizer}${st.back_constraints ? ' · back-constraints' : ''}${st.dynamics && st.dynamics !== 'none' ? ` · dynamics ${st.dynamics}` : ''}${st.frames && Object.keys(st.frames).length ? ` · ranges ${Object.entries(st.frames).map(([n, r]) => `${n} ${r[0]}–${r[1] < 0 ? 'end' : r[1]}`).join(', ')}` : ''}`
     : '';
   const frac = job.total > 0 ? Math.min(1, job.iteration / job.total) : 0;
   $('progress-bar').style.width = `${(job.state === 'done' ? 1 : frac) * 100}%`;
