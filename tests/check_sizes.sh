@@ -11,11 +11,8 @@ MAX_FILE_LINES=600
 MAX_FUNCTION_LINES=120
 # Allowed over the limits, each for a reason (paths relative to SRC_DIR):
 allow=(
-  # The dense Scaled GPLVM (633 lines; evaluate 125): being reworked for GPDM
-  # dynamics by the owner of gp/ this session (its objective is moving out).
-  gp/sgplvm.cpp
-  # Two more of gp/, the same owner: L-BFGS's main loop (138 lines) and the
-  # projection's loop (121 lines).
+  # Of gp/, its owner this session: L-BFGS's main loop (138
+  # lines) and the projection's loop (121 lines).
   gp/lbfgs.cpp
   gp/projection.cpp
   # Target-pose queries (run_query, 210 lines): the lead is rewriting the
