@@ -11,13 +11,7 @@ MAX_FILE_LINES=600
 MAX_FUNCTION_LINES=120
 # Allowed over the limits, each for a reason (paths relative to SRC_DIR):
 allow=(
-  # Of gp/, its owner this session: L-BFGS's main loop (138
-  # lines) and the projection's loop (121 lines).
-  gp/lbfgs.cpp
-  gp/projection.cpp
-  # Target-pose queries (run_query, 210 lines): the lead is rewriting the
-  # query engine this session.
-  maps/query.cpp
+  # None: every file meets both limits.  A file added here needs its reason.
 )
 command -v python3 >/dev/null || { echo "check_sizes: python3 not found" >&2; exit 2; }
 python3 - "$src" "$mode" "$MAX_FILE_LINES" "$MAX_FUNCTION_LINES" "${allow[@]}" <<'PY'

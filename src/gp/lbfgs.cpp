@@ -38,6 +38,60 @@ double cubic_step(const Trial& lo, const Trial& hi) {
 
 }  // namespace
 
+namespace {
+
+// The L-BFGS memory: the last `memory` pairs s = Δx, y = Δg with sᵀy > 0.
+class History {
+ public:
+  explicit History(int memory) : memory_(memory) {}
+  bool empty() const { return S_.empty(); }
+  void clear() { S_.clear(), Y_.clear(), rho_.clear(); }
+  void push(const Eigen::VectorXd& s, const Eigen::VectorXd& y) {
+    const double sy = s.dot(y);
+    if (!(sy > 1e-12 * s.norm() * y.norm())) return;  // curvature too weak to keep
+    S_.push_back(s);
+    Y_.push_back(y);
+    rho_.push_back(1.0 / sy);
+    if (static_cast<int>(S_.size()) > memory_) S_.pop_front(), Y_.pop_front(), rho_.pop_front();
+  }
+  // Two-loop recursion: d = −H g with H₀ = (sᵀy / yᵀy) I; a0 the first
+  // trial step (length ≤ 1 without history).  Not a descent direction: the
+  // history is forgotten and d = −g.  Returns gᵀd.
+  double direction(const Eigen::VectorXd& g, Eigen::VectorXd& d, double& a0) {
+    d = -g;
+    std::vector<double> alpha(S_.size());
+    for (std::size_t i = S_.size(); i-- > 0;) {
+      alpha[i] = rho_[i] * S_[i].dot(d);
+      d -= alpha[i] * Y_[i];
+    }
+    a0 = 1.0;
+    if (!S_.empty()) {
+      d *= S_.back().dot(Y_.back()) / Y_.back().squaredNorm();
+    } else {
+      a0 = 1.0 / std::max(1.0, g.norm());
+    }
+    for (std::size_t i = 0; i < S_.size(); ++i) {
+      double b = rho_[i] * Y_[i].dot(d);
+      d += (alpha[i] - b) * S_[i];
+    }
+    double dphi0 = g.dot(d);
+    if (!(dphi0 < 0)) {
+      clear();
+      d = -g;
+      dphi0 = g.dot(d);
+      a0 = 1.0 / std::max(1.0, g.norm());
+    }
+    return dphi0;
+  }
+
+ private:
+  int memory_;
+  std::deque<Eigen::VectorXd> S_, Y_;
+  std::deque<double> rho_;
+};
+
+}  // namespace
+
 OptimizerResult lbfgs(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOptions& options,
                       const LbfgsOptions& lo) {
   const Eigen::Index n = x.size();
@@ -46,8 +100,7 @@ OptimizerResult lbfgs(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOp
   Eigen::VectorXd g(n);
   double fx = eval.start(x, &g);
   if (eval.stopped()) return eval.result(std::move(x), fx, 0.0, 0, StopReason::Stopped);
-  std::deque<Eigen::VectorXd> S, Y;
-  std::deque<double> rho;
+  History history(lo.memory);
   Eigen::VectorXd d(n), xt(n);
   int k = 1;
   for (; k <= options.max_iterations; ++k) {
@@ -56,30 +109,8 @@ OptimizerResult lbfgs(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOp
       --k;
       break;
     }
-    // Two-loop recursion: d = −H g with H₀ = (sᵀy / yᵀy) I.
-    d = -g;
-    std::vector<double> alpha(S.size());
-    for (std::size_t i = S.size(); i-- > 0;) {
-      alpha[i] = rho[i] * S[i].dot(d);
-      d -= alpha[i] * Y[i];
-    }
     double a0 = 1.0;
-    if (!S.empty()) {
-      d *= S.back().dot(Y.back()) / Y.back().squaredNorm();
-    } else {
-      a0 = 1.0 / std::max(1.0, g.norm());  // first step: length ≤ 1
-    }
-    for (std::size_t i = 0; i < S.size(); ++i) {
-      double b = rho[i] * Y[i].dot(d);
-      d += (alpha[i] - b) * S[i];
-    }
-    double dphi0 = g.dot(d);
-    if (!(dphi0 < 0)) {  // not a descent direction: forget the history
-      S.clear(), Y.clear(), rho.clear();
-      d = -g;
-      dphi0 = g.dot(d);
-      a0 = 1.0 / std::max(1.0, g.norm());
-    }
+    double dphi0 = history.direction(g, d, a0);
 
     // Strong-Wolfe line search on φ(a) = f(x + a d) (Nocedal & Wright 3.5/3.6).
     auto probe = [&](double a) {
@@ -139,8 +170,8 @@ OptimizerResult lbfgs(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOp
       a *= 2.0;
     }
     if (best.a == 0.0) {
-      if (!S.empty()) {  // retry once from steepest descent
-        S.clear(), Y.clear(), rho.clear();
+      if (!history.empty()) {  // retry once from steepest descent
+        history.clear();
         --k;
         continue;
       }
@@ -154,13 +185,7 @@ OptimizerResult lbfgs(const ObjectiveFn& f, Eigen::VectorXd x, const OptimizerOp
     x += s;
     fx = best.f;
     g = best.g;
-    double sy = s.dot(yv);
-    if (sy > 1e-12 * s.norm() * yv.norm()) {
-      S.push_back(s);
-      Y.push_back(yv);
-      rho.push_back(1.0 / sy);
-      if (static_cast<int>(S.size()) > lo.memory) S.pop_front(), Y.pop_front(), rho.pop_front();
-    }
+    history.push(s, yv);
     bool keep_going = eval.report(k, fx, g.norm(), &x);
     // Converged on a small step and a small change whose gradient predicts no
     // larger first-order decrease over a step of the same length.

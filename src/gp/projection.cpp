@@ -111,6 +111,38 @@ ObjectiveFn projection_objective(const Sgplvm& m, const Eigen::RowVectorXd& y, b
   return [p, w2](const Eigen::VectorXd& x, Eigen::VectorXd* g) { return p(x, g); };
 }
 
+namespace {
+
+// Runs run(begin, end, report) over `threads` contiguous runs of [0, M)
+// (contiguous, so warm starts hold within a run); the caller's thread takes
+// the first and reports.  The first exception is rethrown after all stop;
+// run must stop early once another has failed (it sees `failed`).
+template <typename Run>
+void in_contiguous_runs(Eigen::Index M, int threads, Run&& run) {
+  if (threads == 1) {
+    run(0, M, true);
+    return;
+  }
+  std::vector<std::thread> pool;
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto guarded = [&](Eigen::Index b, Eigen::Index e, bool report) {
+    try {
+      run(b, e, report);
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(error_mutex);
+      if (!error) error = std::current_exception();
+    }
+  };
+  for (int t = 1; t < threads; ++t)
+    pool.emplace_back([&, t] { guarded(M * t / threads, M * (t + 1) / threads, false); });
+  guarded(0, M / threads, true);
+  for (auto& th : pool) th.join();
+  if (error) std::rethrow_exception(error);
+}
+
+}  // namespace
+
 Eigen::MatrixXd project_features(const Sgplvm& m, const Eigen::MatrixXd& features, const ProjectOptions& o) {
   if (features.cols() != m.features())
     fail("poses have {} features; the model has {}", features.cols(), m.features());
@@ -193,42 +225,19 @@ Eigen::MatrixXd project_features(const Sgplvm& m, const Eigen::MatrixXd& feature
   std::atomic<bool> failed{false};
   auto run = [&](Eigen::Index begin, Eigen::Index end, bool report) {
     Eigen::VectorXd prev;
-    for (Eigen::Index r = begin; r < end && !failed.load(); ++r) {
-      solve(r, o.sequential && r > begin ? &prev : nullptr);
-      if (o.sequential) prev = out.row(r).transpose();
-      long n = ++finished;
-      if (report && o.progress) o.progress(n);
+    try {
+      for (Eigen::Index r = begin; r < end && !failed.load(); ++r) {
+        solve(r, o.sequential && r > begin ? &prev : nullptr);
+        if (o.sequential) prev = out.row(r).transpose();
+        long n = ++finished;
+        if (report && o.progress) o.progress(n);
+      }
+    } catch (...) {
+      failed = true;
+      throw;
     }
   };
-  if (threads == 1) {
-    run(0, M, true);
-    return out;
-  }
-  // Contiguous runs keep the warm starts; the caller's thread takes the first.
-  std::vector<std::thread> pool;
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  for (int t = 1; t < threads; ++t) {
-    Eigen::Index b = M * t / threads, e = M * (t + 1) / threads;
-    pool.emplace_back([&, b, e] {
-      try {
-        run(b, e, false);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!error) error = std::current_exception();
-        failed = true;
-      }
-    });
-  }
-  try {
-    run(0, M / threads, true);
-  } catch (...) {
-    std::lock_guard<std::mutex> lock(error_mutex);
-    if (!error) error = std::current_exception();
-    failed = true;
-  }
-  for (auto& th : pool) th.join();
-  if (error) std::rethrow_exception(error);
+  in_contiguous_runs(M, threads, run);
   if (o.progress) o.progress(finished.load());
   return out;
 }

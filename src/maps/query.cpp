@@ -101,146 +101,167 @@ double resolve_threshold(const model::PoseModel& model, const Threshold& t) {
   return 0.0;
 }
 
-QueryAnswer run_query(const model::PoseModel& model, const PoseMaps& maps, const Query& query) {
-  if (query.levels != maps.levels)
-    fail("the query has {} levels but the maps were computed with {}", query.levels, maps.levels);
-  for (int j = 0; j < kPartCount; ++j) {
-    int l = query.labels[static_cast<size_t>(j)];
-    if (l < 0 || l > query.levels)
-      fail("label L{} for {} is out of range: with {} levels use L0 (any) .. L{}", l, part_title(j),
-           query.levels, query.levels);
-  }
-  const int cells = maps.grid.cells();
-  if (maps.height.size() != cells) fail("the maps carry no heights h(x); compute them with heights");
-  QueryAnswer a;
-  a.query = query;
-  a.threshold_height = resolve_threshold(model, query.threshold);
-  const Labels& L = query.labels;
-  auto level = [&](int j, int c) { return maps.level[static_cast<size_t>(j)][static_cast<size_t>(c)]; };
-  auto passes = [&](int c, int skip_part, int override_level, bool use_threshold) {
-    if (use_threshold && !(maps.height(c) >= a.threshold_height)) return false;
+namespace {
+
+// One query over one set of maps: the cell tests, the connected regions and
+// the diagnosis of an empty answer, over the maps' levels and heights.
+class QueryRun {
+ public:
+  QueryRun(const PoseMaps& maps, const Labels& labels, double threshold)
+      : maps_(maps), L_(labels), threshold_(threshold), cells_(maps.grid.cells()), G_(maps.grid.size) {}
+
+  int level(int j, int c) const { return maps_.level[static_cast<size_t>(j)][static_cast<size_t>(c)]; }
+  // Cell c has every label (part skip_part wants override_level instead)
+  // and, with use_threshold, h(x) ≥ the threshold.
+  bool passes(int c, int skip_part, int override_level, bool use_threshold) const {
+    if (use_threshold && !(maps_.height(c) >= threshold_)) return false;
     for (int j = 0; j < kPartCount; ++j) {
-      int want = j == skip_part ? override_level : L[static_cast<size_t>(j)];
+      int want = j == skip_part ? override_level : L_[static_cast<size_t>(j)];
       if (want != 0 && level(j, c) != want) return false;
     }
     return true;
-  };
-  a.mask.assign(static_cast<size_t>(cells), 0);
-  for (int c = 0; c < cells; ++c)
-    if (passes(c, -1, 0, true)) {
-      a.mask[static_cast<size_t>(c)] = 1;
-      ++a.cells;
-    }
-  auto score = [&](int c) {
+  }
+  // I(φ) = Σ_j δ_j b_j(x).
+  double score(int c) const {
     double s = 0;
     for (int j = 0; j < kPartCount; ++j)
-      if (L[static_cast<size_t>(j)] != 0) s += maps.b[static_cast<size_t>(j)][static_cast<size_t>(c)];
+      if (L_[static_cast<size_t>(j)] != 0) s += maps_.b[static_cast<size_t>(j)][static_cast<size_t>(c)];
     return s;
-  };
-  // Connected regions (8-neighbour) of a mask; each region's best cell is a candidate.
-  const int G = maps.grid.size;
-  auto regions_of = [&](const std::vector<std::uint8_t>& mask) {
-    std::vector<Candidate> out;
-    std::vector<int> region(static_cast<size_t>(cells), -1);
-    std::vector<int> stack;
-    int regions = 0;
-    for (int c0 = 0; c0 < cells; ++c0) {
-      if (!mask[static_cast<size_t>(c0)] || region[static_cast<size_t>(c0)] >= 0) continue;
-      Candidate best;
-      best.cell = -1;
-      stack.assign(1, c0);
-      region[static_cast<size_t>(c0)] = regions;
-      int size = 0;
-      while (!stack.empty()) {
-        int c = stack.back();
-        stack.pop_back();
-        ++size;
-        double h = maps.height(c), s = score(c);
-        if (best.cell < 0 || h > best.height || (h == best.height && s > best.score)) {
-          best.cell = c;
-          best.height = h;
-          best.score = s;
-        }
-        int cx = c % G, cy = c / G;
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            int nx = cx + dx, ny = cy + dy;
-            if (nx < 0 || ny < 0 || nx >= G || ny >= G) continue;
-            int n = ny * G + nx;
-            if (mask[static_cast<size_t>(n)] && region[static_cast<size_t>(n)] < 0) {
-              region[static_cast<size_t>(n)] = regions;
-              stack.push_back(n);
-            }
+  }
+  // Connected regions (8-neighbour) of a mask; each region's best cell is a
+  // candidate, ranked by height, then score.
+  std::vector<Candidate> regions_of(const std::vector<std::uint8_t>& mask) const;
+  // The captured poses (reconstructed training frames) with the asked levels.
+  std::vector<QueryAnswer::CapturedPose> captured(const model::PoseModel& model) const;
+  // Why an empty answer is empty (a.diagnosis, binding, max_threshold,
+  // message) and its nearest matches.
+  void diagnose(QueryAnswer& a, int levels) const;
+
+ private:
+  void nearest(QueryAnswer& a) const;
+
+  const PoseMaps& maps_;
+  const Labels& L_;
+  double threshold_;
+  int cells_, G_;
+};
+
+std::vector<Candidate> QueryRun::regions_of(const std::vector<std::uint8_t>& mask) const {
+  std::vector<Candidate> out;
+  std::vector<int> region(static_cast<size_t>(cells_), -1);
+  std::vector<int> stack;
+  int regions = 0;
+  for (int c0 = 0; c0 < cells_; ++c0) {
+    if (!mask[static_cast<size_t>(c0)] || region[static_cast<size_t>(c0)] >= 0) continue;
+    Candidate best;
+    best.cell = -1;
+    stack.assign(1, c0);
+    region[static_cast<size_t>(c0)] = regions;
+    int size = 0;
+    while (!stack.empty()) {
+      int c = stack.back();
+      stack.pop_back();
+      ++size;
+      double h = maps_.height(c), sc = score(c);
+      if (best.cell < 0 || h > best.height || (h == best.height && sc > best.score)) {
+        best.cell = c;
+        best.height = h;
+        best.score = sc;
+      }
+      int cx = c % G_, cy = c / G_;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          int nx = cx + dx, ny = cy + dy;
+          if (nx < 0 || ny < 0 || nx >= G_ || ny >= G_) continue;
+          int n = ny * G_ + nx;
+          if (mask[static_cast<size_t>(n)] && region[static_cast<size_t>(n)] < 0) {
+            region[static_cast<size_t>(n)] = regions;
+            stack.push_back(n);
           }
-      }
-      best.region_cells = size;
-      best.x = maps.grid.point(best.cell);
-      for (int j = 0; j < kPartCount; ++j) {
-        best.level[static_cast<size_t>(j)] = level(j, best.cell);
-        best.b[static_cast<size_t>(j)] = maps.b[static_cast<size_t>(j)][static_cast<size_t>(best.cell)];
-      }
-      out.push_back(best);
-      ++regions;
+        }
     }
-    std::sort(out.begin(), out.end(), [](const Candidate& p, const Candidate& q) {
-      if (p.height != q.height) return p.height > q.height;
-      if (p.score != q.score) return p.score > q.score;
-      return p.cell < q.cell;
-    });
-    for (size_t k = 0; k < out.size(); ++k) out[k].rank = static_cast<int>(k) + 1;
-    return out;
-  };
-  for (int c = 0; c < cells; ++c) a.confident_cells += maps.height(c) >= a.threshold_height;
-  for (size_t r = 0; r < maps.captured_level.size(); ++r) {
+    best.region_cells = size;
+    best.x = maps_.grid.point(best.cell);
+    for (int j = 0; j < kPartCount; ++j) {
+      best.level[static_cast<size_t>(j)] = level(j, best.cell);
+      best.b[static_cast<size_t>(j)] = maps_.b[static_cast<size_t>(j)][static_cast<size_t>(best.cell)];
+    }
+    out.push_back(best);
+    ++regions;
+  }
+  std::sort(out.begin(), out.end(), [](const Candidate& p, const Candidate& q) {
+    if (p.height != q.height) return p.height > q.height;
+    if (p.score != q.score) return p.score > q.score;
+    return p.cell < q.cell;
+  });
+  for (size_t k = 0; k < out.size(); ++k) out[k].rank = static_cast<int>(k) + 1;
+  return out;
+}
+
+std::vector<QueryAnswer::CapturedPose> QueryRun::captured(const model::PoseModel& model) const {
+  std::vector<QueryAnswer::CapturedPose> out;
+  for (size_t r = 0; r < maps_.captured_level.size(); ++r) {
     bool all = true;
     for (int j = 0; j < kPartCount; ++j)
-      if (L[static_cast<size_t>(j)] != 0 && maps.captured_level[r][static_cast<size_t>(j)] != L[static_cast<size_t>(j)]) all = false;
-    if (all) a.captured.push_back({static_cast<int>(r), {}, 0, {0, 0}, 0.0, maps.captured_level[r]});
+      if (L_[static_cast<size_t>(j)] != 0 && maps_.captured_level[r][static_cast<size_t>(j)] != L_[static_cast<size_t>(j)])
+        all = false;
+    if (all) out.push_back({static_cast<int>(r), {}, 0, {0, 0}, 0.0, maps_.captured_level[r]});
   }
-  a.captured_matches = static_cast<int>(a.captured.size());
-  if (!a.captured.empty() && model.latent_dim() == 2) {
-    const Eigen::VectorXd ht = model.height(model.latent());
-    for (auto& p : a.captured) {
-      p.x = model.latent().row(p.row).transpose();
-      p.height = ht(p.row);
-      for (const auto& s : model.segments())
-        if (p.row >= s.first_row && p.row < s.first_row + s.rows) {
-          p.clip = s.name;
-          p.index = p.row - s.first_row;
-        }
-    }
-    std::stable_sort(a.captured.begin(), a.captured.end(),
-                     [](const auto& p, const auto& q) { return p.height > q.height; });
+  if (out.empty() || model.latent_dim() != 2) return out;
+  const Eigen::VectorXd ht = model.height(model.latent());
+  for (auto& p : out) {
+    p.x = model.latent().row(p.row).transpose();
+    p.height = ht(p.row);
+    for (const auto& s : model.segments())
+      if (p.row >= s.first_row && p.row < s.first_row + s.rows) {
+        p.clip = s.name;
+        p.index = p.row - s.first_row;
+      }
   }
-  a.candidates = regions_of(a.mask);
-  if (!a.empty()) {
-    a.message = fmt::format("{} cells in {} region(s); best candidate at ({:.4g}, {:.4g}) with h = {:.4g}",
-                            a.cells, a.candidates.size(), a.candidates[0].x.x(), a.candidates[0].x.y(),
-                            a.candidates[0].height);
-    return a;
+  std::stable_sort(out.begin(), out.end(), [](const auto& p, const auto& q) { return p.height > q.height; });
+  return out;
+}
+
+void QueryRun::nearest(QueryAnswer& a) const {
+  int best = std::numeric_limits<int>::max();
+  std::vector<int> dist(static_cast<size_t>(cells_), -1);
+  for (int c = 0; c < cells_; ++c) {
+    if (!(maps_.height(c) >= threshold_)) continue;
+    int dd = 0;
+    for (int j = 0; j < kPartCount; ++j)
+      if (L_[static_cast<size_t>(j)] != 0) dd += std::abs(level(j, c) - L_[static_cast<size_t>(j)]);
+    dist[static_cast<size_t>(c)] = dd;
+    best = std::min(best, dd);
   }
-  // Empty: which constraint empties it, and what would not.
+  if (best == std::numeric_limits<int>::max()) return;
+  std::vector<std::uint8_t> near(static_cast<size_t>(cells_), 0);
+  for (int c = 0; c < cells_; ++c) near[static_cast<size_t>(c)] = dist[static_cast<size_t>(c)] == best;
+  a.nearest_distance = best;
+  a.nearest = regions_of(near);
+}
+
+void QueryRun::diagnose(QueryAnswer& a, int levels) const {
   int labels_only = 0;
   double hmax = -std::numeric_limits<double>::infinity();
-  for (int c = 0; c < cells; ++c)
+  for (int c = 0; c < cells_; ++c)
     if (passes(c, -1, 0, false)) {
       ++labels_only;
-      hmax = std::max(hmax, maps.height(c));
+      hmax = std::max(hmax, maps_.height(c));
     }
   if (labels_only > 0) a.max_threshold = hmax;
   int best_part = -1, best_without = 0;
   for (int j = 0; j < kPartCount; ++j) {
-    int want = L[static_cast<size_t>(j)];
+    int want = L_[static_cast<size_t>(j)];
     if (want == 0) continue;
     PartDiagnosis d;
     d.part = j;
     d.label = want;
-    for (int c = 0; c < cells; ++c) {
+    for (int c = 0; c < cells_; ++c) {
       if (level(j, c) == want) ++d.cells_alone;
       if (passes(c, j, 0, true)) ++d.cells_without;
     }
     auto nonempty_with = [&](int l) {
-      for (int c = 0; c < cells; ++c)
+      for (int c = 0; c < cells_; ++c)
         if (passes(c, j, l, true)) return true;
       return false;
     };
@@ -249,7 +270,7 @@ QueryAnswer run_query(const model::PoseModel& model, const PoseMaps& maps, const
         d.nearest_below = l;
         break;
       }
-    for (int l = want + 1; l <= query.levels && d.cells_without > 0; ++l)
+    for (int l = want + 1; l <= levels && d.cells_without > 0; ++l)
       if (nonempty_with(l)) {
         d.nearest_above = l;
         break;
@@ -260,24 +281,7 @@ QueryAnswer run_query(const model::PoseModel& model, const PoseMaps& maps, const
     }
     a.diagnosis.push_back(d);
   }
-  {
-    int best = std::numeric_limits<int>::max();
-    std::vector<int> dist(static_cast<size_t>(cells), -1);
-    for (int c = 0; c < cells; ++c) {
-      if (!(maps.height(c) >= a.threshold_height)) continue;
-      int dd = 0;
-      for (int j = 0; j < kPartCount; ++j)
-        if (L[static_cast<size_t>(j)] != 0) dd += std::abs(level(j, c) - L[static_cast<size_t>(j)]);
-      dist[static_cast<size_t>(c)] = dd;
-      best = std::min(best, dd);
-    }
-    if (best != std::numeric_limits<int>::max()) {
-      std::vector<std::uint8_t> near(static_cast<size_t>(cells), 0);
-      for (int c = 0; c < cells; ++c) near[static_cast<size_t>(c)] = dist[static_cast<size_t>(c)] == best;
-      a.nearest_distance = best;
-      a.nearest = regions_of(near);
-    }
-  }
+  nearest(a);
   if (labels_only > 0) {
     a.binding = "threshold";
     a.message = fmt::format(
@@ -287,7 +291,7 @@ QueryAnswer run_query(const model::PoseModel& model, const PoseMaps& maps, const
     const PartDiagnosis* d = nullptr;
     for (const auto& x : a.diagnosis)
       if (x.part == best_part) d = &x;
-    a.binding = fmt::format("{} = L{}", part_title(best_part), L[static_cast<size_t>(best_part)]);
+    a.binding = fmt::format("{} = L{}", part_title(best_part), L_[static_cast<size_t>(best_part)]);
     std::string alt;
     if (d->nearest_below) alt += fmt::format("L{}", *d->nearest_below);
     if (d->nearest_above) alt += fmt::format("{}L{}", alt.empty() ? "" : " or ", *d->nearest_above);
@@ -305,6 +309,42 @@ QueryAnswer run_query(const model::PoseModel& model, const PoseMaps& maps, const
     a.message = fmt::format("no cell passes, and relaxing any single label does not help: {}",
                             parts.empty() ? std::string("no labels") : parts);
   }
+}
+
+}  // namespace
+
+QueryAnswer run_query(const model::PoseModel& model, const PoseMaps& maps, const Query& query) {
+  if (query.levels != maps.levels)
+    fail("the query has {} levels but the maps were computed with {}", query.levels, maps.levels);
+  for (int j = 0; j < kPartCount; ++j) {
+    int l = query.labels[static_cast<size_t>(j)];
+    if (l < 0 || l > query.levels)
+      fail("label L{} for {} is out of range: with {} levels use L0 (any) .. L{}", l, part_title(j),
+           query.levels, query.levels);
+  }
+  const int cells = maps.grid.cells();
+  if (maps.height.size() != cells) fail("the maps carry no heights h(x); compute them with heights");
+  QueryAnswer a;
+  a.query = query;
+  a.threshold_height = resolve_threshold(model, query.threshold);
+  const QueryRun run(maps, query.labels, a.threshold_height);
+  a.mask.assign(static_cast<size_t>(cells), 0);
+  for (int c = 0; c < cells; ++c)
+    if (run.passes(c, -1, 0, true)) {
+      a.mask[static_cast<size_t>(c)] = 1;
+      ++a.cells;
+    }
+  for (int c = 0; c < cells; ++c) a.confident_cells += maps.height(c) >= a.threshold_height;
+  a.captured = run.captured(model);
+  a.captured_matches = static_cast<int>(a.captured.size());
+  a.candidates = run.regions_of(a.mask);
+  if (!a.empty()) {
+    a.message = fmt::format("{} cells in {} region(s); best candidate at ({:.4g}, {:.4g}) with h = {:.4g}",
+                            a.cells, a.candidates.size(), a.candidates[0].x.x(), a.candidates[0].x.y(),
+                            a.candidates[0].height);
+    return a;
+  }
+  run.diagnose(a, query.levels);
   if (a.captured_matches == 0 && !maps.captured_level.empty())
     a.message += fmt::format("; none of the {} captured poses has these levels either", maps.captured_level.size());
   else if (a.captured_matches > 0)
