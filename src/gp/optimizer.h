@@ -49,13 +49,17 @@ IterationCallback with_periodic(IterationCallback user, double seconds,
 enum class StopReason { Iterations, Converged, Stopped, NoProgress };
 std::string stop_reason_name(StopReason r);
 
-struct OptimizerResult {
-  Eigen::VectorXd x;           // the best point seen (the optimisers only move downhill)
-  double objective = 0.0;
-  double gradient_norm = 0.0;
+// How a run ended: what an optimiser's result and a training report share.
+struct RunSummary {
+  double objective = 0.0;  // at the end (the best point seen)
   int iterations = 0;
   int evaluations = 0;
   StopReason reason = StopReason::Iterations;
+};
+
+struct OptimizerResult : RunSummary {
+  Eigen::VectorXd x;  // the best point seen (the optimisers only move downhill)
+  double gradient_norm = 0.0;
 };
 
 // The bookkeeping both optimisers share: evaluations are counted, and a

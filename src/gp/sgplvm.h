@@ -127,14 +127,12 @@ struct TrainOptions {
   double checkpoint_seconds = 0.0;
 };
 
-struct TrainReport {
-  double objective = 0.0;       // L_GP (E in plain mode) at the end
+// A training run: the optimiser's summary (objective = L_GP, or E in plain
+// mode) and the model's own figures.
+struct TrainReport : RunSummary {
   double peer_objective = 0.0;  // E = D/2 ln|K| + ½ tr(K⁻¹ Y W² Yᵀ) + ½ Σ‖x_i‖²
   double initial_objective = 0.0;
-  int iterations = 0;
-  int evaluations = 0;
   double seconds = 0.0;
-  StopReason reason = StopReason::Iterations;
 };
 
 // The start of training (shared by the dense and the sparse model): the
