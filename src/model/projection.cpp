@@ -1,5 +1,6 @@
 #include "model/projection.h"
 
+#include <algorithm>
 #include <vector>
 
 #include "motion/fk_runtime.h"
@@ -51,7 +52,6 @@ PoseProjection project_poses(const PoseModel& model, const Eigen::MatrixXd& feat
                              const gp::ProjectOptions& options, bool joint_guard) {
   PoseProjection out;
   out.latent = gp::project_features(model.gp(), features, options);
-  out.kept_optimum = static_cast<int>(features.rows());
   if (!joint_guard || !model.has_motion() || features.rows() == 0) return out;
 
   // Eq. (I4): x̂(y) = argmin over c ∈ {x*(y), x_n} of ‖P(y) − P(f(c))‖²,
@@ -66,17 +66,17 @@ PoseProjection project_poses(const PoseModel& model, const Eigen::MatrixXd& feat
   joints.positions(features, Py);
   model.predict(out.latent, &Fx, nullptr);
   joints.positions(Fx, Px);
-  out.kept_optimum = 0;
+  // The joint error of each row's answer so far (the polish starts from it).
+  Eigen::VectorXd error(Py.rows());
   for (Eigen::Index r = 0; r < Py.rows(); ++r) {
     const double own = (Px.row(r) - Py.row(r)).squaredNorm();
     Eigen::VectorXd dist = (Ptr.rowwise() - Py.row(r)).rowwise().squaredNorm();
     Eigen::Index best = 0;
     const double nearest = dist.minCoeff(&best);
+    error(r) = std::min(own, nearest);
     if (nearest < own) {
       out.latent.row(r) = Xtr.row(best);
       ++out.from_training;
-    } else {
-      ++out.kept_optimum;
     }
   }
   // Eq. (I5): a local polish of x̂ on the same joint error, by compass
@@ -96,7 +96,7 @@ PoseProjection project_poses(const PoseModel& model, const Eigen::MatrixXd& feat
   for (Eigen::Index r = 0; r < Py.rows(); ++r) {
     const Eigen::RowVectorXd start = out.latent.row(r);
     Eigen::RowVectorXd x = start;
-    double e = joint_error(r, x), step = 0.02 * box;
+    double e = error(r), step = 0.02 * box;
     for (int it = 0; it < 40 && step > 1e-4 * box; ++it) {
       bool moved = false;
       for (Eigen::Index d = 0; d < 2 * x.size() && !moved; ++d) {

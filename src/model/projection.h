@@ -19,8 +19,7 @@ namespace posemap::model {
 
 struct PoseProjection {
   Eigen::MatrixXd latent;  // one row per feature row
-  int kept_optimum = 0;    // rows answered by x*(y)
-  int from_training = 0;   // rows where a training frame's point was nearer in joints
+  int from_training = 0;   // rows where a training frame's point was nearer in joints (the rest keep x*(y))
   int polished = 0;        // rows moved by the local polish (eq. I5)
 };
 
