@@ -1,8 +1,9 @@
 // Motion quality of synthesised clips on every rig of ../shared/mocap and on
 // the built-in samples (issue 10): for each rig, a continuous-encoding model
 // of a few hundred frames, motions through 3-4 keys (frame and query keys)
-// with every path (linear, spline, confident) and timing (data tempo, seconds
-// per segment), each measured against the training clips at the output frame
+// with every path (linear, spline, confident) and timing (data tempo, 1.5 s
+// per segment slowed to the training clips' range where faster, and the same
+// kept exact), each measured against the training clips at the output frame
 // time (motion/metrics.h).  Prints one markdown table; not a timing benchmark.
 //
 //   bench_quality [--iterations N] [--rig NAME] [--out DIR] [--no-foot-lock]
@@ -83,13 +84,14 @@ int main(int argc, char** argv) {
       synth::QueryContext ctx;
       ctx.nearest = true;
       for (synth::PathKind path : {synth::PathKind::Linear, synth::PathKind::Spline, synth::PathKind::Confident})
-        for (int timing = 0; timing < 2; ++timing) {
+        for (int timing = 0; timing < 3; ++timing) {
           synth::SynthOptions o;
           o.path = path;
           o.foot_lock = foot_lock;
           o.frame_time = synth::source_frame_time(rig.model);
           if (timing == 0) o.tempo_data = true;
           else o.segment_seconds = {1.5};
+          o.exact_timing = timing == 2;
           synth::QualityRun run = synth::evaluate(rig, c.keys, o, ctx);
           const auto& m = run.metrics.clip;
           const auto& r = *run.metrics.reference;
@@ -105,7 +107,8 @@ int main(int argc, char** argv) {
                       m.penetration_max * cm, run.key_error_cm, run.key_lock_cm, run.result.over_range, verdict.c_str());
           std::fflush(stdout);
           if (!out.empty()) {
-            std::string name = fmt::format("{}_{}_{}.bvh", c.rig.name, path_kind_name(path), timing == 0 ? "data" : "seconds");
+            std::string name = fmt::format("{}_{}_{}.bvh", c.rig.name, path_kind_name(path),
+                                           timing == 0 ? "data" : timing == 1 ? "seconds" : "seconds_exact");
             run.result.clip.name = name;
             motion::write_bvh(fs::path(out) / name, run.result.clip);
           }

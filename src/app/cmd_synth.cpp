@@ -34,6 +34,7 @@ struct SynthArgs {
   double duration = 0;
   double fps = 0;
   bool no_foot_lock = false;
+  bool exact_timing = false;
   double min_height = std::numeric_limits<double>::quiet_NaN();
   bool smooth = false;
   bool json = false;
@@ -42,7 +43,7 @@ struct SynthArgs {
   // Query keys (and --grid: the confident path's grid too).
   MapArgs map;
   std::string threshold{maps::kDefaultThreshold};
-  bool nearest = false;
+  bool nearest = true;  // the query defaults of CLI, API and page
 };
 
 void run_synth(const SynthArgs& a, bool frames_given) {
@@ -75,14 +76,14 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   if (a.fps < 0 || !std::isfinite(a.fps)) fail("--fps must be a positive number of frames per second (got {})", a.fps);
   o.frame_time = a.fps > 0 ? 1.0 / a.fps : synth::source_frame_time(model);
   o.foot_lock = !a.no_foot_lock;
+  o.exact_timing = a.exact_timing;
   o.min_height = a.min_height;
   o.smooth = a.smooth;
   o.grid = a.map.grid;
   std::vector<synth::ResolvedKey> keys = synth::resolve_keys(model, specs, ctx);
-  if (cont) {
-    if (!model.gp().dynamics())
-      fail("--continue needs a model trained with dynamics (posemap train --dynamics 1 or 2); {} has none", a.model);
-  }
+  if ((cont || o.path == synth::PathKind::Dynamics) && !model.gp().dynamics())
+    fail("{} needs a model trained with dynamics (posemap train --dynamics 1 or 2); {} has none",
+         cont ? "--continue" : "--path dynamics", a.model);
   synth::SynthResult r = cont ? synth::synthesize_continuation(model, keys.front(), a.continue_seconds, o)
                               : synth::synthesize(model, keys, o);
   if (cont) {
@@ -112,11 +113,17 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   out += fmt::format("retiming: joints held under {:.4g} cm/s, the root under {:.4g} deg/s (the training clips' range)",
                      r.speed_limit * cm, r.turn_limit);
   if (!o.tempo_data && r.over_range > 1.0 + 1e-6) {
-    std::vector<std::string> need;
-    for (double v : r.segment_need_seconds) need.push_back(fmt::format("{:.3g}", v));
-    out += fmt::format("\n  the timing asked for is {:.3g} x faster than that allows (the segments need {} s); --tempo data keeps "
-                       "within it\n",
-                       r.over_range, fmt::join(need, ", "));
+    std::vector<std::string> need, slowed;
+    for (size_t k = 0; k < r.segment_need_seconds.size(); ++k) {
+      need.push_back(fmt::format("{:.3g}", r.segment_need_seconds[k]));
+      if (r.slowed[k]) slowed.push_back(fmt::format("{} ({:.3g} s instead of {:.3g})", k + 1, r.segment_seconds[k],
+                                                    r.segment_asked_seconds[k]));
+    }
+    out += fmt::format("\n  the timing asked for is {:.3g} x faster than that allows (the segments need {} s); ", r.over_range,
+                       fmt::join(need, ", "));
+    out += o.exact_timing ? "kept as asked (--exact-timing)\n"
+                          : fmt::format("slowed segment(s) {} to it (--exact-timing keeps the timing asked)\n",
+                                        fmt::join(slowed, ", "));
   } else {
     out += "\n";
   }
@@ -132,6 +139,9 @@ void run_synth(const SynthArgs& a, bool frames_given) {
                          r.below_floor[i].second);
     if (!r.below_floor.empty()) out += "\n";
   }
+  for (size_t k = 0; k < r.dynamics.size(); ++k)
+    out += fmt::format("dynamics path, segment {}: {} steps of the dynamics, residual E = {:.4g} (the chord's: {:.4g})\n", k + 1,
+                       r.dynamics[k].steps, r.dynamics[k].energy, r.dynamics[k].chord_energy);
   if (r.metrics) {
     out += "against the model's reconstruction of its training clips at the same frame time:\n";
     out += motion::metrics_table(*r.metrics);
@@ -153,8 +163,9 @@ void add_synth_command(CLI::App& app) {
       ->required();
   cmd->add_option("-o,--output", args->output, "BVH to write")->required();
   cmd->add_option("--path", args->path,
-                  "spline (a C² curve through the keys), linear (straight segments, the paper) or confident (C², stays "
-                  "where h is high)")
+                  "spline (a C² curve through the keys), linear (straight segments, the paper), confident (C², stays "
+                  "where h is high) or dynamics (C², follows the mean prediction of the model's dynamics from key to "
+                  "key; a model trained with --dynamics)")
       ->capture_default_str();
   auto* fps = cmd->add_option("--frames-per-segment", args->frames_per_segment, "Frames from one key to the next");
   cmd->add_option("--seconds", args->seconds, "Seconds from one key to the next: one value for all segments, or one per segment");
@@ -167,6 +178,9 @@ void add_synth_command(CLI::App& app) {
                   "dynamics (a model trained with --dynamics 1 or 2)");
   cmd->add_option("--fps", args->fps, "Output frame rate (default: the training clips' own)");
   cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Do not lock feet in contact or clamp them to the floor");
+  cmd->add_flag("--exact-timing", args->exact_timing,
+                "Keep --frames-per-segment, --seconds or --duration even where it is faster than the training clips' "
+                "range (by default such segments are slowed to it, and the output says so)");
   cmd->add_option("--min-height", args->min_height,
                   "Confident path: the h(x) floor to keep (default: the lower of the training points' 10th percentile "
                   "and the lowest key, minus 5% of the range)");
@@ -175,7 +189,9 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--picture", args->picture, "Also draw the path over the latent picture (PNG)");
   args->map.add_options(cmd, "Query keys (and the confident path's --grid): ", false);
   cmd->add_option("--threshold", args->threshold, "Query keys: height threshold (number, pP or none)")->capture_default_str();
-  cmd->add_flag("--nearest", args->nearest, "Query keys: when a query has no answer, use its nearest match");
+  cmd->add_flag("--nearest,!--no-nearest", args->nearest,
+                "Query keys: when a query has no exact answer, use its nearest match (the default, as in the studio; "
+                "--no-nearest fails instead)");
   cmd->callback([args, fps] { run_synth(*args, fps->count() > 0); });
 }
 

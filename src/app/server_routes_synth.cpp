@@ -25,7 +25,8 @@ void add_synth_routes(httplib::Server& http, Session& s) {
     auto m = s.require_model();
     const json body = parse_body(req);
     check_fields(body, {"keys", "path", "tempo", "frames_per_segment", "smooth", "base", "levels", "threshold",
-                        "grid", "normalize", "nearest", "foot_lock", "keep_heading", "continue"}, "POST /api/synth");
+                        "grid", "normalize", "nearest", "foot_lock", "exact_timing", "keep_heading", "continue"},
+                 "POST /api/synth");
     if (!body.contains("keys") || !body["keys"].is_array()) http_fail(400, "'keys' must be an array of key points");
     const json& kj = body["keys"];
     // "continue": seconds of the dynamics' mean from the one key (method.md §6.6).
@@ -77,6 +78,9 @@ void add_synth_routes(httplib::Server& http, Session& s) {
     o.tempo_data = tempo == "data";
     o.smooth = body_bool(body, "smooth", false);
     o.foot_lock = body_bool(body, "foot_lock", true);
+    o.exact_timing = body_bool(body, "exact_timing", false);
+    if (o.path == synth::PathKind::Dynamics && !m->model.gp().dynamics())
+      http_fail(400, "'path': \"dynamics\" needs a model trained with dynamics (train with \"dynamics\": \"1\" or \"2\")");
     // Before any work: a fixed tempo gives (keys - 1) × frames_per_segment frames.
     if (!o.tempo_data && (kj.size() - 1) * static_cast<std::size_t>(o.frames_per_segment) > kMaxSynthFrames) {
       http_fail(400, "the motion would have {} frames ({} keys × {} frames_per_segment; at most {})",

@@ -193,14 +193,31 @@ GpdmDynamics::GpdmDynamics(int order, bool balanced, std::vector<int> clip_rows,
   linalg::solve_lower(L, alpha_, true);
 }
 
-Eigen::RowVectorXd GpdmDynamics::predict_next(const Eigen::MatrixXd& history) const {
+Eigen::RowVectorXd GpdmDynamics::input(const Eigen::MatrixXd& history) const {
   const Eigen::Index q = alpha_.cols();
   if (history.rows() < order_ || history.cols() != q)
     fail("dynamics: the prediction needs the last {} latent points of {} coordinates", order_, q);
-  Eigen::MatrixXd z(1, order_ * q);
-  for (int o = 0; o < order_; ++o) z.block(0, o * q, 1, q) = history.row(history.rows() - 1 - o);
+  Eigen::RowVectorXd z(order_ * q);
+  for (int o = 0; o < order_; ++o) z.segment(o * q, q) = history.row(history.rows() - 1 - o);
+  return z;
+}
+
+Eigen::RowVectorXd GpdmDynamics::predict_next(const Eigen::MatrixXd& history) const {
   const Eigen::VectorXd theta = log_theta_.array().exp();
-  return dynamics_cross(theta, z, Z_) * alpha_;
+  return dynamics_cross(theta, input(history), Z_) * alpha_;
+}
+
+// (M11) x̂ = Σ_i α_iᵀ k_d(z, Z_i) with
+//   ∂k_d(z, Z_i)/∂z = −θ2 θ1 exp(−θ2/2 ‖z − Z_i‖²) (z − Z_i) + θ3 Z_i,
+// so ∂x̂/∂z = αᵀ D, D's row i that derivative.
+Eigen::MatrixXd GpdmDynamics::predict_jacobian(const Eigen::MatrixXd& history) const {
+  const Eigen::RowVectorXd z = input(history);
+  const Eigen::VectorXd theta = log_theta_.array().exp();
+  const Eigen::MatrixXd diff = Z_.rowwise() - z;  // Z_i − z
+  const Eigen::VectorXd e = theta(0) * (-0.5 * theta(1) * diff.rowwise().squaredNorm().array()).exp();
+  Eigen::MatrixXd D = theta(1) * (diff.array().colwise() * e.array()).matrix();
+  D += theta(2) * Z_;
+  return alpha_.transpose() * D;
 }
 
 Eigen::MatrixXd GpdmDynamics::rollout(const Eigen::MatrixXd& history, int steps) const {

@@ -90,6 +90,9 @@ class GpdmDynamics {
   // `steps` points following `history` (at least `order` rows), each from
   // the mean prediction of the ones before.
   Eigen::MatrixXd rollout(const Eigen::MatrixXd& history, int steps) const;
+  // ∂x̂/∂z (q × order·q) of (M10) at the last `order` rows of `history`
+  // (M11): columns [∂/∂x_{t-1}, ∂/∂x_{t-2}].
+  Eigen::MatrixXd predict_jacobian(const Eigen::MatrixXd& history) const;
 
   nlohmann::json to_json() const;
   // Throws Error naming the field ("gp: field 'dynamics' ...").
@@ -100,8 +103,27 @@ class GpdmDynamics {
   bool balanced_;
   std::vector<int> clip_rows_;
   Eigen::VectorXd log_theta_;
+  Eigen::RowVectorXd input(const Eigen::MatrixXd& history) const;  // z from the last `order` rows
   Eigen::MatrixXd Z_;      // M × (order·q) training inputs
   Eigen::MatrixXd alpha_;  // K_d⁻¹ X_o (M × q)
 };
+
+// A latent path that follows the dynamics from the last row of `history` to
+// `end` in `steps` steps (method.md §6.7, M12): x_1 .. x_{steps−1} minimise
+//   E = Σ_{t=1}^{steps} ‖x_t − x̂_t‖²,  x̂_t the mean prediction (M10) from
+// the `order` points before it (from `history` at the start), x_steps = end,
+// by Levenberg–Marquardt from `init` (its (steps − 1) × q interior points).
+struct DynamicsBridge {
+  Eigen::MatrixXd points;     // steps × q: x_1 .. x_steps (the last is `end`)
+  double energy = 0.0;        // E at the solution
+  double start_energy = 0.0;  // E at `init`
+  int iterations = 0;
+};
+// Throws Error for steps < 1, a history shorter than the order or shapes
+// that do not match.
+DynamicsBridge bridge_dynamics(const GpdmDynamics& dynamics, const Eigen::MatrixXd& history,
+                               const Eigen::RowVectorXd& end, const Eigen::MatrixXd& init, int max_iterations = 60);
+// E of (M12) for `points` (steps × q, x_1 .. x_steps) after `history`.
+double bridge_energy(const GpdmDynamics& dynamics, const Eigen::MatrixXd& history, const Eigen::MatrixXd& points);
 
 }  // namespace posemap::gp

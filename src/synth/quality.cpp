@@ -44,7 +44,9 @@ QualityRun evaluate(const TrainedRig& rig, const std::vector<std::string>& keys,
   for (const auto& k : keys) specs.push_back(parse_key_spec(k));
   QualityRun run;
   run.label = fmt::format("{} / {}", path_kind_name(options.path),
-                          options.tempo_data ? "data" : !options.segment_seconds.empty() ? "seconds" : "frames");
+                          options.tempo_data                 ? "data"
+                          : !options.segment_seconds.empty() ? (options.exact_timing ? "seconds exact" : "seconds")
+                                                             : (options.exact_timing ? "frames exact" : "frames"));
   run.result = synthesize(rig.model, resolve_keys(rig.model, specs, context), options);
   run.metrics = motion::compare_motion(run.result.clip, rig.references);
   const double cm = run.metrics.figure.cm_per_unit;

@@ -11,6 +11,7 @@
 #include <queue>
 
 #include "base/error.h"
+#include "synth/dynamics_path.h"
 #include "synth/path_tools.h"
 #include "synth/training_feet.h"
 #include "model/pose_source.h"
@@ -143,7 +144,8 @@ PathKind parse_path_kind(std::string_view text) {
   if (text == "linear") return PathKind::Linear;
   if (text == "spline") return PathKind::Spline;
   if (text == "confident") return PathKind::Confident;
-  fail("unknown path '{}' (expected linear, spline or confident)", text);
+  if (text == "dynamics") return PathKind::Dynamics;
+  fail("unknown path '{}' (expected linear, spline, confident or dynamics)", text);
 }
 
 std::string path_kind_name(PathKind kind) {
@@ -151,6 +153,7 @@ std::string path_kind_name(PathKind kind) {
     case PathKind::Linear: return "linear";
     case PathKind::Spline: return "spline";
     case PathKind::Confident: return "confident";
+    case PathKind::Dynamics: return "dynamics";
   }
   return "linear";
 }
@@ -256,6 +259,14 @@ class Synthesis {
     } else if (kind == PathKind::Spline) {
       Spline sp(kx);
       for (size_t k = 0; k + 1 < kx.size(); ++k) segs.push_back(sp.piece(sp.t[k], sp.t[k + 1], 1024));
+    } else if (kind == PathKind::Dynamics) {
+      // Spline points every quarter second of rows or so, as for --continue.
+      const int stride = std::max(1, static_cast<int>(std::lround(0.25 / row_dt)));
+      DynamicsRoute route = dynamics_route(model, keys, stride);
+      Spline sp(route.points);
+      for (size_t k = 0; k + 1 < kx.size(); ++k)
+        segs.push_back(sp.piece(sp.t[route.key_index[k]], sp.t[route.key_index[k + 1]], 1024));
+      r.dynamics = std::move(route.segments);
     } else {
       segs = confident_segments();
     }
@@ -455,6 +466,13 @@ class Synthesis {
         if (seconds / out_dt > 100000) fail("{:.4g} s at {:.4g} s per frame is too many frames", seconds, out_dt);
         n = std::max(1, static_cast<int>(std::lround(seconds / out_dt)));
       }
+      r.segment_asked_seconds.push_back(n * out_dt);
+      // Faster than the training clips allow: slowed to what it needs.
+      const bool slow = !o.tempo_data && !o.exact_timing && seg_need[k] > n * out_dt * (1 + 1e-9);
+      if (slow && seg_need[k] / out_dt > 100000)
+        fail("segment {} needs {:.4g} s at {:.4g} s per frame: too many frames", k + 1, seg_need[k], out_dt);
+      if (slow) n = std::max(n, static_cast<int>(std::ceil(seg_need[k] / out_dt - 1e-9)));
+      r.slowed.push_back(slow);
       seg_frames.push_back(n);
       r.segment_need_seconds.push_back(seg_need[k]);
       r.segment_seconds.push_back(n * out_dt);
@@ -476,7 +494,8 @@ class Synthesis {
       frame_lengths.push_back(std::move(at));
     }
     r.over_range = 0;
-    for (size_t k = 0; k < segs.size(); ++k) r.over_range = std::max(r.over_range, r.segment_need_seconds[k] / r.segment_seconds[k]);
+    for (size_t k = 0; k < segs.size(); ++k)
+      r.over_range = std::max(r.over_range, r.segment_need_seconds[k] / r.segment_asked_seconds[k]);
     // The straight segments at the same fractions of each segment, for comparison.
     straight = {kx[0]};
     for (size_t k = 0; k + 1 < kx.size(); ++k) {

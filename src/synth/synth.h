@@ -15,14 +15,19 @@
 //                          floor all but barred), smoothed, then one natural
 //                          cubic spline through it and the keys (C²); the
 //                          floor is checked densely along the curve
+//               dynamics   per segment the latent points that follow the mean
+//                          prediction of the model's GPDM dynamics from one key
+//                          and arrive at the next (synth/dynamics_path.h), one
+//                          C² spline through them and the keys
 //   timing      frames_per_segment N, seconds per segment, a total duration,
 //               or tempo from data; at any output frame time.  Every timing
 //               spreads its frames evenly in the retimed time (method.md
 //               §6.4): each step of the path lasts the training clips' time
 //               for that latent distance, longer where the decoded joints or
 //               the root's turn would outrun the training clips; the data
-//               tempo takes that time as it is, the others say how far over
-//               it they are (SynthResult::over_range)
+//               tempo takes that time as it is; the others, where they are
+//               faster than it, are slowed to it unless exact_timing is set,
+//               and say how far over it they were (SynthResult::over_range)
 //   feet        contacts of the training rows (motion/metrics.h) carried to
 //               each frame by kernel weights over the nearest training points
 //               (and any foot the metrics' rule finds low and slow); the
@@ -92,8 +97,9 @@ struct ResolvedKey {
 std::vector<ResolvedKey> resolve_keys(const model::PoseModel& model, const std::vector<KeySpec>& keys,
                                       const QueryContext& context = {});
 
-enum class PathKind { Linear, Spline, Confident };
-PathKind parse_path_kind(std::string_view text);  // "linear" | "spline" | "confident"; throws Error
+enum class PathKind { Linear, Spline, Confident, Dynamics };
+// "linear" | "spline" | "confident" | "dynamics"; throws Error
+PathKind parse_path_kind(std::string_view text);
 std::string path_kind_name(PathKind kind);
 
 struct SynthOptions {
@@ -111,7 +117,19 @@ struct SynthOptions {
   // training points' h range.
   double min_height = std::numeric_limits<double>::quiet_NaN();
   bool foot_lock = true;        // lock feet in contact and clamp them to the floor
+  // A fixed timing (frames, seconds or duration) that is faster than the
+  // training clips' range on a segment is slowed to that segment's need
+  // (SynthResult::slowed says where), unless this is set.
+  bool exact_timing = false;
   motion::RootStart start;      // continuous encoding: where the root starts
+};
+
+// A dynamics path's segment: its steps (training row times before the
+// retiming) and E of (M12) on it and on the chord with as many steps.
+struct DynamicsSegment {
+  int steps = 0;
+  double energy = 0.0;
+  double chord_energy = 0.0;
 };
 
 struct SynthResult {
@@ -129,6 +147,8 @@ struct SynthResult {
   double height_floor = std::numeric_limits<double>::quiet_NaN();
   double min_path_height = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::pair<double, double>> below_floor;
+  // Dynamics path: per segment.
+  std::vector<DynamicsSegment> dynamics;
   // Feature values of f(x) outside the training rows' range (widened by 10%)
   // and clamped to it: the GP mean's overshoot between training points.
   long clamped_values = 0;
@@ -139,8 +159,10 @@ struct SynthResult {
   double speed_limit = 0.0;                 // units/s (the training reconstruction's joint speed p99)
   double turn_limit = 0.0;                  // degrees/s
   std::vector<double> segment_need_seconds;
-  std::vector<double> segment_seconds;
-  double over_range = 0.0;
+  std::vector<double> segment_seconds;       // as given (after any slowing)
+  std::vector<double> segment_asked_seconds;  // as the timing asked
+  std::vector<bool> slowed;                   // per segment: slowed to its need
+  double over_range = 0.0;                    // of the timing asked
   // Foot lock (when on and the rig has legs).
   bool foot_lock = false;
   motion::FootLockReport lock;
@@ -161,8 +183,8 @@ SynthResult synthesize(const model::PoseModel& model, const std::vector<Resolved
 //  "height": [...], "keys": [{"spec", "x", "frame", "description", "lock_change", "lock_change_cm"}...],
 //  "mean_height", "straight_mean_height", "latent_length", "tempo", "options": {...},
 //  "retiming": {"speed_limit", "speed_limit_cm", "turn_limit_deg_per_s", "segment_need_seconds",
-//  "segment_seconds", "over_range"}, "foot_lock": {...}, "confident": {"floor", "min_height",
-//  "below_floor"}, "metrics": {...}}.
+//  "segment_seconds", "segment_asked_seconds", "slowed", "over_range"}, "foot_lock": {...}, "confident": {"floor", "min_height",
+//  "below_floor"}, "dynamics": {"segments": [{"steps", "energy", "chord_energy"}...]}, "metrics": {...}}.
 nlohmann::json synth_to_json(const SynthResult& result, const SynthOptions& options);
 
 // The latent picture with the path drawn over it (white-edged line, keys

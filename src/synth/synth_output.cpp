@@ -53,7 +53,8 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
                   {"tempo", o.tempo_data ? "data" : "fixed"},
                   {"timing", timing},
                   {"smooth", o.smooth},
-                  {"foot_lock", o.foot_lock}};
+                  {"foot_lock", o.foot_lock},
+                  {"exact_timing", o.exact_timing}};
   if (!o.segment_seconds.empty()) j["options"]["seconds"] = o.segment_seconds;
   if (o.duration > 0) j["options"]["duration"] = o.duration;
   j["clamped_values"] = r.clamped_values;
@@ -62,6 +63,8 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
                    {"turn_limit_deg_per_s", r.turn_limit},
                    {"segment_need_seconds", r.segment_need_seconds},
                    {"segment_seconds", r.segment_seconds},
+                   {"segment_asked_seconds", r.segment_asked_seconds},
+                   {"slowed", r.slowed},
                    {"over_range", r.over_range}};
   j["foot_lock"] = {{"enabled", r.foot_lock},
                     {"locked_frames", r.lock.locked_frames},
@@ -74,6 +77,12 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
     nlohmann::json spans = nlohmann::json::array();
     for (auto [a, b] : r.below_floor) spans.push_back({a, b});
     j["confident"] = {{"floor", r.height_floor}, {"min_height", r.min_path_height}, {"below_floor", spans}};
+  }
+  if (!r.dynamics.empty()) {
+    nlohmann::json segs = nlohmann::json::array();
+    for (const DynamicsSegment& d : r.dynamics)
+      segs.push_back({{"steps", d.steps}, {"energy", d.energy}, {"chord_energy", d.chord_energy}});
+    j["dynamics"] = {{"segments", segs}};
   }
   if (r.metrics) j["metrics"] = motion::metrics_to_json(*r.metrics);
   return j;

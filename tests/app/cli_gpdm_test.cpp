@@ -58,6 +58,18 @@ TEST_F(CliGpdm, TrainSavesTheDynamicsAndSynthContinues) {
                       shq(path("x.bvh"))));
   EXPECT_NE(r.code, 0);
   EXPECT_FALSE(fs::exists(path("x.bvh")));
+
+  // A path guided by the dynamics between two keys, with its segment report.
+  const std::string guided = path("guided.bvh");
+  r = run(fmt::format("synth {} --key frame:walk:2 --key frame:walk:20 --path dynamics --json -o {}", shq(model),
+                      shq(guided)));
+  ASSERT_EQ(r.code, 0) << r.output;
+  const nlohmann::json g = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+  EXPECT_EQ(g["options"]["path"], "dynamics");
+  ASSERT_EQ(g["dynamics"]["segments"].size(), 1u);
+  EXPECT_GE(g["dynamics"]["segments"][0]["steps"].get<int>(), 2);
+  EXPECT_LE(g["dynamics"]["segments"][0]["energy"].get<double>(), g["dynamics"]["segments"][0]["chord_energy"].get<double>());
+  EXPECT_TRUE(fs::exists(guided));
 }
 
 TEST_F(CliGpdm, RefusalsNameTheOption) {
@@ -67,6 +79,10 @@ TEST_F(CliGpdm, RefusalsNameTheOption) {
   r = run(fmt::format("synth {} --key frame:walk:5 --continue 1 -o {}", shq(plain), shq(path("c.bvh"))));
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("--dynamics"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("c.bvh")));
+  r = run(fmt::format("synth {} --key frame:walk:2 --key frame:walk:9 --path dynamics -o {}", shq(plain), shq(path("c.bvh"))));
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("--path dynamics needs a model trained with dynamics"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(path("c.bvh")));
 
   r = run(fmt::format("train {} --every 3 --iterations 5 --dynamics 1 --model sparse -o {}", walk_, shq(path("s.json"))));

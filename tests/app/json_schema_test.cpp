@@ -119,14 +119,14 @@ TEST_F(OneSchema, MapsQueryAndSynthAnswerAlikeFromTheCliAndTheApi) {
 
   // Synthesis: `synth --json` and POST /api/synth; the API adds the motion's
   // world positions and where to download it, the CLI the files it wrote.
-  auto s = run(fmt::format("synth {} --key frame:walk:0 --key frame:jump_down:10 --frames-per-segment 12 --path linear "
-                           "--json -o {}",
+  auto s = run(fmt::format("synth {} --key frame:walk:0 --key frame:jump_down:10 --frames-per-segment 12 --exact-timing "
+                           "--path linear --json -o {}",
                            shq(model()), shq(path("motion.bvh"))),
                false);
   ASSERT_EQ(s.code, 0) << s.output;
   const json cli_synth = json::parse(s.output);
   const json api_synth = api.post("/api/synth", {{"keys", {"frame:walk:0", "frame:jump_down:10"}}, {"path", "linear"},
-                                                 {"frames_per_segment", 12}});
+                                                 {"frames_per_segment", 12}, {"exact_timing", true}});
   EXPECT_EQ(differences(cli_synth, api_synth, {".output"}, {".id", ".bvh_url", ".positions"}),
             std::vector<std::string>{});
   EXPECT_EQ(cli_synth["frames"], api_synth["frames"]);

@@ -155,6 +155,86 @@ TEST(GpdmDynamics, MeanPredictionFollowsTheTrainingTrajectory) {
   }
 }
 
+// A circle walked twice, and dynamics that have learnt it.
+Eigen::MatrixXd circle(int n) {
+  Eigen::MatrixXd X(n, 2);
+  for (int i = 0; i < n; ++i) X.row(i) << std::cos(0.2 * i), std::sin(0.2 * i);
+  return X;
+}
+
+Eigen::VectorXd circle_theta() {
+  Eigen::VectorXd lt(4);
+  lt << 0.0, 0.0, -2.0, std::log(1e4);
+  return lt;
+}
+
+TEST(GpdmDynamics, PredictJacobianMatchesFiniteDifferences) {
+  const Eigen::MatrixXd X = circle(60);
+  for (int order : {1, 2}) {
+    GpdmDynamics d(order, false, {60}, circle_theta(), X);
+    // On the data and off it (inside the circle, where the linear term shows).
+    for (const Eigen::MatrixXd& h : {Eigen::MatrixXd(X.middleRows(20, order)), Eigen::MatrixXd(0.3 * X.middleRows(7, order))}) {
+      const Eigen::MatrixXd J = d.predict_jacobian(h);
+      ASSERT_EQ(J.rows(), 2);
+      ASSERT_EQ(J.cols(), 2 * order);
+      for (int o = 0; o < order; ++o)
+        for (int c = 0; c < 2; ++c) {
+          const double step = 1e-6;
+          Eigen::MatrixXd a = h, b = h;
+          a(h.rows() - 1 - o, c) += step;  // z = [x_{t-1}, x_{t-2}]: the last row first
+          b(h.rows() - 1 - o, c) -= step;
+          const Eigen::RowVectorXd fd = (d.predict_next(a) - d.predict_next(b)) / (2 * step);
+          for (int r = 0; r < 2; ++r)
+            EXPECT_NEAR(J(r, o * 2 + c), fd(r), 1e-6 * std::max(1.0, std::abs(fd(r))))
+                << "order " << order << " input " << o << " coordinate " << c;
+        }
+    }
+  }
+}
+
+TEST(GpdmDynamics, BridgeFollowsTheCircleNotTheChord) {
+  // From training point 10 to point 25 (3 rad round the circle) in 15 steps:
+  // the chord cuts across at radius cos(1.5) = 0.07; the bridge goes round.
+  const Eigen::MatrixXd X = circle(60);
+  for (int order : {1, 2}) {
+    GpdmDynamics d(order, false, {60}, circle_theta(), X);
+    const Eigen::MatrixXd history = X.middleRows(11 - order, order);
+    const Eigen::RowVectorXd end = X.row(25);
+    Eigen::MatrixXd chord(14, 2);
+    for (int t = 1; t < 15; ++t) chord.row(t - 1) = X.row(10) + (end - X.row(10)) * (t / 15.0);
+    const DynamicsBridge b = bridge_dynamics(d, history, end, chord);
+    ASSERT_EQ(b.points.rows(), 15);
+    EXPECT_EQ(b.points.row(14), end);
+    EXPECT_LT(b.energy, 0.01 * b.start_energy) << "order " << order;
+    EXPECT_NEAR(b.energy, bridge_energy(d, history, b.points), 1e-12 * (1 + b.energy));
+    for (int t = 0; t < 15; ++t) {
+      EXPECT_NEAR(b.points.row(t).norm(), 1.0, 0.1) << "order " << order << " step " << t + 1;
+      EXPECT_LT((b.points.row(t) - X.row(11 + t)).norm(), 0.1) << "order " << order << " step " << t + 1;
+    }
+    // A minimum: no coordinate moved either way lowers E.
+    for (int t = 0; t < 14; ++t)
+      for (int c = 0; c < 2; ++c)
+        for (double step : {-1e-4, 1e-4}) {
+          Eigen::MatrixXd p = b.points;
+          p(t, c) += step;
+          EXPECT_GE(bridge_energy(d, history, p), b.energy - 1e-12) << "order " << order << " step " << t + 1;
+        }
+  }
+}
+
+TEST(GpdmDynamics, BridgeRefusesBadShapes) {
+  const Eigen::MatrixXd X = circle(30);
+  GpdmDynamics d(2, false, {30}, circle_theta(), X);
+  const Eigen::RowVectorXd end = X.row(5);
+  EXPECT_THROW(bridge_dynamics(d, X.topRows(1), end, Eigen::MatrixXd::Zero(3, 2)), Error);  // history too short
+  EXPECT_THROW(bridge_dynamics(d, X.topRows(2), end, Eigen::MatrixXd::Zero(3, 3)), Error);  // 3 coordinates
+  EXPECT_THROW(bridge_energy(d, X.topRows(2), Eigen::MatrixXd::Zero(0, 2)), Error);        // no steps
+  // One step: nothing to move, E is that of the end alone.
+  const DynamicsBridge one = bridge_dynamics(d, X.topRows(2), end, Eigen::MatrixXd::Zero(0, 2));
+  EXPECT_EQ(one.points.rows(), 1);
+  EXPECT_DOUBLE_EQ(one.energy, (end - d.predict_next(X.topRows(2))).squaredNorm());
+}
+
 TEST(GpdmDynamics, JsonRoundTripAndBadFields) {
   const Eigen::MatrixXd Y = synthetic_data(18, 4);
   SgplvmOptions o;

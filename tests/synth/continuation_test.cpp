@@ -3,6 +3,7 @@
 // continuation keep walking, the root travelling forward at every stage.
 #include "synth/continuation.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -49,10 +50,32 @@ std::vector<Eigen::Vector2d> ground_track(const motion::Clip& clip, const motion
   return out;
 }
 
+// The dynamics model the tests share (training it takes most of their time).
+const model::PoseModel& shared_model() {
+  static const model::PoseModel m = dynamics_model(2, 500);  // 300 leaves the walk's dynamics weak on some CPUs
+  return m;
+}
+
+ResolvedKey frame_key(const model::PoseModel& m, const std::string& clip, int index) {
+  ResolvedKey k;
+  k.spec = parse_key_spec(fmt::format("frame:{}:{}", clip, index));
+  k.x = m.latent().row(maps::training_row(m, clip, index)).transpose();
+  k.description = k.spec.text;
+  return k;
+}
+
+// Mean distance of a path's frames to the nearest training point of rows [a, b].
+double mean_distance_to(const model::PoseModel& m, const Eigen::MatrixXd& path, int a, int b) {
+  double sum = 0;
+  for (Eigen::Index f = 0; f < path.rows(); ++f)
+    sum += (m.latent().middleRows(a, b - a + 1).rowwise() - path.row(f)).rowwise().norm().minCoeff();
+  return sum / static_cast<double>(path.rows());
+}
+
 TEST(Continuation, FromAWalkFrameKeepsWalking) {
   // Second order: the first-order mean at 15 fps settles after half a
   // second (bench/bench_gpdm.cpp has both).
-  const model::PoseModel m = dynamics_model(2);
+  const model::PoseModel& m = shared_model();
   ResolvedKey key;
   key.spec = parse_key_spec("frame:walk:10");
   key.x = m.latent().row(maps::training_row(m, "walk", 10)).transpose();
@@ -89,6 +112,61 @@ TEST(Continuation, FromAWalkFrameKeepsWalking) {
               r.metrics->reference->slide_p95);
 }
 
+TEST(DynamicsPath, FollowsTheWalkBetweenTwoOfItsFramesWhereTheChordCutsAcross) {
+  // Two walk frames 26 rows (1.7 s) apart: the walk's latent trajectory
+  // loops between them (the dynamics take about as many steps), the
+  // straight line cuts across.
+  const model::PoseModel& m = shared_model();
+  const std::vector<ResolvedKey> keys{frame_key(m, "walk", 4), frame_key(m, "walk", 30)};
+  const int a = maps::training_row(m, "walk", 4), b = maps::training_row(m, "walk", 30);
+  SynthOptions o;
+  o.tempo_data = true;
+  o.path = PathKind::Dynamics;
+  const SynthResult dyn = synthesize(m, keys, o);
+  o.path = PathKind::Linear;
+  const SynthResult lin = synthesize(m, keys, o);
+  ASSERT_EQ(dyn.dynamics.size(), 1u);
+  EXPECT_LT(dyn.dynamics[0].energy, 0.5 * dyn.dynamics[0].chord_energy);
+  // The key frames are the keys themselves.
+  EXPECT_EQ((dyn.path.row(0).transpose() - keys[0].x).norm(), 0.0);
+  EXPECT_EQ((dyn.path.row(dyn.path.rows() - 1).transpose() - keys[1].x).norm(), 0.0);
+  const double d_dyn = mean_distance_to(m, dyn.path, a, b), d_lin = mean_distance_to(m, lin.path, a, b);
+  std::printf("dynamics path: %d steps, E %.4g (chord %.4g); mean distance to the walk %.4g (straight: %.4g); "
+              "%d frames (straight: %d)\n",
+              dyn.dynamics[0].steps, dyn.dynamics[0].energy, dyn.dynamics[0].chord_energy, d_dyn, d_lin,
+              static_cast<int>(dyn.path.rows()), static_cast<int>(lin.path.rows()));
+  EXPECT_LT(d_dyn, 0.5 * d_lin);
+  EXPECT_NEAR(dyn.dynamics[0].steps, b - a, 8);  // about the walk's own time between them
+  // The motion quality targets of the data tempo (method.md §6.4-§6.5).
+  ASSERT_TRUE(dyn.metrics && dyn.metrics->reference);
+  const auto& c = dyn.metrics->clip;
+  const auto& ref = *dyn.metrics->reference;
+  EXPECT_LE(c.joint_speed_p99, 1.2 * ref.joint_speed_p99);
+  EXPECT_LE(c.slide_mean, 1.5 * ref.slide_mean + 1e-9);
+  EXPECT_LE(c.root_turn_rate_max, ref.root_turn_rate_max * (1 + 1e-9));
+}
+
+TEST(DynamicsPath, ThreeKeysCarryTheVelocityThroughTheMiddleOne) {
+  const model::PoseModel& m = shared_model();
+  const std::vector<ResolvedKey> keys{frame_key(m, "walk", 2), frame_key(m, "walk", 20), frame_key(m, "walk", 40)};
+  SynthOptions o;
+  o.tempo_data = true;
+  o.path = PathKind::Dynamics;
+  const SynthResult r = synthesize(m, keys, o);
+  ASSERT_EQ(r.dynamics.size(), 2u);
+  ASSERT_EQ(r.key_frames.size(), 3u);
+  for (const DynamicsSegment& seg : r.dynamics) {
+    EXPECT_GE(seg.steps, 2);
+    EXPECT_LE(seg.energy, seg.chord_energy);
+  }
+  const Eigen::Index k = r.key_frames[1];
+  ASSERT_GT(k, 0);
+  ASSERT_LT(k + 1, r.path.rows());
+  // No corner at the middle key: the steps into and out of it point the same way.
+  const Eigen::RowVectorXd in = r.path.row(k) - r.path.row(k - 1), out = r.path.row(k + 1) - r.path.row(k);
+  EXPECT_GT(in.dot(out) / (in.norm() * out.norm()), 0.9);
+}
+
 TEST(Continuation, RefusesAModelWithoutDynamics) {
   const model::PoseModel m = dynamics_model(0, 0);
   ResolvedKey key;
@@ -98,6 +176,16 @@ TEST(Continuation, RefusesAModelWithoutDynamics) {
     FAIL() << "a model without dynamics was continued";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("--dynamics"), std::string::npos) << e.what();
+  }
+  ResolvedKey other;
+  other.x = m.latent().row(5).transpose();
+  SynthOptions o;
+  o.path = PathKind::Dynamics;
+  try {
+    synthesize(m, {key, other}, o);
+    FAIL() << "a model without dynamics gave a dynamics path";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--path dynamics"), std::string::npos) << e.what();
   }
 }
 

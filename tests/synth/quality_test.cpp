@@ -28,21 +28,25 @@ const std::vector<std::string> kSampleKeys = {"frame:walk:0", "frame:jump_down:4
 // but one: the joint speed max (≤ 1.5 × training's) is asserted on the motion
 // before the foot lock (with either timing it is only printed after it), because the lock's blends still make a spike on some
 // CMU confident paths (printed; bench/bench_quality.cpp gives the table).
-// With 1.5 s per segment: no foot below the floor, the keys the lock leaves
-// alone reached, and where that timing is faster than the training clips'
-// range allows (a speed, turn or slide target missed) the result says so
-// (over_range > 1).  Feet locked somewhere.
+// With 1.5 s per segment: segments faster than the training clips' range
+// are slowed to it, so the same targets hold, and each segment lasts the
+// 1.5 s asked or what it needs, whichever is longer.  With exact timing: no
+// foot below the floor, the keys the lock leaves alone reached, and where
+// that timing is faster than the range allows (a speed, turn or slide
+// target missed) the result says so (over_range > 1).  Feet locked
+// somewhere.
 void expect_targets(const TrainedRig& rig, const std::vector<std::string>& keys) {
   int locked = 0;
   QueryContext ctx;
   ctx.nearest = true;
   for (PathKind path : {PathKind::Linear, PathKind::Spline, PathKind::Confident})
-    for (int timing = 0; timing < 2; ++timing) {
+    for (int timing = 0; timing < 3; ++timing) {
       SynthOptions o;
       o.path = path;
       o.frame_time = source_frame_time(rig.model);
       if (timing == 0) o.tempo_data = true;
       else o.segment_seconds = {1.5};
+      o.exact_timing = timing == 2;
       QualityRun run = evaluate(rig, keys, o, ctx);
       SCOPED_TRACE(rig.spec.name + " " + run.label);
       ASSERT_TRUE(run.metrics.reference.has_value());
@@ -57,7 +61,16 @@ void expect_targets(const TrainedRig& rig, const std::vector<std::string>& keys)
         if (!miss.starts_with("joint speed max")) missed.push_back(miss);
         else std::cout << "  after the foot lock (" << rig.spec.name << " " << run.label << "): " << miss << "\n";
       }
-      if (timing == 0) {
+      if (timing == 1) {
+        EXPECT_TRUE(missed.empty()) << all;
+        for (size_t k = 0; k < run.result.segment_seconds.size(); ++k) {
+          const double given = run.result.segment_seconds[k], need = run.result.segment_need_seconds[k];
+          EXPECT_NEAR(run.result.segment_asked_seconds[k], 1.5, o.frame_time);
+          EXPECT_EQ(run.result.slowed[k], need > run.result.segment_asked_seconds[k]);
+          EXPECT_GE(given, std::min(need, 1.5) - o.frame_time) << "segment " << k;
+          EXPECT_LE(given, std::max(need, 1.5) + o.frame_time) << "segment " << k;
+        }
+      } else if (timing == 0) {
         EXPECT_TRUE(missed.empty()) << all;
         int fewest = *std::min_element(run.result.key_frames.begin() + 1, run.result.key_frames.end());
         for (size_t k = 1; k < run.result.key_frames.size(); ++k)
@@ -88,6 +101,7 @@ TEST(Quality, OutputRateAndSecondsSetTheFrames) {
   ctx.nearest = true;
   SynthOptions o;
   o.segment_seconds = {1.0, 2.0, 0.5};
+  o.exact_timing = true;  // the frames asked, however fast
   o.frame_time = 1.0 / 60;
   QualityRun a = evaluate(rig, kSampleKeys, o, ctx);
   EXPECT_EQ(a.result.key_frames, (std::vector<int>{0, 60, 180, 210}));
@@ -104,6 +118,7 @@ TEST(Quality, OutputRateAndSecondsSetTheFrames) {
   // A total duration shared by latent length.
   SynthOptions d;
   d.duration = 6.0;
+  d.exact_timing = true;
   d.frame_time = 1.0 / 30;
   QualityRun c = evaluate(rig, kSampleKeys, d, ctx);
   EXPECT_NEAR(c.result.clip.frame_count() - 1, 180, 2);
