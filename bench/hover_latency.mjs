@@ -3,7 +3,8 @@
 //   1. GET /api/pose alone (HTTP + prediction + FK + JSON), N requests over
 //      the latent box, one after another (keep-alive), as the page sends them;
 //   2. with --browser (Debian's chromium via web/node_modules/playwright-core):
-//      the page's own hover -> pose drawn in 3-D (window.studio.stats.hover)
+//      the page's own hover -> pose drawn in 3-D (its posemap:hover measures,
+//      read through tests/web/studio_hooks.js)
 //      for N mouse moves across the latent picture.
 // Prints medians and p90s.  No pass/fail: a benchmark, not a test.
 //
@@ -11,7 +12,7 @@
 // (a model of the samples: build/posemap samples -o /tmp/s &&
 //  build/posemap train /tmp/s/*.bvh --iterations 200 -o /tmp/s/model.json)
 import { spawn } from 'node:child_process';
-import { existsSync } from 'node:fs';
+import { existsSync, readFileSync } from 'node:fs';
 import { createServer } from 'node:net';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -80,8 +81,14 @@ try {
           '--enable-unsafe-swiftshader', '--use-angle=swiftshader'],
       });
       const page = await browser.newPage({ viewport: { width: 1600, height: 1000 } });
+      // The studio's test hooks (window.studio), served beside the page's
+      // module; the shipped page has none (tests/web/studio_hooks.js).
+      const hooks = readFileSync(path.join(root, 'tests', 'web', 'studio_hooks.js'), 'utf8');
+      await page.route('**/__studio_hooks.js', (r) => r.fulfill({ body: hooks, contentType: 'text/javascript' }));
       await page.goto(url);
-      await page.waitForFunction(() => window.studio && window.studio.ready && window.studio.state.field, null, { timeout: 60000 });
+      await page.waitForFunction(() => document.body.dataset.ready === 'true', null, { timeout: 60000 });
+      await page.addScriptTag({ url: '/__studio_hooks.js', type: 'module' });
+      await page.waitForFunction(() => window.studio && window.studio.state.field, null, { timeout: 60000 });
       const lbox = await page.locator('#latent').boundingBox();
       const rect = await page.evaluate(() => window.studio.latentRect());
       await page.evaluate(() => (window.studio.stats.hover.length = 0));

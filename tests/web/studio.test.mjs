@@ -198,9 +198,25 @@ try {
 
   const waitFor = (fn, arg, timeout = 60000) => page.waitForFunction(fn, arg, { timeout, polling: 50 });
 
+  // The test hooks (window.studio: the page's store, latencies, the latent
+  // plot's geometry) are not in the shipped page: tests/web/studio_hooks.js
+  // is served beside the page's module (same origin, as the CSP demands) and
+  // added once the page says body[data-ready].
+  const hooksSource = readFileSync(path.join(here, 'studio_hooks.js'), 'utf8');
+  await context.route('**/__studio_hooks.js', (route) => route.fulfill({ body: hooksSource, contentType: 'text/javascript' }));
+  async function openStudio(p) {
+    await p.waitForFunction(() => document.body.dataset.ready === 'true', null, { timeout: 60000 });
+    await p.addScriptTag({ url: '/__studio_hooks.js', type: 'module' });
+    await p.waitForFunction(() => window.studio && window.studio.ready, null, { timeout: 10000 });
+  }
+
   // ---------------------------------------------------------------- start
   await page.goto(url);
-  await waitFor(() => window.studio && window.studio.ready);
+  await waitFor(() => document.body.dataset.ready === 'true');
+  const shipped = await page.evaluate(async () => ({ global: 'studio' in window, bundle: await (await fetch('/app.js')).text() }));
+  check(!shipped.global && !/latentPixel|zoomLatent|viewerRenderMs/.test(shipped.bundle) && shipped.bundle.length > 1000,
+    'the shipped page carries no test hooks (no window.studio, none of their functions in app.js)');
+  await openStudio(page);
   const title = await page.title();
   check(/posemap/i.test(title), `page loaded from the binary (title "${title}")`);
   await shot('start');
@@ -428,7 +444,8 @@ try {
   // ---------------------------------------------------- reload keeps work
   const work = await page.evaluate(() => ({ labels: window.studio.state.labels.slice(), base: window.studio.state.base, keys: window.studio.state.keys.map((k) => k.x), iters: document.getElementById('opt-iterations').value }));
   await page.reload();
-  await waitFor(() => window.studio && window.studio.ready && window.studio.state.maps && window.studio.state.region);
+  await openStudio(page);
+  await waitFor(() => window.studio.state.maps && window.studio.state.region);
   const after = await page.evaluate(() => ({ labels: window.studio.state.labels.slice(), base: window.studio.state.base, keys: window.studio.state.keys.map((k) => k.x), iters: document.getElementById('opt-iterations').value }));
   check(JSON.stringify(after) === JSON.stringify(work), `reload keeps base, labels, keys and the form (${after.keys.length} keys, base ${after.base})`);
 
@@ -574,7 +591,8 @@ try {
   const page2 = await context.newPage();
   page2.on('pageerror', (e) => consoleErrors.push(String(e)));
   await page2.goto(url);
-  await page2.waitForFunction(() => window.studio && window.studio.ready && window.studio.state.model, null, { timeout: 30000 });
+  await openStudio(page2);
+  await page2.waitForFunction(() => window.studio.state.model, null, { timeout: 30000 });
   const model1 = await page.evaluate(() => window.studio.state.modelId);
   check((await page2.evaluate(() => window.studio.state.modelId)) === model1, 'a second page shows the same model');
   // A long job started in the second page: the first learns of it.

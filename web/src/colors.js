@@ -37,3 +37,9 @@ export const LEVEL_NAMES = [
 ];
 
 export const KEY_COLORS = { start: '#52c41a', target: '#faad14', end: '#ff4d4f' };
+
+// The grey of level L of B on the pose maps (L1 darkest, LB brightest).
+export function levelGrey(L, B) {
+  const g = Math.round(18 + ((L - 1) / Math.max(1, B - 1)) * 222);
+  return [g, g, g];
+}

@@ -1,9 +1,10 @@
 // A canvas that shows a G×G grid over the latent box with overlays, and turns
 // pointer positions into latent coordinates.  The latent picture and the five
-// pose maps are both GridPlots.
+// pose maps are both GridPlots.  The axes and the hover cursor are drawn
+// here, once for every plot.
+import { measure } from './dom.js';
 
 export class GridPlot {
-  static drawMs = [];  // time of each draw(), ms
   constructor(canvas, { margin = { l: 8, r: 8, t: 8, b: 8 } } = {}) {
     this.canvas = canvas;
     this.ctx = canvas.getContext('2d');
@@ -93,6 +94,12 @@ export class GridPlot {
     this.box = { min: [b.min[0] + dx, b.min[1] + dy], max: [b.max[0] + dx, b.max[1] + dy] };
     this.invalidate();
   }
+  // A new model: until its pictures arrive nothing of the old one shows.
+  reset(box) {
+    this.setGrid(2, [0, 0, 0, 0], () => [12, 13, 15]);
+    this.setOverlay(0, null);
+    this.setBox(box);
+  }
   resetView() {
     if (this.dataBox) this.setBox(this.dataBox);
   }
@@ -171,8 +178,7 @@ export class GridPlot {
   draw() {
     const t0 = performance.now();
     this.drawBody();
-    GridPlot.drawMs.push(performance.now() - t0);  // for bench/hover_latency.mjs
-    if (GridPlot.drawMs.length > 500) GridPlot.drawMs.shift();
+    measure('plot-draw', t0); // bench/hover_latency.mjs
   }
 
   drawBody() {
@@ -243,6 +249,49 @@ export class GridPlot {
     this.onDrawStatic?.(ctx, p);
   }
 
+  // A frame and tick labels around the plot rectangle p.
+  drawAxes(ctx, p) {
+    const b = this.box;
+    ctx.strokeStyle = '#3a4048';
+    ctx.lineWidth = 1;
+    ctx.strokeRect(p.x + 0.5, p.y + 0.5, p.w - 1, p.h - 1);
+    ctx.fillStyle = '#8b939d';
+    ctx.font = '10px system-ui';
+    for (const v of ticks(b.min[0], b.max[0])) {
+      const [x] = this.toPixel(v, b.min[1]);
+      ctx.fillRect(x, p.y + p.h, 1, 4);
+      ctx.textAlign = 'center';
+      ctx.fillText(v.toFixed(1), x, p.y + p.h + 15);
+    }
+    for (const v of ticks(b.min[1], b.max[1])) {
+      const [, y] = this.toPixel(b.min[0], v);
+      ctx.fillRect(p.x - 4, y, 4, 1);
+      ctx.textAlign = 'right';
+      ctx.fillText(v.toFixed(1), p.x - 6, y + 3);
+    }
+    ctx.textAlign = 'start';
+  }
+
+  // The hover crosshair at the latent point `at` (nothing when it is outside
+  // the plot): white on the latent picture, cyan on the pose maps.
+  drawCursor(ctx, at, { line = 'rgba(255,255,255,0.35)', dot = '#ffffff', r = 5 } = {}) {
+    if (!at || !this.box) return;
+    const [x, y] = this.toPixel(at[0], at[1]);
+    if (!this.inside(x, y, 0)) return;
+    const p = this.rect();
+    ctx.save();
+    ctx.strokeStyle = line;
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    ctx.moveTo(p.x, y);
+    ctx.lineTo(p.x + p.w, y);
+    ctx.moveTo(x, p.y);
+    ctx.lineTo(x, p.y + p.h);
+    ctx.stroke();
+    ring(ctx, x, y, r, dot, 1.5);
+    ctx.restore();
+  }
+
   installPointer() {
     const c = this.canvas;
     const pos = (e) => {
@@ -271,6 +320,32 @@ export class GridPlot {
       this.emit('context', this.toLatent(px, py), [px, py], e);
     });
   }
+}
+
+// Round tick values: steps of 1, 2 or 5 times a power of ten.
+function ticks(lo, hi) {
+  const span = hi - lo;
+  const step = Math.pow(10, Math.floor(Math.log10(span / 4)));
+  const s = span / step > 20 ? step * 5 : span / step > 8 ? step * 2 : step;
+  const out = [];
+  for (let v = Math.ceil(lo / s) * s; v <= hi + 1e-12; v += s) out.push(v);
+  return out;
+}
+
+export function ring(ctx, x, y, r, colour, w) {
+  ctx.strokeStyle = colour;
+  ctx.lineWidth = w;
+  ctx.beginPath();
+  ctx.arc(x, y, r, 0, Math.PI * 2);
+  ctx.stroke();
+}
+
+// A filled disc.
+export function dot(ctx, x, y, r, colour) {
+  ctx.fillStyle = colour;
+  ctx.beginPath();
+  ctx.arc(x, y, r, 0, Math.PI * 2);
+  ctx.fill();
 }
 
 function gridToCanvas(G, values, rgbaOf) {

@@ -4,6 +4,7 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { PART_COLORS } from './colors.js';
+import { measure } from './dom.js';
 
 class Figure {
   constructor(scene, { opacity = 1, tint = null } = {}) {
@@ -309,7 +310,7 @@ export class Viewer {
     this.needsRender = false;
     const t0 = performance.now();
     this.renderer.render(this.scene, this.camera);
-    this.lastRenderMs = performance.now() - t0;
+    measure('render', t0);
     const cbs = this.onRendered;
     this.onRendered = [];
     for (const fn of cbs) fn();

@@ -1,0 +1,169 @@
+// Key points and synthesis: the key list (reorder, delete, undo, keep keys
+// of an older model), Generate through the keys, Continue by the dynamics.
+// The latent panel places and drags the keys through the actions below.
+import { getJson, postJson } from './api.js';
+import { KEY_COLORS } from './colors.js';
+import { $, fmt, toast, typing } from './dom.js';
+import { keyLabel, keyRole, staleKey } from './model_util.js';
+import { playMotion, stopPlayback } from './player.js';
+import { store } from './store.js';
+
+export function mountKeysPanel() {
+  $('undo').addEventListener('click', undo);
+  $('restamp-keys').addEventListener('click', () => {
+    pushUndo();
+    for (const k of store.state.keys) {
+      k.model = store.state.modelId;
+      updateKeyHeight(k);
+    }
+    store.notify('keys');
+  });
+  $('clear-keys').addEventListener('click', () => {
+    if (store.state.keys.length) pushUndo();
+    store.set({ keys: [], motion: null });
+    stopPlayback();
+  });
+  $('opt-tempo').addEventListener('change', () => {
+    $('fps-label').style.visibility = $('opt-tempo').value === 'data' ? 'hidden' : 'visible';
+  });
+  $('generate').addEventListener('click', () => generateMotion({
+    keys: store.state.keys.map((k) => ({ x: k.x })),
+    path: $('opt-path').value,
+    tempo: $('opt-tempo').value,
+    frames_per_segment: Number($('opt-fps').value),
+    smooth: $('opt-smooth').checked,
+  }));
+  // Continue: the model's dynamics from the last key (docs/api.md, "continue").
+  $('continue').addEventListener('click', () => generateMotion({
+    keys: [{ x: store.state.keys[store.state.keys.length - 1].x }],
+    continue: Number($('opt-continue').value),
+  }));
+  document.addEventListener('keydown', (e) => {
+    if (typing(e)) return;
+    if ((e.ctrlKey || e.metaKey) && e.key === 'z') {
+      e.preventDefault();
+      undo();
+    } else if ((e.key === 'Delete' || e.key === 'Backspace') && store.state.hoverKey != null) {
+      removeKey(store.state.hoverKey);
+      store.set({ hoverKey: null });
+    }
+  });
+  store.subscribe(['keys', 'modelId', 'model'], renderKeys);
+  store.subscribe(['hoverKey', 'dragKey'], highlightKeys);
+  store.subscribe(['undo'], ({ undo: u }) => ($('undo').disabled = u.length === 0));
+}
+
+export async function updateKeyHeight(k) {
+  try {
+    const pose = await getJson(`/api/pose?x=${k.x[0]}&y=${k.x[1]}&positions=0`);
+    k.h = pose.height;
+    store.notify('keys');
+  } catch {
+    /* keep the old value */
+  }
+}
+
+// Undo: each key edit pushes the keys (and any motion it discards) first.
+const snapshot = () => ({ keys: store.state.keys.map((k) => ({ ...k, x: [...k.x] })), motion: store.state.motion });
+function pushUndo(entry = snapshot()) {
+  const u = store.state.undo;
+  u.push(entry);
+  if (u.length > 50) u.shift();
+  store.notify('undo');
+}
+function undo() {
+  const u = store.state.undo.pop();
+  if (!u) return;
+  store.set({ keys: u.keys, motion: u.motion, frame: 0 });
+  store.notify('undo');
+}
+
+// An edit of the key list: undoable, and the motion through the old keys goes.
+function editKeys(edit) {
+  pushUndo();
+  edit(store.state.keys);
+  store.set({ motion: null });
+  stopPlayback();
+  store.notify('keys');
+}
+
+export function addKey(x) {
+  const k = { x, model: store.state.modelId };
+  // A new target goes before the end.
+  editKeys((keys) => (keys.length < 2 ? keys.push(k) : keys.splice(keys.length - 1, 0, k)));
+  updateKeyHeight(k);
+}
+
+export function removeKey(i) {
+  editKeys((keys) => keys.splice(i, 1));
+}
+
+function moveKey(i, d) {
+  const j = i + d;
+  if (j < 0 || j >= store.state.keys.length) return;
+  editKeys((keys) => ([keys[i], keys[j]] = [keys[j], keys[i]]));
+}
+
+// Dragging a key: one undo step for the whole drag, pushed when it ends.
+let dragFrom = null;
+export function beginDrag(k) {
+  dragFrom = snapshot();
+  store.set({ dragKey: k });
+}
+export function endDrag() {
+  const k = store.state.dragKey;
+  if (k == null) return;
+  if (dragFrom) pushUndo(dragFrom);
+  dragFrom = null;
+  store.set({ dragKey: null });
+  updateKeyHeight(store.state.keys[k]);
+}
+
+function renderKeys() {
+  const { keys, model, modelId } = store.state;
+  const list = $('key-list');
+  list.innerHTML = '';
+  const n = keys.length;
+  keys.forEach((k, i) => {
+    const li = document.createElement('li');
+    const role = keyRole(i, n);
+    const stale = staleKey(k, modelId);
+    if (stale) li.classList.add('stale');
+    li.innerHTML = `<span class="key-badge" style="background:${KEY_COLORS[role]}">${keyLabel(i, n)}</span>
+      <span class="coords mono" title="${role}">(${fmt(k.x[0])}, ${fmt(k.x[1])})${k.h != null && !stale ? ` <span class="muted">h ${fmt(k.h, 0)}</span>` : ''}${stale ? ' <span class="warn">older model</span>' : ''}</span>
+      <button class="mv" data-d="-1" title="Move earlier" aria-label="Move key ${keyLabel(i, n)} earlier">▲</button><button class="mv" data-d="1" title="Move later" aria-label="Move key ${keyLabel(i, n)} later">▼</button>
+      <button class="x" title="Delete this key" aria-label="Delete key ${keyLabel(i, n)}">×</button>`;
+    li.querySelectorAll('.mv').forEach((b) => b.addEventListener('click', () => moveKey(i, Number(b.dataset.d))));
+    li.querySelector('.x').addEventListener('click', () => removeKey(i));
+    li.addEventListener('mouseenter', () => store.set({ hoverKey: i }));
+    li.addEventListener('mouseleave', () => store.set({ hoverKey: null }));
+    list.appendChild(li);
+  });
+  highlightKeys();
+  const stale = keys.some((k) => staleKey(k, modelId));
+  $('restamp-keys').hidden = !stale;
+  $('generate').disabled = n < 2 || !model || stale;
+  $('continue').disabled = n < 1 || !model || stale || !model.dynamics || model.dynamics === 'none';
+  $('generate').title = stale ? 'Some keys were placed on an older model: keep them (button) or clear them first' : 'Synthesise a motion through the keys';
+}
+
+// The key under the cursor (on the picture or in the list) or being dragged.
+function highlightKeys() {
+  const { hoverKey, dragKey } = store.state;
+  [...$('key-list').children].forEach((li, i) => li.classList.toggle('hl', i === hoverKey || i === dragKey));
+}
+
+async function generateMotion(body) {
+  $('generate').disabled = true;
+  $('synth-status').textContent = 'generating…';
+  try {
+    const r = await postJson('/api/synth', body);
+    $('synth-status').innerHTML = `${r.frames} frames · ${fmt(r.frames * r.frame_time, 1)} s · mean h ${fmt(r.mean_height, 1)} (straight ${fmt(r.straight_mean_height, 1)})`;
+    playMotion(r);
+  } catch (e) {
+    toast(`Generate: ${e.message}`);
+    $('synth-status').textContent = '';
+  } finally {
+    $('generate').disabled = store.state.keys.length < 2;
+  }
+}

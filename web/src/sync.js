@@ -1,0 +1,86 @@
+// The page and the server: the model shown (loaded whole when its revision
+// changes, here or in another tab), the clip list and the job from
+// /api/status (polled), and the model files (open, save) in the top bar.
+import { getJson, postText } from './api.js';
+import { $, toast } from './dom.js';
+import { setBase } from './maps_panel.js';
+import { GRID } from './model_util.js';
+import { stopPlayback } from './player.js';
+import { showPose } from './pose_view.js';
+import { store } from './store.js';
+
+export function mountModelFiles() {
+  $('open-model').addEventListener('change', async (e) => {
+    const f = e.target.files[0];
+    e.target.value = '';
+    if (!f) return;
+    try {
+      await postText('/api/model', await f.text());
+      await syncWithServer();
+      toast(`Opened ${f.name}`, 'info');
+    } catch (err) {
+      toast(`${f.name}: ${err.message}`);
+    }
+  });
+  store.subscribe(['model'], ({ model: m }) => {
+    $('latent-empty').style.display = m ? 'none' : 'flex';
+    if (!m) return;
+    $('model-status').textContent = `${m.segments.length} clips · ${m.frames} frames · D = ${m.features} · ${m.encoding}`;
+    $('model-status').classList.add('ready');
+    $('save-model').classList.remove('disabled');
+  });
+}
+
+let seenClips = null;
+export async function refreshStatus() {
+  const s = await getJson('/api/status');
+  if (s.clips_revision !== seenClips) {
+    seenClips = s.clips_revision;
+    store.set({ clips: s.clips });
+  }
+  if (s.job) store.set({ job: s.job });
+  return s;
+}
+
+// Every page learns of models, clips and jobs changed elsewhere (another
+// tab, a script): /api/status carries revisions, polled once a second.
+let loadingModel = false;
+export async function syncWithServer() {
+  try {
+    const s = await refreshStatus();
+    const id = s.model?.id ?? null;
+    if (id !== null && id !== store.state.modelId && !loadingModel) {
+      loadingModel = true;
+      try {
+        await loadModel();
+      } finally {
+        loadingModel = false;
+      }
+    }
+  } catch {
+    /* the server went away for a moment: try again next time */
+  }
+}
+
+export async function loadModel() {
+  $('latent-busy').hidden = false;
+  const m = await getJson('/api/model');
+  const s = store.state;
+  const changed = s.modelId != null && m.id !== s.modelId;
+  // Keys survive a model change but are marked as placed on the older model
+  // (their latent points mean other poses now) until the user keeps them.
+  for (const k of s.keys) if (k.model == null) k.model = m.id;
+  stopPlayback();
+  // Until the new heat map and maps arrive, nothing of the old model shows.
+  store.set({ model: m, modelId: m.id, motion: null, region: null, field: null, maps: null });
+  store.set({ field: await getJson(`/api/latent/grid?grid=${GRID}`) });
+  const base = !s.base.startsWith('frame:') || !changed ? s.base : 'mean';
+  await setBase(base).catch(() => setBase('mean'));
+  $('latent-busy').hidden = true;
+  // Show a pose at once: the first training frame.
+  const first = m.segments[0];
+  const at = m.latent[first.first_row];
+  const pose = await getJson(`/api/pose?x=${at[0]}&y=${at[1]}`);
+  showPose(pose.positions, `${first.name} · frame 0`);
+  if (changed && s.keys.length) toast('The model changed: the keys were placed on the older model (see the key list).', 'info');
+}
