@@ -81,13 +81,11 @@ try {
           '--enable-unsafe-swiftshader', '--use-angle=swiftshader'],
       });
       const page = await browser.newPage({ viewport: { width: 1600, height: 1000 } });
-      // The studio's test hooks (window.studio), served beside the page's
-      // module; the shipped page has none (tests/web/studio_hooks.js).
-      const hooks = readFileSync(path.join(root, 'tests', 'web', 'studio_hooks.js'), 'utf8');
-      await page.route('**/__studio_hooks.js', (r) => r.fulfill({ body: hooks, contentType: 'text/javascript' }));
+      // The studio's test hooks (window.studio), evaluated in the page once
+      // it is ready; the shipped page has none (tests/web/studio_hooks.js).
       await page.goto(url);
       await page.waitForFunction(() => document.body.dataset.ready === 'true', null, { timeout: 60000 });
-      await page.addScriptTag({ url: '/__studio_hooks.js', type: 'module' });
+      await page.evaluate(readFileSync(path.join(root, 'tests', 'web', 'studio_hooks.js'), 'utf8'));
       await page.waitForFunction(() => window.studio && window.studio.state.field, null, { timeout: 60000 });
       const lbox = await page.locator('#latent').boundingBox();
       const rect = await page.evaluate(() => window.studio.latentRect());

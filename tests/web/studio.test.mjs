@@ -200,14 +200,11 @@ try {
 
   // The test hooks (window.studio: the page's store, latencies, the latent
   // plot's geometry) are not in the shipped page: tests/web/studio_hooks.js
-  // is served beside the page's module (same origin, as the CSP demands) and
-  // added once the page says body[data-ready].
+  // is evaluated in the page once it says body[data-ready].
   const hooksSource = readFileSync(path.join(here, 'studio_hooks.js'), 'utf8');
-  await context.route('**/__studio_hooks.js', (route) => route.fulfill({ body: hooksSource, contentType: 'text/javascript' }));
   async function openStudio(p) {
     await p.waitForFunction(() => document.body.dataset.ready === 'true', null, { timeout: 60000 });
-    await p.addScriptTag({ url: '/__studio_hooks.js', type: 'module' });
-    await p.waitForFunction(() => window.studio && window.studio.ready, null, { timeout: 10000 });
+    await p.evaluate(hooksSource);
   }
 
   // ---------------------------------------------------------------- start

@@ -2,7 +2,6 @@
 // pointer positions into latent coordinates.  The latent picture and the five
 // pose maps are both GridPlots.  The axes and the hover cursor are drawn
 // here, once for every plot.
-import { measure } from './dom.js';
 
 export class GridPlot {
   constructor(canvas, { margin = { l: 8, r: 8, t: 8, b: 8 } } = {}) {
@@ -176,12 +175,6 @@ export class GridPlot {
   }
 
   draw() {
-    const t0 = performance.now();
-    this.drawBody();
-    measure('plot-draw', t0); // bench/hover_latency.mjs
-  }
-
-  drawBody() {
     this.dirty = false;
     const dpr = window.devicePixelRatio || 1;
     const r = this.canvas.getBoundingClientRect();

@@ -4,7 +4,6 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { PART_COLORS } from './colors.js';
-import { measure } from './dom.js';
 
 class Figure {
   constructor(scene, { opacity = 1, tint = null } = {}) {
@@ -308,9 +307,7 @@ export class Viewer {
     const moved = this.controls.update();
     if (!this.needsRender && !moved) return;
     this.needsRender = false;
-    const t0 = performance.now();
     this.renderer.render(this.scene, this.camera);
-    measure('render', t0);
     const cbs = this.onRendered;
     this.onRendered = [];
     for (const fn of cbs) fn();
