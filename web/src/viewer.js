@@ -307,9 +307,7 @@ export class Viewer {
     const moved = this.controls.update();
     if (!this.needsRender && !moved) return;
     this.needsRender = false;
-    const t0 = performance.now();
     this.renderer.render(this.scene, this.camera);
-    this.lastRenderMs = performance.now() - t0;
     const cbs = this.onRendered;
     this.onRendered = [];
     for (const fn of cbs) fn();
