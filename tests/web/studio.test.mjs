@@ -227,6 +227,10 @@ try {
     await waitFor(() => document.querySelectorAll('#clip-list li').length > 0);
     check((await page.locator('#clip-list li').count()) > 0, 'clips listed');
     await page.fill('#opt-iterations', '200');
+    // With dynamics, for the dynamics path and Continue (offered only then).
+    check(await page.evaluate(() => document.querySelector('#opt-path option[value="dynamics"]').disabled),
+      'no dynamics path before a model with dynamics');
+    await page.selectOption('#opt-dynamics', '2-balanced');
     // The page's defaults (the continuous encoding) throughout.
     check((await page.inputValue('#opt-encoding')) === 'continuous', 'the default encoding is continuous');
     await page.click('#train');
@@ -508,6 +512,25 @@ try {
   const framesLine = text.match(/Frames:\s*(\d+)/);
   check(framesLine && Number(framesLine[1]) === motion.frames, `BVH has ${framesLine?.[1]} frames = the motion's ${motion.frames}`);
   check(new RegExp(`\\b${motion.frames}\\b`).test(inspect), 'inspect reports the same frame count');
+
+  // ------------------------------------------- the dynamics: path and Continue
+  if (!preloaded) {
+    check(!(await page.evaluate(() => document.querySelector('#opt-path option[value="dynamics"]').disabled)),
+      'the dynamics path is offered for a model with dynamics');
+    const nextMotion = async (button) => {
+      await page.evaluate(() => { window.__motionBefore = window.studio.state.motion; });
+      await page.click(button);
+      await waitFor(() => window.studio.state.motion && window.studio.state.motion !== window.__motionBefore, null, 60000);
+      return page.evaluate(() => ({ frames: window.studio.state.motion.frames, status: document.getElementById('synth-status').textContent }));
+    };
+    await page.selectOption('#opt-path', 'dynamics');
+    const guided = await nextMotion('#generate');
+    check(guided.frames > 10 && /dynamics: \d+( \+ \d+)* steps/.test(guided.status),
+      `a motion along the dynamics: ${guided.frames} frames, "${guided.status}"`);
+    const continued = await nextMotion('#continue');
+    check(continued.frames > 10, `Continue by the dynamics: ${continued.frames} frames`);
+    await page.selectOption('#opt-path', 'confident');
+  }
 
   // ------------------------------------------------ training clip playback
   const segs = await page.evaluate(() => window.studio.state.model.segments.map((g) => ({ name: g.name, rows: g.rows, first: g.first_row })));

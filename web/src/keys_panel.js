@@ -143,7 +143,11 @@ function renderKeys() {
   const stale = keys.some((k) => staleKey(k, modelId));
   $('restamp-keys').hidden = !stale;
   $('generate').disabled = n < 2 || !model || stale;
-  $('continue').disabled = n < 1 || !model || stale || !model.dynamics || model.dynamics === 'none';
+  const dynamics = !!model && !!model.dynamics && model.dynamics !== 'none';
+  $('continue').disabled = n < 1 || !model || stale || !dynamics;
+  // The dynamics path needs a model with dynamics.
+  $('opt-path').querySelector('option[value="dynamics"]').disabled = !dynamics;
+  if (!dynamics && $('opt-path').value === 'dynamics') $('opt-path').value = 'linear';
   $('generate').title = stale ? 'Some keys were placed on an older model: keep them (button) or clear them first' : 'Synthesise a motion through the keys';
 }
 
@@ -158,7 +162,12 @@ async function generateMotion(body) {
   $('synth-status').textContent = 'generating…';
   try {
     const r = await postJson('/api/synth', body);
-    $('synth-status').innerHTML = `${r.frames} frames · ${fmt(r.frames * r.frame_time, 1)} s · mean h ${fmt(r.mean_height, 1)} (straight ${fmt(r.straight_mean_height, 1)})`;
+    const slowed = (r.retiming?.slowed || []).map((s, i) => (s ? i + 1 : 0)).filter((i) => i);
+    const notes = [
+      slowed.length ? `segment${slowed.length > 1 ? 's' : ''} ${slowed.join(', ')} slowed to the training clips' pace` : '',
+      r.dynamics ? `dynamics: ${r.dynamics.segments.map((s) => s.steps).join(' + ')} steps` : '',
+    ].filter((t) => t);
+    $('synth-status').textContent = `${r.frames} frames · ${fmt(r.frames * r.frame_time, 1)} s · mean h ${fmt(r.mean_height, 1)} (straight ${fmt(r.straight_mean_height, 1)})${notes.map((t) => ` · ${t}`).join('')}`;
     playMotion(r);
   } catch (e) {
     toast(`Generate: ${e.message}`);
