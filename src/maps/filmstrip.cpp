@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "base/error.h"
 #include "motion/fk.h"
@@ -66,11 +67,18 @@ Image render_poses(const motion::Skeleton& s, const motion::FrameMatrix& poses, 
     for (const auto& p : pos)
       for (const auto& q : p) floor = std::min(floor, q[up]);
   }
-  // One scale for every cell: the largest extent of any pose about its root.
+  // The figure is the motion root's subtree: joints above it (Bandai's
+  // joint_Root, left at the world origin) would frame the whole floor.
   const auto root = static_cast<size_t>(fig.root);
+  std::vector<bool> in_figure(s.joints.size(), false);
+  for (size_t j = 0; j < s.joints.size(); ++j)
+    in_figure[j] = j == root || (s.joints[j].parent >= 0 && in_figure[static_cast<size_t>(s.joints[j].parent)]);
+  // One scale for every cell: the largest extent of any pose about its root.
   double ext_h = 1e-9, top = floor, bottom = floor;
   for (const auto& p : pos)
-    for (const auto& q : p) {
+    for (size_t j = 0; j < p.size(); ++j) {
+      if (!in_figure[j]) continue;
+      const Eigen::Vector3d& q = p[j];
       ext_h = std::max(ext_h, std::abs((q - p[root]).dot(h)));
       double y = o.view == View::Top ? (q - p[root]).dot(v) : q[up];
       top = std::max(top, y);
@@ -106,7 +114,7 @@ Image render_poses(const motion::Skeleton& s, const motion::FrameMatrix& poses, 
     }
     for (size_t j = 0; j < s.joints.size(); ++j) {
       int par = s.joints[j].parent;
-      if (par < 0 || (p[j] - p[static_cast<size_t>(par)]).norm() < 1e-9) continue;
+      if (par < 0 || !in_figure[static_cast<size_t>(par)] || (p[j] - p[static_cast<size_t>(par)]).norm() < 1e-9) continue;
       Eigen::Vector2d a = screen(p[static_cast<size_t>(par)]), b = screen(p[j]);
       int part = j < parts.part_of_joint.size() ? parts.part_of_joint[j] : kBody;
       img.line(a.x(), a.y(), b.x(), b.y(), part_colour(part), 2.2);
