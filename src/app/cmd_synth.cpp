@@ -104,9 +104,14 @@ void run_synth(const SynthArgs& a, bool frames_given) {
                                 r.clip.frame_count(), r.clip.frame_time, 1.0 / r.clip.frame_time,
                                 (r.clip.frame_count() - 1) * r.clip.frame_time, a.path, keys.size());
   const double cm = r.metrics ? r.metrics->figure.cm_per_unit : 1.0;
-  if (cont)
+  if (cont) {
     out += fmt::format("  from {}, continued by {} steps of the order-{} dynamics' mean, at the training clips' pace\n",
                        keys.front().description, keys.size() - 1, model.gp().dynamics()->order());
+    const double took = (r.clip.frame_count() - 1) * r.clip.frame_time;
+    if (std::abs(took - a.continue_seconds) > 0.25)
+      out += fmt::format("  the motion lasts {:.2f} s of the {:.4g} s asked (the dynamics' steps from there are uneven, or "
+                         "they settle)\n", took, a.continue_seconds);
+  }
   for (size_t k = 0; k < (cont ? 0 : keys.size()); ++k)
     out += fmt::format("  key {} at frame {:>4}: {}{}\n", k + 1, r.key_frames[k], keys[k].description,
                        r.key_change[k] > 0 ? fmt::format(" (foot lock moved it by up to {:.3g} cm)", r.key_change[k] * cm) : "");

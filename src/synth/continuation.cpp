@@ -98,14 +98,31 @@ SynthResult synthesize_continuation(const model::PoseModel& model, const Resolve
   // by the time pass 1 took at the training clips' pace.
   // (Whole strides, so the last segment is no shorter than the others.)
   auto whole = [stride](double n) { return std::max(1, static_cast<int>(std::lround(n / stride))) * stride; };
-  int steps = whole(seconds / model.frame_time());
-  SynthResult r = synthesize(model, continuation_keys(model, key, steps, stride), o);
-  const double took = r.clip.frame_count() > 1 ? (r.clip.frame_count() - 1) * r.clip.frame_time : 0.0;
-  if (took > 0 && std::abs(took - seconds) > stride * model.frame_time() / 2) {
-    steps = std::min(whole(steps * seconds / took), 100000);
-    r = synthesize(model, continuation_keys(model, key, steps, stride), o);
+  // The time is not proportional to the steps where the mean's first steps
+  // are long or it settles later, so up to eight passes: scaled by the ratio,
+  // bisected once the time asked is bracketed, and at most 4× the first
+  // guess (beyond that the dynamics have settled; the result is the closest).
+  const int first = whole(seconds / model.frame_time());
+  int steps = first, lo = 0, hi = 0;
+  SynthResult best;
+  double best_err = std::numeric_limits<double>::infinity();
+  for (int pass = 0; pass < 8; ++pass) {
+    SynthResult r = synthesize(model, continuation_keys(model, key, steps, stride), o);
+    const double took = r.clip.frame_count() > 1 ? (r.clip.frame_count() - 1) * r.clip.frame_time : 0.0;
+    const double err = std::abs(took - seconds);
+    if (err < best_err) best_err = err, best = std::move(r);
+    if (err <= stride * model.frame_time() / 2) break;
+    if (took < seconds) lo = std::max(lo, steps);
+    else hi = hi ? std::min(hi, steps) : steps;
+    // Whole strides while far off; single steps once bracketed (the last
+    // key is the last point whatever the stride).
+    int next = took > 0 ? whole(steps * seconds / took) : 2 * steps;
+    if (lo && hi && (next <= lo || next >= hi)) next = (lo + hi) / 2;
+    next = std::clamp(next, 1, std::min(4 * first, 100000));
+    if (next == steps || (lo && hi && hi - lo <= 1)) break;
+    steps = next;
   }
-  return r;
+  return best;
 }
 
 }  // namespace posemap::synth

@@ -31,12 +31,14 @@ std::vector<ResolvedKey> continuation_keys(const model::PoseModel& model, const 
                                            int stride = 1);
 
 // The motion continued from `key` for about `seconds` (within a quarter
-// second): a C² curve through the predicted points, timed by the retiming of
+// second where the dynamics keep moving): a C² curve through the predicted points, timed by the retiming of
 // method.md §6.4 (the training clips' pace, held within their joint speed
 // and turn rate) rather than one row time per step, which the GP mean's
 // steps overrun where they are longer than the training clips'.  The number
-// of steps is found in two passes: one row time each, then scaled by the
-// time the first pass took.  `base`'s path and timing options are replaced.
+// of steps is found in up to eight passes (scaled by the time each took, then
+// bisected); where the dynamics settle the motion can stay shorter than
+// asked (the closest is returned).  `base`'s path and timing options are
+// replaced.
 SynthResult synthesize_continuation(const model::PoseModel& model, const ResolvedKey& key, double seconds,
                                     SynthOptions base = {});
 
