@@ -136,14 +136,7 @@ std::vector<std::vector<Eigen::Vector3d>> lock_targets(const std::vector<std::ve
       if (c[static_cast<size_t>(f)] && (f == 0 || !c[static_cast<size_t>(f - 1)])) {
         int e = f;
         while (e + 1 < F && c[static_cast<size_t>(e + 1)]) ++e;
-        // A gap shorter than a blend (0.15 s; a step's swing takes longer,
-        // also in a sprint) is a flicker of the contact: the foot stays
-        // locked through it (re-locking it where the next run starts would
-        // catch up the slide of the first within a frame or two, a spike of
-        // joint speed).
-        if (!runs.empty() && f - runs.back().second - 1 < kmin) runs.back().second = e;
-        else runs.push_back({f, e});
-        f = e;
+        runs.push_back({f, e});
       }
     std::vector<double> weight(static_cast<size_t>(F), 0.0);
     for (size_t r = 0; r < runs.size(); ++r) {
