@@ -118,6 +118,35 @@ double anchor_root_to_contacts(Clip& clip, const Figure& fig, const std::vector<
 
 namespace {
 
+// Outside the locks (weight < 1) the correction target − ankle changes by
+// at most `rate` per frame, the blends' catch-up rate: where a short gap
+// between two contacts left the blends too short to catch up the first
+// lock's slide, the foot would jump (cmu_mb's walk: 17 cm in 4 frames at
+// 120 fps).  A lock that begins before the foot has caught up is moved to
+// where the foot is (the foot stays where the contact began), so the
+// locked frames keep their exact hold.
+void limit_catch_up(std::vector<Eigen::Vector3d>& target, const std::vector<Eigen::Vector3d>& ankle,
+                    const std::vector<double>& weight, double rate, int up) {
+  const size_t F = target.size();
+  for (size_t f = 1; f < F; ++f) {
+    if (weight[f] >= 1.0) continue;
+    const Eigen::Vector3d prev = target[f - 1] - ankle[f - 1];
+    const Eigen::Vector3d d = target[f] - ankle[f] - prev;
+    if (d.norm() > rate) target[f] = ankle[f] + prev + d * (rate / d.norm());
+    if (f + 1 >= F || weight[f + 1] < 1.0) continue;
+    // The next frame starts a lock: move it (and its blend out) by what the
+    // limit leaves between the foot and the lock.
+    const Eigen::Vector3d prev2 = target[f] - ankle[f];
+    Eigen::Vector3d want = target[f + 1] - ankle[f + 1] - prev2;
+    if (want.norm() <= rate) continue;
+    Eigen::Vector3d shift = -(want - want * (rate / want.norm()));
+    shift[up] = 0;
+    size_t g = f + 1;
+    for (; g < F && weight[g] >= 1.0; ++g) target[g] += shift;
+    for (; g < F && weight[g] > 0.0; ++g) target[g] += weight[g] * shift;
+  }
+}
+
 // The ankles' targets: per leg, the locks (intervals of contact) with blends
 // whose length lets the foot catch up at no more than one leg length per
 // second; `locked_frames` counts the leg-frames held fully.
@@ -164,6 +193,7 @@ std::vector<std::vector<Eigen::Vector3d>> lock_targets(const std::vector<std::ve
         if (w >= 1.0) ++locked_frames;
       }
     }
+    limit_catch_up(target[l], ankle[l], weight, fig.leg_length * dt, up);
   }
   return target;
 }
