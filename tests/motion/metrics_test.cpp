@@ -190,5 +190,50 @@ TEST(LegIk, FootLockStopsTheSlideAndClampsToTheFloorOnEveryRig) {
   }
 }
 
+TEST(LegIk, AFlickerInAContactDoesNotMakeTheFootJump) {
+  // As above, the body drifting at 0.3 leg lengths per second, and every
+  // contact longer than 20 frames broken for 2 frames in its middle: the
+  // foot must not catch up the first half's slide in a frame or two.  The
+  // ankle is never faster than the drifting clip's fastest ankle plus the
+  // blends' catch-up rate of one leg length per second.
+  POSEMAP_REQUIRE_MOCAP();
+  for (const char* file : {"cmu_mb/02_01.bvh", "bandai/dataset-1_walk_normal_001.bvh"}) {
+    SCOPED_TRACE(file);
+    Clip walk = read_motion(file);
+    Figure fig = analyse_figure({&walk});
+    MetricsReport base = compare_motion(walk, {walk});
+    Clip bad = walk;
+    const Joint& root = bad.skeleton.joints[static_cast<size_t>(fig.root)];
+    int side = -1;
+    for (size_t c = 0; c < root.channels.size(); ++c)
+      if (root.channels[c] == Channel::Xposition) side = root.first_channel + static_cast<int>(c);
+    ASSERT_GE(side, 0);
+    for (int f = 0; f < bad.frame_count(); ++f) bad.frames(f, side) += 0.3 * fig.leg_length * f * bad.frame_time;
+    auto contact = detect_contacts(make_track(walk, fig.root), fig, base.floor);
+    int flickers = 0;
+    for (auto& c : contact)
+      for (size_t f = 0; f < c.size();) {
+        if (!c[f]) { ++f; continue; }
+        size_t e = f;
+        while (e < c.size() && c[e]) ++e;
+        if (e - f > 20) c[(f + e) / 2] = c[(f + e) / 2 + 1] = false, ++flickers;
+        f = e;
+      }
+    ASSERT_GT(flickers, 0);
+    auto fastest_ankle = [&](const Clip& clip, size_t leg) {
+      const Track t = make_track(clip, fig.root);
+      const auto a = static_cast<size_t>(fig.legs[leg].ankle);
+      double v = 0;
+      for (size_t f = 1; f < t.position.size(); ++f) v = std::max(v, (t.position[f][a] - t.position[f - 1][a]).norm());
+      return v / clip.frame_time;
+    };
+    std::vector<double> before;
+    for (size_t l = 0; l < fig.legs.size(); ++l) before.push_back(fastest_ankle(bad, l));
+    apply_foot_lock(bad, fig, base.floor, contact);
+    for (size_t l = 0; l < fig.legs.size(); ++l)
+      EXPECT_LE(fastest_ankle(bad, l), before[l] + 1.1 * fig.leg_length) << "leg " << l;
+  }
+}
+
 }  // namespace
 }  // namespace posemap::motion
