@@ -15,10 +15,9 @@
 
 #include "base/error.h"
 #include "gp/back_constraint.h"
+#include "gp/gplvm_train.h"
 #include "gp/jitter.h"
-#include "gp/lbfgs.h"
 #include "gp/linalg.h"
-#include "gp/scg.h"
 
 namespace posemap::gp {
 
@@ -29,42 +28,21 @@ using detail::factor_with_jitter;
 // The model.
 // ---------------------------------------------------------------------------
 
-Sgplvm::Sgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent,
-               double log_alpha, double log_beta, double log_gamma, Eigen::VectorXd log_scales,
-               bool plain, ScaleMode scales, std::vector<int> active_columns)
-    : mean_(std::move(mean)),
-      Y_(std::move(centred)),
-      X_(std::move(latent)),
-      log_alpha_(log_alpha),
-      log_beta_(log_beta),
-      log_gamma_(log_gamma),
-      log_w_(std::move(log_scales)),
-      plain_(plain),
-      scale_mode_(scales),
-      active_(std::move(active_columns)) {
-  if (active_.empty())
-    for (int k = 0; k < Y_.cols(); ++k) active_.push_back(k);
-  for (std::size_t i = 0; i < active_.size(); ++i)
-    if (active_[i] < 0 || active_[i] >= Y_.cols() || (i > 0 && active_[i] <= active_[i - 1]))
-      fail("the model's active columns must be increasing column numbers below {}", Y_.cols());
-  if (Y_.rows() < 1 || Y_.cols() < 1) fail("the model has no data");
-  if (mean_.size() != Y_.cols() || log_w_.size() != Y_.cols() || X_.rows() != Y_.rows() ||
-      X_.cols() < 1)
-    fail("the model's parts disagree in size (data {}×{}, mean {}, scales {}, latent {}×{})",
-         Y_.rows(), Y_.cols(), mean_.size(), log_w_.size(), X_.rows(), X_.cols());
-  refresh();
-}
+Sgplvm::Sgplvm(GplvmData parts) : GplvmBase(std::move(parts)) { refresh(); }
+
+Sgplvm::Sgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent, double log_alpha,
+               double log_beta, double log_gamma, Eigen::VectorXd log_scales, bool plain, ScaleMode scales,
+               std::vector<int> active_columns)
+    : Sgplvm(GplvmData{std::move(mean), std::move(centred), std::move(latent), log_alpha, log_beta, log_gamma,
+                       std::move(log_scales), plain, scales, std::move(active_columns)}) {}
 
 Sgplvm Sgplvm::initialise(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
-  PcaStart st = pca_start(data, o);
-  Sgplvm m(std::move(st.mean), std::move(st.centred), std::move(st.latent), std::log(o.init_alpha),
-           std::log(o.init_beta), std::log(o.init_gamma), std::move(st.log_scales), o.plain, o.scales,
-           std::move(st.active));
+  Sgplvm m(pca_start(data, o));
   if (o.dynamics.order > 0) m.set_dynamics(o.dynamics);
   return m;
 }
 
-PcaStart pca_start(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
+GplvmData pca_start(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
   const Eigen::Index N = data.rows(), D = data.cols();
   const int q = o.latent_dim;
   if (q < 1) fail("the latent dimension must be at least 1 (got {})", q);
@@ -126,28 +104,14 @@ PcaStart pca_start(const Eigen::MatrixXd& data, const SgplvmOptions& o) {
     o.warn(fmt::format("the data span fewer than {} dimensions ({} rows, {} columns); {} latent "
                        "dimension(s) start at zero and stay unused",
                        q, N, D, degenerate));
-  return PcaStart{std::move(mean), std::move(Y), std::move(X), std::move(log_w), std::move(active)};
+  return GplvmData{std::move(mean), std::move(Y), std::move(X), std::log(o.init_alpha), std::log(o.init_beta),
+                   std::log(o.init_gamma), std::move(log_w), o.plain, o.scales, std::move(active)};
 }
 
 GridBasis Sgplvm::grid_basis() const {
-  GridBasis b;
-  b.points = &X_;
-  b.weights = &KinvY_;
-  b.quad = &Kinv_;
+  GridBasis b = basis(X_, KinvY_, Kinv_, beta());  // ‖K⁻¹‖₂ ≤ β since K ⪰ β⁻¹I
   b.cholesky = &L_;
-  b.mean = &mean_;
-  b.alpha = alpha();
-  b.gamma = gamma();
-  b.noise = 1.0 / beta();
-  b.quad_norm = beta();  // ‖K⁻¹‖₂ ≤ β since K ⪰ β⁻¹I
   return b;
-}
-
-Eigen::MatrixXd Sgplvm::active_data() const {
-  if (static_cast<Eigen::Index>(active_.size()) == Y_.cols()) return Y_;
-  Eigen::MatrixXd out(Y_.rows(), static_cast<Eigen::Index>(active_.size()));
-  for (std::size_t a = 0; a < active_.size(); ++a) out.col(static_cast<Eigen::Index>(a)) = Y_.col(active_[a]);
-  return out;
 }
 
 SgplvmObjective Sgplvm::objective_function(WarningSink warn) const {
@@ -174,27 +138,19 @@ void Sgplvm::set_dynamics(const DynamicsOptions& options) {
 }
 
 Eigen::VectorXd Sgplvm::parameters() const {
-  const Eigen::Index N = rows(), q = latent_dim(), D = modelled_features();
-  const bool joint = !plain_ && scale_mode_ == ScaleMode::Joint;
+  const Eigen::Index nx = static_cast<Eigen::Index>(rows()) * latent_dim();
   const Eigen::Index nd = dynamics_ ? kDynamicsParameters : 0;
-  Eigen::VectorXd p(N * q + 3 + (joint ? D : 0) + nd);
+  Eigen::VectorXd p(nx + kernel_parameter_count() + nd);
   if (dynamics_) p.tail(nd) = dynamics_->log_theta();
-  p.head(N * q) = Eigen::Map<const Eigen::VectorXd>(X_.data(), N * q);
-  p(N * q) = log_alpha_;
-  p(N * q + 1) = log_beta_;
-  p(N * q + 2) = log_gamma_;
-  if (joint)
-    for (Eigen::Index a = 0; a < D; ++a) p(N * q + 3 + a) = log_w_(active_[static_cast<std::size_t>(a)]);
+  p.head(nx) = Eigen::Map<const Eigen::VectorXd>(X_.data(), nx);
+  write_kernel_parameters(p, nx);
   return p;
 }
 
 void Sgplvm::set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales) {
   const Eigen::Index N = rows(), q = latent_dim();
   X_ = Eigen::Map<const Eigen::MatrixXd>(p.data(), N, q);
-  log_alpha_ = p(N * q);
-  log_beta_ = p(N * q + 1);
-  log_gamma_ = p(N * q + 2);
-  for (std::size_t a = 0; a < active_.size(); ++a) log_w_(active_[a]) = log_scales(static_cast<Eigen::Index>(a));
+  read_kernel_parameters(p, N * q, log_scales);
   if (dynamics_) {
     // Built before the old one goes: emplace would destroy what it reads.
     GpdmDynamics d(dynamics_->order(), dynamics_->balanced(), dynamics_->clip_rows(), p.tail(kDynamicsParameters), X_);
@@ -227,16 +183,11 @@ void Sgplvm::refresh() {
 }
 
 double Sgplvm::objective() const {
-  SgplvmObjective f = objective_function([](const std::string&) {});
-  Eigen::VectorXd p = parameters();
-  return f.evaluate(p, nullptr);
+  return detail::objective_now(*this, [this](WarningSink w) { return objective_function(std::move(w)); }, false);
 }
 
 double Sgplvm::peer_objective() const {
-  SgplvmObjective f = objective_function([](const std::string&) {});
-  Eigen::VectorXd p = parameters();
-  f.evaluate(p, nullptr);
-  return f.last_peer_objective();
+  return detail::objective_now(*this, [this](WarningSink w) { return objective_function(std::move(w)); }, true);
 }
 
 TrainReport Sgplvm::train(const TrainOptions& options) {
@@ -248,6 +199,7 @@ TrainReport Sgplvm::train(const TrainOptions& options) {
   Eigen::VectorXd p0 = parameters();
   report.initial_objective = f.evaluate(p0, nullptr);
   std::optional<BackConstraint> bc;
+  std::function<Eigen::VectorXd(const Eigen::VectorXd&)> unwrap;
   if (options.back_constraints) {
     // Over the modelled columns at unit variance, so no channel's units
     // dominate the distances between poses.
@@ -261,36 +213,10 @@ TrainReport Sgplvm::train(const TrainOptions& options) {
     Eigen::MatrixXd A = bc->weights_for(X_);
     p0.head(nx) = Eigen::Map<const Eigen::VectorXd>(A.data(), nx);
     fn = bc->wrap(fn, latent_dim());
+    unwrap = [&bc, q = latent_dim()](const Eigen::VectorXd& a) { return bc->unwrap(a, q); };
   }
-  OptimizerOptions oo = options.optimizer_options;
-  if (options.checkpoint) {
-    // A copy at the current point, its scales from one evaluation there
-    // (profile mode) by a second objective, so f's state is left alone.
-    oo.callback = with_periodic(oo.callback, options.checkpoint_seconds, [&](const Eigen::VectorXd& at) {
-      Sgplvm copy = *this;
-      const Eigen::VectorXd x = bc ? bc->unwrap(at, latent_dim()) : at;
-      SgplvmObjective g = copy.objective_function();
-      g.evaluate(x, nullptr);
-      copy.set_parameters(x, g.last_log_scales());
-      options.checkpoint(std::make_shared<const Sgplvm>(std::move(copy)));
-    });
-  }
-  f.set_stop(oo.stop);
-  OptimizerResult r = options.optimizer == OptimizerKind::Scg ? scg(fn, p0, oo) : lbfgs(fn, p0, oo);
-  f.set_stop(nullptr);  // the closing evaluation below must run whole
-  if (bc) r.x = bc->unwrap(r.x, latent_dim());
-  report.objective = f.evaluate(r.x, nullptr);
-  report.peer_objective = f.last_peer_objective();
-  set_parameters(r.x, f.last_log_scales());
-  report.iterations = r.iterations;
-  report.evaluations = r.evaluations;
-  report.reason = r.reason;
-  if (f.jitter_events() > 0)
-    default_warning(fmt::format("jitter was needed in {} of {} evaluations", f.jitter_events(),
-                                r.evaluations));
-  report.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return report;
+  detail::TrainRun run(*this, f, [](const Sgplvm& m) { return m.objective_function(); });
+  return run.run(fn, p0, options, report, start, unwrap);
 }
 
 // ---------------------------------------------------------------------------
@@ -318,13 +244,6 @@ void Sgplvm::predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features,
   }
 }
 
-Eigen::VectorXd Sgplvm::height(const Eigen::MatrixXd& X) const {
-  Eigen::VectorXd var;
-  predict(X, nullptr, &var);
-  return -0.5 * static_cast<double>(modelled_features()) * var.array().log() -
-         0.5 * X.rowwise().squaredNorm().array();
-}
-
 // The inverse mapping lives in gp/projection.cpp (noise floor, warm starts, threads).
 double Sgplvm::projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const {
   return projection_log_likelihood(*this, y, x, true);
@@ -334,6 +253,22 @@ Eigen::MatrixXd Sgplvm::project(const Eigen::MatrixXd& features, int starts) con
   ProjectOptions o;
   o.starts = starts;
   return project_features(*this, features, o);
+}
+
+// ---------------------------------------------------------------------------
+// JSON: the shared fields (gp/gplvm_base.h) and the dynamics.
+// ---------------------------------------------------------------------------
+
+nlohmann::json Sgplvm::to_json() const {
+  nlohmann::json j = fields_json();
+  if (dynamics_) j["dynamics"] = dynamics_->to_json();
+  return j;
+}
+
+Sgplvm Sgplvm::from_json(const nlohmann::json& j) {
+  Sgplvm m(GplvmData::from_json(j));
+  if (auto it = j.find("dynamics"); it != j.end()) m.dynamics_.emplace(GpdmDynamics::from_json(*it, m.X_));
+  return m;
 }
 
 }  // namespace posemap::gp

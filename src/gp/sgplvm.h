@@ -21,19 +21,12 @@
 #include <vector>
 
 #include "gp/gpdm.h"
+#include "gp/gplvm_base.h"
 #include "gp/kernel.h"
 #include "gp/latent_gp.h"
 #include "gp/optimizer.h"
 
 namespace posemap::gp {
-
-// How the scales w are found in scaled mode.
-enum class ScaleMode {
-  Joint,    // ln w in the parameter vector, optimised with X, α, β, γ (default)
-  Profile,  // w at its closed-form optimum w_k² = N / Y_kᵀK⁻¹Y_k at every
-            // evaluation (w profiled out; by the envelope theorem the
-            // gradient for X, α, β, γ is the joint one at that w)
-};
 
 using WarningSink = std::function<void(const std::string&)>;
 // Prints "posemap: warning: ..." on stderr.
@@ -136,46 +129,18 @@ struct TrainReport : RunSummary {
 };
 
 // The start of training (shared by the dense and the sparse model): the
-// centred data, the active columns, the initial scales and the PCA latent
-// points of Sgplvm::initialise.
-struct PcaStart {
-  Eigen::VectorXd mean;
-  Eigen::MatrixXd centred;
-  Eigen::MatrixXd latent;
-  Eigen::VectorXd log_scales;
-  std::vector<int> active;
-};
-PcaStart pca_start(const Eigen::MatrixXd& data, const SgplvmOptions& options);
-
-// The fields of a model's "gp" object that the dense and the sparse model
-// share, read and checked (Error naming the field).
-struct DenseFields {
-  Eigen::VectorXd mean;
-  Eigen::MatrixXd centred, latent;
-  double log_alpha = 0, log_beta = 0, log_gamma = 0;
-  Eigen::VectorXd log_scales;
-  bool plain = false;
-  ScaleMode scales = ScaleMode::Joint;
-  std::vector<int> active;
-};
-DenseFields dense_fields_from_json(const nlohmann::json& j);
-// The same fields written (Sgplvm::to_json; the sparse model adds its own).
-nlohmann::json dense_fields_json(bool plain, ScaleMode scales, const Eigen::VectorXd& mean,
-                                 const Eigen::MatrixXd& centred, const Eigen::MatrixXd& latent, double log_alpha,
-                                 double log_beta, double log_gamma, const Eigen::VectorXd& log_scales,
-                                 const std::vector<int>& active);
-// A matrix as an array of rows, and back (throws Error naming field, row and
-// entry; "gp: field 'latent' row 3 entry 1 is not a number").
-nlohmann::json rows_json(const Eigen::MatrixXd& m);
-Eigen::MatrixXd matrix_from_json(const nlohmann::json& j, const char* name, Eigen::Index rows, Eigen::Index cols);
+// centred data, the active columns, the initial scales and α, β, γ, and the
+// PCA latent points of Sgplvm::initialise.
+GplvmData pca_start(const Eigen::MatrixXd& data, const SgplvmOptions& options);
 
 // The dense model (LatentGp kind "dense").
-class Sgplvm final : public LatentGp {
+class Sgplvm final : public GplvmBase {
  public:
   // PCA initialisation (X = Y_s U Λ^(-1/2), unit variance per latent column,
   // of the data scaled by the initial w); throws Error on unusable data.
   static Sgplvm initialise(const Eigen::MatrixXd& data, const SgplvmOptions& options = {});
   // Builds a model from its parts (from JSON, or after training).
+  explicit Sgplvm(GplvmData parts);
   Sgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent, double log_alpha,
          double log_beta, double log_gamma, Eigen::VectorXd log_scales, bool plain,
          ScaleMode scales, std::vector<int> active_columns = {});
@@ -184,20 +149,6 @@ class Sgplvm final : public LatentGp {
   TrainReport train(const TrainOptions& options = {});
 
   std::string kind() const override { return "dense"; }
-  int rows() const override { return static_cast<int>(Y_.rows()); }
-  int features() const override { return static_cast<int>(Y_.cols()); }
-  int latent_dim() const override { return static_cast<int>(X_.cols()); }
-  bool plain() const override { return plain_; }
-  // The columns the objective models (0-based).  In scaled mode a column
-  // whose spread is below 1e-5 of the largest column's (standard deviation)
-  // is left out: its scale would blow up on what is numerical noise.  Its
-  // values are still reconstructed by f(x).
-  const std::vector<int>& active_columns() const { return active_; }
-  int modelled_features() const override { return static_cast<int>(active_.size()); }
-  ScaleMode scale_mode() const { return scale_mode_; }
-  const Eigen::MatrixXd& latent() const override { return X_; }
-  const Eigen::VectorXd& mean() const override { return mean_; }
-  const Eigen::MatrixXd& centred_data() const { return Y_; }
   // K⁻¹Y (N × D), for callers that batch f(x) themselves (the pose maps' grid).
   const Eigen::MatrixXd& kinv_y() const { return KinvY_; }
   // K⁻¹ (N × N, both triangles), for the same (gp/grid_predict.h).
@@ -205,10 +156,6 @@ class Sgplvm final : public LatentGp {
   // The lower Cholesky factor L of K = LLᵀ (lower triangle; the upper one is
   // not meaningful): σ²(x) = k(x,x) − ‖L⁻¹k_x‖², better conditioned than K⁻¹.
   const Eigen::MatrixXd& cholesky_factor() const { return L_; }
-  double alpha() const override { return std::exp(log_alpha_); }
-  double beta() const override { return std::exp(log_beta_); }
-  double gamma() const override { return std::exp(log_gamma_); }
-  Eigen::VectorXd scales() const override { return log_w_.array().exp(); }  // w (D)
   const GpdmDynamics* dynamics() const override { return dynamics_ ? &*dynamics_ : nullptr; }
   // Trains with GPDM dynamics from now on (order 0: without), ln θ at the
   // start values unless the model already has dynamics of that kind.
@@ -220,8 +167,6 @@ class Sgplvm final : public LatentGp {
 
   // f(x) (M × D, the mean added back) and σ²(x) (M) at the rows of X, eqs. (6)-(8).
   void predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eigen::VectorXd* variance) const override;
-  // h(x) = −D/2 ln σ²(x) − ½‖x‖².
-  Eigen::VectorXd height(const Eigen::MatrixXd& X) const override;
   // The inverse mapping of each row of `features` (uncentred, M × D): the
   // latent point minimising ‖W(y − f(x))‖²/(2s²(x)) + D/2 ln s²(x) + ½‖x‖²,
   // s² = σ²(x) + σ₀² (the noise floor), started from the latent points of the
@@ -246,16 +191,7 @@ class Sgplvm final : public LatentGp {
 
  private:
   void refresh();  // recomputes the caches from X, α, β, γ
-  Eigen::MatrixXd active_data() const;
 
-  Eigen::VectorXd mean_;
-  Eigen::MatrixXd Y_;  // centred
-  Eigen::MatrixXd X_;
-  double log_alpha_, log_beta_, log_gamma_;
-  Eigen::VectorXd log_w_;
-  bool plain_;
-  ScaleMode scale_mode_;
-  std::vector<int> active_;
   std::optional<GpdmDynamics> dynamics_;
   // Caches for prediction.
   Eigen::MatrixXd Kinv_;   // K⁻¹

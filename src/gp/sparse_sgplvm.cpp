@@ -17,9 +17,9 @@
 #include <thread>
 
 #include "base/error.h"
+#include "gp/gplvm_train.h"
 #include "gp/lbfgs.h"
 #include "gp/linalg.h"
-#include "gp/scg.h"
 #include "gp/sparse_kernels.h"
 
 namespace posemap::gp {
@@ -64,51 +64,29 @@ Eigen::MatrixXd kmeans_rows(const Eigen::MatrixXd& X, int k, int iterations) {
 
 SparseSgplvm SparseSgplvm::initialise(const Eigen::MatrixXd& data, const SgplvmOptions& o,
                                       const SparseOptions& s) {
-  PcaStart st = pca_start(data, o);
+  GplvmData st = pca_start(data, o);
   const int M = std::min<int>(s.inducing, static_cast<int>(st.latent.rows()));
   if (s.inducing < 1) fail("--inducing must be at least 1 (got {})", s.inducing);
   Eigen::MatrixXd Z = kmeans_rows(st.latent, M, s.kmeans_iterations);
-  return SparseSgplvm(std::move(st.mean), std::move(st.centred), std::move(st.latent), std::move(Z),
-                      std::log(o.init_alpha), std::log(o.init_beta), std::log(o.init_gamma),
-                      std::move(st.log_scales), o.plain, o.scales, std::move(st.active), s.jitter);
+  return SparseSgplvm(std::move(st), std::move(Z), s.jitter);
 }
 
-SparseSgplvm::SparseSgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent,
-                           Eigen::MatrixXd inducing, double log_alpha, double log_beta, double log_gamma,
-                           Eigen::VectorXd log_scales, bool plain, ScaleMode scales,
-                           std::vector<int> active_columns, double jitter)
-    : mean_(std::move(mean)),
-      Y_(std::move(centred)),
-      X_(std::move(latent)),
-      Z_(std::move(inducing)),
-      log_alpha_(log_alpha),
-      log_beta_(log_beta),
-      log_gamma_(log_gamma),
-      log_w_(std::move(log_scales)),
-      plain_(plain),
-      scale_mode_(scales),
-      active_(std::move(active_columns)),
-      eps_(jitter) {
-  if (active_.empty())
-    for (int k = 0; k < Y_.cols(); ++k) active_.push_back(k);
-  for (std::size_t i = 0; i < active_.size(); ++i)
-    if (active_[i] < 0 || active_[i] >= Y_.cols() || (i > 0 && active_[i] <= active_[i - 1]))
-      fail("the model's active columns must be increasing column numbers below {}", Y_.cols());
-  if (Y_.rows() < 1 || Y_.cols() < 1) fail("the model has no data");
-  if (mean_.size() != Y_.cols() || log_w_.size() != Y_.cols() || X_.rows() != Y_.rows() || X_.cols() < 1 ||
-      Z_.cols() != X_.cols() || Z_.rows() < 1 || Z_.rows() > X_.rows())
+SparseSgplvm::SparseSgplvm(GplvmData parts, Eigen::MatrixXd inducing, double jitter)
+    : GplvmBase(std::move(parts)), Z_(std::move(inducing)), eps_(jitter) {
+  if (Z_.cols() != X_.cols() || Z_.rows() < 1 || Z_.rows() > X_.rows())
     fail("the model's parts disagree in size (data {}×{}, mean {}, scales {}, latent {}×{}, inducing {}×{})",
          Y_.rows(), Y_.cols(), mean_.size(), log_w_.size(), X_.rows(), X_.cols(), Z_.rows(), Z_.cols());
   if (!(eps_ >= 0) || !std::isfinite(eps_)) fail("the inducing jitter must be a number ≥ 0");
   refresh();
 }
 
-Eigen::MatrixXd SparseSgplvm::active_data() const {
-  if (static_cast<Eigen::Index>(active_.size()) == Y_.cols()) return Y_;
-  Eigen::MatrixXd out(Y_.rows(), static_cast<Eigen::Index>(active_.size()));
-  for (std::size_t a = 0; a < active_.size(); ++a) out.col(static_cast<Eigen::Index>(a)) = Y_.col(active_[a]);
-  return out;
-}
+SparseSgplvm::SparseSgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent,
+                           Eigen::MatrixXd inducing, double log_alpha, double log_beta, double log_gamma,
+                           Eigen::VectorXd log_scales, bool plain, ScaleMode scales,
+                           std::vector<int> active_columns, double jitter)
+    : SparseSgplvm(GplvmData{std::move(mean), std::move(centred), std::move(latent), log_alpha, log_beta, log_gamma,
+                             std::move(log_scales), plain, scales, std::move(active_columns)},
+                   std::move(inducing), jitter) {}
 
 SparseSgplvmObjective SparseSgplvm::objective_function(int threads, WarningSink warn) const {
   return SparseSgplvmObjective(active_data(), latent_dim(), inducing(), plain_, scale_mode_, eps_, threads,
@@ -116,17 +94,11 @@ SparseSgplvmObjective SparseSgplvm::objective_function(int threads, WarningSink 
 }
 
 Eigen::VectorXd SparseSgplvm::parameters() const {
-  const Eigen::Index N = rows(), M = inducing(), q = latent_dim(), D = modelled_features();
-  const bool joint = !plain_ && scale_mode_ == ScaleMode::Joint;
-  Eigen::VectorXd p((N + M) * q + 3 + (joint ? D : 0));
+  const Eigen::Index N = rows(), M = inducing(), q = latent_dim();
+  Eigen::VectorXd p((N + M) * q + kernel_parameter_count());
   p.head(N * q) = Eigen::Map<const Eigen::VectorXd>(X_.data(), N * q);
   p.segment(N * q, M * q) = Eigen::Map<const Eigen::VectorXd>(Z_.data(), M * q);
-  const Eigen::Index o = (N + M) * q;
-  p(o) = log_alpha_;
-  p(o + 1) = log_beta_;
-  p(o + 2) = log_gamma_;
-  if (joint)
-    for (Eigen::Index a = 0; a < D; ++a) p(o + 3 + a) = log_w_(active_[static_cast<std::size_t>(a)]);
+  write_kernel_parameters(p, (N + M) * q);
   return p;
 }
 
@@ -134,11 +106,7 @@ void SparseSgplvm::set_parameters(const Eigen::VectorXd& p, const Eigen::VectorX
   const Eigen::Index N = rows(), M = inducing(), q = latent_dim();
   X_ = Eigen::Map<const Eigen::MatrixXd>(p.data(), N, q);
   Z_ = Eigen::Map<const Eigen::MatrixXd>(p.data() + N * q, M, q);
-  const Eigen::Index o = (N + M) * q;
-  log_alpha_ = p(o);
-  log_beta_ = p(o + 1);
-  log_gamma_ = p(o + 2);
-  for (std::size_t a = 0; a < active_.size(); ++a) log_w_(active_[a]) = log_scales(static_cast<Eigen::Index>(a));
+  read_kernel_parameters(p, (N + M) * q, log_scales);
   refresh();
 }
 
@@ -181,14 +149,11 @@ void SparseSgplvm::refresh() {
 }
 
 double SparseSgplvm::objective(int threads) const {
-  SparseSgplvmObjective f = objective_function(threads, [](const std::string&) {});
-  return f.evaluate(parameters(), nullptr);
+  return detail::objective_now(*this, [&](WarningSink w) { return objective_function(threads, std::move(w)); }, false);
 }
 
 double SparseSgplvm::peer_objective(int threads) const {
-  SparseSgplvmObjective f = objective_function(threads, [](const std::string&) {});
-  f.evaluate(parameters(), nullptr);
-  return f.last_peer_objective();
+  return detail::objective_now(*this, [&](WarningSink w) { return objective_function(threads, std::move(w)); }, true);
 }
 
 TrainReport SparseSgplvm::train(const TrainOptions& options) {
@@ -203,30 +168,8 @@ TrainReport SparseSgplvm::train(const TrainOptions& options) {
   TrainReport report;
   Eigen::VectorXd p0 = parameters();
   report.initial_objective = f.evaluate(p0, nullptr);
-  OptimizerOptions oo = options.optimizer_options;
-  if (options.checkpoint) {
-    // As the dense model's (sgplvm.cpp).
-    oo.callback = with_periodic(oo.callback, options.checkpoint_seconds, [&](const Eigen::VectorXd& x) {
-      SparseSgplvm copy = *this;
-      SparseSgplvmObjective g = copy.objective_function(threads);
-      g.evaluate(x, nullptr);
-      copy.set_parameters(x, g.last_log_scales());
-      options.checkpoint(std::make_shared<const SparseSgplvm>(std::move(copy)));
-    });
-  }
-  f.set_stop(oo.stop);
-  OptimizerResult r = options.optimizer == OptimizerKind::Scg ? scg(fn, p0, oo) : lbfgs(fn, p0, oo);
-  f.set_stop(nullptr);  // the closing evaluation below must run whole
-  report.objective = f.evaluate(r.x, nullptr);
-  report.peer_objective = f.last_peer_objective();
-  set_parameters(r.x, f.last_log_scales());
-  report.iterations = r.iterations;
-  report.evaluations = r.evaluations;
-  report.reason = r.reason;
-  if (f.jitter_events() > 0)
-    default_warning(fmt::format("jitter was needed in {} of {} evaluations", f.jitter_events(), r.evaluations));
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return report;
+  detail::TrainRun run(*this, f, [threads](const SparseSgplvm& m) { return m.objective_function(threads); });
+  return run.run(fn, p0, options, report, start);
 }
 
 // ---------------------------------------------------------------------------
@@ -250,18 +193,7 @@ void SparseSgplvm::predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, 
   }
 }
 
-GridBasis SparseSgplvm::grid_basis() const {
-  GridBasis b;
-  b.points = &Z_;
-  b.weights = &C_;
-  b.quad = &P_;
-  b.mean = &mean_;
-  b.alpha = alpha();
-  b.gamma = gamma();
-  b.noise = 1.0 / beta();
-  b.quad_norm = p_norm_;
-  return b;
-}
+GridBasis SparseSgplvm::grid_basis() const { return basis(Z_, C_, P_, p_norm_); }
 
 // The inverse mapping, as Sgplvm::project with the sparse predictive form:
 // k = k_u(x), a = P k, σ² = k(x,x) − kᵀa, r = y_c − Cᵀk.
@@ -322,12 +254,11 @@ Eigen::MatrixXd SparseSgplvm::project(const Eigen::MatrixXd& features, int start
 }
 
 // ---------------------------------------------------------------------------
-// JSON: the dense model's fields plus kind, inducing and inducing_jitter.
+// JSON: the shared fields plus kind, inducing and inducing_jitter.
 // ---------------------------------------------------------------------------
 
 nlohmann::json SparseSgplvm::to_json() const {
-  nlohmann::json j =
-      dense_fields_json(plain_, scale_mode_, mean_, Y_, X_, log_alpha_, log_beta_, log_gamma_, log_w_, active_);
+  nlohmann::json j = fields_json();
   j["kind"] = "sparse";
   j["inducing"] = rows_json(Z_);
   j["inducing_jitter"] = eps_;
@@ -335,8 +266,8 @@ nlohmann::json SparseSgplvm::to_json() const {
 }
 
 SparseSgplvm SparseSgplvm::from_json(const nlohmann::json& j) {
-  // The shared fields through the dense reader's checks.
-  DenseFields d = dense_fields_from_json(j);
+  // The shared fields through the shared reader's checks.
+  GplvmData d = GplvmData::from_json(j);
   auto it = j.find("inducing");
   if (it == j.end() || !it->is_array() || it->empty()) fail("gp: field 'inducing' must be an array of rows");
   const auto M = static_cast<Eigen::Index>(it->size());
@@ -345,9 +276,7 @@ SparseSgplvm SparseSgplvm::from_json(const nlohmann::json& j) {
   if (!Z.allFinite()) fail("gp: field 'inducing' holds a number that is not finite");
   auto jt = j.find("inducing_jitter");
   if (jt == j.end() || !jt->is_number()) fail("gp: field 'inducing_jitter' must be a number");
-  return SparseSgplvm(std::move(d.mean), std::move(d.centred), std::move(d.latent), std::move(Z), d.log_alpha,
-                      d.log_beta, d.log_gamma, std::move(d.log_scales), d.plain, d.scales, std::move(d.active),
-                      jt->get<double>());
+  return SparseSgplvm(std::move(d), std::move(Z), jt->get<double>());
 }
 
 }  // namespace posemap::gp

@@ -93,11 +93,12 @@ class SparseSgplvmObjective {
                       Eigen::MatrixXd& gZ, Eigen::Vector2d& sums);
 };
 
-class SparseSgplvm final : public LatentGp {
+class SparseSgplvm final : public GplvmBase {
  public:
   // The dense model's PCA start (Sgplvm's), inducing inputs by k-means on it.
   static SparseSgplvm initialise(const Eigen::MatrixXd& data, const SgplvmOptions& options,
                                  const SparseOptions& sparse);
+  SparseSgplvm(GplvmData parts, Eigen::MatrixXd inducing, double jitter);
   SparseSgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent,
                Eigen::MatrixXd inducing, double log_alpha, double log_beta, double log_gamma,
                Eigen::VectorXd log_scales, bool plain, ScaleMode scales, std::vector<int> active_columns,
@@ -108,23 +109,9 @@ class SparseSgplvm final : public LatentGp {
   TrainReport train(const TrainOptions& options = {});
 
   std::string kind() const override { return "sparse"; }
-  int rows() const override { return static_cast<int>(Y_.rows()); }
-  int features() const override { return static_cast<int>(Y_.cols()); }
-  int modelled_features() const override { return static_cast<int>(active_.size()); }
-  int latent_dim() const override { return static_cast<int>(X_.cols()); }
   int inducing() const { return static_cast<int>(Z_.rows()); }
-  bool plain() const override { return plain_; }
-  ScaleMode scale_mode() const { return scale_mode_; }
-  const std::vector<int>& active_columns() const { return active_; }
-  const Eigen::MatrixXd& latent() const override { return X_; }
   const Eigen::MatrixXd& inducing_inputs() const { return Z_; }
-  const Eigen::VectorXd& mean() const override { return mean_; }
-  const Eigen::MatrixXd& centred_data() const { return Y_; }
-  double alpha() const override { return std::exp(log_alpha_); }
-  double beta() const override { return std::exp(log_beta_); }
-  double gamma() const override { return std::exp(log_gamma_); }
   double jitter() const { return eps_; }
-  Eigen::VectorXd scales() const override { return log_w_.array().exp(); }
 
   double objective(int threads = 1) const;
   double peer_objective(int threads = 1) const;
@@ -143,15 +130,8 @@ class SparseSgplvm final : public LatentGp {
 
  private:
   void refresh();
-  Eigen::MatrixXd active_data() const;
 
-  Eigen::VectorXd mean_;
-  Eigen::MatrixXd Y_, X_, Z_;
-  double log_alpha_, log_beta_, log_gamma_;
-  Eigen::VectorXd log_w_;
-  bool plain_;
-  ScaleMode scale_mode_;
-  std::vector<int> active_;
+  Eigen::MatrixXd Z_;
   double eps_;
   // Caches for prediction.
   Eigen::MatrixXd C_;   // M × D: β S⁻¹ K_uf Y

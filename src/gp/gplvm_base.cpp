@@ -1,6 +1,8 @@
-// The dense model's "gp" object (docs/model-format.md) and the JSON helpers
-// the sparse model shares.
-#include "gp/sgplvm.h"
+// The parts of the Scaled GPLVM the dense and the sparse model share, and
+// their fields of the "gp" object (docs/model-format.md).
+#include "gp/gplvm_base.h"
+
+#include <utility>
 
 #include "base/error.h"
 
@@ -75,43 +77,83 @@ nlohmann::json vector_json(const Eigen::VectorXd& v) {
 
 }  // namespace
 
-nlohmann::json dense_fields_json(bool plain, ScaleMode scales, const Eigen::VectorXd& mean,
-                                 const Eigen::MatrixXd& centred, const Eigen::MatrixXd& latent, double log_alpha,
-                                 double log_beta, double log_gamma, const Eigen::VectorXd& log_scales,
-                                 const std::vector<int>& active) {
+GplvmBase::GplvmBase(GplvmData d)
+    : mean_(std::move(d.mean)),
+      Y_(std::move(d.centred)),
+      X_(std::move(d.latent)),
+      log_alpha_(d.log_alpha),
+      log_beta_(d.log_beta),
+      log_gamma_(d.log_gamma),
+      log_w_(std::move(d.log_scales)),
+      plain_(d.plain),
+      scale_mode_(d.scales),
+      active_(std::move(d.active)) {
+  if (active_.empty())
+    for (int k = 0; k < Y_.cols(); ++k) active_.push_back(k);
+  for (std::size_t i = 0; i < active_.size(); ++i)
+    if (active_[i] < 0 || active_[i] >= Y_.cols() || (i > 0 && active_[i] <= active_[i - 1]))
+      fail("the model's active columns must be increasing column numbers below {}", Y_.cols());
+  if (Y_.rows() < 1 || Y_.cols() < 1) fail("the model has no data");
+  if (mean_.size() != Y_.cols() || log_w_.size() != Y_.cols() || X_.rows() != Y_.rows() || X_.cols() < 1)
+    fail("the model's parts disagree in size (data {}×{}, mean {}, scales {}, latent {}×{})", Y_.rows(), Y_.cols(),
+         mean_.size(), log_w_.size(), X_.rows(), X_.cols());
+}
+
+Eigen::MatrixXd GplvmBase::active_data() const {
+  if (static_cast<Eigen::Index>(active_.size()) == Y_.cols()) return Y_;
+  Eigen::MatrixXd out(Y_.rows(), static_cast<Eigen::Index>(active_.size()));
+  for (std::size_t a = 0; a < active_.size(); ++a) out.col(static_cast<Eigen::Index>(a)) = Y_.col(active_[a]);
+  return out;
+}
+
+void GplvmBase::write_kernel_parameters(Eigen::VectorXd& p, Eigen::Index o) const {
+  p(o) = log_alpha_;
+  p(o + 1) = log_beta_;
+  p(o + 2) = log_gamma_;
+  if (joint_scales())
+    for (std::size_t a = 0; a < active_.size(); ++a) p(o + 3 + static_cast<Eigen::Index>(a)) = log_w_(active_[a]);
+}
+
+void GplvmBase::read_kernel_parameters(const Eigen::VectorXd& p, Eigen::Index o, const Eigen::VectorXd& log_scales) {
+  log_alpha_ = p(o);
+  log_beta_ = p(o + 1);
+  log_gamma_ = p(o + 2);
+  for (std::size_t a = 0; a < active_.size(); ++a) log_w_(active_[a]) = log_scales(static_cast<Eigen::Index>(a));
+}
+
+GridBasis GplvmBase::basis(const Eigen::MatrixXd& points, const Eigen::MatrixXd& weights, const Eigen::MatrixXd& quad,
+                           double quad_norm) const {
+  GridBasis b;
+  b.points = &points;
+  b.weights = &weights;
+  b.quad = &quad;
+  b.mean = &mean_;
+  b.alpha = alpha();
+  b.gamma = gamma();
+  b.noise = 1.0 / beta();
+  b.quad_norm = quad_norm;
+  return b;
+}
+
+nlohmann::json GplvmBase::fields_json() const {
   nlohmann::json j;
-  j["mode"] = plain ? "plain" : "scaled";
-  j["scales"] = scales == ScaleMode::Joint ? "joint" : "profile";
-  j["rows"] = centred.rows();
-  j["features"] = centred.cols();
-  j["latent_dim"] = latent.cols();
-  j["log_alpha"] = log_alpha;
-  j["log_beta"] = log_beta;
-  j["log_gamma"] = log_gamma;
-  j["mean"] = vector_json(mean);
-  j["log_scales"] = vector_json(log_scales);
-  j["active_columns"] = active;
-  j["latent"] = rows_json(latent);
-  j["centred_data"] = rows_json(centred);
+  j["mode"] = plain_ ? "plain" : "scaled";
+  j["scales"] = scale_mode_ == ScaleMode::Joint ? "joint" : "profile";
+  j["rows"] = Y_.rows();
+  j["features"] = Y_.cols();
+  j["latent_dim"] = X_.cols();
+  j["log_alpha"] = log_alpha_;
+  j["log_beta"] = log_beta_;
+  j["log_gamma"] = log_gamma_;
+  j["mean"] = vector_json(mean_);
+  j["log_scales"] = vector_json(log_w_);
+  j["active_columns"] = active_;
+  j["latent"] = rows_json(X_);
+  j["centred_data"] = rows_json(Y_);
   return j;
 }
 
-nlohmann::json Sgplvm::to_json() const {
-  nlohmann::json j =
-      dense_fields_json(plain_, scale_mode_, mean_, Y_, X_, log_alpha_, log_beta_, log_gamma_, log_w_, active_);
-  if (dynamics_) j["dynamics"] = dynamics_->to_json();
-  return j;
-}
-
-Sgplvm Sgplvm::from_json(const nlohmann::json& j) {
-  DenseFields d = dense_fields_from_json(j);
-  Sgplvm m(std::move(d.mean), std::move(d.centred), std::move(d.latent), d.log_alpha, d.log_beta, d.log_gamma,
-           std::move(d.log_scales), d.plain, d.scales, std::move(d.active));
-  if (auto it = j.find("dynamics"); it != j.end()) m.dynamics_.emplace(GpdmDynamics::from_json(*it, m.X_));
-  return m;
-}
-
-DenseFields dense_fields_from_json(const nlohmann::json& j) {
+GplvmData GplvmData::from_json(const nlohmann::json& j) {
   const auto& mode = field(j, "mode");
   if (!mode.is_string() || (mode != "plain" && mode != "scaled"))
     fail("gp: field 'mode' must be \"plain\" or \"scaled\"");
@@ -137,7 +179,7 @@ DenseFields dense_fields_from_json(const nlohmann::json& j) {
     }
     if (active.empty()) fail("gp: field 'active_columns' is empty");
   }
-  return DenseFields{vector(j, "mean", D), matrix_from_json(j, "centred_data", N, D), matrix_from_json(j, "latent", N, q),
+  return GplvmData{vector(j, "mean", D), matrix_from_json(j, "centred_data", N, D), matrix_from_json(j, "latent", N, q),
                      la, lb, lg, vector(j, "log_scales", D), mode == "plain",
                      sc == "joint" ? ScaleMode::Joint : ScaleMode::Profile, std::move(active)};
 }
