@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "app/map_args.h"
 #include "base/error.h"
@@ -74,10 +75,10 @@ void run_query_command(const QueryArgs& a) {
       out += fmt::format("... {} more region(s)\n", ans.candidates.size() - static_cast<size_t>(a.candidates));
   } else {
     for (const auto& d : ans.diagnosis)
-      out += fmt::format("  {:<10} = L{}: {} cells alone, {} pass every other constraint{}{}\n",
-                         maps::part_title(d.part), d.label, d.cells_alone, d.cells_without,
-                         d.nearest_below ? fmt::format("; L{} would answer", *d.nearest_below) : "",
-                         d.nearest_above ? fmt::format("; L{} would answer", *d.nearest_above) : "");
+      out += fmt::format("  {:<10} = {}: {} cells alone, {} pass every other constraint{}{}\n",
+                         maps::part_title(d.part), maps::format_label(d.label), d.cells_alone, d.cells_without,
+                         d.nearest_below ? fmt::format("; {} would answer", maps::format_label(*d.nearest_below)) : "",
+                         d.nearest_above ? fmt::format("; {} would answer", maps::format_label(*d.nearest_above)) : "");
     if (ans.max_threshold) out += fmt::format("  the labels alone match cells up to h = {:.5g}\n", *ans.max_threshold);
     if (!ans.nearest.empty()) {
       out += fmt::format("nearest matches ({} level step(s) from the labels in all), {} region(s):\n",
@@ -117,7 +118,7 @@ void add_query_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--candidates", args->candidates, "How many candidates to list")->capture_default_str();
   cmd->add_option("--mask", args->mask, "Write the answer region as a PNG");
-  cmd->add_flag("--json", args->json, "Print the answer as JSON");
+  add_json_flag(cmd, args->json, "the answer");
   cmd->callback([args] { run_query_command(*args); });
 }
 

@@ -145,7 +145,15 @@ Eigen::Vector2d latent_point(const json& v, const std::string& what) {
   return x;
 }
 
-int label_number(const json& v, int part, int levels) {
+int body_label(const json& v, int part, int levels) {
+  if (v.is_string()) {
+    const std::optional<int> l = maps::parse_label(v.get<std::string>());
+    if (!l) http_fail(400, "labels[{}] = {} is not a label (L0 = any, L1 = very different .. L{} = very similar)", part,
+                      v.dump(), levels);
+    if (*l > levels) http_fail(400, "labels[{}] = {} is outside L0..L{}", part, *l, levels);
+    return *l;
+  }
+  if (!v.is_number_integer()) http_fail(400, "labels[{}] must be an integer 0..{} or a string like \"L2\"", part, levels);
   const bool huge = v.is_number_unsigned() && v.get<std::uint64_t>() > static_cast<std::uint64_t>(levels);
   const long long n = huge ? -1 : v.get<long long>();
   if (n < 0 || n > levels) http_fail(400, "labels[{}] = {} is outside L0..L{}", part, v.dump(), levels);

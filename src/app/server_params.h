@@ -62,8 +62,9 @@ bool body_bool(const json& j, const char* key, bool fallback);
 // "threshold": "p25" | -12.5 | "none" | null (none); absent: the default.
 maps::Threshold body_threshold(const json& body);
 Eigen::Vector2d latent_point(const json& v, const std::string& what);
-// An integer label 0..levels from JSON; 2^63 must not wrap to L0.
-int label_number(const json& v, int part, int levels);
+// labels[part] from JSON: an integer 0..levels (2^63 must not wrap to L0)
+// or a string "L2", "*", ... (maps::parse_label).
+int body_label(const json& v, int part, int levels);
 
 // Base pose specs that read no server files (pose:FILE would read any path).
 void check_spec_is_local(const std::string& spec, const char* what);

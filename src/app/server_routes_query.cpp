@@ -22,11 +22,7 @@ void handle_query(const Session& s, ModelState& m, const json& body, httplib::Re
   if (lj.is_string()) {
     q.labels = maps::parse_labels(lj.get<std::string>());
   } else if (lj.is_array() && lj.size() == maps::kPartCount) {
-    for (int p = 0; p < maps::kPartCount; ++p) {
-      if (lj[p].is_string()) q.labels[p] = maps::parse_labels(fmt::format("{0},{0},{0},{0},{0}", lj[p].get<std::string>()))[0];
-      else if (lj[p].is_number_integer()) q.labels[p] = label_number(lj[p], p, levels);
-      else http_fail(400, "labels[{}] must be an integer 0..{} or a string like \"L2\"", p, levels);
-    }
+    for (int p = 0; p < maps::kPartCount; ++p) q.labels[p] = body_label(lj[p], p, levels);
   } else {
     http_fail(400, "'labels' must be five labels, e.g. [1, 1, 1, 2, 2] or \"L1,L1,L1,L2,L2\"");
   }

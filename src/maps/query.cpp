@@ -25,6 +25,19 @@ bool parse_double(std::string_view s, double& v) {
 
 }  // namespace
 
+std::optional<int> parse_label(std::string_view text) {
+  const std::string_view item = trim(text);
+  if (item == "*" || item == "L0" || item == "l0" || item == "any") return 0;
+  std::string_view digits = item;
+  if (!digits.empty() && (digits.front() == 'L' || digits.front() == 'l')) digits.remove_prefix(1);
+  int v = -1;
+  auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
+  if (ec != std::errc() || ptr != digits.data() + digits.size() || digits.empty() || v < 0) return std::nullopt;
+  return v;
+}
+
+std::string format_label(int label) { return fmt::format("L{}", label); }
+
 Labels parse_labels(std::string_view text) {
   Labels labels{};
   std::string_view s = trim(text);
@@ -35,18 +48,11 @@ Labels parse_labels(std::string_view text) {
     if (count >= kPartCount)
       fail("labels '{}': expected exactly {} labels (right leg, left leg, right arm, left arm, body)",
            text, kPartCount);
-    int v = -1;
-    if (item == "*" || item == "L0" || item == "l0" || item == "any") {
-      v = 0;
-    } else {
-      std::string_view digits = item;
-      if (!digits.empty() && (digits.front() == 'L' || digits.front() == 'l')) digits.remove_prefix(1);
-      auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
-      if (ec != std::errc() || ptr != digits.data() + digits.size() || digits.empty() || v < 0)
-        fail("labels '{}': item {} '{}' is not a label (L0 = any, L1 = very different .. L5 = very similar)",
-             text, count + 1, item);
-    }
-    labels[count++] = v;
+    const std::optional<int> v = parse_label(item);
+    if (!v)
+      fail("labels '{}': item {} '{}' is not a label (L0 = any, L1 = very different .. L5 = very similar)", text,
+           count + 1, item);
+    labels[count++] = *v;
     if (comma == std::string_view::npos) break;
     s = s.substr(comma + 1);
   }
@@ -58,7 +64,7 @@ Labels parse_labels(std::string_view text) {
 
 std::string format_labels(const Labels& labels) {
   std::string s;
-  for (int k = 0; k < kPartCount; ++k) s += fmt::format("{}L{}", k ? "," : "", labels[static_cast<size_t>(k)]);
+  for (int k = 0; k < kPartCount; ++k) s += (k ? "," : "") + format_label(labels[static_cast<size_t>(k)]);
   return s;
 }
 
@@ -291,10 +297,10 @@ void QueryRun::diagnose(QueryAnswer& a, int levels) const {
     const PartDiagnosis* d = nullptr;
     for (const auto& x : a.diagnosis)
       if (x.part == best_part) d = &x;
-    a.binding = fmt::format("{} = L{}", part_title(best_part), L_[static_cast<size_t>(best_part)]);
+    a.binding = fmt::format("{} = {}", part_title(best_part), format_label(L_[static_cast<size_t>(best_part)]));
     std::string alt;
-    if (d->nearest_below) alt += fmt::format("L{}", *d->nearest_below);
-    if (d->nearest_above) alt += fmt::format("{}L{}", alt.empty() ? "" : " or ", *d->nearest_above);
+    if (d->nearest_below) alt += format_label(*d->nearest_below);
+    if (d->nearest_above) alt += (alt.empty() ? "" : " or ") + format_label(*d->nearest_above);
     a.message = fmt::format(
         "no cell passes: the binding constraint is {} ({} cells have that level, but none of the {} "
         "cells that pass every other constraint){}",
@@ -304,8 +310,8 @@ void QueryRun::diagnose(QueryAnswer& a, int levels) const {
     a.binding = "several labels";
     std::string parts;
     for (const auto& d : a.diagnosis)
-      parts += fmt::format("{}{} = L{} ({} cells)", parts.empty() ? "" : ", ", part_title(d.part), d.label,
-                           d.cells_alone);
+      parts += fmt::format("{}{} = {} ({} cells)", parts.empty() ? "" : ", ", part_title(d.part),
+                           format_label(d.label), d.cells_alone);
     a.message = fmt::format("no cell passes, and relaxing any single label does not help: {}",
                             parts.empty() ? std::string("no labels") : parts);
   }

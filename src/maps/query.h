@@ -34,6 +34,11 @@ inline constexpr std::string_view kDefaultBase = "mean";
 inline constexpr std::string_view kDefaultThreshold = "p1";
 inline constexpr std::string_view kDefaultNormalization = "balanced";
 
+// One part's label: "L2", "l2" or "2"; "L0", "*" or "any" for any (0);
+// blanks around it are ignored.  No value when the text is not a label (the
+// range, 0..levels, is the caller's to check).
+std::optional<int> parse_label(std::string_view text);
+std::string format_label(int label);  // "L2"
 // "L1,L1,L1,L2,L2" (also "{L1, L1, ...}", "1,1,1,2,2", "L0" or "*" for any);
 // exactly five.  Throws Error naming the bad item.
 Labels parse_labels(std::string_view text);
