@@ -9,8 +9,9 @@
 #include "base/error.h"
 #include "model/pose_model.h"
 #include "model/projection.h"
-#include "motion/fk_runtime.h"
+#include "motion/compared_joints.h"
 #include "motion/dataset.h"
+#include "motion/encoding.h"
 
 namespace posemap::model {
 namespace {
@@ -61,22 +62,14 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
 
   // The joints compared: below the motion root (as the continuous encoding
   // finds it, for either encoding), not End Sites.
-  const motion::Skeleton& s = model.skeleton();
   const int root = motion::Encoding::fit(motion::EncodingKind::Continuous, train).motion_root();
-  std::vector<char> below(s.joints.size(), root < 0 ? 1 : 0);
-  if (root >= 0) below[static_cast<size_t>(root)] = 1;
-  for (size_t j = 0; j < s.joints.size(); ++j)
-    if (s.joints[j].parent >= 0 && below[static_cast<size_t>(s.joints[j].parent)]) below[j] = 1;
-  auto positions = [&](const Eigen::RowVectorXd& features) {
-    Eigen::RowVectorXd ch = enc.decode_pose(features);
-    return motion::normalized_positions(s, ch.data(), false);
-  };
+  motion::ComparedJoints joints(model.skeleton(), root);
+  Eigen::MatrixX3d a, b;
   auto errors = [&](const Eigen::MatrixXd& estimate, const Eigen::MatrixXd& truth, std::vector<double>& out) {
     for (Eigen::Index r = 0; r < truth.rows(); ++r) {
-      Eigen::MatrixX3d a = positions(estimate.row(r)), b = positions(truth.row(r));
-      for (size_t j = 0; j < s.joints.size(); ++j)
-        if (below[j] && !s.joints[j].end_site)
-          out.push_back(o.cm_per_unit * (a.row(static_cast<Eigen::Index>(j)) - b.row(static_cast<Eigen::Index>(j))).norm());
+      joints.positions(enc.decode_pose(estimate.row(r)).data(), a);
+      joints.positions(enc.decode_pose(truth.row(r)).data(), b);
+      for (Eigen::Index i = 0; i < a.rows(); ++i) out.push_back(o.cm_per_unit * (a.row(i) - b.row(i)).norm());
     }
   };
 

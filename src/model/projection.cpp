@@ -3,47 +3,32 @@
 #include <algorithm>
 #include <vector>
 
-#include "motion/fk_runtime.h"
+#include "motion/compared_joints.h"
 
 namespace posemap::model {
 namespace {
 
-// Joint positions of decoded poses, flattened: the joints of the pelvis's
-// subtree (a root above the pelvis only carries the world position, which
-// the comparison leaves out), End Sites excluded.
+// The compared joints' positions of decoded poses (motion/compared_joints.h),
+// flattened: one row of 3 × count values per pose.
 class JointFeatures {
  public:
-  explicit JointFeatures(const PoseModel& model) : model_(model), fk_(model.skeleton()) {
-    const motion::Skeleton& s = model.skeleton();
-    const int pelvis = fk_.pelvis();
-    std::vector<char> below(s.joints.size(), 0);
-    below[static_cast<size_t>(pelvis)] = 1;
-    for (size_t j = 0; j < s.joints.size(); ++j) {
-      const int p = s.joints[j].parent;
-      if (p >= 0 && below[static_cast<size_t>(p)]) below[j] = 1;
-      if (below[j] && !s.joints[j].end_site) joints_.push_back(static_cast<int>(j));
-    }
-  }
-  int width() const { return 3 * static_cast<int>(joints_.size()); }
+  explicit JointFeatures(const PoseModel& model) : model_(model), joints_(model.skeleton()) {}
+  int width() const { return 3 * joints_.count(); }
 
   // One row of `out` per feature row.
   void positions(const Eigen::MatrixXd& features, Eigen::MatrixXd& out) {
     out.resize(features.rows(), width());
-    std::vector<Eigen::Vector3d> all(static_cast<size_t>(fk_.joint_count()));
     for (Eigen::Index r = 0; r < features.rows(); ++r) {
       const Eigen::RowVectorXd ch = model_.encoding().decode_pose(features.row(r));
-      fk_.normalized(ch.data(), false, pos_, rot_, [&](int k, const Eigen::Vector3d& p) { all[static_cast<size_t>(k)] = p; });
-      for (size_t j = 0; j < joints_.size(); ++j)
-        out.block<1, 3>(r, static_cast<Eigen::Index>(3 * j)) = all[static_cast<size_t>(joints_[j])].transpose();
+      joints_.positions(ch.data(), one_);
+      for (Eigen::Index j = 0; j < one_.rows(); ++j) out.block<1, 3>(r, 3 * j) = one_.row(j);
     }
   }
 
  private:
   const PoseModel& model_;
-  motion::CompiledSkeleton fk_;
-  std::vector<int> joints_;
-  std::vector<Eigen::Vector3d> pos_;
-  std::vector<Eigen::Matrix3d> rot_;
+  motion::ComparedJoints joints_;
+  Eigen::MatrixX3d one_;
 };
 
 }  // namespace
