@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/error.h"
 #include "motion/bvh.h"
@@ -68,10 +69,8 @@ void add_metrics_command(CLI::App& app) {
   cmd->add_option("--reference", args->references,
                   "Training clip(s) on the same skeleton: their figures at the clip's frame time, and the ratios "
                   "(repeat)");
-  cmd->add_option("--floor", args->floor,
-                  "Floor height along the up axis (file units); default: the lowest foot point of the references, "
-                  "or of the clip");
-  cmd->add_flag("--json", args->json, "Print the figures as JSON");
+  add_floor_option(cmd, args->floor, "the lowest foot point of the references, or of the clip");
+  add_json_flag(cmd, args->json, "the figures");
   cmd->add_flag("--keep-tpose", args->keep_tpose, "Keep a detected reference T-pose first frame (dropped by default)");
   cmd->callback([args] { run_metrics(*args); });
 }

@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/error.h"
 #include "base/progress.h"
@@ -130,7 +131,7 @@ void add_project_command(CLI::App& app) {
   cmd->add_flag("--no-joint-guard", args->no_guard,
                 "Keep x*(y) even where a training frame's point is nearer in joint positions "
                 "(docs/inverse-mapping.md, eq. I4)");
-  cmd->add_flag("--json", args->json, "Print JSON");
+  add_json_flag(cmd, args->json, "");
   cmd->callback([args] { run_project(*args); });
 }
 

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/error.h"
 #include "maps/filmstrip.h"
@@ -96,7 +97,7 @@ void add_render_command(CLI::App& app) {
   cmd->add_option("--view", args->view, "side, front or top")->capture_default_str();
   cmd->add_option("--cell", args->cell, "Height of one pose's cell in pixels")->capture_default_str();
   cmd->add_option("--columns", args->columns, "Poses per row")->capture_default_str();
-  cmd->add_option("--floor", args->floor, "Floor height (file units; default: the clip's lowest foot point)");
+  add_floor_option(cmd, args->floor, "the clip's lowest foot point");
   cmd->add_option("--parts", args->parts, "Body-part override (JSON) for the colours");
   cmd->callback([args] { run_render(*args); });
 }

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "app/map_args.h"
 #include "base/error.h"
@@ -171,7 +172,7 @@ void add_synth_command(CLI::App& app) {
                   "Confident path: the h(x) floor to keep (default: the lower of the training points' 10th percentile "
                   "and the lowest key, minus 5% of the range)");
   cmd->add_flag("--smooth", args->smooth, "With --path linear: the same as --path spline; confident: smoother");
-  cmd->add_flag("--json", args->json, "Print the latent path, per-frame h(x), the foot lock and the motion metrics as JSON");
+  add_json_flag(cmd, args->json, "the latent path, per-frame h(x), the foot lock and the motion metrics");
   cmd->add_option("--picture", args->picture, "Also draw the path over the latent picture (PNG)");
   args->map.add_options(cmd, "Query keys (and the confident path's --grid): ", false);
   cmd->add_option("--threshold", args->threshold, "Query keys: height threshold (number, pP or none)")->capture_default_str();
