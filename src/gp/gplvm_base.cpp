@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "base/error.h"
+#include "gp/projection.h"
 
 namespace posemap::gp {
 
@@ -119,6 +120,40 @@ void GplvmBase::read_kernel_parameters(const Eigen::VectorXd& p, Eigen::Index o,
   log_beta_ = p(o + 1);
   log_gamma_ = p(o + 2);
   for (std::size_t a = 0; a < active_.size(); ++a) log_w_(active_[a]) = log_scales(static_cast<Eigen::Index>(a));
+}
+
+Eigen::VectorXd GplvmBase::parameters() const {
+  const Eigen::Index nx = X_.size();
+  const Eigen::MatrixXd* Z = inducing_parameters();
+  const Eigen::Index nz = Z ? Z->size() : 0;
+  const Eigen::VectorXd tail = trailing_parameters();
+  Eigen::VectorXd p(nx + nz + kernel_parameter_count() + tail.size());
+  p.head(nx) = Eigen::Map<const Eigen::VectorXd>(X_.data(), nx);
+  if (Z) p.segment(nx, nz) = Eigen::Map<const Eigen::VectorXd>(Z->data(), nz);
+  write_kernel_parameters(p, nx + nz);
+  p.tail(tail.size()) = tail;
+  return p;
+}
+
+void GplvmBase::set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales) {
+  const Eigen::Index nx = X_.size();
+  const Eigen::MatrixXd* Z = inducing_parameters();
+  const Eigen::Index nz = Z ? Z->size() : 0;
+  X_ = Eigen::Map<const Eigen::MatrixXd>(p.data(), X_.rows(), X_.cols());
+  read_kernel_parameters(p, nx + nz, log_scales);
+  adopt_parameters(p, nx, nx + nz + kernel_parameter_count());
+}
+
+Eigen::MatrixXd GplvmBase::project(const Eigen::MatrixXd& features, int starts) const {
+  ProjectOptions o;
+  o.starts = starts;
+  return project_features(static_cast<const LatentGp&>(*this), features, o);
+}
+
+double GplvmBase::projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const {
+  const GridBasis g = grid_basis();
+  const ProjectionBasis b{*g.points, *g.quad, *g.weights, kernel(), modelled_features(), projection_floor()};
+  return -projection_phi(b, y - mean_.transpose(), scales().array().square(), x.transpose(), nullptr);
 }
 
 GridBasis GplvmBase::basis(const Eigen::MatrixXd& points, const Eigen::MatrixXd& weights, const Eigen::MatrixXd& quad,

@@ -65,7 +65,31 @@ class GplvmBase : public LatentGp {
   double gamma() const override { return std::exp(log_gamma_); }
   Eigen::VectorXd scales() const override { return log_w_.array().exp(); }  // w (D)
 
+  // The inverse mapping (gp/projection.h, project_features with `starts`).
+  Eigen::MatrixXd project(const Eigen::MatrixXd& features, int starts = 3) const final;
+  // −φ(x) of gp/projection.h for the pose y (uncentred) at x, with the
+  // model's noise floor σ₀² (projection_floor), for tests.
+  double projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const final;
+
+  // The parameter vector of the objective (on the active columns) and back:
+  // X, then the model's inducing inputs (sparse), ln α, ln β, ln γ, ln w of
+  // the active columns (joint scales), then its trailing parameters (the
+  // dense model's dynamics, ln θ); matrices column-major.  `log_scales`
+  // holds ln w of the active columns.
+  Eigen::VectorXd parameters() const;
+  void set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales);
+
  protected:
+  // The model's own parts of the parameter vector (see parameters()): its
+  // inducing inputs (null: none) and trailing values.
+  virtual const Eigen::MatrixXd* inducing_parameters() const { return nullptr; }
+  virtual Eigen::VectorXd trailing_parameters() const { return {}; }
+  // Takes them back from p (at the offsets given) once X and the kernel's
+  // are set, and recomputes the caches.
+  virtual void adopt_parameters(const Eigen::VectorXd& p, Eigen::Index inducing_at, Eigen::Index trailing_at) = 0;
+  // σ₀² of the projection; 0: none.
+  virtual double projection_floor() const { return 0.0; }
+
   // Checks that the parts agree (Error otherwise).
   explicit GplvmBase(GplvmData parts);
 

@@ -77,9 +77,46 @@ double projection_phi(const ProjectionBasis& b, const Eigen::RowVectorXd& yc, co
 
 Eigen::MatrixXd project_features(const LatentGp& model, const Eigen::MatrixXd& features, const ProjectOptions& o) {
   if (const auto* dense = dynamic_cast<const Sgplvm*>(&model)) return project_features(*dense, features, o);
-  Eigen::MatrixXd out(features.rows(), model.latent_dim());
+  if (const auto* sparse = dynamic_cast<const SparseSgplvm*>(&model)) return project_features(*sparse, features, o);
+  fail("the inverse mapping does not know GP kind '{}'", model.kind());
+}
+
+Eigen::MatrixXd project_features(const SparseSgplvm& m, const Eigen::MatrixXd& features, const ProjectOptions& o) {
+  if (features.cols() != m.features())
+    fail("poses have {} features; the model has {}", features.cols(), m.features());
+  const GridBasis g = m.grid_basis();
+  const ProjectionBasis basis{*g.points, *g.quad, *g.weights, m.kernel(), m.modelled_features(), 0.0};
+  const Eigen::VectorXd w2 = m.scales().array().square();
+  const Eigen::MatrixXd& X = m.latent();
+  const Eigen::MatrixXd& Y = m.centred_data();
+  OptimizerOptions oo;
+  oo.max_iterations = std::max(1, o.max_iterations);
+  oo.x_tolerance = 1e-9;
+  oo.f_tolerance = 1e-10;
+  const int n_starts = std::clamp(o.starts, 1, m.rows());
+  Eigen::MatrixXd out(features.rows(), m.latent_dim());
   for (Eigen::Index r = 0; r < features.rows(); ++r) {
-    out.row(r) = model.project(features.row(r), o.starts);
+    if (!features.row(r).allFinite()) fail("pose {} has a non-finite feature", r + 1);
+    const Eigen::RowVectorXd yc = features.row(r) - m.mean().transpose();
+    auto phi = [&](const Eigen::VectorXd& x, Eigen::VectorXd* grad) { return projection_phi(basis, yc, w2, x, grad); };
+    Eigen::VectorXd dist = ((Y.rowwise() - yc).array().square().rowwise() * w2.transpose().array()).rowwise().sum();
+    std::vector<Eigen::Index> order(static_cast<std::size_t>(m.rows()));
+    std::iota(order.begin(), order.end(), 0);
+    std::partial_sort(order.begin(), order.begin() + n_starts, order.end(), [&](Eigen::Index a, Eigen::Index b) {
+      return dist(a) < dist(b) || (dist(a) == dist(b) && a < b);
+    });
+    double best = kInf;
+    Eigen::VectorXd best_x = X.row(order[0]).transpose();
+    for (int s = 0; s < n_starts; ++s) {
+      Eigen::VectorXd x0 = X.row(order[static_cast<std::size_t>(s)]).transpose();
+      if (!std::isfinite(phi(x0, nullptr))) continue;
+      OptimizerResult res = lbfgs(phi, x0, oo);
+      if (res.objective < best) {
+        best = res.objective;
+        best_x = res.x;
+      }
+    }
+    out.row(r) = best_x.transpose();
     if (o.progress) o.progress(static_cast<long>(r + 1));
   }
   return out;

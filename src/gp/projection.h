@@ -23,6 +23,7 @@
 #include <functional>
 
 #include "gp/sgplvm.h"
+#include "gp/sparse_sgplvm.h"
 
 namespace posemap::gp {
 
@@ -41,8 +42,13 @@ struct ProjectOptions {
 Eigen::MatrixXd project_features(const Sgplvm& model, const Eigen::MatrixXd& features,
                                  const ProjectOptions& options = {});
 
-// Any latent GP: the dense model as above; another kind (the sparse model)
-// through its own LatentGp::project, row by row with progress.
+// The sparse model: φ on its predictive form, without a noise floor, from
+// the `starts` nearest training rows; one thread, no warm starts (options:
+// starts, max_iterations and progress).
+Eigen::MatrixXd project_features(const SparseSgplvm& model, const Eigen::MatrixXd& features,
+                                 const ProjectOptions& options = {});
+
+// Either model, by its kind.
 Eigen::MatrixXd project_features(const LatentGp& model, const Eigen::MatrixXd& features,
                                  const ProjectOptions& options = {});
 

@@ -10,7 +10,6 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <numeric>
 #include <optional>
 
 #include "base/error.h"
@@ -137,23 +136,15 @@ void Sgplvm::set_dynamics(const DynamicsOptions& options) {
   dynamics_ = GpdmDynamics(options.order, options.balanced, options.clip_rows, std::move(lt), X_);
 }
 
-Eigen::VectorXd Sgplvm::parameters() const {
-  const Eigen::Index nx = static_cast<Eigen::Index>(rows()) * latent_dim();
-  const Eigen::Index nd = dynamics_ ? kDynamicsParameters : 0;
-  Eigen::VectorXd p(nx + kernel_parameter_count() + nd);
-  if (dynamics_) p.tail(nd) = dynamics_->log_theta();
-  p.head(nx) = Eigen::Map<const Eigen::VectorXd>(X_.data(), nx);
-  write_kernel_parameters(p, nx);
-  return p;
+Eigen::VectorXd Sgplvm::trailing_parameters() const {
+  return dynamics_ ? dynamics_->log_theta() : Eigen::VectorXd();
 }
 
-void Sgplvm::set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales) {
-  const Eigen::Index N = rows(), q = latent_dim();
-  X_ = Eigen::Map<const Eigen::MatrixXd>(p.data(), N, q);
-  read_kernel_parameters(p, N * q, log_scales);
+void Sgplvm::adopt_parameters(const Eigen::VectorXd& p, Eigen::Index, Eigen::Index trailing_at) {
   if (dynamics_) {
     // Built before the old one goes: emplace would destroy what it reads.
-    GpdmDynamics d(dynamics_->order(), dynamics_->balanced(), dynamics_->clip_rows(), p.tail(kDynamicsParameters), X_);
+    GpdmDynamics d(dynamics_->order(), dynamics_->balanced(), dynamics_->clip_rows(),
+                   p.segment(trailing_at, kDynamicsParameters), X_);
     dynamics_ = std::move(d);
   }
   refresh();
@@ -245,15 +236,7 @@ void Sgplvm::predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features,
 }
 
 // The inverse mapping lives in gp/projection.cpp (noise floor, warm starts, threads).
-double Sgplvm::projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const {
-  return projection_log_likelihood(*this, y, x, true);
-}
-
-Eigen::MatrixXd Sgplvm::project(const Eigen::MatrixXd& features, int starts) const {
-  ProjectOptions o;
-  o.starts = starts;
-  return project_features(*this, features, o);
-}
+double Sgplvm::projection_floor() const { return projection_noise_floor(*this); }
 
 // ---------------------------------------------------------------------------
 // JSON: the shared fields (gp/gplvm_base.h) and the dynamics.

@@ -167,13 +167,6 @@ class Sgplvm final : public GplvmBase {
 
   // f(x) (M × D, the mean added back) and σ²(x) (M) at the rows of X, eqs. (6)-(8).
   void predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eigen::VectorXd* variance) const override;
-  // The inverse mapping of each row of `features` (uncentred, M × D): the
-  // latent point minimising ‖W(y − f(x))‖²/(2s²(x)) + D/2 ln s²(x) + ½‖x‖²,
-  // s² = σ²(x) + σ₀² (the noise floor), started from the latent points of the
-  // `starts` nearest training rows (gp/projection.h has the options).
-  Eigen::MatrixXd project(const Eigen::MatrixXd& features, int starts = 3) const override;
-  // That objective (negated: the log-likelihood of the pose at x), for tests.
-  double projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const override;
   // The training points, K⁻¹Y, K⁻¹ and K's Cholesky factor.
   GridBasis grid_basis() const override;
 
@@ -182,15 +175,16 @@ class Sgplvm final : public GplvmBase {
   nlohmann::json to_json() const override;
   static Sgplvm from_json(const nlohmann::json& j);    // throws Error naming the field
 
-  // The parameter vector of the objective (on the active columns) and back;
-  // `log_scales` holds ln w of the active columns; with dynamics ln θ last.
-  Eigen::VectorXd parameters() const;
-  void set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales);
   // The objective on this model's data (active columns), for tests and benchmarks.
   SgplvmObjective objective_function(WarningSink warn = default_warning) const;
 
  private:
   void refresh();  // recomputes the caches from X, α, β, γ
+  // With dynamics, ln θ trail the parameter vector.
+  Eigen::VectorXd trailing_parameters() const override;
+  void adopt_parameters(const Eigen::VectorXd& p, Eigen::Index inducing_at, Eigen::Index trailing_at) override;
+  // The projection's noise floor (gp/projection.h, projection_noise_floor).
+  double projection_floor() const override;
 
   std::optional<GpdmDynamics> dynamics_;
   // Caches for prediction.

@@ -1,7 +1,5 @@
 #include "gp/sparse_sgplvm.h"
 
-#include "gp/projection.h"
-
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
@@ -10,15 +8,12 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <limits>
 #include <mutex>
-#include <numeric>
 #include <thread>
 
 #include "base/error.h"
 #include "gp/gplvm_train.h"
-#include "gp/lbfgs.h"
 #include "gp/linalg.h"
 #include "gp/sparse_kernels.h"
 
@@ -93,20 +88,8 @@ SparseSgplvmObjective SparseSgplvm::objective_function(int threads, WarningSink 
                                std::move(warn));
 }
 
-Eigen::VectorXd SparseSgplvm::parameters() const {
-  const Eigen::Index N = rows(), M = inducing(), q = latent_dim();
-  Eigen::VectorXd p((N + M) * q + kernel_parameter_count());
-  p.head(N * q) = Eigen::Map<const Eigen::VectorXd>(X_.data(), N * q);
-  p.segment(N * q, M * q) = Eigen::Map<const Eigen::VectorXd>(Z_.data(), M * q);
-  write_kernel_parameters(p, (N + M) * q);
-  return p;
-}
-
-void SparseSgplvm::set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales) {
-  const Eigen::Index N = rows(), M = inducing(), q = latent_dim();
-  X_ = Eigen::Map<const Eigen::MatrixXd>(p.data(), N, q);
-  Z_ = Eigen::Map<const Eigen::MatrixXd>(p.data() + N * q, M, q);
-  read_kernel_parameters(p, (N + M) * q, log_scales);
+void SparseSgplvm::adopt_parameters(const Eigen::VectorXd& p, Eigen::Index inducing_at, Eigen::Index) {
+  Z_ = Eigen::Map<const Eigen::MatrixXd>(p.data() + inducing_at, Z_.rows(), Z_.cols());
   refresh();
 }
 
@@ -195,63 +178,7 @@ void SparseSgplvm::predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, 
 
 GridBasis SparseSgplvm::grid_basis() const { return basis(Z_, C_, P_, p_norm_); }
 
-// The inverse mapping, as Sgplvm::project with the sparse predictive form:
-// k = k_u(x), a = P k, σ² = k(x,x) − kᵀa, r = y_c − Cᵀk.
-namespace {
-struct SparseProjection {
-  const SparseSgplvm& m;
-  Eigen::RowVectorXd yc;
-  Eigen::VectorXd w2;
-  const Eigen::MatrixXd& C;
-  const Eigen::MatrixXd& P;
-
-  double operator()(const Eigen::VectorXd& x, Eigen::VectorXd* grad) const {
-    return projection_phi(ProjectionBasis{m.inducing_inputs(), P, C, m.kernel(), m.modelled_features(), 0.0}, yc, w2,
-                          x, grad);
-  }
-};
-}  // namespace
-
-double SparseSgplvm::projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const {
-  SparseProjection p{*this, y - mean_.transpose(), scales().array().square(), C_, P_};
-  return -p(x.transpose(), nullptr);
-}
-
-Eigen::MatrixXd SparseSgplvm::project(const Eigen::MatrixXd& features, int starts) const {
-  if (features.cols() != this->features())
-    fail("poses have {} features; the model has {}", features.cols(), this->features());
-  const Eigen::VectorXd w2 = scales().array().square();
-  Eigen::MatrixXd out(features.rows(), latent_dim());
-  OptimizerOptions oo;
-  oo.max_iterations = 200;
-  oo.x_tolerance = 1e-9;
-  oo.f_tolerance = 1e-10;
-  for (Eigen::Index r = 0; r < features.rows(); ++r) {
-    if (!features.row(r).allFinite()) fail("pose {} has a non-finite feature", r + 1);
-    SparseProjection p{*this, features.row(r) - mean_.transpose(), w2, C_, P_};
-    Eigen::VectorXd dist =
-        ((Y_.rowwise() - p.yc).array().square().rowwise() * w2.transpose().array()).rowwise().sum();
-    std::vector<Eigen::Index> order(static_cast<std::size_t>(rows()));
-    std::iota(order.begin(), order.end(), 0);
-    int n_starts = std::clamp(starts, 1, rows());
-    std::partial_sort(order.begin(), order.begin() + n_starts, order.end(), [&](Eigen::Index a, Eigen::Index b) {
-      return dist(a) < dist(b) || (dist(a) == dist(b) && a < b);
-    });
-    double best = kInf;
-    Eigen::VectorXd best_x = X_.row(order[0]).transpose();
-    for (int s = 0; s < n_starts; ++s) {
-      Eigen::VectorXd x0 = X_.row(order[static_cast<std::size_t>(s)]).transpose();
-      if (!std::isfinite(p(x0, nullptr))) continue;
-      OptimizerResult res = lbfgs(p, x0, oo);
-      if (res.objective < best) {
-        best = res.objective;
-        best_x = res.x;
-      }
-    }
-    out.row(r) = best_x.transpose();
-  }
-  return out;
-}
+// The inverse mapping lives in gp/projection.cpp.
 
 // ---------------------------------------------------------------------------
 // JSON: the shared fields plus kind, inducing and inducing_jitter.

@@ -117,19 +117,18 @@ class SparseSgplvm final : public GplvmBase {
   double peer_objective(int threads = 1) const;
 
   void predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, Eigen::VectorXd* variance) const override;
-  Eigen::MatrixXd project(const Eigen::MatrixXd& features, int starts = 3) const override;
-  double projection_score(const Eigen::RowVectorXd& y, const Eigen::RowVectorXd& x) const override;
   GridBasis grid_basis() const override;
 
   nlohmann::json to_json() const override;
   static SparseSgplvm from_json(const nlohmann::json& j);  // throws Error naming the field
 
-  Eigen::VectorXd parameters() const;
-  void set_parameters(const Eigen::VectorXd& p, const Eigen::VectorXd& log_scales);
   SparseSgplvmObjective objective_function(int threads = 1, WarningSink warn = default_warning) const;
 
  private:
   void refresh();
+  // The inducing inputs follow X in the parameter vector.
+  const Eigen::MatrixXd* inducing_parameters() const override { return &Z_; }
+  void adopt_parameters(const Eigen::VectorXd& p, Eigen::Index inducing_at, Eigen::Index trailing_at) override;
 
   Eigen::MatrixXd Z_;
   double eps_;
