@@ -95,14 +95,6 @@ class GplvmBase : public LatentGp {
 
   // The modelled columns of Y (the objective's data).
   Eigen::MatrixXd active_data() const;
-  // ln w of the active columns are parameters (scaled mode, joint scales).
-  bool joint_scales() const { return !plain_ && scale_mode_ == ScaleMode::Joint; }
-  // The kernel part of the parameter vector from index o: ln α, ln β, ln γ,
-  // then with joint scales ln w of the active columns.
-  Eigen::Index kernel_parameter_count() const { return 3 + (joint_scales() ? modelled_features() : 0); }
-  void write_kernel_parameters(Eigen::VectorXd& p, Eigen::Index o) const;
-  // ln α, ln β, ln γ from p at o, and ln w of the active columns from log_scales.
-  void read_kernel_parameters(const Eigen::VectorXd& p, Eigen::Index o, const Eigen::VectorXd& log_scales);
   // The predictive form over `points` (GridBasis), with this model's μ, α, γ and β⁻¹.
   GridBasis basis(const Eigen::MatrixXd& points, const Eigen::MatrixXd& weights, const Eigen::MatrixXd& quad,
                   double quad_norm) const;
@@ -117,6 +109,16 @@ class GplvmBase : public LatentGp {
   bool plain_;
   ScaleMode scale_mode_;
   std::vector<int> active_;
+
+ private:
+  // ln w of the active columns are parameters (scaled mode, joint scales).
+  bool joint_scales() const { return !plain_ && scale_mode_ == ScaleMode::Joint; }
+  // The kernel part of the parameter vector from index o: ln α, ln β, ln γ,
+  // then with joint scales ln w of the active columns.
+  Eigen::Index kernel_parameter_count() const { return 3 + (joint_scales() ? modelled_features() : 0); }
+  void write_kernel_parameters(Eigen::VectorXd& p, Eigen::Index o) const;
+  // ln α, ln β, ln γ from p at o, and ln w of the active columns from log_scales.
+  void read_kernel_parameters(const Eigen::VectorXd& p, Eigen::Index o, const Eigen::VectorXd& log_scales);
 };
 
 }  // namespace posemap::gp

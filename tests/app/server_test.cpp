@@ -102,6 +102,12 @@ TEST(Server, BadRequestsGet4xxWithAMessage) {
   expect_4xx(c.Post("/api/query", "[1, 2]", "application/json"), 400, "object", "JSON not an object");
   expect_4xx(c.Post("/api/query", R"({"labels": [1, 1, 1]})", "application/json"), 400, "labels", "three labels");
   expect_4xx(c.Post("/api/query", R"({"labels": [9, 0, 0, 0, 0]})", "application/json"), 400, "labels[0]", "label beyond B");
+  expect_4xx(c.Post("/api/query", R"({"labels": [0, "L9", 0, 0, 0]})", "application/json"), 400, "labels[1]",
+             "string label beyond B");
+  expect_4xx(c.Post("/api/query", R"({"labels": [0, 0, "Lx", 0, 0]})", "application/json"), 400, "labels[2]",
+             "string item not a label");
+  expect_4xx(c.Post("/api/query", R"({"labels": [0, 0, 0, true, 0]})", "application/json"), 400, "labels[3]",
+             "item neither integer nor string");
   expect_4xx(c.Post("/api/query", R"({"labels": "L1,L1,L1,L2,L2", "threshold": "p-banana"})", "application/json"),
              400, "banana", "bad threshold");
   expect_4xx(c.Post("/api/synth", R"({"keys": [{"x": [0, 0]}]})", "application/json"), 400, "two key", "one key");
@@ -148,6 +154,12 @@ TEST(Server, BadRequestsGet4xxWithAMessage) {
     ASSERT_FALSE(qa["nearest"].empty()) << qa.dump();
     EXPECT_GT(qa["nearest_distance"].get<int>(), 0);
   }
+  // The same query with the labels as an array of single labels.
+  auto q2 = c.Post("/api/query", R"({"labels": ["L1", 5, "l1", " L5 ", 1], "grid": 40})", "application/json");
+  ASSERT_TRUE(q2);
+  ASSERT_EQ(q2->status, 200) << q2->body;
+  EXPECT_EQ(body_of(q2)["labels"], qa["labels"]);
+  EXPECT_EQ(body_of(q2)["cells"], qa["cells"]);
   const json st = body_of(c.Get("/api/status"));
   EXPECT_EQ(st["defaults"]["threshold"], "p1");
   EXPECT_EQ(st["max_every"], 100);

@@ -131,6 +131,18 @@ TEST(Query, ParsingAndErrors) {
   EXPECT_THROW(parse_labels("L1,L1,L1,L2"), Error);
   EXPECT_THROW(parse_labels("L1,L1,L1,L2,L2,L3"), Error);
   EXPECT_THROW(parse_labels("L1,Lx,L1,L2,L2"), Error);
+  // One label, as parse_labels reads each item.
+  EXPECT_EQ(parse_label("L3"), 3);
+  EXPECT_EQ(parse_label(" l2 "), 2);
+  EXPECT_EQ(parse_label("4"), 4);
+  EXPECT_EQ(parse_label("*"), 0);
+  EXPECT_EQ(parse_label("any"), 0);
+  EXPECT_EQ(parse_label("Lx"), std::nullopt);
+  EXPECT_EQ(parse_label("L-1"), std::nullopt);
+  EXPECT_EQ(parse_label(""), std::nullopt);
+  EXPECT_EQ(parse_label("L1,L2"), std::nullopt);
+  EXPECT_EQ(format_label(4), "L4");
+  for (int l = 0; l <= 9; ++l) EXPECT_EQ(parse_label(format_label(l)), l);
   EXPECT_EQ(parse_threshold("p25").kind, Threshold::Kind::Percentile);
   EXPECT_EQ(parse_threshold("-12.5").value, -12.5);
   EXPECT_THROW(parse_threshold("p101"), Error);
