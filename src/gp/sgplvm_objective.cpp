@@ -168,6 +168,9 @@ double SgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad
     if (grad) g_dyn.setZero(N, q);
     const double l_dyn = dyn_->evaluate(X, p.segment(at, kDynamicsParameters), grad ? &g_dyn : nullptr,
                                         grad ? &g_theta : nullptr);
+    // K_d not factorable or θ overflowing: no gradient was written (the
+    // balanced λ = D/q drives θ there on some starts).
+    if (!std::isfinite(l_dyn)) return kInf;
     value += l_dyn - 0.5 * xsq;
     if (grad) grad->segment(at, kDynamicsParameters) = g_theta;
   }

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "base/error.h"
@@ -114,6 +115,23 @@ TEST(GpdmGradient, InsideTheDenseObjectiveAndThroughBackConstraints) {
     auto [worst_bc, at_bc] = worst_gradient_error(wrapped, z);
     EXPECT_LT(worst_bc, 1e-6) << "back-constrained, order " << order << ", worst at parameter " << at_bc;
   }
+}
+
+TEST(GpdmObjective, AnUnfactorableDynamicsKernelGivesInfinityNotACrash) {
+  // θ overflowing (or K_d not positive definite) leaves the dynamics'
+  // gradient unwritten; the objective must say +inf before using it (a
+  // 2-balanced training of the samples crashed there).
+  const Eigen::MatrixXd Y = synthetic_data(20, 5);
+  SgplvmOptions o;
+  o.warn = quiet;
+  o.dynamics = DynamicsOptions{2, true, {12, 8}};
+  Sgplvm m = Sgplvm::initialise(Y, o);
+  SgplvmObjective f = m.objective_function(quiet);
+  Eigen::VectorXd p = m.parameters();
+  p.tail(kDynamicsParameters).setConstant(800.0);  // e^800 overflows
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(p.size());
+  EXPECT_EQ(f.evaluate(p, &g), std::numeric_limits<double>::infinity());
+  EXPECT_EQ(f.evaluate(p, nullptr), std::numeric_limits<double>::infinity());
 }
 
 TEST(GpdmObjective, ReplacesTheUnitPriorByTheDynamicsTerm) {
