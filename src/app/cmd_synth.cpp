@@ -176,6 +176,9 @@ void add_synth_command(CLI::App& app) {
   auto* fps = cmd->add_option("--frames-per-segment", args->frames_per_segment, "Frames from one key to the next");
   cmd->add_option("--seconds", args->seconds, "Seconds from one key to the next: one value for all segments, or one per segment");
   cmd->add_option("--duration", args->duration, "Seconds in all, split over the segments by the time each needs at the training clips' pace");
+  cmd->add_flag("--exact-timing", args->exact_timing,
+                "Keep --frames-per-segment, --seconds or --duration even where it is faster than the training clips' "
+                "range (by default such segments are slowed to it, and the output says so)");
   cmd->add_option("--tempo", args->tempo,
                   "data: the training clips' pace: frames spaced by their latent speed near the path, slowed where the "
                   "joints or the root's turn would outrun the training clips (the default when no other timing is given)");
@@ -184,9 +187,6 @@ void add_synth_command(CLI::App& app) {
                   "dynamics (a model trained with --dynamics 1 or 2)");
   cmd->add_option("--fps", args->fps, "Output frame rate (default: the training clips' own)");
   cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Do not lock feet in contact or clamp them to the floor");
-  cmd->add_flag("--exact-timing", args->exact_timing,
-                "Keep --frames-per-segment, --seconds or --duration even where it is faster than the training clips' "
-                "range (by default such segments are slowed to it, and the output says so)");
   cmd->add_option("--min-height", args->min_height,
                   "Confident path: the h(x) floor to keep (default: the lower of the training points' 10th percentile "
                   "and the lowest key, minus 5% of the range)");
