@@ -12,9 +12,10 @@
 //                            matrix: CPU and wall seconds per evaluation,
 //                            GFLOP/s against 3NM² + 4NMD; the dense/sparse
 //                            crossover; peak memory
-//   bench_gp --sparse-train N [ITERATIONS]
-//                            1000 (or ITERATIONS) SCG iterations of the sparse
-//                            model, M = 200, two threads, on the N-row tiled
+//   bench_gp --sparse-train N [ITERATIONS [scg|lbfgs]]
+//                            1000 (or ITERATIONS) SCG (or L-BFGS, GPy's
+//                            optimiser) iterations of the sparse model,
+//                            M = 200, two threads, on the N-row tiled
 //                            matrix: wall time, evaluations, peak memory
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
@@ -258,7 +259,7 @@ void print_sparse() {
   }
 }
 
-void sparse_train(Eigen::Index N, int iterations) {
+void sparse_train(Eigen::Index N, int iterations, bool lbfgs) {
   Eigen::MatrixXd large = read_matrix("large3459");
   if (large.size() == 0) {
     fmt::print("large3459 absent in {}: skipped\n", data_dir().string());
@@ -273,11 +274,12 @@ void sparse_train(Eigen::Index N, int iterations) {
   TrainOptions t;
   t.threads = 2;
   t.optimizer_options.max_iterations = iterations;
+  if (lbfgs) t.optimizer = OptimizerKind::Lbfgs;
   TrainReport r = m.train(t);
-  fmt::print("sparse model, N = {}, M = 200, D = {}: start (PCA + k-means) {:.1f} s; {} SCG iterations "
+  fmt::print("sparse model, N = {}, M = 200, D = {}: start (PCA + k-means) {:.1f} s; {} {} iterations "
              "({} evaluations) in {:.1f} s ({:.3f} s per evaluation), objective {:.6g} from {:.6g}; "
              "peak memory {:.0f} MiB\n",
-             N, m.modelled_features(), t_init, r.iterations, r.evaluations, r.seconds,
+             N, m.modelled_features(), t_init, r.iterations, lbfgs ? "L-BFGS" : "SCG", r.evaluations, r.seconds,
              r.seconds / std::max(1, r.evaluations), r.objective, r.initial_objective, peak_mib());
   // The latent picture's f and σ² at 100 × 100 on this model (tiled grid
   // prediction, two threads).
@@ -334,7 +336,8 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (std::strcmp(argv[i], "--sparse-train") == 0 && i + 1 < argc) {
-      sparse_train(std::atol(argv[i + 1]), i + 2 < argc ? std::atoi(argv[i + 2]) : 1000);
+      sparse_train(std::atol(argv[i + 1]), i + 2 < argc ? std::atoi(argv[i + 2]) : 1000,
+                   i + 3 < argc && std::strcmp(argv[i + 3], "lbfgs") == 0);
       return 0;
     }
     if (std::strcmp(argv[i], "--quick") == 0) {
