@@ -7,6 +7,7 @@
 #include "base/error.h"
 #include "gp/gpdm.h"
 #include "synth/continuation.h"
+#include "synth/path_tools.h"
 
 namespace posemap::synth {
 
@@ -52,10 +53,11 @@ DynamicsRoute dynamics_route(const model::PoseModel& model, const std::vector<Re
   route.points.push_back(keys.front().x);
   route.key_index.push_back(0);
   Eigen::MatrixXd history = continuation_history(model, keys.front());
+  const detail::TempoField tempo(model);  // built once, not per key
   for (std::size_t k = 0; k + 1 < keys.size(); ++k) {
     const Eigen::RowVectorXd a = history.bottomRows(1), b = keys[k + 1].x.transpose();
     // The training clips' pace along the chord (units per row).
-    const double pace = std::max(0.5 * (latent_speed_near(model, keys[k].x) + latent_speed_near(model, keys[k + 1].x)), 1e-9);
+    const double pace = std::max(0.5 * (tempo.at(keys[k].x) + tempo.at(keys[k + 1].x)), 1e-9);
     const int paced = std::clamp(static_cast<int>(std::lround((b - a).norm() / pace)), 2, kMaxSteps);
     // Long enough for the dynamics to come round a cycle (a walk's is about
     // a second) even where the chord is short.

@@ -151,6 +151,23 @@ TEST(LegIk, TwoBoneReachesWhatIsInReachAndKeepsTheBones) {
   }
 }
 
+// The body drifting forward (x) at 0.3 leg lengths per second and sunk (y)
+// by `sink` leg lengths; false when the root lacks those position channels.
+bool drift(Clip& clip, const Figure& fig, double sink) {
+  const Joint& root = clip.skeleton.joints[static_cast<size_t>(fig.root)];
+  int side = -1, up = -1;
+  for (size_t c = 0; c < root.channels.size(); ++c) {
+    if (root.channels[c] == Channel::Xposition) side = root.first_channel + static_cast<int>(c);
+    if (root.channels[c] == Channel::Yposition) up = root.first_channel + static_cast<int>(c);
+  }
+  if (side < 0 || (sink != 0 && up < 0)) return false;
+  for (int f = 0; f < clip.frame_count(); ++f) {
+    clip.frames(f, side) += 0.3 * fig.leg_length * f * clip.frame_time;
+    if (sink != 0) clip.frames(f, up) -= sink * fig.leg_length;
+  }
+  return true;
+}
+
 TEST(LegIk, FootLockStopsTheSlideAndClampsToTheFloorOnEveryRig) {
   POSEMAP_REQUIRE_MOCAP();
   for (const char* file : {"cmu_mb/02_01.bvh", "cmu_max/131_01.bvh", "cmu_daz/02_03.bvh",
@@ -162,17 +179,7 @@ TEST(LegIk, FootLockStopsTheSlideAndClampsToTheFloorOnEveryRig) {
     // The body drifts forward at 0.3 leg lengths per second and sinks by
     // 5% of a leg: feet slide and go through the floor.
     Clip bad = walk;
-    const Joint& root = bad.skeleton.joints[static_cast<size_t>(fig.root)];
-    int side = -1, up = -1;
-    for (size_t c = 0; c < root.channels.size(); ++c) {
-      if (root.channels[c] == Channel::Xposition) side = root.first_channel + static_cast<int>(c);
-      if (root.channels[c] == Channel::Yposition) up = root.first_channel + static_cast<int>(c);
-    }
-    ASSERT_GE(side, 0);
-    for (int f = 0; f < bad.frame_count(); ++f) {
-      bad.frames(f, side) += 0.3 * fig.leg_length * f * bad.frame_time;
-      bad.frames(f, up) -= 0.05 * fig.leg_length;
-    }
+    ASSERT_TRUE(drift(bad, fig, 0.05));
     Track t = make_track(bad, fig.root);
     // Contacts of the original (where the feet were planted).
     auto contact = detect_contacts(make_track(walk, fig.root), fig, base.floor);
@@ -203,12 +210,7 @@ TEST(LegIk, AFlickerInAContactDoesNotMakeTheFootJump) {
     Figure fig = analyse_figure({&walk});
     MetricsReport base = compare_motion(walk, {walk});
     Clip bad = walk;
-    const Joint& root = bad.skeleton.joints[static_cast<size_t>(fig.root)];
-    int side = -1;
-    for (size_t c = 0; c < root.channels.size(); ++c)
-      if (root.channels[c] == Channel::Xposition) side = root.first_channel + static_cast<int>(c);
-    ASSERT_GE(side, 0);
-    for (int f = 0; f < bad.frame_count(); ++f) bad.frames(f, side) += 0.3 * fig.leg_length * f * bad.frame_time;
+    ASSERT_TRUE(drift(bad, fig, 0.0));
     auto contact = detect_contacts(make_track(walk, fig.root), fig, base.floor);
     int flickers = 0;
     for (auto& c : contact)
