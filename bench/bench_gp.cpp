@@ -12,6 +12,9 @@
 //                            matrix: CPU and wall seconds per evaluation,
 //                            GFLOP/s against 3NM² + 4NMD; the dense/sparse
 //                            crossover; peak memory
+//   bench_gp --sparse-eval N [M]
+//                            one evaluation of the sparse model on the N-row
+//                            tiled matrix (M = 200 unless given)
 //   bench_gp --sparse-train N [ITERATIONS [scg|lbfgs]]
 //                            1000 (or ITERATIONS) SCG (or L-BFGS, GPy's
 //                            optimiser) iterations of the sparse model,
@@ -259,6 +262,20 @@ void print_sparse() {
   }
 }
 
+// One row of the table above for any N (large3459 tiled) and M.
+void sparse_eval(Eigen::Index N, int M) {
+  Eigen::MatrixXd large = read_matrix("large3459");
+  if (large.size() == 0) {
+    fmt::print("large3459 absent in {}: skipped\n", data_dir().string());
+    return;
+  }
+  fmt::print("  {:<12} {:>6} {:>4} {:>12} {:>10} {:>12} {:>10} {:>14}\n", "matrix", "N", "M", "CPU s, 1 th",
+             "GFLOP/s", "wall s, 2 th", "GFLOP/s", "GPy CPU s, 1 th");
+  sparse_row(N == large.rows() ? "large3459" : fmt::format("tiled{}", N), N == large.rows() ? large : tiled(large, N),
+             M, "-");
+  fmt::print("  peak memory: {:.0f} MiB\n", peak_mib());
+}
+
 void sparse_train(Eigen::Index N, int iterations, bool lbfgs) {
   Eigen::MatrixXd large = read_matrix("large3459");
   if (large.size() == 0) {
@@ -333,6 +350,10 @@ int main(int argc, char** argv) {
   for (int i = 0; i < argc; ++i) {
     if (std::strcmp(argv[i], "--sparse") == 0) {
       print_sparse();
+      return 0;
+    }
+    if (std::strcmp(argv[i], "--sparse-eval") == 0 && i + 1 < argc) {
+      sparse_eval(std::atol(argv[i + 1]), i + 2 < argc ? std::atoi(argv[i + 2]) : 200);
       return 0;
     }
     if (std::strcmp(argv[i], "--sparse-train") == 0 && i + 1 < argc) {

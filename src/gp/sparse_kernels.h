@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "gp/linalg.h"
+#include "gp/vector_exp.h"
 
 // OpenBLAS's CBLAS prototypes (as in linalg.cpp): the row blocks of Y are
 // strided views (leading dimension N), which linalg.h's whole-matrix
@@ -80,17 +81,18 @@ inline int chunk_rows_for(Eigen::Index N) {
   return static_cast<int>(std::max<Eigen::Index>(256, (N + 63) / 64));
 }
 
-// K_uf columns [i0, i0 + n): α e^{−γ/2 ‖x_i − z_m‖²} into out (M × n).
+// K_uf columns [i0, i0 + n): α e^{−γ/2 ‖x_i − z_m‖²} into out (M × n,
+// column stride ld ≥ M; M by default).
 template <typename XMat>
 void cross_kernel(const XMat& X, const Eigen::MatrixXd& Z, double alpha, double gamma, Eigen::Index i0,
-                  Eigen::Index n, double* out) {
+                  Eigen::Index n, double* out, Eigen::Index ld = 0) {
   const Eigen::Index M = Z.rows(), q = Z.cols();
-  Eigen::Map<Eigen::MatrixXd> K(out, M, n);
+  if (ld == 0) ld = M;
   for (Eigen::Index i = 0; i < n; ++i) {
-    auto col = K.col(i).array();
-    col = (Z.col(0).array() - X(i0 + i, 0)).square();
-    for (Eigen::Index c = 1; c < q; ++c) col += (Z.col(c).array() - X(i0 + i, c)).square();
-    col = alpha * (-0.5 * gamma * col).exp();
+    Eigen::Map<Eigen::VectorXd> col(out + i * ld, M);
+    col.array() = (Z.col(0).array() - X(i0 + i, 0)).square();
+    for (Eigen::Index c = 1; c < q; ++c) col.array() += (Z.col(c).array() - X(i0 + i, c)).square();
+    scaled_exp(col.data(), col.data(), M, -0.5 * gamma, alpha);
   }
 }
 
@@ -118,6 +120,21 @@ inline double factor_uu(const Eigen::MatrixXd& K, Eigen::MatrixXd& L) {
     if (linalg::cholesky(L)) return j;
   }
   return -1.0;
+}
+
+// op(A) op(B) · alpha by OpenBLAS (Eigen's products without -march run the
+// M × M algebra at SSE2 speed).
+inline Eigen::MatrixXd product(const Eigen::MatrixXd& A, bool ta, const Eigen::MatrixXd& B, bool tb,
+                               double alpha = 1.0) {
+  const Eigen::Index m = ta ? A.cols() : A.rows(), k = ta ? A.rows() : A.cols();
+  const Eigen::Index n = tb ? B.rows() : B.cols();
+  Eigen::MatrixXd C(m, n);
+  if (m == 0 || n == 0) return C;
+  if (k == 0) return C.setZero();
+  cblas_dgemm(kColMajor, ta ? kTrans : kNoTrans, tb ? kTrans : kNoTrans, static_cast<int>(m), static_cast<int>(n),
+              static_cast<int>(k), alpha, A.data(), static_cast<int>(A.rows()), B.data(),
+              static_cast<int>(B.rows()), 0.0, C.data(), static_cast<int>(m));
+  return C;
 }
 
 inline Eigen::MatrixXd lower_inverse(const Eigen::MatrixXd& L) {

@@ -47,6 +47,8 @@ SparseSgplvmObjective::SparseSgplvmObjective(Eigen::MatrixXd centred, int latent
   ysq_ = Y_.colwise().squaredNorm().transpose();
   last_lw_ = Eigen::VectorXd::Zero(Y_.cols());
   chunk_ = chunk_rows_for(Y_.rows());
+  KY_.resize(M_ + Y_.cols(), Y_.rows());
+  KY_.bottomRows(Y_.cols()) = Y_.transpose();
 }
 
 int SparseSgplvmObjective::parameter_count() const {
@@ -55,30 +57,28 @@ int SparseSgplvmObjective::parameter_count() const {
   return n;
 }
 
-// Pass 1: K_uf (kept in Kuf_ for pass 2), Ψ = K_uf K_ufᵀ and Φ₀ = K_uf Y
+// Pass 1: K_uf (kept in KY_ for pass 2), Ψ = K_uf K_ufᵀ and Φ₀ = K_uf Y
 // (unscaled), by chunks of rows.  False when stopped.
 bool SparseSgplvmObjective::statistics(const Eigen::Ref<const Eigen::MatrixXd>& X, const Eigen::MatrixXd& Z,
                                        double alpha, double gamma, Eigen::MatrixXd& Psi, Eigen::MatrixXd& Phi0) {
-  const Eigen::Index N = Y_.rows(), D = Y_.cols(), M = M_;
+  const Eigen::Index N = Y_.rows(), D = Y_.cols(), M = M_, P = M + D;
   const int chunk = chunk_;
   const int chunks = static_cast<int>((N + chunk - 1) / chunk);
-  Kuf_.resize(M, N);
   part_psi_.resize(static_cast<std::size_t>(chunks));
   part_phi_.resize(static_cast<std::size_t>(chunks));
   for_chunks(chunks, threads_, [&](int c) {
     if (halted()) return;  // the whole evaluation is abandoned just below
     const Eigen::Index i0 = static_cast<Eigen::Index>(c) * chunk, n = std::min<Eigen::Index>(chunk, N - i0);
-    double* k = Kuf_.data() + i0 * M;
-    cross_kernel(X, Z, alpha, gamma, i0, n, k);
+    double* k = KY_.data() + i0 * P;
+    cross_kernel(X, Z, alpha, gamma, i0, n, k, P);
     Eigen::MatrixXd& psi = part_psi_[static_cast<std::size_t>(c)];
     Eigen::MatrixXd& phi = part_phi_[static_cast<std::size_t>(c)];
     psi.resize(M, M);
     phi.resize(M, D);
     cblas_dsyrk(kColMajor, kLower, kNoTrans, static_cast<int>(M), static_cast<int>(n), 1.0, k,
-                static_cast<int>(M), 0.0, psi.data(), static_cast<int>(M));
-    cblas_dgemm(kColMajor, kNoTrans, kNoTrans, static_cast<int>(M), static_cast<int>(D), static_cast<int>(n),
-                1.0, k, static_cast<int>(M), Y_.data() + i0, static_cast<int>(N), 0.0, phi.data(),
-                static_cast<int>(M));
+                static_cast<int>(P), 0.0, psi.data(), static_cast<int>(M));
+    cblas_dgemm(kColMajor, kNoTrans, kTrans, static_cast<int>(M), static_cast<int>(D), static_cast<int>(n), 1.0,
+                k, static_cast<int>(P), k + M, static_cast<int>(P), 0.0, phi.data(), static_cast<int>(M));
   });
   if (halted()) return false;
   Psi = part_psi_[0];
@@ -91,43 +91,50 @@ bool SparseSgplvmObjective::statistics(const Eigen::Ref<const Eigen::MatrixXd>& 
   return true;
 }
 
-// Pass 2: H = ∂L/∂K_uf ∘ K_uf by chunks, with ∂L/∂K_uf = Gpsi2 K_uf + Eb Yᵀ;
+// Pass 2: H = ∂L/∂K_uf ∘ K_uf by chunks, with ∂L/∂K_uf = [Gpsi2 | Eb] [K_uf; Yᵀ];
 // the X gradient into gX, the Z gradient through K_uf into gZ, and
 // sums = (Σ H, Σ H∘d²) for α and γ.  False when stopped.
 bool SparseSgplvmObjective::cross_gradient(const Eigen::Ref<const Eigen::MatrixXd>& X, const Eigen::MatrixXd& Z,
-                                           double gamma, const Eigen::MatrixXd& Gpsi2, const Eigen::MatrixXd& Eb,
-                                           Eigen::Ref<Eigen::MatrixXd> gX, Eigen::MatrixXd& gZ,
-                                           Eigen::Vector2d& sums) {
-  const Eigen::Index N = Y_.rows(), D = Y_.cols(), M = M_;
+                                           double gamma, const Eigen::MatrixXd& GE, Eigen::Ref<Eigen::MatrixXd> gX,
+                                           Eigen::MatrixXd& gZ, Eigen::Vector2d& sums) {
+  const Eigen::Index N = Y_.rows(), M = M_, P = KY_.rows(), q = q_;
   const int chunk = chunk_;
   const int chunks = static_cast<int>((N + chunk - 1) / chunk);
   part_gz_.resize(static_cast<std::size_t>(chunks));
   part_sums_.resize(static_cast<std::size_t>(chunks));
+  const Eigen::VectorXd zsq = Z.rowwise().squaredNorm();
   for_chunks(chunks, threads_, [&](int c) {
     if (halted()) return;
     const Eigen::Index i0 = static_cast<Eigen::Index>(c) * chunk, n = std::min<Eigen::Index>(chunk, N - i0);
-    Eigen::Map<const Eigen::MatrixXd> K(Kuf_.data() + i0 * M, M, n);
+    const double* ky = KY_.data() + i0 * P;
     Eigen::MatrixXd H(M, n);
-    cblas_dgemm(kColMajor, kNoTrans, kNoTrans, static_cast<int>(M), static_cast<int>(n), static_cast<int>(M),
-                1.0, Gpsi2.data(), static_cast<int>(M), K.data(), static_cast<int>(M), 0.0, H.data(),
-                static_cast<int>(M));
-    cblas_dgemm(kColMajor, kNoTrans, kTrans, static_cast<int>(M), static_cast<int>(n), static_cast<int>(D), 1.0,
-                Eb.data(), static_cast<int>(M), Y_.data() + i0, static_cast<int>(N), 1.0, H.data(),
-                static_cast<int>(M));
-    H.array() *= K.array();
-    // With h_i = Σ_m H_mi, r_m = Σ_i H_mi and HZ = Hᵀ Z (n × q):
+    cblas_dgemm(kColMajor, kNoTrans, kNoTrans, static_cast<int>(M), static_cast<int>(n), static_cast<int>(P), 1.0,
+                GE.data(), static_cast<int>(M), ky, static_cast<int>(P), 0.0, H.data(), static_cast<int>(M));
+    // Column by column, with H_mi ← H_mi K_mi, h_i = Σ_m H_mi, r_m = Σ_i H_mi
+    // and (HZ)_i = Σ_m H_mi z_m:
     //   ∂/∂x_i = x_i − γ (h_i x_i − HZ_i),  ∂/∂z_m += γ ((H X)_m − r_m z_m),
     //   Σ H∘d² = Σ_i h_i‖x_i‖² + Σ_m r_m‖z_m‖² − 2 Σ_i x_i·HZ_i.
-    const Eigen::MatrixXd Xc = X.middleRows(i0, n);
-    const Eigen::VectorXd hs = H.colwise().sum().transpose();
-    const Eigen::VectorXd rs = H.rowwise().sum();
-    const Eigen::MatrixXd HZ = H.transpose() * Z;
-    gX.middleRows(i0, n) = Xc - gamma * (hs.asDiagonal() * Xc - HZ);
-    Eigen::MatrixXd& gz = part_gz_[static_cast<std::size_t>(c)];
-    gz = gamma * (H * Xc - rs.asDiagonal() * Z);
-    const double sum_h = hs.sum();
-    const double sum_hd2 = hs.dot(Xc.rowwise().squaredNorm()) + rs.dot(Z.rowwise().squaredNorm()) -
-                           2.0 * Xc.cwiseProduct(HZ).sum();
+    Eigen::VectorXd rs = Eigen::VectorXd::Zero(M);
+    Eigen::MatrixXd HX = Eigen::MatrixXd::Zero(M, q);
+    double sum_h = 0.0, sum_hd2 = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      auto h = H.col(i);
+      h.array() *= Eigen::Map<const Eigen::ArrayXd>(ky + i * P, M);
+      const double hi = h.sum();
+      rs += h;
+      double xsq = 0.0, xhz = 0.0;
+      for (Eigen::Index cc = 0; cc < q; ++cc) {
+        const double x = X(i0 + i, cc), hz = h.dot(Z.col(cc));
+        HX.col(cc) += x * h;
+        gX(i0 + i, cc) = x - gamma * (hi * x - hz);
+        xsq += x * x;
+        xhz += x * hz;
+      }
+      sum_h += hi;
+      sum_hd2 += hi * xsq - 2.0 * xhz;
+    }
+    sum_hd2 += rs.dot(zsq);
+    part_gz_[static_cast<std::size_t>(c)] = gamma * (HX - rs.asDiagonal() * Z);
     part_sums_[static_cast<std::size_t>(c)] = Eigen::Vector2d(sum_h, sum_hd2);
   });
   if (halted()) return false;
@@ -138,6 +145,23 @@ bool SparseSgplvmObjective::cross_gradient(const Eigen::Ref<const Eigen::MatrixX
     sums += part_sums_[static_cast<std::size_t>(c)];
   }
   return true;
+}
+
+// K_uu (with any extra jitter on its diagonal), the inducing inputs' d² and
+// K_uu's lower factor; returns the extra jitter, −1 when it cannot be factored.
+double SparseSgplvmObjective::inducing_factor(const Eigen::MatrixXd& Z, double alpha, double gamma,
+                                              Eigen::MatrixXd& Kuu, Eigen::MatrixXd& D2u, Eigen::MatrixXd& L) {
+  inducing_kernel(Z, alpha, gamma, eps_, Kuu, D2u);
+  const double extra = factor_uu(Kuu, L);
+  if (extra > 0) {
+    if (jitter_events_ == 0)
+      warn_(fmt::format("the inducing kernel matrix was not positive definite; added jitter {:.3g} "
+                        "(reported once)",
+                        extra));
+    ++jitter_events_;
+    Kuu.diagonal().array() += extra;
+  }
+  return extra;
 }
 
 double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad) {
@@ -164,26 +188,16 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
   BlasOneThread blas;
   const double dD = static_cast<double>(D), dN = static_cast<double>(N);
 
-  // K_uu and its factor.
   Eigen::MatrixXd Kuu, D2u, L;
-  inducing_kernel(Z, alpha, gamma, eps_, Kuu, D2u);
-  const double extra = factor_uu(Kuu, L);
+  const double extra = inducing_factor(Z, alpha, gamma, Kuu, D2u, L);
   if (extra < 0) return kInf;
-  if (extra > 0) {
-    if (jitter_events_ == 0)
-      warn_(fmt::format("the inducing kernel matrix was not positive definite; added jitter {:.3g} "
-                        "(reported once)",
-                        extra));
-    ++jitter_events_;
-    Kuu.diagonal().array() += extra;
-  }
 
   Eigen::MatrixXd Psi, Phi0;
   if (!statistics(X, Z, alpha, gamma, Psi, Phi0)) return kInf;
 
   // The M × M algebra.
   const Eigen::MatrixXd Li = lower_inverse(L);
-  Eigen::MatrixXd A = Li * Psi * Li.transpose();
+  Eigen::MatrixXd A = product(product(Li, false, Psi, false), false, Li, true);
   A = 0.5 * (A + A.transpose());
   Eigen::MatrixXd B = beta * A;
   B.diagonal().array() += 1.0;
@@ -195,8 +209,8 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
   Eigen::MatrixXd Bi = LB;
   linalg::inverse_from_cholesky(Bi);
   linalg::symmetrize_from_lower(Bi);
-  const Eigen::MatrixXd Sigma = Li.transpose() * Bi * Li;  // S⁻¹
-  const Eigen::MatrixXd C0 = Sigma * Phi0;
+  const Eigen::MatrixXd Sigma = product(Li, true, product(Bi, false, Li, false), false);  // S⁻¹
+  const Eigen::MatrixXd C0 = product(Sigma, false, Phi0, false);
   const Eigen::VectorXd q0 = Phi0.cwiseProduct(C0).colwise().sum().transpose();  // (Φ₀ᵀ S⁻¹ Φ₀)_kk
   Eigen::VectorXd colsq0 = beta * ysq_ - beta * beta * q0;  // Y_kᵀ (Q + β⁻¹I)⁻¹ Y_k
   Eigen::VectorXd w2(D);
@@ -221,17 +235,17 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
   if (!grad) return value;
 
   const Eigen::MatrixXd C = C0 * w2.cwiseSqrt().asDiagonal();  // S⁻¹Φ, Φ = Φ₀W
-  const Eigen::MatrixXd Kuui = Li.transpose() * Li;
-  const Eigen::MatrixXd CCt = C * C.transpose();
+  const Eigen::MatrixXd Kuui = product(Li, true, Li, false);
+  const Eigen::MatrixXd CCt = product(C, false, C, true);
   Eigen::MatrixXd Gpsi = 0.5 * beta * dD * (Sigma - Kuui) + 0.5 * beta * beta * beta * CCt;
   Eigen::MatrixXd Bm = B;
   Bm.diagonal().array() -= 1.0;
   const Eigen::MatrixXd Guu = 0.5 * dD * (Sigma - Kuui) + 0.5 * beta * beta * CCt +
-                              0.5 * dD * (Li.transpose() * Bm * Li);
+                              0.5 * dD * product(Li, true, product(Bm, false, Li, false), false);
   const Eigen::MatrixXd E = C0 * w2.asDiagonal();  // C W (M × D)
 
   // ∂/∂β.
-  const Eigen::MatrixXd PsiC = Psi * C;
+  const Eigen::MatrixXd PsiC = product(Psi, false, C, false);
   const double trSigmaPsi = (static_cast<double>(M) - Bi.trace()) / beta;
   const double dbeta = 0.5 * dD * (trSigmaPsi - dN / beta) + 0.5 * (w2.cwiseProduct(ysq_)).sum() -
                        beta * w2.cwiseProduct(q0).sum() + 0.5 * beta * beta * C.cwiseProduct(PsiC).sum() +
@@ -240,7 +254,9 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
   Eigen::Map<Eigen::MatrixXd> gX(grad->data(), N, q);
   Eigen::MatrixXd gZ;
   Eigen::Vector2d sums;
-  if (halted() || !cross_gradient(X, Z, gamma, 2.0 * Gpsi, -beta * beta * E, gX, gZ, sums)) return kInf;
+  Eigen::MatrixXd GE(M, M + D);
+  GE << 2.0 * Gpsi, -beta * beta * E;
+  if (halted() || !cross_gradient(X, Z, gamma, GE, gX, gZ, sums)) return kInf;
   // Through K_uu: H_u = ∂L/∂K_uu ∘ K_uu (the ε and extra jitter scale with α
   // for ε only: the extra jitter is a constant).
   Eigen::MatrixXd Hu = Guu.cwiseProduct(Kuu);

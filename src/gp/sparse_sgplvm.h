@@ -77,7 +77,9 @@ class SparseSgplvmObjective {
   int threads_;
   int chunk_;
   WarningSink warn_;
-  Eigen::MatrixXd Kuf_;    // M × N
+  // [K_uf; Yᵀ] ((M + D) × N): pass 1 writes K_uf's rows, Yᵀ is set once, so
+  // pass 2's ∂L/∂K_uf = [G | E] [K_uf; Yᵀ] is one product per chunk.
+  Eigen::MatrixXd KY_;
   std::vector<Eigen::MatrixXd> part_psi_, part_phi_, part_gz_;
   std::vector<Eigen::Vector2d> part_sums_;
   Eigen::VectorXd last_lw_;
@@ -85,12 +87,14 @@ class SparseSgplvmObjective {
   int jitter_events_ = 0;
   const std::atomic<bool>* stop_ = nullptr;
   bool halted() const { return stop_ && stop_->load(std::memory_order_relaxed); }
+  double inducing_factor(const Eigen::MatrixXd& Z, double alpha, double gamma, Eigen::MatrixXd& Kuu,
+                         Eigen::MatrixXd& D2u, Eigen::MatrixXd& L);
   // The two passes over the rows (gp/sparse_objective.cpp).
   bool statistics(const Eigen::Ref<const Eigen::MatrixXd>& X, const Eigen::MatrixXd& Z, double alpha,
                   double gamma, Eigen::MatrixXd& Psi, Eigen::MatrixXd& Phi0);
   bool cross_gradient(const Eigen::Ref<const Eigen::MatrixXd>& X, const Eigen::MatrixXd& Z, double gamma,
-                      const Eigen::MatrixXd& Gpsi2, const Eigen::MatrixXd& Eb, Eigen::Ref<Eigen::MatrixXd> gX,
-                      Eigen::MatrixXd& gZ, Eigen::Vector2d& sums);
+                      const Eigen::MatrixXd& GE, Eigen::Ref<Eigen::MatrixXd> gX, Eigen::MatrixXd& gZ,
+                      Eigen::Vector2d& sums);
 };
 
 class SparseSgplvm final : public GplvmBase {
