@@ -291,7 +291,7 @@ void sparse_train(Eigen::Index N, int iterations, bool lbfgs) {
   TrainOptions t;
   t.threads = 2;
   t.optimizer_options.max_iterations = iterations;
-  if (lbfgs) t.optimizer = OptimizerKind::Lbfgs;
+  t.optimizer = lbfgs ? OptimizerKind::Lbfgs : OptimizerKind::Scg;
   TrainReport r = m.train(t);
   fmt::print("sparse model, N = {}, M = 200, D = {}: start (PCA + k-means) {:.1f} s; {} {} iterations "
              "({} evaluations) in {:.1f} s ({:.3f} s per evaluation), objective {:.6g} from {:.6g}; "

@@ -11,6 +11,11 @@
 //   bench_heldout --iterations N   SCG iterations (default 1000, as posemap train)
 //   bench_heldout --starts N       nearest training frames each frame starts from (3)
 //   bench_heldout --only TEXT      the rigs whose clip path contains TEXT
+//   bench_heldout --sparse         issue 13's comparison instead: a sparse model
+//                                  (M = 200) trained on every frame of the first
+//                                  70% beside a dense one on every 4th (every 2nd
+//                                  on the 24 Hz sprint), the same held-out frames
+//                                  (every 2nd of the last 30%), continuous encoding
 //   bench_heldout --project-speed  posemap project's speed instead: 240 frames of
 //                                  cmu_mb/02_01 on a 585-row model of 01_14,
 //                                  without and with warm starts and threads
@@ -82,6 +87,54 @@ int project_speed() {
   return 0;
 }
 
+// A full-rate sparse model against a subsampled dense one on the same
+// held-out frames (issue 13: "at least as well as the dense model trained on
+// the same clips subsampled to fit").
+int sparse_vs_dense(int iterations, const std::string& only) {
+  using namespace posemap;
+  struct Long {
+    const char* clip;
+    int dense_every;
+  };
+  const std::vector<Long> rigs = {{"cmu_mb/01_14.bvh", 4},
+                                  {"cmu_max/131_03.bvh", 4},
+                                  {"cmu_daz/salsa_10.bvh", 4},
+                                  {"bandai/dataset-1_dance-short_normal_001.bvh", 4},
+                                  {"misc/sprint.bvh", 2}};
+  std::printf("%s", fmt::format("\nsparse (M = 200, every frame) against dense (every K-th frame), continuous "
+                                "encoding, {} SCG iterations; held-out error in cm, mean / p95\n",
+                                iterations)
+                        .c_str());
+  std::printf("%s", fmt::format("| {:<44} | {:>11} | {:>15} | {:>7} | {:>11} | {:>15} | {:>7} |\n", "clip",
+                                "dense rows", "dense", "s", "sparse rows", "sparse", "s")
+                        .c_str());
+  std::printf("|%s|\n", std::string(130, '-').c_str());
+  for (const Long& rig : rigs) {
+    if (!only.empty() && std::string(rig.clip).find(only) == std::string::npos) continue;
+    motion::Clip clip = motion::read_bvh(mocap_dir() / rig.clip);
+    auto run = [&](gp::ModelKind kind, int train_every) {
+      model::HeldOutOptions o;
+      o.every = 2;
+      o.train_every = train_every;
+      o.model.kind = kind;
+      o.iterations = iterations;
+      o.cm_per_unit = model::shared_rig_cm_per_unit(rig.clip);
+      o.project.threads = 0;
+      return model::held_out_evaluation(clip, o);
+    };
+    model::HeldOutResult d = run(gp::ModelKind::Dense, rig.dense_every);
+    model::HeldOutResult sp = run(gp::ModelKind::Sparse, 1);
+    auto cell = [](const model::ErrorSummary& e) { return fmt::format("{:.2f} / {:.2f}", e.mean, e.p95); };
+    bool met = sp.posemap.mean <= d.posemap.mean && sp.posemap.p95 <= d.posemap.p95;
+    std::printf("%s", fmt::format("| {:<44} | {:>11} | {:>15} | {:>7.1f} | {:>11} | {:>15} | {:>7.1f} | {}\n",
+                                  rig.clip, d.train_rows, cell(d.posemap), d.train_seconds, sp.train_rows,
+                                  cell(sp.posemap), sp.train_seconds, met ? "target met" : "TARGET MISSED")
+                          .c_str());
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -93,6 +146,7 @@ int main(int argc, char** argv) {
   int starts = 3;
   std::string only;
   bool speed = false;
+  bool sparse = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--encoding") && i + 1 < argc) encodings = {argv[++i]};
     else if (!std::strcmp(argv[i], "--no-floor")) floor = false;
@@ -101,8 +155,9 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--starts") && i + 1 < argc) starts = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) only = argv[++i];
     else if (!std::strcmp(argv[i], "--project-speed")) speed = true;
+    else if (!std::strcmp(argv[i], "--sparse")) sparse = true;
     else {
-      std::fprintf(stderr, "usage: bench_heldout [--encoding paper|continuous] [--no-floor] [--no-joint-guard] [--iterations N] [--starts N] [--only CLIP] [--project-speed]\n");
+      std::fprintf(stderr, "usage: bench_heldout [--encoding paper|continuous] [--no-floor] [--no-joint-guard] [--iterations N] [--starts N] [--only CLIP] [--project-speed] [--sparse]\n");
       return 2;
     }
   }
@@ -110,9 +165,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_heldout: %s is absent (../shared/mocap beside the clone)\n", mocap_dir().c_str());
     return 1;
   }
-  if (speed) {
+  if (speed || sparse) {
     try {
-      return project_speed();
+      return speed ? project_speed() : sparse_vs_dense(iterations, only);
     } catch (const Error& e) {
       std::fprintf(stderr, "bench_heldout: %s\n", e.what());
       return 1;

@@ -3,15 +3,21 @@
 // 512×512 (target < 1 s).  "maps" = batched prediction of f(x) + FK of every
 // grid point + eqs. (9)-(10); the variants with h(x) add the σ²(x) the query
 // and the latent picture need; "Height" is h(x) alone (compute_latent_field).
+// DefaultMaps is compute_maps with the defaults (what `posemap maps` runs),
+// on that model and on a 100,000-row sparse model (issue 13: < 50 ms).
 // Times are wall clock; the CPU column is the whole process's (all threads).
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cstdio>
+#include <map>
 #include <filesystem>
 #include <memory>
 
 #include "model/pose_model.h"
 #include "gp/sgplvm.h"
+#include "gp/sparse_sgplvm.h"
+#include "maps/map_spec.h"
 #include "maps/latent_picture.h"
 #include "maps/parts.h"
 #include "maps/pose_maps.h"
@@ -42,8 +48,52 @@ const model::PoseModel* model() {
   return m.get();
 }
 
-void run(benchmark::State& state, int grid, bool heights, int threads) {
-  const model::PoseModel* m = model();
+// Issue 13: a sparse model (M = 200) of 100,000 rows: 131_01 repeated 101
+// times (the maps' cost depends on N and M, not on what the rows hold), at
+// its PCA and k-means start (the speed does not depend on convergence).
+const model::PoseModel* sparse_model() {
+  static std::unique_ptr<model::PoseModel> m = [] {
+    std::filesystem::path f = std::filesystem::path(POSEMAP_BENCH_MOCAP_DIR) / "cmu_max/131_01.bvh";
+    if (!std::filesystem::exists(f)) return std::unique_ptr<model::PoseModel>();
+    motion::Clip clip = motion::read_bvh(f);
+    std::vector<motion::Clip> clips(101, clip);
+    motion::Dataset data = motion::build_dataset(clips, {});
+    motion::Encoding enc = motion::Encoding::fit(motion::EncodingKind::Continuous, data);
+    gp::SgplvmOptions so;
+    so.warn = [](const std::string&) {};
+    auto g = std::make_shared<gp::SparseSgplvm>(gp::SparseSgplvm::initialise(enc.encode(data), so, {}));
+    std::fprintf(stderr, "sparse model: %d rows x %d features, M = %d\n", g->rows(), g->features(), g->inducing());
+    return std::make_unique<model::PoseModel>(data.skeleton, data.frame_time, data.segments, enc, std::move(g));
+  }();
+  return m.get();
+}
+
+// compute_maps with the defaults (balanced levels from the captured poses
+// included), as `posemap maps` and the studio compute them.
+void spec_maps(benchmark::State& state, const model::PoseModel* m, int grid) {
+  if (!m) {
+    state.SkipWithError("shared mocap folder absent");
+    return;
+  }
+  maps::MapSpec spec;
+  spec.base = "frame:131_01:100";
+  spec.grid = grid;
+  // The first maps of a model also reconstruct its training poses
+  // (PoseModel::training_positions, kept for the next ones): timed apart.
+  static std::map<const model::PoseModel*, double> first_ms;
+  if (!first_ms.count(m)) {
+    auto t0 = std::chrono::steady_clock::now();
+    maps::compute_maps(*m, spec);
+    first_ms[m] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
+  state.counters["first_ms"] = first_ms[m];
+  for (auto _ : state) {
+    maps::PoseMaps maps = maps::compute_maps(*m, spec);
+    benchmark::DoNotOptimize(maps.b[0].data());
+  }
+}
+
+void run(benchmark::State& state, int grid, bool heights, int threads, const model::PoseModel* m = model()) {
   if (!m) {
     state.SkipWithError("shared mocap folder absent");
     return;
@@ -54,6 +104,9 @@ void run(benchmark::State& state, int grid, bool heights, int threads) {
   go.grid = grid;
   go.with_height = heights;
   go.threads = threads;
+  // The model's training poses are reconstructed on its first maps and kept
+  // (DefaultMaps reports that first call): not timed here.
+  m->training_positions(false);
   for (auto _ : state) {
     maps::GridPoses poses = maps::compute_grid_poses(*m, go);
     maps::PoseMaps maps = maps::compute_pose_maps(*m, poses, parts, base, 5);
@@ -75,6 +128,10 @@ void height(benchmark::State& state, int grid) {
 }
 
 void BM_FiveMaps_100(benchmark::State& s) { run(s, 100, false, 0); }
+void BM_FiveMaps_100_Sparse100k(benchmark::State& s) { run(s, 100, false, 0, sparse_model()); }
+void BM_FiveMapsAndHeight_100_Sparse100k(benchmark::State& s) { run(s, 100, true, 0, sparse_model()); }
+void BM_DefaultMaps_100(benchmark::State& s) { spec_maps(s, model(), 100); }
+void BM_DefaultMaps_100_Sparse100k(benchmark::State& s) { spec_maps(s, sparse_model(), 100); }
 void BM_FiveMaps_100_1thread(benchmark::State& s) { run(s, 100, false, 1); }
 void BM_FiveMapsAndHeight_100(benchmark::State& s) { run(s, 100, true, 0); }
 void BM_FiveMaps_512(benchmark::State& s) { run(s, 512, false, 0); }
@@ -85,6 +142,10 @@ void BM_Height_512(benchmark::State& s) { height(s, 512); }
 }  // namespace
 
 BENCHMARK(BM_FiveMaps_100)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_FiveMaps_100_Sparse100k)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_FiveMapsAndHeight_100_Sparse100k)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_DefaultMaps_100)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_DefaultMaps_100_Sparse100k)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_FiveMaps_100_1thread)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_FiveMapsAndHeight_100)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_Height_100)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();

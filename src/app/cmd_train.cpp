@@ -42,7 +42,7 @@ struct TrainArgs {
   std::string encoding = "continuous";
   int latent_dim = 2;
   int iterations = 1000;
-  std::string optimizer = "scg";
+  std::string optimizer = "auto";
   std::string scales = "joint";
   bool plain = false;
   bool back_constraints = false;
@@ -289,7 +289,7 @@ void write_and_report(const TrainArgs& args, model::PoseModel& model, const gp::
   double l_gp = report.peer_objective + std::log(gp.alpha() * gp.beta() * gp.gamma()) -
                 static_cast<double>(gp.rows()) * gp.scales().array().log().sum();
 
-  nlohmann::json info = {{"optimizer", args.optimizer},
+  nlohmann::json info = {{"optimizer", gp::optimizer_name(report.optimizer)},
                          {"model", gp.kind()},
                          {"mode", args.plain ? "plain" : "scaled"},
                          {"back_constraints", args.back_constraints},
@@ -325,7 +325,7 @@ void write_and_report(const TrainArgs& args, model::PoseModel& model, const gp::
                                   args.output, gp.rows(), gp.features(), gp.latent_dim(),
                                   args.plain ? "plain" : "scaled",
                                   gp.dynamics() ? ", GPDM dynamics " + gp.dynamics()->name() : std::string(),
-                                  args.optimizer, report.iterations,
+                                  gp::optimizer_name(report.optimizer), report.iterations,
                                   report.evaluations, report.seconds, gp::stop_reason_name(report.reason), l_gp,
                                   report.peer_objective, report.initial_objective, gp.alpha(), gp.beta(),
                                   1.0 / gp.beta(), gp.gamma())
@@ -468,7 +468,9 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--encoding", args->encoding, "Feature encoding: continuous (exponential maps, root height and planar velocity; the default) or paper (every channel as in the file, eq. (1)-(2))")->capture_default_str();
   cmd->add_option("--latent-dim", args->latent_dim, "Latent dimension q")->capture_default_str();
   cmd->add_option("--iterations", args->iterations, "Optimiser iterations")->capture_default_str();
-  cmd->add_option("--optimizer", args->optimizer, "scg or lbfgs")->capture_default_str();
+  cmd->add_option("--optimizer", args->optimizer,
+                  "auto (SCG for the dense model, L-BFGS for the sparse one), scg or lbfgs")
+      ->capture_default_str();
   cmd->add_option("--scales", args->scales,
                   "Scaled model: optimise the scales w jointly (joint) or at their closed form (profile)")
       ->capture_default_str();

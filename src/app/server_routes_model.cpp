@@ -35,7 +35,7 @@ void add_model_routes(httplib::Server& http, Session& s) {
     t.every = body_int(body, "every", 1, 1, kMaxEvery);
     t.iterations = body_int(body, "iterations", 300, 1, 100000);
     t.encoding = motion::parse_encoding_name(body_string(body, "encoding", "continuous"));
-    t.optimizer = gp::parse_optimizer_name(body_string(body, "optimizer", "scg"));
+    t.optimizer = gp::parse_optimizer_name(body_string(body, "optimizer", "auto"));
     t.back_constraints = body_bool(body, "back_constraints", false);
     // GPDM (method.md §3.1): "none", "1", "2", "1-balanced" or "2-balanced".
     t.dynamics = gp::parse_dynamics(body_string(body, "dynamics", "none"));
@@ -46,7 +46,7 @@ void add_model_routes(httplib::Server& http, Session& s) {
     t.selections = s.clip_selections(body, frames);
     s.start_job(t, json{{"every", t.every}, {"iterations", t.iterations},
                       {"encoding", motion::encoding_name(t.encoding)},
-                      {"optimizer", body_string(body, "optimizer", "scg")},
+                      {"optimizer", body_string(body, "optimizer", "auto")},
                       {"back_constraints", t.back_constraints},
                       {"dynamics", gp::dynamics_name(t.dynamics.order, t.dynamics.balanced)}, {"frames", frames}});
     send_json(res, s.job_json(0), 202);

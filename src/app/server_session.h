@@ -63,7 +63,7 @@ struct TrainSettings {
   int every = 1;
   motion::EncodingKind encoding = motion::EncodingKind::Paper;
   int iterations = 300;
-  gp::OptimizerKind optimizer = gp::OptimizerKind::Scg;
+  gp::OptimizerKind optimizer = gp::OptimizerKind::Auto;
   bool back_constraints = false;
   gp::DynamicsOptions dynamics;  // GPDM on the clips' trajectories (dense model only)
   std::vector<std::optional<motion::ClipSelection>> selections;  // per clip of the snapshot

@@ -10,6 +10,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <type_traits>
 
 #include "gp/lbfgs.h"
 #include "gp/scg.h"
@@ -43,12 +44,15 @@ class TrainRun {
       });
     }
     f_.set_stop(oo.stop);
-    OptimizerResult r = options.optimizer == OptimizerKind::Scg ? scg(fn, p0, oo) : lbfgs(fn, p0, oo);
+    OptimizerKind kind = options.optimizer;
+    if (kind == OptimizerKind::Auto) kind = std::is_same_v<Model, Sgplvm> ? OptimizerKind::Scg : OptimizerKind::Lbfgs;
+    OptimizerResult r = kind == OptimizerKind::Scg ? scg(fn, p0, oo) : lbfgs(fn, p0, oo);
     f_.set_stop(nullptr);  // the closing evaluation below must run whole
     if (unwrap) r.x = unwrap(r.x);
     report.objective = f_.evaluate(r.x, nullptr);
     report.peer_objective = f_.last_peer_objective();
     model_.set_parameters(r.x, f_.last_log_scales());
+    report.optimizer = kind;
     report.iterations = r.iterations;
     report.evaluations = r.evaluations;
     report.reason = r.reason;

@@ -97,11 +97,16 @@ class SgplvmObjective {
   double factor_kernel(const Eigen::Map<const Eigen::MatrixXd>& X, double alpha, double gamma, double noise);
 };
 
-enum class OptimizerKind { Scg, Lbfgs };
-OptimizerKind parse_optimizer_name(const std::string& name);  // throws Error
+// Auto: SCG for the dense model (the paper's), L-BFGS for the sparse one,
+// where it reaches a lower objective in a fifth of SCG's time (bench_gp
+// --sparse-train: N = 20,000 in 182 iterations, 37 s, against 1000 SCG
+// iterations, 186 s, that stop higher).
+enum class OptimizerKind { Auto, Scg, Lbfgs };
+OptimizerKind parse_optimizer_name(const std::string& name);  // "auto", "scg", "lbfgs"; throws Error
+const char* optimizer_name(OptimizerKind kind);
 
 struct TrainOptions {
-  OptimizerKind optimizer = OptimizerKind::Scg;
+  OptimizerKind optimizer = OptimizerKind::Auto;
   OptimizerOptions optimizer_options;
   // OpenBLAS threads; 0: by problem size (linalg::set_threads: 1 below
   // N = 400, else 2).  Nothing is random; results are bit-identical for the
@@ -123,6 +128,7 @@ struct TrainOptions {
 // A training run: the optimiser's summary (objective = L_GP, or E in plain
 // mode) and the model's own figures.
 struct TrainReport : RunSummary {
+  OptimizerKind optimizer = OptimizerKind::Scg;  // the one that ran (never Auto)
   double peer_objective = 0.0;  // E = D/2 ln|K| + ½ tr(K⁻¹ Y W² Yᵀ) + ½ Σ‖x_i‖²
   double initial_objective = 0.0;
   double seconds = 0.0;

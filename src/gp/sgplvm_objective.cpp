@@ -25,9 +25,19 @@ void default_warning(const std::string& message) {
 }
 
 OptimizerKind parse_optimizer_name(const std::string& name) {
+  if (name == "auto") return OptimizerKind::Auto;
   if (name == "scg") return OptimizerKind::Scg;
   if (name == "lbfgs") return OptimizerKind::Lbfgs;
-  fail("unknown optimizer '{}' (expected scg or lbfgs)", name);
+  fail("unknown optimizer '{}' (expected auto, scg or lbfgs)", name);
+}
+
+const char* optimizer_name(OptimizerKind kind) {
+  switch (kind) {
+    case OptimizerKind::Auto: return "auto";
+    case OptimizerKind::Scg: return "scg";
+    case OptimizerKind::Lbfgs: return "lbfgs";
+  }
+  return "scg";
 }
 
 // ---------------------------------------------------------------------------

@@ -15,6 +15,7 @@
 #include "motion/dataset.h"
 #include "motion/encoding.h"
 #include "motion/fk.h"
+#include "motion/fk_runtime.h"
 
 namespace posemap::maps {
 namespace {
@@ -141,18 +142,33 @@ std::vector<std::string> exclusions(const motion::Skeleton& s, const PartsEviden
   // origin, heading removed): a joint constant there adds nothing to any
   // distance of eq. (9).
   const Eigen::Index n = ev.frames->rows();
-  std::vector<Eigen::Vector3d> lo(s.joints.size(), Eigen::Vector3d::Constant(1e300));
-  std::vector<Eigen::Vector3d> hi(s.joints.size(), Eigen::Vector3d::Constant(-1e300));
+  std::vector<Eigen::Vector3d> lo(s.joints.size(), Eigen::Vector3d::Zero());
+  std::vector<Eigen::Vector3d> hi(s.joints.size(), Eigen::Vector3d::Zero());
   double size = 0;
-  for (Eigen::Index r = 0; r < n; ++r) {
-    Eigen::MatrixX3d P = motion::normalized_positions(s, ev.frames->row(r).data(), false);
-    for (size_t i = 0; i < s.joints.size(); ++i) {
-      if (!below[i]) continue;
-      Eigen::Vector3d p = P.row(static_cast<Eigen::Index>(i)).transpose();
-      lo[i] = lo[i].cwiseMin(p);
-      hi[i] = hi[i].cwiseMax(p);
-      size = std::max(size, p.norm());
+  const auto J = static_cast<Eigen::Index>(s.joints.size());
+  Eigen::MatrixXd computed;
+  if (!(ev.positions && ev.positions->rows() == n && ev.positions->cols() == 3 * J)) {
+    const motion::CompiledSkeleton fk(s);
+    std::vector<Eigen::Vector3d> position;
+    std::vector<Eigen::Matrix3d> rotation;
+    computed.resize(n, 3 * J);
+    for (Eigen::Index r = 0; r < n; ++r)
+      fk.normalized(ev.frames->row(r).data(), false, position, rotation, [&](int k, const Eigen::Vector3d& p) {
+        for (int a = 0; a < 3; ++a) computed(r, 3 * k + a) = p(a);
+      });
+  }
+  const Eigen::MatrixXd& pos = computed.size() > 0 ? computed : *ev.positions;
+  // Column by column (the positions are column-major).
+  for (size_t i = 0; i < s.joints.size(); ++i) {
+    if (!below[i]) continue;
+    const auto c = 3 * static_cast<Eigen::Index>(i);
+    for (int a = 0; a < 3; ++a) {
+      lo[i](a) = pos.col(c + a).minCoeff();
+      hi[i](a) = pos.col(c + a).maxCoeff();
     }
+    const double norm2 = (pos.col(c).array().square() + pos.col(c + 1).array().square() +
+                          pos.col(c + 2).array().square()).maxCoeff();
+    size = std::max(size, std::sqrt(norm2));
   }
   // "Never moves": a range below 1e-5 of the body's size (text round-off).
   const double tol = 1e-5 * std::max(size, 1e-12);
@@ -308,7 +324,7 @@ Parts load_parts(const motion::Skeleton& skeleton, const std::filesystem::path& 
 
 Parts model_parts(const model::PoseModel& model, const std::string& parts_file) {
   model.require_motion("a body-part assignment");
-  const motion::FrameMatrix rows = model.pose_channels(model.latent());
+  const motion::FrameMatrix& rows = model.training_reconstruction();
   int root = model.encoding().motion_root();
   if (root < 0 && rows.rows() > 1) {
     // The paper encoding keeps no motion root: find it as the continuous
@@ -324,7 +340,7 @@ Parts model_parts(const model::PoseModel& model, const std::string& parts_file) 
       root = -1;  // no usable root: names alone decide
     }
   }
-  PartsEvidence ev{root, &rows};
+  PartsEvidence ev{root, &rows, &model.training_positions(false)};
   return parts_file.empty() ? assign_parts(model.skeleton(), ev) : load_parts(model.skeleton(), parts_file, ev);
 }
 

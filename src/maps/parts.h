@@ -61,6 +61,9 @@ struct Parts {
 struct PartsEvidence {
   int motion_root = -1;
   const motion::FrameMatrix* frames = nullptr;
+  // The frames' normalised joint positions (heading removed; N × 3J, joint
+  // k at columns 3k..3k+2), when known: saves the FK of every frame.
+  const Eigen::MatrixXd* positions = nullptr;
 };
 
 // Automatic assignment from the joint names, then the exclusions the

@@ -284,13 +284,25 @@ double brightness_of(const std::vector<double>& knots, int levels, double d) {
 
 std::vector<double> quantile_knots(std::vector<double> v, int levels) {
   if (v.empty()) fail("a balanced scale needs captured poses");
-  std::sort(v.begin(), v.end());
+  // Only the order statistics at the knots are needed, in increasing order:
+  // each by nth_element on what lies above the previous one (the values a
+  // sort would give, without sorting 100,000 distances per part).
+  std::ptrdiff_t placed = -1;
+  auto order_statistic = [&](size_t i) {
+    const auto at = static_cast<std::ptrdiff_t>(i);
+    if (at > placed) {
+      std::nth_element(v.begin() + (placed + 1), v.begin() + at, v.end());
+      placed = at;
+    }
+    return v[i];
+  };
   std::vector<double> q(static_cast<size_t>(levels) + 1);
   for (int k = 0; k <= levels; ++k) {
     const double pos = static_cast<double>(k) / levels * static_cast<double>(v.size() - 1);
     const auto i = static_cast<size_t>(std::floor(pos));
     const size_t j = std::min(i + 1, v.size() - 1);
-    q[static_cast<size_t>(k)] = v[i] + (pos - static_cast<double>(i)) * (v[j] - v[i]);
+    const double vi = order_statistic(i), vj = order_statistic(j);
+    q[static_cast<size_t>(k)] = vi + (pos - static_cast<double>(i)) * (vj - vi);
   }
   return q;
 }
@@ -332,13 +344,9 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
   // poses the model was shown, set the range.
   // Every normalisation also gives the captured poses their levels.
   const bool data_scale = options.normalization == Normalization::Data || options.normalization == Normalization::Balanced;
-  std::vector<Eigen::MatrixX3d> data_poses;
-  {
-    const motion::FrameMatrix rows = model.pose_channels(model.latent());
-    for (Eigen::Index r = 0; r < rows.rows(); ++r)
-      data_poses.push_back(motion::normalized_positions(s, rows.row(r).data(), poses.keep_heading));
-  }
-  m.captured_level.assign(data_poses.size(), {});
+  const Eigen::MatrixXd& data_poses = model.training_positions(poses.keep_heading);
+  const auto captured = static_cast<size_t>(data_poses.rows());
+  m.captured_level.assign(captured, {});
   const int cells = m.grid.cells();
   for (int j = 0; j < kPartCount; ++j) {
     auto ju = static_cast<size_t>(j);
@@ -357,9 +365,12 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
       }
     }
     std::vector<double> knots;
-    std::vector<double> e(data_poses.size(), 0.0);
-    for (size_t r = 0; r < data_poses.size(); ++r)
-      for (int k : parts.joints[ju]) e[r] += (data_poses[r].row(k) - P.row(k)).squaredNorm();
+    // Eq. (9) for every captured pose, a coordinate column at a time (the
+    // part's joints only: on 100,000 rows memory traffic is the cost).
+    Eigen::ArrayXd ed = Eigen::ArrayXd::Zero(static_cast<Eigen::Index>(captured));
+    for (int k : parts.joints[ju])
+      for (int a = 0; a < 3; ++a) ed += (data_poses.col(3 * k + a).array() - P(k, a)).square();
+    std::vector<double> e(ed.data(), ed.data() + ed.size());
     if (data_scale && !e.empty()) {
       lo = *std::min_element(e.begin(), e.end());
       hi = *std::max_element(e.begin(), e.end());

@@ -3,10 +3,13 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <vector>
 
 #include "base/error.h"
+#include "gp/gplvm_base.h"
+#include "gp/sgplvm.h"
 #include "model/pose_model.h"
 #include "model/projection.h"
 #include "motion/compared_joints.h"
@@ -42,7 +45,8 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
   const int cut = static_cast<int>(std::floor(o.train_fraction * n));
   if (cut < 3 || n - cut < 1) fail("{}: {} frames are too few for a held-out evaluation", clip.name, n);
   motion::DatasetOptions tr, te;
-  tr.every = te.every = o.every;
+  tr.every = o.train_every > 0 ? o.train_every : o.every;
+  te.every = o.every;
   tr.selections.push_back(motion::ClipSelection{0, cut});
   te.selections.push_back(motion::ClipSelection{cut, n});
   motion::Dataset train = motion::build_dataset({clip}, tr);
@@ -52,10 +56,12 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
   to.optimizer_options.max_iterations = o.iterations;
   gp::SgplvmOptions so;
   so.warn = [](const std::string&) {};
-  model::PoseModel model = model::train_pose_model(train, o.encoding, so, to).model;
-  const auto* dense = dynamic_cast<const gp::Sgplvm*>(&model.gp());
-  if (!dense) fail("{}: the held-out evaluation needs a dense model", clip.name);
-  const gp::Sgplvm& g = *dense;
+  const auto t0 = std::chrono::steady_clock::now();
+  model::PoseModel model = model::train_pose_model(train, o.encoding, so, to, o.model).model;
+  const double train_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto* base = dynamic_cast<const gp::GplvmBase*>(&model.gp());
+  if (!base) fail("{}: the held-out evaluation needs a Scaled GPLVM", clip.name);
+  const gp::GplvmBase& g = *base;
   const motion::Encoding& enc = model.encoding();
   const Eigen::MatrixXd Ytr = g.centred_data().rowwise() + g.mean().transpose();
   const Eigen::MatrixXd Yte = enc.encode(test);
@@ -76,7 +82,8 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
   HeldOutResult res;
   res.train_rows = train.rows();
   res.test_rows = test.rows();
-  res.noise_floor = gp::projection_noise_floor(g);
+  res.train_seconds = train_seconds;
+  if (const auto* dense = dynamic_cast<const gp::Sgplvm*>(base)) res.noise_floor = gp::projection_noise_floor(*dense);
 
   // posemap: f(x*(y)).
   gp::ProjectOptions po = o.project;

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "gp/projection.h"
+#include "gp/train_estimate.h"
 #include "motion/encoding.h"
 #include "motion/skeleton.h"
 
@@ -19,6 +20,9 @@ struct HeldOutOptions {
   motion::EncodingKind encoding = motion::EncodingKind::Continuous;
   double train_fraction = 0.7;  // the first 70% of the frames train, the rest test
   int every = 1;                // keep every K-th frame of both parts
+  int train_every = 0;          // of the training part instead (0: every), as a
+                                // full-rate sparse model against a subsampled dense one
+  gp::ModelChoice model;        // dense (default) or sparse, with its M
   int iterations = 1000;        // SCG iterations (posemap train's default)
   double cm_per_unit = 1.0;     // the clip's length unit in cm
   gp::ProjectOptions project;   // sequential and threads are set by the evaluation
@@ -37,7 +41,8 @@ struct HeldOutResult {
   ErrorSummary nearest;  // the nearest training frame
   ErrorSummary pca2;     // PCA to 2-D and back
   ErrorSummary fit;      // training frames at their own latent points, f(x_i)
-  double noise_floor = 0.0;  // σ₀² of the model
+  double noise_floor = 0.0;  // σ₀² of the model (dense models)
+  double train_seconds = 0.0;
 };
 
 HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions& options);

@@ -3,12 +3,14 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <thread>
 
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/json_fields.h"
 #include "gp/train.h"
 #include "model/projection.h"
+#include "motion/fk_runtime.h"
 #include "motion/skeleton_json.h"
 
 namespace posemap::model {
@@ -55,13 +57,20 @@ std::vector<motion::Segment> segments_from_json(const json& j, int rows) {
 
 }  // namespace
 
+struct PoseModel::Reconstruction {
+  std::once_flag channels_once, positions_once[2];
+  motion::FrameMatrix channels;
+  Eigen::MatrixXd positions[2];
+};
+
 PoseModel::PoseModel(motion::Skeleton skeleton, double frame_time, std::vector<motion::Segment> segments,
                      motion::Encoding encoding, std::shared_ptr<const LatentGp> gp)
     : skeleton_(std::move(skeleton)),
       frame_time_(frame_time),
       segments_(std::move(segments)),
       encoding_(std::move(encoding)),
-      gp_(std::move(gp)) {
+      gp_(std::move(gp)),
+      cache_(std::make_shared<Reconstruction>()) {
   if (!gp_) fail("internal: a pose model without a GP");
   if (encoding_.feature_count() != gp_->features())
     fail("the encoding has {} features but the GP model {}", encoding_.feature_count(), gp_->features());
@@ -85,7 +94,11 @@ PoseModel PoseModel::matrix_model(std::vector<motion::Segment> segments, Sgplvm 
 }
 
 PoseModel::PoseModel(std::vector<motion::Segment> segments, std::shared_ptr<const LatentGp> gp)
-    : frame_time_(1.0), segments_(std::move(segments)), gp_(std::move(gp)), has_motion_(false) {}
+    : frame_time_(1.0),
+      segments_(std::move(segments)),
+      gp_(std::move(gp)),
+      has_motion_(false),
+      cache_(std::make_shared<Reconstruction>()) {}
 
 void PoseModel::require_motion(const std::string& what) const {
   if (!has_motion_)
@@ -128,6 +141,40 @@ motion::FrameMatrix PoseModel::pose_channels(const Eigen::MatrixXd& X) const {
     out.row(i) = row;
   }
   return out;
+}
+
+const motion::FrameMatrix& PoseModel::training_reconstruction() const {
+  require_motion("the training reconstruction");
+  std::call_once(cache_->channels_once, [&] { cache_->channels = pose_channels(latent()); });
+  return cache_->channels;
+}
+
+const Eigen::MatrixXd& PoseModel::training_positions(bool keep_heading) const {
+  const motion::FrameMatrix& rows = training_reconstruction();
+  const int h = keep_heading ? 1 : 0;
+  std::call_once(cache_->positions_once[h], [&] {
+    const motion::CompiledSkeleton fk(skeleton_);
+    const Eigen::Index n = rows.rows(), J = fk.joint_count();
+    Eigen::MatrixXd out(n, 3 * J);
+    auto span = [&](Eigen::Index r0, Eigen::Index r1) {
+      std::vector<Eigen::Vector3d> position;
+      std::vector<Eigen::Matrix3d> rotation;
+      for (Eigen::Index r = r0; r < r1; ++r)
+        fk.normalized(rows.row(r).data(), keep_heading, position, rotation,
+                      [&](int k, const Eigen::Vector3d& p) {
+                        for (int a = 0; a < 3; ++a) out(r, 3 * k + a) = p(a);
+                      });
+    };
+    if (n < 512) {
+      span(0, n);
+    } else {  // each row on its own: the same values for any split
+      std::thread other(span, n / 2, n);
+      span(0, n / 2);
+      other.join();
+    }
+    cache_->positions[h] = std::move(out);
+  });
+  return cache_->positions[h];
 }
 
 Eigen::MatrixXd PoseModel::project(const Eigen::MatrixXd& features) const {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include <memory>
+#include <mutex>
 
 #include "gp/latent_gp.h"
 #include "gp/sgplvm.h"
@@ -73,6 +74,18 @@ class PoseModel {
   // The inverse mapping of feature rows (method.md §3), one latent row each.
   Eigen::MatrixXd project(const Eigen::MatrixXd& features) const;
 
+  // f(x_i) at every training point as channel rows, and their normalised
+  // world joint positions (motion::CompiledSkeleton::normalized; N × 3J,
+  // joint k's x, y, z in columns 3k..3k+2, column-major so that one part's
+  // joints are read without the others'), heading removed or kept: the
+  // captured poses that the maps' level scale, the automatic body parts and
+  // the query's captured matches measure.  Computed on first use (the FK on
+  // two threads) and kept, shared by copies: the model is immutable.  On a
+  // 100,000-row model this is most of the first maps' time, and none of the
+  // next ones'.
+  const motion::FrameMatrix& training_reconstruction() const;
+  const Eigen::MatrixXd& training_positions(bool keep_heading) const;
+
   // One file: JSON, tagged "posemap-model", versioned, full precision.
   void save(const std::filesystem::path& path) const;  // atomic
   static PoseModel load(const std::filesystem::path& path);  // throws Error naming the file and field
@@ -91,6 +104,8 @@ class PoseModel {
   std::shared_ptr<const LatentGp> gp_;
   bool has_motion_ = true;
   nlohmann::json training_;
+  struct Reconstruction;  // the cache behind training_reconstruction/positions
+  std::shared_ptr<Reconstruction> cache_;
 };
 
 // The training pipeline on a motion dataset, shared by `posemap train`, the

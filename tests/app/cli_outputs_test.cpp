@@ -251,9 +251,11 @@ TEST_F(CliOutputs, SigtermEndsTrainWithTheModelSoFarAndResumeGoesOn) {
 
 TEST_F(CliOutputs, SparseTrainingCheckpointsStopsOnSigtermAndResumes) {
   const std::string out = path("sparse.json");
-  // All three samples with 60 inducing inputs: far from converged when the signal comes.
+  // All three samples with 60 inducing inputs and SCG (L-BFGS, the sparse
+  // default, stops within a second here): far from converged when the signal comes.
   pid_t pid = spawn({"train", walk(), path("samples/jump_down.bvh"), path("samples/climb_ladder.bvh"), "-o", out,
-                     "--model", "sparse", "--inducing", "60", "--iterations", "100000", "--checkpoint", "0.05"},
+                     "--model", "sparse", "--inducing", "60", "--optimizer", "scg", "--iterations", "100000",
+                     "--checkpoint", "0.05"},
                     path("sparse.log"));
   ASSERT_TRUE(wait_for([&] { return fs::exists(out); })) << read_file(path("sparse.log"));
   const nlohmann::json checkpoint = nlohmann::json::parse(read_file(out));
