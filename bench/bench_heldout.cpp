@@ -102,7 +102,8 @@ int sparse_vs_dense(int iterations, const std::string& only) {
                                   {"bandai/dataset-1_dance-short_normal_001.bvh", 4},
                                   {"misc/sprint.bvh", 2}};
   std::printf("%s", fmt::format("\nsparse (M = 200, every frame) against dense (every K-th frame), continuous "
-                                "encoding, {} SCG iterations; held-out error in cm, mean / p95\n",
+                                "encoding, {} iterations (dense: SCG, sparse: L-BFGS, the defaults);\n"
+                                "held-out error in cm, mean / p95\n",
                                 iterations)
                         .c_str());
   std::printf("%s", fmt::format("| {:<44} | {:>11} | {:>15} | {:>7} | {:>11} | {:>15} | {:>7} |\n", "clip",
