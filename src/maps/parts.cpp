@@ -148,14 +148,8 @@ std::vector<std::string> exclusions(const motion::Skeleton& s, const PartsEviden
   const auto J = static_cast<Eigen::Index>(s.joints.size());
   Eigen::MatrixXd computed;
   if (!(ev.positions && ev.positions->rows() == n && ev.positions->cols() == 3 * J)) {
-    const motion::CompiledSkeleton fk(s);
-    std::vector<Eigen::Vector3d> position;
-    std::vector<Eigen::Matrix3d> rotation;
     computed.resize(n, 3 * J);
-    for (Eigen::Index r = 0; r < n; ++r)
-      fk.normalized(ev.frames->row(r).data(), false, position, rotation, [&](int k, const Eigen::Vector3d& p) {
-        for (int a = 0; a < 3; ++a) computed(r, 3 * k + a) = p(a);
-      });
+    motion::CompiledSkeleton(s).normalized_rows(*ev.frames, 0, n, false, computed);
   }
   const Eigen::MatrixXd& pos = computed.size() > 0 ? computed : *ev.positions;
   // Column by column (the positions are column-major).

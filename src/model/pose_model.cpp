@@ -156,15 +156,7 @@ const Eigen::MatrixXd& PoseModel::training_positions(bool keep_heading) const {
     const motion::CompiledSkeleton fk(skeleton_);
     const Eigen::Index n = rows.rows(), J = fk.joint_count();
     Eigen::MatrixXd out(n, 3 * J);
-    auto span = [&](Eigen::Index r0, Eigen::Index r1) {
-      std::vector<Eigen::Vector3d> position;
-      std::vector<Eigen::Matrix3d> rotation;
-      for (Eigen::Index r = r0; r < r1; ++r)
-        fk.normalized(rows.row(r).data(), keep_heading, position, rotation,
-                      [&](int k, const Eigen::Vector3d& p) {
-                        for (int a = 0; a < 3; ++a) out(r, 3 * k + a) = p(a);
-                      });
-    };
+    auto span = [&](Eigen::Index r0, Eigen::Index r1) { fk.normalized_rows(rows, r0, r1, keep_heading, out); };
     if (n < 512) {
       span(0, n);
     } else {  // each row on its own: the same values for any split

@@ -110,6 +110,16 @@ Eigen::Matrix3d CompiledSkeleton::heading_undo(const Eigen::Matrix3d& pelvis_rot
   return m;
 }
 
+void CompiledSkeleton::normalized_rows(const FrameMatrix& frames, Eigen::Index r0, Eigen::Index r1,
+                                       bool keep_heading, Eigen::MatrixXd& out) const {
+  std::vector<Eigen::Vector3d> position;
+  std::vector<Eigen::Matrix3d> rotation;
+  for (Eigen::Index r = r0; r < r1; ++r)
+    normalized(frames.row(r).data(), keep_heading, position, rotation, [&](int k, const Eigen::Vector3d& p) {
+      for (int a = 0; a < 3; ++a) out(r, 3 * k + a) = p(a);
+    });
+}
+
 Eigen::MatrixX3d normalized_positions(const Skeleton& skeleton, const double* channels, bool keep_heading) {
   const CompiledSkeleton fk(skeleton);
   Eigen::MatrixX3d out(fk.joint_count(), 3);

@@ -37,6 +37,11 @@ class CompiledSkeleton {
   // World positions with the pelvis moved to the origin and, unless
   // keep_heading, the pelvis's heading (its twist about the vertical axis)
   // removed; out(k, p) is called for every joint in order.
+  // normalized() for rows [r0, r1) of `frames` into rows [r0, r1) of out
+  // (frames.rows() × 3·joint_count(), column-major: joint k's x, y, z in
+  // columns 3k..3k+2, the layout the maps read a part's joints from).
+  void normalized_rows(const FrameMatrix& frames, Eigen::Index r0, Eigen::Index r1, bool keep_heading,
+                       Eigen::MatrixXd& out) const;
   template <typename Out>
   void normalized(const double* frame, bool keep_heading, std::vector<Eigen::Vector3d>& position,
                   std::vector<Eigen::Matrix3d>& rotation, Out&& out) const {
