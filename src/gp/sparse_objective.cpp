@@ -32,8 +32,7 @@ using namespace sparse_detail;
 SparseSgplvmObjective::SparseSgplvmObjective(Eigen::MatrixXd centred, int latent_dim, int inducing,
                                              bool plain, ScaleMode scales, double jitter, int threads,
                                              WarningSink warn)
-    : Y_(std::move(centred)),
-      q_(latent_dim),
+    : q_(latent_dim),
       M_(inducing),
       plain_(plain),
       scales_(scales),
@@ -41,14 +40,15 @@ SparseSgplvmObjective::SparseSgplvmObjective(Eigen::MatrixXd centred, int latent
       threads_(std::max(1, threads)),
       warn_(std::move(warn)) {
   if (q_ < 1) fail("the latent dimension must be at least 1 (got {})", q_);
-  if (M_ < 1 || M_ > Y_.rows())
-    fail("the sparse model needs 1 to {} inducing inputs (got {})", Y_.rows(), M_);
+  if (M_ < 1 || M_ > centred.rows())
+    fail("the sparse model needs 1 to {} inducing inputs (got {})", centred.rows(), M_);
   if (!(eps_ >= 0)) fail("the inducing jitter must be ≥ 0");
-  ysq_ = Y_.colwise().squaredNorm().transpose();
-  last_lw_ = Eigen::VectorXd::Zero(Y_.cols());
-  chunk_ = chunk_rows_for(Y_.rows());
-  KY_.resize(M_ + Y_.cols(), Y_.rows());
-  KY_.bottomRows(Y_.cols()) = Y_.transpose();
+  ysq_ = centred.colwise().squaredNorm().transpose();
+  last_lw_ = Eigen::VectorXd::Zero(centred.cols());
+  chunk_ = chunk_rows_for(centred.rows());
+  // Y is kept only as Yᵀ below K_uf.
+  KY_.resize(M_ + centred.cols(), centred.rows());
+  KY_.bottomRows(centred.cols()) = centred.transpose();
 }
 
 int SparseSgplvmObjective::parameter_count() const {
@@ -61,7 +61,7 @@ int SparseSgplvmObjective::parameter_count() const {
 // (unscaled), by chunks of rows.  False when stopped.
 bool SparseSgplvmObjective::statistics(const Eigen::Ref<const Eigen::MatrixXd>& X, const Eigen::MatrixXd& Z,
                                        double alpha, double gamma, Eigen::MatrixXd& Psi, Eigen::MatrixXd& Phi0) {
-  const Eigen::Index N = Y_.rows(), D = Y_.cols(), M = M_, P = M + D;
+  const Eigen::Index N = rows(), D = features(), M = M_, P = M + D;
   const int chunk = chunk_;
   const int chunks = static_cast<int>((N + chunk - 1) / chunk);
   part_psi_.resize(static_cast<std::size_t>(chunks));
@@ -97,7 +97,7 @@ bool SparseSgplvmObjective::statistics(const Eigen::Ref<const Eigen::MatrixXd>& 
 bool SparseSgplvmObjective::cross_gradient(const Eigen::Ref<const Eigen::MatrixXd>& X, const Eigen::MatrixXd& Z,
                                            double gamma, const Eigen::MatrixXd& GE, Eigen::Ref<Eigen::MatrixXd> gX,
                                            Eigen::MatrixXd& gZ, Eigen::Vector2d& sums) {
-  const Eigen::Index N = Y_.rows(), M = M_, P = KY_.rows(), q = q_;
+  const Eigen::Index N = rows(), M = M_, P = KY_.rows(), q = q_;
   const int chunk = chunk_;
   const int chunks = static_cast<int>((N + chunk - 1) / chunk);
   part_gz_.resize(static_cast<std::size_t>(chunks));
@@ -165,7 +165,7 @@ double SparseSgplvmObjective::inducing_factor(const Eigen::MatrixXd& Z, double a
 }
 
 double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd* grad) {
-  const Eigen::Index N = Y_.rows(), D = Y_.cols(), q = q_, M = M_;
+  const Eigen::Index N = rows(), D = features(), q = q_, M = M_;
   if (p.size() != parameter_count())
     fail("internal: {} parameters given, {} expected", p.size(), parameter_count());
   if (grad) grad->setZero(p.size());

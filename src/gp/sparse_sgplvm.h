@@ -51,8 +51,8 @@ class SparseSgplvmObjective {
                         ScaleMode scales, double jitter, int threads = 1,
                         WarningSink warn = default_warning);
 
-  int rows() const { return static_cast<int>(Y_.rows()); }
-  int features() const { return static_cast<int>(Y_.cols()); }
+  int rows() const { return static_cast<int>(KY_.cols()); }
+  int features() const { return static_cast<int>(KY_.rows()) - M_; }
   int inducing() const { return M_; }
   int latent_dim() const { return q_; }
   int parameter_count() const;
@@ -68,7 +68,6 @@ class SparseSgplvmObjective {
   int jitter_events() const { return jitter_events_; }
 
  private:
-  Eigen::MatrixXd Y_;      // N × D, modelled columns, centred
   Eigen::VectorXd ysq_;    // ‖Y_k‖²
   int q_, M_;
   bool plain_;
@@ -77,8 +76,9 @@ class SparseSgplvmObjective {
   int threads_;
   int chunk_;
   WarningSink warn_;
-  // [K_uf; Yᵀ] ((M + D) × N): pass 1 writes K_uf's rows, Yᵀ is set once, so
-  // pass 2's ∂L/∂K_uf = [G | E] [K_uf; Yᵀ] is one product per chunk.
+  // [K_uf; Yᵀ] ((M + D) × N): pass 1 writes K_uf's rows; Yᵀ (the modelled
+  // columns, centred) is set once and is the objective's only copy of the
+  // data, so pass 2's ∂L/∂K_uf = [G | E] [K_uf; Yᵀ] is one product per chunk.
   Eigen::MatrixXd KY_;
   std::vector<Eigen::MatrixXd> part_psi_, part_phi_, part_gz_;
   std::vector<Eigen::Vector2d> part_sums_;
