@@ -210,8 +210,12 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
   linalg::inverse_from_cholesky(Bi);
   linalg::symmetrize_from_lower(Bi);
   const Eigen::MatrixXd Sigma = product(Li, true, product(Bi, false, Li, false), false);  // S⁻¹
-  const Eigen::MatrixXd C0 = product(Sigma, false, Phi0, false);
-  const Eigen::VectorXd q0 = Phi0.cwiseProduct(C0).colwise().sum().transpose();  // (Φ₀ᵀ S⁻¹ Φ₀)_kk
+  Eigen::MatrixXd C0 = Phi0;
+  linalg::solve_lower(L, C0, false);
+  linalg::solve_lower(LB, C0, false);
+  const Eigen::VectorXd q0 = C0.colwise().squaredNorm().transpose();  // (Φ₀ᵀ S⁻¹ Φ₀)_kk
+  linalg::solve_lower(LB, C0, true);
+  linalg::solve_lower(L, C0, true);
   Eigen::VectorXd colsq0 = beta * ysq_ - beta * beta * q0;  // Y_kᵀ (Q + β⁻¹I)⁻¹ Y_k
   Eigen::VectorXd w2(D);
   for (Eigen::Index k = 0; k < D; ++k) {

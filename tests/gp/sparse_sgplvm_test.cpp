@@ -93,6 +93,41 @@ TEST(SparseGradient, RealDataPaper114) {
   check_gradient(f, perturbed(m.parameters()), 5e-4, 3e-3);
 }
 
+// The bound's rounding on a trained model of real data with the default ε:
+// the data term β‖y‖² − β²φᵀS⁻¹φ cancels to a few parts in 10⁴ there, so
+// φᵀS⁻¹φ must come from triangular solves (a sum of squares), not from an
+// explicit S⁻¹ (whose rounding made L-BFGS stop after 182 of 1000 iterations
+// at N = 20,000: method.md §3.2).  Here the solves leave ~0.008 on |f| ≈
+// 7e5, the explicit inverse ~9.
+TEST(SparseObjective, RoundingFarBelowASmallStepOnATrainedModel) {
+  POSEMAP_REQUIRE_BENCH();
+  Eigen::MatrixXd Y = read_matrix_file(bench_dir() / "large3459.txt");
+  if (Y.size() == 0) GTEST_SKIP() << "large3459.txt absent";
+  SgplvmOptions o;
+  o.warn = quiet;
+  SparseOptions so;
+  so.inducing = 100;
+  SparseSgplvm m = SparseSgplvm::initialise(Y, o, so);
+  TrainOptions t;
+  t.threads = 2;
+  t.optimizer = OptimizerKind::Lbfgs;
+  t.optimizer_options.max_iterations = 150;
+  m.train(t);
+  SparseSgplvmObjective f = m.objective_function(2, quiet);
+  Eigen::VectorXd p = m.parameters(), g;
+  const double f0 = f.evaluate(p, &g);
+  const Eigen::VectorXd d = -g.normalized();
+  // Steps of 1e-9 to 1e-7 along −g: the first-order change is −a‖g‖; what is
+  // left is rounding (the second-order term is ≲ a²‖∇²f‖, far smaller here).
+  double worst = 0.0;
+  for (double a : {1e-9, 3e-9, 1e-8, 3e-8, 1e-7}) {
+    const double change = f.evaluate(p + a * d, nullptr) - f0;
+    worst = std::max(worst, std::abs(change + a * g.norm()));
+  }
+  RecordProperty("rounding", std::to_string(worst));
+  EXPECT_LT(worst, 1e-7 * std::abs(f0)) << "f = " << f0 << ", |g| = " << g.norm();
+}
+
 // With Z = X, M = N and ε = 0, Q = K_ff: the bound is the dense objective,
 // and the gradient on X plus that on Z is the dense gradient on X.
 TEST(SparseObjective, EqualsDenseWithInducingAtData) {
