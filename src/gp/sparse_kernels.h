@@ -6,13 +6,10 @@
 #include <Eigen/Core>
 
 #include <algorithm>
-#include <atomic>
-#include <exception>
 #include <limits>
-#include <mutex>
-#include <thread>
 #include <vector>
 
+#include "base/parallel.h"
 #include "gp/linalg.h"
 #include "gp/vector_exp.h"
 
@@ -43,38 +40,6 @@ class BlasOneThread {
  private:
   int saved_;
 };
-
-// Runs f(c) for c in [0, chunks) on `threads` workers; the first exception
-// is rethrown after they stop.
-template <typename F>
-void for_chunks(int chunks, int threads, F f) {
-  threads = std::clamp(threads, 1, std::max(1, chunks));
-  if (threads == 1) {
-    for (int c = 0; c < chunks; ++c) f(c);
-    return;
-  }
-  std::atomic<int> next{0};
-  std::exception_ptr error;
-  std::mutex m;
-  auto work = [&] {
-    for (;;) {
-      int c = next.fetch_add(1);
-      if (c >= chunks) return;
-      try {
-        f(c);
-      } catch (...) {
-        std::lock_guard lock(m);
-        if (!error) error = std::current_exception();
-        next = chunks;
-        return;
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(work);
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
-}
 
 // At most 64 chunks of at least 256 rows: a function of N only.
 inline int chunk_rows_for(Eigen::Index N) {

@@ -66,7 +66,7 @@ bool SparseSgplvmObjective::statistics(const Eigen::Ref<const Eigen::MatrixXd>& 
   const int chunks = static_cast<int>((N + chunk - 1) / chunk);
   part_psi_.resize(static_cast<std::size_t>(chunks));
   part_phi_.resize(static_cast<std::size_t>(chunks));
-  for_chunks(chunks, threads_, [&](int c) {
+  parallel_for(chunks, threads_, [&](int c) {
     if (halted()) return;  // the whole evaluation is abandoned just below
     const Eigen::Index i0 = static_cast<Eigen::Index>(c) * chunk, n = std::min<Eigen::Index>(chunk, N - i0);
     double* k = KY_.data() + i0 * P;
@@ -103,7 +103,7 @@ bool SparseSgplvmObjective::cross_gradient(const Eigen::Ref<const Eigen::MatrixX
   part_gz_.resize(static_cast<std::size_t>(chunks));
   part_sums_.resize(static_cast<std::size_t>(chunks));
   const Eigen::VectorXd zsq = Z.rowwise().squaredNorm();
-  for_chunks(chunks, threads_, [&](int c) {
+  parallel_for(chunks, threads_, [&](int c) {
     if (halted()) return;
     const Eigen::Index i0 = static_cast<Eigen::Index>(c) * chunk, n = std::min<Eigen::Index>(chunk, N - i0);
     const double* ky = KY_.data() + i0 * P;

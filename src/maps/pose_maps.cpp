@@ -17,6 +17,7 @@
 #endif
 
 #include "base/error.h"
+#include "base/parallel.h"
 #include "model/pose_source.h"
 #include "motion/fk.h"
 #include "motion/fk_runtime.h"
@@ -235,18 +236,19 @@ GridPoses compute_grid_poses(const model::PoseModel& model, const GridPoseOption
   gp::predict_grid_tiles(g, xs, ys, po, [&](const gp::GridTile& t) {
     std::vector<Eigen::Vector3d> pos;
     std::vector<Eigen::Matrix3d> rot;
+    motion::LocalPose local;
     // Positions of the tile's cells, joint-major like out.positions, copied
     // out in runs of whole tile rows (scattered single writes into the
     // cells × 3J matrix miss the cache at every one).
     Eigen::MatrixXd tp(static_cast<Eigen::Index>(t.nx) * t.ny, 3 * out.joints);
     Eigen::RowVectorXd frow(t.features.cols());
-    for (Eigen::Index local = 0; local < tp.rows(); ++local) {
-      frow = t.features.row(local);
-      const Eigen::RowVectorXd channels = model.encoding().decode_pose(frow);
-      fk.normalized(channels.data(), options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
-        tp(local, 3 * k) = p.x();
-        tp(local, 3 * k + 1) = p.y();
-        tp(local, 3 * k + 2) = p.z();
+    for (Eigen::Index cell = 0; cell < tp.rows(); ++cell) {
+      frow = t.features.row(cell);
+      model.encoding().decode_pose_local(frow, fk, local);
+      fk.normalized(local, options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
+        tp(cell, 3 * k) = p.x();
+        tp(cell, 3 * k + 1) = p.y();
+        tp(cell, 3 * k + 2) = p.z();
       });
     }
     for (int ly = 0; ly < t.ny; ++ly) {
@@ -348,7 +350,11 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
   const auto captured = static_cast<size_t>(data_poses.rows());
   m.captured_level.assign(captured, {});
   const int cells = m.grid.cells();
-  for (int j = 0; j < kPartCount; ++j) {
+  // The parts are independent (each writes its own fields and its own column
+  // of captured_level): two threads where the captured poses are many.
+  const int part_threads =
+      captured + static_cast<size_t>(cells) >= 20000 ? std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 2) : 1;
+  parallel_for(kPartCount, part_threads, [&](int j) {
     auto ju = static_cast<size_t>(j);
     // Eq. (9), one coordinate column at a time (vectorised over the grid).
     Eigen::ArrayXd d = Eigen::ArrayXd::Zero(cells);
@@ -388,7 +394,7 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
       m.level[ju][static_cast<size_t>(c)] = level_of(b, levels);
     }
     m.knots[ju] = std::move(knots);
-  }
+  });
   return m;
 }
 

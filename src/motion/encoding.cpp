@@ -1,4 +1,5 @@
 #include "motion/encoding.h"
+#include "motion/fk_runtime.h"
 #include "motion/encoding_state.h"
 
 #include <fmt/format.h>
@@ -457,6 +458,58 @@ Eigen::RowVectorXd Encoding::decode_pose(const Eigen::RowVectorXd& features) con
   Eigen::RowVectorXd frame = Eigen::RowVectorXd::Zero(st.skeleton.channel_count);
   st.decode_row(raw_row.data(), Eigen::Vector3d::Zero(), 0.0, prev, frame.data());
   return frame;
+}
+
+void Encoding::decode_pose_local(const Eigen::Ref<const Eigen::RowVectorXd>& features, const CompiledSkeleton& fk,
+                                 LocalPose& out) const {
+  const State& st = *state_;
+  if (features.size() != feature_count())
+    fail("a pose has {} features but the {} encoding has {}", features.size(), encoding_name(st.kind), feature_count());
+  if (fk.joint_count() != static_cast<int>(st.skeleton.joints.size()))
+    fail("internal: FK compiled for {} joints, the encoding's skeleton has {}", fk.joint_count(),
+         st.skeleton.joints.size());
+  if (st.kind == EncodingKind::Paper) {
+    fk.local(decode_pose(features).data(), out);
+    return;
+  }
+  std::vector<double> raw_row = st.constant;
+  for (size_t k = 0; k < st.kept.size(); ++k) raw_row[static_cast<size_t>(st.kept[k])] = features[static_cast<Eigen::Index>(k)];
+  // Position and angle features as channels (exp-map joints' rotation
+  // channels stay 0: their rotation is set below).
+  Eigen::RowVectorXd frame = Eigen::RowVectorXd::Zero(st.skeleton.channel_count);
+  for (size_t fi = 0; fi < st.raw.size(); ++fi) {
+    const RawFeature& f = st.raw[fi];
+    if (f.type == FeatureType::Position) frame[f.column] = raw_row[fi];
+    if (f.type == FeatureType::Angle) frame[f.column] = raw_row[fi] / kDeg;
+  }
+  fk.local(frame.data(), out);
+  for (size_t fi = 0; fi < st.raw.size(); ++fi)
+    if (st.raw[fi].type == FeatureType::Exp && st.raw[fi].comp == 0)
+      out.rotation[static_cast<size_t>(st.raw[fi].joint)] =
+          exp_rotation(Eigen::Vector3d(raw_row[fi], raw_row[fi + 1], raw_row[fi + 2]));
+  if (st.motion_root < 0) return;
+  // The moving root as decode_row puts it (ground origin, zero heading),
+  // relative to its parent's world transform from the local ones above.
+  const auto& joints = st.skeleton.joints;
+  size_t base = 0;
+  while (st.raw[base].type != FeatureType::RootHeight) ++base;
+  Eigen::Vector3d world_pos = Eigen::Vector3d::Zero();
+  world_pos[st.up_axis] = raw_row[base];
+  const Eigen::Matrix3d world_rot = exp_rotation(Eigen::Vector3d(raw_row[base + 4], raw_row[base + 5], raw_row[base + 6]));
+  std::vector<int> chain;
+  for (int p = joints[static_cast<size_t>(st.motion_root)].parent; p >= 0; p = joints[static_cast<size_t>(p)].parent)
+    chain.push_back(p);
+  Eigen::Matrix3d parent_rot = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d parent_pos = Eigen::Vector3d::Zero();
+  for (auto c = chain.rbegin(); c != chain.rend(); ++c) {
+    parent_pos += parent_rot * out.translation[static_cast<size_t>(*c)];
+    parent_rot = parent_rot * out.rotation[static_cast<size_t>(*c)];
+  }
+  const auto r = static_cast<size_t>(st.motion_root);
+  // The moving root has all three position channels (has_full_position), so
+  // under either reading its translation is the decoded one.
+  out.translation[r] = parent_rot.transpose() * (world_pos - parent_pos);
+  out.rotation[r] = parent_rot.transpose() * world_rot;
 }
 
 }  // namespace posemap::motion

@@ -23,6 +23,9 @@
 
 namespace posemap::motion {
 
+class CompiledSkeleton;
+struct LocalPose;
+
 enum class EncodingKind { Paper, Continuous };
 std::string encoding_name(EncodingKind kind);
 EncodingKind parse_encoding_name(const std::string& name);  // throws Error
@@ -66,6 +69,12 @@ class Encoding {
   // root position it encodes; the continuous one puts the root at the origin
   // of the ground plane with zero heading.  For pose maps and single poses.
   Eigen::RowVectorXd decode_pose(const Eigen::RowVectorXd& features) const;
+  // The same pose as local joint transforms for `fk` (compiled from
+  // skeleton()): FK of `out` gives FK of decode_pose's channels, and the
+  // continuous encoding's exp maps become rotation matrices directly,
+  // without Euler angles in between (the maps decode every grid cell).
+  void decode_pose_local(const Eigen::Ref<const Eigen::RowVectorXd>& features, const CompiledSkeleton& fk,
+                         LocalPose& out) const;
 
   nlohmann::json to_json() const;                      // full precision
   static Encoding from_json(const nlohmann::json& j);  // throws Error naming the field

@@ -12,6 +12,7 @@ namespace {
 // r ← r · R_axis(a), applied in place to the two columns it mixes (no 3×3
 // product): X mixes columns (1, 2), Y (2, 0), Z (0, 1).
 void right_rotate(Eigen::Matrix3d& r, int axis, double a) {
+  if (a == 0.0) return;  // exactly the identity (cos 0 = 1, sin 0 = 0): constant and exp-map-set channels
   const double c = std::cos(a), s = std::sin(a);
   int i = 1, k = 2;
   if (axis == 1) {
@@ -76,14 +77,7 @@ void CompiledSkeleton::world(const double* frame, std::vector<Eigen::Vector3d>& 
   rot.resize(n);
   for (size_t k = 0; k < n; ++k) {
     const J& j = joints_[k];
-    Eigen::Vector3d t = j.offset;
-    // Add reading: OFFSET + channel; Replace: the channel stands for the
-    // OFFSET on its axis (an axis without a channel keeps its OFFSET).
-    for (int a = 0; a < 3; ++a) {
-      if (j.pos_col[a] < 0) continue;
-      if (replace_) t[a] = frame[j.pos_col[a]];
-      else t[a] += frame[j.pos_col[a]];
-    }
+    const Eigen::Vector3d t = translation(j, frame);
     Eigen::Matrix3d& r = rot[k];
     if (j.parent < 0) {
       pos[k] = t;
@@ -95,6 +89,51 @@ void CompiledSkeleton::world(const double* frame, std::vector<Eigen::Vector3d>& 
     }
     if (!j.end_site)
       for (int c = 0; c < j.rot_count; ++c) right_rotate(r, j.rot_axis[c], frame[j.rot_col[c]] * kDeg);
+  }
+}
+
+Eigen::Vector3d CompiledSkeleton::translation(const J& j, const double* frame) const {
+  Eigen::Vector3d t = j.offset;
+  // Add reading: OFFSET + channel; Replace: the channel stands for the
+  // OFFSET on its axis (an axis without a channel keeps its OFFSET).
+  for (int a = 0; a < 3; ++a) {
+    if (j.pos_col[a] < 0) continue;
+    if (replace_) t[a] = frame[j.pos_col[a]];
+    else t[a] += frame[j.pos_col[a]];
+  }
+  return t;
+}
+
+void CompiledSkeleton::local(const double* frame, LocalPose& out) const {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  const size_t n = joints_.size();
+  out.translation.resize(n);
+  out.rotation.resize(n);
+  for (size_t k = 0; k < n; ++k) {
+    const J& j = joints_[k];
+    out.translation[k] = translation(j, frame);
+    Eigen::Matrix3d& r = out.rotation[k];
+    r.setIdentity();
+    if (!j.end_site)
+      for (int c = 0; c < j.rot_count; ++c) right_rotate(r, j.rot_axis[c], frame[j.rot_col[c]] * kDeg);
+  }
+}
+
+void CompiledSkeleton::world(const LocalPose& local, std::vector<Eigen::Vector3d>& pos,
+                             std::vector<Eigen::Matrix3d>& rot) const {
+  const size_t n = joints_.size();
+  pos.resize(n);
+  rot.resize(n);
+  for (size_t k = 0; k < n; ++k) {
+    const int parent = joints_[k].parent;
+    if (parent < 0) {
+      pos[k] = local.translation[k];
+      rot[k] = local.rotation[k];
+    } else {
+      const auto p = static_cast<size_t>(parent);
+      pos[k] = pos[p] + rot[p] * local.translation[k];
+      rot[k].noalias() = rot[p] * local.rotation[k];
+    }
   }
 }
 

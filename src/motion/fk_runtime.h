@@ -20,6 +20,15 @@ namespace posemap::motion {
 // that only carries the world position is skipped).
 int pelvis_joint(const Skeleton& skeleton);
 
+// One frame as local joint transforms, what FK composes: translation = the
+// OFFSET with the position channels applied, rotation = the rotation channels
+// in their listed order (identity at End Sites).  An encoding can write it
+// directly (Encoding::decode_pose_local) where its features are rotations.
+struct LocalPose {
+  std::vector<Eigen::Vector3d> translation;
+  std::vector<Eigen::Matrix3d> rotation;
+};
+
 class CompiledSkeleton {
  public:
   explicit CompiledSkeleton(const Skeleton& skeleton);
@@ -32,6 +41,11 @@ class CompiledSkeleton {
   // their listed order), world = parent world · local.  End Sites get their
   // parent's orientation.  The buffers are resized to joint_count().
   void world(const double* frame, std::vector<Eigen::Vector3d>& position,
+             std::vector<Eigen::Matrix3d>& rotation) const;
+  // The same in two steps: a frame's local transforms, and world transforms
+  // from local ones (world = parent world · local).
+  void local(const double* frame, LocalPose& out) const;
+  void world(const LocalPose& local, std::vector<Eigen::Vector3d>& position,
              std::vector<Eigen::Matrix3d>& rotation) const;
 
   // World positions with the pelvis moved to the origin and, unless
@@ -46,9 +60,13 @@ class CompiledSkeleton {
   void normalized(const double* frame, bool keep_heading, std::vector<Eigen::Vector3d>& position,
                   std::vector<Eigen::Matrix3d>& rotation, Out&& out) const {
     world(frame, position, rotation);
-    const Eigen::Matrix3d undo = heading_undo(rotation[static_cast<size_t>(pelvis_)], keep_heading);
-    const Eigen::Vector3d origin = position[static_cast<size_t>(pelvis_)];
-    for (size_t k = 0; k < position.size(); ++k) out(static_cast<int>(k), Eigen::Vector3d(undo * (position[k] - origin)));
+    normalize(keep_heading, position, rotation, out);
+  }
+  template <typename Out>
+  void normalized(const LocalPose& local, bool keep_heading, std::vector<Eigen::Vector3d>& position,
+                  std::vector<Eigen::Matrix3d>& rotation, Out&& out) const {
+    world(local, position, rotation);
+    normalize(keep_heading, position, rotation, out);
   }
 
  private:
@@ -63,6 +81,14 @@ class CompiledSkeleton {
   };
   // Ry(−θ) for the heading θ of `pelvis_rotation` (identity when kept).
   static Eigen::Matrix3d heading_undo(const Eigen::Matrix3d& pelvis_rotation, bool keep_heading);
+  template <typename Out>
+  void normalize(bool keep_heading, const std::vector<Eigen::Vector3d>& position,
+                 const std::vector<Eigen::Matrix3d>& rotation, Out& out) const {
+    const Eigen::Matrix3d undo = heading_undo(rotation[static_cast<size_t>(pelvis_)], keep_heading);
+    const Eigen::Vector3d origin = position[static_cast<size_t>(pelvis_)];
+    for (size_t k = 0; k < position.size(); ++k) out(static_cast<int>(k), Eigen::Vector3d(undo * (position[k] - origin)));
+  }
+  Eigen::Vector3d translation(const J& j, const double* frame) const;
 
   std::vector<J> joints_;
   bool replace_ = false;

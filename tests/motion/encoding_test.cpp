@@ -11,6 +11,7 @@
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 #include "motion/fk.h"
+#include "motion/fk_runtime.h"
 #include "test_support.h"
 
 namespace posemap::motion {
@@ -336,6 +337,42 @@ TEST(Encoding, DecodePoseOfContinuousPutsRootAtOrigin) {
   // Same body shape: distances from the root to every joint are unchanged.
   for (size_t j = 0; j < wp.position.size(); ++j)
     EXPECT_NEAR((wp.position[j] - wp.position[0]).norm(), (orig.position[j] - orig.position[0]).norm(), 1e-6);
+}
+
+// decode_pose_local is decode_pose without the Euler angles: FK of its local
+// transforms gives FK of decode_pose's channels, on every shared file, in
+// both encodings, for training rows and for rows off the data (features
+// moved by a deterministic amount, as the maps' grid cells are).
+TEST(Encoding, DecodePoseLocalIsDecodePoseThroughFk) {
+  POSEMAP_REQUIRE_MOCAP();
+  for (const auto& path : shared_files()) {
+    Clip clip = read_bvh(path);
+    DatasetOptions opt;
+    opt.every = clip.frame_count() > 400 ? 8 : 2;
+    Dataset data = build_dataset({clip}, opt);
+    const CompiledSkeleton fk(data.skeleton);
+    const double tol = 1e-9 * skeleton_size(data.skeleton);
+    for (EncodingKind kind : {EncodingKind::Paper, EncodingKind::Continuous}) {
+      Encoding enc = Encoding::fit(kind, data);
+      const Eigen::MatrixXd y = enc.encode(data);
+      std::vector<Eigen::Vector3d> pa, pb;
+      std::vector<Eigen::Matrix3d> ra, rb;
+      LocalPose local;
+      double worst = 0.0;
+      for (Eigen::Index r = 0; r < y.rows(); r += 5) {
+        for (double shift : {0.0, 0.3}) {
+          Eigen::RowVectorXd row = y.row(r);
+          for (Eigen::Index k = 0; k < row.size(); ++k) row(k) += shift * std::sin(0.7 * static_cast<double>(k + r));
+          const Eigen::RowVectorXd channels = enc.decode_pose(row);
+          fk.world(channels.data(), pa, ra);
+          enc.decode_pose_local(row, fk, local);
+          fk.world(local, pb, rb);
+          for (size_t j = 0; j < pa.size(); ++j) worst = std::max(worst, (pa[j] - pb[j]).norm());
+        }
+      }
+      EXPECT_LE(worst, tol) << path << " " << encoding_name(kind);
+    }
+  }
 }
 
 }  // namespace
