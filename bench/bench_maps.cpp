@@ -15,6 +15,7 @@
 #include <memory>
 
 #include "model/pose_model.h"
+#include "gp/linalg.h"
 #include "gp/sgplvm.h"
 #include "gp/sparse_sgplvm.h"
 #include "maps/map_spec.h"
@@ -152,4 +153,19 @@ BENCHMARK(BM_Height_100)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()
 BENCHMARK(BM_FiveMaps_512)->Unit(benchmark::kMillisecond)->Iterations(3)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_FiveMapsAndHeight_512)->Unit(benchmark::kMillisecond)->Iterations(3)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_Height_512)->Unit(benchmark::kMillisecond)->Iterations(3)->MeasureProcessCPUTime()->UseRealTime();
+
+namespace {
+// The machine's state beside the figures: a 959² GEMM on two threads (76
+// GFLOP/s on a quiet machine of this kind; far less when the host steals
+// time, and every figure above is then slower by about as much).
+void BM_Reference_Gemm959_2threads(benchmark::State& state) {
+  gp::linalg::set_threads(2);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Random(959, 959), C;
+  for (auto _ : state) gp::linalg::gemm(A, A, C);
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * 959 * 959 * 959, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_Reference_Gemm959_2threads)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
 BENCHMARK_MAIN();

@@ -142,32 +142,26 @@ std::vector<std::string> exclusions(const motion::Skeleton& s, const PartsEviden
   // origin, heading removed): a joint constant there adds nothing to any
   // distance of eq. (9).
   const Eigen::Index n = ev.frames->rows();
-  std::vector<Eigen::Vector3d> lo(s.joints.size(), Eigen::Vector3d::Zero());
-  std::vector<Eigen::Vector3d> hi(s.joints.size(), Eigen::Vector3d::Zero());
-  double size = 0;
   const auto J = static_cast<Eigen::Index>(s.joints.size());
-  Eigen::MatrixXd computed;
-  if (!(ev.positions && ev.positions->rows() == n && ev.positions->cols() == 3 * J)) {
-    computed.resize(n, 3 * J);
-    motion::CompiledSkeleton(s).normalized_rows(*ev.frames, 0, n, false, computed);
-  }
-  const Eigen::MatrixXd& pos = computed.size() > 0 ? computed : *ev.positions;
-  // Column by column (the positions are column-major).
-  for (size_t i = 0; i < s.joints.size(); ++i) {
-    if (!below[i]) continue;
-    const auto c = 3 * static_cast<Eigen::Index>(i);
-    for (int a = 0; a < 3; ++a) {
-      lo[i](a) = pos.col(c + a).minCoeff();
-      hi[i](a) = pos.col(c + a).maxCoeff();
+  motion::PositionRanges computed;
+  const bool given = ev.positions && ev.positions->rows() == n && ev.positions->cols() == 3 * J;
+  if (!(given && ev.ranges && static_cast<Eigen::Index>(ev.ranges->lo.size()) == J)) {
+    if (given) {
+      computed = motion::position_ranges(*ev.positions);
+    } else {
+      Eigen::MatrixXd pos(n, 3 * J);
+      motion::CompiledSkeleton(s).normalized_rows(*ev.frames, 0, n, false, pos);
+      computed = motion::position_ranges(pos);
     }
-    const double norm2 = (pos.col(c).array().square() + pos.col(c + 1).array().square() +
-                          pos.col(c + 2).array().square()).maxCoeff();
-    size = std::max(size, std::sqrt(norm2));
   }
+  const motion::PositionRanges& range = computed.lo.empty() ? *ev.ranges : computed;
+  double size = 0;
+  for (size_t i = 0; i < s.joints.size(); ++i)
+    if (below[i]) size = std::max(size, range.max_norm[i]);
   // "Never moves": a range below 1e-5 of the body's size (text round-off).
   const double tol = 1e-5 * std::max(size, 1e-12);
   for (size_t i = 0; i < s.joints.size(); ++i)
-    if (below[i] && static_cast<int>(i) != root && (hi[i] - lo[i]).maxCoeff() <= tol)
+    if (below[i] && static_cast<int>(i) != root && (range.hi[i] - range.lo[i]).maxCoeff() <= tol)
       why[i] = fmt::format("never moves relative to the motion root '{}' (pelvis frame, heading removed)",
                            s.joints[static_cast<size_t>(root)].name);
   return why;
@@ -334,7 +328,7 @@ Parts model_parts(const model::PoseModel& model, const std::string& parts_file) 
       root = -1;  // no usable root: names alone decide
     }
   }
-  PartsEvidence ev{root, &rows, &model.training_positions(false)};
+  PartsEvidence ev{root, &rows, &model.training_positions(false), &model.training_position_ranges()};
   return parts_file.empty() ? assign_parts(model.skeleton(), ev) : load_parts(model.skeleton(), parts_file, ev);
 }
 

@@ -27,6 +27,7 @@
 #include <string_view>
 #include <vector>
 
+#include "motion/fk_runtime.h"
 #include "motion/skeleton.h"
 
 namespace posemap::model {
@@ -64,6 +65,8 @@ struct PartsEvidence {
   // The frames' normalised joint positions (heading removed; N × 3J, joint
   // k at columns 3k..3k+2), when known: saves the FK of every frame.
   const Eigen::MatrixXd* positions = nullptr;
+  // position_ranges(*positions), when known (a model keeps it).
+  const motion::PositionRanges* ranges = nullptr;
 };
 
 // Automatic assignment from the joint names, then the exclusions the

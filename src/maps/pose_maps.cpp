@@ -350,8 +350,10 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
   const auto captured = static_cast<size_t>(data_poses.rows());
   m.captured_level.assign(captured, {});
   const int cells = m.grid.cells();
-  // The parts are independent (each writes its own fields and its own column
-  // of captured_level): two threads where the captured poses are many.
+  // The parts are independent (each writes its own fields, and its captured
+  // levels apart, not into captured_level's rows, whose cache lines the
+  // threads would share): two threads where the captured poses are many.
+  std::array<std::vector<int>, kPartCount> part_captured;
   const int part_threads =
       captured + static_cast<size_t>(cells) >= 20000 ? std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 2) : 1;
   parallel_for(kPartCount, part_threads, [&](int j) {
@@ -383,7 +385,9 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
       if (options.normalization == Normalization::Balanced) knots = quantile_knots(e, levels);
     }
     if (knots.empty()) knots = {lo, hi};
-    for (size_t r = 0; r < e.size(); ++r) m.captured_level[r][ju] = level_of(brightness_of(knots, levels, e[r]), levels);
+    std::vector<int>& cl = part_captured[ju];
+    cl.resize(e.size());
+    for (size_t r = 0; r < e.size(); ++r) cl[r] = level_of(brightness_of(knots, levels, e[r]), levels);
     m.norm_min[ju] = lo;
     m.norm_max[ju] = hi;
     m.b[ju].resize(static_cast<size_t>(cells));
@@ -395,6 +399,8 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
     }
     m.knots[ju] = std::move(knots);
   });
+  for (size_t r = 0; r < captured; ++r)
+    for (size_t j = 0; j < part_captured.size(); ++j) m.captured_level[r][j] = part_captured[j][r];
   return m;
 }
 

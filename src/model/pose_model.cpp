@@ -58,9 +58,10 @@ std::vector<motion::Segment> segments_from_json(const json& j, int rows) {
 }  // namespace
 
 struct PoseModel::Reconstruction {
-  std::once_flag channels_once, positions_once[2];
+  std::once_flag channels_once, positions_once[2], ranges_once;
   motion::FrameMatrix channels;
   Eigen::MatrixXd positions[2];
+  motion::PositionRanges ranges;
 };
 
 PoseModel::PoseModel(motion::Skeleton skeleton, double frame_time, std::vector<motion::Segment> segments,
@@ -167,6 +168,12 @@ const Eigen::MatrixXd& PoseModel::training_positions(bool keep_heading) const {
     cache_->positions[h] = std::move(out);
   });
   return cache_->positions[h];
+}
+
+const motion::PositionRanges& PoseModel::training_position_ranges() const {
+  const Eigen::MatrixXd& positions = training_positions(false);
+  std::call_once(cache_->ranges_once, [&] { cache_->ranges = motion::position_ranges(positions); });
+  return cache_->ranges;
 }
 
 Eigen::MatrixXd PoseModel::project(const Eigen::MatrixXd& features) const {

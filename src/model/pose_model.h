@@ -18,6 +18,7 @@
 #include "gp/latent_gp.h"
 #include "gp/sgplvm.h"
 #include "gp/train.h"
+#include "motion/fk_runtime.h"
 #include "gp/train_estimate.h"
 #include "motion/dataset.h"
 #include "motion/encoding.h"
@@ -85,6 +86,9 @@ class PoseModel {
   // next ones'.
   const motion::FrameMatrix& training_reconstruction() const;
   const Eigen::MatrixXd& training_positions(bool keep_heading) const;
+  // The box and reach of every joint over training_positions(false) (the
+  // automatic parts' "never moves" test), kept likewise.
+  const motion::PositionRanges& training_position_ranges() const;
 
   // One file: JSON, tagged "posemap-model", versioned, full precision.
   void save(const std::filesystem::path& path) const;  // atomic

@@ -159,6 +159,25 @@ void CompiledSkeleton::normalized_rows(const FrameMatrix& frames, Eigen::Index r
     });
 }
 
+PositionRanges position_ranges(const Eigen::MatrixXd& pos) {
+  const Eigen::Index J = pos.cols() / 3, n = pos.rows();
+  PositionRanges r;
+  r.lo.assign(static_cast<size_t>(J), Eigen::Vector3d::Zero());
+  r.hi = r.lo;
+  r.max_norm.assign(static_cast<size_t>(J), 0.0);
+  if (n == 0) return r;
+  for (Eigen::Index k = 0; k < J; ++k) {
+    const auto u = static_cast<size_t>(k);
+    for (int a = 0; a < 3; ++a) {
+      r.lo[u](a) = pos.col(3 * k + a).minCoeff();
+      r.hi[u](a) = pos.col(3 * k + a).maxCoeff();
+    }
+    r.max_norm[u] = std::sqrt((pos.col(3 * k).array().square() + pos.col(3 * k + 1).array().square() +
+                               pos.col(3 * k + 2).array().square()).maxCoeff());
+  }
+  return r;
+}
+
 Eigen::MatrixX3d normalized_positions(const Skeleton& skeleton, const double* channels, bool keep_heading) {
   const CompiledSkeleton fk(skeleton);
   Eigen::MatrixX3d out(fk.joint_count(), 3);

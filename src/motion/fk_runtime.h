@@ -95,6 +95,15 @@ class CompiledSkeleton {
   int pelvis_ = 0;
 };
 
+// Per joint, the box its positions span over the rows of a column-major
+// N × 3J matrix (normalized_rows' layout) and its largest distance from the
+// origin there (the pelvis, for normalised positions).
+struct PositionRanges {
+  std::vector<Eigen::Vector3d> lo, hi;
+  std::vector<double> max_norm;
+};
+PositionRanges position_ranges(const Eigen::MatrixXd& positions);
+
 // Normalised world positions of one channel row (CompiledSkeleton::
 // normalized), J × 3.  Compiles the skeleton: for many rows, keep a
 // CompiledSkeleton.
