@@ -99,7 +99,8 @@ void compute_tile(const Context& c, int ix0, int iy0, int nx, int ny, Workspace&
   }
   if (c.o.variance) {
     const Eigen::MatrixXd& Kinv = *c.m.quad;
-    if (!all || !c.m.cholesky) gather_kinv(Kinv, w.S, w.Kss);
+    const bool factored = all && (c.m.cholesky || c.m.quad_factor);
+    if (!factored) gather_kinv(Kinv, w.S, w.Kss);
     t.variance.resize(T);
     bool done = false;
     if (s == 0) {
@@ -110,6 +111,13 @@ void compute_tile(const Context& c, int ix0, int iy0, int nx, int ny, Workspace&
       // no explicit inverse).
       w.C = w.K;
       linalg::solve_lower(*c.m.cholesky, w.C, false);
+      t.variance = c.self - w.C.colwise().squaredNorm().transpose().array();
+      done = true;
+    } else if (all && c.m.quad_factor) {
+      // Every inducing input kept: ‖Rᵀk‖² with P = RRᵀ (s²T flops, half
+      // of the product's).
+      w.C = w.K;
+      linalg::trmm_lower_transposed(*c.m.quad_factor, w.C);
       t.variance = c.self - w.C.colwise().squaredNorm().transpose().array();
       done = true;
     } else if (s < 3 * T) {

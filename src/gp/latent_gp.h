@@ -33,6 +33,9 @@ struct GridBasis {
   // Optional: a lower Cholesky factor L with P = (L Lᵀ)⁻¹ (the dense model's
   // K), for σ² = self − ‖L⁻¹k‖² when every point is kept.
   const Eigen::MatrixXd* cholesky = nullptr;
+  // Optional: a lower triangular R with P = R Rᵀ (the sparse model's), for
+  // σ² = self − ‖Rᵀk‖² when every point is kept: half the flops of kᵀPk.
+  const Eigen::MatrixXd* quad_factor = nullptr;
   const Eigen::VectorXd* mean = nullptr;     // μ (D)
   double alpha = 1.0, gamma = 1.0;
   double noise = 1.0;      // β⁻¹, a lower bound of σ²

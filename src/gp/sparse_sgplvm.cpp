@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -125,6 +126,8 @@ void SparseSgplvm::refresh() {
   Eigen::VectorXd s = (beta * lam.array() / (1.0 + beta * lam.array())).sqrt();
   F_ = s.asDiagonal() * eig.eigenvectors().transpose() * Li;
   P_ = F_.transpose() * F_;
+  // F = QU (U upper) gives P = UᵀU: R = Uᵀ.
+  R_ = Eigen::HouseholderQR<Eigen::MatrixXd>(F_).matrixQR().triangularView<Eigen::Upper>().toDenseMatrix().transpose();
   p_norm_ = F_.squaredNorm();
   // C = β S⁻¹ Φ = β L⁻ᵀ V diag(1/(1+βλ)) Vᵀ L⁻¹ Φ.
   Eigen::VectorXd inv = (1.0 / (1.0 + beta * lam.array())).matrix();
@@ -176,7 +179,11 @@ void SparseSgplvm::predict(const Eigen::MatrixXd& X, Eigen::MatrixXd* features, 
   }
 }
 
-GridBasis SparseSgplvm::grid_basis() const { return basis(Z_, C_, P_, p_norm_); }
+GridBasis SparseSgplvm::grid_basis() const {
+  GridBasis b = basis(Z_, C_, P_, p_norm_);
+  b.quad_factor = &R_;
+  return b;
+}
 
 // The inverse mapping lives in gp/projection.cpp.
 

@@ -140,6 +140,7 @@ class SparseSgplvm final : public GplvmBase {
   Eigen::MatrixXd C_;   // M × D: β S⁻¹ K_uf Y
   Eigen::MatrixXd F_;   // M × M: P = Fᵀ F
   Eigen::MatrixXd P_;   // M × M
+  Eigen::MatrixXd R_;   // M × M lower: P = R Rᵀ (Rᵀ the R of F's QR)
   double p_norm_ = 0.0; // ‖F‖²_F ≥ ‖P‖₂
 };
 

@@ -373,12 +373,19 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
       }
     }
     std::vector<double> knots;
-    // Eq. (9) for every captured pose, a coordinate column at a time (the
-    // part's joints only: on 100,000 rows memory traffic is the cost).
-    Eigen::ArrayXd ed = Eigen::ArrayXd::Zero(static_cast<Eigen::Index>(captured));
-    for (int k : parts.joints[ju])
-      for (int a = 0; a < 3; ++a) ed += (data_poses.col(3 * k + a).array() - P(k, a)).square();
-    std::vector<double> e(ed.data(), ed.data() + ed.size());
+    // Eq. (9) for every captured pose, the part's joints only, a coordinate
+    // column at a time within blocks of rows: on 100,000 rows memory traffic
+    // is the cost, and the block's sums stay in cache while the columns
+    // stream past.
+    std::vector<double> e(captured, 0.0);
+    constexpr Eigen::Index kBlock = 2048;
+    const auto n_captured = static_cast<Eigen::Index>(captured);
+    for (Eigen::Index r0 = 0; r0 < n_captured; r0 += kBlock) {
+      const Eigen::Index nb = std::min(kBlock, n_captured - r0);
+      Eigen::Map<Eigen::ArrayXd> block(e.data() + r0, nb);
+      for (int k : parts.joints[ju])
+        for (int a = 0; a < 3; ++a) block += (data_poses.col(3 * k + a).segment(r0, nb).array() - P(k, a)).square();
+    }
     if (data_scale && !e.empty()) {
       lo = *std::min_element(e.begin(), e.end());
       hi = *std::max_element(e.begin(), e.end());
