@@ -1,5 +1,4 @@
 #include "motion/encoding.h"
-#include "motion/fk_runtime.h"
 #include "motion/encoding_state.h"
 
 #include <fmt/format.h>
@@ -10,6 +9,7 @@
 
 #include "base/error.h"
 #include "motion/fk.h"
+#include "motion/fk_runtime.h"
 
 namespace posemap::motion {
 
