@@ -3,11 +3,11 @@
 #include <fmt/format.h>
 
 #include <cmath>
-#include <thread>
 
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/json_fields.h"
+#include "base/parallel.h"
 #include "gp/train.h"
 #include "model/projection.h"
 #include "motion/fk_runtime.h"
@@ -157,14 +157,11 @@ const Eigen::MatrixXd& PoseModel::training_positions(bool keep_heading) const {
     const motion::CompiledSkeleton fk(skeleton_);
     const Eigen::Index n = rows.rows(), J = fk.joint_count();
     Eigen::MatrixXd out(n, 3 * J);
-    auto span = [&](Eigen::Index r0, Eigen::Index r1) { fk.normalized_rows(rows, r0, r1, keep_heading, out); };
-    if (n < 512) {
-      span(0, n);
-    } else {  // each row on its own: the same values for any split
-      std::thread other(span, n / 2, n);
-      span(0, n / 2);
-      other.join();
-    }
+    // Two halves on two threads (each row on its own: the same values for
+    // any split).
+    parallel_for(2, n < 512 ? 1 : 2, [&](int half) {
+      fk.normalized_rows(rows, half * n / 2, (half + 1) * n / 2, keep_heading, out);
+    });
     cache_->positions[h] = std::move(out);
   });
   return cache_->positions[h];

@@ -18,10 +18,10 @@
 #include "gp/latent_gp.h"
 #include "gp/sgplvm.h"
 #include "gp/train.h"
-#include "motion/fk_runtime.h"
 #include "gp/train_estimate.h"
 #include "motion/dataset.h"
 #include "motion/encoding.h"
+#include "motion/fk_runtime.h"
 #include "motion/skeleton.h"
 
 namespace posemap::model {
