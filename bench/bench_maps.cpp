@@ -116,6 +116,32 @@ void run(benchmark::State& state, int grid, bool heights, int threads, const mod
   state.counters["cells/s"] = benchmark::Counter(static_cast<double>(grid) * grid, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// The two stages of run() apart: the grid's poses (GP prediction, decoding,
+// FK) and the five maps from them (eq. (9) on the cells and the captured
+// poses, the levels).
+void stages(benchmark::State& state, bool grid_stage, const model::PoseModel* m) {
+  if (!m) {
+    state.SkipWithError("shared mocap folder absent");
+    return;
+  }
+  maps::Parts parts = maps::assign_parts(m->skeleton());
+  maps::BasePose base = maps::resolve_base_pose(*m, "frame:131_01:100");
+  maps::GridPoseOptions go;
+  go.grid = 100;
+  go.with_height = false;
+  m->training_positions(false);
+  maps::GridPoses poses = maps::compute_grid_poses(*m, go);
+  for (auto _ : state) {
+    if (grid_stage) {
+      poses = maps::compute_grid_poses(*m, go);
+      benchmark::DoNotOptimize(poses.positions.data());
+    } else {
+      maps::PoseMaps maps = maps::compute_pose_maps(*m, poses, parts, base, 5);
+      benchmark::DoNotOptimize(maps.b[0].data());
+    }
+  }
+}
+
 void height(benchmark::State& state, int grid) {
   const model::PoseModel* m = model();
   if (!m) {
@@ -131,6 +157,8 @@ void height(benchmark::State& state, int grid) {
 void BM_FiveMaps_100(benchmark::State& s) { run(s, 100, false, 0); }
 void BM_FiveMaps_100_Sparse100k(benchmark::State& s) { run(s, 100, false, 0, sparse_model()); }
 void BM_FiveMapsAndHeight_100_Sparse100k(benchmark::State& s) { run(s, 100, true, 0, sparse_model()); }
+void BM_GridPoses_100_Sparse100k(benchmark::State& s) { stages(s, true, sparse_model()); }
+void BM_PoseMapsFromGrid_100_Sparse100k(benchmark::State& s) { stages(s, false, sparse_model()); }
 void BM_DefaultMaps_100(benchmark::State& s) { spec_maps(s, model(), 100); }
 void BM_DefaultMaps_100_Sparse100k(benchmark::State& s) { spec_maps(s, sparse_model(), 100); }
 void BM_FiveMaps_100_1thread(benchmark::State& s) { run(s, 100, false, 1); }
@@ -145,6 +173,8 @@ void BM_Height_512(benchmark::State& s) { height(s, 512); }
 BENCHMARK(BM_FiveMaps_100)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_FiveMaps_100_Sparse100k)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_FiveMapsAndHeight_100_Sparse100k)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_GridPoses_100_Sparse100k)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
+BENCHMARK(BM_PoseMapsFromGrid_100_Sparse100k)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_DefaultMaps_100)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_DefaultMaps_100_Sparse100k)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 BENCHMARK(BM_FiveMaps_100_1thread)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();

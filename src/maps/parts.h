@@ -63,8 +63,9 @@ struct PartsEvidence {
   int motion_root = -1;
   const motion::FrameMatrix* frames = nullptr;
   // The frames' normalised joint positions (heading removed; N × 3J, joint
-  // k at columns 3k..3k+2), when known: saves the FK of every frame.
-  const Eigen::MatrixXd* positions = nullptr;
+  // k at columns 3k..3k+2; PoseModel::training_positions), when known:
+  // saves the FK of every frame.
+  const Eigen::MatrixXf* positions = nullptr;
   // position_ranges(*positions), when known (a model keeps it).
   const motion::PositionRanges* ranges = nullptr;
 };

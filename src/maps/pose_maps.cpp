@@ -284,27 +284,41 @@ double brightness_of(const std::vector<double>& knots, int levels, double d) {
   return std::clamp(256.0 * (B - static_cast<double>(k) - t) / B, 0.0, 255.0);
 }
 
+namespace {
+// Puts the order statistics at the sorted, distinct positions [pb, pe) of
+// v[0..n) in place (v[pos] as a full sort would leave it): nth_element at the
+// middle position, then each side on its own, N log k work for k positions.
+void place_order_statistics(double* v, std::size_t n, const std::size_t* pb, const std::size_t* pe,
+                            std::size_t offset) {
+  if (pb == pe) return;
+  const std::size_t* mid = pb + (pe - pb) / 2;
+  const std::size_t at = *mid - offset;
+  std::nth_element(v, v + at, v + n);
+  place_order_statistics(v, at, pb, mid, offset);
+  place_order_statistics(v + at + 1, n - at - 1, mid + 1, pe, offset + at + 1);
+}
+}  // namespace
+
 std::vector<double> quantile_knots(std::vector<double> v, int levels) {
   if (v.empty()) fail("a balanced scale needs captured poses");
-  // Only the order statistics at the knots are needed, in increasing order:
-  // each by nth_element on what lies above the previous one (the values a
-  // sort would give, without sorting 100,000 distances per part).
-  std::ptrdiff_t placed = -1;
-  auto order_statistic = [&](size_t i) {
-    const auto at = static_cast<std::ptrdiff_t>(i);
-    if (at > placed) {
-      std::nth_element(v.begin() + (placed + 1), v.begin() + at, v.end());
-      placed = at;
-    }
-    return v[i];
-  };
+  // Only the order statistics either side of each knot are needed (the
+  // values a sort would give, without sorting 100,000 distances per part).
+  std::vector<std::size_t> at;
+  for (int k = 0; k <= levels; ++k) {
+    const double pos = static_cast<double>(k) / levels * static_cast<double>(v.size() - 1);
+    const auto i = static_cast<size_t>(std::floor(pos));
+    at.push_back(i);
+    at.push_back(std::min(i + 1, v.size() - 1));
+  }
+  std::sort(at.begin(), at.end());
+  at.erase(std::unique(at.begin(), at.end()), at.end());
+  place_order_statistics(v.data(), v.size(), at.data(), at.data() + at.size(), 0);
   std::vector<double> q(static_cast<size_t>(levels) + 1);
   for (int k = 0; k <= levels; ++k) {
     const double pos = static_cast<double>(k) / levels * static_cast<double>(v.size() - 1);
     const auto i = static_cast<size_t>(std::floor(pos));
     const size_t j = std::min(i + 1, v.size() - 1);
-    const double vi = order_statistic(i), vj = order_statistic(j);
-    q[static_cast<size_t>(k)] = vi + (pos - static_cast<double>(i)) * (vj - vi);
+    q[static_cast<size_t>(k)] = v[i] + (pos - static_cast<double>(i)) * (v[j] - v[i]);
   }
   return q;
 }
@@ -346,7 +360,7 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
   // poses the model was shown, set the range.
   // Every normalisation also gives the captured poses their levels.
   const bool data_scale = options.normalization == Normalization::Data || options.normalization == Normalization::Balanced;
-  const Eigen::MatrixXd& data_poses = model.training_positions(poses.keep_heading);
+  const Eigen::MatrixXf& data_poses = model.training_positions(poses.keep_heading);
   const auto captured = static_cast<size_t>(data_poses.rows());
   m.captured_level.assign(captured, {});
   const int cells = m.grid.cells();
@@ -375,20 +389,28 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
     std::vector<double> knots;
     // Eq. (9) for every captured pose, the part's joints only, a coordinate
     // column at a time within blocks of rows: on 100,000 rows memory traffic
-    // is the cost, and the block's sums stay in cache while the columns
-    // stream past.
+    // is the cost, so the columns are single precision and so is a block's
+    // sum (a few parts in 10⁶ of a distance, far below a level's width); the
+    // sums and their min and max are taken while the block is in cache.
     std::vector<double> e(captured, 0.0);
+    double e_lo = std::numeric_limits<double>::infinity(), e_hi = -e_lo;
     constexpr Eigen::Index kBlock = 2048;
     const auto n_captured = static_cast<Eigen::Index>(captured);
+    Eigen::ArrayXf fblock(kBlock);
     for (Eigen::Index r0 = 0; r0 < n_captured; r0 += kBlock) {
       const Eigen::Index nb = std::min(kBlock, n_captured - r0);
-      Eigen::Map<Eigen::ArrayXd> block(e.data() + r0, nb);
+      auto sum = fblock.head(nb);
+      sum.setZero();
       for (int k : parts.joints[ju])
-        for (int a = 0; a < 3; ++a) block += (data_poses.col(3 * k + a).segment(r0, nb).array() - P(k, a)).square();
+        for (int a = 0; a < 3; ++a)
+          sum += (data_poses.col(3 * k + a).segment(r0, nb).array() - static_cast<float>(P(k, a))).square();
+      Eigen::Map<Eigen::ArrayXd>(e.data() + r0, nb) = sum.cast<double>();
+      e_lo = std::min(e_lo, static_cast<double>(sum.minCoeff()));
+      e_hi = std::max(e_hi, static_cast<double>(sum.maxCoeff()));
     }
     if (data_scale && !e.empty()) {
-      lo = *std::min_element(e.begin(), e.end());
-      hi = *std::max_element(e.begin(), e.end());
+      lo = e_lo;
+      hi = e_hi;
       if (options.normalization == Normalization::Balanced) knots = quantile_knots(e, levels);
     }
     if (knots.empty()) knots = {lo, hi};

@@ -60,7 +60,7 @@ std::vector<motion::Segment> segments_from_json(const json& j, int rows) {
 struct PoseModel::Reconstruction {
   std::once_flag channels_once, positions_once[2], ranges_once;
   motion::FrameMatrix channels;
-  Eigen::MatrixXd positions[2];
+  Eigen::MatrixXf positions[2];
   motion::PositionRanges ranges;
 };
 
@@ -150,7 +150,7 @@ const motion::FrameMatrix& PoseModel::training_reconstruction() const {
   return cache_->channels;
 }
 
-const Eigen::MatrixXd& PoseModel::training_positions(bool keep_heading) const {
+const Eigen::MatrixXf& PoseModel::training_positions(bool keep_heading) const {
   const motion::FrameMatrix& rows = training_reconstruction();
   const int h = keep_heading ? 1 : 0;
   std::call_once(cache_->positions_once[h], [&] {
@@ -162,13 +162,13 @@ const Eigen::MatrixXd& PoseModel::training_positions(bool keep_heading) const {
     parallel_for(2, n < 512 ? 1 : 2, [&](int half) {
       fk.normalized_rows(rows, half * n / 2, (half + 1) * n / 2, keep_heading, out);
     });
-    cache_->positions[h] = std::move(out);
+    cache_->positions[h] = out.cast<float>();
   });
   return cache_->positions[h];
 }
 
 const motion::PositionRanges& PoseModel::training_position_ranges() const {
-  const Eigen::MatrixXd& positions = training_positions(false);
+  const Eigen::MatrixXf& positions = training_positions(false);
   std::call_once(cache_->ranges_once, [&] { cache_->ranges = motion::position_ranges(positions); });
   return cache_->ranges;
 }

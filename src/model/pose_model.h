@@ -83,9 +83,11 @@ class PoseModel {
   // the query's captured matches measure.  Computed on first use (the FK on
   // two threads) and kept, shared by copies: the model is immutable.  On a
   // 100,000-row model this is most of the first maps' time, and none of the
-  // next ones'.
+  // next ones'.  Single precision: a level scale and a range need far fewer
+  // than its 7 digits (10⁻⁵ cm on a body), and the maps read every column of
+  // 100,000 rows per call, at half the bytes.
   const motion::FrameMatrix& training_reconstruction() const;
-  const Eigen::MatrixXd& training_positions(bool keep_heading) const;
+  const Eigen::MatrixXf& training_positions(bool keep_heading) const;
   // The box and reach of every joint over training_positions(false) (the
   // automatic parts' "never moves" test), kept likewise.
   const motion::PositionRanges& training_position_ranges() const;

@@ -159,7 +159,9 @@ void CompiledSkeleton::normalized_rows(const FrameMatrix& frames, Eigen::Index r
     });
 }
 
-PositionRanges position_ranges(const Eigen::MatrixXd& pos) {
+namespace {
+template <typename Mat>
+PositionRanges ranges_of(const Mat& pos) {
   const Eigen::Index J = pos.cols() / 3, n = pos.rows();
   PositionRanges r;
   r.lo.assign(static_cast<size_t>(J), Eigen::Vector3d::Zero());
@@ -169,14 +171,18 @@ PositionRanges position_ranges(const Eigen::MatrixXd& pos) {
   for (Eigen::Index k = 0; k < J; ++k) {
     const auto u = static_cast<size_t>(k);
     for (int a = 0; a < 3; ++a) {
-      r.lo[u](a) = pos.col(3 * k + a).minCoeff();
-      r.hi[u](a) = pos.col(3 * k + a).maxCoeff();
+      r.lo[u](a) = static_cast<double>(pos.col(3 * k + a).minCoeff());
+      r.hi[u](a) = static_cast<double>(pos.col(3 * k + a).maxCoeff());
     }
-    r.max_norm[u] = std::sqrt((pos.col(3 * k).array().square() + pos.col(3 * k + 1).array().square() +
-                               pos.col(3 * k + 2).array().square()).maxCoeff());
+    r.max_norm[u] = std::sqrt(static_cast<double>((pos.col(3 * k).array().square() + pos.col(3 * k + 1).array().square() +
+                               pos.col(3 * k + 2).array().square()).maxCoeff()));
   }
   return r;
 }
+}  // namespace
+
+PositionRanges position_ranges(const Eigen::MatrixXd& pos) { return ranges_of(pos); }
+PositionRanges position_ranges(const Eigen::MatrixXf& pos) { return ranges_of(pos); }
 
 Eigen::MatrixX3d normalized_positions(const Skeleton& skeleton, const double* channels, bool keep_heading) {
   const CompiledSkeleton fk(skeleton);

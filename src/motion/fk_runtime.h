@@ -103,6 +103,7 @@ struct PositionRanges {
   std::vector<double> max_norm;
 };
 PositionRanges position_ranges(const Eigen::MatrixXd& positions);
+PositionRanges position_ranges(const Eigen::MatrixXf& positions);
 
 // Normalised world positions of one channel row (CompiledSkeleton::
 // normalized), J × 3.  Compiles the skeleton: for many rows, keep a

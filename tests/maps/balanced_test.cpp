@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 
 #include "maps/maps_fixture.h"
@@ -74,6 +75,33 @@ std::array<int, kPartCount> levels_at(const model::PoseModel& model, const Parts
   for (int j = 0; j < kPartCount; ++j)
     out[static_cast<size_t>(j)] = reference_level(ref.knots[static_cast<size_t>(j)], part_distance(parts, j, pos, ref.base));
   return out;
+}
+
+// quantile_knots places only the order statistics it needs; its knots are
+// the ones a full sort gives, exactly, with ties, few values and odd sizes.
+TEST(BalancedLevels, QuantileKnotsAreTheSortedValuesInterpolated) {
+  std::uint64_t state = 12345;
+  auto next = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 33);
+  };
+  for (size_t n : {1u, 2u, 3u, 7u, 10u, 101u, 1000u, 4097u}) {
+    for (int levels : {1, 2, 5, 8, 13}) {
+      std::vector<double> v(n);
+      for (double& x : v) x = n > 50 && next() < 1e9 ? 42.0 : std::fmod(next(), 997.0);  // ties at 42
+      std::vector<double> sorted = v;
+      std::sort(sorted.begin(), sorted.end());
+      std::vector<double> q = quantile_knots(v, levels);
+      ASSERT_EQ(q.size(), static_cast<size_t>(levels + 1));
+      for (int k = 0; k <= levels; ++k) {
+        const double pos = static_cast<double>(k) / levels * static_cast<double>(n - 1);
+        const auto i = static_cast<size_t>(std::floor(pos));
+        const size_t j = std::min(i + 1, n - 1);
+        EXPECT_EQ(q[static_cast<size_t>(k)], sorted[i] + (pos - static_cast<double>(i)) * (sorted[j] - sorted[i]))
+            << "n " << n << ", levels " << levels << ", knot " << k;
+      }
+    }
+  }
 }
 
 TEST(BalancedLevels, EachLevelHoldsItsShareOfTheCapturedPoses) {
