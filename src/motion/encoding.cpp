@@ -46,9 +46,12 @@ Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& r, const std::array<int, 
 
 Eigen::Matrix3d exp_rotation(const Eigen::Vector3d& v) {
   double theta = v.norm();
-  // sin(θ/2)/θ, by its series where θ is tiny.
-  double s = theta < 1e-8 ? 0.5 - theta * theta / 48.0 : std::sin(0.5 * theta) / theta;
-  Eigen::Quaterniond q(std::cos(0.5 * theta), s * v.x(), s * v.y(), s * v.z());
+  // sin(θ/2) and cos(θ/2) by one sincos (the grid's decoding calls this for
+  // every joint of every cell); sin(θ/2)/θ by its series where θ is tiny.
+  double half_sin = 0.0, half_cos = 1.0;
+  ::sincos(0.5 * theta, &half_sin, &half_cos);
+  double s = theta < 1e-8 ? 0.5 - theta * theta / 48.0 : half_sin / theta;
+  Eigen::Quaterniond q(half_cos, s * v.x(), s * v.y(), s * v.z());
   return q.toRotationMatrix();
 }
 
@@ -472,15 +475,19 @@ void Encoding::decode_pose_local(const Eigen::Ref<const Eigen::RowVectorXd>& fea
     fk.local(decode_pose(features).data(), out);
     return;
   }
-  std::vector<double> raw_row = st.constant;
+  // Scratch kept per thread: the maps decode every cell of a grid here.
+  thread_local std::vector<double> raw_row;
+  thread_local std::vector<double> frame;
+  thread_local std::vector<int> chain;
+  raw_row = st.constant;
   for (size_t k = 0; k < st.kept.size(); ++k) raw_row[static_cast<size_t>(st.kept[k])] = features[static_cast<Eigen::Index>(k)];
   // Position and angle features as channels (exp-map joints' rotation
   // channels stay 0: their rotation is set below).
-  Eigen::RowVectorXd frame = Eigen::RowVectorXd::Zero(st.skeleton.channel_count);
+  frame.assign(static_cast<size_t>(st.skeleton.channel_count), 0.0);
   for (size_t fi = 0; fi < st.raw.size(); ++fi) {
     const RawFeature& f = st.raw[fi];
-    if (f.type == FeatureType::Position) frame[f.column] = raw_row[fi];
-    if (f.type == FeatureType::Angle) frame[f.column] = raw_row[fi] / kDeg;
+    if (f.type == FeatureType::Position) frame[static_cast<size_t>(f.column)] = raw_row[fi];
+    if (f.type == FeatureType::Angle) frame[static_cast<size_t>(f.column)] = raw_row[fi] / kDeg;
   }
   fk.local(frame.data(), out);
   for (size_t fi = 0; fi < st.raw.size(); ++fi)
@@ -496,7 +503,7 @@ void Encoding::decode_pose_local(const Eigen::Ref<const Eigen::RowVectorXd>& fea
   Eigen::Vector3d world_pos = Eigen::Vector3d::Zero();
   world_pos[st.up_axis] = raw_row[base];
   const Eigen::Matrix3d world_rot = exp_rotation(Eigen::Vector3d(raw_row[base + 4], raw_row[base + 5], raw_row[base + 6]));
-  std::vector<int> chain;
+  chain.clear();
   for (int p = joints[static_cast<size_t>(st.motion_root)].parent; p >= 0; p = joints[static_cast<size_t>(p)].parent)
     chain.push_back(p);
   Eigen::Matrix3d parent_rot = Eigen::Matrix3d::Identity();

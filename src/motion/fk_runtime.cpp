@@ -132,7 +132,10 @@ void CompiledSkeleton::world(const LocalPose& local, std::vector<Eigen::Vector3d
     } else {
       const auto p = static_cast<size_t>(parent);
       pos[k] = pos[p] + rot[p] * local.translation[k];
-      rot[k].noalias() = rot[p] * local.rotation[k];
+      // An End Site's local rotation is the identity (local()), so its
+      // parent's orientation, without the product.
+      if (joints_[k].end_site) rot[k] = rot[p];
+      else rot[k].noalias() = rot[p] * local.rotation[k];
     }
   }
 }
@@ -141,9 +144,14 @@ Eigen::Matrix3d CompiledSkeleton::heading_undo(const Eigen::Matrix3d& pelvis_rot
   if (keep_heading) return Eigen::Matrix3d::Identity();
   // Heading = the twist of the pelvis rotation about the vertical axis
   // (swing-twist split): continuous, and exactly θ more after Ry(θ)·R.
+  // With θ = 2 atan2(y, w) from the quaternion (w, x, y, z), cos θ and
+  // sin θ follow from the half angle without trigonometry:
+  // cos θ = (w² − y²)/(w² + y²), sin θ = 2wy/(w² + y²).  Ry(−θ) then has
+  // c = cos θ, s = −sin θ.  (w, y) = 0 (the pelvis upside down, no twist
+  // defined) keeps θ = 0.
   const Eigen::Quaterniond q(pelvis_rotation);
-  const double theta = 2.0 * std::atan2(q.y(), q.w());
-  const double c = std::cos(-theta), s = std::sin(-theta);
+  const double w = q.w(), y = q.y(), n = w * w + y * y;
+  const double c = n > 0 ? (w * w - y * y) / n : 1.0, s = n > 0 ? -2.0 * w * y / n : 0.0;
   Eigen::Matrix3d m;
   m << c, 0, s, 0, 1, 0, -s, 0, c;
   return m;
