@@ -364,13 +364,39 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
   const auto captured = static_cast<size_t>(data_poses.rows());
   m.captured_level.assign(captured, {});
   const int cells = m.grid.cells();
-  // The parts are independent (each writes its own fields, and its captured
-  // levels apart, not into captured_level's rows, whose cache lines the
-  // threads would share): two threads where the captured poses are many.
-  std::array<std::vector<int>, kPartCount> part_captured;
-  const int part_threads =
+  const int threads =
       captured + static_cast<size_t>(cells) >= 20000 ? std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, 2) : 1;
-  parallel_for(kPartCount, part_threads, [&](int j) {
+  // Three phases, each split so that two threads share it evenly: the
+  // captured poses' distances by (part, block of rows), then each part's
+  // map and scale, then the captured poses' levels by blocks of rows (each
+  // block writes its own rows of captured_level).
+  constexpr Eigen::Index kBlock = 2048;
+  const auto n_captured = static_cast<Eigen::Index>(captured);
+  const int blocks = static_cast<int>((n_captured + kBlock - 1) / kBlock);
+  std::array<std::vector<double>, kPartCount> e;
+  std::array<std::vector<double>, kPartCount> e_lo, e_hi;  // per block
+  for (int j = 0; j < kPartCount; ++j) {
+    e[static_cast<size_t>(j)].resize(captured);
+    e_lo[static_cast<size_t>(j)].resize(static_cast<size_t>(blocks));
+    e_hi[static_cast<size_t>(j)].resize(static_cast<size_t>(blocks));
+  }
+  parallel_for(kPartCount * blocks, threads, [&](int task) {
+    const auto ju = static_cast<size_t>(task / blocks);
+    const int block = task % blocks;
+    const Eigen::Index r0 = static_cast<Eigen::Index>(block) * kBlock, nb = std::min(kBlock, n_captured - r0);
+    // Eq. (9) for every captured pose, the part's joints only, a coordinate
+    // column at a time within the block: on 100,000 rows memory traffic is
+    // the cost, so the columns are single precision and so is the block's
+    // sum (a few parts in 10⁶ of a distance, far below a level's width).
+    Eigen::ArrayXf sum = Eigen::ArrayXf::Zero(nb);
+    for (int k : parts.joints[ju])
+      for (int a = 0; a < 3; ++a)
+        sum += (data_poses.col(3 * k + a).segment(r0, nb).array() - static_cast<float>(P(k, a))).square();
+    Eigen::Map<Eigen::ArrayXd>(e[ju].data() + r0, nb) = sum.cast<double>();
+    e_lo[ju][static_cast<size_t>(block)] = static_cast<double>(sum.minCoeff());
+    e_hi[ju][static_cast<size_t>(block)] = static_cast<double>(sum.maxCoeff());
+  });
+  parallel_for(kPartCount, threads, [&](int j) {
     auto ju = static_cast<size_t>(j);
     // Eq. (9), one coordinate column at a time (vectorised over the grid).
     Eigen::ArrayXd d = Eigen::ArrayXd::Zero(cells);
@@ -387,36 +413,12 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
       }
     }
     std::vector<double> knots;
-    // Eq. (9) for every captured pose, the part's joints only, a coordinate
-    // column at a time within blocks of rows: on 100,000 rows memory traffic
-    // is the cost, so the columns are single precision and so is a block's
-    // sum (a few parts in 10⁶ of a distance, far below a level's width); the
-    // sums and their min and max are taken while the block is in cache.
-    std::vector<double> e(captured, 0.0);
-    double e_lo = std::numeric_limits<double>::infinity(), e_hi = -e_lo;
-    constexpr Eigen::Index kBlock = 2048;
-    const auto n_captured = static_cast<Eigen::Index>(captured);
-    Eigen::ArrayXf fblock(kBlock);
-    for (Eigen::Index r0 = 0; r0 < n_captured; r0 += kBlock) {
-      const Eigen::Index nb = std::min(kBlock, n_captured - r0);
-      auto sum = fblock.head(nb);
-      sum.setZero();
-      for (int k : parts.joints[ju])
-        for (int a = 0; a < 3; ++a)
-          sum += (data_poses.col(3 * k + a).segment(r0, nb).array() - static_cast<float>(P(k, a))).square();
-      Eigen::Map<Eigen::ArrayXd>(e.data() + r0, nb) = sum.cast<double>();
-      e_lo = std::min(e_lo, static_cast<double>(sum.minCoeff()));
-      e_hi = std::max(e_hi, static_cast<double>(sum.maxCoeff()));
-    }
-    if (data_scale && !e.empty()) {
-      lo = e_lo;
-      hi = e_hi;
-      if (options.normalization == Normalization::Balanced) knots = quantile_knots(e, levels);
+    if (data_scale && captured > 0) {
+      lo = *std::min_element(e_lo[ju].begin(), e_lo[ju].end());
+      hi = *std::max_element(e_hi[ju].begin(), e_hi[ju].end());
+      if (options.normalization == Normalization::Balanced) knots = quantile_knots(e[ju], levels);
     }
     if (knots.empty()) knots = {lo, hi};
-    std::vector<int>& cl = part_captured[ju];
-    cl.resize(e.size());
-    for (size_t r = 0; r < e.size(); ++r) cl[r] = level_of(brightness_of(knots, levels, e[r]), levels);
     m.norm_min[ju] = lo;
     m.norm_max[ju] = hi;
     m.b[ju].resize(static_cast<size_t>(cells));
@@ -428,8 +430,12 @@ PoseMaps compute_pose_maps(const model::PoseModel& model, const GridPoses& poses
     }
     m.knots[ju] = std::move(knots);
   });
-  for (size_t r = 0; r < captured; ++r)
-    for (size_t j = 0; j < part_captured.size(); ++j) m.captured_level[r][j] = part_captured[j][r];
+  parallel_for(blocks, threads, [&](int block) {
+    const auto r0 = static_cast<size_t>(block) * static_cast<size_t>(kBlock);
+    const size_t r1 = std::min(captured, r0 + static_cast<size_t>(kBlock));
+    for (size_t j = 0; j < kPartCount; ++j)
+      for (size_t r = r0; r < r1; ++r) m.captured_level[r][j] = level_of(brightness_of(m.knots[j], levels, e[j][r]), levels);
+  });
   return m;
 }
 
