@@ -87,7 +87,8 @@ TEST(SparseGradient, RealDataPaper114) {
   o.warn = quiet;
   SparseOptions so;
   so.inducing = 12;
-  so.jitter = 1e-4;  // K_uu of k-means centres of the PCA start is badly conditioned: a larger ε keeps the differences clean
+  // The default inducing jitter (10⁻⁶) is enough here (this test once
+  // used 10⁻⁴): the differences are clean, and a 1 % error in ∂L/∂Z fails it.
   SparseSgplvm m = SparseSgplvm::initialise(Y, o, so);
   SparseSgplvmObjective f = m.objective_function(1, quiet);
   check_gradient(f, perturbed(m.parameters()), 5e-4, 3e-3);
