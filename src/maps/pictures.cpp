@@ -281,8 +281,31 @@ Image render_overview(const model::PoseModel& model, const PoseMaps& maps, const
   const int pad = 28;
   const int head = 2 * th + 40;
   const int cell_w = P + 2 * pad, cell_h = P + th + 2 * pad;
-  int legend_h = th + 16;
   const int W = 3 * cell_w + pad;
+  // Legend items (clips, the base pose, the levels) in order, wrapped onto
+  // as many lines as the sheet's width needs (a library has many clips).
+  struct Item {
+    int kind;  // 0 clip, 1 base pose, 2 level
+    int index;
+    int width;
+  };
+  std::vector<Item> items;
+  for (size_t s = 0; s < model.segments().size(); ++s)
+    items.push_back({0, static_cast<int>(s), Image::text_width(model.segments()[s].name, scale) + 44});
+  if (maps.base.latent) items.push_back({1, 0, Image::text_width("base pose", scale) + 44});
+  for (int l = 1; l <= maps.levels; ++l) items.push_back({2, l, th + 4 + Image::text_width("L5", scale) + 14});
+  const int x0 = pad + pad / 2, line_h = th + 10;
+  std::vector<std::pair<int, int>> at;  // x, line of each item
+  int lx = x0, lines = 1;
+  for (const Item& it : items) {
+    if (lx > x0 && lx + it.width > W - pad) {
+      lx = x0;
+      ++lines;
+    }
+    at.emplace_back(lx, lines - 1);
+    lx += it.width;
+  }
+  const int legend_h = lines * line_h + 6;
   const int H = head + 2 * cell_h + legend_h + 12;
   Image img(W, H, kPaper);
   std::string title = o.title.empty()
@@ -320,26 +343,24 @@ Image render_overview(const model::PoseModel& model, const PoseMaps& maps, const
     img.rect_outline(left - 1, top - 1, left + P + 1, top + P + 1, kInk);
     img.text(left, top - th - 10, name, kInk, scale);
   }
-  // Legend: clips and levels.
-  int ly = head + 2 * cell_h + 4;
-  int x = pad + pad / 2;
-  for (size_t s = 0; s < model.segments().size(); ++s) {
-    Rgb c = palette_color(static_cast<int>(s));
-    img.disc(x + 6, ly + th / 2, 6, kInk);
-    img.disc(x + 6, ly + th / 2, 5, c);
-    img.text(x + 18, ly, model.segments()[s].name, kInk, scale);
-    x += Image::text_width(model.segments()[s].name, scale) + 44;
-  }
-  if (maps.base.latent) {
-    img.circle(x + 6, ly + th / 2, 6, Rgb{220, 30, 60}, 2.5);
-    img.text(x + 18, ly, "base pose", kInk, scale);
-    x += Image::text_width("base pose", scale) + 44;
-  }
-  for (int l = 1; l <= maps.levels; ++l) {
-    img.fill_rect(x, ly, x + th, ly + th, level_grey(l, maps.levels));
-    img.rect_outline(x, ly, x + th, ly + th, kInk);
-    img.text(x + th + 4, ly, fmt::format("L{}", l), kInk, scale);
-    x += th + 4 + Image::text_width("L5", scale) + 14;
+  // Legend: clips, the base pose and the levels, as laid out above.
+  for (size_t i = 0; i < items.size(); ++i) {
+    const Item& it = items[i];
+    const int x = at[i].first, ly = head + 2 * cell_h + 4 + at[i].second * line_h;
+    if (it.kind == 0) {
+      Rgb c = palette_color(it.index);
+      img.disc(x + 6, ly + th / 2, 6, kInk);
+      img.disc(x + 6, ly + th / 2, 5, c);
+      img.text(x + 18, ly, fit(model.segments()[static_cast<size_t>(it.index)].name, W - pad - x - 18, scale), kInk,
+               scale);
+    } else if (it.kind == 1) {
+      img.circle(x + 6, ly + th / 2, 6, Rgb{220, 30, 60}, 2.5);
+      img.text(x + 18, ly, "base pose", kInk, scale);
+    } else {
+      img.fill_rect(x, ly, x + th, ly + th, level_grey(it.index, maps.levels));
+      img.rect_outline(x, ly, x + th, ly + th, kInk);
+      img.text(x + th + 4, ly, fmt::format("L{}", it.index), kInk, scale);
+    }
   }
   return img;
 }

@@ -150,6 +150,25 @@ TEST(PoseMaps, PicturesAndJson) {
   EXPECT_GT(sheet.width(), 3 * 300);
   EXPECT_GT(latent.width(), 640);
   EXPECT_GT(map.width(), 400);
+  // The overview's legend (clips, base pose, levels) wraps onto more lines
+  // on a narrow sheet instead of running off its right edge: nothing is
+  // drawn in the right margin below the panels, at any panel size.
+  // Its clips renamed as a library's long file stems.
+  nlohmann::json doc = nlohmann::json::parse(model.to_text());
+  for (auto& seg : doc["segments"]) seg["name"] = "dataset-1_" + seg["name"].get<std::string>() + "_normal_001";
+  const model::PoseModel library = model::PoseModel::from_text(doc.dump(), "renamed");
+  for (int panel : {96, 360}) {
+    SCOPED_TRACE(panel);
+    OverviewOptions o;
+    o.panel = panel;
+    Image s = render_overview(library, m, f, o);
+    const Rgb paper = s.get(s.width() - 1, s.height() - 1);
+    const int legend_top = s.height() - 3 * (Image::text_height(panel >= 300 ? 2 : 1) + 10);
+    int ink = 0;
+    for (int y = legend_top; y < s.height(); ++y)
+      for (int x = s.width() - 20; x < s.width(); ++x) ink += !(s.get(x, y) == paper);
+    EXPECT_EQ(ink, 0);
+  }
   nlohmann::json j = maps_to_json(m, model.skeleton());
   EXPECT_EQ(j["grid"], 30);
   EXPECT_EQ(j["maps"]["left_arm"]["b"].size(), 900u);
