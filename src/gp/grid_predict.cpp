@@ -108,25 +108,22 @@ void compute_tile(const Context& c, int ix0, int iy0, int nx, int ny, Workspace&
       done = true;
     } else if (all && c.m.cholesky) {
       // Every point kept: ‖L⁻¹k‖² with K's own Cholesky factor (N²T flops,
-      // no explicit inverse).
-      w.C = w.K;
-      linalg::solve_lower(*c.m.cholesky, w.C, false);
-      t.variance = c.self - w.C.colwise().squaredNorm().transpose().array();
+      // no explicit inverse), in place: k is not needed after this.
+      linalg::solve_lower(*c.m.cholesky, w.K, false);
+      t.variance = c.self - w.K.colwise().squaredNorm().transpose().array();
       done = true;
     } else if (all && c.m.quad_factor) {
       // Every inducing input kept: ‖Rᵀk‖² with P = RRᵀ (s²T flops, half
-      // of the product's).
-      w.C = w.K;
-      linalg::trmm_lower_transposed(*c.m.quad_factor, w.C);
-      t.variance = c.self - w.C.colwise().squaredNorm().transpose().array();
+      // of the product's), in place: k is not needed after this.
+      linalg::trmm_lower_transposed(*c.m.quad_factor, w.K);
+      t.variance = c.self - w.K.colwise().squaredNorm().transpose().array();
       done = true;
     } else if (s < 3 * T) {
       // kᵀ(K⁻¹)_SS k = ‖Lᵀk‖² with (K⁻¹)_SS = LLᵀ: s³/3 + s²T flops
       // instead of the product's 2s²T when the tile has many cells.
       if (linalg::cholesky(w.Kss)) {
-        w.C = w.K;
-        linalg::trmm_lower_transposed(w.Kss, w.C);
-        t.variance = c.self - w.C.colwise().squaredNorm().transpose().array();
+        linalg::trmm_lower_transposed(w.Kss, w.K);  // in place, as above
+        t.variance = c.self - w.K.colwise().squaredNorm().transpose().array();
         done = true;
       } else {
         // Not positive definite in floating point: the product below.
