@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -44,13 +45,45 @@ Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& r, const std::array<int, 
   return (s1 - near).squaredNorm() <= (s2 - near).squaredNorm() ? s1 : s2;
 }
 
+namespace {
+// 1/n! for n = 0..25, computed at compile time (no literal to mistype).
+constexpr std::array<double, 26> kInverseFactorial = [] {
+  std::array<double, 26> f{};
+  double p = 1.0;
+  for (int n = 0; n < 26; ++n) {
+    if (n > 0) p *= n;
+    f[static_cast<size_t>(n)] = 1.0 / p;
+  }
+  return f;
+}();
+}  // namespace
+
 Eigen::Matrix3d exp_rotation(const Eigen::Vector3d& v) {
-  double theta = v.norm();
-  // sin(θ/2) and cos(θ/2) by one sincos (the grid's decoding calls this for
-  // every joint of every cell); sin(θ/2)/θ by its series where θ is tiny.
-  double half_sin = 0.0, half_cos = 1.0;
-  ::sincos(0.5 * theta, &half_sin, &half_cos);
-  double s = theta < 1e-8 ? 0.5 - theta * theta / 48.0 : half_sin / theta;
+  const double theta2 = v.squaredNorm();
+  // The quaternion (cos(θ/2), sin(θ/2)/θ · v).  For θ ≤ π (nearly every
+  // joint: the grid's decoding calls this for each joint of each cell) both
+  // come from their series in u = θ²/4, twelve terms each:
+  //   cos(θ/2) = Σ (−u)^k/(2k)!,  sin(θ/2)/θ = ½ Σ (−u)^k/(2k+1)!,
+  // whose first dropped term is below 10⁻²⁰ at u = π²/4; the rounding is a
+  // few 10⁻¹⁶ (tests/motion/encoding_test.cpp), half a sincos's time, and no
+  // special case at θ = 0.  Beyond π, sincos.
+  double half_cos = 1.0, s = 0.5;
+  if (theta2 <= kPi * kPi) {
+    const double u = 0.25 * theta2;
+    double c = 0.0, h = 0.0;
+    for (int k = 11; k >= 0; --k) {
+      const double sign = k % 2 == 0 ? 1.0 : -1.0;
+      c = c * u + sign * kInverseFactorial[static_cast<size_t>(2 * k)];
+      h = h * u + sign * kInverseFactorial[static_cast<size_t>(2 * k + 1)];
+    }
+    half_cos = c;
+    s = 0.5 * h;
+  } else {
+    const double theta = std::sqrt(theta2);
+    double half_sin = 0.0;
+    ::sincos(0.5 * theta, &half_sin, &half_cos);
+    s = half_sin / theta;
+  }
   Eigen::Quaterniond q(half_cos, s * v.x(), s * v.y(), s * v.z());
   return q.toRotationMatrix();
 }

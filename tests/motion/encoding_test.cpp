@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <numbers>
 #include <vector>
@@ -200,6 +203,31 @@ TEST(Encoding, ChannelNearPlusMinus180DoesNotSplit) {
   EXPECT_GT(data.frames.col(3).maxCoeff() - data.frames.col(3).minCoeff(), 300.0);
   FrameMatrix back = decode_segments(enc, data, y);
   EXPECT_LE(max_position_error(data.skeleton, data.frames, back), 1e-9);
+}
+
+// exp_rotation (its series below π, sincos beyond) against Eigen's
+// AngleAxis, over angles from 0 through the switch at π to 3π, tiny ones
+// included: the same rotation to a few units of the last place.
+TEST(Encoding, ExpRotationIsTheAngleAxisRotation) {
+  std::uint64_t state = 99;
+  auto uniform = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  double below = 0.0, above = 0.0;  // worst element error, θ ≤ π and θ > π
+  for (int i = 0; i < 20000; ++i) {
+    Eigen::Vector3d axis(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5);
+    axis.normalize();
+    double angle = i < 100 ? 1e-12 * i : i < 200 ? std::numbers::pi * (1.0 + 1e-9 * (i - 150)) : 3.0 * std::numbers::pi * uniform();
+    const Eigen::Matrix3d want = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+    const double e = (exp_rotation(angle * axis) - want).cwiseAbs().maxCoeff();
+    (angle <= std::numbers::pi ? below : above) = std::max(angle <= std::numbers::pi ? below : above, e);
+  }
+  // sin and cos of θ/2 (the earlier code, and the branch beyond π) reach
+  // 1.1·10⁻¹⁵ below π and 3.4·10⁻¹⁵ beyond it on these angles.
+  EXPECT_LT(below, 1.5e-15);
+  EXPECT_LT(above, 4e-15);
+  EXPECT_EQ(exp_rotation(Eigen::Vector3d::Zero()), Eigen::Matrix3d::Identity());
 }
 
 TEST(Encoding, ExpMapStaysContinuousThroughPi) {
