@@ -65,8 +65,9 @@ Eigen::Matrix3d exp_rotation(const Eigen::Vector3d& v) {
   // come from their series in u = θ²/4, twelve terms each:
   //   cos(θ/2) = Σ (−u)^k/(2k)!,  sin(θ/2)/θ = ½ Σ (−u)^k/(2k+1)!,
   // whose first dropped term is below 10⁻²⁰ at u = π²/4; the rounding is a
-  // few 10⁻¹⁶ (tests/motion/encoding_test.cpp), half a sincos's time, and no
-  // special case at θ = 0.  Beyond π, sincos.
+  // few 10⁻¹⁶ (tests/motion/encoding_test.cpp), two short chains of
+  // multiply-adds instead of a sincos call and a division, and no special
+  // case at θ = 0.  Beyond π, sincos.
   double half_cos = 1.0, s = 0.5;
   if (theta2 <= kPi * kPi) {
     const double u = 0.25 * theta2;
