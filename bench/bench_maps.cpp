@@ -94,23 +94,33 @@ void spec_maps(benchmark::State& state, const model::PoseModel* m, int grid) {
   }
 }
 
+// What run() and stages() compute maps from: the automatic parts, a walking
+// base pose and the grid's options.  The model's training poses are
+// reconstructed on its first maps and kept (DefaultMaps reports that first
+// call): done here, so not timed.
+struct MapsInputs {
+  maps::Parts parts;
+  maps::BasePose base;
+  maps::GridPoseOptions go;
+};
+MapsInputs maps_inputs(const model::PoseModel& m, int grid, bool heights, int threads) {
+  MapsInputs in{maps::assign_parts(m.skeleton()), maps::resolve_base_pose(m, "frame:131_01:100"), {}};
+  in.go.grid = grid;
+  in.go.with_height = heights;
+  in.go.threads = threads;
+  m.training_positions(false);
+  return in;
+}
+
 void run(benchmark::State& state, int grid, bool heights, int threads, const model::PoseModel* m = model()) {
   if (!m) {
     state.SkipWithError("shared mocap folder absent");
     return;
   }
-  maps::Parts parts = maps::assign_parts(m->skeleton());
-  maps::BasePose base = maps::resolve_base_pose(*m, "frame:131_01:100");
-  maps::GridPoseOptions go;
-  go.grid = grid;
-  go.with_height = heights;
-  go.threads = threads;
-  // The model's training poses are reconstructed on its first maps and kept
-  // (DefaultMaps reports that first call): not timed here.
-  m->training_positions(false);
+  const MapsInputs in = maps_inputs(*m, grid, heights, threads);
   for (auto _ : state) {
-    maps::GridPoses poses = maps::compute_grid_poses(*m, go);
-    maps::PoseMaps maps = maps::compute_pose_maps(*m, poses, parts, base, 5);
+    maps::GridPoses poses = maps::compute_grid_poses(*m, in.go);
+    maps::PoseMaps maps = maps::compute_pose_maps(*m, poses, in.parts, in.base, 5);
     benchmark::DoNotOptimize(maps.b[0].data());
   }
   state.counters["cells/s"] = benchmark::Counter(static_cast<double>(grid) * grid, benchmark::Counter::kIsIterationInvariantRate);
@@ -124,19 +134,14 @@ void stages(benchmark::State& state, bool grid_stage, const model::PoseModel* m)
     state.SkipWithError("shared mocap folder absent");
     return;
   }
-  maps::Parts parts = maps::assign_parts(m->skeleton());
-  maps::BasePose base = maps::resolve_base_pose(*m, "frame:131_01:100");
-  maps::GridPoseOptions go;
-  go.grid = 100;
-  go.with_height = false;
-  m->training_positions(false);
-  maps::GridPoses poses = maps::compute_grid_poses(*m, go);
+  const MapsInputs in = maps_inputs(*m, 100, false, 0);
+  maps::GridPoses poses = maps::compute_grid_poses(*m, in.go);
   for (auto _ : state) {
     if (grid_stage) {
-      poses = maps::compute_grid_poses(*m, go);
+      poses = maps::compute_grid_poses(*m, in.go);
       benchmark::DoNotOptimize(poses.positions.data());
     } else {
-      maps::PoseMaps maps = maps::compute_pose_maps(*m, poses, parts, base, 5);
+      maps::PoseMaps maps = maps::compute_pose_maps(*m, poses, in.parts, in.base, 5);
       benchmark::DoNotOptimize(maps.b[0].data());
     }
   }
