@@ -69,7 +69,8 @@ void add_metrics_command(CLI::App& app) {
   cmd->add_option("--reference", args->references,
                   "Training clip(s) on the same skeleton: their figures at the clip's frame time, and the ratios "
                   "(repeat)");
-  add_floor_option(cmd, args->floor, "the lowest foot point of the references, or of the clip");
+  add_floor_option(cmd, args->floor,
+                   "each reference's own lowest foot point, and the clip's own (not below the lowest reference's)");
   add_json_flag(cmd, args->json, "the figures");
   cmd->add_flag("--keep-tpose", args->keep_tpose, "Keep a detected reference T-pose first frame (dropped by default)");
   cmd->callback([args] { run_metrics(*args); });

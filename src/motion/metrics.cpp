@@ -225,6 +225,12 @@ std::vector<double> bone_lengths(const std::vector<Track>& tracks, int joints, c
 
 MotionMetrics measure_tracks(const std::vector<Track>& tracks, const Skeleton& s, const Figure& fig, double floor,
                              const std::vector<double>& rest) {
+  return measure_tracks(tracks, s, fig, std::vector<double>(tracks.size(), floor), rest);
+}
+
+MotionMetrics measure_tracks(const std::vector<Track>& tracks, const Skeleton& s, const Figure& fig,
+                             const std::vector<double>& floors, const std::vector<double>& rest) {
+  if (floors.size() != tracks.size()) fail("internal: {} floors for {} tracks", floors.size(), tracks.size());
   MotionMetrics m;
   std::vector<double> speed, jerk, slide;
   std::vector<double> contact(fig.legs.size(), 0.0);
@@ -235,7 +241,9 @@ MotionMetrics measure_tracks(const std::vector<Track>& tracks, const Skeleton& s
   std::vector<bool> bone(nj, false);
   for (int j : subtree(s, fig.root))
     if (j != fig.root) bone[static_cast<size_t>(j)] = true;
-  for (const Track& t : tracks) {
+  for (size_t ti = 0; ti < tracks.size(); ++ti) {
+    const Track& t = tracks[ti];
+    const double floor = floors[ti];
     const double dt = t.frame_time;
     m.frame_time = dt;
     frames += t.frames();
@@ -311,19 +319,27 @@ MetricsReport compare_motion(const Clip& clip, const std::vector<Clip>& refs, co
     ref_tracks.push_back(resample_track(ref_native.back(), clip.frame_time));
   }
   Track t = make_track(clip, rep.figure.root);
+  // Each reference stands on its own floor: clips of a library can be
+  // captured over floors centimetres apart (CMU 01_14's is 7 cm below 02_01's),
+  // and one floor for all would lose the contacts of every clip above the
+  // lowest.  The clip's floor is its own lowest foot point, but never below
+  // the lowest reference floor (so what sinks below every capture shows as
+  // penetration).
+  auto finite_or_zero = [](double v) { return std::isfinite(v) ? v : 0.0; };
+  for (const Track& r : ref_native)
+    rep.reference_floors.push_back(o.floor ? *o.floor : finite_or_zero(lowest_foot_point(r, rep.figure)));
   if (o.floor) {
     rep.floor = *o.floor;
-  } else if (!ref_native.empty()) {
-    rep.floor = std::numeric_limits<double>::infinity();
-    for (const Track& r : ref_native) rep.floor = std::min(rep.floor, lowest_foot_point(r, rep.figure));
   } else {
-    rep.floor = lowest_foot_point(t, rep.figure);
+    rep.floor = finite_or_zero(lowest_foot_point(t, rep.figure));
+    if (!rep.reference_floors.empty())
+      rep.floor = std::max(rep.floor, *std::min_element(rep.reference_floors.begin(), rep.reference_floors.end()));
   }
-  if (!std::isfinite(rep.floor)) rep.floor = 0.0;
   std::vector<double> rest = bone_lengths(ref_native.empty() ? std::vector<Track>{t} : ref_native,
                                           static_cast<int>(clip.skeleton.joints.size()), clip.skeleton);
   rep.clip = measure_tracks({t}, clip.skeleton, rep.figure, rep.floor, rest);
-  if (!ref_tracks.empty()) rep.reference = measure_tracks(ref_tracks, clip.skeleton, rep.figure, rep.floor, rest);
+  if (!ref_tracks.empty())
+    rep.reference = measure_tracks(ref_tracks, clip.skeleton, rep.figure, rep.reference_floors, rest);
   return rep;
 }
 
@@ -362,6 +378,7 @@ nlohmann::json metrics_to_json(const MetricsReport& r) {
                                    ? "no legs found: cm figures are file units"
                                    : "a 170 cm figure whose thigh + shin is 0.491 of its height"}};
   j["floor"] = r.floor;
+  if (r.reference) j["reference_floors"] = r.reference_floors;
   j["up_axis"] = std::string(1, "XYZ"[r.figure.up_axis]);
   j["leg_length"] = r.figure.leg_length;
   nlohmann::json figs;
@@ -392,6 +409,10 @@ std::string metrics_table(const MetricsReport& r) {
   std::string s = fmt::format("{} frames at {:.4g} s; up axis {}, floor at {:.4g}; cm = file units x {:.4g} ({})\n",
                               r.clip.frames, r.clip.frame_time, "XYZ"[r.figure.up_axis], r.floor, r.figure.cm_per_unit,
                               r.figure.legs.empty() ? "no legs found" : "assuming a 170 cm figure");
+  if (r.reference && r.reference_floors.size() > 1) {
+    const auto [lo, hi] = std::minmax_element(r.reference_floors.begin(), r.reference_floors.end());
+    s += fmt::format("each reference on its own floor: {:.4g} to {:.4g}\n", *lo, *hi);
+  }
   s += fmt::format("{:<30} {:>12} {:>10}", "figure", "value", "cm");
   if (r.reference) s += fmt::format(" {:>12} {:>10} {:>7}", "reference", "ref cm", "ratio");
   s += "\n";

@@ -9,7 +9,8 @@
 //   legs        the two End Sites lowest on average; on the chain above each,
 //               ankle, knee and hip are the joints where the two longest
 //               consecutive bones (thigh + shin) meet
-//   floor       the lowest foot point over the reference clips (or the clip)
+//   floor       per clip: each reference's lowest foot point; the clip's own,
+//               but not below the lowest reference floor
 //   cm          a figure 170 cm tall whose thigh + shin is 0.491 of its height
 //               (Drillis & Contini's segment proportions): cm per file unit
 //               = 83.5 / (thigh + shin)
@@ -78,7 +79,7 @@ struct MotionMetrics {
 };
 
 struct MetricsOptions {
-  std::optional<double> floor;  // default: lowest foot point of the references (or the clip)
+  std::optional<double> floor;  // one floor for the clip and every reference (default: per clip, above)
 };
 
 // Figures of each clip; with references their figures at the clip's frame
@@ -86,7 +87,8 @@ struct MetricsOptions {
 // the references when given, else from the clip.
 struct MetricsReport {
   Figure figure;
-  double floor = 0.0;
+  double floor = 0.0;                  // the clip's
+  std::vector<double> reference_floors;  // one per reference
   MotionMetrics clip;
   std::optional<MotionMetrics> reference;
 };
@@ -96,6 +98,9 @@ std::vector<double> bone_lengths(const std::vector<Track>& tracks, int joints, c
 // Several tracks at one frame time, pooled (percentiles over all samples).
 MotionMetrics measure_tracks(const std::vector<Track>& tracks, const Skeleton& skeleton, const Figure& figure,
                              double floor, const std::vector<double>& rest_lengths);
+// The same with a floor per track.
+MotionMetrics measure_tracks(const std::vector<Track>& tracks, const Skeleton& skeleton, const Figure& figure,
+                             const std::vector<double>& floors, const std::vector<double>& rest_lengths);
 MetricsReport compare_motion(const Clip& clip, const std::vector<Clip>& references, const MetricsOptions& options = {});
 
 // {"frames", "frame_time", "units": {"cm_per_unit", "assumption"}, "floor",

@@ -91,6 +91,30 @@ TEST(Metrics, ReferencesAreResampledToTheClipsFrameTime) {
   EXPECT_NEAR(r.clip.root_turn_max / r.reference->root_turn_max, 1.0, 0.05);
 }
 
+TEST(Metrics, EachReferenceStandsOnItsOwnFloor) {
+  POSEMAP_REQUIRE_MOCAP();
+  // CMU 01_14's floor is about 7 cm below 02_01's: pooled on the lower one,
+  // 02_01's planted feet were not down (the pool's share fell to 0.04).
+  Clip walk = read_motion("cmu_mb/02_01.bvh"), play = read_motion("cmu_mb/01_14.bvh");
+  MetricsReport alone_walk = compare_motion(walk, {walk}), alone_play = compare_motion(walk, {play});
+  MetricsReport both = compare_motion(walk, {play, walk});
+  ASSERT_TRUE(both.reference && alone_walk.reference && alone_play.reference);
+  ASSERT_EQ(both.reference_floors.size(), 2u);
+  EXPECT_GT(both.reference_floors[1] - both.reference_floors[0], 0.05 * both.figure.leg_length);
+  // The pool is the sum of its clips, each measured alone.
+  EXPECT_EQ(both.reference->contact_frames, alone_walk.reference->contact_frames + alone_play.reference->contact_frames);
+  EXPECT_GT(alone_walk.reference->contact_frames, walk.frame_count() * 9 / 10);
+  // The clip keeps its own floor (02_01's, above the lowest reference's).
+  EXPECT_DOUBLE_EQ(both.floor, alone_walk.floor);
+  EXPECT_EQ(both.clip.contact_frames, alone_walk.clip.contact_frames);
+  EXPECT_EQ(both.clip.penetration_max, 0.0);
+  // One floor for all, when asked.
+  MetricsOptions o;
+  o.floor = both.reference_floors[0];
+  MetricsReport one = compare_motion(walk, {play, walk}, o);
+  EXPECT_LT(one.reference->contact_frames, both.reference->contact_frames);
+}
+
 TEST(Metrics, SlideAndPenetrationAreMeasured) {
   POSEMAP_REQUIRE_MOCAP();
   Clip walk = read_motion("bandai/dataset-1_walk_normal_001.bvh");
