@@ -8,7 +8,7 @@
 # the maps' overview.png, the synthesis' filmstrip synth.png.
 # Usage: scripts/rig_check.sh [POSEMAP] [OUT_DIR] [RIG...]
 # (RIG: cmu_mb cmu_max cmu_daz bandai misc; all by default.)  Training runs
-# 1000 iterations per rig: the whole script takes about 15 minutes here.
+# 1000 iterations per rig: the whole script takes about 25 minutes here.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 P=${1:-$here/build/posemap}

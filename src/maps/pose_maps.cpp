@@ -237,10 +237,12 @@ GridPoses compute_grid_poses(const model::PoseModel& model, const GridPoseOption
     std::vector<Eigen::Vector3d> pos;
     std::vector<Eigen::Matrix3d> rot;
     motion::LocalPose local;
-    // Positions of the tile's cells, joint-major like out.positions, copied
-    // out in runs of whole tile rows (scattered single writes into the
-    // cells × 3J matrix miss the cache at every one).
-    Eigen::MatrixXd tp(static_cast<Eigen::Index>(t.nx) * t.ny, 3 * out.joints);
+    // Positions of the tile's cells, one cell per row (each cell's writes
+    // contiguous), then copied into the joint-major out.positions in runs of
+    // whole tile rows (scattered single writes into the cells × 3J matrix
+    // miss the cache at every one).
+    thread_local Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> tp;
+    tp.resize(static_cast<Eigen::Index>(t.nx) * t.ny, 3 * out.joints);
     Eigen::RowVectorXd frow(t.features.cols());
     for (Eigen::Index cell = 0; cell < tp.rows(); ++cell) {
       frow = t.features.row(cell);

@@ -94,6 +94,10 @@ Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& r, const std::array<int, 
 // Exponential map: rotation vector (axis × angle) <-> matrix.  log_rotation
 // returns, of the equivalent vectors (θ + 2πk)·n, the one closest to `near`.
 Eigen::Matrix3d exp_rotation(const Eigen::Vector3d& v);
+// exp_rotation of n vectors (v: 3n values, x y z of each in turn) into
+// out[0..n), bit for bit: the series runs across the vectors at once, so
+// their chains of multiply-adds overlap instead of waiting on each other.
+void exp_rotations(const double* v, int n, Eigen::Matrix3d* out);
 Eigen::Vector3d log_rotation(const Eigen::Matrix3d& r, const Eigen::Vector3d& near = Eigen::Vector3d::Zero());
 
 }  // namespace posemap::motion

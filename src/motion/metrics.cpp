@@ -54,7 +54,7 @@ Figure analyse_figure(const std::vector<const Clip*>& clips) {
   if (clips.empty() || clips.front()->frame_count() == 0) fail("motion metrics need a clip with frames");
   const Skeleton& s = clips.front()->skeleton;
   Figure fig;
-  // The root: the first joint whose channels move.
+  // The root: the first joint whose channels move ...
   fig.root = 0;
   for (size_t j = 0; j < s.joints.size(); ++j) {
     const Joint& jt = s.joints[j];
@@ -68,6 +68,31 @@ Figure analyse_figure(const std::vector<const Clip*>& clips) {
       fig.root = static_cast<int>(j);
       break;
     }
+  }
+  // Then down while the root has one child (besides End Sites) whose
+  // position channels move too, as the encoding and retargeting pick the
+  // joint that carries the travel: in Bandai's dash and run clips
+  // joint_Root carries it and Hips sways below, in the others Hips carries
+  // it all; stopping at joint_Root made Hips a "bone" 92 to 240 cm long and
+  // the leg chains start above the hips.
+  auto position_moves = [&](const Joint& jt) {
+    for (const Clip* c : clips)
+      for (size_t k = 0; k < jt.channels.size(); ++k) {
+        if (!is_position(jt.channels[k])) continue;
+        auto col = c->frames.col(jt.first_channel + static_cast<int>(k));
+        if (col.maxCoeff() - col.minCoeff() > 1e-9) return true;
+      }
+    return false;
+  };
+  for (;;) {
+    int only = -1, count = 0;
+    for (size_t j = 0; j < s.joints.size(); ++j)
+      if (s.joints[j].parent == fig.root && !s.joints[j].end_site) {
+        only = static_cast<int>(j);
+        ++count;
+      }
+    if (count != 1 || !position_moves(s.joints[static_cast<size_t>(only)])) break;
+    fig.root = only;
   }
   // Up axis and mean joint heights.
   Eigen::Vector3d extent = Eigen::Vector3d::Zero();

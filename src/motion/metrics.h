@@ -5,6 +5,8 @@
 //
 // Everything is measured on world joint positions (fk.h).  What the figures
 // need to know about a rig is found from its geometry, not its joint names:
+//   root        the first joint whose channels move, then down while its one
+//               child (End Sites aside) has moving position channels too
 //   up axis     the axis of the largest mean extent of the body over the frames
 //   legs        the two End Sites lowest on average; on the chain above each,
 //               ankle, knee and hip are the joints where the two longest

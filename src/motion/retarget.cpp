@@ -142,16 +142,24 @@ std::string match_skeleton(const Skeleton& ref, const Skeleton& clip, const Join
 double leg_length(const Skeleton& s, const FrameMatrix& frames) {
   if (frames.rows() == 0) return 0.0;
   const int root = moving_root(s, frames);
+  // The body: the moving root and the joints below it, not a still joint
+  // above it (Bandai's joint_Root stays at the origin while Hips walks 4.5 m
+  // away from it in dataset-1_walk_old_001; counted, its distance took the
+  // up axis and the leg length, and that clip was scaled by 24.6).
+  std::vector<bool> body(s.joints.size(), false);
+  for (size_t j = 0; j < s.joints.size(); ++j)
+    body[j] = static_cast<int>(j) == root || (s.joints[j].parent >= 0 && body[static_cast<size_t>(s.joints[j].parent)]);
   const Eigen::Index step = std::max<Eigen::Index>(1, frames.rows() / 200);
   std::vector<std::vector<Eigen::Vector3d>> poses;
   WorldPose pose;
   Eigen::Vector3d extent = Eigen::Vector3d::Zero();
   for (Eigen::Index r = 0; r < frames.rows(); r += step) {
     forward_kinematics(s, frames.row(r).data(), pose);
-    Eigen::Vector3d lo = pose.position[0], hi = lo;
-    for (const auto& p : pose.position) {
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
+    Eigen::Vector3d lo = pose.position[static_cast<size_t>(root)], hi = lo;
+    for (size_t j = 0; j < pose.position.size(); ++j) {
+      if (!body[j]) continue;
+      lo = lo.cwiseMin(pose.position[j]);
+      hi = hi.cwiseMax(pose.position[j]);
     }
     extent += hi - lo;
     poses.push_back(pose.position);
@@ -160,8 +168,9 @@ double leg_length(const Skeleton& s, const FrameMatrix& frames) {
   extent.maxCoeff(&up);
   std::vector<double> legs;
   for (const auto& p : poses) {
-    double lowest = p[0][up];
-    for (const auto& q : p) lowest = std::min(lowest, q[up]);
+    double lowest = p[static_cast<size_t>(root)][up];
+    for (size_t j = 0; j < p.size(); ++j)
+      if (body[j]) lowest = std::min(lowest, p[j][up]);
     legs.push_back(p[static_cast<size_t>(root)][up] - lowest);
   }
   std::nth_element(legs.begin(), legs.begin() + static_cast<std::ptrdiff_t>(legs.size() / 2), legs.end());

@@ -141,6 +141,24 @@ TEST(Dataset, ClipsOfOtherPerformersAreRetargetedToTheFirst) {
   EXPECT_TRUE(build_dataset({a, a}).notes.empty());
 }
 
+TEST(Dataset, ARootFarFromAStillTopJointIsNotAGiant) {
+  POSEMAP_REQUIRE_MOCAP();
+  // Bandai: joint_Root stays at the origin, Hips carries the travel; in
+  // walk_old the walk starts 4.5 m from the origin.  Counting joint_Root in
+  // the body made that distance the "leg" and scaled the clip by 24.6.  One
+  // performer: the same leg, no scaling.
+  Clip walk = load("bandai/dataset-1_walk_normal_001.bvh"), old = load("bandai/dataset-1_walk_old_001.bvh");
+  const double leg_walk = leg_length(walk.skeleton, walk.frames), leg_old = leg_length(old.skeleton, old.frames);
+  EXPECT_GT(leg_walk, 70.0);  // centimetres: hip height of an adult
+  EXPECT_LT(leg_walk, 100.0);
+  EXPECT_NEAR(leg_old / leg_walk, 1.0, 0.03);
+  JointMatch match;
+  ASSERT_EQ(match_skeleton(walk.skeleton, old.skeleton, {}, match), "");
+  RetargetReport rep;
+  retarget_clip(old, walk.skeleton, match, &rep);
+  EXPECT_NEAR(rep.scale, 1.0, 0.03);
+}
+
 TEST(Dataset, RenamedJointsMatchByPlaceOrByTheJointMap) {
   POSEMAP_REQUIRE_MOCAP();
   Clip a = load("cmu_mb/02_01.bvh");

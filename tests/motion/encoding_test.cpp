@@ -230,6 +230,30 @@ TEST(Encoding, ExpRotationIsTheAngleAxisRotation) {
   EXPECT_EQ(exp_rotation(Eigen::Vector3d::Zero()), Eigen::Matrix3d::Identity());
 }
 
+TEST(Encoding, ExpRotationsAreExpRotationBitForBit) {
+  std::uint64_t state = 7;
+  auto uniform = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  // Batches of every length around the block of 8, angles 0 to 3π (either
+  // branch, and mixed within one block).
+  for (int n = 0; n <= 19; ++n) {
+    std::vector<double> v(static_cast<size_t>(3 * n));
+    for (int i = 0; i < n; ++i) {
+      Eigen::Vector3d axis(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5);
+      const double angle = i == 0 ? 0.0 : 3.0 * std::numbers::pi * uniform();
+      Eigen::Map<Eigen::Vector3d>(v.data() + 3 * i) = angle * axis.normalized();
+    }
+    std::vector<Eigen::Matrix3d> got(static_cast<size_t>(n), Eigen::Matrix3d::Constant(7.0));
+    exp_rotations(v.data(), n, got.data());
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Matrix3d want = exp_rotation(Eigen::Map<const Eigen::Vector3d>(v.data() + 3 * i));
+      EXPECT_EQ(got[static_cast<size_t>(i)], want) << "n = " << n << ", vector " << i;
+    }
+  }
+}
+
 TEST(Encoding, ExpMapStaysContinuousThroughPi) {
   // A rotation about one axis sweeping through 180°: the exp map must not
   // jump from +π·n to −π·n.

@@ -54,6 +54,26 @@ TEST(Metrics, FindsTheLegsUpAxisAndUnitsOfEveryRig) {
   }
 }
 
+TEST(Metrics, TheRootIsTheJointThatCarriesTheTravelInEveryClip) {
+  POSEMAP_REQUIRE_MOCAP();
+  // Bandai's dash carries its travel in joint_Root (Hips sways below it),
+  // its walk in Hips.  Pooled, the root is Hips: not joint_Root, which made
+  // Hips a bone 92 to 240 cm long and put the legs' hips above the pelvis.
+  Clip dash = read_motion("bandai/dataset-1_dash_normal_001.bvh"), walk = read_motion("bandai/dataset-1_walk_normal_001.bvh");
+  for (const auto& basis : {std::vector<const Clip*>{&dash}, std::vector<const Clip*>{&walk},
+                            std::vector<const Clip*>{&walk, &dash}}) {
+    Figure f = analyse_figure(basis);
+    EXPECT_EQ(joint_name(walk, f.root), "Hips");
+    EXPECT_EQ(f.up_axis, 1);
+    ASSERT_EQ(f.legs.size(), 2u);
+    for (const auto& l : f.legs) EXPECT_NE(joint_name(walk, l.hip).find("UpperLeg"), std::string::npos);
+  }
+  MetricsReport r = compare_motion(walk, {walk, dash});
+  ASSERT_TRUE(r.reference);
+  EXPECT_LT(r.reference->bone_drift_max, 15.0);  // the performers' bones differ by centimetres, not metres
+  EXPECT_LT(r.clip.bone_drift_max, 15.0);
+}
+
 TEST(Metrics, ACapturedWalkHasPlantedFeetAndNoPenetration) {
   POSEMAP_REQUIRE_MOCAP();
   Clip walk = read_motion("cmu_mb/02_01.bvh");
