@@ -106,7 +106,8 @@ MotionMetrics measure_tracks(const std::vector<Track>& tracks, const Skeleton& s
 MetricsReport compare_motion(const Clip& clip, const std::vector<Clip>& references, const MetricsOptions& options = {});
 
 // {"frames", "frame_time", "units": {"cm_per_unit", "assumption"}, "floor",
-//  "figures": {NAME: {"value", "cm"?, "reference"?, "ratio"?}}}
+//  "reference_floors"?, "up_axis", "leg_length",
+//  "figures": {NAME: {"value", "cm"?, "reference"?, "ratio"?}}, "reference_frames"?}
 nlohmann::json metrics_to_json(const MetricsReport& report);
 // A table for the terminal.
 std::string metrics_table(const MetricsReport& report);

@@ -142,6 +142,4 @@ Eigen::Vector3d log_rotation(const Eigen::Matrix3d& r, const Eigen::Vector3d& ne
   return (theta + kTwoPi * k) * n;
 }
 
-// ---------------------------------------------------------------------------
-
 }  // namespace posemap::motion
