@@ -227,13 +227,8 @@ void Encoding::State::fit_continuous(const Dataset& data) {
   // run and dash clips put the travel in joint_Root and the sway in Hips;
   // the body's frame is the Hips.
   while (motion_root >= 0) {
-    int only = -1, count = 0;
-    for (size_t jj = 0; jj < joints.size(); ++jj)
-      if (joints[jj].parent == motion_root && !joints[jj].end_site) {
-        only = static_cast<int>(jj);
-        ++count;
-      }
-    if (count != 1 || std::find(candidates.begin(), candidates.end(), only) == candidates.end() || !moves(only)) break;
+    const int only = skeleton.only_child(motion_root);
+    if (only < 0 || std::find(candidates.begin(), candidates.end(), only) == candidates.end() || !moves(only)) break;
     motion_root = only;
   }
   if (motion_root < 0 && !candidates.empty()) motion_root = candidates.front();

@@ -31,16 +31,8 @@ void right_rotate(Eigen::Matrix3d& r, int axis, double a) {
 
 int pelvis_joint(const Skeleton& skeleton) {
   int j = skeleton.root();
-  for (;;) {
-    int children = 0, child = -1;
-    for (size_t k = 0; k < skeleton.joints.size(); ++k)
-      if (skeleton.joints[k].parent == j && !skeleton.joints[k].end_site) {
-        ++children;
-        child = static_cast<int>(k);
-      }
-    if (children != 1) return j;
-    j = child;
-  }
+  for (int child = skeleton.only_child(j); child >= 0; child = skeleton.only_child(j)) j = child;
+  return j;
 }
 
 CompiledSkeleton::CompiledSkeleton(const Skeleton& s) {

@@ -27,20 +27,6 @@ double mean(const std::vector<double>& v) {
   return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
 }
 
-std::vector<int> children_of(const Skeleton& s, int j) {
-  std::vector<int> out;
-  for (size_t k = 0; k < s.joints.size(); ++k)
-    if (s.joints[k].parent == j) out.push_back(static_cast<int>(k));
-  return out;
-}
-
-// j and everything below it.
-std::vector<int> subtree(const Skeleton& s, int j) {
-  std::vector<int> out{j};
-  for (size_t i = 0; i < out.size(); ++i)
-    for (int c : children_of(s, out[i])) out.push_back(c);
-  return out;
-}
 
 Eigen::Vector3d ground(const Eigen::Vector3d& v, int up) {
   Eigen::Vector3d g = v;
@@ -84,17 +70,11 @@ Figure analyse_figure(const std::vector<const Clip*>& clips) {
       }
     return false;
   };
-  for (;;) {
-    int only = -1, count = 0;
-    for (size_t j = 0; j < s.joints.size(); ++j)
-      if (s.joints[j].parent == fig.root && !s.joints[j].end_site) {
-        only = static_cast<int>(j);
-        ++count;
-      }
-    if (count != 1 || !position_moves(s.joints[static_cast<size_t>(only)])) break;
+  for (int only = s.only_child(fig.root); only >= 0 && position_moves(s.joints[static_cast<size_t>(only)]);
+       only = s.only_child(fig.root))
     fig.root = only;
-  }
   // Up axis and mean joint heights.
+  const std::vector<int> body = s.subtree(fig.root);
   Eigen::Vector3d extent = Eigen::Vector3d::Zero();
   std::vector<Eigen::Vector3d> rel(s.joints.size(), Eigen::Vector3d::Zero());
   WorldPose pose;
@@ -104,7 +84,7 @@ Figure analyse_figure(const std::vector<const Clip*>& clips) {
     for (int f = 0; f < c->frame_count(); f += step, ++n) {
       forward_kinematics(s, c->frames.row(f).data(), pose);
       Eigen::Vector3d lo = pose.position[static_cast<size_t>(fig.root)], hi = lo;
-      for (int j : subtree(s, fig.root)) {
+      for (int j : body) {
         lo = lo.cwiseMin(pose.position[static_cast<size_t>(j)]);
         hi = hi.cwiseMax(pose.position[static_cast<size_t>(j)]);
       }
@@ -118,7 +98,7 @@ Figure analyse_figure(const std::vector<const Clip*>& clips) {
   fig.up_axis = static_cast<int>(up);
   // The two lowest End Sites on distinct chains below the root.
   std::vector<int> ends;
-  for (int j : subtree(s, fig.root))
+  for (int j : body)
     if (s.joints[static_cast<size_t>(j)].end_site) ends.push_back(j);
   std::sort(ends.begin(), ends.end(), [&](int a, int b) {
     return rel[static_cast<size_t>(a)][fig.up_axis] < rel[static_cast<size_t>(b)][fig.up_axis];
@@ -142,7 +122,7 @@ Figure analyse_figure(const std::vector<const Clip*>& clips) {
       double l = len(ankle) + len(knee);
       if (l > best_len && len(ankle) > 0 && len(knee) > 0) {
         best_len = l;
-        best = {hip, knee, ankle, subtree(s, ankle)};
+        best = {hip, knee, ankle, s.subtree(ankle)};
       }
     }
     if (best.ankle < 0) continue;
@@ -264,7 +244,7 @@ MotionMetrics measure_tracks(const std::vector<Track>& tracks, const Skeleton& s
   // Bones below the root only: the root's own translation is motion (Bandai:
   // joint_Root stays at the origin while Hips travels).
   std::vector<bool> bone(nj, false);
-  for (int j : subtree(s, fig.root))
+  for (int j : s.subtree(fig.root))
     if (j != fig.root) bone[static_cast<size_t>(j)] = true;
   for (size_t ti = 0; ti < tracks.size(); ++ti) {
     const Track& t = tracks[ti];

@@ -43,13 +43,8 @@ int moving_root(const Skeleton& s, const FrameMatrix& f) {
   for (size_t j = 0; j < s.joints.size() && root < 0; ++j)
     if (has_varying_position(s.joints[j], f)) root = static_cast<int>(j);
   while (root >= 0) {
-    int only = -1, count = 0;
-    for (size_t j = 0; j < s.joints.size(); ++j)
-      if (s.joints[j].parent == root && !s.joints[j].end_site) {
-        only = static_cast<int>(j);
-        ++count;
-      }
-    if (count != 1 || !has_varying_position(s.joints[static_cast<size_t>(only)], f)) break;
+    const int only = s.only_child(root);
+    if (only < 0 || !has_varying_position(s.joints[static_cast<size_t>(only)], f)) break;
     root = only;
   }
   return root < 0 ? 0 : root;
@@ -146,9 +141,7 @@ double leg_length(const Skeleton& s, const FrameMatrix& frames) {
   // above it (Bandai's joint_Root stays at the origin while Hips walks 4.5 m
   // away from it in dataset-1_walk_old_001; counted, its distance took the
   // up axis and the leg length, and that clip was scaled by 24.6).
-  std::vector<bool> body(s.joints.size(), false);
-  for (size_t j = 0; j < s.joints.size(); ++j)
-    body[j] = static_cast<int>(j) == root || (s.joints[j].parent >= 0 && body[static_cast<size_t>(s.joints[j].parent)]);
+  const std::vector<int> body = s.subtree(root);
   const Eigen::Index step = std::max<Eigen::Index>(1, frames.rows() / 200);
   std::vector<std::vector<Eigen::Vector3d>> poses;
   WorldPose pose;
@@ -156,10 +149,9 @@ double leg_length(const Skeleton& s, const FrameMatrix& frames) {
   for (Eigen::Index r = 0; r < frames.rows(); r += step) {
     forward_kinematics(s, frames.row(r).data(), pose);
     Eigen::Vector3d lo = pose.position[static_cast<size_t>(root)], hi = lo;
-    for (size_t j = 0; j < pose.position.size(); ++j) {
-      if (!body[j]) continue;
-      lo = lo.cwiseMin(pose.position[j]);
-      hi = hi.cwiseMax(pose.position[j]);
+    for (int j : body) {
+      lo = lo.cwiseMin(pose.position[static_cast<size_t>(j)]);
+      hi = hi.cwiseMax(pose.position[static_cast<size_t>(j)]);
     }
     extent += hi - lo;
     poses.push_back(pose.position);
@@ -169,8 +161,7 @@ double leg_length(const Skeleton& s, const FrameMatrix& frames) {
   std::vector<double> legs;
   for (const auto& p : poses) {
     double lowest = p[static_cast<size_t>(root)][up];
-    for (size_t j = 0; j < p.size(); ++j)
-      if (body[j]) lowest = std::min(lowest, p[j][up]);
+    for (int j : body) lowest = std::min(lowest, p[static_cast<size_t>(j)][up]);
     legs.push_back(p[static_cast<size_t>(root)][up] - lowest);
   }
   std::nth_element(legs.begin(), legs.begin() + static_cast<std::ptrdiff_t>(legs.size() / 2), legs.end());

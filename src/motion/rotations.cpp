@@ -56,7 +56,12 @@ constexpr std::array<double, 26> kInverseFactorial = [] {
 }  // namespace
 
 Eigen::Matrix3d exp_rotation(const Eigen::Vector3d& v) {
-  const double theta2 = v.squaredNorm();
+  Eigen::Matrix3d r;
+  exp_rotations(v.data(), 1, &r);
+  return r;
+}
+
+void exp_rotations(const double* v, int n, Eigen::Matrix3d* out) {
   // The quaternion (cos(θ/2), sin(θ/2)/θ · v).  For θ ≤ π (nearly every
   // joint: the grid's decoding calls this for each joint of each cell) both
   // come from their series in u = θ²/4, twelve terms each:
@@ -64,38 +69,16 @@ Eigen::Matrix3d exp_rotation(const Eigen::Vector3d& v) {
   // whose first dropped term is below 10⁻²⁰ at u = π²/4; the rounding is a
   // few 10⁻¹⁶ (tests/motion/encoding_test.cpp), two short chains of
   // multiply-adds instead of a sincos call and a division, and no special
-  // case at θ = 0.  Beyond π, sincos.
-  double half_cos = 1.0, s = 0.5;
-  if (theta2 <= kPi * kPi) {
-    const double u = 0.25 * theta2;
-    double c = 0.0, h = 0.0;
-    for (int k = 11; k >= 0; --k) {
-      const double sign = k % 2 == 0 ? 1.0 : -1.0;
-      c = c * u + sign * kInverseFactorial[static_cast<size_t>(2 * k)];
-      h = h * u + sign * kInverseFactorial[static_cast<size_t>(2 * k + 1)];
-    }
-    half_cos = c;
-    s = 0.5 * h;
-  } else {
-    const double theta = std::sqrt(theta2);
-    double half_sin = 0.0;
-    ::sincos(0.5 * theta, &half_sin, &half_cos);
-    s = half_sin / theta;
-  }
-  Eigen::Quaterniond q(half_cos, s * v.x(), s * v.y(), s * v.z());
-  return q.toRotationMatrix();
-}
-
-void exp_rotations(const double* v, int n, Eigen::Matrix3d* out) {
-  // Blocks of 8: the twelve steps of both series for all 8 (independent
-  // lanes the compiler can vectorise), then each block's quaternions.
+  // case at θ = 0.  Beyond π, sincos.  In blocks of up to 8 vectors the
+  // series steps run across the block (independent lanes the compiler can
+  // vectorise), so the chains overlap instead of waiting on each other.
   constexpr int kBlock = 8;
   for (int b0 = 0; b0 < n; b0 += kBlock) {
     const int m = std::min(kBlock, n - b0);
     double u[kBlock], c[kBlock], h[kBlock];
-    for (int i = 0; i < kBlock; ++i) {
-      const double* x = v + 3 * (b0 + std::min(i, m - 1));
-      u[i] = 0.25 * Eigen::Vector3d(x[0], x[1], x[2]).squaredNorm();  // as exp_rotation sums it
+    for (int i = 0; i < m; ++i) {
+      const double* x = v + 3 * (b0 + i);
+      u[i] = 0.25 * Eigen::Vector3d(x[0], x[1], x[2]).squaredNorm();
       c[i] = 0.0;
       h[i] = 0.0;
     }
@@ -103,20 +86,21 @@ void exp_rotations(const double* v, int n, Eigen::Matrix3d* out) {
       const double sign = k % 2 == 0 ? 1.0 : -1.0;
       const double ck = sign * kInverseFactorial[static_cast<size_t>(2 * k)];
       const double hk = sign * kInverseFactorial[static_cast<size_t>(2 * k + 1)];
-      for (int i = 0; i < kBlock; ++i) {
+      for (int i = 0; i < m; ++i) {
         c[i] = c[i] * u[i] + ck;
         h[i] = h[i] * u[i] + hk;
       }
     }
     for (int i = 0; i < m; ++i) {
       const double* x = v + 3 * (b0 + i);
-      const Eigen::Vector3d w(x[0], x[1], x[2]);
-      if (w.squaredNorm() > kPi * kPi) {
-        out[b0 + i] = exp_rotation(w);  // beyond π: sincos, as exp_rotation
-        continue;
+      double half_cos = c[i], s = 0.5 * h[i];
+      if (!(u[i] <= 0.25 * kPi * kPi)) {  // θ > π (u = θ²/4 exactly: a power of 2)
+        const double theta = std::sqrt(4.0 * u[i]);
+        double half_sin = 0.0;
+        ::sincos(0.5 * theta, &half_sin, &half_cos);
+        s = half_sin / theta;
       }
-      const double s = 0.5 * h[i];
-      out[b0 + i] = Eigen::Quaterniond(c[i], s * w.x(), s * w.y(), s * w.z()).toRotationMatrix();
+      out[b0 + i] = Eigen::Quaterniond(half_cos, s * x[0], s * x[1], s * x[2]).toRotationMatrix();
     }
   }
 }

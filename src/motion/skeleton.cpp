@@ -22,6 +22,24 @@ int Skeleton::find(std::string_view name) const {
   return -1;
 }
 
+int Skeleton::only_child(int j) const {
+  int child = -1;
+  for (size_t k = 0; k < joints.size(); ++k) {
+    if (joints[k].parent != j || joints[k].end_site) continue;
+    if (child >= 0) return -1;
+    child = static_cast<int>(k);
+  }
+  return child;
+}
+
+std::vector<int> Skeleton::subtree(int j) const {
+  std::vector<int> out{j};
+  for (size_t i = 0; i < out.size(); ++i)
+    for (size_t k = 0; k < joints.size(); ++k)
+      if (joints[k].parent == out[i]) out.push_back(static_cast<int>(k));
+  return out;
+}
+
 Eigen::Matrix3d joint_rotation(const Joint& joint, const double* frame) {
   Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
   constexpr double kDeg = std::numbers::pi / 180.0;

@@ -47,6 +47,12 @@ struct Skeleton {
   PositionReading position_reading = PositionReading::Add;
 
   int find(std::string_view name) const;  // -1 if absent
+  // The one child of joint j that is not an End Site; -1 when it has none
+  // or several (the chain the travel and the pelvis are looked for along).
+  int only_child(int j) const;
+  // Joint j and every joint below it (End Sites included), j first, then
+  // breadth first.
+  std::vector<int> subtree(int j) const;
   int root() const { return 0; }
 };
 
