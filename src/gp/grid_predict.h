@@ -55,7 +55,8 @@ struct GridPredictOptions {
 struct GridTile {
   int ix0 = 0, iy0 = 0, nx = 0, ny = 0;
   int kept = 0;              // training points used for this tile
-  Eigen::MatrixXd features;  // nx·ny × D, if requested
+  // nx·ny × D, if requested; row-major, so a cell's features are contiguous.
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> features;
   Eigen::VectorXd variance;  // nx·ny, if requested
 };
 

@@ -169,6 +169,19 @@ void gemm_tn(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, Eigen::MatrixXd
               std::max(1, as_int(C.outerStride())));
 }
 
+void gemm_tn(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, RowMajorMatrixXd& C) {
+  C.resize(A.cols(), B.cols());
+  if (C.size() == 0) return;
+  if (A.rows() == 0) {
+    C.setZero();
+    return;
+  }
+  // C's storage is the column-major Cᵀ (B.cols() × A.cols()) = Bᵀ A.
+  cblas_dgemm(kColMajor, kTrans, kNoTrans, as_int(B.cols()), as_int(A.cols()), as_int(A.rows()), 1.0, B.data(),
+              std::max(1, as_int(B.outerStride())), A.data(), std::max(1, as_int(A.outerStride())), 0.0, C.data(),
+              std::max(1, as_int(C.outerStride())));
+}
+
 void symmetrize_from_lower(Eigen::MatrixXd& A) {
   const Eigen::Index n = A.rows();
   for (Eigen::Index j = 0; j < n; ++j)

@@ -32,6 +32,10 @@ void gemm(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& C
 void trmm_lower_transposed(const Eigen::MatrixXd& L, Eigen::MatrixXd& B);
 // C ← Aᵀ B.
 void gemm_tn(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, Eigen::MatrixXd& C);
+// The same into a row-major C (computed as Cᵀ = Bᵀ A), for callers that read
+// C a row at a time.
+using RowMajorMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+void gemm_tn(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, RowMajorMatrixXd& C);
 // Mirrors the lower triangle into the upper one.
 void symmetrize_from_lower(Eigen::MatrixXd& A);
 

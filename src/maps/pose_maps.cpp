@@ -237,16 +237,17 @@ GridPoses compute_grid_poses(const model::PoseModel& model, const GridPoseOption
     std::vector<Eigen::Vector3d> pos;
     std::vector<Eigen::Matrix3d> rot;
     motion::LocalPose local;
-    // Positions of the tile's cells, one cell per row (each cell's writes
-    // contiguous), then copied into the joint-major out.positions in runs of
-    // whole tile rows (scattered single writes into the cells × 3J matrix
-    // miss the cache at every one).
-    thread_local Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> tp;
-    tp.resize(static_cast<Eigen::Index>(t.nx) * t.ny, 3 * out.joints);
-    Eigen::RowVectorXd frow(t.features.cols());
-    for (Eigen::Index cell = 0; cell < tp.rows(); ++cell) {
-      frow = t.features.row(cell);
-      model.encoding().decode_pose_local(frow, fk, local);
+    // Positions of the tile's cells in a tile-sized column-major buffer
+    // (a cell's 3J writes land on 3J cache lines that stay resident for the
+    // next cells), then copied into the joint-major out.positions one
+    // contiguous run per column and tile row.  Scattered writes straight
+    // into the cells × 3J matrix, or a row-major buffer read down its
+    // columns, miss the cache at every element.
+    thread_local Eigen::MatrixXd tp;
+    const Eigen::Index tcells = static_cast<Eigen::Index>(t.nx) * t.ny;
+    tp.resize(tcells, 3 * out.joints);
+    for (Eigen::Index cell = 0; cell < tcells; ++cell) {
+      model.encoding().decode_pose_local(t.features.row(cell), fk, local);
       fk.normalized(local, options.keep_heading, pos, rot, [&](int k, const Eigen::Vector3d& p) {
         tp(cell, 3 * k) = p.x();
         tp(cell, 3 * k + 1) = p.y();

@@ -415,32 +415,27 @@ void Encoding::decode_pose_local(const Eigen::Ref<const Eigen::RowVectorXd>& fea
   // Position and angle features as channels (exp-map joints' rotation
   // channels stay 0: their rotation is set below).
   frame.assign(static_cast<size_t>(st.skeleton.channel_count), 0.0);
-  for (size_t fi = 0; fi < st.raw.size(); ++fi) {
-    const RawFeature& f = st.raw[fi];
-    if (f.type == FeatureType::Position) frame[static_cast<size_t>(f.column)] = raw_row[fi];
-    if (f.type == FeatureType::Angle) frame[static_cast<size_t>(f.column)] = raw_row[fi] / kDeg;
+  for (int fi : st.channel_features) {
+    const RawFeature& f = st.raw[static_cast<size_t>(fi)];
+    const double v = raw_row[static_cast<size_t>(fi)];
+    frame[static_cast<size_t>(f.column)] = f.type == FeatureType::Angle ? v / kDeg : v;
   }
   fk.local(frame.data(), out);
   // The exp-map joints' rotations, all at once (exp_rotations).
   thread_local std::vector<double> exp_v;
-  thread_local std::vector<int> exp_joint;
   thread_local std::vector<Eigen::Matrix3d> exp_r;
   exp_v.clear();
-  exp_joint.clear();
-  for (size_t fi = 0; fi < st.raw.size(); ++fi)
-    if (st.raw[fi].type == FeatureType::Exp && st.raw[fi].comp == 0) {
-      exp_v.insert(exp_v.end(), {raw_row[fi], raw_row[fi + 1], raw_row[fi + 2]});
-      exp_joint.push_back(st.raw[fi].joint);
-    }
-  exp_r.resize(exp_joint.size());
-  exp_rotations(exp_v.data(), static_cast<int>(exp_joint.size()), exp_r.data());
-  for (size_t e = 0; e < exp_joint.size(); ++e) out.rotation[static_cast<size_t>(exp_joint[e])] = exp_r[e];
+  for (int fi : st.exp_features)
+    exp_v.insert(exp_v.end(), raw_row.begin() + fi, raw_row.begin() + fi + 3);
+  exp_r.resize(st.exp_features.size());
+  exp_rotations(exp_v.data(), static_cast<int>(st.exp_features.size()), exp_r.data());
+  for (size_t e = 0; e < st.exp_features.size(); ++e)
+    out.rotation[static_cast<size_t>(st.raw[static_cast<size_t>(st.exp_features[e])].joint)] = exp_r[e];
   if (st.motion_root < 0) return;
   // The moving root as decode_row puts it (ground origin, zero heading),
   // relative to its parent's world transform from the local ones above.
   const auto& joints = st.skeleton.joints;
-  size_t base = 0;
-  while (st.raw[base].type != FeatureType::RootHeight) ++base;
+  const auto base = static_cast<size_t>(st.root_height_feature);
   Eigen::Vector3d world_pos = Eigen::Vector3d::Zero();
   world_pos[st.up_axis] = raw_row[base];
   const Eigen::Matrix3d world_rot = exp_rotation(Eigen::Vector3d(raw_row[base + 4], raw_row[base + 5], raw_row[base + 6]));

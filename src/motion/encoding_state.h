@@ -100,6 +100,12 @@ struct Encoding::State {
   // Derived from the above (not serialised).
   std::vector<RotationMode> mode;  // per joint
   std::vector<RawFeature> raw;
+  // Indices into raw, for decode_pose_local (the maps run it on every cell):
+  // the Position and Angle features, each exp-map joint's first component,
+  // and the root height (-1: none).
+  std::vector<int> channel_features;
+  std::vector<int> exp_features;
+  int root_height_feature = -1;
 
   int ground1() const { return (up_axis + 1) % 3; }
   int ground2() const { return (up_axis + 2) % 3; }
@@ -143,6 +149,15 @@ struct Encoding::State {
             raw.push_back({FeatureType::Angle, ji, j.first_channel + static_cast<int>(c), 0,
                            fmt::format("{}.{}", j.name, channel_name(j.channels[c]))});
       }
+    }
+    channel_features.clear();
+    exp_features.clear();
+    root_height_feature = -1;
+    for (size_t fi = 0; fi < raw.size(); ++fi) {
+      const RawFeature& f = raw[fi];
+      if (f.type == FeatureType::Position || f.type == FeatureType::Angle) channel_features.push_back(static_cast<int>(fi));
+      if (f.type == FeatureType::Exp && f.comp == 0) exp_features.push_back(static_cast<int>(fi));
+      if (f.type == FeatureType::RootHeight) root_height_feature = static_cast<int>(fi);
     }
   }
 
