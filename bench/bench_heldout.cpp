@@ -16,6 +16,8 @@
 //                                  70% beside a dense one on every 4th (every 2nd
 //                                  on the 24 Hz sprint), the same held-out frames
 //                                  (every 2nd of the last 30%), continuous encoding
+//   bench_heldout --sparse --same-rows  the auto crossover's question: dense and
+//                                  sparse both on every frame of the first 70%
 //   bench_heldout --project-speed  posemap project's speed instead: 240 frames of
 //                                  cmu_mb/02_01 on a 585-row model of 01_14,
 //                                  without and with warm starts and threads
@@ -90,7 +92,7 @@ int project_speed() {
 // A full-rate sparse model against a subsampled dense one on the same
 // held-out frames (issue 13: "at least as well as the dense model trained on
 // the same clips subsampled to fit").
-int sparse_vs_dense(int iterations, const std::string& only) {
+int sparse_vs_dense(int iterations, const std::string& only, bool same_rows) {
   using namespace posemap;
   struct Long {
     const char* clip;
@@ -101,10 +103,10 @@ int sparse_vs_dense(int iterations, const std::string& only) {
                                   {"cmu_daz/salsa_10.bvh", 4},
                                   {"bandai/dataset-1_dance-short_normal_001.bvh", 4},
                                   {"misc/sprint.bvh", 2}};
-  std::printf("%s", fmt::format("\nsparse (M = 200, every frame) against dense (every K-th frame), continuous "
+  std::printf("%s", fmt::format("\nsparse (M = 200, every frame) against dense ({}), continuous "
                                 "encoding, {} iterations (dense: SCG, sparse: L-BFGS, the defaults);\n"
                                 "held-out error in cm, mean / p95\n",
-                                iterations)
+                                same_rows ? "every frame" : "every K-th frame", iterations)
                         .c_str());
   std::printf("%s", fmt::format("| {:<44} | {:>11} | {:>15} | {:>7} | {:>11} | {:>15} | {:>7} |\n", "clip",
                                 "dense rows", "dense", "s", "sparse rows", "sparse", "s")
@@ -123,7 +125,7 @@ int sparse_vs_dense(int iterations, const std::string& only) {
       o.project.threads = 0;
       return model::held_out_evaluation(clip, o);
     };
-    model::HeldOutResult d = run(gp::ModelKind::Dense, rig.dense_every);
+    model::HeldOutResult d = run(gp::ModelKind::Dense, same_rows ? 1 : rig.dense_every);
     model::HeldOutResult sp = run(gp::ModelKind::Sparse, 1);
     auto cell = [](const model::ErrorSummary& e) { return fmt::format("{:.2f} / {:.2f}", e.mean, e.p95); };
     bool met = sp.posemap.mean <= d.posemap.mean && sp.posemap.p95 <= d.posemap.p95;
@@ -148,6 +150,7 @@ int main(int argc, char** argv) {
   std::string only;
   bool speed = false;
   bool sparse = false;
+  bool same_rows = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--encoding") && i + 1 < argc) encodings = {argv[++i]};
     else if (!std::strcmp(argv[i], "--no-floor")) floor = false;
@@ -157,8 +160,9 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) only = argv[++i];
     else if (!std::strcmp(argv[i], "--project-speed")) speed = true;
     else if (!std::strcmp(argv[i], "--sparse")) sparse = true;
+    else if (!std::strcmp(argv[i], "--same-rows")) same_rows = true;
     else {
-      std::fprintf(stderr, "usage: bench_heldout [--encoding paper|continuous] [--no-floor] [--no-joint-guard] [--iterations N] [--starts N] [--only CLIP] [--project-speed] [--sparse]\n");
+      std::fprintf(stderr, "usage: bench_heldout [--encoding paper|continuous] [--no-floor] [--no-joint-guard] [--iterations N] [--starts N] [--only CLIP] [--project-speed] [--sparse [--same-rows]]\n");
       return 2;
     }
   }
@@ -168,7 +172,7 @@ int main(int argc, char** argv) {
   }
   if (speed || sparse) {
     try {
-      return speed ? project_speed() : sparse_vs_dense(iterations, only);
+      return speed ? project_speed() : sparse_vs_dense(iterations, only, same_rows);
     } catch (const Error& e) {
       std::fprintf(stderr, "bench_heldout: %s\n", e.what());
       return 1;

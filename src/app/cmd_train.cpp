@@ -388,7 +388,8 @@ void run_train(const TrainArgs& args) {
   const int feature_count = resumed ? resumed->gp().features()
                             : data  ? data->skeleton.channel_count
                                     : static_cast<int>(Y.cols());
-  const gp::ModelKind kind = !resumed                          ? gp::resolve_model_kind(choice, rows)
+  const bool dense_terms = options.dynamics.order > 0 || args.back_constraints;
+  const gp::ModelKind kind = !resumed                          ? gp::resolve_model_kind(choice, rows, dense_terms)
                              : resumed->gp().kind() == "sparse" ? gp::ModelKind::Sparse
                                                                 : gp::ModelKind::Dense;
   if (resumed && kind == gp::ModelKind::Sparse) {
@@ -477,7 +478,7 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--threads", args->threads, "Threads (0: by problem size)");
   cmd->add_option("--model", args->model,
                   fmt::format("GP: dense (exact, O(N^3)), sparse (M inducing inputs, O(N M^2)) or auto "
-                              "(sparse above {} rows)",
+                              "(sparse above {} rows, unless --dynamics or --back-constraints asks for the dense model)",
                               gp::kSparseAboveRows))
       ->capture_default_str();
   cmd->add_option("--inducing", args->inducing, "Inducing inputs M of the sparse model")->capture_default_str();

@@ -14,6 +14,14 @@
 
 namespace posemap::app::studio {
 
+namespace {
+// The most frames the studio trains the dense model on when back-
+// constraints or dynamics need it (the sparse model has neither): about
+// half an hour of training at 3,000 frames, beyond which `posemap train`,
+// with its checkpoints, is the tool.
+constexpr long long kStudioDenseMaxRows = 3000;
+}  // namespace
+
 // ------------------------------------------------------------- the model
 
 ModelState::ModelState(model::PoseModel m, std::string n) : model(std::move(m)), name(std::move(n)) {
@@ -58,6 +66,7 @@ ModelState::ModelState(model::PoseModel m, std::string n) : model(std::move(m)),
       {"name", name},
       {"frames", model.latent().rows()},
       {"features", g.features()},
+      {"gp", g.kind()},
       {"latent_dim", model.latent_dim()},
       {"dynamics", g.dynamics() ? g.dynamics()->name() : "none"},
       {"encoding", motion::encoding_name(model.encoding().kind())},
@@ -142,18 +151,18 @@ model::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, cons
   motion::Dataset data = motion::build_dataset(clips, dopt);
   for (const std::string& note : data.notes) warn(note);  // clips retargeted to the first one's skeleton
   if (data.rows() < 3) fail("the dataset has {} frames; training needs at least 3", data.rows());
-  // The limits of `posemap train`: the sparse GP above gp::kSparseAboveRows
-  // rows, and a refusal (naming 'every') when even that would not fit.
+  // The choice of `posemap train` (the sparse GP above gp::kSparseAboveRows
+  // rows unless back-constraints or dynamics ask for the dense one), a
+  // ceiling on those dense runs, and a refusal (naming 'every') when even
+  // that would not fit.
   gp::ModelChoice choice;
-  choice.kind = gp::resolve_model_kind({gp::ModelKind::Auto, gp::kDefaultInducing}, data.rows());
-  if (choice.kind == gp::ModelKind::Sparse && s.back_constraints)
-    fail("the dataset has {} frames: above {} the studio trains the sparse model, which has no back-constraints; "
-         "raise 'every' or turn back-constraints off",
-         data.rows(), gp::kSparseAboveRows);
-  if (choice.kind == gp::ModelKind::Sparse && s.dynamics.order > 0)
-    fail("the dataset has {} frames: above {} the studio trains the sparse model, which has no dynamics; "
-         "raise 'every' or set dynamics to none",
-         data.rows(), gp::kSparseAboveRows);
+  const bool dense_terms = s.back_constraints || s.dynamics.order > 0;
+  choice.kind = gp::resolve_model_kind({gp::ModelKind::Auto, gp::kDefaultInducing}, data.rows(), dense_terms);
+  if (choice.kind == gp::ModelKind::Dense && data.rows() > kStudioDenseMaxRows)
+    fail("the dataset has {} frames: {} need the dense model, which the studio trains on at most {} frames; "
+         "raise 'every' or turn {} off",
+         data.rows(), s.back_constraints ? "back-constraints" : "dynamics", kStudioDenseMaxRows,
+         s.back_constraints ? "back-constraints" : "dynamics");
   gp::check_fits(gp::estimate_training(choice.kind, data.rows(), data.skeleton.channel_count, 2, choice.inducing,
                                        s.iterations),
                  gp::available_memory_bytes(), 2);

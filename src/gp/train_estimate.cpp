@@ -32,9 +32,9 @@ const char* model_kind_name(ModelKind kind) {
   return "auto";
 }
 
-ModelKind resolve_model_kind(const ModelChoice& choice, long long rows) {
+ModelKind resolve_model_kind(const ModelChoice& choice, long long rows, bool dense_terms) {
   if (choice.kind != ModelKind::Auto) return choice.kind;
-  return rows > kSparseAboveRows ? ModelKind::Sparse : ModelKind::Dense;
+  return rows > kSparseAboveRows && !dense_terms ? ModelKind::Sparse : ModelKind::Dense;
 }
 
 namespace {

@@ -14,21 +14,27 @@ enum class ModelKind { Auto, Dense, Sparse };
 ModelKind parse_model_kind(const std::string& name);  // "auto", "dense", "sparse"; throws Error
 const char* model_kind_name(ModelKind kind);
 
-// Auto picks the sparse model above this many rows.  Measured with
-// `bench_gp --sparse` (its crossover table, two threads): at M = 200 the
-// sparse evaluation is cheaper than the dense one from N ≈ 700 up (0.042 s
-// against 0.053 s there, 0.11 s against 2.2 s at N = 3,000); up to 3,000
-// rows the dense model is kept since it is exact and still trains in
-// minutes (the studio's old cap).
-inline constexpr int kSparseAboveRows = 3000;
+// Auto picks the sparse model above this many rows, unless the run asks
+// for a term only the dense model has (dynamics, back-constraints).
+// Measured on the shared clips at full rate, dense and sparse on the same
+// rows (`bench_heldout --sparse --same-rows`, held-out joint error, docs/
+// method.md §3.2): at 771 and 838 rows the sparse model (M = 200)
+// reconstructs as well as the dense one or better and trains 6-7 × faster
+// (13-38 s against 85-251 s); at 1,330 rows it is 1 % worse and 25 × faster
+// (23 s against 566 s).  The evaluation itself is cheaper from N ≈ 700
+// (`bench_gp --sparse`'s crossover table).  Up to 1,000 rows the exact
+// model is kept: it trains in a few minutes.
+inline constexpr int kSparseAboveRows = 1000;
 inline constexpr int kDefaultInducing = 200;
 
 struct ModelChoice {
   ModelKind kind = ModelKind::Dense;
   int inducing = kDefaultInducing;  // M for the sparse model (capped at N)
 };
-// Dense or Sparse (never Auto) for N rows.
-ModelKind resolve_model_kind(const ModelChoice& choice, long long rows);
+// Dense or Sparse (never Auto) for N rows; `dense_terms`: the run asks for
+// dynamics or back-constraints, which only the dense model has, so Auto
+// keeps it dense at any size (the memory check still applies).
+ModelKind resolve_model_kind(const ModelChoice& choice, long long rows, bool dense_terms = false);
 
 struct TrainEstimate {
   ModelKind kind = ModelKind::Dense;

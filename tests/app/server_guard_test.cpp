@@ -7,6 +7,7 @@
 #include "app/server_fixture.h"
 #include "app/server_guard.h"
 #include "base/atomic_file.h"
+#include "gp/train_estimate.h"
 #include "motion/bvh.h"
 #include "motion/samples.h"
 #include "test_support.h"
@@ -263,17 +264,20 @@ TEST(ServerLimits, GridCacheLabelsSynthAndTheEveryField) {
   EXPECT_EQ(s->status, 400) << s->body;
   EXPECT_NE(error_of(s).find("198000 frames"), std::string::npos) << s->body;
 
-  // Over 3000 frames the studio trains the sparse model (no frame cap).
+  // Over gp::kSparseAboveRows frames the studio trains the sparse model (no frame cap).
   motion::Clip longer = motion::sample_clips()[0];
-  const Eigen::Index n = longer.frames.rows();
-  motion::FrameMatrix frames(3001, longer.frames.cols());
-  for (Eigen::Index r = 0; r < 3001; ++r) frames.row(r) = longer.frames.row(r % n);
+  const Eigen::Index n = longer.frames.rows(), rows = gp::kSparseAboveRows + 1;
+  motion::FrameMatrix frames(rows, longer.frames.cols());
+  for (Eigen::Index r = 0; r < rows; ++r) frames.row(r) = longer.frames.row(r % n);
   longer.frames = frames;
   ASSERT_EQ(c.Delete("/api/clips")->status, 200);
   ASSERT_EQ(c.Post("/api/clips?name=long", motion::format_bvh(longer), "text/plain")->status, 200);
   ASSERT_EQ(c.Post("/api/train", R"({"iterations": 1})", "application/json")->status, 202);
   const json job = wait_job(c);
   EXPECT_EQ(job["state"], "done") << job.dump();
+  auto m = c.Get("/api/model");
+  ASSERT_EQ(m->status, 200);
+  EXPECT_EQ(json::parse(m->body)["gp"], "sparse");
 }
 
 }  // namespace
