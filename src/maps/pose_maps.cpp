@@ -237,13 +237,14 @@ GridPoses compute_grid_poses(const model::PoseModel& model, const GridPoseOption
     std::vector<Eigen::Vector3d> pos;
     std::vector<Eigen::Matrix3d> rot;
     motion::LocalPose local;
-    // Positions of the tile's cells in a tile-sized column-major buffer
-    // (a cell's 3J writes land on 3J cache lines that stay resident for the
-    // next cells), then copied into the joint-major out.positions one
-    // contiguous run per column and tile row.  Scattered writes straight
-    // into the cells × 3J matrix, or a row-major buffer read down its
-    // columns, miss the cache at every element.
-    thread_local Eigen::MatrixXd tp;
+    // Positions of the tile's cells, one cell per row (each cell's writes
+    // contiguous), then copied into the joint-major out.positions in runs of
+    // whole tile rows (scattered single writes into the cells × 3J matrix
+    // miss the cache at every one; a column-major tile buffer, whose column
+    // stride is a power of two for square tiles, was slower still: its 3J
+    // writes per cell share one L1 set).  A cell's features are a
+    // contiguous row of the row-major t.features, decoded in place.
+    thread_local Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> tp;
     const Eigen::Index tcells = static_cast<Eigen::Index>(t.nx) * t.ny;
     tp.resize(tcells, 3 * out.joints);
     for (Eigen::Index cell = 0; cell < tcells; ++cell) {
