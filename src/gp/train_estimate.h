@@ -21,7 +21,8 @@ const char* model_kind_name(ModelKind kind);
 // method.md §3.2): at 771 and 838 rows the sparse model (M = 200)
 // reconstructs as well as the dense one or better and trains 6-7 × faster
 // (13-38 s against 85-251 s); at 1,330 rows it is 1 % worse and 25 × faster
-// (23 s against 566 s).  The evaluation itself is cheaper from N ≈ 700
+// (23 s against 566 s); at 1,636 rows better and 52 × faster (20 s against
+// 1,047 s).  The evaluation itself is cheaper from N ≈ 700
 // (`bench_gp --sparse`'s crossover table).  Up to 1,000 rows the exact
 // model is kept: it trains in a few minutes.
 inline constexpr int kSparseAboveRows = 1000;
