@@ -158,11 +158,12 @@ model::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, cons
   gp::ModelChoice choice;
   const bool dense_terms = s.back_constraints || s.dynamics.order > 0;
   choice.kind = gp::resolve_model_kind({gp::ModelKind::Auto, gp::kDefaultInducing}, data.rows(), dense_terms);
-  if (choice.kind == gp::ModelKind::Dense && data.rows() > kStudioDenseMaxRows)
+  if (choice.kind == gp::ModelKind::Dense && data.rows() > kStudioDenseMaxRows) {
+    const char* term = s.back_constraints ? "back-constraints" : "dynamics";
     fail("the dataset has {} frames: {} need the dense model, which the studio trains on at most {} frames; "
          "raise 'every' or turn {} off",
-         data.rows(), s.back_constraints ? "back-constraints" : "dynamics", kStudioDenseMaxRows,
-         s.back_constraints ? "back-constraints" : "dynamics");
+         data.rows(), term, kStudioDenseMaxRows, term);
+  }
   gp::check_fits(gp::estimate_training(choice.kind, data.rows(), data.skeleton.channel_count, 2, choice.inducing,
                                        s.iterations),
                  gp::available_memory_bytes(), 2);

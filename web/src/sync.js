@@ -25,7 +25,7 @@ export function mountModelFiles() {
   store.subscribe(['model'], ({ model: m }) => {
     $('latent-empty').style.display = m ? 'none' : 'flex';
     if (!m) return;
-    $('model-status').textContent = `${m.segments.length} clips · ${m.frames} frames · ${m.gp === 'sparse' ? 'sparse GP' : 'dense GP'} · D = ${m.features} · ${m.encoding}`;
+    $('model-status').textContent = `${m.segments.length} clips · ${m.frames} frames · ${m.gp} GP · D = ${m.features} · ${m.encoding}`;
     $('model-status').classList.add('ready');
     $('save-model').classList.remove('disabled');
   });
