@@ -347,6 +347,7 @@ BENCHMARK(BM_Gemm)->Args({959, 1})->Args({959, 2})->Unit(benchmark::kMillisecond
 int main(int argc, char** argv) {
   bool quick = false, table = true;
   std::vector<char*> rest;
+  fmt::print("OpenBLAS kernels: {} (OPENBLAS_CORETYPE, when set, decides)\n", linalg::blas_core());
   for (int i = 0; i < argc; ++i) {
     if (std::strcmp(argv[i], "--sparse") == 0) {
       print_sparse();

@@ -22,6 +22,7 @@ void cblas_dsymm(int order, int side, int uplo, int m, int n, double alpha, cons
                  int lda, const double* b, int ldb, double beta, double* c, int ldc);
 void openblas_set_num_threads(int);
 int openblas_get_num_threads(void);
+char* openblas_get_corename(void);
 }
 
 namespace posemap::gp::linalg {
@@ -98,6 +99,11 @@ void set_threads(int threads, int problem_size) {
 }
 
 int threads() { return openblas_get_num_threads(); }
+
+std::string blas_core() {
+  const char* name = openblas_get_corename();
+  return name != nullptr ? name : "unknown";
+}
 
 bool cholesky(Eigen::MatrixXd& A) {
   int n = as_int(A.rows()), lda = std::max(1, as_int(A.outerStride())), info = 0;

@@ -7,6 +7,8 @@
 
 #include <Eigen/Core>
 
+#include <string>
+
 namespace posemap::gp::linalg {
 
 // OpenBLAS threads for all following calls (global).  0: pick from the size
@@ -14,6 +16,10 @@ namespace posemap::gp::linalg {
 // than it saves; two above).
 void set_threads(int threads, int problem_size = 0);
 int threads();
+// The kernel family OpenBLAS chose for this CPU ("Haswell", "SkylakeX", ...;
+// OPENBLAS_CORETYPE decides when set), for benchmarks to print beside their
+// figures.
+std::string blas_core();
 
 // In place: the lower Cholesky factor of the symmetric positive definite A
 // (lower triangle read).  Returns false when A is not positive definite.

@@ -11,7 +11,7 @@
 
 #include "base/parallel.h"
 #include "gp/linalg.h"
-#include "gp/vector_exp.h"
+#include "gp/vector_kernels.h"
 
 // OpenBLAS's CBLAS prototypes (as in linalg.cpp): the row blocks of Y are
 // strided views (leading dimension N), which linalg.h's whole-matrix
@@ -53,11 +53,10 @@ void cross_kernel(const XMat& X, const Eigen::MatrixXd& Z, double alpha, double 
                   Eigen::Index n, double* out, Eigen::Index ld = 0) {
   const Eigen::Index M = Z.rows(), q = Z.cols();
   if (ld == 0) ld = M;
+  Eigen::VectorXd x(q);
   for (Eigen::Index i = 0; i < n; ++i) {
-    Eigen::Map<Eigen::VectorXd> col(out + i * ld, M);
-    col.array() = (Z.col(0).array() - X(i0 + i, 0)).square();
-    for (Eigen::Index c = 1; c < q; ++c) col.array() += (Z.col(c).array() - X(i0 + i, c)).square();
-    scaled_exp(col.data(), col.data(), M, -0.5 * gamma, alpha);
+    for (Eigen::Index c = 0; c < q; ++c) x(c) = X(i0 + i, c);
+    scaled_exp_sqdist(Z.data(), M, static_cast<int>(q), x.data(), M, -0.5 * gamma, alpha, out + i * ld);
   }
 }
 
@@ -100,6 +99,17 @@ inline Eigen::MatrixXd product(const Eigen::MatrixXd& A, bool ta, const Eigen::M
               static_cast<int>(k), alpha, A.data(), static_cast<int>(A.rows()), B.data(),
               static_cast<int>(B.rows()), 0.0, C.data(), static_cast<int>(m));
   return C;
+}
+
+// L⁻¹ X L⁻ᵀ (transpose = false) or L⁻ᵀ X L⁻¹ (true) for a symmetric X and
+// lower-triangular L, by two triangular solves: T = L⁻¹X, then L⁻¹Tᵀ (and the
+// same with L⁻ᵀ).  Symmetrised against rounding.
+inline Eigen::MatrixXd congruence(const Eigen::MatrixXd& L, const Eigen::MatrixXd& X, bool transpose) {
+  Eigen::MatrixXd T = X;
+  linalg::solve_lower(L, T, transpose);
+  Eigen::MatrixXd R = T.transpose();
+  linalg::solve_lower(L, R, transpose);
+  return 0.5 * (R + R.transpose());
 }
 
 inline Eigen::MatrixXd lower_inverse(const Eigen::MatrixXd& L) {

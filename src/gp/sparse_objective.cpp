@@ -13,6 +13,10 @@ namespace posemap::gp {
 
 using namespace sparse_detail;
 
+namespace {
+constexpr int kStatisticGroups = 16;
+}  // namespace
+
 // ---------------------------------------------------------------------------
 // The objective (see the header for the formulas).  Gradients, with
 // C = S⁻¹Φ (M × D), Σ = S⁻¹, K_uu⁻¹ = L⁻ᵀL⁻¹:
@@ -64,28 +68,36 @@ bool SparseSgplvmObjective::statistics(const Eigen::Ref<const Eigen::MatrixXd>& 
   const Eigen::Index N = rows(), D = features(), M = M_, P = M + D;
   const int chunk = chunk_;
   const int chunks = static_cast<int>((N + chunk - 1) / chunk);
-  part_psi_.resize(static_cast<std::size_t>(chunks));
-  part_phi_.resize(static_cast<std::size_t>(chunks));
-  parallel_for(chunks, threads_, [&](int c) {
-    if (halted()) return;  // the whole evaluation is abandoned just below
-    const Eigen::Index i0 = static_cast<Eigen::Index>(c) * chunk, n = std::min<Eigen::Index>(chunk, N - i0);
-    double* k = KY_.data() + i0 * P;
-    cross_kernel(X, Z, alpha, gamma, i0, n, k, P);
-    Eigen::MatrixXd& psi = part_psi_[static_cast<std::size_t>(c)];
-    Eigen::MatrixXd& phi = part_phi_[static_cast<std::size_t>(c)];
+  // Consecutive chunks form at most kStatisticGroups groups, each summed in
+  // place in chunk order, so the partial sums (and their reduction below) stay
+  // few while the result does not depend on the thread count.
+  const int per_group = (chunks + kStatisticGroups - 1) / kStatisticGroups;
+  const int groups = (chunks + per_group - 1) / per_group;
+  part_psi_.resize(static_cast<std::size_t>(groups));
+  part_phi_.resize(static_cast<std::size_t>(groups));
+  parallel_for(groups, threads_, [&](int g) {
+    Eigen::MatrixXd& psi = part_psi_[static_cast<std::size_t>(g)];
+    Eigen::MatrixXd& phi = part_phi_[static_cast<std::size_t>(g)];
     psi.resize(M, M);
     phi.resize(M, D);
-    cblas_dsyrk(kColMajor, kLower, kNoTrans, static_cast<int>(M), static_cast<int>(n), 1.0, k,
-                static_cast<int>(P), 0.0, psi.data(), static_cast<int>(M));
-    cblas_dgemm(kColMajor, kNoTrans, kTrans, static_cast<int>(M), static_cast<int>(D), static_cast<int>(n), 1.0,
-                k, static_cast<int>(P), k + M, static_cast<int>(P), 0.0, phi.data(), static_cast<int>(M));
+    for (int c = g * per_group; c < std::min(chunks, (g + 1) * per_group); ++c) {
+      if (halted()) return;  // the whole evaluation is abandoned just below
+      const Eigen::Index i0 = static_cast<Eigen::Index>(c) * chunk, n = std::min<Eigen::Index>(chunk, N - i0);
+      double* k = KY_.data() + i0 * P;
+      const double sum = c == g * per_group ? 0.0 : 1.0;
+      cross_kernel(X, Z, alpha, gamma, i0, n, k, P);
+      cblas_dsyrk(kColMajor, kLower, kNoTrans, static_cast<int>(M), static_cast<int>(n), 1.0, k,
+                  static_cast<int>(P), sum, psi.data(), static_cast<int>(M));
+      cblas_dgemm(kColMajor, kNoTrans, kTrans, static_cast<int>(M), static_cast<int>(D), static_cast<int>(n), 1.0,
+                  k, static_cast<int>(P), k + M, static_cast<int>(P), sum, phi.data(), static_cast<int>(M));
+    }
   });
   if (halted()) return false;
   Psi = part_psi_[0];
   Phi0 = part_phi_[0];
-  for (int c = 1; c < chunks; ++c) {
-    Psi += part_psi_[static_cast<std::size_t>(c)];
-    Phi0 += part_phi_[static_cast<std::size_t>(c)];
+  for (int g = 1; g < groups; ++g) {
+    Psi += part_psi_[static_cast<std::size_t>(g)];
+    Phi0 += part_phi_[static_cast<std::size_t>(g)];
   }
   linalg::symmetrize_from_lower(Psi);
   return true;
@@ -114,21 +126,18 @@ bool SparseSgplvmObjective::cross_gradient(const Eigen::Ref<const Eigen::MatrixX
     // and (HZ)_i = Σ_m H_mi z_m:
     //   ∂/∂x_i = x_i − γ (h_i x_i − HZ_i),  ∂/∂z_m += γ ((H X)_m − r_m z_m),
     //   Σ H∘d² = Σ_i h_i‖x_i‖² + Σ_m r_m‖z_m‖² − 2 Σ_i x_i·HZ_i.
-    Eigen::VectorXd rs = Eigen::VectorXd::Zero(M);
+    Eigen::VectorXd rs = Eigen::VectorXd::Zero(M), x(q), hz(q);
     Eigen::MatrixXd HX = Eigen::MatrixXd::Zero(M, q);
     double sum_h = 0.0, sum_hd2 = 0.0;
     for (Eigen::Index i = 0; i < n; ++i) {
-      auto h = H.col(i);
-      h.array() *= Eigen::Map<const Eigen::ArrayXd>(ky + i * P, M);
-      const double hi = h.sum();
-      rs += h;
+      for (Eigen::Index cc = 0; cc < q; ++cc) x(cc) = X(i0 + i, cc);
+      const double hi = weight_column(H.col(i).data(), ky + i * P, Z.data(), M, static_cast<int>(q), x.data(), M,
+                                      rs.data(), HX.data(), M, hz.data());
       double xsq = 0.0, xhz = 0.0;
       for (Eigen::Index cc = 0; cc < q; ++cc) {
-        const double x = X(i0 + i, cc), hz = h.dot(Z.col(cc));
-        HX.col(cc) += x * h;
-        gX(i0 + i, cc) = x - gamma * (hi * x - hz);
-        xsq += x * x;
-        xhz += x * hz;
+        gX(i0 + i, cc) = x(cc) - gamma * (hi * x(cc) - hz(cc));
+        xsq += x(cc) * x(cc);
+        xhz += x(cc) * hz(cc);
       }
       sum_h += hi;
       sum_hd2 += hi * xsq - 2.0 * xhz;
@@ -196,9 +205,8 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
   if (!statistics(X, Z, alpha, gamma, Psi, Phi0)) return kInf;
 
   // The M × M algebra.
-  const Eigen::MatrixXd Li = lower_inverse(L);
-  Eigen::MatrixXd A = product(product(Li, false, Psi, false), false, Li, true);
-  A = 0.5 * (A + A.transpose());
+  // Products with L⁻¹ are triangular solves (docs/method.md §3.2): A = L⁻¹ΨL⁻ᵀ.
+  const Eigen::MatrixXd A = congruence(L, Psi, false);
   Eigen::MatrixXd B = beta * A;
   B.diagonal().array() += 1.0;
   Eigen::MatrixXd LB = B;
@@ -206,10 +214,6 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
   double logdetB = 0.0;
   for (Eigen::Index m = 0; m < M; ++m) logdetB += std::log(LB(m, m));
   logdetB *= 2.0;
-  Eigen::MatrixXd Bi = LB;
-  linalg::inverse_from_cholesky(Bi);
-  linalg::symmetrize_from_lower(Bi);
-  const Eigen::MatrixXd Sigma = product(Li, true, product(Bi, false, Li, false), false);  // S⁻¹
   Eigen::MatrixXd C0 = Phi0;
   linalg::solve_lower(L, C0, false);
   linalg::solve_lower(LB, C0, false);
@@ -238,19 +242,24 @@ double SparseSgplvmObjective::evaluate(const Eigen::VectorXd& p, Eigen::VectorXd
   if (!std::isfinite(value)) return kInf;
   if (!grad) return value;
 
+  // With S = L B Lᵀ: Σ − K_uu⁻¹ = L⁻ᵀ(B⁻¹ − I)L⁻¹, and K_uu⁻¹ΨK_uu⁻¹ scaled by β
+  // is L⁻ᵀ(B − I)L⁻¹, so the two M × M gradients need two congruences.
+  Eigen::MatrixXd Bi = LB;
+  linalg::inverse_from_cholesky(Bi);
+  linalg::symmetrize_from_lower(Bi);
+  const double trBi = Bi.trace();
+  Bi.diagonal().array() -= 1.0;  // B⁻¹ − I from here on
+  const Eigen::MatrixXd SigmaMinusKuui = congruence(L, Bi, true);
+  Bi += beta * A;  // B⁻¹ − I + (B − I)
   const Eigen::MatrixXd C = C0 * w2.cwiseSqrt().asDiagonal();  // S⁻¹Φ, Φ = Φ₀W
-  const Eigen::MatrixXd Kuui = product(Li, true, Li, false);
   const Eigen::MatrixXd CCt = product(C, false, C, true);
-  Eigen::MatrixXd Gpsi = 0.5 * beta * dD * (Sigma - Kuui) + 0.5 * beta * beta * beta * CCt;
-  Eigen::MatrixXd Bm = B;
-  Bm.diagonal().array() -= 1.0;
-  const Eigen::MatrixXd Guu = 0.5 * dD * (Sigma - Kuui) + 0.5 * beta * beta * CCt +
-                              0.5 * dD * product(Li, true, product(Bm, false, Li, false), false);
+  const Eigen::MatrixXd Gpsi = 0.5 * beta * dD * SigmaMinusKuui + 0.5 * beta * beta * beta * CCt;
+  const Eigen::MatrixXd Guu = 0.5 * dD * congruence(L, Bi, true) + 0.5 * beta * beta * CCt;
   const Eigen::MatrixXd E = C0 * w2.asDiagonal();  // C W (M × D)
 
   // ∂/∂β.
   const Eigen::MatrixXd PsiC = product(Psi, false, C, false);
-  const double trSigmaPsi = (static_cast<double>(M) - Bi.trace()) / beta;
+  const double trSigmaPsi = (static_cast<double>(M) - trBi) / beta;
   const double dbeta = 0.5 * dD * (trSigmaPsi - dN / beta) + 0.5 * (w2.cwiseProduct(ysq_)).sum() -
                        beta * w2.cwiseProduct(q0).sum() + 0.5 * beta * beta * C.cwiseProduct(PsiC).sum() +
                        0.5 * dD * (dN * alpha - trA);
