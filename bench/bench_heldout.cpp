@@ -18,6 +18,8 @@
 //                                  (every 2nd of the last 30%), continuous encoding
 //   bench_heldout --sparse --same-rows  the auto crossover's question: dense and
 //                                  sparse both on every frame of the first 70%
+//   bench_heldout --sparse --back-constraints  a third column: the sparse model
+//                                  with back-constraints (M centres)
 //   bench_heldout --project-speed  posemap project's speed instead: 240 frames of
 //                                  cmu_mb/02_01 on a 585-row model of 01_14,
 //                                  without and with warm starts and threads
@@ -92,7 +94,7 @@ int project_speed() {
 // A full-rate sparse model against a subsampled dense one on the same
 // held-out frames (issue 13: "at least as well as the dense model trained on
 // the same clips subsampled to fit").
-int sparse_vs_dense(int iterations, const std::string& only, bool same_rows) {
+int sparse_vs_dense(int iterations, const std::string& only, bool same_rows, bool back_constraints) {
   using namespace posemap;
   struct Long {
     const char* clip;
@@ -108,15 +110,17 @@ int sparse_vs_dense(int iterations, const std::string& only, bool same_rows) {
                                 "held-out error in cm, mean / p95\n",
                                 same_rows ? "every frame" : "every K-th frame", iterations)
                         .c_str());
-  std::printf("%s", fmt::format("| {:<44} | {:>11} | {:>15} | {:>7} | {:>11} | {:>15} | {:>7} |\n", "clip",
-                                "dense rows", "dense", "s", "sparse rows", "sparse", "s")
+  std::printf("%s", fmt::format("| {:<44} | {:>11} | {:>15} | {:>7} | {:>11} | {:>15} | {:>7} |{}\n", "clip",
+                                "dense rows", "dense", "s", "sparse rows", "sparse", "s",
+                                back_constraints ? fmt::format(" {:>15} | {:>7} |", "sparse + bc", "s") : "")
                         .c_str());
   std::printf("|%s|\n", std::string(130, '-').c_str());
   for (const Long& rig : rigs) {
     if (!only.empty() && std::string(rig.clip).find(only) == std::string::npos) continue;
     motion::Clip clip = motion::read_bvh(mocap_dir() / rig.clip);
-    auto run = [&](gp::ModelKind kind, int train_every) {
+    auto run = [&](gp::ModelKind kind, int train_every, bool bc = false) {
       model::HeldOutOptions o;
+      o.back_constraints = bc;
       o.every = 2;
       o.train_every = train_every;
       o.model.kind = kind;
@@ -129,9 +133,14 @@ int sparse_vs_dense(int iterations, const std::string& only, bool same_rows) {
     model::HeldOutResult sp = run(gp::ModelKind::Sparse, 1);
     auto cell = [](const model::ErrorSummary& e) { return fmt::format("{:.2f} / {:.2f}", e.mean, e.p95); };
     bool met = sp.posemap.mean <= d.posemap.mean && sp.posemap.p95 <= d.posemap.p95;
-    std::printf("%s", fmt::format("| {:<44} | {:>11} | {:>15} | {:>7.1f} | {:>11} | {:>15} | {:>7.1f} | {}\n",
+    std::string bc_cells;
+    if (back_constraints) {
+      model::HeldOutResult b = run(gp::ModelKind::Sparse, 1, true);
+      bc_cells = fmt::format(" {:>15} | {:>7.1f} |", cell(b.posemap), b.train_seconds);
+    }
+    std::printf("%s", fmt::format("| {:<44} | {:>11} | {:>15} | {:>7.1f} | {:>11} | {:>15} | {:>7.1f} |{} {}\n",
                                   rig.clip, d.train_rows, cell(d.posemap), d.train_seconds, sp.train_rows,
-                                  cell(sp.posemap), sp.train_seconds, met ? "target met" : "TARGET MISSED")
+                                  cell(sp.posemap), sp.train_seconds, bc_cells, met ? "target met" : "TARGET MISSED")
                           .c_str());
     std::fflush(stdout);
   }
@@ -151,6 +160,7 @@ int main(int argc, char** argv) {
   bool speed = false;
   bool sparse = false;
   bool same_rows = false;
+  bool back_constraints = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--encoding") && i + 1 < argc) encodings = {argv[++i]};
     else if (!std::strcmp(argv[i], "--no-floor")) floor = false;
@@ -161,8 +171,9 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--project-speed")) speed = true;
     else if (!std::strcmp(argv[i], "--sparse")) sparse = true;
     else if (!std::strcmp(argv[i], "--same-rows")) same_rows = true;
+    else if (!std::strcmp(argv[i], "--back-constraints")) back_constraints = true;
     else {
-      std::fprintf(stderr, "usage: bench_heldout [--encoding paper|continuous] [--no-floor] [--no-joint-guard] [--iterations N] [--starts N] [--only CLIP] [--project-speed] [--sparse [--same-rows]]\n");
+      std::fprintf(stderr, "usage: bench_heldout [--encoding paper|continuous] [--no-floor] [--no-joint-guard] [--iterations N] [--starts N] [--only CLIP] [--project-speed] [--sparse [--same-rows] [--back-constraints]]\n");
       return 2;
     }
   }
@@ -172,7 +183,7 @@ int main(int argc, char** argv) {
   }
   if (speed || sparse) {
     try {
-      return speed ? project_speed() : sparse_vs_dense(iterations, only, same_rows);
+      return speed ? project_speed() : sparse_vs_dense(iterations, only, same_rows, back_constraints);
     } catch (const Error& e) {
       std::fprintf(stderr, "bench_heldout: %s\n", e.what());
       return 1;

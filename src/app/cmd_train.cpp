@@ -388,7 +388,7 @@ void run_train(const TrainArgs& args) {
   const int feature_count = resumed ? resumed->gp().features()
                             : data  ? data->skeleton.channel_count
                                     : static_cast<int>(Y.cols());
-  const bool dense_terms = options.dynamics.order > 0 || args.back_constraints;
+  const bool dense_terms = options.dynamics.order > 0;
   const gp::ModelKind kind = !resumed                          ? gp::resolve_model_kind(choice, rows, dense_terms)
                              : resumed->gp().kind() == "sparse" ? gp::ModelKind::Sparse
                                                                 : gp::ModelKind::Dense;
@@ -400,8 +400,6 @@ void run_train(const TrainArgs& args) {
     fail("--dynamics needs the dense model (the sparse model has no dynamics term); add --model dense, or thin "
          "the {} rows with --every K",
          rows);
-  if (kind == gp::ModelKind::Sparse && args.back_constraints)
-    fail("--back-constraints needs the dense model (an N × N kernel); add --model dense, or leave it out");
   choice.kind = kind;
   gp::TrainEstimate estimate = gp::estimate_training(kind, rows, feature_count, args.latent_dim, args.inducing,
                                                      args.iterations, args.threads);
@@ -478,13 +476,14 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--threads", args->threads, "Threads (0: by problem size)");
   cmd->add_option("--model", args->model,
                   fmt::format("GP: dense (exact, O(N^3)), sparse (M inducing inputs, O(N M^2)) or auto "
-                              "(sparse above {} rows, unless --dynamics or --back-constraints asks for the dense model)",
+                              "(sparse above {} rows, unless --dynamics asks for the dense model)",
                               gp::kSparseAboveRows))
       ->capture_default_str();
   cmd->add_option("--inducing", args->inducing, "Inducing inputs M of the sparse model")->capture_default_str();
   cmd->add_flag("--plain", args->plain, "Unscaled GPLVM of eq. (4), unit Gaussian prior on X only (as GPy/GPc)");
   cmd->add_flag("--back-constraints", args->back_constraints,
-                "Train with X a smooth function of the data (x_i = sum_j a_j k(y_i, y_j)), so clips' trajectories do not tear");
+                "Train with X a smooth function of the data (x_i = sum_j a_j k(y_i, y_j); the sparse model: over M "
+                "frames spread through the data), so clips' trajectories do not tear");
   cmd->add_option("--dynamics", args->dynamics,
                   "GPDM dynamics on each clip's latent trajectory: none, 1 (x_t from x_t-1) or 2 (from x_t-1 and "
                   "x_t-2); dense model only (method.md 3.1)")

@@ -152,18 +152,15 @@ model::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, cons
   for (const std::string& note : data.notes) warn(note);  // clips retargeted to the first one's skeleton
   if (data.rows() < 3) fail("the dataset has {} frames; training needs at least 3", data.rows());
   // The choice of `posemap train` (the sparse GP above gp::kSparseAboveRows
-  // rows unless back-constraints or dynamics ask for the dense one), a
-  // ceiling on those dense runs, and a refusal (naming 'every') when even
-  // that would not fit.
+  // rows unless dynamics ask for the dense one), a ceiling on those dense
+  // runs, and a refusal (naming 'every') when even that would not fit.
   gp::ModelChoice choice;
-  const bool dense_terms = s.back_constraints || s.dynamics.order > 0;
-  choice.kind = gp::resolve_model_kind({gp::ModelKind::Auto, gp::kDefaultInducing}, data.rows(), dense_terms);
-  if (choice.kind == gp::ModelKind::Dense && data.rows() > kStudioDenseMaxRows) {
-    const char* term = s.back_constraints ? "back-constraints" : "dynamics";
-    fail("the dataset has {} frames: {} need the dense model, which the studio trains on at most {} frames; "
-         "raise 'every' or turn {} off",
-         data.rows(), term, kStudioDenseMaxRows, term);
-  }
+  const bool dynamics = s.dynamics.order > 0;
+  choice.kind = gp::resolve_model_kind({gp::ModelKind::Auto, gp::kDefaultInducing}, data.rows(), dynamics);
+  if (choice.kind == gp::ModelKind::Dense && data.rows() > kStudioDenseMaxRows)
+    fail("the dataset has {} frames: dynamics need the dense model, which the studio trains on at most {} frames; "
+         "raise 'every' or turn dynamics off",
+         data.rows(), kStudioDenseMaxRows);
   gp::check_fits(gp::estimate_training(choice.kind, data.rows(), data.skeleton.channel_count, 2, choice.inducing,
                                        s.iterations),
                  gp::available_memory_bytes(), 2);

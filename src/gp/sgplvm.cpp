@@ -192,14 +192,8 @@ TrainReport Sgplvm::train(const TrainOptions& options) {
   std::optional<BackConstraint> bc;
   std::function<Eigen::VectorXd(const Eigen::VectorXd&)> unwrap;
   if (options.back_constraints) {
-    // Over the modelled columns at unit variance, so no channel's units
-    // dominate the distances between poses.
-    Eigen::MatrixXd Z = active_data();
-    for (Eigen::Index k = 0; k < Z.cols(); ++k) {
-      double sd = std::sqrt(Z.col(k).squaredNorm() / static_cast<double>(Z.rows()));
-      if (sd > 0) Z.col(k) /= sd;
-    }
-    bc.emplace(Z, options.back_constraint_gamma);
+    // Over the modelled columns at unit variance.
+    bc.emplace(BackConstraint::unit_columns(active_data()), options.back_constraint_gamma);
     const Eigen::Index nx = rows() * latent_dim();
     Eigen::MatrixXd A = bc->weights_for(X_);
     p0.head(nx) = Eigen::Map<const Eigen::VectorXd>(A.data(), nx);

@@ -9,12 +9,15 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "base/error.h"
 #include "gp/gplvm_train.h"
+#include "gp/back_constraint.h"
 #include "gp/linalg.h"
 #include "gp/sparse_kernels.h"
 
@@ -143,9 +146,6 @@ double SparseSgplvm::peer_objective(int threads) const {
 }
 
 TrainReport SparseSgplvm::train(const TrainOptions& options) {
-  if (options.back_constraints)
-    fail("back-constraints are not available for the sparse model (their N × N kernel is what it avoids); "
-         "use --model dense or leave out --back-constraints");
   auto start = std::chrono::steady_clock::now();
   int threads = options.threads > 0 ? options.threads
                                     : static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 2u));
@@ -154,8 +154,24 @@ TrainReport SparseSgplvm::train(const TrainOptions& options) {
   TrainReport report;
   Eigen::VectorXd p0 = parameters();
   report.initial_objective = f.evaluate(p0, nullptr);
+  std::optional<BackConstraint> bc;
+  std::function<Eigen::VectorXd(const Eigen::VectorXd&)> unwrap;
+  if (options.back_constraints) {
+    // As many centres as inducing inputs (gp/back_constraint.h): N × M, like
+    // K_uf.  A starts at the ridge fit of the PCA start.
+    bc.emplace(BackConstraint::with_centres(BackConstraint::unit_columns(active_data()), inducing(),
+                                            options.back_constraint_gamma));
+    const Eigen::Index nx = rows() * latent_dim();
+    const Eigen::MatrixXd A = bc->weights_for(X_);
+    Eigen::VectorXd z(A.size() + p0.size() - nx);
+    z.head(A.size()) = Eigen::Map<const Eigen::VectorXd>(A.data(), A.size());
+    z.tail(p0.size() - nx) = p0.tail(p0.size() - nx);
+    p0 = std::move(z);
+    fn = bc->wrap(fn, latent_dim());
+    unwrap = [&bc, q = latent_dim()](const Eigen::VectorXd& a) { return bc->unwrap(a, q); };
+  }
   detail::TrainRun run(*this, f, [threads](const SparseSgplvm& m) { return m.objective_function(threads); });
-  return run.run(fn, p0, options, report, start);
+  return run.run(fn, p0, options, report, start, unwrap);
 }
 
 // ---------------------------------------------------------------------------

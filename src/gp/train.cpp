@@ -26,8 +26,7 @@ TrainedGp train_or_keep(Model g, const TrainOptions& options) {
 
 TrainedGp train_latent_gp(const Eigen::MatrixXd& features, const SgplvmOptions& model_options,
                           const TrainOptions& train_options, const ModelChoice& choice) {
-  const bool dense_terms = model_options.dynamics.order > 0 || train_options.back_constraints;
-  if (resolve_model_kind(choice, features.rows(), dense_terms) == ModelKind::Sparse) {
+  if (resolve_model_kind(choice, features.rows(), model_options.dynamics.order > 0) == ModelKind::Sparse) {
     if (model_options.dynamics.order > 0)
       fail("--dynamics needs the dense model (the sparse model has no dynamics term); add --model dense, or "
            "thin the rows with --every K ({} rows here)",

@@ -33,7 +33,7 @@ struct ModelChoice {
   int inducing = kDefaultInducing;  // M for the sparse model (capped at N)
 };
 // Dense or Sparse (never Auto) for N rows; `dense_terms`: the run asks for
-// dynamics or back-constraints, which only the dense model has, so Auto
+// dynamics, which only the dense model has, so Auto
 // keeps it dense at any size (the memory check still applies).
 ModelKind resolve_model_kind(const ModelChoice& choice, long long rows, bool dense_terms = false);
 

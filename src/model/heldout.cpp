@@ -54,6 +54,7 @@ HeldOutResult held_out_evaluation(const motion::Clip& clip, const HeldOutOptions
 
   gp::TrainOptions to;
   to.optimizer_options.max_iterations = o.iterations;
+  to.back_constraints = o.back_constraints;
   gp::SgplvmOptions so;
   so.warn = [](const std::string&) {};
   const auto t0 = std::chrono::steady_clock::now();

@@ -24,6 +24,7 @@ struct HeldOutOptions {
                                 // full-rate sparse model against a subsampled dense one
   gp::ModelChoice model;        // dense (default) or sparse, with its M
   int iterations = 1000;        // optimiser iterations (posemap train's default; SCG dense, L-BFGS sparse)
+  bool back_constraints = false;  // train with them (gp/back_constraint.h)
   double cm_per_unit = 1.0;     // the clip's length unit in cm
   gp::ProjectOptions project;   // sequential and threads are set by the evaluation
   bool joint_guard = true;      // model::project_poses's guard (eq. I4)

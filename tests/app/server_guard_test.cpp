@@ -278,8 +278,14 @@ TEST(ServerLimits, GridCacheLabelsSynthAndTheEveryField) {
   auto m = c.Get("/api/model");
   ASSERT_EQ(m->status, 200);
   EXPECT_EQ(json::parse(m->body)["gp"], "sparse");
-  // Back-constraints exist only in the dense model: asking for them keeps it.
+  // Back-constraints exist in both models (the sparse one's on M centres):
+  // asking for them keeps the sparse model; dynamics ask for the dense one.
   ASSERT_EQ(c.Post("/api/train", R"({"iterations": 1, "back_constraints": true})", "application/json")->status, 202);
+  EXPECT_EQ(wait_job(c)["state"], "done");
+  m = c.Get("/api/model");
+  ASSERT_EQ(m->status, 200);
+  EXPECT_EQ(json::parse(m->body)["gp"], "sparse");
+  ASSERT_EQ(c.Post("/api/train", R"({"iterations": 1, "dynamics": "1"})", "application/json")->status, 202);
   EXPECT_EQ(wait_job(c)["state"], "done");
   m = c.Get("/api/model");
   ASSERT_EQ(m->status, 200);

@@ -296,7 +296,7 @@ TEST(TrainEstimate, RefusesADenseModelThatWouldNotFit) {
   EXPECT_NO_THROW(check_fits(sparse, eight_gib, 2));
   EXPECT_EQ(resolve_model_kind({ModelKind::Auto, 200}, kSparseAboveRows), ModelKind::Dense);
   EXPECT_EQ(resolve_model_kind({ModelKind::Auto, 200}, kSparseAboveRows + 1), ModelKind::Sparse);
-  // Dynamics or back-constraints keep auto dense; an explicit choice stands.
+  // Dynamics (dense_terms) keep auto dense; an explicit choice stands.
   EXPECT_EQ(resolve_model_kind({ModelKind::Auto, 200}, kSparseAboveRows + 1, true), ModelKind::Dense);
   EXPECT_EQ(resolve_model_kind({ModelKind::Sparse, 200}, 10, true), ModelKind::Sparse);
   EXPECT_NE(describe(sparse).find("sparse GP (M = 200)"), std::string::npos);

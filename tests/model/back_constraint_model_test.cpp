@@ -3,6 +3,8 @@
 // tear into distant pieces.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "model/pose_model.h"
 #include "motion/dataset.h"
 #include "motion/samples.h"
@@ -38,6 +40,26 @@ TEST(BackConstraint, SampleTrajectoriesDoNotTear) {
   PoseModel bc = train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
   const int steps = static_cast<int>(data.rows()) - static_cast<int>(data.segments.size());
   int t_plain = tears(plain), t_bc = tears(bc);
+  EXPECT_LT(3 * t_bc, t_plain) << "tears: " << t_plain << " without, " << t_bc << " with back-constraints";
+  EXPECT_LT(t_bc, steps / 10);
+}
+
+// The sparse model's back-constraints (M centres) at the samples' full rate.
+TEST(BackConstraint, SparseSampleTrajectoriesDoNotTear) {
+  motion::Dataset data = motion::build_dataset(motion::sample_clips(), {});
+  SgplvmOptions so;
+  so.warn = quiet;
+  TrainOptions to;
+  to.optimizer_options.max_iterations = 300;
+  const ModelChoice sparse{ModelKind::Sparse, 60};
+  PoseModel plain = train_pose_model(data, motion::EncodingKind::Continuous, so, to, sparse).model;
+  to.back_constraints = true;
+  PoseModel bc = train_pose_model(data, motion::EncodingKind::Continuous, so, to, sparse).model;
+  ASSERT_EQ(bc.gp().kind(), "sparse");
+  const int steps = static_cast<int>(data.rows()) - static_cast<int>(data.segments.size());
+  int t_plain = tears(plain), t_bc = tears(bc);
+  std::printf("sparse, %d rows: tears %d without, %d with back-constraints\n", static_cast<int>(data.rows()), t_plain,
+              t_bc);
   EXPECT_LT(3 * t_bc, t_plain) << "tears: " << t_plain << " without, " << t_bc << " with back-constraints";
   EXPECT_LT(t_bc, steps / 10);
 }
