@@ -302,6 +302,8 @@ void write_and_report(const TrainArgs& args, model::PoseModel& model, const gp::
                          {"objective", report.objective},
                          {"L_GP", l_gp},
                          {"E", report.peer_objective}};
+  const model::TrajectoryTears tears = data ? model::trajectory_tears(model) : model::TrajectoryTears{};
+  if (data) info["trajectory_tears"] = {{"tears", tears.tears}, {"steps", tears.steps}};
   if (data && !data->notes.empty()) info["retargeted"] = data->notes;
   if (!args.resume.empty()) info["resumed_from"] = args.resume;
   model.set_training_info(info);
@@ -330,6 +332,13 @@ void write_and_report(const TrainArgs& args, model::PoseModel& model, const gp::
                                   report.peer_objective, report.initial_objective, gp.alpha(), gp.beta(),
                                   1.0 / gp.beta(), gp.gamma())
                           .c_str());
+    if (data)
+      std::printf("%s", fmt::format("trajectories: {} of {} steps between consecutive frames jump over 10 % of the "
+                                    "latent box{}\n",
+                                    tears.tears, tears.steps,
+                                    tears.tears > 0 && !args.back_constraints ? " (--back-constraints keeps clips in one piece)"
+                                                                               : "")
+                            .c_str());
   }
 }
 

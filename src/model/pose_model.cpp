@@ -260,4 +260,17 @@ TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingK
   return {PoseModel(data.skeleton, data.frame_time, data.segments, std::move(enc), std::move(t.gp)), t.report};
 }
 
+TrajectoryTears trajectory_tears(const PoseModel& model) {
+  const Eigen::MatrixXd& X = model.latent();
+  TrajectoryTears t;
+  if (X.rows() < 2) return t;
+  const double diag = (X.colwise().maxCoeff() - X.colwise().minCoeff()).norm();
+  for (const auto& s : model.segments())
+    for (int i = s.first_row; i + 1 < s.first_row + s.rows; ++i) {
+      ++t.steps;
+      if ((X.row(i + 1) - X.row(i)).norm() > 0.1 * diag) ++t.tears;
+    }
+  return t;
+}
+
 }  // namespace posemap::model

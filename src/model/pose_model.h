@@ -129,6 +129,15 @@ TrainedPoseModel train_pose_model(const motion::Dataset& data, motion::EncodingK
                                   const SgplvmOptions& model_options, const TrainOptions& train_options,
                                   const ModelChoice& choice);
 
+// Tears in the clips' latent trajectories: steps between consecutive frames
+// of one clip longer than 10 % of the latent box's diagonal (the plain GPLVM
+// may put neighbouring poses far apart; back-constraints keep them close).
+struct TrajectoryTears {
+  int tears = 0;
+  int steps = 0;  // consecutive-frame steps within clips
+};
+TrajectoryTears trajectory_tears(const PoseModel& model);
+
 // The model file's format tag and the newest version this build reads.
 inline constexpr const char* kModelFormat = "posemap-model";
 // 1: the dense GP; 2: adds the sparse GP (gp.kind "sparse", gp.inducing);

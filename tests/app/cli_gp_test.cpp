@@ -61,6 +61,10 @@ TEST_F(CliGp, TrainWritesAModelAndAJsonSummary) {
   }
   EXPECT_LT(j["objective"].get<double>(), j["initial_objective"].get<double>());
   model::PoseModel m = model::PoseModel::load(model);
+  // The trajectory tears, counted on the model written.
+  const model::TrajectoryTears tears = model::trajectory_tears(m);
+  EXPECT_EQ(j["trajectory_tears"]["steps"], m.latent().rows() - 1);
+  EXPECT_EQ(j["trajectory_tears"]["tears"], tears.tears);
   EXPECT_TRUE(m.has_motion());
   EXPECT_EQ(m.latent_dim(), 2);
   EXPECT_EQ(m.latent().rows(), j["rows"].get<int>());

@@ -16,16 +16,7 @@ using namespace gp;
 
 void quiet(const std::string&) {}
 
-// Consecutive frames' latent steps larger than 10% of the box diagonal.
-int tears(const PoseModel& model) {
-  const Eigen::MatrixXd& X = model.latent();
-  double diag = (X.colwise().maxCoeff() - X.colwise().minCoeff()).norm();
-  int n = 0;
-  for (const auto& s : model.segments())
-    for (int i = s.first_row; i + 1 < s.first_row + s.rows; ++i)
-      if ((X.row(i + 1) - X.row(i)).norm() > 0.1 * diag) ++n;
-  return n;
-}
+int tears(const PoseModel& model) { return trajectory_tears(model).tears; }
 
 TEST(BackConstraint, SampleTrajectoriesDoNotTear) {
   motion::DatasetOptions dopt;
