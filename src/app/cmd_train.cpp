@@ -411,7 +411,7 @@ void run_train(const TrainArgs& args) {
          rows);
   choice.kind = kind;
   gp::TrainEstimate estimate = gp::estimate_training(kind, rows, feature_count, args.latent_dim, args.inducing,
-                                                     args.iterations, args.threads);
+                                                     args.iterations, args.threads, args.back_constraints);
   gp::check_fits(estimate, gp::available_memory_bytes(), args.latent_dim);
   std::fprintf(stderr, "posemap: training a %s\n", gp::describe(estimate).c_str());
 

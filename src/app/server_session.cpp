@@ -162,7 +162,7 @@ model::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, cons
          "raise 'every' or turn dynamics off",
          data.rows(), kStudioDenseMaxRows);
   gp::check_fits(gp::estimate_training(choice.kind, data.rows(), data.skeleton.channel_count, 2, choice.inducing,
-                                       s.iterations),
+                                       s.iterations, 0, s.back_constraints),
                  gp::available_memory_bytes(), 2);
   gp::SgplvmOptions so;
   so.latent_dim = 2;

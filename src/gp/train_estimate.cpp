@@ -100,7 +100,7 @@ double measured_gflops(int threads) {
 }
 
 TrainEstimate estimate_training(ModelKind kind, long long rows, int features, int latent_dim, int inducing,
-                                int iterations, int threads) {
+                                int iterations, int threads, bool back_constraints) {
   if (kind == ModelKind::Auto) kind = resolve_model_kind({kind, inducing}, rows);
   TrainEstimate e;
   e.kind = kind;
@@ -109,6 +109,9 @@ TrainEstimate estimate_training(ModelKind kind, long long rows, int features, in
   e.inducing = kind == ModelKind::Sparse ? static_cast<int>(std::min<long long>(inducing, rows)) : 0;
   const double N = static_cast<double>(rows), D = features, q = latent_dim, M = e.inducing;
   e.bytes = bytes_for(kind, N, D, q, M);
+  // Back-constraints (gp/back_constraint.cpp): the kernel kept while training
+  // and, at the start, its distances and the weights' solve beside it.
+  if (back_constraints) e.bytes += kind == ModelKind::Dense ? 8.0 * 3.0 * N * N : 8.0 * (3.0 * N * M + N * D);
   e.flops = flops_for(kind, N, D, M);
   const int t = training_threads(threads);
   e.gflops_rate = measured_gflops(t);

@@ -49,9 +49,10 @@ struct TrainEstimate {
   double gflops_rate = 0;      // the measured rate used
 };
 
-// `threads`: the threads training will use (0: this machine's, at most 2).
+// `threads`: the threads training will use (0: this machine's, at most 2);
+// `back_constraints`: their kernel is counted too (N × N dense, N × M sparse).
 TrainEstimate estimate_training(ModelKind kind, long long rows, int features, int latent_dim, int inducing,
-                                int iterations, int threads = 0);
+                                int iterations, int threads = 0, bool back_constraints = false);
 // One line: "dense GP, 959 rows × 76: about 0.3 GiB, 0.12 s per evaluation, 3 min for 1000 iterations".
 std::string describe(const TrainEstimate& e);
 

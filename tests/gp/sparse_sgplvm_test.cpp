@@ -293,6 +293,10 @@ TEST(TrainEstimate, RefusesADenseModelThatWouldNotFit) {
   }
   TrainEstimate sparse = estimate_training(ModelKind::Sparse, 100000, 76, 2, 200, 1000);
   EXPECT_LT(sparse.bytes, 2.0 * (1ull << 30));
+  // Back-constraints add their N × M kernel (and its start-up copies) only.
+  TrainEstimate sparse_bc = estimate_training(ModelKind::Sparse, 100000, 76, 2, 200, 1000, 0, true);
+  EXPECT_NEAR(sparse_bc.bytes - sparse.bytes, 8.0 * (3.0 * 100000 * 200 + 100000 * 76), 1.0);
+  EXPECT_LT(sparse_bc.bytes, 2.0 * (1ull << 30));
   EXPECT_NO_THROW(check_fits(sparse, eight_gib, 2));
   EXPECT_EQ(resolve_model_kind({ModelKind::Auto, 200}, kSparseAboveRows), ModelKind::Dense);
   EXPECT_EQ(resolve_model_kind({ModelKind::Auto, 200}, kSparseAboveRows + 1), ModelKind::Sparse);
