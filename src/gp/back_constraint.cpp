@@ -12,27 +12,21 @@
 
 namespace posemap::gp {
 
-BackConstraint::BackConstraint(const Eigen::MatrixXd& Z, double gamma) {
-  const Eigen::Index N = Z.rows();
-  if (N < 2) fail("back-constraints need at least 2 rows of data (got {})", N);
-  if (!Z.allFinite()) fail("back-constraints: the data are not all finite");
-  Eigen::MatrixXd D2 = squared_distances(Z, Z);
-  if (gamma <= 0) {
-    std::vector<double> d;
-    d.reserve(static_cast<std::size_t>(N * (N - 1) / 2));
-    for (Eigen::Index j = 0; j < N; ++j)
-      for (Eigen::Index i = j + 1; i < N; ++i) d.push_back(D2(i, j));
-    auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
-    std::nth_element(d.begin(), mid, d.end());
-    if (!(*mid > 0)) fail("back-constraints: more than half of the pose pairs are identical");
-    gamma = 1.0 / *mid;
-  }
-  if (!std::isfinite(gamma)) fail("back-constraints: the kernel width is not finite");
-  gamma_ = gamma;
-  K_ = (-0.5 * gamma_ * D2.array()).exp().matrix();
+namespace {
+// 1 / the median of the squared distances between distinct rows (D2 the
+// rows' full distance matrix).
+double median_width(const Eigen::MatrixXd& D2) {
+  const Eigen::Index N = D2.rows();
+  std::vector<double> d;
+  d.reserve(static_cast<std::size_t>(N * (N - 1) / 2));
+  for (Eigen::Index j = 0; j < N; ++j)
+    for (Eigen::Index i = j + 1; i < N; ++i) d.push_back(D2(i, j));
+  auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
+  std::nth_element(d.begin(), mid, d.end());
+  if (!(*mid > 0)) fail("back-constraints: more than half of the pose pairs are identical");
+  return 1.0 / *mid;
 }
 
-namespace {
 // Rows ⌊(j + ½) N / C⌋ for j < C.
 std::vector<Eigen::Index> spread_rows(Eigen::Index N, Eigen::Index C) {
   std::vector<Eigen::Index> rows(static_cast<std::size_t>(C));
@@ -49,6 +43,17 @@ Eigen::MatrixXd pick_rows(const Eigen::MatrixXd& Z, const std::vector<Eigen::Ind
 }
 }  // namespace
 
+BackConstraint::BackConstraint(const Eigen::MatrixXd& Z, double gamma) {
+  const Eigen::Index N = Z.rows();
+  if (N < 2) fail("back-constraints need at least 2 rows of data (got {})", N);
+  if (!Z.allFinite()) fail("back-constraints: the data are not all finite");
+  Eigen::MatrixXd D2 = squared_distances(Z, Z);
+  if (gamma <= 0) gamma = median_width(D2);
+  if (!std::isfinite(gamma)) fail("back-constraints: the kernel width is not finite");
+  gamma_ = gamma;
+  K_ = (-0.5 * gamma_ * D2.array()).exp().matrix();
+}
+
 BackConstraint BackConstraint::with_centres(const Eigen::MatrixXd& Z, Eigen::Index centres, double gamma) {
   const Eigen::Index N = Z.rows();
   if (centres >= N) return BackConstraint(Z, gamma);
@@ -57,7 +62,7 @@ BackConstraint BackConstraint::with_centres(const Eigen::MatrixXd& Z, Eigen::Ind
   if (!Z.allFinite()) fail("back-constraints: the data are not all finite");
   if (gamma <= 0) {
     const Eigen::MatrixXd S = pick_rows(Z, spread_rows(N, std::min<Eigen::Index>(N, 1000)));
-    gamma = BackConstraint(S).gamma();
+    gamma = median_width(squared_distances(S, S));
   }
   if (!std::isfinite(gamma)) fail("back-constraints: the kernel width is not finite");
   BackConstraint bc;

@@ -34,6 +34,24 @@ constexpr double kInvFact[14] = {1.0,
                                  1.0 / 479001600,
                                  1.0 / 6227020800.0};
 
+// weight_column's step on rows [m0, n), one at a time: hz is added to, the
+// sum of v returned (the AVX2 kernel's tail and the plain version).
+inline double weight_rows(const double* h, const double* k, const double* Z, std::ptrdiff_t ldz, int q,
+                          const double* x, std::ptrdiff_t m0, std::ptrdiff_t n, double* rs, double* HX,
+                          std::ptrdiff_t ldhx, double* hz) {
+  double total = 0.0;
+  for (std::ptrdiff_t m = m0; m < n; ++m) {
+    const double v = h[m] * k[m];
+    total += v;
+    rs[m] += v;
+    for (int c = 0; c < q; ++c) {
+      hz[c] += v * Z[c * ldz + m];
+      HX[c * ldhx + m] += x[c] * v;
+    }
+  }
+  return total;
+}
+
 #if defined(__x86_64__)
 #define POSEMAP_AVX2 __attribute__((target("avx2,fma")))
 
@@ -154,16 +172,7 @@ POSEMAP_AVX2 double weight_column_avx2(const double* h, const double* k, const d
   }
   double total = horizontal_sum(sum);
   for (int c = 0; c < q; ++c) hz[c] = horizontal_sum(dots[c]);
-  for (; m < n; ++m) {
-    const double v = h[m] * k[m];
-    total += v;
-    rs[m] += v;
-    for (int c = 0; c < q; ++c) {
-      hz[c] += v * Z[c * ldz + m];
-      HX[c * ldhx + m] += x[c] * v;
-    }
-  }
-  return total;
+  return total + weight_rows(h, k, Z, ldz, q, x, m, n, rs, HX, ldhx, hz);
 }
 #undef POSEMAP_AVX2
 
@@ -192,7 +201,6 @@ void scaled_exp(const double* in, double* out, std::ptrdiff_t n, double s, doubl
   }
 }
 
-
 void scaled_exp_sqdist(const double* Z, std::ptrdiff_t ldz, int q, const double* x, std::ptrdiff_t n, double s,
                        double alpha, double* out) {
 #if defined(__x86_64__)
@@ -217,18 +225,8 @@ double weight_column(const double* h, const double* k, const double* Z, std::ptr
 #if defined(__x86_64__)
   if (have_avx2() && q <= kMaxQ) return weight_column_avx2(h, k, Z, ldz, q, x, n, rs, HX, ldhx, hz);
 #endif
-  double total = 0.0;
   for (int c = 0; c < q; ++c) hz[c] = 0.0;
-  for (std::ptrdiff_t m = 0; m < n; ++m) {
-    const double v = h[m] * k[m];
-    total += v;
-    rs[m] += v;
-    for (int c = 0; c < q; ++c) {
-      hz[c] += v * Z[c * ldz + m];
-      HX[c * ldhx + m] += x[c] * v;
-    }
-  }
-  return total;
+  return weight_rows(h, k, Z, ldz, q, x, 0, n, rs, HX, ldhx, hz);
 }
 
 }  // namespace posemap::gp

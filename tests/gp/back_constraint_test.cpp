@@ -18,13 +18,32 @@ namespace {
 
 void quiet(const std::string&) {}
 
-Eigen::MatrixXd standardised(Eigen::MatrixXd Z) {
-  Z = Z.rowwise() - Z.colwise().mean();
-  for (Eigen::Index k = 0; k < Z.cols(); ++k) {
-    double sd = std::sqrt(Z.col(k).squaredNorm() / static_cast<double>(Z.rows()));
-    if (sd > 0) Z.col(k) /= sd;
+// Centred, each column at unit root-mean-square.
+Eigen::MatrixXd standardised(const Eigen::MatrixXd& Y) {
+  return BackConstraint::unit_columns(Y.rowwise() - Y.colwise().mean());
+}
+
+// The largest relative difference between fn's gradient at z and
+// Richardson-extrapolated central differences with steps of `step` ×
+// max(1, |z_i|), against a floor of the value's rounding.
+double worst_gradient_error(const ObjectiveFn& fn, const Eigen::VectorXd& z, double step) {
+  Eigen::VectorXd g;
+  const double f0 = fn(z, &g);
+  EXPECT_TRUE(std::isfinite(f0));
+  double worst = 0;
+  for (Eigen::Index i = 0; i < z.size(); ++i) {
+    const double h = step * std::max(1.0, std::abs(z(i)));
+    auto diff = [&](double s) {
+      Eigen::VectorXd a = z, b = z;
+      a(i) += s;
+      b(i) -= s;
+      return (fn(a, nullptr) - fn(b, nullptr)) / (2 * s);
+    };
+    const double fd = (4.0 * diff(h / 2) - diff(h)) / 3.0;
+    const double floor = 1e-7 * std::max(1.0, std::abs(f0)) / h;
+    worst = std::max(worst, std::abs(g(i) - fd) / std::max({std::abs(g(i)), std::abs(fd), floor}));
   }
-  return Z;
+  return worst;
 }
 
 TEST(BackConstraint, GradientMatchesFiniteDifferences) {
@@ -39,23 +58,8 @@ TEST(BackConstraint, GradientMatchesFiniteDifferences) {
   Eigen::MatrixXd A = bc.weights_for(m.latent());
   z.head(A.size()) = Eigen::Map<const Eigen::VectorXd>(A.data(), A.size());
   for (Eigen::Index i = 0; i < z.size(); ++i) z(i) += 0.03 * std::sin(0.7 * static_cast<double>(i) + 0.2);
-  Eigen::VectorXd g;
-  double f0 = fn(z, &g);
-  ASSERT_TRUE(std::isfinite(f0));
-  double worst = 0;
-  for (Eigen::Index i = 0; i < z.size(); ++i) {
-    double h = 1e-5 * std::max(1.0, std::abs(z(i)));
-    auto diff = [&](double s) {
-      Eigen::VectorXd a = z, b = z;
-      a(i) += s;
-      b(i) -= s;
-      return (fn(a, nullptr) - fn(b, nullptr)) / (2 * s);
-    };
-    double fd = (4.0 * diff(h / 2) - diff(h)) / 3.0;
-    double floor = 1e-7 * std::max(1.0, std::abs(f0)) / h;
-    worst = std::max(worst, std::abs(g(i) - fd) / std::max({std::abs(g(i)), std::abs(fd), floor}));
-  }
-  EXPECT_LT(worst, 1e-6);
+  ASSERT_TRUE(std::isfinite(fn(z, nullptr)));
+  EXPECT_LT(worst_gradient_error(fn, z, 1e-5), 1e-6);
 }
 
 // The sparse model's form: C < N centres, A is C × q, through the sparse
@@ -80,29 +84,15 @@ TEST(BackConstraint, CentresGradientMatchesFiniteDifferences) {
   for (Eigen::Index i = 0; i < z.size(); ++i) z(i) += 0.03 * std::sin(0.7 * static_cast<double>(i) + 0.2);
   EXPECT_EQ(bc.unwrap(z, 2).size(), p.size());
   Eigen::VectorXd g;
-  const double f0 = fn(z, &g);
-  ASSERT_TRUE(std::isfinite(f0));
+  ASSERT_TRUE(std::isfinite(fn(z, &g)));
   ASSERT_EQ(g.size(), z.size());
-  double worst = 0;
-  for (Eigen::Index i = 0; i < z.size(); ++i) {
-    // The sparse bound's rounding asks for a larger step than the dense test's.
-    const double h = 3e-3 * std::max(1.0, std::abs(z(i)));
-    auto diff = [&](double s) {
-      Eigen::VectorXd a = z, b = z;
-      a(i) += s;
-      b(i) -= s;
-      return (fn(a, nullptr) - fn(b, nullptr)) / (2 * s);
-    };
-    const double fd = (4.0 * diff(h / 2) - diff(h)) / 3.0;
-    const double floor = 1e-7 * std::max(1.0, std::abs(f0)) / h;
-    worst = std::max(worst, std::abs(g(i) - fd) / std::max({std::abs(g(i)), std::abs(fd), floor}));
-  }
-  EXPECT_LT(worst, 2e-5);
+  // The sparse bound's rounding asks for a larger step than the dense test's.
+  EXPECT_LT(worst_gradient_error(fn, z, 3e-3), 2e-5);
 }
 
 TEST(BackConstraint, CentresSpreadOverTheRowsAndFitTheStart) {
   Eigen::MatrixXd Y = testing::synthetic_data(60, 5);
-  const Eigen::MatrixXd Z = BackConstraint::unit_columns(Y.rowwise() - Y.colwise().mean());
+  const Eigen::MatrixXd Z = standardised(Y);
   // Every row a centre: the dense model's square form.
   BackConstraint all = BackConstraint::with_centres(Z, 60);
   EXPECT_EQ(all.centres(), 60);
