@@ -1,6 +1,8 @@
 // posemap metrics CLIP.bvh [--reference TRAINING.bvh ...] [--json]: motion
 // quality figures (motion/metrics.h), beside the reference clips' own at the
-// clip's frame time.
+// clip's frame time: joint speed and the fastest joint per step, pops, root
+// turn, foot contacts, foot slide under three contact rules, penetration,
+// levitation, straight knees, root travel, bone drift and jerk.
 #include <fmt/format.h>
 
 #include <cstdio>
@@ -64,11 +66,12 @@ void add_metrics_command(CLI::App& app) {
   auto args = std::make_shared<MetricsArgs>();
   auto* cmd = app.add_subcommand(
       "metrics",
-      "Motion quality: joint speed, root turn rate, foot contacts and slide, floor penetration, bone drift, jerk");
+      "Motion quality: joint speed and the fastest joint per step, pops, root turn rate, foot contacts, foot slide "
+      "(three contact rules), floor penetration, levitation, straight knees, root travel, bone drift, jerk");
   cmd->add_option("clip", args->clip, "BVH clip to measure")->required();
   cmd->add_option("--reference", args->references,
-                  "Training clip(s) on the same skeleton: their figures at the clip's frame time, and the ratios "
-                  "(repeat)");
+                  "Training clip(s) on the same skeleton: their figures at the clip's frame time, and the ratios; "
+                  "pops are the clip's steps faster than their 99.9th percentile (repeat)");
   add_floor_option(cmd, args->floor,
                    "each reference's own lowest foot point, and the clip's own (not below the lowest reference's)");
   add_json_flag(cmd, args->json, "the figures");

@@ -16,6 +16,10 @@ namespace {
 constexpr double kContactHeight = 0.1;  // × leg length
 constexpr double kContactSpeed = 2.0;   // leg lengths per second
 constexpr double kCmPerLegUnit = 170.0 * 0.491;
+constexpr double kContactCm = 3.0;        // the "height" rules: lowest point under 3 cm
+constexpr double kContactCmPerS = 50.0;   // "height+speed": and slower than 50 cm/s
+constexpr double kFlightCm = 5.0;         // levitation: both feet over 5 cm
+constexpr double kStraightKneeDeg = 178.0;
 
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
@@ -26,7 +30,7 @@ double percentile(std::vector<double> v, double p) {
 double mean(const std::vector<double>& v) {
   return v.empty() ? 0.0 : std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
 }
-
+double share(int part, int whole) { return whole > 0 ? static_cast<double>(part) / whole : 0.0; }
 
 Eigen::Vector3d ground(const Eigen::Vector3d& v, int up) {
   Eigen::Vector3d g = v;
@@ -34,7 +38,125 @@ Eigen::Vector3d ground(const Eigen::Vector3d& v, int up) {
   return g;
 }
 
+// Samples of the quality figures (metrics.h), pooled over tracks.
+struct Quality {
+  std::vector<double> fastest, slide_h, slide_hs;
+  int frames = 0, straight = 0;
+  double flight = 0, travel = 0, duration = 0;
+};
+
+void add_quality(const Track& t, const Figure& fig, double floor, Quality& q) {
+  const int n = t.frames(), up = fig.up_axis;
+  const double dt = t.frame_time;
+  const auto fastest = fastest_joint_speeds(t);
+  q.fastest.insert(q.fastest.end(), fastest.begin(), fastest.end());
+  q.frames += n;
+  const auto root = static_cast<size_t>(fig.root);
+  for (int f = 0; f + 1 < n; ++f)
+    q.travel += ground(t.position[static_cast<size_t>(f + 1)][root] - t.position[static_cast<size_t>(f)][root], up).norm();
+  q.duration += std::max(n - 1, 0) * dt;
+  if (fig.legs.empty()) return;
+  const double cm = fig.cm_per_unit;  // file units to cm
+  auto at = [&](int f, int j) -> const Eigen::Vector3d& { return t.position[static_cast<size_t>(f)][static_cast<size_t>(j)]; };
+  std::vector<bool> airborne(static_cast<size_t>(n), true), straight(static_cast<size_t>(n), false);
+  for (const LegChain& leg : fig.legs) {
+    std::vector<int> low(static_cast<size_t>(n));
+    std::vector<bool> in_h(static_cast<size_t>(n)), in_hs(static_cast<size_t>(n));
+    for (int f = 0; f < n; ++f) {
+      const auto fi = static_cast<size_t>(f);
+      int j0 = leg.foot.front();
+      for (int j : leg.foot)
+        if (at(f, j)[up] < at(f, j0)[up]) j0 = j;
+      low[fi] = j0;
+      const double h = (at(f, j0)[up] - floor) * cm;
+      const int a = std::max(f - 1, 0), b = std::min(f + 1, n - 1);
+      const double v = b > a ? ground(at(b, j0) - at(a, j0), up).norm() * cm / ((b - a) * dt) : 0.0;
+      in_h[fi] = h < kContactCm;
+      in_hs[fi] = in_h[fi] && v < kContactCmPerS;
+      if (!(h > kFlightCm)) airborne[fi] = false;
+      const Eigen::Vector3d thigh = at(f, leg.hip) - at(f, leg.knee), shin = at(f, leg.ankle) - at(f, leg.knee);
+      const double angle = std::atan2(thigh.cross(shin).norm(), thigh.dot(shin)) * 180.0 / M_PI;
+      if (thigh.norm() > 0 && shin.norm() > 0 && angle >= kStraightKneeDeg) straight[fi] = true;
+    }
+    for (int f = 0; f + 1 < n; ++f) {
+      const auto fi = static_cast<size_t>(f);
+      const double slide = ground(at(f + 1, low[fi]) - at(f, low[fi]), up).norm() / dt;
+      if (in_h[fi] && in_h[fi + 1]) q.slide_h.push_back(slide);
+      if (in_hs[fi] && in_hs[fi + 1]) q.slide_hs.push_back(slide);
+    }
+  }
+  int run = 0, longest = 0;
+  for (int f = 0; f < n; ++f) longest = std::max(longest, run = airborne[static_cast<size_t>(f)] ? run + 1 : 0);
+  q.flight = std::max(q.flight, longest * dt);
+  q.straight += static_cast<int>(std::count(straight.begin(), straight.end(), true));
+}
+
+int count_over(const std::vector<double>& v, double at) {
+  return static_cast<int>(std::count_if(v.begin(), v.end(), [&](double x) { return x > at; }));
+}
+
+void set_quality(const Quality& q, MotionMetrics& m) {
+  m.fastest_speed_max = q.fastest.empty() ? 0.0 : *std::max_element(q.fastest.begin(), q.fastest.end());
+  m.fastest_speed_p99 = percentile(q.fastest, 0.99);
+  m.steps = static_cast<int>(q.fastest.size());
+  m.pop_threshold = pop_threshold(q.fastest);
+  m.pops = count_over(q.fastest, m.pop_threshold);
+  m.pop_share = share(m.pops, m.steps);
+  m.straight_knee_share = share(q.straight, q.frames);
+  m.slide_height_mean = mean(q.slide_h), m.slide_height_p95 = percentile(q.slide_h, 0.95);
+  m.slide_height_speed_mean = mean(q.slide_hs), m.slide_height_speed_p95 = percentile(q.slide_hs, 0.95);
+  m.levitation_max = q.flight;
+  m.root_travel = q.travel;
+  m.root_travel_speed = q.duration > 0 ? q.travel / q.duration : 0.0;
+}
+
 }  // namespace
+
+std::vector<double> fastest_joint_speeds(const Track& t) {
+  std::vector<double> v;
+  for (size_t f = 0; f + 1 < t.position.size(); ++f) {
+    const auto &p = t.position[f], &q = t.position[f + 1];
+    double best = 0;
+    for (size_t j = 0; j < p.size(); ++j) best = std::max(best, (q[j] - p[j]).norm());
+    v.push_back(best / t.frame_time);
+  }
+  return v;
+}
+
+double pop_threshold(const std::vector<double>& speeds) {
+  if (speeds.empty()) return 0.0;
+  // Nearest rank: the ceil(0.999 n)-th smallest, in integers.
+  const size_t n = speeds.size(), rank = std::max<size_t>((999 * n + 999) / 1000, 1);
+  std::vector<double> v = speeds;
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(rank - 1), v.end());
+  return v[rank - 1];
+}
+
+double root_heading(const Eigen::Matrix3d& r, int up) {
+  const int a = (up + 1) % 3, b = (up + 2) % 3;
+  const Eigen::Vector3d va = r.col(a), vb = r.col(b);
+  if (std::hypot(va[a], va[b]) >= 1e-6) return std::atan2(va[b], va[a]);
+  return std::atan2(vb[b], vb[a]) - M_PI / 2;
+}
+
+double key_pose_error(const Clip& ca, int fa, const Clip& cb, int fb, const Figure& fig) {
+  if (ca.skeleton.joints.size() != cb.skeleton.joints.size() || ca.skeleton.channel_count != cb.skeleton.channel_count)
+    fail("key pose error: '{}' and '{}' are not on one skeleton", ca.name, cb.name);
+  if (fa < 0 || fa >= ca.frame_count() || fb < 0 || fb >= cb.frame_count())
+    fail("key pose error: frame {} of '{}' or {} of '{}' is out of range", fa, ca.name, fb, cb.name);
+  WorldPose pa, pb;
+  forward_kinematics(ca.skeleton, ca.frames.row(fa).data(), pa);
+  forward_kinematics(cb.skeleton, cb.frames.row(fb).data(), pb);
+  const auto root = static_cast<size_t>(fig.root);
+  const double turn = root_heading(pa.rotation[root], fig.up_axis) - root_heading(pb.rotation[root], fig.up_axis);
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(turn, Eigen::Vector3d::Unit(fig.up_axis)).toRotationMatrix();
+  double worst = 0;
+  for (auto k : ca.skeleton.subtree(fig.root))
+    worst = std::max(worst, ((pa.position[static_cast<size_t>(k)] - pa.position[root]) -
+                             r * (pb.position[static_cast<size_t>(k)] - pb.position[root]))
+                                .norm());
+  return worst;
+}
 
 Figure analyse_figure(const std::vector<const Clip*>& clips) {
   if (clips.empty() || clips.front()->frame_count() == 0) fail("motion metrics need a clip with frames");
@@ -237,6 +359,7 @@ MotionMetrics measure_tracks(const std::vector<Track>& tracks, const Skeleton& s
                              const std::vector<double>& floors, const std::vector<double>& rest) {
   if (floors.size() != tracks.size()) fail("internal: {} floors for {} tracks", floors.size(), tracks.size());
   MotionMetrics m;
+  Quality quality;
   std::vector<double> speed, jerk, slide;
   std::vector<double> contact(fig.legs.size(), 0.0);
   int frames = 0;
@@ -293,7 +416,9 @@ MotionMetrics measure_tracks(const std::vector<Track>& tracks, const Skeleton& s
         }
       }
     m.contact_frames += static_cast<int>(std::count(any.begin(), any.end(), true));
+    add_quality(t, fig, floor, quality);
   }
+  set_quality(quality, m);
   m.frames = frames;
   m.joint_speed_max = speed.empty() ? 0.0 : *std::max_element(speed.begin(), speed.end());
   m.joint_speed_p99 = percentile(speed, 0.99);
@@ -343,8 +468,13 @@ MetricsReport compare_motion(const Clip& clip, const std::vector<Clip>& refs, co
   std::vector<double> rest = bone_lengths(ref_native.empty() ? std::vector<Track>{t} : ref_native,
                                           static_cast<int>(clip.skeleton.joints.size()), clip.skeleton);
   rep.clip = measure_tracks({t}, clip.skeleton, rep.figure, rep.floor, rest);
-  if (!ref_tracks.empty())
+  if (!ref_tracks.empty()) {
     rep.reference = measure_tracks(ref_tracks, clip.skeleton, rep.figure, rep.reference_floors, rest);
+    // Pops: the clip's steps over the references' threshold.
+    rep.clip.pop_threshold = rep.reference->pop_threshold;
+    rep.clip.pops = count_over(fastest_joint_speeds(t), rep.clip.pop_threshold);
+    rep.clip.pop_share = share(rep.clip.pops, rep.clip.steps);
+  }
   return rep;
 }
 
@@ -360,15 +490,27 @@ struct Row {
 const Row kRows[] = {
     {"joint_speed_max", "joint speed, max", &MotionMetrics::joint_speed_max, true, "/s"},
     {"joint_speed_p99", "joint speed, p99", &MotionMetrics::joint_speed_p99, true, "/s"},
+    {"fastest_speed_max", "fastest joint per step, max", &MotionMetrics::fastest_speed_max, true, "/s"},
+    {"fastest_speed_p99", "fastest joint per step, p99", &MotionMetrics::fastest_speed_p99, true, "/s"},
+    {"pop_share", "pops, share of steps", &MotionMetrics::pop_share, false, ""},
     {"root_turn_max", "root turn per frame, max", &MotionMetrics::root_turn_max, false, "deg"},
     {"root_turn_rate_max", "root turn rate, max", &MotionMetrics::root_turn_rate_max, false, "deg/s"},
     {"slide_mean", "foot slide in contact, mean", &MotionMetrics::slide_mean, true, "/s"},
     {"slide_p95", "foot slide in contact, p95", &MotionMetrics::slide_p95, true, "/s"},
+    {"slide_height_mean", "foot slide, < 3 cm, mean", &MotionMetrics::slide_height_mean, true, "/s"},
+    {"slide_height_p95", "foot slide, < 3 cm, p95", &MotionMetrics::slide_height_p95, true, "/s"},
+    {"slide_height_speed_mean", "foot slide, < 3 cm & 50 cm/s, mean", &MotionMetrics::slide_height_speed_mean, true, "/s"},
+    {"slide_height_speed_p95", "foot slide, < 3 cm & 50 cm/s, p95", &MotionMetrics::slide_height_speed_p95, true, "/s"},
+    {"levitation_max", "both feet > 5 cm up, longest", &MotionMetrics::levitation_max, false, "s"},
+    {"straight_knee_share", "a knee >= 178 deg, share", &MotionMetrics::straight_knee_share, false, ""},
     {"penetration_max", "deepest foot below the floor", &MotionMetrics::penetration_max, true, ""},
     {"bone_drift_max", "bone-length drift, max", &MotionMetrics::bone_drift_max, true, ""},
     {"jerk_mean", "jerk, mean", &MotionMetrics::jerk_mean, true, "/s^3"},
     {"jerk_p99", "jerk, p99", &MotionMetrics::jerk_p99, true, "/s^3"},
+    {"root_travel", "root travel, horizontal", &MotionMetrics::root_travel, true, ""},
+    {"root_travel_speed", "root travel speed", &MotionMetrics::root_travel_speed, true, "/s"},
 };
+constexpr int kLabelWidth = 40;
 
 double contact_share(const MotionMetrics& m) { return m.frames > 0 ? static_cast<double>(m.contact_frames) / m.frames : 0; }
 
@@ -405,6 +547,16 @@ nlohmann::json metrics_to_json(const MetricsReport& r) {
     contact["reference_per_leg"] = r.reference->contact_fraction;
   }
   figs["contact_fraction"] = contact;
+  const double cm = r.figure.cm_per_unit;
+  nlohmann::json pops{{"value", r.clip.pops}, {"steps", r.clip.steps}, {"threshold", r.clip.pop_threshold},
+                      {"threshold_cm", r.clip.pop_threshold * cm}};
+  if (r.reference) {
+    pops["reference"] = r.reference->pops;
+    pops["reference_steps"] = r.reference->steps;
+    pops["ratio"] = r.reference->pops != 0 ? nlohmann::json(static_cast<double>(r.clip.pops) / r.reference->pops)
+                                           : nlohmann::json(nullptr);
+  }
+  figs["pops"] = pops;
   j["figures"] = figs;
   if (r.reference) j["reference_frames"] = r.reference->frames;
   return j;
@@ -418,13 +570,14 @@ std::string metrics_table(const MetricsReport& r) {
     const auto [lo, hi] = std::minmax_element(r.reference_floors.begin(), r.reference_floors.end());
     s += fmt::format("each reference on its own floor: {:.4g} to {:.4g}\n", *lo, *hi);
   }
-  s += fmt::format("{:<30} {:>12} {:>10}", "figure", "value", "cm");
+  s += fmt::format("{:<{}} {:>12} {:>10}", "figure", kLabelWidth, "value", "cm");
   if (r.reference) s += fmt::format(" {:>12} {:>10} {:>7}", "reference", "ref cm", "ratio");
   s += "\n";
   for (const Row& row : kRows) {
     double v = r.clip.*row.field;
     std::string label = fmt::format("{}{}", row.label, row.unit[0] ? fmt::format(" ({})", row.unit) : "");
-    s += fmt::format("{:<30} {:>12.4g} {:>10}", label, v, row.length ? fmt::format("{:.4g}", v * r.figure.cm_per_unit) : "");
+    s += fmt::format("{:<{}} {:>12.4g} {:>10}", label, kLabelWidth, v,
+                     row.length ? fmt::format("{:.4g}", v * r.figure.cm_per_unit) : "");
     if (r.reference) {
       double ref = (*r.reference).*row.field;
       s += fmt::format(" {:>12.4g} {:>10} {:>7}", ref, row.length ? fmt::format("{:.4g}", ref * r.figure.cm_per_unit) : "",
@@ -432,9 +585,15 @@ std::string metrics_table(const MetricsReport& r) {
     }
     s += "\n";
   }
-  s += fmt::format("{:<30} {:>12.3g}", "frames with a foot down", contact_share(r.clip));
+  s += fmt::format("{:<{}} {:>12.3g}", "frames with a foot down", kLabelWidth, contact_share(r.clip));
   if (r.reference) s += fmt::format(" {:>10} {:>12.3g}", "", contact_share(*r.reference));
   s += "\n";
+  s += fmt::format("{:<{}} {:>12}", fmt::format("pops (steps of {})", r.clip.steps), kLabelWidth, r.clip.pops);
+  if (r.reference)
+    s += fmt::format(" {:>10} {:>12} {:>10} {:>7}", "", r.reference->pops, fmt::format("of {}", r.reference->steps),
+                     r.reference->pops != 0 ? fmt::format("{:.3g}", static_cast<double>(r.clip.pops) / r.reference->pops) : "-");
+  s += fmt::format("\npops: a step whose fastest joint moves over {:.4g}/s ({:.4g} cm/s), the {} 99.9th percentile\n",
+                   r.clip.pop_threshold, r.clip.pop_threshold * r.figure.cm_per_unit, r.reference ? "references'" : "clip's own");
   return s;
 }
 

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 
+#include "base/error.h"
 #include "motion/bvh.h"
 #include "motion/fk.h"
 #include "motion/leg_ik.h"
@@ -162,6 +163,204 @@ TEST(Metrics, SlideAndPenetrationAreMeasured) {
   // Contacts are still found (the feet are low and slow enough) and slide.
   EXPECT_GT(r.clip.slide_mean, base.clip.slide_mean + 25.0);
   EXPECT_LT(r.clip.slide_mean, base.clip.slide_mean + 45.0);
+}
+
+// The column of a joint's channel; -1 when it has none.
+int channel_column(const Clip& c, int joint, Channel ch) {
+  const Joint& jt = c.skeleton.joints[static_cast<size_t>(joint)];
+  for (size_t k = 0; k < jt.channels.size(); ++k)
+    if (jt.channels[k] == ch) return jt.first_channel + static_cast<int>(k);
+  return -1;
+}
+
+const char* const kQualityFigures[] = {"fastest_speed_p99", "fastest_speed_max", "pop_share", "straight_knee_share",
+                                       "slide_height_mean", "slide_height_p95", "slide_height_speed_mean",
+                                       "slide_height_speed_p95", "levitation_max", "root_travel", "root_travel_speed",
+                                       "pops"};
+
+TEST(MetricsQuality, ACapturedClipAgainstItselfHasEveryRatioOne) {
+  POSEMAP_REQUIRE_MOCAP();
+  for (const char* file : {"cmu_mb/02_01.bvh", "bandai/dataset-1_walk_normal_001.bvh", "cmu_mb/01_14.bvh"}) {
+    SCOPED_TRACE(file);
+    Clip c = read_motion(file);
+    MetricsReport r = compare_motion(c, {c});
+    ASSERT_TRUE(r.reference);
+    nlohmann::json j = metrics_to_json(r);
+    const auto& figs = j["figures"];
+    for (const char* k : kQualityFigures) EXPECT_TRUE(figs.contains(k)) << k;
+    for (const auto& [name, f] : figs.items()) {
+      SCOPED_TRACE(name);
+      ASSERT_TRUE(f.contains("ratio") || name == "contact_fraction");
+      if (name == "contact_fraction") continue;
+      if (f["ratio"].is_null()) {
+        EXPECT_EQ(f["reference"].get<double>(), 0.0);
+        EXPECT_EQ(f["value"].get<double>(), 0.0);
+      } else {
+        EXPECT_NEAR(f["ratio"].get<double>(), 1.0, 1e-9);
+      }
+    }
+    const double cm = r.figure.cm_per_unit;
+    // At most 0.1 % of the steps are over the 99.9th percentile (nearest rank).
+    EXPECT_LE(r.clip.pop_share, 0.001);
+    EXPECT_EQ(r.clip.pops, r.reference->pops);
+    EXPECT_EQ(r.clip.steps, c.frame_count() - 1);
+    EXPECT_DOUBLE_EQ(r.clip.pop_threshold, r.reference->pop_threshold);
+    EXPECT_GE(r.clip.fastest_speed_max, r.clip.fastest_speed_p99);
+    EXPECT_GE(r.clip.fastest_speed_p99, r.clip.joint_speed_p99);  // the fastest joint of each step
+    EXPECT_GT(r.clip.root_travel_speed * cm, 20.0);
+    std::string table = metrics_table(r);
+    for (const char* label : {"fastest joint per step", "pops", "< 3 cm & 50 cm/s", "root travel", "knee"})
+      EXPECT_NE(table.find(label), std::string::npos) << label << "\n" << table;
+  }
+  // Without references the clip's own threshold: the same share.
+  Clip walk = read_motion("cmu_mb/01_14.bvh");
+  MetricsReport alone = compare_motion(walk, {}), self = compare_motion(walk, {walk});
+  EXPECT_EQ(alone.clip.pops, self.clip.pops);
+  EXPECT_GT(alone.clip.pops, 0);  // 2338 steps: 2 over the 2336th smallest
+  EXPECT_FALSE(metrics_to_json(alone)["figures"]["pops"].contains("ratio"));
+}
+
+TEST(MetricsQuality, AOneFramePopIsCounted) {
+  POSEMAP_REQUIRE_MOCAP();
+  for (const char* file : {"cmu_mb/02_01.bvh", "bandai/dataset-1_walk_normal_001.bvh"}) {
+    SCOPED_TRACE(file);
+    Clip walk = read_motion(file);
+    Figure fig = analyse_figure({&walk});
+    Clip bad = walk;
+    // The left knee bends 40 degrees more for one frame.
+    const int col = channel_column(bad, fig.legs[0].knee, Channel::Xrotation);
+    ASSERT_GE(col, 0);
+    bad.frames(bad.frame_count() / 2, col) += 40.0;
+    MetricsReport r = compare_motion(bad, {walk});
+    ASSERT_TRUE(r.reference);
+    EXPECT_GE(r.clip.pops, 1);
+    EXPECT_LE(r.clip.pops, 2 + r.reference->pops);  // the steps into and out of the popped frame
+    EXPECT_GT(r.clip.fastest_speed_max, 1.5 * r.reference->fastest_speed_max);
+    EXPECT_GT(r.clip.pop_share, r.reference->pop_share);
+    std::printf("  %s: pops %d of %d (reference %d of %d), fastest max %.0f cm/s (reference %.0f), threshold %.0f cm/s\n",
+                file, r.clip.pops, r.clip.steps, r.reference->pops, r.reference->steps,
+                r.clip.fastest_speed_max * fig.cm_per_unit, r.reference->fastest_speed_max * fig.cm_per_unit,
+                r.clip.pop_threshold * fig.cm_per_unit);
+  }
+}
+
+TEST(MetricsQuality, ASkatingBodySlidesUnderBothRules) {
+  POSEMAP_REQUIRE_MOCAP();
+  for (const char* file : {"cmu_mb/02_01.bvh", "bandai/dataset-1_walk_normal_001.bvh"}) {
+    SCOPED_TRACE(file);
+    Clip walk = read_motion(file);
+    Figure fig = analyse_figure({&walk});
+    const double cm = fig.cm_per_unit;
+    // The body drifts sideways (x) at 30 cm/s: planted feet skate by that much.
+    Clip bad = walk;
+    const int side = channel_column(bad, fig.root, Channel::Xposition);
+    ASSERT_GE(side, 0);
+    for (int f = 0; f < bad.frame_count(); ++f) bad.frames(f, side) += 30.0 / cm * f * bad.frame_time;
+    MetricsReport r = compare_motion(bad, {walk});
+    ASSERT_TRUE(r.reference);
+    const MotionMetrics &m = r.clip, &ref = *r.reference;
+    std::printf("  %s: slide (3 cm) %.1f cm/s (reference %.1f), (3 cm & 50 cm/s) %.1f (%.1f); p95 %.1f (%.1f), %.1f (%.1f)\n",
+                file, m.slide_height_mean * cm, ref.slide_height_mean * cm, m.slide_height_speed_mean * cm,
+                ref.slide_height_speed_mean * cm, m.slide_height_p95 * cm, ref.slide_height_p95 * cm,
+                m.slide_height_speed_p95 * cm, ref.slide_height_speed_p95 * cm);
+    // The drift is across the walk, so a foot already sliding forwards gains
+    // less than 30 cm/s; and the 3 cm rule also takes feet lifting off and
+    // landing (the captures' p95 is 49 to 94 cm/s), which the drift barely
+    // changes.
+    EXPECT_GT(m.slide_height_mean, 1.5 * ref.slide_height_mean);
+    EXPECT_GT(m.slide_height_mean * cm, ref.slide_height_mean * cm + 12.0);
+    EXPECT_GT(m.slide_height_speed_mean, 2.0 * ref.slide_height_speed_mean);
+    EXPECT_GT(m.slide_height_speed_mean * cm, ref.slide_height_speed_mean * cm + 15.0);
+    EXPECT_GT(m.slide_height_p95, ref.slide_height_p95);
+    EXPECT_GT(m.slide_height_speed_p95, ref.slide_height_speed_p95);
+    // The travel grows by the drift (sideways, on a walk forwards: less than the sum).
+    EXPECT_GT(m.root_travel, ref.root_travel);
+  }
+}
+
+TEST(MetricsQuality, AFloatingBodyLevitates) {
+  POSEMAP_REQUIRE_MOCAP();
+  // Bandai's walk and kick keep a foot within 5 cm of their floor throughout.
+  // (Not CMU 02_01: its capture's floor rises about 5 cm along the walk, so
+  // on one level floor its planted feet are over 5 cm up for 0.7 s anyway.)
+  for (const char* file : {"bandai/dataset-1_walk_normal_001.bvh", "bandai/dataset-1_kick_normal_001.bvh"}) {
+    SCOPED_TRACE(file);
+    Clip walk = read_motion(file);
+    Figure fig = analyse_figure({&walk});
+    Clip bad = walk;
+    // The body 20 cm up for 0.5 s in the middle of the clip.
+    const int up = channel_column(bad, fig.root, Channel::Yposition);
+    ASSERT_GE(up, 0);
+    const int n = static_cast<int>(std::lround(0.5 / bad.frame_time)), first = bad.frame_count() / 3;
+    for (int f = first; f < first + n; ++f) bad.frames(f, up) += 20.0 / fig.cm_per_unit;
+    MetricsReport r = compare_motion(bad, {walk});
+    ASSERT_TRUE(r.reference);
+    EXPECT_GE(r.clip.levitation_max, 0.45);
+    EXPECT_LE(r.clip.levitation_max, 0.5 + 1e-9);
+    EXPECT_LT(r.reference->levitation_max, 0.1);  // a walk: a foot is always near the floor
+    EXPECT_DOUBLE_EQ(r.floor, r.reference_floors[0]);
+    std::printf("  %s: flight %.3f s (reference %.3f s)\n", file, r.clip.levitation_max, r.reference->levitation_max);
+  }
+}
+
+TEST(MetricsQuality, RootTravelOfTwoReferencesIsTheirTotalOverTheirDuration) {
+  POSEMAP_REQUIRE_MOCAP();
+  Clip a = read_motion("bandai/dataset-1_walk_normal_001.bvh"), b = read_motion("bandai/dataset-1_kick_normal_001.bvh");
+  MetricsReport ra = compare_motion(a, {a}), rb = compare_motion(a, {b}), both = compare_motion(a, {a, b});
+  ASSERT_TRUE(ra.reference && rb.reference && both.reference);
+  EXPECT_NEAR(both.reference->root_travel, ra.reference->root_travel + rb.reference->root_travel, 1e-9);
+  const double duration = (a.frame_count() - 1 + b.frame_count() - 1) * a.frame_time;
+  EXPECT_NEAR(both.reference->root_travel_speed, both.reference->root_travel / duration, 1e-9);
+  // Flight: the longer of the two, not pooled.
+  EXPECT_DOUBLE_EQ(both.reference->levitation_max, std::max(ra.reference->levitation_max, rb.reference->levitation_max));
+  EXPECT_EQ(both.reference->steps, a.frame_count() - 1 + b.frame_count() - 1);
+}
+
+// The clip with its root turned by `deg` about Y (pre-multiplied onto the
+// root's rotation, which has no rotating parent) and moved by `shift`.
+Clip turned(const Clip& c, const Figure& fig, int frame, double deg, const Eigen::Vector3d& shift) {
+  Clip out = c;
+  const Joint& root = out.skeleton.joints[static_cast<size_t>(fig.root)];
+  std::vector<int> axes, cols;
+  Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
+  for (size_t k = 0; k < root.channels.size(); ++k) {
+    const int col = root.first_channel + static_cast<int>(k);
+    if (is_rotation(root.channels[k])) {
+      axes.push_back(channel_axis(root.channels[k]));
+      cols.push_back(col);
+      r = r * Eigen::AngleAxisd(out.frames(frame, col) * M_PI / 180.0, Eigen::Vector3d::Unit(axes.back()));
+    } else {
+      out.frames(frame, col) += shift[channel_axis(root.channels[k])];
+    }
+  }
+  EXPECT_EQ(axes.size(), 3u);
+  const Eigen::Matrix3d r2 = Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::UnitY()) * r;
+  const Eigen::Vector3d e = r2.eulerAngles(axes[0], axes[1], axes[2]);
+  for (int i = 0; i < 3; ++i) out.frames(frame, cols[static_cast<size_t>(i)]) = e[i] * 180.0 / M_PI;
+  return out;
+}
+
+TEST(MetricsQuality, KeyPoseErrorIgnoresTravelAndHeading) {
+  POSEMAP_REQUIRE_MOCAP();
+  for (const char* file : {"cmu_mb/02_01.bvh", "bandai/dataset-1_walk_normal_001.bvh", "cmu_daz/02_03.bvh"}) {
+    SCOPED_TRACE(file);
+    Clip c = read_motion(file);
+    Figure fig = analyse_figure({&c});
+    const int f = c.frame_count() / 2, g = c.frame_count() / 4;
+    EXPECT_EQ(key_pose_error(c, f, c, f, fig), 0.0);
+    const double apart = key_pose_error(c, f, c, g, fig);
+    EXPECT_GT(apart, 0.05 * fig.leg_length);
+    for (double deg : {35.0, -120.0, 179.0}) {
+      Clip t = turned(c, fig, g, deg, Eigen::Vector3d(3.0, 0.5, -7.0) * fig.leg_length);
+      EXPECT_LT(key_pose_error(c, g, t, g, fig), 1e-9 * fig.leg_length) << deg;
+      EXPECT_NEAR(key_pose_error(c, f, t, g, fig), apart, 1e-9 * fig.leg_length) << deg;
+    }
+    // A heading is the direction of the root's local Z axis on the ground.
+    Eigen::Matrix3d yaw = Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    EXPECT_NEAR(root_heading(yaw, 1), 0.7, 1e-12);
+    EXPECT_NEAR(root_heading(yaw * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(), 1), 0.7, 1e-9);
+    EXPECT_THROW(key_pose_error(c, c.frame_count(), c, 0, fig), Error);
+  }
 }
 
 TEST(LegIk, TwoBoneReachesWhatIsInReachAndKeepsTheBones) {
