@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
+#include <utility>
 
 #include "base/error.h"
 
@@ -105,6 +107,30 @@ double resolve_threshold(const model::PoseModel& model, const Threshold& t) {
     }
   }
   return 0.0;
+}
+
+LevelSteps level_steps(const std::array<int, kPartCount>& level, const Labels& asked) {
+  LevelSteps s;
+  for (int j = 0; j < kPartCount; ++j) {
+    const auto ju = static_cast<size_t>(j);
+    if (asked[ju] == 0) continue;
+    const int d = std::abs(level[ju] - asked[ju]);
+    s.total += d;
+    s.worst = std::max(s.worst, d);
+  }
+  return s;
+}
+
+int near_class(const LevelSteps& steps) { return steps.worst <= kNearStepLimit ? 0 : 1; }
+
+bool nearer_match(const Candidate& p, const Candidate& q, const Labels& asked) {
+  const LevelSteps sp = level_steps(p.level, asked), sq = level_steps(q.level, asked);
+  const int cp = near_class(sp), cq = near_class(sq);
+  if (cp != cq) return cp < cq;
+  if (sp.total != sq.total) return sp.total < sq.total;
+  if (p.height != q.height) return p.height > q.height;
+  if (p.score != q.score) return p.score > q.score;
+  return p.cell < q.cell;
 }
 
 namespace {
@@ -229,21 +255,31 @@ std::vector<QueryAnswer::CapturedPose> QueryRun::captured(const model::PoseModel
 }
 
 void QueryRun::nearest(QueryAnswer& a) const {
-  int best = std::numeric_limits<int>::max();
-  std::vector<int> dist(static_cast<size_t>(cells_), -1);
+  // Each confident cell's (class, total) key (nearer_match's first two
+  // criteria); the nearest matches are the regions of the cells with the best.
+  using Key = std::pair<int, int>;
+  const Key none{std::numeric_limits<int>::max(), std::numeric_limits<int>::max()};
+  Key best = none;
+  std::vector<Key> key(static_cast<size_t>(cells_), none);
   for (int c = 0; c < cells_; ++c) {
     if (!(maps_.height(c) >= threshold_)) continue;
-    int dd = 0;
-    for (int j = 0; j < kPartCount; ++j)
-      if (L_[static_cast<size_t>(j)] != 0) dd += std::abs(level(j, c) - L_[static_cast<size_t>(j)]);
-    dist[static_cast<size_t>(c)] = dd;
-    best = std::min(best, dd);
+    std::array<int, kPartCount> lv{};
+    for (int j = 0; j < kPartCount; ++j) lv[static_cast<size_t>(j)] = level(j, c);
+    const LevelSteps st = level_steps(lv, L_);
+    key[static_cast<size_t>(c)] = {near_class(st), st.total};
+    best = std::min(best, key[static_cast<size_t>(c)]);
   }
-  if (best == std::numeric_limits<int>::max()) return;
+  if (best == none) return;
   std::vector<std::uint8_t> near(static_cast<size_t>(cells_), 0);
-  for (int c = 0; c < cells_; ++c) near[static_cast<size_t>(c)] = dist[static_cast<size_t>(c)] == best;
-  a.nearest_distance = best;
+  for (int c = 0; c < cells_; ++c) near[static_cast<size_t>(c)] = key[static_cast<size_t>(c)] == best;
+  a.nearest_distance = best.second;
   a.nearest = regions_of(near);
+  for (Candidate& c : a.nearest) c.worst_steps = level_steps(c.level, L_).worst;
+  // Every region shares the key, so this keeps regions_of's order; it makes
+  // the list follow nearer_match whatever regions_of ranks by.
+  std::stable_sort(a.nearest.begin(), a.nearest.end(),
+                   [this](const Candidate& p, const Candidate& q) { return nearer_match(p, q, L_); });
+  for (size_t k = 0; k < a.nearest.size(); ++k) a.nearest[k].rank = static_cast<int>(k) + 1;
 }
 
 void QueryRun::diagnose(QueryAnswer& a, int levels) const {
@@ -423,7 +459,9 @@ nlohmann::json query_to_json(const QueryAnswer& a, int max_candidates) {
     nlohmann::json near = nlohmann::json::array();
     for (const Candidate& c : a.nearest) {
       if (static_cast<int>(near.size()) >= max_candidates) break;
-      near.push_back(candidate_json(c));
+      nlohmann::json e = candidate_json(c);
+      e["worst_steps"] = c.worst_steps;  // largest per-part level distance (nearer_match)
+      near.push_back(e);
     }
     j["nearest"] = near;
   }

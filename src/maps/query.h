@@ -4,6 +4,7 @@
 // and a height threshold.  The answer is the set of grid cells whose level
 // equals every non-L0 label and whose h(x) ≥ threshold; its connected regions
 // give the candidates, ranked by height, then by I(φ) = Σ_j δ_j b_j(x).
+// An empty answer offers its nearest matches instead (nearer_match below).
 #pragma once
 
 #include <Eigen/Core>
@@ -69,7 +70,35 @@ struct Candidate {
   std::array<int, kPartCount> level{};
   std::array<double, kPartCount> b{};
   int region_cells = 0;      // size of the connected region it represents
+  // The largest |level_j − label_j| over the labelled parts: 0 for an exact
+  // candidate; for a nearest match, how far its worst part is off the ask
+  // (above kNearStepLimit: some part is far off, worth a warning).
+  int worst_steps = 0;
 };
+
+// How far levels are from the asked labels, over the labelled parts (L0
+// parts count nothing): the total Σ_j |level_j − label_j| and the largest
+// single |level_j − label_j|.
+struct LevelSteps {
+  int total = 0;
+  int worst = 0;
+};
+LevelSteps level_steps(const std::array<int, kPartCount>& level, const Labels& asked);
+
+// The nearest-match ranking, lexicographic:
+//   1. the class: 0 when every labelled part is within kNearStepLimit (one)
+//      level of its label, else 1 — so a match with one part far off (L4
+//      where L1 was asked) never ranks above one whose every part is within
+//      a level, whatever their totals;
+//   2. the total level distance Σ_j |level_j − label_j|, least first;
+//   3. the height h(x), highest first; 4. the score I(φ), highest first;
+//   5. the cell index, lowest first (a total order).
+// The nearest matches of an empty answer are the regions of the cells with
+// the best (class, total), ranked by 3-5; nearest_distance is that total.
+inline constexpr int kNearStepLimit = 1;
+int near_class(const LevelSteps& steps);  // 0 or 1, as above
+// True when p ranks strictly before q as a nearest match for the ask.
+bool nearer_match(const Candidate& p, const Candidate& q, const Labels& asked);
 
 // Why an answer is empty: for each labelled part, how many cells pass it
 // alone and how many pass all other constraints, and the nearest levels (below
@@ -112,8 +141,12 @@ struct QueryAnswer {
   std::optional<double> max_threshold;  // highest threshold with a non-empty answer for the labels
   std::string message;                  // one human sentence summarising the above
   // Also when empty: the closest matches, cells passing the threshold whose
-  // levels are nearest to the labels (least Σ_j |level_j − label_j| over the
-  // labelled parts), one per connected region, ranked like candidates.
+  // levels are nearest to the labels by nearer_match — the least
+  // Σ_j |level_j − label_j| over the labelled parts among the cells whose
+  // every part is within a level of its label when there are such cells,
+  // else among all — one per connected region, ranked like candidates.
+  // nearest_distance is that total (every nearest match's, so nearest[0]'s);
+  // each match's worst_steps says how far its worst part is off.
   int nearest_distance = 0;
   std::vector<Candidate> nearest;
 

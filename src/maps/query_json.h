@@ -10,7 +10,8 @@
 namespace posemap::maps {
 
 // query_to_json (the labels, threshold, cells, candidates, captured poses
-// and, for an empty answer, its diagnosis and nearest matches), plus the maps
+// and, for an empty answer, its diagnosis and nearest matches, each nearest
+// match with "worst_steps", its largest per-part level distance), plus the maps
 // it ran on: "grid", "box", "layout", "normalization", "keep_heading",
 // "base" {"spec", "description"}, and "mask", the answer's cells as a string
 // of '0'/'1' in grid index order.
