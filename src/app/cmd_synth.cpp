@@ -28,6 +28,8 @@ struct SynthArgs {
   std::string model;
   std::vector<std::string> keys;
   std::string output;
+  std::string source = "captured";
+  double blend = 0.25;
   std::string path = "spline";
   int frames_per_segment = 30;
   std::string tempo;
@@ -47,6 +49,82 @@ struct SynthArgs {
   bool nearest = true;  // the query defaults of CLI, API and page
 };
 
+// The text `synth` prints without --json.
+std::string summary(const SynthArgs& a, const model::PoseModel& model, const synth::SynthResult& r,
+                    const std::vector<synth::ResolvedKey>& keys, const synth::SynthOptions& o, bool cont) {
+  const bool captured = o.source == synth::Source::Captured;
+  std::string out = fmt::format("wrote {}: {} frames at {:.4g} s ({:.4g} fps, {:.2f} s), {} path through {} keys\n", a.output,
+                                r.clip.frame_count(), r.clip.frame_time, 1.0 / r.clip.frame_time,
+                                (r.clip.frame_count() - 1) * r.clip.frame_time, a.path, keys.size());
+  const double cm = r.metrics ? r.metrics->figure.cm_per_unit : 1.0;
+  if (captured) {
+    out += fmt::format("  from captured frames: {} jump(s) between them, each blended over up to {:.3g} s\n",
+                       r.transitions.size(), o.blend_seconds);
+    for (auto [f0, f1] : r.model_spans)
+      out += fmt::format("  frames {}-{}: no captured frame near the path; the model's poses (GP mean) play there\n", f0, f1);
+    for (size_t k = 0; k < keys.size(); ++k)
+      out += fmt::format("  key {} at frame {:>4}: {}: {} ({:.3g} cm from its pose){}\n", k + 1, r.key_frames[k],
+                         keys[k].description, r.key_reached[k], r.key_error_cm[k],
+                         r.key_approximate[k] ? " [approximate]" : "");
+    for (size_t k = 0; k < r.segment_captured_seconds.size(); ++k)
+      if (!std::isnan(r.segment_captured_seconds[k]))
+        out += fmt::format("  segment {}: {:.3g} s (captured between the two frames: {:.3g} s)\n", k + 1,
+                           r.segment_seconds[k], r.segment_captured_seconds[k]);
+  } else if (cont) {
+    out += fmt::format("  from {}, continued by {} steps of the order-{} dynamics' mean, at the training clips' pace\n",
+                       keys.front().description, keys.size() - 1, model.gp().dynamics()->order());
+    const double took = (r.clip.frame_count() - 1) * r.clip.frame_time;
+    if (std::abs(took - a.continue_seconds) > 0.25)
+      out += fmt::format("  the motion lasts {:.2f} s of the {:.4g} s asked (the dynamics' steps from there are uneven, or "
+                         "they settle)\n", took, a.continue_seconds);
+  }
+  for (size_t k = 0; k < (cont || captured ? 0 : keys.size()); ++k)
+    out += fmt::format("  key {} at frame {:>4}: {}{}\n", k + 1, r.key_frames[k], keys[k].description,
+                       r.key_change[k] > 0 ? fmt::format(" (foot lock moved it by up to {:.3g} cm)", r.key_change[k] * cm) : "");
+  if (!captured)
+    out += fmt::format("retiming: joints held under {:.4g} cm/s, the root under {:.4g} deg/s (the training clips' range)",
+                       r.speed_limit * cm, r.turn_limit);
+  if (!captured && !o.tempo_data && r.over_range > 1.0 + 1e-6) {
+    std::vector<std::string> need, slowed;
+    for (size_t k = 0; k < r.segment_need_seconds.size(); ++k) {
+      need.push_back(fmt::format("{:.3g}", r.segment_need_seconds[k]));
+      if (r.slowed[k]) slowed.push_back(fmt::format("{} ({:.3g} s instead of {:.3g})", k + 1, r.segment_seconds[k],
+                                                    r.segment_asked_seconds[k]));
+    }
+    out += fmt::format("\n  the timing asked for is {:.3g} x faster than that allows (the segments need {} s); ", r.over_range,
+                       fmt::join(need, ", "));
+    out += o.exact_timing ? "kept as asked (--exact-timing)\n"
+                          : fmt::format("slowed segment(s) {} to it (--exact-timing keeps the timing asked)\n",
+                                        fmt::join(slowed, ", "));
+  } else if (!captured) {
+    out += "\n";
+  }
+  if (r.foot_lock)
+    out += fmt::format("foot lock: root anchored to the feet in contact (shifted by up to {:.3g} cm); ", r.root_anchor_shift * cm) +
+           fmt::format("{} locked leg-frames, {} out of reach, root lifted by up to {:.3g} cm\n",
+                       r.lock.locked_frames, r.lock.unreachable, r.lock.root_lift_max * cm);
+  if (!std::isnan(r.height_floor)) {
+    out += fmt::format("confident path: h(x) >= {:.5g} wanted; lowest along the curve {:.5g}", r.height_floor, r.min_path_height);
+    if (r.below_floor.empty()) out += " (kept)\n";
+    for (size_t i = 0; i < r.below_floor.size(); ++i)
+      out += fmt::format("{} below between frames {:.4g} and {:.4g}", i ? "," : "; not kept:", r.below_floor[i].first,
+                         r.below_floor[i].second);
+    if (!r.below_floor.empty()) out += "\n";
+  }
+  for (size_t k = 0; k < r.dynamics.size(); ++k)
+    out += fmt::format("dynamics path, segment {}: {} steps of the dynamics, residual E = {:.4g} (the chord's: {:.4g})\n", k + 1,
+                       r.dynamics[k].steps, r.dynamics[k].energy, r.dynamics[k].chord_energy);
+  if (r.metrics) {
+    out += captured ? "against the training clips at the same frame time:\n"
+                    : "against the model's reconstruction of its training clips at the same frame time:\n";
+    out += motion::metrics_table(*r.metrics);
+  }
+  out += fmt::format("mean h along the path {:.5g} (straight segments: {:.5g}); latent length {:.4g}, {:.4g} per frame\n",
+                     r.mean_height, r.straight_mean_height, r.latent_length, r.tempo);
+  if (!a.picture.empty()) out += fmt::format("wrote {}: the path over the latent picture\n", a.picture);
+  return out;
+}
+
 void run_synth(const SynthArgs& a, bool frames_given) {
   model::PoseModel model = model::PoseModel::load(a.model);
   model.require_motion("motion synthesis");
@@ -62,6 +140,10 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   ctx.threshold = maps::parse_threshold(a.threshold);
   ctx.nearest = a.nearest;
   synth::SynthOptions o;
+  o.source = synth::parse_source(a.source);
+  if (!(a.blend > 0) || !std::isfinite(a.blend) || a.blend > 5)
+    fail("--blend must be between 0 and 5 seconds (got {})", a.blend);
+  o.blend_seconds = a.blend;
   o.path = synth::parse_path_kind(a.path);
   o.frames_per_segment = a.frames_per_segment;
   int timings = (frames_given ? 1 : 0) + (!a.tempo.empty() ? 1 : 0) + (!a.seconds.empty() ? 1 : 0) + (a.duration > 0 ? 1 : 0);
@@ -82,14 +164,27 @@ void run_synth(const SynthArgs& a, bool frames_given) {
   o.smooth = a.smooth;
   o.grid = a.map.grid;
   std::vector<synth::ResolvedKey> keys = synth::resolve_keys(model, specs, ctx);
-  if ((cont || o.path == synth::PathKind::Dynamics) && !model.gp().dynamics())
+  const bool captured = o.source == synth::Source::Captured;
+  if (((cont && !captured) || o.path == synth::PathKind::Dynamics) && !model.gp().dynamics())
     fail("{} needs a model trained with dynamics (posemap train --dynamics 1 or 2); {} has none",
-         cont ? "--continue" : "--path dynamics", a.model);
+         cont ? "--continue with --source model" : "--path dynamics", a.model);
+
   synth::SynthResult r = cont ? synth::synthesize_continuation(model, keys.front(), a.continue_seconds, o)
                               : synth::synthesize(model, keys, o);
   if (cont) {
     keys = r.keys;
     o.path = synth::PathKind::Spline;  // as synthesize_continuation draws it
+  }
+  // A query key not met at the levels asked is not what was asked: say so.
+  for (size_t k = 0; k < r.keys.size(); ++k) {
+    const synth::ResolvedKey& key = r.keys[k];
+    if (key.spec.kind != synth::KeySpec::Kind::Query) continue;
+    if (captured && k < r.key_approximate.size() && r.key_approximate[k])
+      std::fprintf(stderr, "warning: key '%s' is approximate: %s; %s\n", key.spec.text.c_str(), key.description.c_str(),
+                   r.key_reached[k].c_str());
+    else if (!captured && key.answer && key.answer->empty())
+      std::fprintf(stderr, "warning: key '%s' has no exact answer; using its nearest match: %s\n", key.spec.text.c_str(),
+                   key.description.c_str());
   }
   r.clip.name = std::filesystem::path(a.output).stem().string();
   motion::write_bvh(a.output, r.clip);
@@ -101,61 +196,7 @@ void run_synth(const SynthArgs& a, bool frames_given) {
     std::printf("%s\n", j.dump(2).c_str());
     return;
   }
-  std::string out = fmt::format("wrote {}: {} frames at {:.4g} s ({:.4g} fps, {:.2f} s), {} path through {} keys\n", a.output,
-                                r.clip.frame_count(), r.clip.frame_time, 1.0 / r.clip.frame_time,
-                                (r.clip.frame_count() - 1) * r.clip.frame_time, a.path, keys.size());
-  const double cm = r.metrics ? r.metrics->figure.cm_per_unit : 1.0;
-  if (cont) {
-    out += fmt::format("  from {}, continued by {} steps of the order-{} dynamics' mean, at the training clips' pace\n",
-                       keys.front().description, keys.size() - 1, model.gp().dynamics()->order());
-    const double took = (r.clip.frame_count() - 1) * r.clip.frame_time;
-    if (std::abs(took - a.continue_seconds) > 0.25)
-      out += fmt::format("  the motion lasts {:.2f} s of the {:.4g} s asked (the dynamics' steps from there are uneven, or "
-                         "they settle)\n", took, a.continue_seconds);
-  }
-  for (size_t k = 0; k < (cont ? 0 : keys.size()); ++k)
-    out += fmt::format("  key {} at frame {:>4}: {}{}\n", k + 1, r.key_frames[k], keys[k].description,
-                       r.key_change[k] > 0 ? fmt::format(" (foot lock moved it by up to {:.3g} cm)", r.key_change[k] * cm) : "");
-  out += fmt::format("retiming: joints held under {:.4g} cm/s, the root under {:.4g} deg/s (the training clips' range)",
-                     r.speed_limit * cm, r.turn_limit);
-  if (!o.tempo_data && r.over_range > 1.0 + 1e-6) {
-    std::vector<std::string> need, slowed;
-    for (size_t k = 0; k < r.segment_need_seconds.size(); ++k) {
-      need.push_back(fmt::format("{:.3g}", r.segment_need_seconds[k]));
-      if (r.slowed[k]) slowed.push_back(fmt::format("{} ({:.3g} s instead of {:.3g})", k + 1, r.segment_seconds[k],
-                                                    r.segment_asked_seconds[k]));
-    }
-    out += fmt::format("\n  the timing asked for is {:.3g} x faster than that allows (the segments need {} s); ", r.over_range,
-                       fmt::join(need, ", "));
-    out += o.exact_timing ? "kept as asked (--exact-timing)\n"
-                          : fmt::format("slowed segment(s) {} to it (--exact-timing keeps the timing asked)\n",
-                                        fmt::join(slowed, ", "));
-  } else {
-    out += "\n";
-  }
-  if (r.foot_lock)
-    out += fmt::format("foot lock: root anchored to the feet in contact (shifted by up to {:.3g} cm); ", r.root_anchor_shift * cm) +
-           fmt::format("{} locked leg-frames, {} out of reach, root lifted by up to {:.3g} cm\n",
-                       r.lock.locked_frames, r.lock.unreachable, r.lock.root_lift_max * cm);
-  if (!std::isnan(r.height_floor)) {
-    out += fmt::format("confident path: h(x) >= {:.5g} wanted; lowest along the curve {:.5g}", r.height_floor, r.min_path_height);
-    if (r.below_floor.empty()) out += " (kept)\n";
-    for (size_t i = 0; i < r.below_floor.size(); ++i)
-      out += fmt::format("{} below between frames {:.4g} and {:.4g}", i ? "," : "; not kept:", r.below_floor[i].first,
-                         r.below_floor[i].second);
-    if (!r.below_floor.empty()) out += "\n";
-  }
-  for (size_t k = 0; k < r.dynamics.size(); ++k)
-    out += fmt::format("dynamics path, segment {}: {} steps of the dynamics, residual E = {:.4g} (the chord's: {:.4g})\n", k + 1,
-                       r.dynamics[k].steps, r.dynamics[k].energy, r.dynamics[k].chord_energy);
-  if (r.metrics) {
-    out += "against the model's reconstruction of its training clips at the same frame time:\n";
-    out += motion::metrics_table(*r.metrics);
-  }
-  out += fmt::format("mean h along the path {:.5g} (straight segments: {:.5g}); latent length {:.4g}, {:.4g} per frame\n",
-                     r.mean_height, r.straight_mean_height, r.latent_length, r.tempo);
-  if (!a.picture.empty()) out += fmt::format("wrote {}: the path over the latent picture\n", a.picture);
-  std::fputs(out.c_str(), stdout);
+  std::fputs(summary(a, model, r, keys, o, cont).c_str(), stdout);
 }
 
 }  // namespace
@@ -168,6 +209,14 @@ void add_synth_command(CLI::App& app) {
                   "Key point, in order (repeat; one with --continue): x:X,Y, frame:CLIP:INDEX, query:LABELS[@RANK] or pose:FILE.bvh:FRAME")
       ->required();
   cmd->add_option("-o,--output", args->output, "BVH to write")->required();
+  cmd->add_option("--source", args->source,
+                  "captured (the training clips' own frames along the path, at their captured timing and root motion, "
+                  "jumps between clips blended; GP poses only where no captured frame is near) or model (the GP mean "
+                  "f(x) along the path, the paper's method, with retiming and foot lock)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"captured", "model"}));
+  cmd->add_option("--blend", args->blend, "Captured source: seconds over which a jump between captured frames is blended")
+      ->capture_default_str();
   cmd->add_option("--path", args->path,
                   "spline (a C² curve through the keys), linear (straight segments, the paper), confident (C², stays "
                   "where h is high) or dynamics (C², follows the mean prediction of the model's dynamics from key to "

@@ -25,7 +25,8 @@ void add_synth_routes(httplib::Server& http, Session& s) {
     auto m = s.require_model();
     const json body = parse_body(req);
     check_fields(body, {"keys", "path", "tempo", "frames_per_segment", "smooth", "base", "levels", "threshold",
-                        "grid", "normalize", "nearest", "foot_lock", "exact_timing", "keep_heading", "continue"},
+                        "grid", "normalize", "nearest", "foot_lock", "exact_timing", "keep_heading", "continue",
+                        "source", "blend"},
                  "POST /api/synth");
     if (!body.contains("keys") || !body["keys"].is_array()) http_fail(400, "'keys' must be an array of key points");
     const json& kj = body["keys"];
@@ -37,8 +38,11 @@ void add_synth_routes(httplib::Server& http, Session& s) {
         http_fail(400, "'continue' must be a number of seconds from 0.1 to 30");
       cont = c.get<double>();
     }
-    if (cont > 0 && !m->model.gp().dynamics())
-      http_fail(400, "'continue' needs a model trained with dynamics (train with \"dynamics\": \"1\" or \"2\")");
+    const std::string source = body_string(body, "source", "captured");
+    if (source != "captured" && source != "model") http_fail(400, "'source' must be \"captured\" or \"model\"");
+    if (cont > 0 && source == "model" && !m->model.gp().dynamics())
+      http_fail(400, "'continue' with \"source\": \"model\" needs a model trained with dynamics (train with "
+                     "\"dynamics\": \"1\" or \"2\"; the captured source continues without)");
     if (cont > 0 && kj.size() != 1) http_fail(400, "'continue' continues from one key point; got {}", kj.size());
     if (cont == 0 && kj.size() < 2) http_fail(400, "at least two key points are needed (a start and an end)");
     if (kj.size() > 200) http_fail(400, "at most 200 key points");
@@ -71,9 +75,18 @@ void add_synth_routes(httplib::Server& http, Session& s) {
     ctx.threshold = body_threshold(body);
     ctx.nearest = body_bool(body, "nearest", true);
     synth::SynthOptions o;
+    o.source = synth::parse_source(source);
+    if (body.contains("blend")) {
+      const json& b = body["blend"];
+      if (!b.is_number() || !(b.get<double>() > 0 && b.get<double>() <= 5))
+        http_fail(400, "'blend' must be a number of seconds above 0, at most 5");
+      o.blend_seconds = b.get<double>();
+    }
     o.path = synth::parse_path_kind(body_string(body, "path", "linear"));
     o.frames_per_segment = body_int(body, "frames_per_segment", 30, 1, 2000);
-    const std::string tempo = body_string(body, "tempo", "fixed");
+    // Captured frames play at their captured timing unless a fixed tempo or frames per segment are asked.
+    const std::string tempo =
+        body_string(body, "tempo", source == "captured" && !body.contains("frames_per_segment") ? "data" : "fixed");
     if (tempo != "fixed" && tempo != "data") http_fail(400, "'tempo' must be \"fixed\" or \"data\"");
     o.tempo_data = tempo == "data";
     o.smooth = body_bool(body, "smooth", false);

@@ -8,6 +8,7 @@
 #include "base/error.h"
 #include "base/json_fields.h"
 #include "base/parallel.h"
+#include "gp/gplvm_base.h"
 #include "gp/train.h"
 #include "model/projection.h"
 #include "motion/fk_runtime.h"
@@ -148,6 +149,12 @@ const motion::FrameMatrix& PoseModel::training_reconstruction() const {
   require_motion("the training reconstruction");
   std::call_once(cache_->channels_once, [&] { cache_->channels = pose_channels(latent()); });
   return cache_->channels;
+}
+
+Eigen::MatrixXd PoseModel::training_features() const {
+  const auto* base = dynamic_cast<const gp::GplvmBase*>(gp_.get());
+  if (!base) fail("internal: this model's GP keeps no training rows");
+  return base->centred_data().rowwise() + base->mean().transpose();
 }
 
 const Eigen::MatrixXf& PoseModel::training_positions(bool keep_heading) const {

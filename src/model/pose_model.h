@@ -87,6 +87,10 @@ class PoseModel {
   // than its 7 digits (10⁻⁵ cm on a body), and the maps read every column of
   // 100,000 rows per call, at half the bytes.
   const motion::FrameMatrix& training_reconstruction() const;
+  // The training rows as they were captured: the features the GP was fitted
+  // to (N × D, mean added back), not f(x_i).  Synthesis from captured frames
+  // (synth/captured.cpp) plays them.
+  Eigen::MatrixXd training_features() const;
   const Eigen::MatrixXf& training_positions(bool keep_heading) const;
   // The box and reach of every joint over training_positions(false) (the
   // automatic parts' "never moves" test), kept likewise.

@@ -8,6 +8,7 @@
 
 #include "base/error.h"
 #include "maps/pose_maps.h"
+#include "synth/captured.h"
 
 namespace posemap::synth {
 
@@ -80,11 +81,13 @@ std::vector<ResolvedKey> continuation_keys(const model::PoseModel& model, const 
 
 SynthResult synthesize_continuation(const model::PoseModel& model, const ResolvedKey& key, double seconds,
                                     SynthOptions o) {
-  need_dynamics(model);
   if (!(seconds > 0) || !std::isfinite(seconds) || seconds > 3600)
     fail("--continue {}: expected a positive number of seconds (at most 3600)", seconds);
   if (model.latent_dim() != 2)
     fail("synthesis needs a 2-D latent space; this model has {} latent dimension(s)", model.latent_dim());
+  // Captured frames need no dynamics: the clips play on, cycle to cycle.
+  if (o.source == Source::Captured) return detail::continue_captured(model, key, seconds, o);
+  need_dynamics(model);
   o.path = PathKind::Spline;
   o.tempo_data = true;
   o.duration = 0;

@@ -11,6 +11,7 @@
 #include <queue>
 
 #include "base/error.h"
+#include "synth/captured.h"
 #include "synth/dynamics_path.h"
 #include "synth/path_tools.h"
 #include "synth/training_feet.h"
@@ -140,6 +141,14 @@ std::vector<ResolvedKey> resolve_keys(const model::PoseModel& model, const std::
   return out;
 }
 
+Source parse_source(std::string_view text) {
+  if (text == "captured") return Source::Captured;
+  if (text == "model") return Source::Model;
+  fail("unknown source '{}' (expected captured or model)", text);
+}
+
+std::string source_name(Source source) { return source == Source::Captured ? "captured" : "model"; }
+
 PathKind parse_path_kind(std::string_view text) {
   if (text == "linear") return PathKind::Linear;
   if (text == "spline") return PathKind::Spline;
@@ -201,6 +210,7 @@ class Synthesis {
   SynthResult run() {
     check();
     shape_path();
+    if (o.source == Source::Captured) return synthesize_captured(model, keys, o, segs);
     step_times();
     place_frames();
     if (kind == PathKind::Confident) floor_along_curve();
@@ -558,6 +568,7 @@ class Synthesis {
         r.key_locked[k] = r.key_change[k] > 0;
       }
     }
+    r.source = Source::Model;
     r.metrics = motion::compare_motion(r.clip, feet->clips);
   }
 };

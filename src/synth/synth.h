@@ -97,12 +97,27 @@ struct ResolvedKey {
 std::vector<ResolvedKey> resolve_keys(const model::PoseModel& model, const std::vector<KeySpec>& keys,
                                       const QueryContext& context = {});
 
+// Where the output's poses come from (method.md §6.8):
+//   Captured  the training clips' own frames, played along the latent path at
+//             their captured timing with their own root motion, jumps between
+//             clips hidden by inertialization (synth/captured.cpp); GP poses
+//             only where no captured frame is near the path or a key asks
+//             for a pose no frame has
+//   Model     the GP mean f(x) along the path (the paper's method)
+enum class Source { Captured, Model };
+Source parse_source(std::string_view text);  // "captured" | "model"; throws Error
+std::string source_name(Source source);
+
 enum class PathKind { Linear, Spline, Confident, Dynamics };
 // "linear" | "spline" | "confident" | "dynamics"; throws Error
 PathKind parse_path_kind(std::string_view text);
 std::string path_kind_name(PathKind kind);
 
 struct SynthOptions {
+  Source source = Source::Captured;
+  // Captured source: how long a jump between captured frames is blended
+  // (the inertialization's offset decays to zero over this time).
+  double blend_seconds = 0.25;
   PathKind path = PathKind::Linear;
   int frames_per_segment = 30;  // frames from one key to the next (not counting the start)
   bool tempo_data = false;      // overrides frames_per_segment
@@ -132,7 +147,31 @@ struct DynamicsSegment {
   double chord_energy = 0.0;
 };
 
+// Captured source: a jump from one captured frame to another (or into and
+// out of a span of GP poses), at an output frame.
+struct Transition {
+  int frame = 0;              // output frame where the new source starts
+  std::string from;           // "CLIP:INDEX" or "model"
+  std::string to;
+  double pose_cm = 0.0;       // mean joint distance of the two poses (pelvis at the origin, heading removed)
+  double blend_seconds = 0.0; // the offset's decay (shorter before a key)
+};
+
 struct SynthResult {
+  Source source = Source::Captured;
+  std::vector<Transition> transitions;       // captured source
+  std::vector<std::pair<int, int>> model_spans;  // captured source: output frames [a, b] of GP poses (no captured frame near)
+  // Per key: how it was reached ("captured frame", "captured frame with the
+  // asked levels", "nearest captured frame with the model's pose blended in
+  // and out", "the model's pose"), its pose error in cm against the key's own
+  // pose (motion::key_pose_error), and whether it is approximate (a query's
+  // nearest match, or not reached at the asked pose).
+  std::vector<std::string> key_reached;
+  std::vector<double> key_error_cm;
+  std::vector<bool> key_approximate;
+  // Per segment: the captured time between the two keys' frames when both
+  // are frames of one clip in order (else NaN), and the output's.
+  std::vector<double> segment_captured_seconds;
   Eigen::MatrixXd path;          // frames × 2 latent points, one per output frame
   Eigen::VectorXd height;        // h(x) per frame
   std::vector<int> key_frames;   // frame index of each key

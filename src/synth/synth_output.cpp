@@ -30,14 +30,37 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
   j["height"] = std::vector<double>(r.height.data(), r.height.data() + r.height.size());
   const double cm = r.metrics ? r.metrics->figure.cm_per_unit : 1.0;
   nlohmann::json keys = nlohmann::json::array();
-  for (size_t k = 0; k < r.keys.size(); ++k)
-    keys.push_back({{"spec", r.keys[k].spec.text},
-                    {"x", {r.keys[k].x.x(), r.keys[k].x.y()}},
-                    {"frame", r.key_frames[k]},
-                    {"description", r.keys[k].description},
-                    {"lock_change", k < r.key_change.size() ? r.key_change[k] : 0.0},
-                    {"lock_change_cm", (k < r.key_change.size() ? r.key_change[k] : 0.0) * cm}});
+  for (size_t k = 0; k < r.keys.size(); ++k) {
+    nlohmann::json key{{"spec", r.keys[k].spec.text},
+                       {"x", {r.keys[k].x.x(), r.keys[k].x.y()}},
+                       {"frame", r.key_frames[k]},
+                       {"description", r.keys[k].description},
+                       {"lock_change", k < r.key_change.size() ? r.key_change[k] : 0.0},
+                       {"lock_change_cm", (k < r.key_change.size() ? r.key_change[k] : 0.0) * cm}};
+    // A query key answered by its nearest match, or a pose no captured frame has.
+    const bool nearest = r.keys[k].answer && r.keys[k].answer->empty();
+    key["approximate"] = nearest || (k < r.key_approximate.size() && r.key_approximate[k]);
+    key["nearest_match"] = nearest;
+    if (k < r.key_reached.size()) key["reached"] = r.key_reached[k];
+    if (k < r.key_error_cm.size()) key["error_cm"] = r.key_error_cm[k];
+    keys.push_back(std::move(key));
+  }
   j["keys"] = keys;
+  j["source"] = source_name(r.source);
+  if (r.source == Source::Captured) {
+    nlohmann::json tr = nlohmann::json::array();
+    for (const Transition& t : r.transitions)
+      tr.push_back({{"frame", t.frame}, {"from", t.from}, {"to", t.to}, {"pose_cm", t.pose_cm}, {"blend_seconds", t.blend_seconds}});
+    nlohmann::json spans = nlohmann::json::array();
+    for (auto [a, b] : r.model_spans) spans.push_back({a, b});
+    nlohmann::json captured = nlohmann::json::array();
+    for (double v : r.segment_captured_seconds) captured.push_back(std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v));
+    j["captured"] = {{"transitions", tr},
+                     {"model_spans", spans},
+                     {"blend_seconds", o.blend_seconds},
+                     {"segment_seconds", r.segment_seconds},
+                     {"segment_captured_seconds", captured}};
+  }
   j["mean_height"] = r.mean_height;
   j["straight_mean_height"] = r.straight_mean_height;
   j["latent_length"] = r.latent_length;
@@ -46,7 +69,8 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
                           : !o.segment_seconds.empty() ? nlohmann::json("seconds")
                           : o.duration > 0 ? nlohmann::json("duration")
                                            : nlohmann::json("frames");
-  j["options"] = {{"path", path_kind_name(o.path)},
+  j["options"] = {{"source", source_name(o.source)},
+                  {"path", path_kind_name(o.path)},
                   {"frames_per_segment", o.tempo_data || !o.segment_seconds.empty() || o.duration > 0
                                              ? nlohmann::json(nullptr)
                                              : nlohmann::json(o.frames_per_segment)},

@@ -46,7 +46,7 @@ TEST_F(CliGpdm, TrainSavesTheDynamicsAndSynthContinues) {
   EXPECT_EQ(j["gp"]["dynamics"]["order"], 2);
 
   const std::string out = path("cont.bvh");
-  r = run(fmt::format("synth {} --key frame:walk:5 --continue 1 -o {}", shq(model), shq(out)));
+  r = run(fmt::format("synth {} --key frame:walk:5 --continue 1 --source model -o {}", shq(model), shq(out)));
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("continued by"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(out));
@@ -61,7 +61,7 @@ TEST_F(CliGpdm, TrainSavesTheDynamicsAndSynthContinues) {
 
   // A path guided by the dynamics between two keys, with its segment report.
   const std::string guided = path("guided.bvh");
-  r = run(fmt::format("synth {} --key frame:walk:2 --key frame:walk:20 --path dynamics --json -o {}", shq(model),
+  r = run(fmt::format("synth {} --key frame:walk:2 --key frame:walk:20 --path dynamics --source model --json -o {}", shq(model),
                       shq(guided)));
   ASSERT_EQ(r.code, 0) << r.output;
   const nlohmann::json g = nlohmann::json::parse(r.output.substr(r.output.find('{')));
@@ -76,10 +76,15 @@ TEST_F(CliGpdm, RefusalsNameTheOption) {
   const std::string plain = path("plain.json");
   CliResult r = run(fmt::format("train {} --every 3 --iterations 5 -o {}", walk_, shq(plain)));
   ASSERT_EQ(r.code, 0) << r.output;
-  r = run(fmt::format("synth {} --key frame:walk:5 --continue 1 -o {}", shq(plain), shq(path("c.bvh"))));
+  r = run(fmt::format("synth {} --key frame:walk:5 --continue 1 --source model -o {}", shq(plain), shq(path("c.bvh"))));
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("--dynamics"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(path("c.bvh")));
+  // Captured frames continue without dynamics.
+  r = run(fmt::format("synth {} --key frame:walk:5 --continue 1 -o {}", shq(plain), shq(path("captured.bvh"))));
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("from captured frames"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(path("captured.bvh")));
   r = run(fmt::format("synth {} --key frame:walk:2 --key frame:walk:9 --path dynamics -o {}", shq(plain), shq(path("c.bvh"))));
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.output.find("--path dynamics needs a model trained with dynamics"), std::string::npos) << r.output;

@@ -280,7 +280,14 @@ TEST(Server, DynamicsTrainAndContinue) {
     EXPECT_EQ(j["settings"]["dynamics"], dynamics);
     EXPECT_EQ(body_of(c.Get("/api/model"))["dynamics"], dynamics);
     if (std::string(dynamics) == "none") {
-      expect_4xx(c.Post("/api/synth", cont, "application/json"), 400, "dynamics", "continue without dynamics");
+      expect_4xx(c.Post("/api/synth", R"({"keys": [{"spec": "frame:walk:5"}], "continue": 1, "source": "model"})",
+                        "application/json"),
+                 400, "dynamics", "the model's continuation without dynamics");
+      // Captured frames continue without dynamics.
+      auto r = c.Post("/api/synth", cont, "application/json");
+      ASSERT_TRUE(r);
+      ASSERT_EQ(r->status, 200) << r->body;
+      EXPECT_EQ(body_of(r)["source"], "captured");
       continue;
     }
     auto r = c.Post("/api/synth", cont, "application/json");

@@ -79,7 +79,9 @@ TEST(Continuation, FromAWalkFrameKeepsWalking) {
   ResolvedKey key;
   key.spec = parse_key_spec("frame:walk:10");
   key.x = m.latent().row(maps::training_row(m, "walk", 10)).transpose();
-  SynthResult r = synthesize_continuation(m, key, 2.0);
+  SynthOptions mo;
+  mo.source = Source::Model;  // the GPDM mean
+  SynthResult r = synthesize_continuation(m, key, 2.0, mo);
   EXPECT_NEAR((r.clip.frame_count() - 1) * r.clip.frame_time, 2.0, 0.25);
   ASSERT_GE(r.keys.size(), 5u);
 
@@ -124,6 +126,7 @@ TEST(DynamicsPath, FollowsTheWalkBetweenTwoOfItsFramesWhereTheChordCutsAcross) {
   const std::vector<ResolvedKey> keys{frame_key(m, "walk", 4), frame_key(m, "walk", 30)};
   const int a = maps::training_row(m, "walk", 4), b = maps::training_row(m, "walk", 30);
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.tempo_data = true;
   o.path = PathKind::Dynamics;
   const SynthResult dyn = synthesize(m, keys, o);
@@ -159,6 +162,7 @@ TEST(DynamicsPath, ThreeKeysCarryTheVelocityThroughTheMiddleOne) {
   const model::PoseModel& m = shared_model();
   const std::vector<ResolvedKey> keys{frame_key(m, "walk", 2), frame_key(m, "walk", 20), frame_key(m, "walk", 40)};
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.tempo_data = true;
   o.path = PathKind::Dynamics;
   const SynthResult r = synthesize(m, keys, o);
@@ -181,7 +185,9 @@ TEST(Continuation, RefusesAModelWithoutDynamics) {
   ResolvedKey key;
   key.x = m.latent().row(0).transpose();
   try {
-    synthesize_continuation(m, key, 1.0);
+    SynthOptions mo;
+    mo.source = Source::Model;  // the captured source needs no dynamics
+    synthesize_continuation(m, key, 1.0, mo);
     FAIL() << "a model without dynamics was continued";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("--dynamics"), std::string::npos) << e.what();
@@ -189,6 +195,7 @@ TEST(Continuation, RefusesAModelWithoutDynamics) {
   ResolvedKey other;
   other.x = m.latent().row(5).transpose();
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.path = PathKind::Dynamics;
   try {
     synthesize(m, {key, other}, o);

@@ -42,6 +42,7 @@ void expect_targets(const TrainedRig& rig, const std::vector<std::string>& keys)
   for (PathKind path : {PathKind::Linear, PathKind::Spline, PathKind::Confident})
     for (int timing = 0; timing < 3; ++timing) {
       SynthOptions o;
+      o.source = Source::Model;  // the paper's f(x) synthesis
       o.path = path;
       o.frame_time = source_frame_time(rig.model);
       if (timing == 0) o.tempo_data = true;
@@ -100,6 +101,7 @@ TEST(Quality, OutputRateAndSecondsSetTheFrames) {
   QueryContext ctx;
   ctx.nearest = true;
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.segment_seconds = {1.0, 2.0, 0.5};
   o.exact_timing = true;  // the frames asked, however fast
   o.frame_time = 1.0 / 60;
@@ -117,6 +119,7 @@ TEST(Quality, OutputRateAndSecondsSetTheFrames) {
   EXPECT_NEAR(travel(a.result.clip) / travel(b.result.clip), 1.0, 0.05);
   // A total duration shared by latent length.
   SynthOptions d;
+  d.source = Source::Model;  // the paper's f(x) synthesis
   d.duration = 6.0;
   d.exact_timing = true;
   d.frame_time = 1.0 / 30;
@@ -124,6 +127,7 @@ TEST(Quality, OutputRateAndSecondsSetTheFrames) {
   EXPECT_NEAR(c.result.clip.frame_count() - 1, 180, 2);
   // The data tempo at 60 fps has about twice the frames of 30 fps.
   SynthOptions t;
+  t.source = Source::Model;  // the paper's f(x) synthesis
   t.tempo_data = true;
   t.frame_time = 1.0 / 30;
   int f30 = evaluate(rig, kSampleKeys, t, ctx).result.clip.frame_count();
@@ -131,6 +135,7 @@ TEST(Quality, OutputRateAndSecondsSetTheFrames) {
   int f60 = evaluate(rig, kSampleKeys, t, ctx).result.clip.frame_count();
   EXPECT_NEAR(static_cast<double>(f60) / f30, 2.0, 0.1);
   SynthOptions bad;
+  bad.source = Source::Model;  // the paper's f(x) synthesis
   bad.segment_seconds = {1.0, 2.0};
   EXPECT_THROW(evaluate(rig, kSampleKeys, bad, ctx), Error);
 }
@@ -149,6 +154,7 @@ TEST(Quality, SplinePathsHaveNoCornerAtTheKeys) {
   // when the route there and onwards share training points.)
   for (PathKind path : {PathKind::Linear, PathKind::Spline}) {
     SynthOptions o;
+    o.source = Source::Model;  // the paper's f(x) synthesis
     o.path = path;
     o.frames_per_segment = 200;
     o.foot_lock = false;
@@ -171,6 +177,7 @@ TEST(Quality, ConfidentPathKeepsItsFloorOrSaysWhere) {
   QueryContext ctx;
   ctx.nearest = true;
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.path = PathKind::Confident;
   o.tempo_data = true;
   QualityRun run = evaluate(rig, kSampleKeys, o, ctx);
@@ -190,6 +197,7 @@ TEST(Quality, FootLockOffLeavesTheDecodedMotion) {
   QueryContext ctx;
   ctx.nearest = true;
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.tempo_data = true;
   o.foot_lock = false;
   QualityRun off = evaluate(rig, kSampleKeys, o, ctx);

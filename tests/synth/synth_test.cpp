@@ -55,6 +55,7 @@ TEST(Synth, LinearPathPassesThroughItsKeysPaperEncoding) {
   const model::PoseModel& model = testing::cmu_model(motion::EncodingKind::Paper);
   auto keys = keys_of(model, {"frame:131_01:0", "frame:131_03:20", "x:0.1,-0.2", "frame:131_01:-1"});
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.frames_per_segment = 12;
   o.exact_timing = true;  // the paper's fixed frames per segment
   o.foot_lock = false;
@@ -84,6 +85,7 @@ TEST(Synth, ConfidentPathStaysHigherAndPassesThroughKeys) {
   const model::PoseModel& model = testing::cmu_model(motion::EncodingKind::Continuous);
   auto keys = keys_of(model, {"frame:131_01:0", "frame:131_03:-1", "frame:131_01:30"});
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.path = PathKind::Confident;
   o.tempo_data = true;
   SynthResult r = synthesize(model, keys, o);
@@ -109,6 +111,7 @@ TEST(Synth, DataTempoFollowsTheTrainingClipsSpeed) {
   double chord = (model.latent().row(b) - model.latent().row(a)).norm();
   auto keys = keys_of(model, {"frame:131_01:5", "frame:131_01:15"});
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.tempo_data = true;
   SynthResult r = synthesize(model, keys, o);
   int frames = static_cast<int>(r.path.rows()) - 1;
@@ -160,6 +163,7 @@ TEST(Synth, PaperQueriesOnTheBuiltInSamples) {
     EXPECT_GE(model.height(keys[static_cast<size_t>(k)].x.transpose())(0), 100.0 - 1e-9);
   }
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.path = PathKind::Confident;
   o.tempo_data = true;
   SynthResult r = synthesize(model, keys, o);
@@ -180,6 +184,7 @@ TEST(Synth, BadInputsGiveClearErrors) {
   const model::PoseModel& model = testing::cmu_model();
   EXPECT_THROW(synthesize(model, keys_of(model, {"x:0,0"}), {}), Error);
   SynthOptions o;
+  o.source = Source::Model;  // the paper's f(x) synthesis
   o.frames_per_segment = 0;
   EXPECT_THROW(synthesize(model, keys_of(model, {"x:0,0", "x:1,1"}), o), Error);
   EXPECT_THROW(keys_of(model, {"frame:nosuch:0", "x:0,0"}), Error);

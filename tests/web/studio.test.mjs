@@ -523,12 +523,17 @@ try {
       await waitFor(() => window.studio.state.motion && window.studio.state.motion !== window.__motionBefore, null, 60000);
       return page.evaluate(() => ({ frames: window.studio.state.motion.frames, status: document.getElementById('synth-status').textContent }));
     };
+    // The dynamics guide the model's own synthesis (the captured source plays frames and reports no steps).
+    await page.selectOption('#opt-source', 'model');
     await page.selectOption('#opt-path', 'dynamics');
     const guided = await nextMotion('#generate');
     check(guided.frames > 10 && /dynamics: \d+( \+ \d+)* steps/.test(guided.status),
       `a motion along the dynamics: ${guided.frames} frames, "${guided.status}"`);
     const continued = await nextMotion('#continue');
     check(continued.frames > 10, `Continue by the dynamics: ${continued.frames} frames`);
+    await page.selectOption('#opt-source', 'captured');
+    const played = await nextMotion('#continue');
+    check(played.frames > 10, `Continue with captured frames: ${played.frames} frames`);
     await page.selectOption('#opt-path', 'confident');
   }
 

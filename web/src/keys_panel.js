@@ -23,19 +23,24 @@ export function mountKeysPanel() {
     store.set({ keys: [], motion: null });
     stopPlayback();
   });
-  $('opt-tempo').addEventListener('change', () => {
+  const showFrames = () => {
     $('fps-label').style.visibility = $('opt-tempo').value === 'data' ? 'hidden' : 'visible';
-  });
+  };
+  $('opt-tempo').addEventListener('change', showFrames);
+  showFrames();
+  $('opt-source').addEventListener('change', () => store.notify('keys'));
   $('generate').addEventListener('click', () => generateMotion({
     keys: store.state.keys.map((k) => ({ x: k.x })),
+    source: $('opt-source').value,
     path: $('opt-path').value,
     tempo: $('opt-tempo').value,
     frames_per_segment: Number($('opt-fps').value),
     smooth: $('opt-smooth').checked,
   }));
-  // Continue: the model's dynamics from the last key (docs/api.md, "continue").
+  // Continue from the last key: captured clips played on, or the model's dynamics (docs/api.md, "continue").
   $('continue').addEventListener('click', () => generateMotion({
     keys: [{ x: store.state.keys[store.state.keys.length - 1].x }],
+    source: $('opt-source').value,
     continue: Number($('opt-continue').value),
   }));
   document.addEventListener('keydown', (e) => {
@@ -144,7 +149,8 @@ function renderKeys() {
   $('restamp-keys').hidden = !stale;
   $('generate').disabled = n < 2 || !model || stale;
   const dynamics = !!model && !!model.dynamics && model.dynamics !== 'none';
-  $('continue').disabled = n < 1 || !model || stale || !dynamics;
+  // Captured frames continue without dynamics; the model's mean needs them.
+  $('continue').disabled = n < 1 || !model || stale || (!dynamics && $('opt-source').value !== 'captured');
   // The dynamics path needs a model with dynamics.
   $('opt-path').querySelector('option[value="dynamics"]').disabled = !dynamics;
   if (!dynamics && $('opt-path').value === 'dynamics') $('opt-path').value = 'linear';

@@ -4,7 +4,7 @@
 import { store } from './store.js';
 
 const SESSION_KEY = 'posemap-studio-session';
-const FORM_IDS = ['opt-every', 'opt-encoding', 'opt-iterations', 'opt-optimizer', 'opt-bc', 'opt-dynamics', 'opt-continue', 'opt-path', 'opt-tempo', 'opt-fps', 'opt-smooth'];
+const FORM_IDS = ['opt-every', 'opt-encoding', 'opt-iterations', 'opt-optimizer', 'opt-bc', 'opt-dynamics', 'opt-continue', 'opt-source', 'opt-path', 'opt-tempo', 'opt-fps', 'opt-smooth'];
 let ready = false;
 
 export function loadSession() {
