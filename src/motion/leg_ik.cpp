@@ -57,8 +57,12 @@ bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const 
   Eigen::Vector3d to = target - hip;
   double d = to.norm();
   Eigen::Vector3d u = d > 1e-12 ? Eigen::Vector3d(to / d) : Eigen::Vector3d((ankle - hip).normalized());
-  // A reachable distance keeps a sliver of bend (a straight knee has no plane).
-  const double lo = std::abs(a - b) + 1e-6 * (a + b), hi = (a + b) * (1 - 1e-6);
+  // A reachable distance keeps the knee bent by at least 5° (issue 24: no
+  // straight-knee locks), unless the pose had it straighter already: the
+  // hip-ankle distance at 175°, d² = a² + b² − 2ab cos 175°, or the pose's own.
+  const double straight = std::sqrt(a * a + b * b - 2 * a * b * std::cos(kMaxKneeDegrees * M_PI / 180.0));
+  const double lo = std::abs(a - b) + 1e-6 * (a + b),
+               hi = std::min((a + b) * (1 - 1e-6), std::max(straight, (ankle - hip).norm()));
   bool reach = d >= lo && d <= hi;
   d = std::clamp(d, lo, hi);
   // Side of the knee: the current knee off the hip-target line plus a tenth

@@ -22,8 +22,14 @@ namespace posemap::motion {
 // allow), with the knee on the side of the hip-target line where it is,
 // pulled by a tenth of the leg's length towards `pole` (a direction from the
 // hip-ankle line to the knee), so a nearly straight knee bends towards the
-// pole and never flips with the sign of a tiny offset.  Returns false when the target is out of reach (the ankle
-// then stops short of it on the line from the hip).
+// pole and never flips with the sign of a tiny offset.  The knee stays at
+// kMaxKneeDegrees or below unless it started straighter.  Returns false when
+// the target is out of reach (the ankle then stops short of it on the line
+// from the hip).
+// The knee's largest angle (180° = straight) the IK bends it to, unless the
+// pose it starts from is straighter.
+inline constexpr double kMaxKneeDegrees = 175.0;
+
 bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const Eigen::Vector3d& ankle,
                  const Eigen::Vector3d& target, const Eigen::Vector3d& pole, Eigen::Vector3d& new_knee,
                  Eigen::Vector3d& new_ankle);
