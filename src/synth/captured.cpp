@@ -283,7 +283,10 @@ class CapturedSynthesis {
   void append_bridge(int a, int b) {
     const Eigen::Vector2d xa = lib.x(a), xb = lib.x(b);
     const double step = tempo ? tempo->at(0.5 * (xa + xb)) : std::max((xb - xa).norm() / 10.0, 1e-9);
-    const int n = std::max(2, static_cast<int>(std::ceil((xb - xa).norm() / std::max(step, 1e-12))));
+    // One row per latent step of the clips there, and no faster than a blend
+    // of the same pose distance would be.
+    const int by_pose = static_cast<int>(std::ceil(lib.pose_distance(a, b) / lib.leg / kBlendSpeed / lib.dt));
+    const int n = std::max({2, by_pose, static_cast<int>(std::ceil((xb - xa).norm() / std::max(step, 1e-12)))});
     Eigen::MatrixXd X(n - 1, 2);
     for (int i = 1; i < n; ++i) X.row(i - 1) = (xa + (xb - xa) * (static_cast<double>(i) / n)).transpose();
     Eigen::MatrixXd F;

@@ -132,6 +132,7 @@ struct Library {
   std::unique_ptr<LatentIndex> index;
   motion::CompiledSkeleton fk;
   double floor = 0.0;  // the one floor every clip stands on after level_floors()
+  Eigen::Index height_col = -1;  // root.height in C, if the rig has a moving root
 
   // Clips of a library can be captured over floors centimetres apart (CMU
   // 01_14's is 7 cm below 02_01's): a route from one to the other would step
@@ -160,6 +161,7 @@ struct Library {
     floor = sorted[sorted.size() / 2];
     if (it == names.end()) return;  // no root height to shift: the clips keep their own floors
     const Eigen::Index h = it - names.begin();
+    height_col = h;
     for (size_t s = 0; s < clips.size(); ++s) {
       const motion::Segment& g = cap.segments[s];
       C.col(h).segment(g.first_row, g.rows).array() += floor - floors[s];
@@ -227,11 +229,13 @@ struct Library {
     return fmt::format("{}:{}", g.name, row - g.first_row);
   }
   // Mean joint distance of two rows' poses (pelvis at the origin, heading removed), file units.
+  // The root's height over the floor counts too (every joint moves with it):
+  // a frame standing on a ledge is far from one on the floor.
   double pose_distance(int a, int b) const {
     double s = 0;
     const Eigen::Index J = P.cols() / 3;
     for (Eigen::Index k = 0; k < J; ++k) s += (P.block(a, 3 * k, 1, 3) - P.block(b, 3 * k, 1, 3)).norm();
-    return s / static_cast<double>(J);
+    return s / static_cast<double>(J) + (height_col >= 0 ? std::abs(C(a, height_col) - C(b, height_col)) : 0.0);
   }
   double velocity_distance(int a, int b) const {
     double s = 0;

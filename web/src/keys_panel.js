@@ -172,6 +172,14 @@ async function generateMotion(body) {
     const notes = [
       slowed.length ? `segment${slowed.length > 1 ? 's' : ''} ${slowed.join(', ')} slowed to the training clips' pace` : '',
       r.dynamics ? `dynamics: ${r.dynamics.segments.map((s) => s.steps).join(' + ')} steps` : '',
+      // Captured frames: how many jumps, where the model's poses fill a gap, and keys not met as asked.
+      r.captured ? `captured frames, ${r.captured.transitions.length} jump${r.captured.transitions.length === 1 ? '' : 's'}` : '',
+      r.captured && r.captured.model_spans.length
+        ? `model poses at frames ${r.captured.model_spans.map(([a, b]) => `${a}-${b}`).join(', ')} (no captured frame near)` : '',
+      (() => {
+        const approx = (r.keys || []).map((k, i) => (k.approximate ? i + 1 : 0)).filter((i) => i);
+        return approx.length ? `key${approx.length > 1 ? 's' : ''} ${approx.join(', ')} approximate` : '';
+      })(),
     ].filter((t) => t);
     $('synth-status').textContent = `${r.frames} frames · ${fmt(r.frames * r.frame_time, 1)} s · mean h ${fmt(r.mean_height, 1)} (straight ${fmt(r.straight_mean_height, 1)})${notes.map((t) => ` · ${t}`).join('')}`;
     playMotion(r);
