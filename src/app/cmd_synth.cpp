@@ -226,16 +226,19 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--seconds", args->seconds, "Seconds from one key to the next: one value for all segments, or one per segment");
   cmd->add_option("--duration", args->duration, "Seconds in all, split over the segments by the time each needs at the training clips' pace");
   cmd->add_flag("--exact-timing", args->exact_timing,
-                "Keep --frames-per-segment, --seconds or --duration even where it is faster than the training clips' "
-                "range (by default such segments are slowed to it, and the output says so)");
+                "Model source: keep --frames-per-segment, --seconds or --duration even where it is faster than the "
+                "training clips' range (by default such segments are slowed to it, and the output says so; the "
+                "captured source always warps each segment evenly to the time asked)");
   cmd->add_option("--tempo", args->tempo,
-                  "data: the training clips' pace: frames spaced by their latent speed near the path, slowed where the "
-                  "joints or the root's turn would outrun the training clips (the default when no other timing is given)");
+                  "data: the training clips' pace (the default when no other timing is given): captured frames at their "
+                  "captured timing, or, with --source model, frames spaced by the clips' latent speed near the path, "
+                  "slowed where the joints or the root's turn would outrun the training clips");
   cmd->add_option("--continue", args->continue_seconds,
-                  "With one --key: continue the motion from it for SECONDS by the mean prediction of the model's "
-                  "dynamics (a model trained with --dynamics 1 or 2)");
+                  "With one --key: continue the motion from it for SECONDS: captured clips played on, cycle to "
+                  "cycle (the captured source; no dynamics needed), or by the mean prediction of the model's "
+                  "dynamics (--source model; a model trained with --dynamics 1 or 2)");
   cmd->add_option("--fps", args->fps, "Output frame rate (default: the training clips' own)");
-  cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Do not lock feet in contact or clamp them to the floor");
+  cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Model source: do not lock feet in contact or clamp them to the floor");
   cmd->add_option("--min-height", args->min_height,
                   "Confident path: the h(x) floor to keep (default: the lower of the training points' 10th percentile "
                   "and the lowest key, minus 5% of the range)");
