@@ -35,6 +35,29 @@ const std::vector<std::string> kSampleKeys = {"frame:walk:0", "frame:jump_down:4
 // that timing is faster than the range allows (a speed, turn or slide
 // target missed) the result says so (over_range > 1).  Feet locked
 // somewhere.
+// Issue 10's targets (the model source's retiming and foot lock hold them):
+// joint speed p99 ≤ 1.2 × and max ≤ 1.5 × training's, root turn per frame ≤
+// training's, foot slide mean ≤ 1.5 ×, no foot over 1 cm below the floor,
+// the keys the lock leaves alone reached (issue 24's, on the captured
+// source, are missed_targets; bench/bench_quality.cpp).
+std::vector<std::string> issue10_misses(const QualityRun& run) {
+  std::vector<std::string> out;
+  const motion::MotionMetrics& m = run.metrics.clip;
+  if (!run.metrics.reference) return {"no reference clips"};
+  const motion::MotionMetrics& r = *run.metrics.reference;
+  const double cm = run.metrics.figure.cm_per_unit;
+  auto check = [&](bool ok, const std::string& what) {
+    if (!ok) out.push_back(what);
+  };
+  check(m.joint_speed_p99 <= 1.2 * r.joint_speed_p99, "joint speed p99 " + std::to_string(m.joint_speed_p99 * cm));
+  check(m.joint_speed_max <= 1.5 * r.joint_speed_max, "joint speed max " + std::to_string(m.joint_speed_max * cm));
+  check(m.root_turn_max <= r.root_turn_max, "root turn per frame max " + std::to_string(m.root_turn_max));
+  check(m.slide_mean <= 1.5 * r.slide_mean, "foot slide mean " + std::to_string(m.slide_mean * cm));
+  check(m.penetration_max * cm <= 1.0, "a foot below the floor by " + std::to_string(m.penetration_max * cm));
+  check(run.key_error_cm <= 1.0, "a key pose missed by " + std::to_string(run.key_error_cm));
+  return out;
+}
+
 void expect_targets(const TrainedRig& rig, const std::vector<std::string>& keys) {
   int locked = 0;
   QueryContext ctx;
@@ -57,7 +80,7 @@ void expect_targets(const TrainedRig& rig, const std::vector<std::string>& keys)
       const double cm = run.metrics.figure.cm_per_unit;
       std::vector<std::string> missed;
       std::string all;
-      for (const auto& miss : missed_targets(run)) {
+      for (const auto& miss : issue10_misses(run)) {
         all += miss + "; ";
         if (!miss.starts_with("joint speed max")) missed.push_back(miss);
         else std::cout << "  after the foot lock (" << rig.spec.name << " " << run.label << "): " << miss << "\n";
@@ -210,6 +233,69 @@ TEST(Quality, FootLockOffLeavesTheDecodedMotion) {
   EXPECT_LT(on.metrics.clip.slide_mean, off.metrics.clip.slide_mean);
   EXPECT_LE(on.metrics.clip.penetration_max, off.metrics.clip.penetration_max);
   EXPECT_EQ(on.result.clip.skeleton.channel_count, off.result.clip.skeleton.channel_count);
+}
+
+// Issue 24's targets, one line for each one missed.
+TEST(Quality, MissedTargetsNameEachTargetMissed) {
+  QualityRun run;
+  run.result.source = Source::Captured;
+  run.metrics.figure.cm_per_unit = 2.0;
+  motion::MotionMetrics ref;
+  ref.fastest_speed_p99 = 100;
+  ref.fastest_speed_max = 200;
+  ref.straight_knee_share = 0.05;
+  ref.levitation_max = 0.3;
+  ref.slide_height_mean = 10;
+  ref.slide_height_speed_mean = 4;
+  run.metrics.reference = ref;
+  motion::MotionMetrics& m = run.metrics.clip;
+  m = ref;
+  m.pop_share = 0.005;
+  m.straight_knee_share = 0.069;
+  m.penetration_max = 0.5;  // 1 cm
+  run.frame_key_cm = 1.0;
+  run.travel_ratio = 0.8;
+  run.time_ratio = 1.25;
+  EXPECT_TRUE(missed_targets(run).empty());
+  m.fastest_speed_p99 = 121;
+  m.fastest_speed_max = 301;
+  m.pop_share = 0.0051;
+  m.straight_knee_share = 0.071;
+  m.levitation_max = 0.31;
+  m.slide_height_mean = 15.1;
+  m.slide_height_speed_mean = 6.1;
+  m.penetration_max = 0.51;
+  run.frame_key_cm = 1.01;
+  run.travel_ratio = 1.26;
+  run.time_ratio = 0.79;
+  const auto miss = missed_targets(run);
+  ASSERT_EQ(miss.size(), 11u);
+  EXPECT_NE(miss[0].find("p99"), std::string::npos);
+  EXPECT_NE(miss[10].find("time"), std::string::npos);
+  // The model source's travel and tempo are reported, not targets.
+  run.result.source = Source::Model;
+  EXPECT_EQ(missed_targets(run).size(), 9u);
+}
+
+// A walk between two frames of the walk clip, from captured frames: the
+// clip's own travel and time, the keys exact, measured against the clips the
+// captured source plays (its own report agrees).
+TEST(Quality, CapturedWalkBetweenTwoFramesKeepsTravelAndTime) {
+  const TrainedRig rig = rig_from_model({"samples", {}, {}, 1}, samples_rig().model);
+  SynthOptions o;
+  o.path = PathKind::Spline;
+  o.tempo_data = true;
+  QualityRun run = evaluate(rig, {"frame:walk:0", "frame:walk:90"}, o);
+  ASSERT_TRUE(run.result.metrics && run.metrics.reference);
+  EXPECT_DOUBLE_EQ(run.result.metrics->reference->fastest_speed_p99, run.metrics.reference->fastest_speed_p99);
+  EXPECT_DOUBLE_EQ(run.result.metrics->floor, run.metrics.floor);
+  EXPECT_LE(run.frame_key_cm, 1.0);
+  EXPECT_GE(run.frame_key_cm, 0.0);
+  EXPECT_NEAR(run.captured_seconds, 90 * rig.model.frame_time(), 1e-9);
+  EXPECT_NEAR(run.time_ratio, 1.0, 0.2);
+  EXPECT_NEAR(run.travel_ratio, 1.0, 0.2);
+  const Image strip = run_filmstrip(rig, run, "walk", 6);
+  EXPECT_GT(strip.width(), 0);
 }
 
 struct SharedRig {
