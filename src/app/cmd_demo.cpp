@@ -71,6 +71,7 @@ struct DemoArgs {
   // the paper's Fig. 1 and the query regions are wider.
   bool back_constraints = true;
   bool foot_lock = true;
+  std::string source = "captured";
   bool quiet = false;
 };
 
@@ -335,6 +336,7 @@ struct Demo {
     o.tempo_data = true;
     o.grid = a.grid;
     o.foot_lock = a.foot_lock;
+    o.source = synth::parse_source(a.source);
     o.frame_time = synth::source_frame_time(model);
     r = synth::synthesize(model, keys, o);
     r.clip.name = "demo_synth";
@@ -356,7 +358,7 @@ struct Demo {
     }
     fs::path bvh = dir / "synth.bvh";
     motion::write_bvh(bvh, r.clip);
-    say(fmt::format("wrote {}: {} frames ({:.2f} s at {:.4g} s/frame), confident path at the data's tempo\n",
+    say(fmt::format("wrote {}: {} frames ({:.2f} s at {:.4g} s/frame), captured frames along the confident path\n",
                     bvh.string(), r.clip.frame_count(), r.clip.frame_count() * r.clip.frame_time, r.clip.frame_time));
     fs::path sjson = dir / "synth.json";
     write_file_atomic(sjson, synth::synth_to_json(r, o).dump(2) + "\n");
@@ -412,15 +414,15 @@ struct Demo {
   {}
   <h2>Synthesised motion</h2>
   <p><a href="synth.bvh">synth.bvh</a>: {} frames at {:.4g} s per frame ({:.2f} s) on the training skeleton, from the
-  walk's first frame through both query targets to the climb's last frame. The path is the <b>confident</b> one
-  (a shortest path on the grid whose cost grows as h(x) falls, smoothed), with frames spaced by the latent speed of the
-  training clips near it. Mean h(x) along it: <b>{:.4g}</b>; along the straight segments with the same timing:
-  {:.4g}. Latent path and per-frame h(x): <code>synth.json</code>.</p>
+  walk's first frame through both query targets to the climb's last frame, made of the <b>captured frames</b> themselves
+  (method.md §6.8): the clips play at their own timing while they keep near the path, which is the <b>confident</b> one
+  (a shortest path on the grid whose cost grows as h(x) falls, smoothed), and jump where it leaves them, each jump
+  blended. Mean h(x) along the frames played: <b>{:.4g}</b>. Latent path and per-frame h(x):
+  <code>synth.json</code>; the jumps and how each key was met are in its <code>captured</code> and <code>keys</code>.</p>
   <p><img src="path.png" alt="latent path"></p>
-  <p>The motion as stick figures (bones coloured by body part, dots = feet in contact; feet locked while in contact and
-  kept above the floor by two-bone leg IK{}):</p>
+  <p>The motion as stick figures (bones coloured by body part, dots = feet in contact{}):</p>
   <p><img src="synth_poses.png" alt="the synthesised motion as a filmstrip"></p>
-  <p>Motion figures against the model's reconstruction of its training clips at the same frame time
+  <p>Motion figures against the training clips at the same frame time
   (<code>posemap metrics</code>):</p>
   <pre>{}</pre>
   {}
@@ -438,8 +440,8 @@ struct Demo {
                                    html_escape(base.description), maps_html, html_escape(a.threshold),
                                    maps::normalization_name(spec.normalization), html_queries,
                                    r.clip.frame_count(), r.clip.frame_time, r.clip.frame_count() * r.clip.frame_time,
-                                   r.mean_height, r.straight_mean_height,
-                                   a.foot_lock ? "" : " &mdash; off in this run (--no-foot-lock)",
+                                   r.mean_height,
+                                   fmt::format("; {} jump(s) between captured frames, each blended", r.transitions.size()),
                                    r.metrics ? html_escape(motion::metrics_table(*r.metrics)) : std::string(), keys_html, a.encoding, a.base, a.normalize, a.base, a.normalize,
                                    a.threshold, a.base, a.normalize, a.threshold);
     fs::path report_path = dir / "report.html";
@@ -481,7 +483,12 @@ void add_demo_command(CLI::App& app) {
   cmd->add_flag("--back-constraints,!--no-back-constraints", args->back_constraints,
                 "Train with back-constraints (the default; see posemap train --help)");
   cmd->add_flag("--foot-lock,!--no-foot-lock", args->foot_lock,
-                "Lock feet in contact and keep them above the floor in the synthesised motion (the default)");
+                "With --source model: lock feet in contact and keep them above the floor in the synthesised motion (the default)");
+  cmd->add_option("--source", args->source,
+                  "Where the synthesised motion's poses come from: captured (the training clips' own frames, jumps "
+                  "blended) or model (the GP mean, the paper's method)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"captured", "model"}));
   cmd->add_flag("--quiet", args->quiet, "No progress line");
   cmd->callback([args] { run_demo(*args); });
 }

@@ -115,8 +115,7 @@ std::string summary(const SynthArgs& a, const model::PoseModel& model, const syn
     out += fmt::format("dynamics path, segment {}: {} steps of the dynamics, residual E = {:.4g} (the chord's: {:.4g})\n", k + 1,
                        r.dynamics[k].steps, r.dynamics[k].energy, r.dynamics[k].chord_energy);
   if (r.metrics) {
-    out += captured ? "against the training clips at the same frame time:\n"
-                    : "against the model's reconstruction of its training clips at the same frame time:\n";
+    out += "against the training clips (as captured) at the same frame time:\n";
     out += motion::metrics_table(*r.metrics);
   }
   out += fmt::format("mean h along the path {:.5g} (straight segments: {:.5g}); latent length {:.4g}, {:.4g} per frame\n",
@@ -193,10 +192,10 @@ void run_synth(const SynthArgs& a, bool frames_given) {
     nlohmann::json j = synth::synth_to_json(r, o);
     j["output"] = a.output;
     if (!a.picture.empty()) j["picture"] = a.picture;
-    std::printf("%s\n", j.dump(2).c_str());
+    std::fprintf(a.output == "-" ? stderr : stdout, "%s\n", j.dump(2).c_str());  // -o -: the BVH is stdout
     return;
   }
-  std::fputs(summary(a, model, r, keys, o, cont).c_str(), stdout);
+  std::fputs(summary(a, model, r, keys, o, cont).c_str(), a.output == "-" ? stderr : stdout);
 }
 
 }  // namespace

@@ -188,6 +188,21 @@ std::vector<motion::Clip> training_reconstruction(const model::PoseModel& model)
   return out;
 }
 
+std::vector<motion::Clip> captured_clips(const model::PoseModel& model) {
+  model.require_motion("the captured clips");
+  const Eigen::MatrixXd Y = model.training_features();
+  std::vector<motion::Clip> out;
+  for (const auto& seg : model.segments()) {
+    motion::Clip c;
+    c.name = seg.name;
+    c.skeleton = model.skeleton();
+    c.frame_time = model.frame_time();
+    c.frames = model.encoding().decode(Y.middleRows(seg.first_row, seg.rows));
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
 double source_frame_time(const model::PoseModel& model) {
   int step = model.segments().empty() ? 1 : std::max(1, model.segments().front().step);
   return model.frame_time() / step;
@@ -569,7 +584,7 @@ class Synthesis {
       }
     }
     r.source = Source::Model;
-    r.metrics = motion::compare_motion(r.clip, feet->clips);
+    r.metrics = motion::compare_motion(r.clip, captured_clips(model));
   }
 };
 

@@ -208,7 +208,7 @@ struct SynthResult {
   double root_anchor_shift = 0.0;        // largest root shift by anchoring it to the feet in contact (units)
   std::vector<double> key_change;        // per key: largest joint displacement by the lock (units)
   std::vector<bool> key_locked;          // per key: a foot was locked or clamped there
-  // The output against the model's reconstruction of its training rows at
+  // The output against the training clips as captured (captured_clips) at
   // the output frame time (motion/metrics.h); empty for models without motion.
   std::optional<motion::MetricsReport> metrics;
 };
@@ -242,6 +242,11 @@ double latent_speed_near(const model::PoseModel& model, const Eigen::Vector2d& x
 // segment at the model's frame time: the reference the synthesised motion is
 // measured against, and where foot contacts are detected.
 std::vector<motion::Clip> training_reconstruction(const model::PoseModel& model);
+
+// The training rows as captured (the features the GP was fitted to, not
+// f(x_i)), one clip per segment at the model's frame time: what the motion
+// metrics compare a synthesised motion with.
+std::vector<motion::Clip> captured_clips(const model::PoseModel& model);
 
 // The frame time of the clips the model was trained on (the rows' frame time
 // over the subsampling step).

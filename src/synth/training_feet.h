@@ -104,6 +104,19 @@ struct TrainingFeet {
       std::nth_element(v.begin(), v.begin() + static_cast<long>(0.95 * static_cast<double>(v.size() - 1)), v.end());
       double p95 = v[static_cast<size_t>(0.95 * static_cast<double>(v.size() - 1))];
       if (p95 > 0) speed_limit = p95;
+      // Timing from the captures, not the reconstruction (issue 24): the
+      // retiming holds each step's fastest joint, so its limit is the p99 of
+      // the captured frames' fastest joint per step, where that is lower.
+      std::vector<double> fastest;
+      for (const motion::Clip& c : captured_clips(model)) {
+        const std::vector<double> f = motion::fastest_joint_speeds(motion::make_track(c, figure.root));
+        fastest.insert(fastest.end(), f.begin(), f.end());
+      }
+      if (!fastest.empty()) {
+        const auto k = static_cast<long>(0.99 * static_cast<double>(fastest.size() - 1));
+        std::nth_element(fastest.begin(), fastest.begin() + k, fastest.end());
+        if (fastest[static_cast<size_t>(k)] > 0) speed_limit = std::min(speed_limit, fastest[static_cast<size_t>(k)]);
+      }
       if (m.root_turn_rate_max > 0) turn_limit = 0.9 * m.root_turn_rate_max;
     }
   }
