@@ -237,7 +237,8 @@ void add_synth_command(CLI::App& app) {
                   "cycle (the captured source; no dynamics needed), or by the mean prediction of the model's "
                   "dynamics (--source model; a model trained with --dynamics 1 or 2)");
   cmd->add_option("--fps", args->fps, "Output frame rate (default: the training clips' own)");
-  cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Model source: do not lock feet in contact or clamp them to the floor");
+  cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Do not lock feet: model source, in contact and clamped to the floor; captured source, the feet in "
+                "contact while a jump is blended");
   cmd->add_option("--min-height", args->min_height,
                   "Confident path: the h(x) floor to keep (default: the lower of the training points' 10th percentile "
                   "and the lowest key, minus 5% of the range)");

@@ -38,6 +38,7 @@
 #include "maps/parts.h"
 #include "model/pose_source.h"
 #include "motion/fk_runtime.h"
+#include "motion/leg_ik.h"
 #include "motion/metrics.h"
 
 namespace posemap::synth::detail {
@@ -313,7 +314,43 @@ class CapturedSynthesis {
     blend_keys(anchors, key_at);
     retime(key_at);
     output();
+    feet_through_blends();
     report(keys, anchors);
+  }
+
+  // A blend moves planted feet with the rest of the pose.  While a jump is
+  // blended, each foot the played frames have in contact stays where its
+  // contact began (the foot lock of method.md §6.5, its blends in and out);
+  // outside the blends, and within two blend times of a key, the captured feet
+  // are left as they are.
+  void feet_through_blends() {
+    if (lib.figure.legs.empty() || r.transitions.empty() || !o.foot_lock) return;
+    const int F = r.clip.frame_count();
+    motion::FootLockOptions fo;
+    fo.clamp = false;
+    std::vector<bool> blended(static_cast<size_t>(F), false);
+    for (const Transition& t : r.transitions) {
+      const int n = static_cast<int>(std::ceil(t.blend_seconds / out_dt));
+      for (int f = t.frame; f <= std::min(F - 1, t.frame + n); ++f) blended[static_cast<size_t>(f)] = true;
+    }
+    // The lock blends in and out over up to twice its blend time.
+    const int w = static_cast<int>(std::ceil(2 * fo.blend_seconds / out_dt)) + 1;
+    for (int k : key_frames)
+      for (int f = std::max(0, k - w); f <= std::min(F - 1, k + w); ++f) blended[static_cast<size_t>(f)] = false;
+    std::vector<std::vector<bool>> contact(lib.figure.legs.size(), std::vector<bool>(static_cast<size_t>(F), false));
+    bool any = false;
+    for (int f = 0; f < F; ++f) {
+      if (!blended[static_cast<size_t>(f)]) continue;
+      const int row = s.row[std::min(static_cast<size_t>(std::lround(at[static_cast<size_t>(f)])), s.size() - 1)];
+      if (row < 0) continue;
+      for (size_t l = 0; l < contact.size(); ++l) {
+        contact[l][static_cast<size_t>(f)] = lib.contact[l][static_cast<size_t>(row)];
+        any = any || contact[l][static_cast<size_t>(f)];
+      }
+    }
+    if (!any) return;
+    r.lock = motion::apply_foot_lock(r.clip, lib.figure, lib.floor, contact, fo);
+    r.foot_lock = true;
   }
 
   void inertialize(const std::vector<size_t>& key_at) {
