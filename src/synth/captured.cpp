@@ -333,24 +333,41 @@ class CapturedSynthesis {
       const int n = static_cast<int>(std::ceil(t.blend_seconds / out_dt));
       for (int f = t.frame; f <= std::min(F - 1, t.frame + n); ++f) blended[static_cast<size_t>(f)] = true;
     }
-    // The lock blends in and out over up to twice its blend time.
-    const int w = static_cast<int>(std::ceil(2 * fo.blend_seconds / out_dt)) + 1;
-    for (int k : key_frames)
-      for (int f = std::max(0, k - w); f <= std::min(F - 1, k + w); ++f) blended[static_cast<size_t>(f)] = false;
-    std::vector<std::vector<bool>> contact(lib.figure.legs.size(), std::vector<bool>(static_cast<size_t>(F), false));
-    bool any = false;
-    for (int f = 0; f < F; ++f) {
-      if (!blended[static_cast<size_t>(f)]) continue;
-      const int row = s.row[std::min(static_cast<size_t>(std::lround(at[static_cast<size_t>(f)])), s.size() - 1)];
-      if (row < 0) continue;
-      for (size_t l = 0; l < contact.size(); ++l) {
-        contact[l][static_cast<size_t>(f)] = lib.contact[l][static_cast<size_t>(row)];
-        any = any || contact[l][static_cast<size_t>(f)];
+    // Keys keep their pose: no lock within w frames of a key, w doubled
+    // until the lock (whose blends stretch with the correction: at most one
+    // leg length per second) leaves every key within 0.5 mm; else no lock.
+    const motion::Clip unlocked = r.clip;
+    const double exact = 0.05 / lib.figure.cm_per_unit;
+    for (int w = static_cast<int>(std::ceil(2 * fo.blend_seconds / out_dt)) + 1; w < 8 * F; w *= 2) {
+      std::vector<bool> on = blended;
+      for (int k : key_frames)
+        for (int f = std::max(0, k - w); f <= std::min(F - 1, k + w); ++f) on[static_cast<size_t>(f)] = false;
+      std::vector<std::vector<bool>> contact(lib.figure.legs.size(), std::vector<bool>(static_cast<size_t>(F), false));
+      bool any = false;
+      for (int f = 0; f < F; ++f) {
+        if (!on[static_cast<size_t>(f)]) continue;
+        const int row = s.row[std::min(static_cast<size_t>(std::lround(at[static_cast<size_t>(f)])), s.size() - 1)];
+        if (row < 0) continue;
+        for (size_t l = 0; l < contact.size(); ++l) {
+          contact[l][static_cast<size_t>(f)] = lib.contact[l][static_cast<size_t>(row)];
+          any = any || contact[l][static_cast<size_t>(f)];
+        }
+      }
+      if (!any) {
+        r.clip = unlocked;
+        return;
+      }
+      r.clip = unlocked;
+      r.lock = motion::apply_foot_lock(r.clip, lib.figure, lib.floor, contact, fo);
+      bool kept = true;
+      for (int k : key_frames) kept = kept && r.lock.frame_change[static_cast<size_t>(k)] <= exact;
+      if (kept) {
+        r.foot_lock = true;
+        return;
       }
     }
-    if (!any) return;
-    r.lock = motion::apply_foot_lock(r.clip, lib.figure, lib.floor, contact, fo);
-    r.foot_lock = true;
+    r.clip = unlocked;
+    r.lock = {};
   }
 
   void inertialize(const std::vector<size_t>& key_at) {
