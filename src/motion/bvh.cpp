@@ -13,6 +13,7 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/utf8.h"
 #include "motion/fk.h"
 
 namespace posemap::motion {
@@ -41,9 +42,11 @@ bool iequals(std::string_view a, std::string_view b) {
   return true;
 }
 
+// Quoted as UTF-8 text (a non-UTF-8 byte or a NUL as \xHH: the message may go into JSON).
 std::string shown(std::string_view token) {
-  if (token.size() > 40) return fmt::format("'{}...'", token.substr(0, 40));
-  return fmt::format("'{}'", token);
+  std::string s = escape_non_utf8(token.substr(0, 40));
+  for (std::size_t at = s.find('\0'); at != std::string::npos; at = s.find('\0', at)) s.replace(at, 1, "\\x00");
+  return "'" + s + (token.size() > 40 ? "...'" : "'");
 }
 
 // Parses a whole token as a finite double (accepts "+1", ".5", "1e-3", "-0.0").
@@ -280,6 +283,13 @@ class HierarchyParser {
       j.name = sk.joints[static_cast<size_t>(j.parent)].name + "_end";
     } else {
       if (name.empty()) lex.error(line, fmt::format("expected a joint name after {}", keyword));
+      // UTF-8 only (the model is JSON): refused here, not after training (issue 25).
+      if (name.find('\0') != std::string_view::npos)
+        lex.error(line, fmt::format("joint name {} contains a NUL byte", shown(name)));
+      if (const std::size_t bad = utf8_invalid_at(name); bad != std::string_view::npos)
+        lex.error(line, fmt::format("joint name {} is not UTF-8 text (byte 0x{:02X} at position {}); posemap reads "
+                                    "names as UTF-8: convert the file (iconv -f latin1 -t utf-8) or rename the joint",
+                                    shown(name), static_cast<unsigned char>(name[bad]), bad + 1));
       if (name.find_first_of("{}") != std::string_view::npos)
         lex.error(line, fmt::format("joint name {} contains a brace", shown(name)));
       if (name.size() > kMaxNameLength)
@@ -524,9 +534,10 @@ Detection detect_reading(const Skeleton& sk, const FrameMatrix& frames) {
   return d;
 }
 
+// The file's stem as UTF-8 text (it goes into JSON): "caf\xE9" for a Latin-1 café.bvh.
 std::string stem_of(const std::string& name) {
   std::string s = std::filesystem::path(name).stem().string();
-  return s.empty() ? name : s;
+  return escape_non_utf8(s.empty() ? name : s);
 }
 
 }  // namespace

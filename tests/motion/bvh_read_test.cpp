@@ -270,6 +270,11 @@ TEST(BvhRead, MalformedInputNamesTheLine) {
        "bad.bvh:9:", "listed twice"},
       {"missing MOTION", g.substr(0, g.find("MOTION")), "bad.bvh:", "missing MOTION"},
       {"brace in name", replace_once(g, "JOINT Spine", "JOINT Spine{{"), "bad.bvh:6:", "contains a brace"},
+      // Issue 25: names are UTF-8 text (the model file is JSON); Latin-1 and NUL are refused.
+      {"latin-1 name", replace_once(g, "JOINT Spine", "JOINT Sp\xEEne"), "bad.bvh:6:",
+       "joint name 'Sp\\xEEne' is not UTF-8 text (byte 0xEE at position 3)"},
+      {"nul in name", replace_once(g, "JOINT Spine", std::string("JOINT Sp\0ine", 12)), "bad.bvh:6:",
+       "joint name 'Sp\\x00ine' contains a NUL byte"},
       {"duplicate name", replace_once(g, "JOINT Spine", "JOINT Hips"), "bad.bvh:6:", "duplicate joint name 'Hips' (first defined at line 2)"},
       {"truncated hierarchy", g.substr(0, g.find("    End Site")), "bad.bvh:", "truncated"},
       {"truncated line", g.substr(0, g.size() - 4), "bad.bvh:20:", "expected 9 values"},
@@ -312,6 +317,15 @@ TEST(BvhRead, AbsurdFrameCountDoesNotAllocate) {
     EXPECT_NE(std::string(e.what()).find("file ends after 2 of the 2147483647 frames"), std::string::npos)
         << e.what();
   }
+}
+
+// Issue 25: a clip's name comes from its file name, and goes into the model
+// file: a Latin-1 file name is escaped, a UTF-8 one kept.
+TEST(BvhRead, ClipNamesFromFileNamesAreUtf8) {
+  EXPECT_EQ(parse_bvh(kGood, "/data/caf\xE9.bvh").name, "caf\\xE9");
+  EXPECT_EQ(parse_bvh(kGood, "/data/caf\xE9.bvh").source_path, "/data/caf\xE9.bvh");
+  EXPECT_EQ(parse_bvh(kGood, "/data/caf\xC3\xA9.bvh").name, "caf\xC3\xA9");
+  EXPECT_NO_THROW(parse_bvh(replace_once(kGood, "JOINT Spine", "JOINT \xC3\x89pine"), "utf8.bvh"));
 }
 
 TEST(BvhRead, ReadErrorsNameTheFile) {
