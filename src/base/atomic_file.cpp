@@ -103,6 +103,39 @@ void check_output_path(const std::filesystem::path& path, std::string_view optio
   if (is_input(st)) fail("{} {}: that is an input of this command; give another output path", option, path.string());
 }
 
+void check_output_writable(const std::filesystem::path& path, std::string_view option) {
+  if (is_stdout_path(path)) return;
+  check_output_path(path, option);
+  const std::filesystem::path dir = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
+  struct stat st{};
+  if (::stat(dir.c_str(), &st) != 0) {
+    const int e = errno;
+    if (e == ENOENT) fail("{} {}: folder {} does not exist", option, path.string(), dir.string());
+    if (e == ENOTDIR) fail("{} {}: {} is not a folder (a part of it is a file)", option, path.string(), dir.string());
+    fail("{} {}: cannot use folder {}: {}", option, path.string(), dir.string(), std::strerror(e));
+  }
+  if (!S_ISDIR(st.st_mode))
+    fail("{} {}: {} is {}, not a folder", option, path.string(), dir.string(),
+         S_ISREG(st.st_mode) ? "a file" : kind_of(st.st_mode));
+  // A file made and dropped there: the permission bits do not tell (root, a
+  // read-only mount, a full disk, ACLs); trying does.
+  int fd = ::open(dir.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0600);
+  int e = fd >= 0 ? 0 : errno;
+  if (fd < 0 && (e == EOPNOTSUPP || e == EISDIR || e == EINVAL)) {  // no O_TMPFILE here: a named one
+    const std::string stem = (dir / ("." + path.filename().string() + ".tmp")).string();
+    SignalHold hold;
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      const std::string tmp = stem + random_suffix();
+      fd = ::open(tmp.c_str(), O_CREAT | O_EXCL | O_WRONLY | O_CLOEXEC, 0600);
+      e = fd >= 0 ? 0 : errno;
+      if (fd >= 0) ::unlink(tmp.c_str());
+      if (e != EEXIST) break;
+    }
+  }
+  if (fd < 0) fail("{} {}: cannot write into folder {}: {}", option, path.string(), dir.string(), std::strerror(e));
+  ::close(fd);
+}
+
 void write_file_atomic(const std::filesystem::path& path, std::string_view content) {
   if (is_stdout_path(path)) {
     write_stdout(content);
@@ -115,14 +148,22 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
   }
   const std::string dir_s = (dir.empty() ? std::filesystem::path(".") : dir).string();
   const std::string stem = dir_s + "/." + path.filename().string() + ".tmp";
+  // The mode (issue 25): a file replaced keeps its permission bits; a new one
+  // gets 0666 less the umask, as any program's output (the kernel applies the
+  // umask to the 0666 given to open).
+  struct stat old{};
+  const bool replacing = ::stat(path.c_str(), &old) == 0 && S_ISREG(old.st_mode);
+  auto keep_mode = [&](int fd) {
+    if (replacing) ::fchmod(fd, old.st_mode & 07777 & ~mode_t{S_ISUID | S_ISGID});
+  };
 
   // An unnamed file first (O_TMPFILE): a write killed even by SIGKILL leaves
   // nothing behind.  It gets a temporary name only for the moment of the
   // rename.
-  int fd = ::open(dir_s.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0644);
+  int fd = ::open(dir_s.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0666);
   if (fd >= 0) {
     write_all(fd, content, path, {});
-    ::fchmod(fd, 0644);
+    keep_mode(fd);
     const std::string proc = "/proc/self/fd/" + std::to_string(fd);
     std::string tmp;
     TempRegistration reg;
@@ -151,17 +192,23 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
     ::close(fd);
   }
 
-  std::string tmpl = stem + "XXXXXX";
+  // A named temporary (not mkstemp: its 0600 would hide the umask).
+  std::string tmpl;
   TempRegistration reg;
   {
     SignalHold hold;  // no signal between creating the file and registering it
-    fd = ::mkstemp(tmpl.data());
-    if (fd < 0) fail("cannot write {}: {}", path.string(), std::strerror(errno));
+    int e = 0;
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      tmpl = stem + random_suffix();
+      fd = ::open(tmpl.c_str(), O_CREAT | O_EXCL | O_WRONLY | O_CLOEXEC, 0666);
+      e = errno;
+      if (fd >= 0 || e != EEXIST) break;
+    }
+    if (fd < 0) fail("cannot write {}: {}", path.string(), std::strerror(e));
     reg = TempRegistration(tmpl);
   }
   write_all(fd, content, path, tmpl);
-  // mkstemp creates 0600; output files are ordinary user files.
-  ::fchmod(fd, 0644);
+  keep_mode(fd);
   if (::close(fd) != 0) {
     int e = errno;
     ::unlink(tmpl.c_str());
@@ -248,9 +295,13 @@ void sweep_orphans(const std::filesystem::path& parent, const std::string& prefi
 
 OutputFolder::OutputFolder(std::filesystem::path dest) : dest_(std::move(dest)) {
   if (dest_.empty()) fail("no output folder given");
+  if (is_stdout_path(dest_))
+    fail("-o -: this command writes a folder of files, which cannot go to standard output; give a folder name "
+         "(./- for a folder named '-')");
   while (!dest_.empty() && !dest_.has_filename() && dest_.has_relative_path()) dest_ = dest_.parent_path();  // "out/"
   struct stat st{};
-  if (::lstat(dest_.c_str(), &st) == 0) {
+  const bool exists = ::lstat(dest_.c_str(), &st) == 0;
+  if (exists) {
     if (S_ISLNK(st.st_mode)) fail("-o {}: it is a symbolic link; give the folder it points to", dest_.string());
     if (!S_ISDIR(st.st_mode)) fail("-o {}: it exists and is {}, not a folder", dest_.string(), kind_of(st.st_mode));
   }
@@ -263,10 +314,21 @@ OutputFolder::OutputFolder(std::filesystem::path dest) : dest_(std::move(dest)) 
   // so a later run can tell it is nobody's and sweep it.
   const std::string prefix = "." + dest_.filename().string() + ".tmp.";
   sweep_orphans(parent, prefix);
-  std::string tmpl = (parent / (prefix + std::to_string(::getpid()) + ".XXXXXX")).string();
+  const std::string stem = (parent / (prefix + std::to_string(::getpid()) + ".")).string();
   SignalHold hold;  // no signal between creating the folder and registering it
-  if (!::mkdtemp(tmpl.data())) fail("cannot create a folder beside {}: {}", dest_.string(), std::strerror(errno));
-  ::chmod(tmpl.c_str(), 0755);  // mkdtemp makes 0700; the outputs are ordinary files
+  // Not mkdtemp (0700): a new folder gets 0777 less the umask, one that
+  // replaces a folder keeps that folder's mode.
+  std::string tmpl;
+  int e = 0;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    tmpl = stem + random_suffix();
+    if (::mkdir(tmpl.c_str(), 0777) == 0) break;
+    e = errno;
+    tmpl.clear();
+    if (e != EEXIST) break;
+  }
+  if (tmpl.empty()) fail("cannot create a folder beside {}: {}", dest_.string(), std::strerror(e));
+  if (exists) ::chmod(tmpl.c_str(), st.st_mode & 07777);
   tmp_ = tmpl;
   regs_.emplace_back(tmp_.string());
 }

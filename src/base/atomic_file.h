@@ -21,6 +21,8 @@ inline constexpr std::uintmax_t kMaxInputBytes = std::uintmax_t{1} << 30;
 
 // Writes `content` to `path` atomically ("-": to standard output); throws
 // posemap::Error naming the path on failure or when check_output_path fails.
+// A new file gets mode 0666 less the umask; a file replaced keeps its
+// permission bits (a 0600 model stays 0600).
 void write_file_atomic(const std::filesystem::path& path, std::string_view content);
 
 // Reads a whole regular file; throws posemap::Error naming the path on
@@ -33,6 +35,12 @@ std::string read_file(const std::filesystem::path& path);
 // has read while input tracking is on.  "-" (standard output) passes.
 // Commands call it before long work so a bad -o fails at once.
 void check_output_path(const std::filesystem::path& path, std::string_view option = "-o");
+
+// check_output_path, and the folder `path` goes into exists and a file can be
+// made there now (one is created and dropped: permission bits alone do not
+// tell, for root or on a read-only mount).  For a command that works long
+// before it writes (train), so a missing or read-only folder fails at once.
+void check_output_writable(const std::filesystem::path& path, std::string_view option = "-o");
 
 // Input tracking: while on, read_file() remembers each file it read (device
 // and inode), and writes onto them are refused.  main() turns it on for the
@@ -55,7 +63,9 @@ namespace posemap {
 // The temporary folder is removed on every exit path the program controls
 // (an exception, Ctrl-C, SIGTERM); only SIGKILL can leave a
 // `.NAME.tmp.PID.*` folder behind, and the next run for the same `dest`
-// removes it once that process is gone.
+// removes it once that process is gone.  "-" is refused (a folder cannot go
+// to standard output).  A new folder gets 0777 less the umask; one replacing
+// a folder keeps that folder's mode.
 class OutputFolder {
  public:
   // Throws Error when `dest` exists and is not a folder (or is a symbolic
