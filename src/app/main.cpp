@@ -32,13 +32,17 @@ int main(int argc, char** argv) {
   posemap::app::add_synth_command(app);
   posemap::app::add_metrics_command(app);
   posemap::app::add_render_command(app);
-  // Ctrl-C / SIGTERM remove temporary outputs; -o may not name an input.
+  // Ctrl-C / SIGTERM / SIGHUP remove temporary outputs; -o may not name an input.
   posemap::install_interrupt_handler();
   posemap::set_input_tracking(true);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const posemap::EndBySignal& e) {
+    // A job stopped by a signal wrote what it had; it still ends as stopped
+    // (130 / 143 / 129 in a shell), so `posemap train && next` goes no further.
+    posemap::end_by_signal(e.signal);
   } catch (const posemap::Error& e) {
     std::fprintf(stderr, "posemap: error: %s\n", e.what());
     return 1;

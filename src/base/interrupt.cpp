@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <csignal>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
 #include <pthread.h>
@@ -23,6 +24,15 @@ std::atomic<int> g_counter{0};
 std::mutex g_slot_mutex;  // registration only, never taken in the handler
 
 std::atomic<std::atomic<bool>*> g_soft{nullptr};
+std::atomic<int> g_soft_signal{0};
+
+// The signals the handler takes (SIGHUP: a closed terminal or ssh session,
+// which must not lose a training run either).
+constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
+
+void add_signals(sigset_t* set) {
+  for (int s : kSignals) sigaddset(set, s);
+}
 
 void write_err(const char* s) {
   ssize_t r = ::write(STDERR_FILENO, s, std::strlen(s));
@@ -74,15 +84,25 @@ void remove_temporaries() {
 extern "C" void on_signal(int sig) {
   std::atomic<bool>* soft = g_soft.exchange(nullptr);
   if (soft) {
+    g_soft_signal.store(sig);
     soft->store(true);
-    write_err(sig == SIGTERM ? "\nposemap: terminated: stopping after this step and writing what there is "
-                               "(send again to quit at once)\n"
-                             : "\nposemap: interrupted: stopping after this step and writing what there is "
-                               "(Ctrl-C again to quit at once)\n");
+    if (sig == SIGHUP) {
+      // The terminal is gone: a write into its pipe must fail, not kill.
+      struct sigaction ign{};
+      ign.sa_handler = SIG_IGN;
+      sigemptyset(&ign.sa_mask);
+      ::sigaction(SIGPIPE, &ign, nullptr);
+    }
+    write_err(sig == SIGINT    ? "\nposemap: interrupted: stopping after this step and writing what there is "
+                                 "(Ctrl-C again to quit at once)\n"
+              : sig == SIGHUP ? "\nposemap: hangup: stopping after this step and writing what there is "
+                                "(send again to quit at once)\n"
+                              : "\nposemap: terminated: stopping after this step and writing what there is "
+                                "(send again to quit at once)\n");
     return;
   }
   remove_temporaries();
-  // The usual status of a signal death (130 / 143 in a shell).
+  // The usual status of a signal death (130 / 143 / 129 in a shell).
   ::signal(sig, SIG_DFL);
   ::raise(sig);
 }
@@ -93,25 +113,44 @@ void install_interrupt_handler() {
   struct sigaction sa{};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
-  sigaddset(&sa.sa_mask, SIGINT);
-  sigaddset(&sa.sa_mask, SIGTERM);
+  add_signals(&sa.sa_mask);
   sa.sa_flags = SA_RESTART;
-  ::sigaction(SIGINT, &sa, nullptr);
-  ::sigaction(SIGTERM, &sa, nullptr);
+  for (int s : kSignals) {
+    struct sigaction old{};
+    if (::sigaction(s, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;  // nohup, `cmd &`
+    ::sigaction(s, &sa, nullptr);
+  }
+}
+
+int soft_stop_signal() { return g_soft_signal.load(); }
+
+void end_by_signal(int sig) {
+  std::fflush(stdout);
+  std::fflush(stderr);
+  remove_temporaries();
+  ::signal(sig, SIG_DFL);
+  sigset_t only;
+  sigemptyset(&only);
+  sigaddset(&only, sig);
+  ::pthread_sigmask(SIG_UNBLOCK, &only, nullptr);
+  ::raise(sig);
+  ::_exit(128 + sig);  // should raise() return
 }
 
 SignalHold::SignalHold() {
   static_assert(sizeof(sigset_t) <= sizeof(old_));
   sigset_t block;
   sigemptyset(&block);
-  sigaddset(&block, SIGINT);
-  sigaddset(&block, SIGTERM);
+  add_signals(&block);
   ::pthread_sigmask(SIG_BLOCK, &block, reinterpret_cast<sigset_t*>(old_));
 }
 
 SignalHold::~SignalHold() { ::pthread_sigmask(SIG_SETMASK, reinterpret_cast<sigset_t*>(old_), nullptr); }
 
-SoftStop::SoftStop(std::atomic<bool>* flag) { g_soft.store(flag); }
+SoftStop::SoftStop(std::atomic<bool>* flag) {
+  g_soft_signal.store(0);
+  g_soft.store(flag);
+}
 SoftStop::~SoftStop() { g_soft.store(nullptr); }
 
 TempRegistration::TempRegistration(const std::string& path) {

@@ -1,9 +1,13 @@
-// Ctrl-C and SIGTERM (issue 14).  Every command gets one handler: it removes
-// the temporary outputs registered below and ends the program with the
-// signal's usual status, so an interrupted command leaves no `.tmp` files or
-// half-built output folders behind.  A long job (train) can ask for a soft
-// stop instead: the first signal only sets its flag and the job winds down
-// and writes what it has; a second signal ends the program at once.
+// Ctrl-C, SIGTERM and SIGHUP (issues 14 and 25).  Every command gets one
+// handler: it removes the temporary outputs registered below and ends the
+// program with the signal's usual status, so an interrupted command leaves
+// no `.tmp` files or half-built output folders behind.  A long job (train)
+// can ask for a soft stop instead: the first signal only sets its flag and
+// the job winds down and writes what it has, then ends as killed by that
+// signal (end_by_signal: 130, 143 or 129 in a shell, so `train && next`
+// does not go on); a second signal ends the program at once.  A signal
+// ignored when posemap starts (nohup, a script's background job) stays
+// ignored.
 #pragma once
 
 #include <atomic>
@@ -11,11 +15,13 @@
 
 namespace posemap {
 
-// Installs the SIGINT/SIGTERM handler (main() calls it once).
+// Installs the SIGINT/SIGTERM/SIGHUP handler (main() calls it once).
 void install_interrupt_handler();
 
-// While alive, the first SIGINT/SIGTERM sets `flag` (and says so on stderr)
-// instead of ending the program.
+// While alive, the first SIGINT/SIGTERM/SIGHUP sets `flag` (and says so on
+// stderr) instead of ending the program.  After a SIGHUP, SIGPIPE is ignored:
+// a closed terminal's pipe (`train | tee log`) must not kill the job while it
+// writes its model.
 class SoftStop {
  public:
   explicit SoftStop(std::atomic<bool>* flag);
@@ -24,7 +30,20 @@ class SoftStop {
   SoftStop& operator=(const SoftStop&) = delete;
 };
 
-// While alive, SIGINT/SIGTERM are held back (blocked, delivered when it
+// The signal that set a soft stop's flag (0: none yet).
+int soft_stop_signal();
+
+// Thrown by a job that stopped softly and wrote its output; main() catches it
+// and calls end_by_signal.
+struct EndBySignal {
+  int signal = 0;
+};
+
+// Flushes standard output and error and ends the program as killed by `sig`
+// (its default action), or with status 128 + sig if that does not end it.
+[[noreturn]] void end_by_signal(int sig);
+
+// While alive, SIGINT/SIGTERM/SIGHUP are held back (blocked, delivered when it
 // ends).  Wrap "create a temporary, then register it" in one so a signal
 // cannot fall between the two and leave an unregistered temporary.
 class SignalHold {

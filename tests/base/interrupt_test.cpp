@@ -35,7 +35,7 @@ TEST(Interrupt, FirstSignalStopsSoftlySecondEndsAtOnceRemovingTemporaries) {
   const fs::path dir = fs::temp_directory_path() / ("posemap_interrupt_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const fs::path folder = dir / ".out.tmp1", file = folder / "a.png";
-  for (int sig : {SIGINT, SIGTERM}) {
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {  // SIGHUP as SIGTERM (issue 25)
     fs::create_directories(folder);
     std::ofstream(file) << "partial";
     const int status = in_child([&] {
@@ -45,6 +45,7 @@ TEST(Interrupt, FirstSignalStopsSoftlySecondEndsAtOnceRemovingTemporaries) {
       SoftStop soft(&stop);
       ::raise(sig);
       if (!stop.load()) ::_exit(3);  // the first signal did not set the flag
+      if (soft_stop_signal() != sig) ::_exit(5);
       ::raise(sig);                  // the second must end the program here
       ::_exit(4);
     });
@@ -64,6 +65,37 @@ TEST(Interrupt, FirstSignalStopsSoftlySecondEndsAtOnceRemovingTemporaries) {
   EXPECT_TRUE(WIFSIGNALED(status));
   EXPECT_TRUE(fs::exists(folder));
   fs::remove_all(dir);
+}
+
+// A job that stopped softly ends as killed by its signal after writing
+// (130 / 143 / 129 in a shell), so `posemap train && next` does not go on.
+TEST(Interrupt, EndBySignalEndsAsKilledByTheSignal) {
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    const int status = in_child([&] {
+      install_interrupt_handler();
+      std::atomic<bool> stop{false};
+      SoftStop soft(&stop);
+      ::raise(sig);
+      if (!stop.load()) ::_exit(3);
+      end_by_signal(soft_stop_signal());
+    });
+    ASSERT_TRUE(WIFSIGNALED(status)) << "signal " << sig << ": exit status " << WEXITSTATUS(status);
+    EXPECT_EQ(WTERMSIG(status), sig);
+  }
+}
+
+// A signal ignored when posemap starts (nohup) stays ignored.
+TEST(Interrupt, AnIgnoredSignalStaysIgnored) {
+  const int status = in_child([] {
+    ::signal(SIGHUP, SIG_IGN);
+    install_interrupt_handler();
+    std::atomic<bool> stop{false};
+    SoftStop soft(&stop);
+    ::raise(SIGHUP);
+    ::_exit(stop.load() ? 6 : 0);  // the handler took it: nohup would not hold
+  });
+  ASSERT_TRUE(WIFEXITED(status)) << status;
+  EXPECT_EQ(WEXITSTATUS(status), 0);
 }
 
 }  // namespace
