@@ -25,21 +25,25 @@ struct LatentArgs {
 };
 
 void run_latent(const LatentArgs& a) {
+  if (is_stdout_path(a.output) && is_stdout_path(a.values))
+    fail("-o - and --values -: only one output can go to standard output");
+  // The summary goes to stderr when an output goes to stdout (-o -, --values -).
+  FILE* summary = is_stdout_path(a.output) || is_stdout_path(a.values) ? stderr : stdout;
   model::PoseModel model = model::PoseModel::load(a.model);
   if (a.margin < 0 || a.margin > 1) fail("--margin {}: expected a fraction between 0 and 1", a.margin);
   maps::LatentField field = maps::compute_latent_field(model, a.grid, a.margin);
   maps::LatentPictureOptions o;
   o.size = a.size;
   maps::render_latent_picture(model, field, o).write_png(a.output);
-  std::printf("%s", fmt::format("wrote {}: h(x) on a {}x{} grid over x1 [{:.4g}, {:.4g}], x2 [{:.4g}, {:.4g}]; "
-                                "h from {:.5g} to {:.5g}; {} training points in {} clip(s)\n",
-                                a.output, a.grid, a.grid, field.grid.box.x0, field.grid.box.x1, field.grid.box.y0,
-                                field.grid.box.y1, field.min, field.max, model.latent().rows(),
-                                model.segments().size())
-                        .c_str());
+  std::fputs(fmt::format("wrote {}: h(x) on a {}x{} grid over x1 [{:.4g}, {:.4g}], x2 [{:.4g}, {:.4g}]; "
+                         "h from {:.5g} to {:.5g}; {} training points in {} clip(s)\n",
+                         a.output, a.grid, a.grid, field.grid.box.x0, field.grid.box.x1, field.grid.box.y0,
+                         field.grid.box.y1, field.min, field.max, model.latent().rows(), model.segments().size())
+                 .c_str(),
+             summary);
   if (!a.values.empty()) {
     write_file_atomic(a.values, maps::latent_field_to_json(model, field).dump() + "\n");
-    std::printf("%s", fmt::format("wrote {}: the raw grid of h(x)\n", a.values).c_str());
+    std::fputs(fmt::format("wrote {}: the raw grid of h(x)\n", a.values).c_str(), summary);
   }
 }
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "app/commands.h"
+#include "base/atomic_file.h"
 #include "base/error.h"
 #include "model/pose_model.h"
 #include "motion/bvh.h"
@@ -52,9 +53,11 @@ void run_reconstruct(const ReconstructArgs& args) {
   motion::write_bvh(args.output, clip);
   Eigen::VectorXd var;
   model.predict(x, nullptr, &var);
-  std::printf("%s", fmt::format("wrote {}: the pose at ({}), variance σ² {:.6g}, height h {:.6g}\n", args.output,
-                                fmt::join(coords, ", "), var(0), model.height(x)(0))
-                        .c_str());
+  // The summary goes to stderr when the BVH went to stdout (-o -).
+  std::fputs(fmt::format("wrote {}: the pose at ({}), variance σ² {:.6g}, height h {:.6g}\n", args.output,
+                         fmt::join(coords, ", "), var(0), model.height(x)(0))
+                 .c_str(),
+             is_stdout_path(args.output) ? stderr : stdout);
 }
 
 }  // namespace
