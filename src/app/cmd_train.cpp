@@ -15,11 +15,14 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "app/commands.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/interrupt.h"
 #include "base/progress.h"
+#include "base/utf8.h"
 #include "model/pose_model.h"
 #include "gp/gpdm.h"
 #include "gp/sgplvm.h"
@@ -71,16 +74,48 @@ void check_rig_size(const motion::Clip& clip, const std::string& path) {
 }
 
 // --checkpoint: the model so far is written to -o (atomically) every so
-// many seconds, so a run killed later can go on with --resume -o.
+// many seconds, so a run killed later can go on with --resume -o.  Its
+// record keeps what --resume needs to go on alike (back-constraints).  A
+// checkpoint that cannot be written (a full disk for a moment) is a warning:
+// the run goes on, and the final save says whether the model was kept.
 using GpPtr = std::shared_ptr<const gp::LatentGp>;
 void add_checkpoints(const TrainArgs& args, gp::TrainOptions& train, const std::function<model::PoseModel(GpPtr)>& wrap) {
   if (args.checkpoint <= 0) return;
   train.checkpoint_seconds = args.checkpoint;
-  train.checkpoint = [&args, wrap](GpPtr g) {
+  train.checkpoint = [&args, wrap, failed = std::make_shared<std::string>()](GpPtr g) {
     model::PoseModel m = wrap(std::move(g));
-    m.set_training_info({{"checkpoint", true}, {"optimizer", args.optimizer}});
-    m.save(args.output);
+    m.set_training_info({{"checkpoint", true},
+                         {"optimizer", args.optimizer},
+                         {"mode", args.plain ? "plain" : "scaled"},
+                         {"back_constraints", args.back_constraints}});
+    try {
+      m.save(args.output);
+      if (!failed->empty()) std::fprintf(stderr, "\nposemap: checkpoint written again to %s\n", args.output.c_str());
+      failed->clear();
+    } catch (const std::exception& e) {
+      if (*failed != e.what())  // once per cause, not every few seconds
+        std::fprintf(stderr, "\nposemap: warning: checkpoint not written: %s; training goes on\n", e.what());
+      *failed = e.what();
+    }
   };
+}
+
+// A resumed model goes on as it was trained: with back-constraints when its
+// record says so (issue 25: --resume once dropped them silently), in the
+// mode it was trained in.
+void resume_as_trained(TrainArgs& args, const model::PoseModel& m) {
+  const nlohmann::json& t = m.training_info();
+  if (!t.is_object()) return;
+  const auto bc = t.find("back_constraints");
+  if (bc != t.end() && bc->is_boolean() && bc->get<bool>() && !args.back_constraints) {
+    std::fprintf(stderr, "posemap: note: %s was trained with --back-constraints; training goes on with them\n",
+                 args.resume.c_str());
+    args.back_constraints = true;
+  } else if (bc == t.end() && !args.back_constraints) {
+    std::fprintf(stderr, "posemap: note: %s does not record whether it was trained with --back-constraints; give "
+                 "--back-constraints to go on with them\n", args.resume.c_str());
+  }
+  if (const auto mode = t.find("mode"); mode != t.end() && *mode == "plain") args.plain = true;
 }
 
 // --resume MODEL: the model's own data and parameters are the start; no
@@ -281,7 +316,27 @@ motion::Dataset read_dataset(const TrainArgs& args) {
   return data;
 }
 
-// Saves the model with its training record and prints the summary (or JSON).
+// Saves the model to -o; when that fails after all (a full disk), the model
+// is not lost: it goes to $TMPDIR/posemap-rescue-PID.json, the error says
+// where, and the command still fails.
+void save_or_rescue(const model::PoseModel& model, const std::string& output) {
+  try {
+    model.save(output);
+  } catch (const std::exception& e) {
+    const std::filesystem::path rescue =
+        std::filesystem::temp_directory_path() / fmt::format("posemap-rescue-{}.json", ::getpid());
+    try {
+      model.save(rescue);
+    } catch (const std::exception& again) {
+      fail("{}; the trained model could not be saved to {} either: {}", e.what(), rescue.string(), again.what());
+    }
+    fail("{}; the trained model was saved to {} instead (move it into place, or go on with: posemap train "
+         "--resume {} -o MODEL)", e.what(), rescue.string(), rescue.string());
+  }
+}
+
+// Saves the model with its training record and prints the summary (or
+// JSON): to stdout, or to stderr when the model itself went to stdout (-o -).
 void write_and_report(const TrainArgs& args, model::PoseModel& model, const gp::TrainReport& report,
                       const motion::Dataset* data, bool interrupted) {
   const gp::LatentGp& gp = model.gp();
@@ -304,14 +359,19 @@ void write_and_report(const TrainArgs& args, model::PoseModel& model, const gp::
                          {"E", report.peer_objective}};
   const model::TrajectoryTears tears = data ? model::trajectory_tears(model) : model::TrajectoryTears{};
   if (data) info["trajectory_tears"] = {{"tears", tears.tears}, {"steps", tears.steps}};
-  if (data && !data->notes.empty()) info["retargeted"] = data->notes;
-  if (!args.resume.empty()) info["resumed_from"] = args.resume;
+  // Paths and notes as UTF-8 (JSON cannot hold a Latin-1 file name).
+  if (data && !data->notes.empty()) {
+    info["retargeted"] = nlohmann::json::array();
+    for (const std::string& n : data->notes) info["retargeted"].push_back(escape_non_utf8(n));
+  }
+  if (!args.resume.empty()) info["resumed_from"] = escape_non_utf8(args.resume);
   model.set_training_info(info);
-  model.save(args.output);
+  save_or_rescue(model, args.output);
 
+  FILE* summary = is_stdout_path(args.output) ? stderr : stdout;
   if (args.json) {
     nlohmann::json out = info;
-    out["model"] = args.output;
+    out["model"] = escape_non_utf8(args.output);
     out["rows"] = gp.rows();
     out["features"] = gp.features();
     out["latent_dim"] = gp.latent_dim();
@@ -319,44 +379,86 @@ void write_and_report(const TrainArgs& args, model::PoseModel& model, const gp::
     out["beta"] = gp.beta();
     out["gamma"] = gp.gamma();
     out["interrupted"] = interrupted;
-    std::printf("%s\n", out.dump(2).c_str());
+    std::fprintf(summary, "%s\n", out.dump(2).c_str());
   } else {
-    std::printf("%s", fmt::format("wrote {}: {} rows × {} features, latent dimension {}, {} model{}\n"
-                                  "{} {} iterations ({} evaluations, {:.2f} s, {}): L_GP {:.6g}, E {:.6g} "
-                                  "(from {:.6g})\nα {:.6g}, β {:.6g} (noise variance {:.3g}), γ {:.6g}\n",
-                                  args.output, gp.rows(), gp.features(), gp.latent_dim(),
-                                  args.plain ? "plain" : "scaled",
-                                  gp.dynamics() ? ", GPDM dynamics " + gp.dynamics()->name() : std::string(),
-                                  gp::optimizer_name(report.optimizer), report.iterations,
-                                  report.evaluations, report.seconds, gp::stop_reason_name(report.reason), l_gp,
-                                  report.peer_objective, report.initial_objective, gp.alpha(), gp.beta(),
-                                  1.0 / gp.beta(), gp.gamma())
-                          .c_str());
+    std::string text = fmt::format("wrote {}: {} rows × {} features, latent dimension {}, {} model{}\n"
+                                   "{} {} iterations ({} evaluations, {:.2f} s, {}): L_GP {:.6g}, E {:.6g} "
+                                   "(from {:.6g})\nα {:.6g}, β {:.6g} (noise variance {:.3g}), γ {:.6g}\n",
+                                   args.output, gp.rows(), gp.features(), gp.latent_dim(),
+                                   args.plain ? "plain" : "scaled",
+                                   gp.dynamics() ? ", GPDM dynamics " + gp.dynamics()->name() : std::string(),
+                                   gp::optimizer_name(report.optimizer), report.iterations,
+                                   report.evaluations, report.seconds, gp::stop_reason_name(report.reason), l_gp,
+                                   report.peer_objective, report.initial_objective, gp.alpha(), gp.beta(),
+                                   1.0 / gp.beta(), gp.gamma());
     if (data)
-      std::printf("%s", fmt::format("trajectories: {} of {} steps between consecutive frames jump over 10 % of the "
-                                    "latent box{}\n",
-                                    tears.tears, tears.steps,
-                                    tears.tears > 0 && !args.back_constraints ? " (--back-constraints keeps clips in one piece)"
-                                                                               : "")
-                            .c_str());
+      text += fmt::format("trajectories: {} of {} steps between consecutive frames jump over 10 % of the latent "
+                          "box{}\n",
+                          tears.tears, tears.steps,
+                          tears.tears > 0 && !args.back_constraints ? " (--back-constraints keeps clips in one piece)"
+                                                                     : "");
+    std::fputs(text.c_str(), summary);
   }
 }
 
-void run_train(const TrainArgs& args) {
+// What can be refused before anything is read.  The output first: its
+// folder must exist and take a file now, not after the last iteration
+// (issue 25: a missing or read-only folder lost the whole run).
+void check_args(const TrainArgs& args) {
   if (args.latent_dim < 1) fail("--latent-dim {}: expected at least 1", args.latent_dim);
   if (args.iterations < 0) fail("--iterations {}: expected at least 0", args.iterations);
   if (args.every < 1) fail("--every {}: expected a whole number of at least 1", args.every);
-  gp::OptimizerKind optimizer = gp::parse_optimizer_name(args.optimizer);
   if (args.scales != "joint" && args.scales != "profile")
     fail("--scales '{}': expected joint or profile", args.scales);
-  check_output_path(args.output);  // before the work, not after it
+  check_output_writable(args.output);
   if (args.checkpoint < 0) fail("--checkpoint {}: expected seconds > 0", args.checkpoint);
-  std::optional<model::PoseModel> resumed = load_resume(args);
+  if (args.checkpoint > 0 && is_stdout_path(args.output))
+    fail("--checkpoint writes the model so far to -o: give a file, not -o -");
   if (!args.matrix.empty() && !args.inputs.empty())
     fail("give either BVH clips or --matrix FILE, not both");
-  if (!resumed && args.matrix.empty() && args.inputs.empty()) fail("nothing to train on: give BVH clips or --matrix FILE");
+  if (args.resume.empty() && args.matrix.empty() && args.inputs.empty())
+    fail("nothing to train on: give BVH clips or --matrix FILE");
   if (!args.matrix.empty() && (!args.frames.empty() || args.every != 1))
     fail("--frames and --every apply to BVH clips, not to --matrix");
+}
+
+// The training itself: the resumed model further, or a new one of the clips
+// or the matrix (with checkpoints if asked).
+model::PoseModel train_model(const TrainArgs& args, const std::optional<model::PoseModel>& resumed,
+                             const std::optional<motion::Dataset>& data, const Eigen::MatrixXd& Y,
+                             const gp::SgplvmOptions& options, gp::TrainOptions& train,
+                             const gp::ModelChoice& choice, gp::TrainReport& report) {
+  if (resumed) {
+    add_checkpoints(args, train, [&](GpPtr g) { return rewrap(*resumed, std::move(g)); });
+    return rewrap(*resumed, train_resumed(*resumed, args.resume, train, report));
+  }
+  if (data) {
+    const motion::EncodingKind enc_kind = motion::parse_encoding_name(args.encoding);
+    if (args.checkpoint > 0) {
+      auto enc = std::make_shared<motion::Encoding>(motion::Encoding::fit(enc_kind, *data));
+      add_checkpoints(args, train, [&data, enc](GpPtr g) {
+        return model::PoseModel(data->skeleton, data->frame_time, data->segments, *enc, std::move(g));
+      });
+    }
+    model::TrainedPoseModel t = model::train_pose_model(*data, enc_kind, options, train, choice);
+    report = t.report;
+    return std::move(t.model);
+  }
+  motion::Segment seg;
+  seg.name = escape_non_utf8(std::filesystem::path(args.matrix).stem().string());
+  seg.rows = static_cast<int>(Y.rows());
+  add_checkpoints(args, train, [seg](GpPtr g) { return model::PoseModel::matrix_model({seg}, std::move(g)); });
+  gp::TrainedGp g = gp::train_latent_gp(Y, options, train, choice);
+  report = g.report;
+  return model::PoseModel::matrix_model({seg}, std::move(g.gp));
+}
+
+void run_train(const TrainArgs& given) {
+  check_args(given);
+  gp::OptimizerKind optimizer = gp::parse_optimizer_name(given.optimizer);
+  TrainArgs args = given;
+  std::optional<model::PoseModel> resumed = load_resume(args);
+  if (resumed) resume_as_trained(args, *resumed);
 
   gp::SgplvmOptions options;
   options.dynamics = gp::parse_dynamics(args.dynamics);
@@ -424,40 +526,20 @@ void run_train(const TrainArgs& args) {
   };
   g_stop = false;
   train.optimizer_options.stop = &g_stop;
-  // Ctrl-C or SIGTERM: stop at the next step and write the best model so
-  // far; a second one ends the program (base/interrupt.h).
+  // Ctrl-C, SIGTERM or SIGHUP: stop at the next step and write the best
+  // model so far; a second one ends the program (base/interrupt.h).
   SoftStop soft_stop(&g_stop);
   gp::TrainReport report;
-  std::optional<model::PoseModel> model;
-  if (resumed) {
-    add_checkpoints(args, train, [&](GpPtr g) { return rewrap(*resumed, std::move(g)); });
-    model.emplace(rewrap(*resumed, train_resumed(*resumed, args.resume, train, report)));
-  } else if (data) {
-    const motion::EncodingKind enc_kind = motion::parse_encoding_name(args.encoding);
-    if (args.checkpoint > 0) {
-      auto enc = std::make_shared<motion::Encoding>(motion::Encoding::fit(enc_kind, *data));
-      add_checkpoints(args, train, [&data, enc](GpPtr g) {
-        return model::PoseModel(data->skeleton, data->frame_time, data->segments, *enc, std::move(g));
-      });
-    }
-    model::TrainedPoseModel t = model::train_pose_model(*data, enc_kind, options, train, choice);
-    model.emplace(std::move(t.model));
-    report = t.report;
-  } else {
-    motion::Segment seg;
-    seg.name = std::filesystem::path(args.matrix).stem().string();
-    seg.rows = static_cast<int>(Y.rows());
-    add_checkpoints(args, train, [seg](GpPtr g) { return model::PoseModel::matrix_model({seg}, std::move(g)); });
-    gp::TrainedGp g = gp::train_latent_gp(Y, options, train, choice);
-    report = g.report;
-    model.emplace(model::PoseModel::matrix_model({seg}, std::move(g.gp)));
-  }
+  model::PoseModel model = train_model(args, resumed, data, Y, options, train, choice, report);
   bool interrupted = report.reason == gp::StopReason::Stopped && g_stop.load();
   progress.finish(interrupted ? fmt::format("interrupted at iteration {}; writing the best model so far "
                                             "(continue with: posemap train --resume {} -o MODEL)",
                                             report.iterations, args.output)
                               : std::string());
-  write_and_report(args, *model, report, data ? &*data : nullptr, interrupted);
+  write_and_report(args, model, report, data ? &*data : nullptr, interrupted);
+  // Stopped by a signal: the model is written, and the run still ends as
+  // stopped (130 / 143 / 129), so `train && next` does not go on (issue 25).
+  if (g_stop.load() && soft_stop_signal() != 0) throw EndBySignal{soft_stop_signal()};
 }
 
 }  // namespace

@@ -98,6 +98,45 @@ TEST_F(CliMotion, BadInputFailsNamingTheLineAndWritesNothing) {
   EXPECT_NE(reading.code, 0);
 }
 
+// Issue 25: a name that is not UTF-8 cannot go into the JSON model file.  A
+// Latin-1 joint name is refused by every reader, with the file and line, at
+// once (train used to run every iteration, then die with json type_error
+// 316); a Latin-1 file name trains, its clip named with the byte escaped.
+TEST_F(CliMotion, ALatin1JointNameIsRefusedWithTheLine) {
+  write_file_atomic(path("latin1.bvh"),
+                    "HIERARCHY\nROOT Hanche\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\nJOINT \xC9paule\n{\n"
+                    "OFFSET 0 1 0\nCHANNELS 1 Xrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n}\nMOTION\nFrames: 3\n"
+                    "Frame Time: 0.1\n0 0\n1 1\n2 2\n");
+  const std::string in = shq(path("latin1.bvh"));
+  for (const std::string& cmd : {"inspect " + in, "convert " + in + " -o " + shq(path("out.bvh")),
+                                 "train " + in + " --iterations 5 -o " + shq(path("m.json"))}) {
+    SCOPED_TRACE(cmd);
+    CliResult r = run(cmd);
+    EXPECT_EQ(r.code, 1) << r.output;
+    EXPECT_NE(r.output.find("latin1.bvh:6: joint name '\\xC9paule' is not UTF-8 text"), std::string::npos)
+        << r.output;
+    EXPECT_EQ(r.output.find("internal error"), std::string::npos) << r.output;
+  }
+  EXPECT_FALSE(fs::exists(path("out.bvh")));
+  EXPECT_FALSE(fs::exists(path("m.json")));
+}
+
+TEST_F(CliMotion, ALatin1FileNameTrainsWithItsNameEscaped) {
+  ASSERT_EQ(run("samples -o " + shq(path("samples"))).code, 0);
+  const std::string clip = path("caf\xE9.bvh"), model = path("mod\xE8le.json");
+  fs::copy_file(path("samples/walk.bvh"), clip);
+  CliResult r = run(fmt::format("train {} --every 4 --iterations 3 --json -o {}", shq(clip), shq(model)), false);
+  ASSERT_EQ(r.code, 0) << run(fmt::format("train {} --every 4 --iterations 3 -o {}", shq(clip), shq(model))).output;
+  const nlohmann::json summary = nlohmann::json::parse(r.output);
+  EXPECT_EQ(summary["model"], path("mod\\xE8le.json"));
+  const nlohmann::json file = nlohmann::json::parse(read_file(model));
+  EXPECT_EQ(file["segments"][0]["name"], "caf\\xE9");
+  // The escaped name is the clip's name everywhere (--frames, keys).
+  CliResult f = run(fmt::format("train {} --frames 'caf\\xE9:0:40' --every 4 --iterations 2 -o {}", shq(clip),
+                                shq(path("m2.json"))));
+  EXPECT_EQ(f.code, 0) << f.output;
+}
+
 TEST_F(CliMotion, ConvertTrimsAndSubsamples) {
   POSEMAP_REQUIRE_MOCAP();
   const std::string in = mocap("cmu_max/131_01.bvh");

@@ -15,6 +15,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -22,6 +23,7 @@
 #include <vector>
 
 #include "base/atomic_file.h"
+#include "model/pose_model.h"
 #include "motion/bvh.h"
 #include "cli_runner.h"
 #include "test_support.h"
@@ -33,10 +35,12 @@ namespace fs = std::filesystem;
 // shq, run, CliResult, mocap_dir, ... (cli_runner.h, test_support.h).
 using namespace testing;
 
-// posemap ARGS in the background, stdout and stderr into `log`.
-pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
+// posemap ARGS in the background, stdout and stderr into `log` (with
+// TMPDIR=`tmpdir` if given).
+pid_t spawn(const std::vector<std::string>& args, const fs::path& log, const std::string& tmpdir = {}) {
   pid_t pid = ::fork();
   if (pid == 0) {
+    if (!tmpdir.empty()) ::setenv("TMPDIR", tmpdir.c_str(), 1);
     int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     ::dup2(fd, 1);
     ::dup2(fd, 2);
@@ -66,6 +70,22 @@ int wait_status(pid_t pid) {
   ::waitpid(pid, &status, 0);
   return status;
 }
+
+// What `posemap ARGS` writes to stderr (its stdout dropped).
+std::string stderr_of(const std::string& args) {
+  std::string out;
+  FILE* p = popen((shq(posemap_binary().string()) + " " + args + " 2>&1 >/dev/null").c_str(), "r");
+  if (!p) return out;
+  char buf[4096];
+  for (size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  pclose(p);
+  return out;
+}
+
+bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+// A log the child may not have opened yet ("" then).
+std::string log_of(const std::string& log) { return fs::exists(log) ? read_file(log) : std::string(); }
 
 std::map<std::string, std::string> folder_contents(const fs::path& dir) {
   std::map<std::string, std::string> out;
@@ -228,7 +248,8 @@ TEST_F(CliOutputs, SigtermEndsTrainWithTheModelSoFarAndResumeGoesOn) {
   EXPECT_TRUE(checkpoint["training"]["checkpoint"].get<bool>());
   ::kill(pid, SIGTERM);
   const int status = wait_status(pid);
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << "\n" << read_file(path("train.log"));
+  // Ends as stopped (143 in a shell) after writing its model (issue 25).
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM) << status << "\n" << read_file(path("train.log"));
   EXPECT_NE(read_file(path("train.log")).find("interrupted at iteration"), std::string::npos);
   const nlohmann::json stopped = nlohmann::json::parse(read_file(out));
   EXPECT_EQ(stopped["training"]["stop_reason"], "stopped");
@@ -263,7 +284,7 @@ TEST_F(CliOutputs, SparseTrainingCheckpointsStopsOnSigtermAndResumes) {
   EXPECT_EQ(checkpoint["gp"]["kind"], "sparse") << checkpoint["gp"].dump().substr(0, 200);
   ::kill(pid, SIGTERM);
   const int status = wait_status(pid);
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status << "\n" << read_file(path("sparse.log"));
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM) << status << "\n" << read_file(path("sparse.log"));
   const nlohmann::json stopped = nlohmann::json::parse(read_file(out));
   EXPECT_EQ(stopped["training"]["stop_reason"], "stopped");
   EXPECT_EQ(stopped["gp"]["kind"], "sparse");
@@ -322,6 +343,149 @@ TEST_F(CliOutputs, EarlyClearFailures) {
   EXPECT_EQ(m.code, 1) << m.output;
   EXPECT_NE(m.output.find("overflow.json: not a valid model file"), std::string::npos) << m.output;
   EXPECT_EQ(m.output.find("internal error"), std::string::npos) << m.output;
+}
+
+// Issue 25: with -o - the data alone goes to standard output (the summary to
+// stderr), and a folder output refuses "-".
+TEST_F(CliOutputs, DashPutsOnlyTheDataOnStandardOutput) {
+  const std::string w = shq(walk()), m = shq(model());
+  CliResult t = run(fmt::format("train {} -o - --every 4 --iterations 3", w), false);
+  ASSERT_EQ(t.code, 0) << t.output.substr(0, 300);
+  write_file_atomic(path("stdout-model.json"), t.output);
+  EXPECT_NO_THROW((void)model::PoseModel::load(path("stdout-model.json"))) << t.output.substr(0, 300);
+  EXPECT_TRUE(has(stderr_of(fmt::format("train {} -o - --every 4 --iterations 3", w)), "wrote -: "));
+  CliResult tj = run(fmt::format("train {} -o - --every 4 --iterations 3 --json", w), false);
+  ASSERT_EQ(tj.code, 0);
+  EXPECT_TRUE(nlohmann::json::parse(tj.output).contains("gp")) << "stdout is not the model alone";
+  EXPECT_TRUE(has(run(fmt::format("train {} -o - --checkpoint 5", w)).output, "--checkpoint"));
+
+  CliResult r = run(fmt::format("reconstruct {} --at 0,0 -o -", m), false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(motion::parse_bvh(r.output, "stdout").frame_count(), 1);
+  EXPECT_TRUE(has(stderr_of(fmt::format("reconstruct {} --at 0,0 -o -", m)), "wrote -: the pose at"));
+
+  const std::string keys = "--key frame:walk:0 --key frame:walk:20";
+  CliResult sy = run(fmt::format("synth {} {} -o -", m, keys), false);
+  ASSERT_EQ(sy.code, 0) << run(fmt::format("synth {} {} -o -", m, keys)).output.substr(0, 2000);
+  EXPECT_GT(motion::parse_bvh(sy.output, "stdout").frame_count(), 1);
+  CliResult syj = run(fmt::format("synth {} {} -o - --json", m, keys), false);
+  ASSERT_EQ(syj.code, 0);
+  EXPECT_GT(motion::parse_bvh(syj.output, "stdout").frame_count(), 1);
+
+  CliResult v = run(fmt::format("latent {} --grid 10 --size 100 -o {} --values -", m, shq(path("l.png"))), false);
+  ASSERT_EQ(v.code, 0) << v.output;
+  EXPECT_NO_THROW({
+    const nlohmann::json j = nlohmann::json::parse(v.output);
+    EXPECT_FALSE(j.is_null());
+  }) << v.output.substr(0, 300);
+  CliResult png = run(fmt::format("latent {} --grid 10 --size 100 -o -", m), false);
+  ASSERT_EQ(png.code, 0);
+  EXPECT_EQ(png.output.substr(0, 8), "\x89PNG\r\n\x1a\n");
+  EXPECT_EQ(png.output.find("wrote"), std::string::npos);
+  CliResult both = run(fmt::format("latent {} --grid 10 -o - --values -", m));
+  EXPECT_EQ(both.code, 1) << both.output;
+
+  const bool dash_before = fs::exists("-");
+  CliResult mp = run(fmt::format("maps {} --base mean --grid 8 --size 80 -o -", m));
+  EXPECT_EQ(mp.code, 1) << mp.output;
+  EXPECT_TRUE(has(mp.output, "-o -: this command writes a folder of files")) << mp.output;
+  EXPECT_EQ(fs::exists("-"), dash_before) << "maps made a folder named '-'";
+}
+
+// Issue 25: train checks that -o can be written before it trains, not after.
+TEST_F(CliOutputs, TrainChecksItsOutputFolderBeforeTraining) {
+  CliResult missing = run(fmt::format("train {} -o {} --iterations 50", shq(walk()), shq(path("nosuch/m.json"))));
+  EXPECT_EQ(missing.code, 1) << missing.output;
+  EXPECT_TRUE(has(missing.output, "folder " + path("nosuch") + " does not exist")) << missing.output;
+  EXPECT_FALSE(has(missing.output, "training")) << "it trained first:\n" << missing.output;
+  write_file_atomic(path("plain-file"), "x\n");
+  CliResult file = run(fmt::format("train {} -o {} --iterations 50", shq(walk()), shq(path("plain-file/m.json"))));
+  EXPECT_EQ(file.code, 1) << file.output;
+  EXPECT_TRUE(has(file.output, path("plain-file") + " is a file, not a folder")) << file.output;
+  if (::geteuid() != 0) {  // root may write into a read-only folder
+    fs::create_directories(path("readonly"));
+    ::chmod(path("readonly").c_str(), 0555);
+    CliResult ro = run(fmt::format("train {} -o {} --iterations 50", shq(walk()), shq(path("readonly/m.json"))));
+    EXPECT_EQ(ro.code, 1) << ro.output;
+    EXPECT_TRUE(has(ro.output, "cannot write into folder " + path("readonly"))) << ro.output;
+    ::chmod(path("readonly").c_str(), 0755);
+  }
+}
+
+// Issue 25: SIGHUP (a closed terminal) stops train as SIGTERM and Ctrl-C do:
+// the model so far is written, and the run ends as stopped (129 / 143 / 130
+// in a shell) so that `posemap train ... && next` does not go on.
+TEST_F(CliOutputs, TrainStoppedBySignalWritesItsModelAndEndsAsStopped) {
+  for (int sig : {SIGHUP, SIGTERM, SIGINT}) {
+    SCOPED_TRACE(strsignal(sig));
+    const std::string out = path(fmt::format("signal{}.json", sig)), log = path(fmt::format("signal{}.log", sig));
+    pid_t pid = spawn({"train", walk(), "-o", out, "--every", "2", "--iterations", "100000"}, log);
+    ASSERT_TRUE(wait_for([&] { return has(log_of(log), "objective"); })) << log_of(log);  // progress
+    ::kill(pid, sig);
+    const int status = wait_status(pid);
+    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == sig) << status << "\n" << read_file(log);
+    EXPECT_TRUE(has(read_file(log), "interrupted at iteration")) << read_file(log);
+    ASSERT_TRUE(fs::exists(out)) << read_file(log);
+    const model::PoseModel m = model::PoseModel::load(out);
+    EXPECT_EQ(m.training_info()["stop_reason"], "stopped");
+  }
+}
+
+// Issue 25: a checkpoint that cannot be written is a warning (the run goes
+// on and writes later ones); a final save that fails puts the model in
+// $TMPDIR and says where, and the run fails.
+TEST_F(CliOutputs, AFailedCheckpointWarnsAndAFailedSaveIsRescued) {
+  const std::string out = path("ck.json"), log = path("ck.log");
+  const fs::path tmp = dir_ / "tmpdir";
+  fs::create_directories(tmp);
+  pid_t pid = spawn({"train", walk(), "-o", out, "--every", "2", "--iterations", "100000", "--checkpoint", "0.05"},
+                    log, tmp.string());
+  ASSERT_TRUE(wait_for([&] { return fs::exists(out); })) << read_file(log);
+  auto make_folder = [&] {  // -o becomes a folder, which no write may replace
+    return wait_for([&] {
+      std::error_code ec;
+      fs::remove(out, ec);
+      fs::create_directory(out, ec);
+      return fs::is_directory(out);
+    });
+  };
+  ASSERT_TRUE(make_folder());
+  ASSERT_TRUE(wait_for([&] { return has(read_file(log), "warning: checkpoint not written"); })) << read_file(log);
+  EXPECT_EQ(::waitpid(pid, nullptr, WNOHANG), 0) << "a failed checkpoint ended the run\n" << read_file(log);
+  fs::remove(out);
+  ASSERT_TRUE(wait_for([&] { return fs::is_regular_file(out); })) << read_file(log);
+  EXPECT_TRUE(wait_for([&] { return has(read_file(log), "checkpoint written again"); })) << read_file(log);
+  ASSERT_TRUE(make_folder());
+  ::kill(pid, SIGTERM);
+  const int status = wait_status(pid);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << status << "\n" << read_file(log);
+  const std::string rescue = (tmp / fmt::format("posemap-rescue-{}.json", pid)).string();
+  EXPECT_TRUE(has(read_file(log), "saved to " + rescue + " instead")) << read_file(log);
+  ASSERT_TRUE(fs::exists(rescue));
+  EXPECT_EQ(model::PoseModel::load(rescue).training_info()["stop_reason"], "stopped");
+}
+
+// Issue 25: --resume of a --back-constraints run goes on with them (the
+// checkpoint records them; --resume used to drop them).
+TEST_F(CliOutputs, ResumeKeepsTheBackConstraints) {
+  const std::string bc = path("bc.json");
+  pid_t pid = spawn({"train", walk(), "-o", bc, "--every", "4", "--back-constraints", "--iterations", "100000",
+                     "--checkpoint", "0.05"},
+                    path("bc.log"));
+  ASSERT_TRUE(wait_for([&] { return fs::exists(bc); })) << read_file(path("bc.log"));
+  ::kill(pid, SIGKILL);
+  wait_status(pid);
+  const nlohmann::json checkpoint = nlohmann::json::parse(read_file(bc));
+  EXPECT_EQ(checkpoint["training"]["back_constraints"], true) << checkpoint["training"].dump();
+  for (const auto& [from, to] : {std::pair{bc, path("bc2.json")}, std::pair{path("bc2.json"), path("bc3.json")}}) {
+    SCOPED_TRACE(from);
+    const std::string cmd = fmt::format("train --resume {} -o {} --iterations 3", shq(from), shq(to));
+    CliResult r = run(cmd + " --json", false);
+    ASSERT_EQ(r.code, 0) << run(cmd).output;
+    EXPECT_EQ(nlohmann::json::parse(r.output)["back_constraints"], true);
+    EXPECT_EQ(nlohmann::json::parse(read_file(to))["training"]["back_constraints"], true);
+    EXPECT_TRUE(has(stderr_of(cmd), "was trained with --back-constraints; training goes on with them"));
+  }
 }
 
 }  // namespace
