@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "base/error.h"
 #include "maps/pose_maps.h"
@@ -58,7 +59,42 @@ Eigen::MatrixXd continuation_history(const model::PoseModel& model, const Resolv
 Eigen::MatrixXd continue_latent(const model::PoseModel& model, const ResolvedKey& key, int steps) {
   const gp::GpdmDynamics& d = need_dynamics(model);
   if (steps < 1 || steps > 100000) fail("--continue: {} steps of the dynamics (expected 1 to 100000)", steps);
-  return d.rollout(continuation_history(model, key), steps);
+  // The GPDM mean settles on a point after a second or so (issue 24): where
+  // its step falls below the training clips' own step there, a drift term
+  // makes up the difference, the kernel-weighted mean of the training
+  // clips' steps x_{i+1} − x_i near the point (eq. (3)'s weights without α),
+  // so the motion goes on along the captured trajectories (method.md §6.6).
+  const Eigen::MatrixXd& X = model.latent();
+  std::vector<Eigen::Index> from;
+  for (const auto& g : model.segments())
+    for (int i = g.first_row; i + 1 < g.first_row + g.rows; ++i) from.push_back(i);
+  const double gamma = model.gp().gamma();
+  auto drift = [&](const Eigen::RowVectorXd& x, double* typical) {
+    Eigen::RowVectorXd v = Eigen::RowVectorXd::Zero(X.cols());
+    double sw = 0, len = 0;
+    for (Eigen::Index i : from) {
+      const double w = std::exp(-0.5 * gamma * (X.row(i) - x).squaredNorm());
+      v += w * (X.row(i + 1) - X.row(i));
+      len += w * (X.row(i + 1) - X.row(i)).norm();
+      sw += w;
+    }
+    *typical = sw > 1e-12 ? len / sw : 0.0;
+    return sw > 1e-12 ? Eigen::RowVectorXd(v / sw) : v;
+  };
+  const Eigen::MatrixXd history = continuation_history(model, key);
+  Eigen::MatrixXd all(history.rows() + steps, X.cols());
+  all.topRows(history.rows()) = history;
+  for (Eigen::Index s = 0; s < steps; ++s) {
+    const Eigen::Index at = history.rows() + s;
+    Eigen::RowVectorXd next = d.predict_next(all.topRows(at));
+    const Eigen::RowVectorXd last = all.row(at - 1);
+    double typical = 0;
+    const Eigen::RowVectorXd v = from.empty() ? Eigen::RowVectorXd::Zero(X.cols()) : drift(last, &typical);
+    const double step = (next - last).norm();
+    if (typical > 0 && step < typical) next += (1.0 - step / typical) * v;
+    all.row(at) = next;
+  }
+  return all.bottomRows(steps);
 }
 
 std::vector<ResolvedKey> continuation_keys(const model::PoseModel& model, const ResolvedKey& key, int steps,
