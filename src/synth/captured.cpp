@@ -48,6 +48,7 @@ namespace {
 // with p0(0) = 1, p1'(0) = 1 and value, slope and curvature 0 at u = 1.
 double p0(double u) { return 1.0 - u * u * u * (10.0 - 15.0 * u + 6.0 * u * u); }
 double p1(double u) { return u - u * u * u * (6.0 - 8.0 * u + 3.0 * u * u); }
+
 // How a key is met: the captured row it lands on, and (unless that row is
 // the key's own pose) the pose to blend in there, as enc features.
 struct Anchor {
@@ -126,6 +127,7 @@ Anchor anchor_of(const Library& lib, const ResolvedKey& k, double corridor) {
   }
   return a;
 }
+
 // One stream of output rows at the rows' frame time, before blending.
 struct Stream {
   std::vector<int> row;             // captured row, or −1 for a GP pose
@@ -430,9 +432,11 @@ class CapturedSynthesis {
     for (size_t k = 0; k < anchors.size(); ++k) {
       if (anchors[k].exact) continue;
       const size_t tk = key_at[k];
+      // The pose only: not the root's velocities, nor its height (the model's
+      // f(x) stands on the unlevelled floor of its clips, §6.8 "One floor").
       Eigen::RowVectorXd delta = anchors[k].target - O[tk];
       for (Eigen::Index c = 0; c < D; ++c)
-        if (lib.velocity[static_cast<size_t>(c)]) delta[c] = 0;
+        if (lib.velocity[static_cast<size_t>(c)] || c == lib.height_col) delta[c] = 0;
       size_t room = static_cast<size_t>(2 * blend_rows);
       if (k > 0) room = std::min(room, tk - key_at[k - 1]);
       if (k + 1 < key_at.size()) room = std::min(room, key_at[k + 1] - tk);

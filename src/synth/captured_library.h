@@ -140,9 +140,10 @@ struct Library {
   // 5th percentile of its frames' lowest foot point) is the clips' median
   // floor, and the clips are decoded again from the shifted features.
   void level_floors() {
-    if (figure.legs.empty()) return;
     const std::vector<std::string> names = enc.feature_names();
     const auto it = std::find(names.begin(), names.end(), "root.height");
+    if (it != names.end()) height_col = it - names.begin();
+    if (figure.legs.empty()) return;
     std::vector<double> floors;
     for (const motion::Clip& c : clips) {
       motion::Track t = motion::make_track(c, figure.root);
@@ -159,9 +160,8 @@ struct Library {
     std::vector<double> sorted = floors;
     std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
     floor = sorted[sorted.size() / 2];
-    if (it == names.end()) return;  // no root height to shift: the clips keep their own floors
-    const Eigen::Index h = it - names.begin();
-    height_col = h;
+    if (height_col < 0) return;  // no root height to shift: the clips keep their own floors
+    const Eigen::Index h = height_col;
     for (size_t s = 0; s < clips.size(); ++s) {
       const motion::Segment& g = cap.segments[s];
       C.col(h).segment(g.first_row, g.rows).array() += floor - floors[s];
