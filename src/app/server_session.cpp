@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <system_error>
 
 #include "base/error.h"
 #include "gp/train.h"
@@ -307,33 +308,51 @@ std::vector<std::optional<motion::ClipSelection>> Session::clip_selections(const
   return out;
 }
 
-void Session::start_job(const TrainSettings& s, json settings) {
+// The job thread's locking: the thread signals its end (state done,
+// cancelled or failed) in one last locked block and never takes job.m
+// again, and the previous thread is moved out under the lock and joined
+// outside it; joining under job.m deadlocked when a job was started just as
+// the previous one ended (issue 25).
+int Session::start_job(const TrainSettings& s, json settings) {
   std::vector<motion::Clip> snapshot;
   {
     std::lock_guard lock(state_mutex);
     snapshot = clips;
   }
   if (snapshot.empty()) http_fail(409, "no clips to train on: upload BVH clips (POST /api/clips) or load the samples");
-  std::lock_guard lock(job.m);
-  if (job.state == "running") http_fail(409, "a training job is already running (cancel it first)");
-  if (job_thread.joinable()) job_thread.join();  // the previous job has finished
-  job.id += 1;
-  job.state = "running";
-  job.iteration = 0;
-  job.total = s.iterations;
-  job.objective.clear();
-  job.gradient_norm = 0;
-  job.started = std::chrono::steady_clock::now();
-  job.seconds = 0;
-  job.error.clear();
-  job.message.clear();
-  job.warnings.clear();
-  job.model_ready = false;
-  job.settings = std::move(settings);
-  job.cancel = false;
-  job.keep_partial = false;
-  job.partial.reset();
-  job_thread = std::thread([this, s, clips = std::move(snapshot)] { run_job(clips, s); });
+  std::thread finished;  // the previous job's thread: it has signalled its end
+  int id = 0;
+  {
+    std::lock_guard lock(job.m);
+    if (job_stopping) http_fail(503, "the studio is shutting down");
+    if (job.state == "running") http_fail(409, "a training job is already running (cancel it first)");
+    finished = std::move(job_thread);
+    id = ++job.id;
+    job.state = "running";
+    job.iteration = 0;
+    job.total = s.iterations;
+    job.objective.clear();
+    job.gradient_norm = 0;
+    job.started = std::chrono::steady_clock::now();
+    job.seconds = 0;
+    job.error.clear();
+    job.message.clear();
+    job.warnings.clear();
+    job.model_ready = false;
+    job.settings = std::move(settings);
+    job.cancel = false;
+    job.keep_partial = false;
+    job.partial.reset();
+    try {
+      job_thread = std::thread([this, s, clips = std::move(snapshot)] { run_job(clips, s); });
+    } catch (const std::system_error& e) {  // no thread to be had: the job ends at once
+      job.state = "failed";
+      job.error = fmt::format("could not start the training thread: {}", e.what());
+      job.ended += 1;
+    }
+  }
+  if (finished.joinable()) finished.join();
+  return id;
 }
 
 void Session::run_job(const std::vector<motion::Clip>& clips_in, const TrainSettings& s) {
@@ -348,46 +367,67 @@ void Session::run_job(const std::vector<motion::Clip>& clips_in, const TrainSett
     std::lock_guard lock(job.m);
     if (job.warnings.size() < 20) job.warnings.push_back(w);
   };
+  // The job's outcome, written to `job` in the one block at the end.
+  std::string state, error;
+  bool load = false;
+  std::shared_ptr<model::PoseModel> partial;
+  std::string name;
   try {
     model::PoseModel m = train_studio_model(clips_in, s, callback, &job.cancel, warn);
-    std::string name;
     for (const auto& c : clips_in) name += (name.empty() ? "" : "+") + c.name;
     // A cancelled job keeps the previous model unless the user asked for
     // the partial one (or there is no previous model).
-    bool keep_partial = false;
+    bool cancelled = false, keep_partial = false;
     {
       std::lock_guard lock(job.m);
+      cancelled = job.cancel;
       keep_partial = job.keep_partial;
     }
-    const bool load = !job.cancel || keep_partial || !current();
+    load = !cancelled || keep_partial || !current();
     if (load) set_model(std::move(m), name);
-    std::lock_guard lock(job.m);
+    else partial = std::make_shared<model::PoseModel>(std::move(m));
+    state = cancelled ? "cancelled" : "done";
+  } catch (const std::exception& e) {
+    state = "failed";
+    error = e.what();
+  } catch (...) {
+    state = "failed";
+    error = "training stopped on an unknown error";
+  }
+  // The end: after this block the thread touches nothing of the session (it
+  // may be joined by a start_job or stop_job holding no lock).
+  std::lock_guard lock(job.m);
+  if (state == "failed") {
+    if (job.cancel) state = "cancelled";
+    job.error = error;
+  } else {
     job.model_ready = load;
-    if (!load) {
-      job.partial = std::make_shared<model::PoseModel>(std::move(m));
+    if (partial) {
+      job.partial = std::move(partial);
       job.settings["name"] = name;
     }
-    if (job.cancel) {
-      job.state = "cancelled";
+    if (state == "cancelled") {
       job.message = load ? fmt::format("stopped at iteration {}; the model so far is loaded", job.iteration)
                          : fmt::format("stopped at iteration {}; the previous model is kept "
                                        "(POST /api/train/partial loads the partial one)", job.iteration);
     } else {
-      job.state = "done";
       job.message = fmt::format("{} iterations", job.iteration);
     }
-  } catch (const std::exception& e) {
-    std::lock_guard lock(job.m);
-    job.state = job.cancel ? "cancelled" : "failed";
-    job.error = e.what();
   }
-  std::lock_guard lock(job.m);
+  job.state = state;
   job.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();
+  job.ended += 1;
 }
 
 void Session::stop_job() {
-  job.cancel = true;
-  if (job_thread.joinable()) job_thread.join();
+  std::thread t;
+  {
+    std::lock_guard lock(job.m);
+    job_stopping = true;  // no job starts after this one
+    job.cancel = true;
+    t = std::move(job_thread);
+  }
+  if (t.joinable()) t.join();
 }
 
 }  // namespace posemap::app::studio

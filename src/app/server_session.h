@@ -91,6 +91,7 @@ struct Job {
   std::atomic<bool> cancel{false};
   bool keep_partial = false;                  // Cancel: load the partial model
   std::shared_ptr<model::PoseModel> partial;  // a cancelled job's model, not loaded
+  int ended = 0;  // jobs that have left "running" (done, cancelled or failed); id - ended is 0 or 1
 };
 
 struct Session {
@@ -104,8 +105,12 @@ struct Session {
   int model_revision = 0;  // +1 per model change: pages poll /api/status for it
   int clips_revision = 0;  // +1 per clip change
 
+  // The job, its thread (moved only with job.m held, joined only without
+  // it: see start_job) and, once stop_job has run, the refusal of new jobs;
+  // job_thread and job_stopping are guarded by job.m.
   Job job;
   std::thread job_thread;
+  bool job_stopping = false;
 
   explicit Session(ServerOptions o) : options(std::move(o)) {}
 
@@ -132,9 +137,11 @@ struct Session {
   // `echo` receives the ranges as accepted.
   std::vector<std::optional<motion::ClipSelection>> clip_selections(const json& body, json& echo);
 
-  // Starts training on a snapshot of the clips (409 when a job runs).
-  void start_job(const TrainSettings& s, json settings);
-  // Cancels a running job and joins its thread.
+  // Starts training on a snapshot of the clips (409 when a job runs, 503
+  // after stop_job), joins the previous job's thread and returns the new
+  // job's id.
+  int start_job(const TrainSettings& s, json settings);
+  // Cancels a running job, joins its thread and refuses new jobs (shutdown).
   void stop_job();
 
  private:
