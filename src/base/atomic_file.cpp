@@ -5,7 +5,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
+#include <chrono>
 #include <charconv>
 #include <csignal>
 #include <cstdlib>
@@ -75,6 +77,47 @@ std::string random_suffix() {
   return s;
 }
 
+// Our own temporaries' names: `STEM.PID.XXXXXX` (STEM = `.NAME.tmp`).
+std::string temp_stem(const std::string& dir, const std::filesystem::path& target) {
+  return dir + "/." + target.filename().string() + ".tmp." + std::to_string(::getpid()) + ".";
+}
+
+// The PID in `rest` = "PID.XXXXXX" (0: not of that form).
+long pid_of(std::string_view rest) {
+  const auto dot = rest.find('.');
+  if (dot == std::string_view::npos || dot == 0) return 0;
+  long pid = 0;
+  auto [p, err] = std::from_chars(rest.data(), rest.data() + dot, pid);
+  if (err != std::errc() || p != rest.data() + dot || pid <= 0) return 0;
+  return pid;
+}
+
+bool process_gone(long pid) { return ::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH; }
+
+// Removes the temporary files a SIGKILLed write of `target` left in `dir`
+// (killed between linkat and rename, or during a named temporary's write):
+// `.NAME.tmp.PID.XXXXXX` whose process is gone or that is older than an
+// hour (a PID reused since), and the older `.NAME.tmpXXXXXX` form when older
+// than an hour.  Regular files of exactly those names only.
+void sweep_stale_files(const std::string& dir, const std::filesystem::path& target) {
+  const std::string prefix = "." + target.filename().string() + ".tmp";
+  const auto now = std::filesystem::file_time_type::clock::now();
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (!n.starts_with(prefix) || !e.is_regular_file(ec) || e.is_symlink(ec)) continue;
+    const std::string_view rest = std::string_view(n).substr(prefix.size());
+    const bool ours_new = rest.starts_with('.') && pid_of(rest.substr(1)) > 0;
+    const bool ours_old = rest.size() == 6 && std::all_of(rest.begin(), rest.end(), [](char c) {
+      return std::isalnum(static_cast<unsigned char>(c)) != 0;
+    });
+    if (!ours_new && !ours_old) continue;
+    const auto mtime = e.last_write_time(ec);
+    const bool old = !ec && now - mtime > std::chrono::hours(1);
+    if (old || (ours_new && process_gone(pid_of(rest.substr(1))))) ::unlink(e.path().c_str());
+  }
+}
+
 }  // namespace
 
 void set_input_tracking(bool on) {
@@ -122,7 +165,7 @@ void check_output_writable(const std::filesystem::path& path, std::string_view o
   int fd = ::open(dir.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0600);
   int e = fd >= 0 ? 0 : errno;
   if (fd < 0 && (e == EOPNOTSUPP || e == EISDIR || e == EINVAL)) {  // no O_TMPFILE here: a named one
-    const std::string stem = (dir / ("." + path.filename().string() + ".tmp")).string();
+    const std::string stem = temp_stem(dir.string(), path);
     SignalHold hold;
     for (int attempt = 0; attempt < 100; ++attempt) {
       const std::string tmp = stem + random_suffix();
@@ -147,7 +190,8 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
     fail("cannot write {}: folder {} does not exist", path.string(), dir.string());
   }
   const std::string dir_s = (dir.empty() ? std::filesystem::path(".") : dir).string();
-  const std::string stem = dir_s + "/." + path.filename().string() + ".tmp";
+  sweep_stale_files(dir_s, path);
+  const std::string stem = temp_stem(dir_s, path);
   // The mode (issue 25): a file replaced keeps its permission bits; a new one
   // gets 0666 less the umask, as any program's output (the kernel applies the
   // umask to the 0666 given to open).
@@ -221,7 +265,7 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
   }
 }
 
-std::string read_file(const std::filesystem::path& path) {
+int open_input(const std::filesystem::path& path, std::uintmax_t& size) {
   // O_NONBLOCK: opening a FIFO must not wait for a writer; it is refused below.
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) fail("cannot open {}: {}", path.string(), std::strerror(errno));
@@ -244,8 +288,15 @@ std::string read_file(const std::filesystem::path& path) {
     fail("{}: {} bytes; posemap reads files of at most {} bytes (1 GiB)", path.string(), st.st_size, kMaxInputBytes);
   }
   note_input(st);
+  size = static_cast<std::uintmax_t>(st.st_size);
+  return fd;
+}
+
+std::string read_file(const std::filesystem::path& path) {
+  std::uintmax_t size = 0;
+  const int fd = open_input(path, size);
   std::string out;
-  out.reserve(static_cast<size_t>(st.st_size));
+  out.reserve(static_cast<size_t>(size));
   char buf[1 << 16];
   for (;;) {
     ssize_t n = ::read(fd, buf, sizeof buf);
@@ -272,26 +323,62 @@ namespace posemap {
 
 namespace {
 
+std::function<void(const char*)>& fault_hook() {
+  static std::function<void(const char*)> hook;
+  return hook;
+}
+
+void fault_point(const char* step) {
+  if (fault_hook()) fault_hook()(step);
+}
+
+// Unlinks every entry of `folder` that is not a folder, then the folder; a
+// sub-folder (never ours) is left, and the folder with it.
+void remove_flat_folder(const std::filesystem::path& folder) {
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(folder, ec))
+    if (e.is_symlink(ec) || !e.is_directory(ec)) ::unlink(e.path().c_str());
+  ::rmdir(folder.c_str());
+}
+
 // Removes `prefix<PID>.*` folders in `parent` whose process is gone (kill(pid,
-// 0) says ESRCH): what a SIGKILLed run of the same command left.  A folder of
-// a live process, or one not named so, is never touched.
+// 0) says ESRCH): what a SIGKILLed run of the same command left (before its
+// swap: the new set and hard links of the other files; after it: the old
+// set and the other files' first links, whose twins are in place).  A folder
+// of a live process, or one not named so, is never touched.
 void sweep_orphans(const std::filesystem::path& parent, const std::string& prefix) {
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator(parent, ec)) {
     const std::string n = e.path().filename().string();
     if (!n.starts_with(prefix) || !e.is_directory(ec) || e.is_symlink(ec)) continue;
-    const std::string rest = n.substr(prefix.size());
-    const auto dot = rest.find('.');
-    if (dot == std::string::npos || dot == 0) continue;
-    long pid = 0;
-    auto [p, err] = std::from_chars(rest.data(), rest.data() + dot, pid);
-    if (err != std::errc() || p != rest.data() + dot || pid <= 0) continue;
-    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;
-    std::filesystem::remove_all(e.path(), ec);
+    const long pid = pid_of(std::string_view(n).substr(prefix.size()));
+    if (pid > 0 && process_gone(pid)) remove_flat_folder(e.path());
   }
 }
 
+// "a file" for a regular file (kind_of says what is not one).
+const char* entry_kind(mode_t m) { return S_ISREG(m) ? "a file" : kind_of(m); }
+
+// The first sub-folder of `dest` ("" when none): the swap carries files,
+// links, FIFOs over as hard links, but a folder cannot be hard-linked.
+std::string first_subfolder(const std::filesystem::path& dest) {
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dest, ec))
+    if (!e.is_symlink(ec) && e.is_directory(ec)) return e.path().filename().string();
+  return {};
+}
+
+void refuse_subfolder(const std::filesystem::path& dest) {
+  const std::string sub = first_subfolder(dest);
+  if (!sub.empty())
+    fail("-o {}: it holds the folder '{}'; the set of outputs replaces the folder's files in one swap of the whole "
+         "folder, which cannot carry a folder over; give an output folder of its own (for example -o {})",
+         dest.string(), sub, (dest / "maps").string());
+}
+
 }  // namespace
+
+void OutputFolder::set_fault_hook(std::function<void(const char*)> hook) { fault_hook() = std::move(hook); }
 
 OutputFolder::OutputFolder(std::filesystem::path dest) : dest_(std::move(dest)) {
   if (dest_.empty()) fail("no output folder given");
@@ -303,19 +390,39 @@ OutputFolder::OutputFolder(std::filesystem::path dest) : dest_(std::move(dest)) 
   const bool exists = ::lstat(dest_.c_str(), &st) == 0;
   if (exists) {
     if (S_ISLNK(st.st_mode)) fail("-o {}: it is a symbolic link; give the folder it points to", dest_.string());
-    if (!S_ISDIR(st.st_mode)) fail("-o {}: it exists and is {}, not a folder", dest_.string(), kind_of(st.st_mode));
+    if (!S_ISDIR(st.st_mode))
+      fail("-o {}: it exists and is {}, not a folder; give a folder name", dest_.string(), entry_kind(st.st_mode));
+    refuse_subfolder(dest_);
   }
   std::filesystem::path parent = dest_.parent_path();
   if (parent.empty()) parent = ".";
-  std::error_code ec;
-  std::filesystem::create_directories(parent, ec);
-  if (ec) fail("cannot create folder '{}': {}", parent.string(), ec.message());
+  SignalHold hold;  // no signal between creating a folder and registering it
+  // The missing parents, outermost first: made one by one so that a failed
+  // run removes exactly those again (issue 25).
+  std::vector<std::filesystem::path> missing;
+  for (std::filesystem::path p = parent; !p.empty(); p = p.parent_path()) {
+    struct stat ps{};
+    if (::lstat(p.c_str(), &ps) == 0) break;
+    missing.insert(missing.begin(), p);
+    if (p == p.parent_path()) break;
+  }
+  auto undo = [&] {
+    for (auto it = made_.rbegin(); it != made_.rend(); ++it) ::rmdir(it->c_str());
+  };
+  for (const auto& p : missing) {
+    if (::mkdir(p.c_str(), 0777) != 0 && errno != EEXIST) {
+      const int e = errno;
+      undo();
+      fail("cannot create folder '{}': {}", p.string(), std::strerror(e));
+    }
+    made_.push_back(p);
+    regs_.emplace_back(p.string());
+  }
   // `.NAME.tmp.PID.XXXXXX`: a folder a SIGKILL left behind names its owner,
   // so a later run can tell it is nobody's and sweep it.
   const std::string prefix = "." + dest_.filename().string() + ".tmp.";
   sweep_orphans(parent, prefix);
   const std::string stem = (parent / (prefix + std::to_string(::getpid()) + ".")).string();
-  SignalHold hold;  // no signal between creating the folder and registering it
   // Not mkdtemp (0700): a new folder gets 0777 less the umask, one that
   // replaces a folder keeps that folder's mode.
   std::string tmpl;
@@ -327,7 +434,10 @@ OutputFolder::OutputFolder(std::filesystem::path dest) : dest_(std::move(dest)) 
     tmpl.clear();
     if (e != EEXIST) break;
   }
-  if (tmpl.empty()) fail("cannot create a folder beside {}: {}", dest_.string(), std::strerror(e));
+  if (tmpl.empty()) {
+    undo();
+    fail("cannot create a folder beside {}: {}", dest_.string(), std::strerror(e));
+  }
   if (exists) ::chmod(tmpl.c_str(), st.st_mode & 07777);
   tmp_ = tmpl;
   regs_.emplace_back(tmp_.string());
@@ -337,10 +447,22 @@ OutputFolder::~OutputFolder() {
   if (!committed_) {
     std::error_code ec;
     std::filesystem::remove_all(tmp_, ec);
+    for (auto it = made_.rbegin(); it != made_.rend(); ++it) ::rmdir(it->c_str());
+  }
+}
+
+void OutputFolder::check_names(const std::vector<std::string>& names) const {
+  for (const auto& n : names) {
+    struct stat st{};
+    if (::lstat((dest_ / n).c_str(), &st) == 0 && is_input(st))
+      fail("-o {}: its {} is an input of this command (the same file), which the new {} would replace; give "
+           "another output folder, or move the input out of it",
+           dest_.string(), n, n);
   }
 }
 
 std::filesystem::path OutputFolder::file(const std::string& name) {
+  check_names({name});
   names_.push_back(name);
   std::filesystem::path p = tmp_ / name;
   regs_.emplace_back(p.string());
@@ -351,33 +473,66 @@ void OutputFolder::commit() {
   auto fail_errno = [&](const char* what) {
     fail("cannot {} {}: {}", what, dest_.string(), std::strerror(errno));
   };
+  auto ours = [&](const std::string& n) { return std::find(names_.begin(), names_.end(), n) != names_.end(); };
+  auto release = [&] {
+    committed_ = true;
+    for (auto& r : regs_) r.release();
+  };
   struct stat st{};
   if (::lstat(dest_.c_str(), &st) != 0) {
+    fault_point("before-swap");
+    SignalHold hold;
     if (::rename(tmp_.c_str(), dest_.c_str()) != 0) fail_errno("create");
-  } else {
-    bool only_ours = true;
-    std::error_code ec;
-    for (const auto& e : std::filesystem::directory_iterator(dest_, ec)) {
-      const std::string n = e.path().filename().string();
-      if (!e.is_regular_file() || std::find(names_.begin(), names_.end(), n) == names_.end()) {
-        only_ours = false;
-        break;
-      }
-    }
-    if (ec) fail("cannot read folder {}: {}", dest_.string(), ec.message());
-    if (only_ours && ::renameat2(AT_FDCWD, tmp_.c_str(), AT_FDCWD, dest_.c_str(), RENAME_EXCHANGE) == 0) {
-      // tmp_ now holds the old set.
-      committed_ = true;
-      std::filesystem::remove_all(tmp_, ec);
-    } else {
-      for (const auto& n : names_) {
-        if (::rename((tmp_ / n).c_str(), (dest_ / n).c_str()) != 0) fail_errno("write into");
-      }
-      ::rmdir(tmp_.c_str());
-    }
+    release();
+    fault_point("after-swap");
+    return;
   }
-  committed_ = true;
-  for (auto& r : regs_) r.release();
+  // The folder's other entries go into the new set as hard links (the same
+  // files, not copies), so that one swap replaces the whole folder.
+  refuse_subfolder(dest_);
+  std::vector<std::string> carried;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dest_, ec)) {
+    const std::string n = e.path().filename().string();
+    if (ours(n)) continue;
+    if (::linkat(AT_FDCWD, e.path().c_str(), AT_FDCWD, (tmp_ / n).c_str(), 0) != 0)
+      fail("cannot carry {} over into the new set of {}: {}; give an output folder of its own", e.path().string(),
+           dest_.string(), std::strerror(errno));
+    carried.push_back(n);
+  }
+  if (ec) fail("cannot read folder {}: {}", dest_.string(), ec.message());
+  fault_point("before-swap");
+  std::filesystem::path old = tmp_;  // where the old folder goes
+  {
+    SignalHold hold;
+    if (::renameat2(AT_FDCWD, tmp_.c_str(), AT_FDCWD, dest_.c_str(), RENAME_EXCHANGE) != 0) {
+      if (errno != EINVAL && errno != ENOSYS && errno != EOPNOTSUPP) fail_errno("replace");
+      // No RENAME_EXCHANGE on this filesystem: two renames.  A kill between
+      // them leaves no `dest` and the old folder as `.NAME.old.PID.*`, which
+      // no sweep removes (it holds the only links of the other files).
+      const std::string name = dest_.filename().string(), tmp_name = tmp_.filename().string();
+      old = tmp_.parent_path() / ("." + name + ".old." + tmp_name.substr(name.size() + 6));  // the PID.XXXXXX
+      if (::rename(dest_.c_str(), old.c_str()) != 0) fail_errno("replace");
+      if (::rename(tmp_.c_str(), dest_.c_str()) != 0) {
+        const int e = errno;
+        ::rename(old.c_str(), dest_.c_str());  // the old folder back
+        errno = e;
+        fail_errno("replace");
+      }
+    }
+    release();
+  }
+  fault_point("after-swap");
+  // `old` holds the old set and the other entries' first links (their twins
+  // are in place); an entry that appeared there since the scan goes back.
+  for (const auto& e : std::filesystem::directory_iterator(old, ec)) {
+    const std::string n = e.path().filename().string();
+    if (ours(n) || std::find(carried.begin(), carried.end(), n) != carried.end())
+      ::unlink(e.path().c_str());
+    else
+      ::renameat2(AT_FDCWD, e.path().c_str(), AT_FDCWD, (dest_ / n).c_str(), RENAME_NOREPLACE);
+  }
+  ::rmdir(old.c_str());
 }
 
 }  // namespace posemap

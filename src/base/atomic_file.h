@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -22,8 +23,16 @@ inline constexpr std::uintmax_t kMaxInputBytes = std::uintmax_t{1} << 30;
 // Writes `content` to `path` atomically ("-": to standard output); throws
 // posemap::Error naming the path on failure or when check_output_path fails.
 // A new file gets mode 0666 less the umask; a file replaced keeps its
-// permission bits (a 0600 model stays 0600).
+// permission bits (a 0600 model stays 0600).  The temporary is named
+// `.NAME.tmp.PID.XXXXXX`; one such file a SIGKILL left behind (its process
+// gone, or older than an hour) is removed when NAME is written again.
 void write_file_atomic(const std::filesystem::path& path, std::string_view content);
+
+// Opens a file for reading with read_file()'s checks (a regular file of at
+// most kMaxInputBytes, remembered as an input); returns the descriptor (the
+// caller closes it) and sets `size`.  For readers that stream a large file
+// rather than hold its text (train --matrix).
+int open_input(const std::filesystem::path& path, std::uintmax_t& size);
 
 // Reads a whole regular file; throws posemap::Error naming the path on
 // failure, for a non-regular file (/dev/zero, a FIFO) or one over
@@ -65,11 +74,13 @@ namespace posemap {
 // `.NAME.tmp.PID.*` folder behind, and the next run for the same `dest`
 // removes it once that process is gone.  "-" is refused (a folder cannot go
 // to standard output).  A new folder gets 0777 less the umask; one replacing
-// a folder keeps that folder's mode.
+// a folder keeps that folder's mode.  The parent folders it had to make are
+// removed again when the command fails.
 class OutputFolder {
  public:
   // Throws Error when `dest` exists and is not a folder (or is a symbolic
-  // link), or when the temporary folder cannot be made.
+  // link) or holds a sub-folder (which the swap could not carry over), or
+  // when the temporary folder cannot be made.
   explicit OutputFolder(std::filesystem::path dest);
   ~OutputFolder();
   OutputFolder(const OutputFolder&) = delete;
@@ -79,14 +90,25 @@ class OutputFolder {
   std::filesystem::path file(const std::string& name);
   // Where `name` will be after commit() (for messages).
   std::filesystem::path final_path(const std::string& name) const { return dest_ / name; }
-  // Swaps the set in: a new `dest` is one rename; an existing folder holding
-  // only files of this set (an older run) is exchanged with the new one in
-  // one atomic rename (renameat2 RENAME_EXCHANGE) and the old set removed;
-  // a folder that also holds other files gets the new files one rename each.
+  // Throws Error when writing `names` would replace a file this command read
+  // (the same file by device and inode, whatever its name: `maps` given
+  // DIR/maps.json as its model or its --parts).  Call it once the inputs are
+  // read and before the long work; file() checks each name again.
+  void check_names(const std::vector<std::string>& names) const;
+  // Swaps the set in: a new `dest` is one rename; an existing folder is
+  // exchanged with the new one in one atomic rename (renameat2
+  // RENAME_EXCHANGE), its other files carried over as hard links made in the
+  // new folder beforehand, and the old set removed.  A SIGKILL at any point
+  // leaves `dest` with the old set or the new one, never a mix.
   void commit();
+
+  // Tests only: called with "before-swap" and "after-swap" inside commit(),
+  // so a test can kill the process there.
+  static void set_fault_hook(std::function<void(const char* step)> hook);
 
  private:
   std::filesystem::path dest_, tmp_;
+  std::vector<std::filesystem::path> made_;  // parent folders made by this run, outermost first
   std::vector<std::string> names_;
   std::vector<TempRegistration> regs_;  // for Ctrl-C / SIGTERM
   bool committed_ = false;
