@@ -71,24 +71,28 @@ function freePort() {
 
 // ------------------------------------------------------------------ server
 const port = await freePort();
-const server = spawn(posemap, ['serve', ...inputs, '--port', String(port), '--quiet'], {
+// A function: the test restarts the server on the same port (item 16).
+const startServer = () => spawn(posemap, ['serve', ...inputs, '--port', String(port), '--quiet'], {
   stdio: ['ignore', 'pipe', 'pipe'],
 });
+let server = startServer();
 let serverOut = '';
-server.stdout.on('data', (d) => (serverOut += d));
-server.stderr.on('data', (d) => (serverOut += d));
-const url = await new Promise((resolve, reject) => {
+const serverUrl = (proc) => new Promise((resolve, reject) => {
+  proc.stdout.on('data', (d) => (serverOut += d));
+  proc.stderr.on('data', (d) => (serverOut += d));
   const t = setTimeout(() => reject(new Error(`posemap serve did not start:\n${serverOut}`)), 20000);
   const poll = setInterval(() => {
     const m = serverOut.match(/posemap studio: (http:\/\/\S+)/);
     if (m) {
       clearTimeout(t);
       clearInterval(poll);
+      serverOut = serverOut.replace(m[0], '');
       resolve(m[1]);
     }
   }, 50);
-  server.on('exit', (code) => reject(new Error(`posemap serve exited with ${code}:\n${serverOut}`)));
+  proc.on('exit', (code) => reject(new Error(`posemap serve exited with ${code}:\n${serverOut}`)));
 });
+const url = await serverUrl(server);
 console.log(`server: ${url}`);
 
 mkdirSync(artifacts, { recursive: true });
@@ -113,7 +117,7 @@ try {
       '--disable-background-networking', '--disable-component-update', '--disable-sync',
       '--enable-unsafe-swiftshader', '--use-angle=swiftshader',
     ],
-    viewport: { width: 1600, height: 1000 },
+    viewport: { width: 1920, height: 1080 },
     acceptDownloads: true,
   });
   const page = context.pages()[0] || (await context.newPage());
@@ -255,6 +259,121 @@ try {
   await sleep(300);
   await shot('trained');
 
+  // ------------------------------------------------ layout at four sizes
+  // (issue 27 items 1, 4, 10, 11, 13, 16) The main flow fits without
+  // scrolling at 1366×768 and 1280×720; 800×600 is one column in flow order,
+  // Train first; the card numbers follow the screen; the hover readout never
+  // moves the latent canvas; hidden buttons stay hidden; the first 3-D view
+  // frames the whole figure.
+  check(await page.evaluate(() => ['load-partial', 'restamp-keys'].every((id) => {
+    const el = document.getElementById(id);
+    return el.hidden && el.getBoundingClientRect().width === 0;
+  })), '"Use partial model" and "Keep keys" do not show while hidden');
+  const FLOW = ['clip-list', 'train', 'latent', 'viewer', 'play', 'key-list', 'generate'];
+  const boxesAt = (ids) => page.evaluate((list) => {
+    scrollTo(0, 0);
+    const box = (el) => {
+      const r = el.getBoundingClientRect();
+      return { x: r.left, y: r.top, w: r.width, h: r.height, r: r.right, b: r.bottom };
+    };
+    const out = { iw: innerWidth, ih: innerHeight, sw: document.documentElement.scrollWidth, el: {}, cards: [] };
+    for (const id of list) out.el[id] = box(document.getElementById(id));
+    for (const c of document.querySelectorAll('main .card')) out.cards.push({ n: Number(c.querySelector('h2').textContent.trim()[0]), ...box(c) });
+    return out;
+  }, ids);
+  // The 3-D view's figure pixels on its border rows and columns (0 = framed).
+  const figureOnEdge = () => page.evaluate(() => {
+    const src = document.querySelector('#viewer canvas');
+    const c = document.createElement('canvas');
+    c.width = 200;
+    c.height = 150;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(src, 0, 0, 200, 150);
+    const d = ctx.getImageData(0, 0, 200, 150).data;
+    let edge = 0;
+    for (let y = 0; y < 150; y++) {
+      for (let x = 0; x < 200; x++) {
+        if (x > 2 && x < 197 && y > 2 && y < 147) continue;
+        const i = (y * 200 + x) * 4;
+        // Joints are near-white: the floor grid and the buttons are darker.
+        if (d[i] > 200 && d[i + 1] > 200 && d[i + 2] > 200) edge++;
+      }
+    }
+    return edge;
+  });
+  for (const [w, h] of [[1920, 1080], [1366, 768], [1280, 720], [800, 600]]) {
+    await page.setViewportSize({ width: w, height: h });
+    await sleep(350);
+    const L = await boxesAt(FLOW);
+    const tag = `${w}×${h}`;
+    const off = FLOW.filter((id) => { const b = L.el[id]; return !(b.w > 0 && b.h > 0 && b.x >= 0 && b.y >= 0 && b.r <= L.iw + 0.5 && b.b <= L.ih + 0.5); });
+    const order = L.cards.map((c) => c.n);
+    check(JSON.stringify(order) === '[1,2,3,4,5]', `${tag}: the cards are numbered 1-5 in page order (${order.join(', ')})`);
+    check(L.sw <= L.iw, `${tag}: no sideways scroll`);
+    if (w >= 1280) {
+      check(off.length === 0, `${tag}: the main flow (clips, Train, latent picture, pose view and player, keys, Generate) is on screen without scrolling${off.length ? ` — off: ${off.join(', ')}` : ''}`);
+      check(L.el.viewer.h >= 200 && L.el.latent.h >= 300, `${tag}: the 3-D view is ${Math.round(L.el.viewer.h)} px and the latent picture ${Math.round(L.el.latent.h)} px tall`);
+      // Reading order: each card starts right of or below the ones before it.
+      const ok = L.cards.every((c, i) => L.cards.slice(0, i).every((p) => c.x >= p.r - 1 || c.y >= p.b - 1 || (c.x >= p.x - 1 && c.y >= p.y)));
+      check(ok, `${tag}: card numbers follow the order on screen`);
+    } else {
+      const [d, la, po, ke, ma] = L.cards;
+      const column = L.cards.every((c) => Math.abs(c.x - d.x) < 1 && Math.abs(c.w - d.w) < 1);
+      check(column && d.b <= la.y && la.b <= po.y && po.b <= ke.y && ke.b <= ma.y, `${tag}: one column in flow order (${L.cards.map((c) => `${c.n}@${Math.round(c.y)}`).join(' ')})`);
+      check(L.el.train.b <= la.y && L.el.train.b <= L.ih, `${tag}: Train comes first, on the first screen (at ${Math.round(L.el.train.y)} px)`);
+    }
+    // A hover sweep over the picture: the canvas does not move or resize,
+    // and a move does no layout query per training point.
+    await page.evaluate(() => document.getElementById('latent').scrollIntoView({ block: 'nearest' }));
+    const c0 = await page.evaluate(() => { const r = document.getElementById('latent').getBoundingClientRect(); return [r.left, r.top, r.width, r.height]; });
+    const pr = await page.evaluate(() => window.studio.latentRect());
+    const calls0 = await page.evaluate(() => window.studio.layoutCalls());
+    const moves = 30;
+    const rows = await page.evaluate(() => window.studio.state.model.latent.length);
+    for (let i = 0; i < moves; i++) {
+      // Along the training points: the readout names long clip + frame texts.
+      const q = await page.evaluate((r) => window.studio.latentPixel(...window.studio.state.model.latent[r]), Math.floor((i / moves) * (rows - 1)));
+      await page.mouse.move(c0[0] + q[0], c0[1] + q[1]);
+    }
+    await sleep(200);
+    const calls = (await page.evaluate(() => window.studio.layoutCalls())) - calls0;
+    const c1 = await page.evaluate(() => { const r = document.getElementById('latent').getBoundingClientRect(); return [r.left, r.top, r.width, r.height]; });
+    check(JSON.stringify(c0) === JSON.stringify(c1), `${tag}: the latent canvas stays put during a hover sweep (${c0.map(Math.round)} → ${c1.map(Math.round)})`);
+    check(calls < 4 * moves, `${tag}: ${calls} layout queries for ${moves} hover moves over ${rows} training points`);
+    await page.mouse.move(c0[0] + pr.x + 2, c0[1] + pr.y + 2);
+    await sleep(200);
+    if (w === 1366 || w === 800) {
+      await sleep(150);
+      const edge = await figureOnEdge();
+      check(edge === 0, `${tag}: the whole figure is in the 3-D view (${edge} figure pixels on its border)`);
+      await shot(`layout-${w}x${h}`);
+    }
+    if (w === 800) {
+      // The wheel scrolls the page until the picture has the focus (item 11).
+      await page.evaluate(() => { document.activeElement?.blur(); scrollTo(0, 300); });
+      const lb = await page.evaluate(() => { const r = document.getElementById('latent').getBoundingClientRect(); return [r.left + r.width / 2, r.top + r.height / 2]; });
+      const v0 = await page.evaluate(() => JSON.stringify(window.studio.latentView()));
+      const y0 = await page.evaluate(() => scrollY);
+      await page.mouse.move(lb[0], lb[1]);
+      await page.mouse.wheel(0, 200);
+      await sleep(300);
+      const after = await page.evaluate(() => ({ v: JSON.stringify(window.studio.latentView()), y: scrollY }));
+      check(after.v === v0 && after.y > y0, `800×600: the wheel over an unfocused picture scrolls the page (${y0} → ${after.y}), no zoom`);
+      await page.focus('#latent');
+      await page.mouse.wheel(0, -200);
+      await sleep(200);
+      check((await page.evaluate(() => JSON.stringify(window.studio.latentView()))) !== v0, '800×600: with the picture focused the wheel zooms');
+      await page.keyboard.press('0');
+      await page.evaluate(() => scrollTo(0, 0));
+    }
+  }
+  // The colour bar's ticks are readable text.
+  const cbTicks = await page.evaluate(() => [...document.querySelectorAll('#cb-ticks span')].map((s) => ({ t: s.textContent, px: parseFloat(getComputedStyle(s).fontSize) })));
+  check(cbTicks.length === 3 && cbTicks.every((t) => t.px >= 10.5 && /\d/.test(t.t)), `colour-bar ticks are ${cbTicks.map((t) => `${t.t} (${t.px} px)`).join(', ')}`);
+  // The rest runs at 1920×1080, where the maps are beside the main flow.
+  await page.setViewportSize({ width: 1920, height: 1080 });
+  await sleep(300);
+
   // ---------------------------------------------------------------- hover
   const latent = page.locator('#latent');
   const lbox = await latent.boundingBox();
@@ -303,10 +422,32 @@ try {
   await page.evaluate(() => window.studio.zoomLatent(0.5));
   const view1 = await page.evaluate(() => ({ ...window.studio.latentView() }));
   check(view1.max[0] - view1.min[0] < 0.6 * (view0.max[0] - view0.min[0]), 'the latent picture zooms in');
+  // Zoomed, nothing is drawn outside the plot frame (item 11): the canvas's
+  // margin above the frame and right of it (no tick labels there) stays empty.
+  await page.mouse.move(lbox.x - 20, lbox.y - 20);
+  await page.evaluate(() => window.studio.zoomLatent(0.5));
+  await sleep(150);
+  const outside = await page.evaluate(() => {
+    const c = document.getElementById('latent');
+    const p = window.studio.latentRect();
+    const dpr = c.width / c.getBoundingClientRect().width;
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let y = 0; y < c.height; y++) {
+      for (let x = 0; x < c.width; x++) {
+        const above = y < (p.y - 2) * dpr;
+        const right = x > (p.x + p.w + 2) * dpr && y < (p.y + p.h) * dpr;
+        if ((above || right) && d[(y * c.width + x) * 4 + 3] > 0) n++;
+      }
+    }
+    return n;
+  });
+  check(outside === 0, `zoomed in, trajectories and marks stay inside the plot frame (${outside} pixels outside)`);
+  await page.evaluate(() => window.studio.zoomLatent(4));
   await page.focus('#latent');
-  await page.keyboard.press('ArrowLeft');
+  await page.keyboard.press('Shift+ArrowLeft');
   const view2 = await page.evaluate(() => ({ ...window.studio.latentView() }));
-  check(view2.min[0] !== view1.min[0], 'arrow keys pan the zoomed latent picture');
+  check(view2.min[0] !== view1.min[0], 'Shift+arrow keys pan the zoomed latent picture');
   await page.dblclick('#latent', { position: { x: 3, y: 3 } });
   const view3 = await page.evaluate(() => ({ ...window.studio.latentView() }));
   check(Math.abs(view3.min[0] - view0.min[0]) < 1e-12 && Math.abs(view3.max[1] - view0.max[1]) < 1e-12, 'double-click resets the view');
@@ -371,7 +512,39 @@ try {
   const paper = await page.evaluate(() => ({ cells: window.studio.state.region.cells, cands: window.studio.state.region.candidates.length }));
   console.log(`query {L1,L1,L1,L2,L2} (base: middle frame): ${paper.cells} cells`);
   const paperStatus = await page.textContent('#query-status');
-  check(paper.cells > 0 || (paper.cands > 0 && /Nearest matches/.test(paperStatus)), `an empty answer offers its nearest matches: "${paperStatus.slice(0, 120)}"`);
+  check(paper.cells > 0 || (paper.cands > 0 && /No pose matches .* exactly.*nearest matches/.test(paperStatus)), `an empty answer offers its nearest matches, in words: "${paperStatus.slice(0, 120)}"`);
+  if (paper.cells === 0 && paper.cands > 0) {
+    // Honest answers (item 5): the nearest matches are outlined (no filled
+    // pink ◆ at their centre), labelled ≈ with their level distance, and said
+    // so beside the picture, on screen.
+    await page.mouse.move(lbox.x - 20, lbox.y - 20);
+    await sleep(200);
+    const look = await page.evaluate(() => {
+      const c = window.studio.state.region.candidates[0];
+      const p = window.studio.latentPixel(c.x[0], c.x[1]);
+      const cv = document.getElementById('latent');
+      const dpr = cv.width / cv.getBoundingClientRect().width;
+      const d = cv.getContext('2d').getImageData(Math.round(p[0] * dpr), Math.round(p[1] * dpr), 1, 1).data;
+      const st = document.getElementById('query-status').getBoundingClientRect();
+      const card = document.querySelector('.latent-card').getBoundingClientRect();
+      return { exact: window.studio.state.region.exact, worst: c.worst_steps, rgb: [...d].slice(0, 3), beside: st.top >= card.top && st.bottom <= card.bottom && st.bottom <= innerHeight && st.top >= 0 };
+    });
+    const pink = Math.abs(look.rgb[0] - 255) + Math.abs(look.rgb[1] - 77) + Math.abs(look.rgb[2] - 148) < 60;
+    check(look.exact === false && !pink && Number.isInteger(look.worst), `nearest matches are drawn outlined, not as exact answers (centre ${look.rgb}, ${look.worst} steps off)`);
+    check(look.beside && /≈/.test(paperStatus), 'the "no exact answer" words are beside the picture, on screen');
+    // A key made from a nearest match stays marked ≈ in the key list, also after a reload.
+    await page.click('.seg-btn[data-mode="key"]');
+    const cp = await page.evaluate(() => window.studio.latentPixel(...window.studio.state.region.candidates[0].x));
+    await page.mouse.click(lbox.x + cp[0], lbox.y + cp[1]);
+    const approxKey = await page.evaluate(() => ({ k: window.studio.state.keys.at(-1), li: document.querySelector('#key-list li:last-child')?.textContent || '' }));
+    check(!!approxKey.k?.approx && /≈ nearest match/.test(approxKey.li), `a key from a nearest match is marked: "${approxKey.li.trim().replace(/\s+/g, ' ')}"`);
+    await page.reload();
+    await openStudio(page);
+    await waitFor(() => window.studio.state.maps && window.studio.state.keys.length > 0);
+    check(/≈ nearest match/.test(await page.textContent('#key-list')), 'and stays marked after a reload');
+    await page.click('#clear-keys');
+    await page.click('.seg-btn[data-mode="base"]');
+  }
   // Changing the levels drops the old answer at once (no stale region).
   await page.selectOption('#levels', '4');
   const stale = await page.evaluate(() => ({ region: window.studio.state.region, status: document.getElementById('query-status').textContent }));
@@ -386,25 +559,52 @@ try {
 
   // ------------------------------------------------------------------ keys
   await page.click('.seg-btn[data-mode="key"]');
+  check(await page.evaluate(() => document.querySelector('.seg-btn[data-mode="key"]').getAttribute('aria-checked') === 'true'
+    && document.querySelector('.seg-btn[data-mode="base"]').getAttribute('aria-checked') === 'false'), 'the mode toggle exposes its checked state');
   Object.assign(lbox, await latent.boundingBox()); // the page may have reflowed (status text)
   const start = await rowPixel(firstRow);
-  await page.mouse.click(lbox.x + start[0], lbox.y + start[1]);
   const end = await rowPixel(lastRow);
-  await page.mouse.click(lbox.x + end[0], lbox.y + end[1]);
+  // Keys in click order (item 6): start, then the target, then the end.
+  await page.mouse.click(lbox.x + start[0], lbox.y + start[1]);
   // The best-ranked candidate that is not under the start or end key.
-  const cand = await page.evaluate(() => {
+  const cand = await page.evaluate((ends) => {
     const s = window.studio.state;
-    const keys = s.keys.map((k) => window.studio.latentPixel(k.x[0], k.x[1]));
+    const keys = ends;
     const far = (p) => keys.every((k) => Math.hypot(k[0] - p[0], k[1] - p[1]) > 16);
     for (const c of s.region.candidates) {
       const p = window.studio.latentPixel(c.x[0], c.x[1]);
       if (far(p)) return p;
     }
     return window.studio.latentPixel(s.region.candidates[0].x[0], s.region.candidates[0].x[1]);
-  });
+  }, [start, end]);
   await page.mouse.click(lbox.x + cand[0] + 1, lbox.y + cand[1] + 1);
+  await page.mouse.click(lbox.x + end[0], lbox.y + end[1]);
   let keys = await page.evaluate(() => window.studio.state.keys.map((k) => k.x));
-  check(keys.length === 3, `three keys placed (start, target, end): ${keys.length}`);
+  const keyPx = await page.evaluate(() => window.studio.state.keys.map((k) => window.studio.latentPixel(k.x[0], k.x[1])));
+  const at = (k, p) => Math.hypot(k[0] - p[0], k[1] - p[1]) < 3;
+  check(keys.length === 3 && at(keyPx[0], start) && at(keyPx[1], cand) && at(keyPx[2], end), `three keys in click order (start, target, end = the last click): ${keys.length}`);
+  // Shift-click inserts into the nearest segment (between the target and the end).
+  const midTE = [(keyPx[1][0] + keyPx[2][0]) / 2, (keyPx[1][1] + keyPx[2][1]) / 2];
+  await page.keyboard.down('Shift');
+  await page.mouse.click(lbox.x + midTE[0], lbox.y + midTE[1]);
+  await page.keyboard.up('Shift');
+  const ins = await page.evaluate(() => window.studio.state.keys.map((k) => window.studio.latentPixel(k.x[0], k.x[1])));
+  check(ins.length === 4 && at(ins[2], midTE) && at(ins[3], end), 'shift-click inserts a key into the nearest segment, the end stays the end');
+  await page.click('#undo');
+  // A double-click resets the zoom and adds no key (item 11).
+  await page.evaluate(() => window.studio.zoomLatent(0.5));
+  const free = await page.evaluate((r) => {
+    const ks = window.studio.state.keys.map((k) => window.studio.latentPixel(k.x[0], k.x[1]));
+    for (const [fx, fy] of [[0.3, 0.3], [0.7, 0.3], [0.3, 0.7], [0.7, 0.7], [0.5, 0.2]]) {
+      const p = [r.x + r.w * fx, r.y + r.h * fy];
+      if (ks.every((k) => Math.hypot(k[0] - p[0], k[1] - p[1]) > 25)) return p;
+    }
+    return [r.x + r.w * 0.5, r.y + r.h * 0.5];
+  }, plotRect);
+  await page.mouse.dblclick(lbox.x + free[0], lbox.y + free[1]);
+  await sleep(100);
+  const afterDbl = await page.evaluate(() => ({ n: window.studio.state.keys.length, zoomed: JSON.stringify(window.studio.latentView()) }));
+  check(afterDbl.n === 3 && afterDbl.zoomed === JSON.stringify(view0), `double-click resets the view and adds no key (${afterDbl.n} keys)`);
   // An extra key, deleted again with a right-click.
   // A spot of the plot away from every key.
   const spot = await page.evaluate((r) => {
@@ -451,6 +651,7 @@ try {
   check(JSON.stringify(after) === JSON.stringify(work), `reload keeps base, labels, keys and the form (${after.keys.length} keys, base ${after.base})`);
 
   // ------------------------------------------------------ generate & play
+  await page.evaluate(() => (document.getElementById('motion-options').open = true));
   await page.selectOption('#opt-path', 'confident');
   await page.click('#generate');
   await waitFor(() => window.studio.state.motion, null, 60000);
@@ -602,6 +803,57 @@ try {
   check(names2.includes(evil) && (await page.locator('#clip-list img').count()) === 0 && !(await page.evaluate(() => window.__xss)),
     'a clip name with markup is shown as text');
   await page.evaluate(async (name) => { await fetch(`/api/clips/${encodeURIComponent(name)}`, { method: 'DELETE' }); }, evil);
+  const errorsBefore = consoleErrors.length; // the refused uploads below log their 400s
+  // Uploads (item 15): every error of a multi-file upload is listed, a
+  // same-named clip is added under a new name (the old one stays), the size
+  // limit is said before an upload, notices can be dismissed.
+  check(/64 MB/.test(await page.textContent('#drop-zone')), `the size limit is stated: "${(await page.textContent('#size-limit')).trim()}"`);
+  await page.evaluate(() => document.querySelectorAll('.notice').forEach((n) => n.remove()));
+  const walkFrames = await page.evaluate(() => window.studio.state.clips.find((c) => c.name === 'walk')?.frames);
+  await page.setInputFiles('#add-files', [
+    { name: 'broken_a.bvh', mimeType: 'text/plain', buffer: Buffer.from('HIERARCHY\nnot a skeleton') },
+    { name: 'notes.txt', mimeType: 'text/plain', buffer: Buffer.from('hello') },
+    { name: 'broken_b.bvh', mimeType: 'text/plain', buffer: Buffer.from('garbage') },
+    { name: 'walk.bvh', mimeType: 'text/plain', buffer: Buffer.from(text) },
+  ]);
+  await waitFor(() => document.querySelectorAll('.notice.error li').length >= 3, null, 15000).catch(() => {});
+  const upload = await page.evaluate(() => ({
+    errors: [...document.querySelectorAll('.notice.error li')].map((l) => l.textContent),
+    renamed: [...document.querySelectorAll('.notice.info li')].map((l) => l.textContent),
+    clips: window.studio.state.clips.map((c) => [c.name, c.frames]),
+  }));
+  check(['broken_a', 'notes.txt', 'broken_b'].every((n) => upload.errors.some((e) => e.includes(n))), `every failed file is listed (${upload.errors.length}: ${upload.errors.map((e) => e.slice(0, 40)).join(' | ')})`);
+  const walkNow = upload.clips.find(([n]) => n === 'walk');
+  check(walkNow && walkNow[1] === walkFrames && upload.clips.some(([n, f]) => n === 'walk (2)' && f === motion.frames) && upload.renamed.some((r) => /walk \(2\)/.test(r)),
+    `a same-named upload is added as "walk (2)" and says so; "walk" keeps its ${walkFrames} frames`);
+  const nNotices = await page.locator('.notice').count();
+  await page.click('.notice.error .close');
+  check((await page.locator('.notice').count()) === nNotices - 1, 'a notice is dismissed with its close button');
+  // Messages in an animator's words, the server's detail one click away.
+  await page.setInputFiles('#open-model', { name: 'not_a_model.json', mimeType: 'application/json', buffer: Buffer.from('{"hello": 1}') });
+  await waitFor(() => [...document.querySelectorAll('.notice.error')].some((n) => /Could not open not_a_model.json/.test(n.textContent)), null, 10000).catch(() => {});
+  const msg = await page.evaluate(() => {
+    const n = [...document.querySelectorAll('.notice.error')].find((e) => /not_a_model/.test(e.textContent));
+    return n ? { plain: n.querySelector('.msg').firstChild.textContent, detail: n.querySelector('details')?.textContent || '' } : null;
+  });
+  check(msg && /^Could not open/.test(msg.plain) && msg.detail.length > 8, `an error in plain words with the detail under "details": "${msg?.plain}"`);
+  consoleErrors.push(...consoleErrors.splice(errorsBefore).filter((e) => !/status of 400/.test(e)));
+  await page.evaluate(() => document.querySelectorAll('.notice').forEach((n) => n.remove()));
+  for (const n of ['walk (2)', 'dropped_motion']) await page.evaluate(async (name) => { await fetch(`/api/clips/${encodeURIComponent(name)}`, { method: 'DELETE' }); }, n);
+
+  // An exact training frame as the base and as a key (item 14).
+  const exact = await page.evaluate(() => ({ name: window.studio.state.model.segments[0].name, row: window.studio.state.model.segments[0].first_row }));
+  await page.selectOption('#exact-clip', '0');
+  await page.fill('#exact-frame', '0');
+  await page.click('#exact-base');
+  await waitFor(() => window.studio.state.base === 'frame:0:0' && window.studio.state.maps?.base?.training_row === 0, null, 20000).catch(() => {});
+  check(await page.evaluate((r) => window.studio.state.maps.base.training_row === r, exact.row), `the base is exactly ${exact.name} frame 0 (typed)`);
+  const nk = await page.evaluate(() => window.studio.state.keys.length);
+  await page.click('#exact-key');
+  const ek = await page.evaluate(() => window.studio.state.keys.at(-1));
+  const lat0 = await page.evaluate((r) => window.studio.state.model.latent[r], exact.row);
+  check(ek.spec === `frame:${exact.name}:0` && ek.x[0] === lat0[0] && ek.x[1] === lat0[1], `an exact frame key: ${ek.spec}`);
+  await page.click(`#key-list li:nth-child(${nk + 1}) .x`);
   // Save the model, then open it again through the file picker.
   const [saved] = await Promise.all([page.waitForEvent('download'), page.click('#save-model')]);
   const modelPath = path.join(artifacts, 'studio-model.json');
@@ -620,6 +872,24 @@ try {
   await page2.waitForFunction(() => window.studio.state.model, null, { timeout: 30000 });
   const model1 = await page.evaluate(() => window.studio.state.modelId);
   check((await page2.evaluate(() => window.studio.state.modelId)) === model1, 'a second page shows the same model');
+  // Two tabs of one session (item 7): keys, labels, base and motion follow
+  // each other over a BroadcastChannel; each tab keeps its own forms.
+  check(await page2.evaluate(() => window.studio.state.keys.length) === (await page.evaluate(() => window.studio.state.keys.length)), 'the second tab starts with the first tab\'s keys');
+  if (!(await page.locator('#restamp-keys').isHidden())) await page.click('#restamp-keys');
+  await page.evaluate(() => { window.__motionBefore = window.studio.state.motion; });
+  await page.click('#generate');
+  await waitFor(() => window.studio.state.motion && window.studio.state.motion !== window.__motionBefore, null, 60000);
+  const m1 = await page.evaluate(() => window.studio.state.motion.id);
+  await page2.waitForFunction((id) => window.studio.state.motion?.id === id, m1, { timeout: 10000 }).catch(() => {});
+  check((await page2.evaluate(() => window.studio.state.motion?.id)) === m1, 'a motion generated in one tab shows in the other');
+  await page2.selectOption('.map select[data-part="4"]', '3');
+  await waitFor(() => window.studio.state.labels[4] === 3, null, 10000).catch(() => {});
+  const t1 = await page.evaluate(() => ({ label: window.studio.state.labels[4], motion: window.studio.state.motion?.id }));
+  check(t1.label === 3 && t1.motion === m1, 'a label changed in the second tab reaches the first, whose motion stays');
+  await page.click('#key-list li:last-child .x');
+  await page2.waitForFunction((n) => window.studio.state.keys.length === n, await page.evaluate(() => window.studio.state.keys.length), { timeout: 10000 }).catch(() => {});
+  check((await page2.evaluate(() => window.studio.state.keys.length)) === (await page.evaluate(() => window.studio.state.keys.length)), 'a key deleted in the first tab goes in the second');
+  await page.click('#undo');
   // A long job started in the second page: the first learns of it.
   await page2.fill('#opt-iterations', '100000');
   await page2.click('#train');
@@ -635,41 +905,77 @@ try {
   check(!(await page2.locator('#load-partial').isHidden()), 'the partial model is offered, not loaded');
   const settingsText = await page.textContent('#job-settings');
   check(/100000 iterations/.test(settingsText), `the job's real settings are shown in the other page: "${settingsText}"`);
+  // Each tab keeps its own forms, also over a reload.
+  const ownIters = await page.inputValue('#opt-iterations');
+  await page.reload();
+  await openStudio(page);
+  await waitFor(() => window.studio.state.maps);
+  check(ownIters !== '100000' && (await page.inputValue('#opt-iterations')) === ownIters, `the first tab keeps its own iterations (${ownIters}) after the other typed 100000 and a reload`);
   await page2.close();
 
-  // ------------------------------------------------- layout & accessibility
-  await page.setViewportSize({ width: 1280, height: 720 });
-  await sleep(300);
-  const vis = await page.evaluate(() => {
-    const inView = (el) => {
-      const r = el.getBoundingClientRect();
-      return r.width > 50 && r.height > 50 && r.top < innerHeight && r.bottom > 0 && r.left >= 0 && r.right <= innerWidth + 1;
-    };
-    return { latent: inView(document.getElementById('latent')), map: inView(document.querySelector('.map canvas')) };
+  // ------------------------------------------------- keyboard & accessibility
+  // (item 12) axe-core, every control named by more than a title, an h1.
+  const axeSource = readFileSync(path.join(root, 'web', 'node_modules', 'axe-core', 'axe.min.js'), 'utf8');
+  await page.evaluate(axeSource);
+  const axe = await page.evaluate(async () => {
+    const r = await window.axe.run(document, { runOnly: { type: 'tag', values: ['wcag2a', 'wcag2aa'] } });
+    return r.violations.map((v) => `${v.id} (${v.nodes.length}: ${v.nodes.slice(0, 2).map((n) => n.target.join(' ')).join(', ')})`);
   });
-  check(vis.latent && vis.map, `1280×720: the latent picture and the maps are in view together (${JSON.stringify(vis)})`);
-  await shot('layout-1280x720');
-  await page.setViewportSize({ width: 800, height: 600 });
-  await sleep(300);
-  const sideways = await page.evaluate(() => ({ sw: document.documentElement.scrollWidth, w: innerWidth,
-    cut: [...document.querySelectorAll('button, select, input, canvas')].filter((e) => e.offsetParent && e.getBoundingClientRect().right > innerWidth + 1).map((e) => e.id || e.className).slice(0, 5) }));
-  check(sideways.sw <= sideways.w && sideways.cut.length === 0, `800×600: no sideways scroll, nothing cut off (${JSON.stringify(sideways)})`);
-  await shot('layout-800x600');
-  await page.setViewportSize({ width: 1600, height: 1000 });
+  check(axe.length === 0, `axe-core finds no WCAG A/AA violations${axe.length ? `: ${axe.join('; ')}` : ''}`);
   const a11y = await page.evaluate(() => ({
-    canvases: [...document.querySelectorAll('canvas')].filter((c) => !(c.getAttribute('aria-label') || c.title || c.closest('[aria-label]'))).length,
+    h1: document.querySelectorAll('h1').length,
+    titleOnly: [...document.querySelectorAll('button, input, select, a[href]')].filter((e) => {
+      if (e.type === 'file' || e.closest('[hidden]')) return false;
+      const named = e.getAttribute('aria-label') || e.getAttribute('aria-labelledby') || [...(e.labels || [])].some((l) => l.textContent.trim()) || e.textContent.trim();
+      return !named;
+    }).map((e) => e.id || e.className),
     live: ['train-status', 'query-status', 'synth-status'].every((id) => document.getElementById(id).getAttribute('aria-live')),
-    alert: document.getElementById('toast').getAttribute('role') === 'alert',
   }));
-  check(a11y.canvases === 0 && a11y.live && a11y.alert, `canvases named, live regions for progress/results/errors (${JSON.stringify(a11y)})`);
+  check(a11y.h1 === 1 && a11y.titleOnly.length === 0 && a11y.live, `one h1, no control named by its title only, live regions (${JSON.stringify(a11y)})`);
+  // The main flow by keyboard: Tab reaches Add files, Open model and the
+  // rest in card order; on the focused picture K adds a key at the cursor
+  // and B picks the base.
   await page.focus('body');
-  const reached = new Set();
-  for (let i = 0; i < 80; i++) {
+  const reached = [];
+  for (let i = 0; i < 90; i++) {
     await page.keyboard.press('Tab');
-    reached.add(await page.evaluate(() => document.activeElement?.id || ''));
+    reached.push(await page.evaluate(() => {
+      const e = document.activeElement;
+      const card = e?.closest('main .card');
+      return { id: e?.id || '', card: card ? Number(card.querySelector('h2').textContent.trim()[0]) : 0 };
+    }));
   }
-  const need = ['train', 'opt-iterations', 'clear-keys', 'threshold', 'levels', 'normalize', 'latent', 'speed'];
-  check(need.every((id) => reached.has(id)), `Tab reaches the controls (${need.filter((id) => !reached.has(id)).join(', ') || 'all'})`);
+  const ids = new Set(reached.map((r) => r.id));
+  const need = ['add-files-btn', 'open-model-btn', 'train', 'opt-iterations', 'latent', 'play', 'exact-frame', 'generate', 'clear-keys', 'threshold', 'levels'];
+  check(need.every((id) => ids.has(id)), `Tab reaches the controls (${need.filter((id) => !ids.has(id)).join(', ') || 'all'})`);
+  const cardSeq = reached.map((r) => r.card).filter((c) => c > 0);
+  const firstPass = cardSeq.slice(0, cardSeq.findIndex((c, i) => i > 0 && c < cardSeq[i - 1]) >>> 0);
+  check(firstPass.length > 10 && firstPass.every((c, i) => i === 0 || c >= firstPass[i - 1]), `the tab order follows the card numbers (${[...new Set(firstPass)].join(' → ')})`);
+  await page.click('.seg-btn[data-mode="key"]');
+  await page.focus('#latent');
+  const kb0 = await page.evaluate(() => ({ keys: window.studio.state.keys.length, hover: window.studio.stats.hover.length }));
+  for (let i = 0; i < 3; i++) await page.keyboard.press('ArrowRight');
+  await page.keyboard.press('k');
+  await sleep(300);
+  const kb1 = await page.evaluate(() => ({ keys: window.studio.state.keys.length, base: window.studio.state.base }));
+  check(kb1.keys === kb0.keys + 1, `K adds a key at the keyboard cursor (${kb0.keys} → ${kb1.keys} keys)`);
+  await page.keyboard.press('b');
+  await waitFor((b) => window.studio.state.base !== b && /^frame:/.test(window.studio.state.base), kb1.base, 10000).catch(() => {});
+  const kbBase = await page.evaluate(() => window.studio.state.base);
+  check(kbBase !== kb1.base && /^frame:/.test(kbBase), `B makes the training frame nearest the cursor the base (${kbBase})`);
+
+  // ------------------------------------------------- server gone and back
+  // (item 16) The page says the server is gone, then that it is back, and
+  // loads what the restarted server holds.
+  const errorsUp = consoleErrors.length; // the requests that fail meanwhile log errors
+  server.kill('SIGTERM');
+  await waitFor(() => !document.getElementById('conn').hidden && /gone/.test(document.getElementById('conn').textContent), null, 10000).catch(() => {});
+  check(/server gone/.test(await page.textContent('#conn')), `"${await page.textContent('#conn')}" shows while the server is away`);
+  server = startServer();
+  await serverUrl(server);
+  await waitFor(() => /reconnected/.test(document.getElementById('conn').textContent), null, 20000).catch(() => {});
+  check(/reconnected/.test(await page.textContent('#conn')), 'and "reconnected" when it is back');
+  consoleErrors.push(...consoleErrors.splice(errorsUp).filter((e) => !/ERR_CONNECTION_REFUSED|Failed to fetch|status of 50\d/.test(e)));
 
   check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);
 } catch (e) {

@@ -12,6 +12,7 @@
 //   window.studio.stats   latencies (ms): the page's User Timing measures,
 //                         plot draws and 3-D renders timed by wrapping them
 //   latentPixel / latentRect / latentView / zoomLatent   the latent plot
+//   layoutCalls()         getBoundingClientRect calls so far
 (async () => {
   const { studio } = await import('./app.js');
 
@@ -44,6 +45,14 @@
   const renderer = studio.viewer.renderer;
   renderer.render = timed(renderer.render, stats.render);
 
+  // Layout queries (getBoundingClientRect) counted, to show a hover move
+  // does not do one per training point (issue 27 item 13).
+  const gbcr = Element.prototype.getBoundingClientRect;
+  let layoutCalls = 0;
+  Element.prototype.getBoundingClientRect = function () {
+    layoutCalls++;
+    return gbcr.call(this);
+  };
   const plot = studio.latent;
   window.studio = {
     state: studio.store.state,
@@ -60,6 +69,7 @@
       plot.zoomAt(p.x + p.w / 2, p.y + p.h / 2, f);
     },
     viewerRenderMs: () => stats.render.at(-1) ?? NaN,
+    layoutCalls: () => layoutCalls,
     plotDrawMs: () => stats.plotDraw.slice(),
   };
 })();

@@ -3,9 +3,10 @@
 // The latent panel places and drags the keys through the actions below.
 import { getJson, postJson } from './api.js';
 import { KEY_COLORS } from './colors.js';
-import { $, fmt, toast, typing } from './dom.js';
+import { $, esc, fmt, notifyError, typing } from './dom.js';
 import { keyLabel, keyRole, staleKey } from './model_util.js';
 import { playMotion, stopPlayback } from './player.js';
+import { setBase } from './maps_panel.js';
 import { store } from './store.js';
 
 export function mountKeysPanel() {
@@ -30,7 +31,8 @@ export function mountKeysPanel() {
   showFrames();
   $('opt-source').addEventListener('change', () => store.notify('keys'));
   $('generate').addEventListener('click', () => generateMotion({
-    keys: store.state.keys.map((k) => ({ x: k.x })),
+    // An exact frame key goes as its spec: the captured frame itself.
+    keys: store.state.keys.map((k) => (k.spec ? { spec: k.spec } : { x: k.x })),
     source: $('opt-source').value,
     path: $('opt-path').value,
     tempo: $('opt-tempo').value,
@@ -53,6 +55,7 @@ export function mountKeysPanel() {
       store.set({ hoverKey: null });
     }
   });
+  mountExactFrame();
   store.subscribe(['keys', 'modelId', 'model'], renderKeys);
   store.subscribe(['hoverKey', 'dragKey'], highlightKeys);
   store.subscribe(['undo'], ({ undo: u }) => ($('undo').disabled = u.length === 0));
@@ -92,11 +95,54 @@ function editKeys(edit) {
   store.notify('keys');
 }
 
-export function addKey(x) {
-  const k = { x, model: store.state.modelId };
-  // A new target goes before the end.
-  editKeys((keys) => (keys.length < 2 ? keys.push(k) : keys.splice(keys.length - 1, 0, k)));
+// Keys follow the clicks: the newest is the end (item 6).  `approx` marks a
+// key made from a nearest-match answer; `spec` an exact training frame.
+let lastAdd = null;
+export function addKey(x, approx = null, spec = null) {
+  const k = newKey(x, approx, spec);
+  editKeys((keys) => keys.push(k));
+  lastAdd = { t: performance.now(), undo: store.state.undo.length };
   updateKeyHeight(k);
+}
+
+// Shift-click: into the segment nearest to x (in latent units), or at the
+// end of a list of fewer than two keys.
+export function insertKey(x, approx = null) {
+  const keys = store.state.keys;
+  if (keys.length < 2) return addKey(x, approx);
+  let best = 1;
+  let bd = Infinity;
+  for (let i = 1; i < keys.length; i++) {
+    const d = segmentDistance(x, keys[i - 1].x, keys[i].x);
+    if (d < bd) {
+      bd = d;
+      best = i;
+    }
+  }
+  const k = newKey(x, approx, null);
+  editKeys((list) => list.splice(best, 0, k));
+  lastAdd = { t: performance.now(), undo: store.state.undo.length };
+  updateKeyHeight(k);
+}
+
+function newKey(x, approx, spec) {
+  const k = { x, model: store.state.modelId };
+  if (approx) k.approx = approx;
+  if (spec) k.spec = spec;
+  return k;
+}
+
+function segmentDistance(p, a, b) {
+  const dx = b[0] - a[0];
+  const dy = b[1] - a[1];
+  const t = Math.max(0, Math.min(1, ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy || 1)));
+  return Math.hypot(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy);
+}
+
+// A double-click's first press added a key: it goes again, with its undo step.
+export function undoLastAdd(withinMs) {
+  if (lastAdd && performance.now() - lastAdd.t < withinMs && store.state.undo.length === lastAdd.undo) undo();
+  lastAdd = null;
 }
 
 export function removeKey(i) {
@@ -134,8 +180,9 @@ function renderKeys() {
     const role = keyRole(i, n);
     const stale = staleKey(k, modelId);
     if (stale) li.classList.add('stale');
+    if (k.approx) li.classList.add('approx');
     li.innerHTML = `<span class="key-badge" style="background:${KEY_COLORS[role]}">${keyLabel(i, n)}</span>
-      <span class="coords mono" title="${role}">(${fmt(k.x[0])}, ${fmt(k.x[1])})${k.h != null && !stale ? ` <span class="muted">h ${fmt(k.h, 0)}</span>` : ''}${stale ? ' <span class="warn">older model</span>' : ''}</span>
+      <span class="coords mono" title="${role}">${k.spec ? esc(k.spec.replace(/^frame:/, '').replace(/:(\d+)$/, ' · frame $1')) : `(${fmt(k.x[0])}, ${fmt(k.x[1])})`}${k.h != null && !stale ? ` <span class="muted">h ${fmt(k.h, 0)}</span>` : ''}${stale ? ' <span class="warn">older model</span>' : ''}${k.approx ? ` <span class="approx-tag" title="Made from a nearest match: the asked levels were not found">≈ nearest match${k.approx.steps != null ? `, ${k.approx.steps} level step${k.approx.steps === 1 ? '' : 's'} off` : ''}</span>` : ''}</span>
       <button class="mv" data-d="-1" title="Move earlier" aria-label="Move key ${keyLabel(i, n)} earlier">▲</button><button class="mv" data-d="1" title="Move later" aria-label="Move key ${keyLabel(i, n)} later">▼</button>
       <button class="x" title="Delete this key" aria-label="Delete key ${keyLabel(i, n)}">×</button>`;
     li.querySelectorAll('.mv').forEach((b) => b.addEventListener('click', () => moveKey(i, Number(b.dataset.d))));
@@ -184,9 +231,44 @@ async function generateMotion(body) {
     $('synth-status').textContent = `${r.frames} frames · ${fmt(r.frames * r.frame_time, 1)} s · mean h ${fmt(r.mean_height, 1)} (straight ${fmt(r.straight_mean_height, 1)})${notes.map((t) => ` · ${t}`).join('')}`;
     playMotion(r);
   } catch (e) {
-    toast(`Generate: ${e.message}`);
+    notifyError('Could not make the motion through these keys.', e);
     $('synth-status').textContent = '';
   } finally {
     $('generate').disabled = store.state.keys.length < 2;
   }
+}
+
+// An exact training frame as a key or the base (item 14): the clip chooser
+// and frame number under the key list.
+function mountExactFrame() {
+  const clipSel = $('exact-clip');
+  const frameIn = $('exact-frame');
+  const pick = () => {
+    const m = store.state.model;
+    const s = Number(clipSel.value);
+    if (!m || !m.segments[s]) return null;
+    const seg = m.segments[s];
+    const i = Math.max(0, Math.min(seg.rows - 1, Math.floor(Number(frameIn.value) || 0)));
+    frameIn.value = String(i);
+    return { s, i, seg, x: [...m.latent[seg.first_row + i]] };
+  };
+  store.subscribe(['model'], ({ model }) => {
+    clipSel.replaceChildren();
+    for (const [s, seg] of (model?.segments || []).entries()) {
+      const o = document.createElement('option');
+      o.value = String(s);
+      o.textContent = `${seg.name} (0–${seg.rows - 1})`;
+      clipSel.appendChild(o);
+    }
+    for (const id of ['exact-clip', 'exact-frame', 'exact-key', 'exact-base']) $(id).disabled = !model;
+  });
+  clipSel.addEventListener('change', () => (frameIn.max = String((store.state.model?.segments[Number(clipSel.value)]?.rows ?? 1) - 1)));
+  $('exact-key').addEventListener('click', () => {
+    const p = pick();
+    if (p) addKey(p.x, null, `frame:${p.seg.name}:${p.i}`);
+  });
+  $('exact-base').addEventListener('click', () => {
+    const p = pick();
+    if (p) setBase(`frame:${p.s}:${p.i}`);
+  });
 }

@@ -3,11 +3,11 @@
 // root: it mounts one module per panel around the shared store
 // (store.js), restores the session and loads what the server holds.
 import { getJson } from './api.js';
-import { $, toast } from './dom.js';
+import { $, notifyError } from './dom.js';
 import { mountKeysPanel, updateKeyHeight } from './keys_panel.js';
 import { mountLatentPanel } from './latent_panel.js';
-import { mountMapsPanel } from './maps_panel.js';
-import { mountPlayer } from './player.js';
+import { mountMapsPanel, setBase } from './maps_panel.js';
+import { loadMotion, mountPlayer } from './player.js';
 import { mountPoseView } from './pose_view.js';
 import { mountQueryPanel } from './query_panel.js';
 import { loadSession, markReady, mountSession } from './session.js';
@@ -24,7 +24,17 @@ mountKeysPanel();
 mountPlayer();
 mountTrainingPanel();
 mountModelFiles();
-mountSession(session);
+mountSession(session, (data) => {
+  // What another tab changed: keys, labels, base, motion (session.js).
+  const s = store.state;
+  if (data.keys) store.set({ keys: data.keys.map((k) => ({ ...k, x: [...k.x] })) });
+  if (data.labels && data.labels.join() !== s.labels.join()) store.set({ labels: data.labels });
+  if (data.base && data.base !== s.base && s.model) setBase(data.base).catch(() => {});
+  if ('motion' in data && data.motion?.id !== s.motion?.id) {
+    if (data.motion && s.model) loadMotion(data.motion);
+    else if (!data.motion) store.set({ motion: null });
+  }
+});
 
 async function start() {
   store.set({ ranges: session?.ranges || {} });
@@ -33,7 +43,7 @@ async function start() {
   // The page's query settings: the session's, else the server's defaults
   // (the same as `posemap query`).
   const d = s.defaults || {};
-  const keys = Array.isArray(session?.keys) ? session.keys.filter((k) => Array.isArray(k.x)).map((k) => ({ x: k.x, model: k.model ?? null })) : [];
+  const keys = Array.isArray(session?.keys) ? session.keys.filter((k) => Array.isArray(k.x)).map((k) => ({ ...k, model: k.model ?? null })) : [];
   store.set({
     defaults: s.defaults,
     levels: session?.levels ?? d.levels ?? 5,
@@ -63,7 +73,7 @@ async function start() {
 }
 
 start()
-  .catch((e) => toast(`Cannot reach the posemap server: ${e.message}`))
+  .catch((e) => notifyError('The posemap server does not answer; the page keeps trying.', e))
   .finally(() => {
     markReady();
     setInterval(syncWithServer, 1000);

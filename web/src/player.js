@@ -2,7 +2,7 @@
 // of the generated motion or a training clip, its BVH download, and the
 // chooser of the training clip to play.
 import { getJson } from './api.js';
-import { $, fmt, toast, typing } from './dom.js';
+import { $, fmt, notifyError, typing } from './dom.js';
 import { store } from './store.js';
 
 export function mountPlayer() {
@@ -21,7 +21,7 @@ export function mountPlayer() {
     try {
       await playTrainingClip(Number(v));
     } catch (e) {
-      toast(`Play clip: ${e.message}`);
+      notifyError('Could not play that training clip.', e);
     }
   });
   document.addEventListener('keydown', (e) => {
@@ -41,6 +41,12 @@ export function mountPlayer() {
 
 // Plays a motion (an /api/synth or /api/clip answer) from its first frame.
 export function playMotion(r) {
+  loadMotion(r);
+  startPlayback();
+}
+
+// A motion in the player at its first frame, paused (also one from another tab).
+export function loadMotion(r) {
   r.positionsArr = new Float32Array(r.positions);
   r.J = store.state.model.parents.length;
   if (r.kind !== 'clip') {
@@ -48,7 +54,6 @@ export function playMotion(r) {
     $('download').href = r.bvh_url;
   }
   store.set({ motion: r, frame: 0 });
-  startPlayback();
 }
 
 let lastTick = 0;

@@ -26,8 +26,12 @@ export class GridPlot {
     for (const fn of this.listeners[name] || []) fn(...args);
   }
 
+  // The canvas's CSS size is read here (on resize) and kept: rect(),
+  // toPixel() and the hover run without a layout query per call (item 13).
   resize() {
     const r = this.canvas.getBoundingClientRect();
+    this.cssW = r.width;
+    this.cssH = r.height;
     const dpr = window.devicePixelRatio || 1;
     const w = Math.max(1, Math.round(r.width * dpr));
     const h = Math.max(1, Math.round(r.height * dpr));
@@ -42,7 +46,7 @@ export class GridPlot {
   // The plot keeps the latent box's aspect ratio (distances look right) and
   // is centred in the space the margins leave.
   rect() {
-    const r = this.canvas.getBoundingClientRect();
+    const r = { width: this.cssW, height: this.cssH };
     const m = this.margin;
     const W = Math.max(1, r.width - m.l - m.r);
     const H = Math.max(1, r.height - m.t - m.b);
@@ -152,6 +156,7 @@ export class GridPlot {
   // kept in a cached layer so a hover repaints little.
   invalidate() {
     this.staticDirty = true;
+    this.projected = null; // the view or the size changed
     this.redraw();
   }
   redraw() {
@@ -177,7 +182,7 @@ export class GridPlot {
   draw() {
     this.dirty = false;
     const dpr = window.devicePixelRatio || 1;
-    const r = this.canvas.getBoundingClientRect();
+    const r = { width: this.cssW, height: this.cssH };
     if (!this.layer || this.layer.width !== this.canvas.width || this.layer.height !== this.canvas.height) {
       this.layer = document.createElement('canvas');
       this.layer.width = this.canvas.width;
@@ -287,10 +292,8 @@ export class GridPlot {
 
   installPointer() {
     const c = this.canvas;
-    const pos = (e) => {
-      const r = c.getBoundingClientRect();
-      return [e.clientX - r.left, e.clientY - r.top];
-    };
+    // offsetX/Y are relative to the canvas already: no layout query per move.
+    const pos = (e) => [e.offsetX, e.offsetY];
     c.addEventListener('pointermove', (e) => {
       if (!this.box) return;
       const [px, py] = pos(e);
@@ -378,12 +381,24 @@ function maskEdges(G, mask) {
 }
 
 // Nearest training point to a CSS pixel, within `radius` px: its row or -1.
+// The points' pixels are projected once per view and size (plot.projected),
+// not on every pointer move.
 export function nearestPoint(plot, latent, px, py, radius = 7) {
+  if (!plot.projected || plot.projectedFrom !== latent) {
+    const xy = new Float32Array(latent.length * 2);
+    for (let i = 0; i < latent.length; i++) {
+      const [sx, sy] = plot.toPixel(latent[i][0], latent[i][1]);
+      xy[2 * i] = sx;
+      xy[2 * i + 1] = sy;
+    }
+    plot.projected = xy;
+    plot.projectedFrom = latent;
+  }
+  const xy = plot.projected;
   let best = -1;
   let bestD = radius * radius;
   for (let i = 0; i < latent.length; i++) {
-    const [sx, sy] = plot.toPixel(latent[i][0], latent[i][1]);
-    const d = (sx - px) ** 2 + (sy - py) ** 2;
+    const d = (xy[2 * i] - px) ** 2 + (xy[2 * i + 1] - py) ** 2;
     if (d <= bestD) {
       bestD = d;
       best = i;

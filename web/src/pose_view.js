@@ -48,20 +48,25 @@ function showMotionFrame() {
   $('pose-caption').textContent = m.kind === 'clip' ? `training clip ${m.name} (${m.source}) · frame ${f}` : `generated motion · frame ${f}`;
 }
 
-const requestPose = latestOnly(async ({ at, t0 }) => {
+const requestPose = latestOnly(async ({ at, t0, keyboard = false }) => {
   const tf = performance.now();
   // channels=0: the hover draws joint positions only (a smaller answer).
   const pose = await getJson(`/api/pose?x=${at[0]}&y=${at[1]}&channels=0`);
   measure('pose-fetch', tf);
   store.set({ hoverPose: pose });
   const { hover, model } = store.state;
-  if (!hover) return; // the pointer left meanwhile
+  if (!hover && !keyboard) return; // the pointer left meanwhile
   const near = nearestRow(model, at);
   $('readout').textContent = `x ${fmt(at[0])}, y ${fmt(at[1])} · h ${fmt(pose.height, 1)}${near >= 0 ? ` · nearest: ${pointName(model, near)}` : ''}`;
   showPose(pose.positions, `f(x) at (${fmt(at[0])}, ${fmt(at[1])})`);
   await viewer.rendered();
   measure('hover', t0); // hover -> pose drawn in 3-D
 });
+
+// The pose at a latent point chosen without the mouse (the keyboard cursor).
+export function showPoseAt(at) {
+  requestPose({ at, t0: performance.now(), keyboard: true });
+}
 
 // Hovering a plot (the latent picture or a map) shows the pose f(x) under
 // the cursor; `describe(x, px, e)` does the plot's own part of a move.

@@ -7,7 +7,7 @@ import { setBase } from './maps_panel.js';
 import { GRID, withLevelArrays } from './model_util.js';
 import { store } from './store.js';
 
-const PICK_LABELS = 'Pick labels under the maps: the region where every part matches is shown on the latent picture.';
+const PICK_LABELS = 'Pick labels under the maps (card 5): the poses that match show here.';
 
 export function mountQueryPanel() {
   $('threshold').addEventListener('input', () => store.set({ thresholdP: Number($('threshold').value) }));
@@ -50,27 +50,29 @@ const runQuery = latestOnly(async () => {
   const ans = withLevelArrays(await postJson('/api/query', body));
   // A newer choice (labels, levels, scale) was made meanwhile: drop this one.
   if (ans.labels !== s.labels.map((l) => `L${l}`).join(',') || ans.levels !== s.levels || ans.normalization !== s.normalize) return;
-  const asked = `{${s.labels.map((l) => `L${l}`).join(', ')}}, h ≥ p${s.thresholdP}`;
+  const asked = `{${s.labels.map((l) => `L${l}`).join(',')}}`;
   const plural = (n, word) => `${n} ${word}${n === 1 ? '' : 's'}`;
   let region;
   let html;
   if (ans.cells > 0) {
-    region = ans;
-    html = `${asked} (${fmt(ans.threshold, 1)}): <b>${ans.cells} cells</b> in ${plural(ans.candidates.length, 'region')}. Click inside the pink region to add a target; ◆ = ranked candidates.`;
+    region = { ...ans, exact: true };
+    html = `<b>Found:</b> ${plural(ans.cells, 'cell')} in ${plural(ans.candidates.length, 'region')} match ${asked} (pink). Click a ◆ or inside the pink to add a key there.`;
   } else if (ans.captured?.length) {
     // No grid cell, but captured poses have exactly these levels (h peaks at
     // the training points more narrowly than a cell): they are the answer.
     const cands = ans.captured.map((c, i) => ({ rank: i + 1, x: c.x, height: c.height, level: c.level, clip: c.clip, index: c.index }));
     region = { ...ans, candidates: cands, exact: true, captured: true };
-    const names = cands.slice(0, 3).map((c) => `◆${c.rank} ${esc(c.clip)} · frame ${c.index}`).join('; ');
-    html = `${asked}: no grid cell, but <b>${plural(ans.captured_matches, 'captured pose')}</b> with these levels: ${names} — click a ◆ to add it as a key.`;
+    const names = cands.slice(0, 2).map((c) => `◆${c.rank} ${esc(c.clip)} · frame ${c.index}`).join('; ');
+    html = `<b>Found:</b> ${plural(ans.captured_matches, 'captured pose')} with ${asked}: ${names}. Click a ◆ to add it as a key.`;
   } else {
-    // No exact answer: the nearest matches become the candidates (◆), marked as such.
+    // No exact answer: the nearest matches become the candidates, drawn
+    // outlined with ≈ and said so in plain words here, beside the picture.
     region = { ...ans, candidates: ans.nearest || [], exact: false };
-    const near = ans.nearest?.length
-      ? ` Nearest matches (${plural(ans.nearest_distance, 'level step')} off): ${ans.nearest.slice(0, 3).map((c) => `◆${c.rank} ${c.level.map((l) => `L${l}`).join(',')}`).join('; ')} — click a ◆ to add it as a key.`
-      : '';
-    html = `${asked}: <b>no exact answer</b>. ${esc(ans.message || '')}${near}`;
+    const worst = Math.min(...(ans.nearest || []).map((c) => c.worst_steps ?? Infinity));
+    html = ans.nearest?.length
+      ? `<span class="approx"><b>No pose matches ${asked} exactly.</b> The outlined ≈ marks are the nearest matches (${plural(ans.nearest_distance, 'level step')} off in all${Number.isFinite(worst) ? `, ${plural(worst, 'step')} on the worst part` : ''}); a key made from one stays marked ≈.</span>`
+      : `<span class="approx"><b>No pose matches ${asked}.</b> ${esc(ans.message || '')}</span>`;
+    $('query-status').title = ans.message || '';
   }
   store.set({ region });
   $('query-status').innerHTML = html;

@@ -1,19 +1,34 @@
-// The user's work (base, labels, keys, clip ranges, the forms) survives
-// reload and Back: kept in localStorage, per server origin, saved whenever a
-// part of it changes once the page is ready.
+// The user's work survives reload and Back, per tab, and is shared between
+// the tabs of one browser (item 7):
+// - per tab (sessionStorage): everything, so a reload of this tab brings back
+//   its own forms, keys, labels, base, clip ranges and level settings;
+// - between tabs (BroadcastChannel "posemap-studio"): the keys, the labels,
+//   the base pose and the generated motion follow every edit at once; a new
+//   tab asks the open ones for them;
+// - localStorage keeps the last state written by any tab, only to seed a tab
+//   opened when no other is open.  No tab's save overwrites another tab's.
 import { store } from './store.js';
 
 const SESSION_KEY = 'posemap-studio-session';
 const FORM_IDS = ['opt-every', 'opt-encoding', 'opt-iterations', 'opt-optimizer', 'opt-bc', 'opt-dynamics', 'opt-continue', 'opt-source', 'opt-path', 'opt-tempo', 'opt-fps', 'opt-smooth'];
+const SHARED = ['keys', 'labels', 'base', 'motion'];
 let ready = false;
+let applying = false; // a change that came from another tab is not sent back
+const channel = typeof BroadcastChannel === 'function' ? new BroadcastChannel('posemap-studio') : null;
 
-export function loadSession() {
+const read = (storage) => {
   try {
-    return JSON.parse(localStorage.getItem(SESSION_KEY) || 'null');
+    return JSON.parse(storage.getItem(SESSION_KEY) || 'null');
   } catch {
     return null;
   }
+};
+
+export function loadSession() {
+  return read(sessionStorage) || read(localStorage);
 }
+
+const keysOut = (keys) => keys.map((k) => ({ x: k.x, model: k.model, ...(k.approx ? { approx: k.approx } : {}), ...(k.spec ? { spec: k.spec } : {}) }));
 
 function saveSession() {
   if (!ready) return;
@@ -25,16 +40,40 @@ function saveSession() {
   }
   const data = {
     base: s.base, labels: s.labels, levels: s.levels, thresholdP: s.thresholdP, normalize: s.normalize,
-    keys: s.keys.map((k) => ({ x: k.x, model: k.model })), modelId: s.modelId, form, ranges: s.ranges,
+    keys: keysOut(s.keys), modelId: s.modelId, form, ranges: s.ranges,
   };
-  try {
-    localStorage.setItem(SESSION_KEY, JSON.stringify(data));
-  } catch {
-    /* storage full or disabled: the page still works */
+  const text = JSON.stringify(data);
+  for (const storage of [sessionStorage, localStorage]) {
+    try {
+      storage.setItem(SESSION_KEY, text);
+    } catch {
+      /* storage full or disabled: the page still works */
+    }
   }
 }
 
-export function mountSession(session) {
+// The shared part of the state as a message (the motion without its typed
+// array, rebuilt by the receiver).
+function shared(fields) {
+  const s = store.state;
+  const out = {};
+  for (const f of fields) {
+    if (f === 'keys') out.keys = keysOut(s.keys);
+    else if (f === 'motion') out.motion = s.motion ? { ...s.motion, positionsArr: undefined } : null;
+    else if (f === 'labels') out.labels = [...s.labels];
+    else out[f] = s[f];
+  }
+  return { type: 'state', modelId: s.modelId, ...out };
+}
+
+function broadcast(fields) {
+  if (!channel || applying || !ready) return;
+  channel.postMessage(shared(fields));
+}
+
+// `onRemote` is told of what another tab changed (the page loads the maps of
+// a new base, plays a new motion).
+export function mountSession(session, onRemote) {
   for (const id of FORM_IDS) {
     const el = document.getElementById(id);
     if (session?.form && id in session.form) {
@@ -44,12 +83,31 @@ export function mountSession(session) {
     el.addEventListener('change', saveSession);
   }
   store.subscribe(['base', 'labels', 'levels', 'thresholdP', 'normalize', 'keys', 'modelId', 'ranges'], saveSession);
+  for (const f of SHARED) store.subscribe([f], () => broadcast([f]));
+  if (!channel) return;
+  channel.onmessage = ({ data }) => {
+    if (data?.type === 'hello') {
+      if (ready) channel.postMessage(shared(SHARED));
+      return;
+    }
+    if (data?.type !== 'state' || !ready) return;
+    // Another model's keys and motion do not apply here.
+    if (data.modelId !== store.state.modelId && ('keys' in data || 'motion' in data)) return;
+    applying = true;
+    try {
+      onRemote(data);
+    } finally {
+      applying = false;
+    }
+  };
 }
 
-// The page has loaded what the server holds: from now on changes are saved.
+// The page has loaded what the server holds: from now on changes are saved
+// and shared; the open tabs are asked for their keys, labels, base and motion.
 // body[data-ready] tells scripts and the browser tests the same.
 export function markReady() {
   ready = true;
   saveSession();
+  channel?.postMessage({ type: 'hello' });
   document.body.dataset.ready = 'true';
 }

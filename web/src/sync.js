@@ -2,7 +2,7 @@
 // changes, here or in another tab), the clip list and the job from
 // /api/status (polled), and the model files (open, save) in the top bar.
 import { getJson, postText } from './api.js';
-import { $, toast } from './dom.js';
+import { $, notifyError, toast } from './dom.js';
 import { setBase } from './maps_panel.js';
 import { GRID } from './model_util.js';
 import { stopPlayback } from './player.js';
@@ -10,6 +10,7 @@ import { showPose } from './pose_view.js';
 import { store } from './store.js';
 
 export function mountModelFiles() {
+  $('open-model-btn').addEventListener('click', () => $('open-model').click());
   $('open-model').addEventListener('change', async (e) => {
     const f = e.target.files[0];
     e.target.value = '';
@@ -19,7 +20,7 @@ export function mountModelFiles() {
       await syncWithServer();
       toast(`Opened ${f.name}`, 'info');
     } catch (err) {
-      toast(`${f.name}: ${err.message}`);
+      notifyError(`Could not open ${f.name} as a model.`, err);
     }
   });
   store.subscribe(['model'], ({ model: m }) => {
@@ -48,7 +49,13 @@ let loadingModel = false;
 export async function syncWithServer() {
   try {
     const s = await refreshStatus();
+    connection(true);
     const id = s.model?.id ?? null;
+    if (id === null && store.state.model) {
+      // A restarted server without the model: the picture stays, but no "ready".
+      $('model-status').textContent = 'the server holds no model now: train or open one';
+      $('model-status').classList.remove('ready');
+    }
     if (id !== null && id !== store.state.modelId && !loadingModel) {
       loadingModel = true;
       try {
@@ -58,7 +65,28 @@ export async function syncWithServer() {
       }
     }
   } catch {
-    /* the server went away for a moment: try again next time */
+    // The server went away: said at once, and again when it is back.
+    connection(false);
+  }
+}
+
+// "Server gone / reconnected" (item 16): a badge in the top bar while the
+// server does not answer; when it answers again the page reloads what it holds.
+let online = true;
+function connection(ok) {
+  const el = $('conn');
+  if (ok === online) return;
+  online = ok;
+  el.hidden = false;
+  el.classList.toggle('ok', ok);
+  el.textContent = ok ? 'reconnected' : 'server gone: your work here is kept, retrying…';
+  if (ok) {
+    setTimeout(() => {
+      if (online) el.hidden = true;
+    }, 4000);
+    // A restarted server may hold another model (or none): load what it has.
+    seenClips = null;
+    store.set({ modelId: null });
   }
 }
 

@@ -3,7 +3,7 @@
 // model, the job's progress, settings and objective curve.
 import { getJson, postJson, postText, del } from './api.js';
 import { ObjectiveCurve } from './curve.js';
-import { $, fmt, toast } from './dom.js';
+import { $, fmt, notifyError, toast } from './dom.js';
 import { store } from './store.js';
 import { syncWithServer } from './sync.js';
 
@@ -11,6 +11,8 @@ let curve = null;
 
 export function mountTrainingPanel() {
   curve = new ObjectiveCurve($('curve'));
+  $('add-files-btn').addEventListener('click', () => $('add-files').click());
+  $('size-limit').textContent = `(up to ${mb(MAX_UPLOAD)} each)`;
   $('add-files').addEventListener('change', (e) => {
     addFiles([...e.target.files]);
     e.target.value = '';
@@ -22,7 +24,7 @@ export function mountTrainingPanel() {
     try {
       store.set({ job: await postJson('/api/train/cancel', {}) });
     } catch (e) {
-      toast(e.message);
+      notifyError('Could not stop the training.', e);
     }
   });
   $('load-partial').addEventListener('click', async () => {
@@ -31,7 +33,7 @@ export function mountTrainingPanel() {
       $('load-partial').hidden = true;
       await syncWithServer();
     } catch (e) {
-      toast(e.message);
+      notifyError('Could not load the partial model.', e);
     }
   });
   store.subscribe(['clips'], renderClips);
@@ -48,7 +50,7 @@ async function changeClips(request) {
   try {
     store.set({ clips: (await request()).clips });
   } catch (e) {
-    toast(e.message);
+    notifyError('Could not change the clips.', e);
   }
 }
 
@@ -83,22 +85,47 @@ function renderClips({ clips, ranges }) {
   });
 }
 
+// The server takes bodies up to 64 MiB (docs/api.md); said before an upload.
+export const MAX_UPLOAD = 64 * 1024 * 1024;
+const mb = (n) => `${(n / (1024 * 1024)).toFixed(n < 10 * 1024 * 1024 ? 1 : 0)} MB`;
+
+// Uploads one file after another.  Every problem is listed in one notice
+// (not only the last); a name already in the list gets a free one ("walk
+// (2)") and the notice says so, instead of silently replacing a clip.
 async function addFiles(files) {
+  const problems = [];
+  const renamed = [];
+  const taken = new Set(store.state.clips.map((c) => c.name));
   let last = null;
-  for (const f of files) {
+  const big = files.filter((f) => f.size > 8 * 1024 * 1024);
+  if (big.length) toast(`Uploading ${big.map((f) => `${f.name} (${mb(f.size)})`).join(', ')}: the server takes files up to ${mb(MAX_UPLOAD)}.`, 'info', { id: 'upload' });
+  for (const [n, f] of files.entries()) {
     if (!/\.bvh$/i.test(f.name)) {
-      toast(`${f.name}: not a .bvh file`);
+      problems.push(`${f.name}: not a .bvh file`);
       continue;
     }
+    if (f.size > MAX_UPLOAD) {
+      problems.push(`${f.name}: ${mb(f.size)} is more than the ${mb(MAX_UPLOAD)} the server takes (subsample or trim it first)`);
+      continue;
+    }
+    const base = f.name.replace(/\.bvh$/i, '');
+    let name = base;
+    for (let k = 2; taken.has(name); k++) name = `${base} (${k})`;
+    if (name !== base) renamed.push(`${f.name} → "${name}" (a clip "${base}" is already loaded)`);
+    $('train-status').textContent = `uploading ${f.name} (${n + 1} of ${files.length}, ${mb(f.size)})…`;
     try {
       const text = await f.text();
-      last = await postText(`/api/clips?name=${encodeURIComponent(f.name.replace(/\.bvh$/i, ''))}`, text);
-      for (const w of last.warnings || []) toast(w, 'info');
+      last = await postText(`/api/clips?name=${encodeURIComponent(name)}`, text);
+      taken.add(name);
+      for (const w of last.warnings || []) problems.push(`${f.name}: ${w}`);
     } catch (e) {
-      toast(`${f.name}: ${e.message}`);
+      problems.push(`${f.name}: ${e.message}`);
     }
   }
+  $('train-status').textContent = 'idle';
   if (last) store.set({ clips: last.clips });
+  if (renamed.length) toast('Clips with names already in the list were added under new names:', 'info', { items: renamed });
+  if (problems.length) toast(`${problems.length} of ${files.length} file${files.length === 1 ? '' : 's'} had a problem:`, 'error', { items: problems });
 }
 
 function installDrop() {
@@ -143,7 +170,7 @@ async function train() {
     store.set({ job: await postJson('/api/train', body) });
     pollJob();
   } catch (e) {
-    toast(`Train: ${e.message}`);
+    notifyError('Could not start the training.', e);
   }
 }
 
@@ -157,7 +184,7 @@ async function pollJob() {
       store.set({ job });
       if (job.state !== 'running') {
         if (job.state === 'done' || (job.state === 'cancelled' && job.model_ready)) await syncWithServer();
-        if (job.state === 'failed') toast(`Training failed: ${job.error}`);
+        if (job.state === 'failed') toast('The training failed; the previous model stays.', 'error', { detail: job.error });
         break;
       }
       await new Promise((r) => setTimeout(r, 250));
@@ -183,6 +210,8 @@ function showJob({ job }) {
     : '';
   const frac = job.total > 0 ? Math.min(1, job.iteration / job.total) : 0;
   $('progress-bar').style.width = `${(job.state === 'done' ? 1 : frac) * 100}%`;
+  $('progress-bar').parentElement.setAttribute('aria-valuenow', String(Math.round((job.state === 'done' ? 1 : frac) * 100)));
+  $('job-settings').title = $('job-settings').textContent;
   const running = job.state === 'running';
   $('cancel').disabled = !running;
   const tail = running && job.remaining != null ? ` · ~${fmt(job.remaining, 0)} s left` : '';

@@ -133,6 +133,7 @@ export class Viewer {
     this.controls.enableDamping = true;
     this.controls.dampingFactor = 0.12;
     this.controls.addEventListener('change', () => this.invalidate());
+    this.controls.addEventListener('start', () => (this.userMoved = true));
     this.scene.add(new THREE.HemisphereLight(0xdfe8ff, 0x30281e, 1.4));
     const sun = new THREE.DirectionalLight(0xffffff, 1.6);
     sun.position.set(3, 6, 4);
@@ -169,12 +170,13 @@ export class Viewer {
     // Frame everything the training poses reach, from the ground to the
     // highest joint (a ladder climb stays in view without the camera moving).
     const H = Math.max(sk.size * 0.6, (sk.top ?? sk.ground + sk.size) - sk.ground);
-    const cy = sk.ground + H * 0.48;
-    const d = (H * 0.52) / Math.tan((this.camera.fov * Math.PI) / 360);
+    const cy = sk.ground + H * 0.5;
     this.frameCy = cy;
     this.frameH = H;
+    const d = this.frameDistance();
     this.controls.target.set(0, cy, 0);
     this.camera.position.set(d * 0.5, cy + H * 0.18, d * 0.86);
+    this.userMoved = false;
     this.scene.fog.near = d * 1.2;
     this.scene.fog.far = d * 4;
     this.controls.update();
@@ -190,7 +192,7 @@ export class Viewer {
     const d = this.camera.position.distanceTo(t);
     if (kind === 'reset' && this.frameCy !== undefined) {
       const H = this.frameH;
-      const dd = (H * 0.52) / Math.tan((this.camera.fov * Math.PI) / 360);
+      const dd = this.frameDistance();
       t.set(this.followX ?? 0, this.frameCy, this.followZ ?? 0);
       this.camera.position.set(t.x + dd * 0.5, this.frameCy + H * 0.18, t.z + dd * 0.86);
     } else if (kind === 'frame') {
@@ -286,6 +288,16 @@ export class Viewer {
     }
   }
 
+  // The distance that shows the whole figure (ground to the highest joint,
+  // the arms' reach across) in this view's aspect, with a margin: the first
+  // view and "reset" never cut the head or the feet off (item 16).
+  frameDistance() {
+    const H = this.frameH * 1.2;
+    const W = Math.max(this.frameH * 0.9, (this.size ?? this.frameH) * 1.2);
+    const t = Math.tan((this.camera.fov * Math.PI) / 360);
+    return Math.max(H / 2 / t, W / 2 / (t * this.camera.aspect));
+  }
+
   resize() {
     const r = this.container.getBoundingClientRect();
     const w = Math.max(1, r.width);
@@ -295,6 +307,8 @@ export class Viewer {
     this.renderer.domElement.style.height = '100%';
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    // Until the user moves the camera, a new size keeps the whole figure framed.
+    if (this.frameCy !== undefined && !this.userMoved) this.view('reset');
     this.invalidate();
   }
 
