@@ -187,6 +187,7 @@ function renderKeys() {
       <button class="x" title="Delete this key" aria-label="Delete key ${keyLabel(i, n)}">×</button>`;
     li.querySelectorAll('.mv').forEach((b) => b.addEventListener('click', () => moveKey(i, Number(b.dataset.d))));
     li.querySelector('.x').addEventListener('click', () => removeKey(i));
+    li.querySelector('.coords').title = `${role}: ${li.querySelector('.coords').textContent}`;
     li.addEventListener('mouseenter', () => store.set({ hoverKey: i }));
     li.addEventListener('mouseleave', () => store.set({ hoverKey: null }));
     list.appendChild(li);
