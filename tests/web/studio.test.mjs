@@ -330,11 +330,15 @@ try {
     const calls0 = await page.evaluate(() => window.studio.layoutCalls());
     const moves = 30;
     const rows = await page.evaluate(() => window.studio.state.model.latent.length);
+    const sweep0 = await page.evaluate(() => [window.studio.stats.hover.length, performance.now()]);
     for (let i = 0; i < moves; i++) {
       // Along the training points: the readout names long clip + frame texts.
       const q = await page.evaluate((r) => window.studio.latentPixel(...window.studio.state.model.latent[r]), Math.floor((i / moves) * (rows - 1)));
       await page.mouse.move(c0[0] + q[0], c0[1] + q[1]);
     }
+    const sweep1 = await page.evaluate(() => [window.studio.stats.hover.length, performance.now()]);
+    // Printed, not asserted (no timed assertions; bench/hover_latency.mjs measures speed).
+    console.log(`${tag}: a sweep drew ${sweep1[0] - sweep0[0]} poses in ${((sweep1[1] - sweep0[1]) / 1000).toFixed(2)} s (${((1000 * (sweep1[0] - sweep0[0])) / (sweep1[1] - sweep0[1])).toFixed(0)} poses/s)`);
     await sleep(200);
     const calls = (await page.evaluate(() => window.studio.layoutCalls())) - calls0;
     const c1 = await page.evaluate(() => { const r = document.getElementById('latent').getBoundingClientRect(); return [r.left, r.top, r.width, r.height]; });
@@ -350,7 +354,7 @@ try {
     }
     if (w === 800) {
       // The wheel scrolls the page until the picture has the focus (item 11).
-      await page.evaluate(() => { document.activeElement?.blur(); scrollTo(0, 300); });
+      await page.evaluate(() => { document.activeElement?.blur(); document.getElementById('latent').scrollIntoView({ block: 'center' }); });
       const lb = await page.evaluate(() => { const r = document.getElementById('latent').getBoundingClientRect(); return [r.left + r.width / 2, r.top + r.height / 2]; });
       const v0 = await page.evaluate(() => JSON.stringify(window.studio.latentView()));
       const y0 = await page.evaluate(() => scrollY);
