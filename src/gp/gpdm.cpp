@@ -257,6 +257,9 @@ GpdmDynamics GpdmDynamics::from_json(const nlohmann::json& j, const Eigen::Matri
     const auto& e = lt[static_cast<std::size_t>(i)];
     if (!e.is_number()) fail("gp: field 'dynamics.log_theta' entry {} is not a number", i);
     log_theta(i) = e.get<double>();
+    // As the GP's own log-parameters (gplvm_base.cpp): within ±50.
+    if (!std::isfinite(log_theta(i)) || std::abs(log_theta(i)) > 50)
+      fail("gp: field 'dynamics.log_theta' entry {} is {}; expected a finite number within ±50", i, log_theta(i));
   }
   const auto& cr = get("clip_rows");
   if (!cr.is_array()) fail("gp: field 'dynamics.clip_rows' must be an array of row counts");

@@ -2,6 +2,7 @@
 // their fields of the "gp" object (docs/model-format.md).
 #include "gp/gplvm_base.h"
 
+#include <cmath>
 #include <utility>
 
 #include "base/error.h"
@@ -37,6 +38,20 @@ Eigen::VectorXd vector(const nlohmann::json& j, const char* name, Eigen::Index s
   return out;
 }
 
+// The plausible magnitudes of docs/model-format.md.
+constexpr double kMaxLogParameter = 50;  // e^50 ≈ 5·10^21
+constexpr double kMaxModelValue = 1e6;
+
+// Every entry of `m` finite and within ±`bound` (issue 25: a log_alpha of
+// 800 or centred data of 1e308 loaded and gave NaN poses with exit 0).
+void check_range(const Eigen::MatrixXd& m, const char* name, double bound) {
+  for (Eigen::Index i = 0; i < m.size(); ++i) {
+    const double v = m.data()[i];
+    if (!std::isfinite(v)) fail("gp: field '{}' holds a number that is not finite", name);
+    if (std::abs(v) > bound) fail("gp: field '{}' holds {}, beyond the ±{:g} a model can hold", name, v, bound);
+  }
+}
+
 }  // namespace
 
 Eigen::MatrixXd matrix_from_json(const nlohmann::json& j, const char* name, Eigen::Index rows,
@@ -44,11 +59,16 @@ Eigen::MatrixXd matrix_from_json(const nlohmann::json& j, const char* name, Eige
   const auto& v = field(j, name);
   if (!v.is_array() || static_cast<Eigen::Index>(v.size()) != rows)
     fail("gp: field '{}' must be an array of {} rows", name, rows);
-  Eigen::MatrixXd out(rows, cols);
+  // The shape first: the matrix is allocated only for numbers the file holds
+  // (a claimed latent_dim of 10^7 must not allocate N × 10^7 first).
   for (Eigen::Index i = 0; i < rows; ++i) {
     const auto& row = v[static_cast<std::size_t>(i)];
     if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != cols)
       fail("gp: field '{}' row {} must have {} numbers", name, i, cols);
+  }
+  Eigen::MatrixXd out(rows, cols);
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    const auto& row = v[static_cast<std::size_t>(i)];
     for (Eigen::Index c = 0; c < cols; ++c) {
       const auto& e = row[static_cast<std::size_t>(c)];
       if (!e.is_number()) fail("gp: field '{}' row {} entry {} is not a number", name, i, c);
@@ -214,9 +234,20 @@ GplvmData GplvmData::from_json(const nlohmann::json& j) {
     }
     if (active.empty()) fail("gp: field 'active_columns' is empty");
   }
-  return GplvmData{vector(j, "mean", D), matrix_from_json(j, "centred_data", N, D), matrix_from_json(j, "latent", N, q),
-                     la, lb, lg, vector(j, "log_scales", D), mode == "plain",
-                     sc == "joint" ? ScaleMode::Joint : ScaleMode::Profile, std::move(active)};
+  // Plausible magnitudes (docs/model-format.md): a log-parameter beyond ±50
+  // is e^50 ≈ 5·10^21, no fit; data and latent points beyond 10^6 are no
+  // motion (a model of 10^308 gave NaN poses).
+  for (auto [name, v] : {std::pair{"log_alpha", la}, std::pair{"log_beta", lb}, std::pair{"log_gamma", lg}})
+    check_range(Eigen::MatrixXd::Constant(1, 1, v), name, kMaxLogParameter);
+  Eigen::VectorXd mean = vector(j, "mean", D), log_w = vector(j, "log_scales", D);
+  check_range(mean, "mean", kMaxModelValue);
+  check_range(log_w, "log_scales", kMaxLogParameter);
+  Eigen::MatrixXd Y = matrix_from_json(j, "centred_data", N, D);
+  check_range(Y, "centred_data", kMaxModelValue);
+  Eigen::MatrixXd X = matrix_from_json(j, "latent", N, q);
+  check_range(X, "latent", kMaxModelValue);
+  return GplvmData{std::move(mean), std::move(Y), std::move(X), la, lb, lg, std::move(log_w), mode == "plain",
+                   sc == "joint" ? ScaleMode::Joint : ScaleMode::Profile, std::move(active)};
 }
 
 }  // namespace posemap::gp

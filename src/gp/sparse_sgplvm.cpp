@@ -224,8 +224,12 @@ SparseSgplvm SparseSgplvm::from_json(const nlohmann::json& j) {
   if (M > d.latent.rows()) fail("gp: field 'inducing' has {} rows, more than the {} training rows", M, d.latent.rows());
   Eigen::MatrixXd Z = matrix_from_json(j, "inducing", M, d.latent.cols());
   if (!Z.allFinite()) fail("gp: field 'inducing' holds a number that is not finite");
+  if (Z.cwiseAbs().maxCoeff() > 1e6) fail("gp: field 'inducing' holds a number beyond the ±1e+06 a model can hold");
   auto jt = j.find("inducing_jitter");
   if (jt == j.end() || !jt->is_number()) fail("gp: field 'inducing_jitter' must be a number");
+  const double jitter = jt->get<double>();
+  if (!std::isfinite(jitter) || jitter < 0 || jitter > 1)
+    fail("gp: field 'inducing_jitter' is {}; expected a number from 0 to 1", jitter);
   return SparseSgplvm(std::move(d), std::move(Z), jt->get<double>());
 }
 

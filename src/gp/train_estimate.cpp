@@ -11,6 +11,8 @@
 #include <sstream>
 #include <thread>
 
+#include <sys/resource.h>
+
 #include "base/error.h"
 #include "gp/linalg.h"
 
@@ -142,27 +144,76 @@ std::string describe(const TrainEstimate& e) {
                      human_seconds(e.seconds));
 }
 
-std::uint64_t available_memory_bytes() {
-  std::uint64_t avail = 0;
-  std::ifstream in("/proc/meminfo");
+namespace {
+
+// A "key: N kB" line's bytes in a /proc file (0: absent).
+std::uint64_t proc_kb(const std::string& path, const std::string& key) {
+  std::ifstream in(path);
   std::string line;
   while (std::getline(in, line)) {
-    if (line.rfind("MemAvailable:", 0) == 0) {
-      std::istringstream ls(line.substr(13));
-      std::uint64_t kb = 0;
-      if (ls >> kb) avail = kb * 1024;
-    }
+    if (line.rfind(key, 0) != 0) continue;
+    std::istringstream ls(line.substr(key.size()));
+    std::uint64_t kb = 0;
+    if (ls >> kb) return kb * 1024;
   }
-  std::uint64_t limit = read_u64("/sys/fs/cgroup/memory.max");
-  if (limit > 0) {
-    std::uint64_t used = read_u64("/sys/fs/cgroup/memory.current");
-    std::uint64_t left = limit > used ? limit - used : 0;
-    if (avail == 0 || left < avail) avail = left;
+  return 0;
+}
+
+std::uint64_t left_below(std::uint64_t limit, std::uint64_t used) { return limit > used ? limit - used : 1; }
+
+// What is left under the process's own cgroup limit (0: none known).  v2
+// names the group as "0::/PATH" in /proc/self/cgroup; v1 as
+// "N:memory:/PATH" (or "N:...,memory,...:/PATH").  Inside a container the
+// group is often the mount's root, so that is tried too.
+std::uint64_t cgroup_left(const std::string& root) {
+  std::ifstream in(root + "proc/self/cgroup");
+  std::string line, v2, v1;
+  while (std::getline(in, line)) {
+    const auto a = line.find(':'), b = line.find(':', a + 1);
+    if (a == std::string::npos || b == std::string::npos) continue;
+    const std::string controllers = "," + line.substr(a + 1, b - a - 1) + ",";
+    if (line.compare(0, a, "0") == 0 && b == a + 1) v2 = line.substr(b + 1);
+    if (controllers.find(",memory,") != std::string::npos) v1 = line.substr(b + 1);
   }
+  std::uint64_t best = 0;
+  auto take = [&](std::uint64_t limit, std::uint64_t used) {
+    if (limit == 0 || limit >= (std::uint64_t{1} << 60)) return;  // "max", or v1's "no limit" figure
+    const std::uint64_t left = left_below(limit, used);
+    if (best == 0 || left < best) best = left;
+  };
+  // A missing file reads as 0 and is passed over.
+  for (const std::string& g : {v2, std::string()}) {
+    const std::string d = root + "sys/fs/cgroup" + (g == "/" ? "" : g);
+    take(read_u64(d + "/memory.max"), read_u64(d + "/memory.current"));
+  }
+  for (const std::string& g : {v1, std::string()}) {
+    const std::string d = root + "sys/fs/cgroup/memory" + (g == "/" ? "" : g);
+    take(read_u64(d + "/memory.limit_in_bytes"), read_u64(d + "/memory.usage_in_bytes"));
+  }
+  return best;
+}
+
+}  // namespace
+
+std::uint64_t available_memory_bytes(const std::string& root, std::uint64_t address_limit,
+                                     std::uint64_t address_used) {
+  std::uint64_t avail = proc_kb(root + "proc/meminfo", "MemAvailable:");
+  auto lower = [&](std::uint64_t left) {
+    if (left > 0 && (avail == 0 || left < avail)) avail = left;
+  };
+  lower(cgroup_left(root));
+  if (address_limit > 0) lower(left_below(address_limit, address_used));
   return avail;
 }
 
-void check_fits(const TrainEstimate& e, std::uint64_t available, int latent_dim) {
+std::uint64_t available_memory_bytes() {
+  struct rlimit rl{};
+  std::uint64_t limit = 0;
+  if (::getrlimit(RLIMIT_AS, &rl) == 0 && rl.rlim_cur != RLIM_INFINITY) limit = rl.rlim_cur;
+  return available_memory_bytes("/", limit, limit > 0 ? proc_kb("/proc/self/status", "VmSize:") : 0);
+}
+
+void check_fits(const TrainEstimate& e, std::uint64_t available, int latent_dim, FitAdvice advice) {
   if (available == 0 || e.bytes <= 0.9 * static_cast<double>(available)) return;
   const double avail = static_cast<double>(available);
   // The smallest --every K whose rows fit with the same model.
@@ -171,17 +222,44 @@ void check_fits(const TrainEstimate& e, std::uint64_t available, int latent_dim)
          bytes_for(e.kind, std::ceil(static_cast<double>(e.rows) / every), e.features, latent_dim,
                    std::min<double>(e.inducing, std::ceil(static_cast<double>(e.rows) / every))) > 0.9 * avail)
     ++every;
+  const std::string fewer = advice.every ? fmt::format("keep fewer frames (--every {} fits)", every)
+                                         : fmt::format("give fewer rows (about 1 in {} fits)", every);
   if (e.kind == ModelKind::Dense) {
     double sparse = bytes_for(ModelKind::Sparse, static_cast<double>(e.rows), e.features, latent_dim,
                               std::min<double>(kDefaultInducing, static_cast<double>(e.rows)));
-    fail("a dense GP on {} rows needs about {} (N × N matrices), more than the {} this machine has available; "
-         "train the sparse model instead (--model sparse, about {} at --inducing {}), or keep fewer frames "
-         "(--every {} fits)",
-         e.rows, human_bytes(e.bytes), human_bytes(avail), human_bytes(sparse), kDefaultInducing, every);
+    if (!advice.sparse)
+      fail("a dense GP on {} rows needs about {} (N × N matrices), more than the {} this process has available "
+           "(memory, its cgroup or ulimit -v); the dynamics need the dense model, so {}, or drop --dynamics and "
+           "train the sparse model",
+           e.rows, human_bytes(e.bytes), human_bytes(avail), fewer);
+    fail("a dense GP on {} rows needs about {} (N × N matrices), more than the {} this process has available "
+         "(memory, its cgroup or ulimit -v); train the sparse model instead (--model sparse, about {} at "
+         "--inducing {}), or {}",
+         e.rows, human_bytes(e.bytes), human_bytes(avail), human_bytes(sparse), kDefaultInducing, fewer);
   }
-  fail("a sparse GP on {} rows with {} inducing inputs needs about {}, more than the {} this machine has "
-       "available; keep fewer frames (--every {} fits) or use fewer inducing inputs (--inducing)",
-       e.rows, e.inducing, human_bytes(e.bytes), human_bytes(avail), every);
+  fail("a sparse GP on {} rows with {} inducing inputs needs about {}, more than the {} this process has "
+       "available (memory, its cgroup or ulimit -v); {} or use fewer inducing inputs (--inducing)",
+       e.rows, e.inducing, human_bytes(e.bytes), human_bytes(avail), fewer);
+}
+
+double model_load_bytes(bool sparse, double N, double D, double q, double M) {
+  // The data and latent points, the mean and scales, and what the GP builds
+  // on load: dense, K, its Cholesky factor and inverse and their temporaries
+  // (five N × N); sparse, K_uf by chunks and a few M × M and M × D.
+  const double common = 8.0 * (3.0 * N * D + 3.0 * N * q) + 64e6;
+  if (!sparse) return common + 8.0 * 5.0 * N * N;
+  return common + 8.0 * (2048.0 * M + 8.0 * M * M + 4.0 * M * D);
+}
+
+void check_model_fits(bool sparse, long long rows, long long features, long long latent_dim, long long inducing,
+                      std::uint64_t available) {
+  const double bytes = model_load_bytes(sparse, static_cast<double>(rows), static_cast<double>(features),
+                                        static_cast<double>(latent_dim), static_cast<double>(inducing));
+  if (available == 0 || bytes <= 0.9 * static_cast<double>(available)) return;
+  fail("gp: a {} model of {} rows × {} features needs about {} to load{}, more than the {} this process has "
+       "available (memory, its cgroup or ulimit -v)",
+       sparse ? "sparse" : "dense", rows, features, human_bytes(bytes), sparse ? "" : " (N × N matrices)",
+       human_bytes(static_cast<double>(available)));
 }
 
 }  // namespace posemap::gp

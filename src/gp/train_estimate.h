@@ -56,14 +56,39 @@ TrainEstimate estimate_training(ModelKind kind, long long rows, int features, in
 // One line: "dense GP, 959 rows × 76: about 0.3 GiB, 0.12 s per evaluation, 3 min for 1000 iterations".
 std::string describe(const TrainEstimate& e);
 
-// The memory this process may still use: MemAvailable of /proc/meminfo (or
-// the cgroup limit, whichever is lower); 0 when unknown.
+// The memory this process may still use, the lowest of: MemAvailable of
+// /proc/meminfo; what is left below its cgroup's limit (v2: memory.max less
+// memory.current of the process's own cgroup, from /proc/self/cgroup; v1:
+// memory.limit_in_bytes less memory.usage_in_bytes); what is left of its
+// address space under RLIMIT_AS (ulimit -v) beyond its VmSize.  0 when none
+// is known.
 std::uint64_t available_memory_bytes();
+// The same with the files read under `root` ("/" in use: proc/meminfo,
+// proc/self/cgroup, sys/fs/cgroup/...) and RLIMIT_AS given (0: unlimited)
+// with the address space in use: for tests.
+std::uint64_t available_memory_bytes(const std::string& root, std::uint64_t address_limit,
+                                     std::uint64_t address_used);
+
+// What a refusal may advise: --every K (not for --matrix) and the sparse
+// model (not with --dynamics, which only the dense model has).
+struct FitAdvice {
+  bool every = true;
+  bool sparse = true;
+};
 
 // Throws Error when `e` would not fit in `available` bytes (0: unknown, no
 // check), naming the figure and the option that would fit (the sparse model,
-// fewer inducing inputs, or --every K).
-void check_fits(const TrainEstimate& e, std::uint64_t available, int latent_dim);
+// fewer inducing inputs, or --every K, as `advice` allows).
+void check_fits(const TrainEstimate& e, std::uint64_t available, int latent_dim, FitAdvice advice = {});
+
+// Peak bytes of loading a model file of N rows, D features and q latent
+// dimensions (M inducing inputs for the sparse model; 0: dense): the parsed
+// JSON, the data and the GP's N × N (dense) or N × M (sparse) matrices.
+double model_load_bytes(bool sparse, double rows, double features, double latent_dim, double inducing);
+// Throws Error when loading such a model would not fit in `available` bytes
+// (0: unknown, no check), naming the figure.
+void check_model_fits(bool sparse, long long rows, long long features, long long latent_dim, long long inducing,
+                      std::uint64_t available);
 
 // The GEMM rate of this machine now (GFLOP/s, `threads` OpenBLAS threads),
 // from a few milliseconds of work; cached after the first call.
