@@ -330,12 +330,13 @@ try {
     const calls0 = await page.evaluate(() => window.studio.layoutCalls());
     const moves = 30;
     const rows = await page.evaluate(() => window.studio.state.model.latent.length);
+    // Along the training points: the readout names long clip + frame texts.
+    const path = await page.evaluate((n) => {
+      const X = window.studio.state.model.latent;
+      return Array.from({ length: n }, (_, i) => window.studio.latentPixel(...X[Math.floor((i / n) * (X.length - 1))]));
+    }, moves);
     const sweep0 = await page.evaluate(() => [window.studio.stats.hover.length, performance.now()]);
-    for (let i = 0; i < moves; i++) {
-      // Along the training points: the readout names long clip + frame texts.
-      const q = await page.evaluate((r) => window.studio.latentPixel(...window.studio.state.model.latent[r]), Math.floor((i / moves) * (rows - 1)));
-      await page.mouse.move(c0[0] + q[0], c0[1] + q[1]);
-    }
+    for (const q of path) await page.mouse.move(c0[0] + q[0], c0[1] + q[1]);
     const sweep1 = await page.evaluate(() => [window.studio.stats.hover.length, performance.now()]);
     // Printed, not asserted (no timed assertions; bench/hover_latency.mjs measures speed).
     console.log(`${tag}: a sweep drew ${sweep1[0] - sweep0[0]} poses in ${((sweep1[1] - sweep0[1]) / 1000).toFixed(2)} s (${((1000 * (sweep1[0] - sweep0[0])) / (sweep1[1] - sweep0[1])).toFixed(0)} poses/s)`);
@@ -360,7 +361,8 @@ try {
       const y0 = await page.evaluate(() => scrollY);
       await page.mouse.move(lb[0], lb[1]);
       await page.mouse.wheel(0, 200);
-      await sleep(300);
+      await waitFor((y) => scrollY !== y, y0, 3000).catch(() => {});
+      await sleep(100);
       const after = await page.evaluate(() => ({ v: JSON.stringify(window.studio.latentView()), y: scrollY }));
       check(after.v === v0 && after.y > y0, `800×600: the wheel over an unfocused picture scrolls the page (${y0} → ${after.y}), no zoom`);
       await page.focus('#latent');
@@ -979,7 +981,7 @@ try {
   await serverUrl(server);
   await waitFor(() => /reconnected/.test(document.getElementById('conn').textContent), null, 20000).catch(() => {});
   check(/reconnected/.test(await page.textContent('#conn')), 'and "reconnected" when it is back');
-  consoleErrors.push(...consoleErrors.splice(errorsUp).filter((e) => !/ERR_CONNECTION_REFUSED|Failed to fetch|status of 50\d/.test(e)));
+  consoleErrors.push(...consoleErrors.splice(errorsUp).filter((e) => !/ERR_CONNECTION_REFUSED|ERR_CONNECTION_RESET|Failed to fetch|status of 50\d/.test(e)));
 
   check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);
 } catch (e) {
