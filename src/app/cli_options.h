@@ -6,6 +6,7 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
 
 namespace posemap::app {
 
@@ -14,5 +15,16 @@ void add_json_flag(CLI::App* cmd, bool& json, const std::string& what);
 // --floor H: the floor height along the up axis in file units; `fallback`
 // says what is used without it.
 void add_floor_option(CLI::App* cmd, std::optional<double>& floor, const std::string& fallback);
+
+// A validator refusing what is not a finite number (nan, inf, 1e999) at parse
+// time: CLI::Range alone lets NaN through (every comparison with it is false).
+const CLI::Validator& finite_number();
+// The most threads a --threads option takes (far above any machine posemap
+// runs on; 100,000 would only make the thread pool fail).
+inline constexpr int kMaxThreads = 256;
+
+// "posemap: LEAD TEXT" on stderr, TEXT escaped for the terminal
+// (base/terminal.h): warnings and notes carry clip names and paths.
+void print_note(std::string_view lead, std::string_view text);
 
 }  // namespace posemap::app

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "app/commands.h"
 #include "app/map_args.h"
@@ -35,7 +36,14 @@ void run_maps(const MapsArgs& a) {
   OutputFolder folder(a.output);
   model::PoseModel model = model::PoseModel::load(a.model);
   model.require_motion("pose maps");
-  const maps::PoseMaps m = maps::compute_maps(model, a.map.spec(model));
+  const maps::MapSpec spec = a.map.spec(model);  // reads --parts
+  // Never over an input (issue 25): a model or --parts file named maps.json
+  // in -o, known by its inode, whatever path named it.
+  std::vector<std::string> names;
+  for (int p = 0; p < maps::kPartCount; ++p) names.push_back(fmt::format("map_{}.png", maps::part_key(p)));
+  for (const char* n : {"latent.png", "overview.png", "maps.json"}) names.emplace_back(n);
+  folder.check_names(names);
+  const maps::PoseMaps m = maps::compute_maps(model, spec);
   const maps::Parts& parts = m.parts;
   const maps::BasePose& base = m.base;
   maps::LatentField field = maps::latent_field_from(m.grid, m.height);
@@ -78,7 +86,10 @@ void add_maps_command(CLI::App& app) {
   auto args = std::make_shared<MapsArgs>();
   auto* cmd = app.add_subcommand("maps", "Draw the five pose maps against a base pose, the latent picture and an overview");
   cmd->add_option("model", args->model, "Model file")->required();
-  cmd->add_option("-o,--output", args->output, "Folder to write the PNGs and maps.json into")->required();
+  cmd->add_option("-o,--output", args->output,
+                  "Folder to write the PNGs and maps.json into (swapped in as one set; other files in it stay, "
+                  "sub-folders are refused)")
+      ->required();
   args->map.add_options(cmd, "", true);
   cmd->add_option("--size", args->size, "Side of each map's plot area in pixels")->capture_default_str();
   cmd->callback([args] { run_maps(*args); });

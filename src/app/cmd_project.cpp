@@ -59,7 +59,7 @@ void run_project(const ProjectArgs& args) {
     options.selections.push_back(sel);
   }
   motion::Dataset data = motion::build_dataset({clip}, options);
-  for (const std::string& n : data.notes) std::fprintf(stderr, "posemap: note: %s\n", n.c_str());
+  for (const std::string& n : data.notes) print_note("note: ", n);
   Eigen::MatrixXd Y = model.encoding().encode(data);
   Progress progress("projecting", Y.rows(), !args.json);
   // Consecutive frames: each warm-starts from the previous one's point as
@@ -124,7 +124,9 @@ void add_project_command(CLI::App& app) {
   cmd->add_option("model", args->model, "Model file (from posemap train)")->required();
   cmd->add_option("input", args->input, "BVH clip on the model's skeleton")->required();
   cmd->add_option("--frames", args->frames, "Frame range A:B, 0-based, B excluded (after a T-pose frame is dropped)");
-  cmd->add_option("--threads", args->threads, "Worker threads (0: one per core)")->capture_default_str();
+  cmd->add_option("--threads", args->threads, fmt::format("Worker threads (0: one per core; at most {})", kMaxThreads))
+      ->capture_default_str()
+      ->check(CLI::Range(0, kMaxThreads));
   cmd->add_option("--starts", args->starts, "Nearest training frames each frame starts from")->capture_default_str();
   cmd->add_flag("--no-noise-floor", args->no_floor,
                 "The plain inverse mapping of method.md §3 (no noise floor; docs/inverse-mapping.md)");

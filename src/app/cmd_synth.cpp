@@ -16,6 +16,7 @@
 #include "base/error.h"
 #include "model/pose_model.h"
 #include "maps/parts.h"
+#include "maps/pose_maps.h"
 #include "maps/query.h"
 #include "motion/bvh.h"
 #include "synth/continuation.h"
@@ -124,6 +125,34 @@ std::string summary(const SynthArgs& a, const model::PoseModel& model, const syn
   return out;
 }
 
+// As the studio's POST /api/synth: an x: key at most one box width beyond
+// the training points' latent box (issue 25: x:1e308,0 gave a BVH of NaN
+// with exit 0; far keys decode to poses no clip holds).
+void check_latent_keys(const model::PoseModel& model, const std::vector<synth::KeySpec>& specs) {
+  const maps::LatentBox b = maps::latent_box(model);
+  const double wx = b.x1 - b.x0, wy = b.y1 - b.y0;
+  for (const synth::KeySpec& k : specs) {
+    if (k.kind != synth::KeySpec::Kind::Latent) continue;
+    const double x = k.x[0], y = k.x[1];
+    if (!std::isfinite(x) || !std::isfinite(y) || x < b.x0 - wx || x > b.x1 + wx || y < b.y0 - wy || y > b.y1 + wy)
+      fail("--key {}: ({:.4g}, {:.4g}) is far outside the latent box [{:.4g}, {:.4g}] x [{:.4g}, {:.4g}] (at most one "
+           "box width beyond it; posemap latent draws the box)",
+           k.text, x, y, b.x0, b.x1, b.y0, b.y1);
+  }
+}
+
+// No NaN reaches a BVH with exit 0 (issue 25): a model or key that gives a
+// pose of NaN or infinity fails, naming the first frame and channel.
+void check_frames_finite(const motion::Clip& clip) {
+  const auto& f = clip.frames;
+  for (Eigen::Index i = 0; i < f.rows(); ++i)
+    for (Eigen::Index c = 0; c < f.cols(); ++c)
+      if (!std::isfinite(f(i, c)))
+        fail("the synthesised motion has a number that is not finite at frame {}, channel {}; nothing written "
+             "(the model gives no pose there: check its file, or choose keys nearer the training poses)",
+             i, c);
+}
+
 void run_synth(const SynthArgs& a, bool frames_given) {
   model::PoseModel model = model::PoseModel::load(a.model);
   model.require_motion("motion synthesis");
@@ -134,6 +163,7 @@ void run_synth(const SynthArgs& a, bool frames_given) {
     fail("give at least two --key options (a start and an end), or one with --continue SECONDS; got {}", a.keys.size());
   std::vector<synth::KeySpec> specs;
   for (const auto& k : a.keys) specs.push_back(synth::parse_key_spec(k));
+  check_latent_keys(model, specs);
   synth::QueryContext ctx;
   ctx.maps = a.map.spec(model);
   ctx.threshold = maps::parse_threshold(a.threshold);
@@ -179,13 +209,14 @@ void run_synth(const SynthArgs& a, bool frames_given) {
     const synth::ResolvedKey& key = r.keys[k];
     if (key.spec.kind != synth::KeySpec::Kind::Query) continue;
     if (captured && k < r.key_approximate.size() && r.key_approximate[k])
-      std::fprintf(stderr, "warning: key '%s' is approximate: %s; %s\n", key.spec.text.c_str(), key.description.c_str(),
-                   r.key_reached[k].c_str());
+      print_note("warning: ", fmt::format("key '{}' is approximate: {}; {}", key.spec.text, key.description,
+                                          r.key_reached[k]));
     else if (!captured && key.answer && key.answer->empty())
-      std::fprintf(stderr, "warning: key '%s' has no exact answer; using its nearest match: %s\n", key.spec.text.c_str(),
-                   key.description.c_str());
+      print_note("warning: ", fmt::format("key '{}' has no exact answer; using its nearest match: {}", key.spec.text,
+                                          key.description));
   }
   r.clip.name = std::filesystem::path(a.output).stem().string();
+  check_frames_finite(r.clip);
   motion::write_bvh(a.output, r.clip);
   if (!a.picture.empty()) synth::render_path_picture(model, r).write_png(a.picture);
   if (a.json) {
@@ -215,15 +246,16 @@ void add_synth_command(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::IsMember({"captured", "model"}));
   cmd->add_option("--blend", args->blend, "Captured source: seconds over which a jump between captured frames is blended")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(finite_number());
   cmd->add_option("--path", args->path,
                   "spline (a C² curve through the keys), linear (straight segments, the paper), confident (C², stays "
                   "where h is high) or dynamics (C², follows the mean prediction of the model's dynamics from key to "
                   "key; a model trained with --dynamics)")
       ->capture_default_str();
   auto* fps = cmd->add_option("--frames-per-segment", args->frames_per_segment, "Frames from one key to the next");
-  cmd->add_option("--seconds", args->seconds, "Seconds from one key to the next: one value for all segments, or one per segment");
-  cmd->add_option("--duration", args->duration, "Seconds in all, split over the segments by the time each needs at the training clips' pace");
+  cmd->add_option("--seconds", args->seconds, "Seconds from one key to the next: one value for all segments, or one per segment")->check(finite_number());
+  cmd->add_option("--duration", args->duration, "Seconds in all, split over the segments by the time each needs at the training clips' pace")->check(finite_number());
   cmd->add_flag("--exact-timing", args->exact_timing,
                 "Model source: keep --frames-per-segment, --seconds or --duration even where it is faster than the "
                 "training clips' range (by default such segments are slowed to it, and the output says so; the "
@@ -235,8 +267,9 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--continue", args->continue_seconds,
                   "With one --key: continue the motion from it for SECONDS: captured clips played on, cycle to "
                   "cycle (the captured source; no dynamics needed), or by the mean prediction of the model's "
-                  "dynamics (--source model; a model trained with --dynamics 1 or 2)");
-  cmd->add_option("--fps", args->fps, "Output frame rate (default: the training clips' own)");
+                  "dynamics (--source model; a model trained with --dynamics 1 or 2)")
+      ->check(finite_number());
+  cmd->add_option("--fps", args->fps, "Output frame rate (default: the training clips' own)")->check(finite_number());
   cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Do not lock feet: model source, in contact and clamped to the floor; captured source, the feet in "
                 "contact while a jump is blended");
   cmd->add_option("--min-height", args->min_height,

@@ -17,6 +17,8 @@
 
 #include <unistd.h>
 
+#include "app/cli_options.h"
+#include "app/cmd_train_inputs.h"
 #include "app/commands.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
@@ -63,6 +65,10 @@ struct TrainArgs {
 
 std::atomic<bool> g_stop{false};
 
+constexpr const char* kSparseDynamics =
+    "--dynamics needs the dense model (the sparse model has no dynamics term): give --model dense (or leave "
+    "--model auto, which keeps the dense model for dynamics), or drop --dynamics to train the sparse model";
+
 // Real rigs have at most a few hundred joints and End Sites; 5,000 siblings
 // once ran train for minutes at 3.5 GB with nothing printed.  The reader
 // takes wide files (inspect, convert); training refuses them here.
@@ -90,11 +96,16 @@ void add_checkpoints(const TrainArgs& args, gp::TrainOptions& train, const std::
                          {"back_constraints", args.back_constraints}});
     try {
       m.save(args.output);
-      if (!failed->empty()) std::fprintf(stderr, "\nposemap: checkpoint written again to %s\n", args.output.c_str());
+      if (!failed->empty()) {
+        std::fputc('\n', stderr);
+        print_note("checkpoint written again to ", args.output);
+      }
       failed->clear();
     } catch (const std::exception& e) {
-      if (*failed != e.what())  // once per cause, not every few seconds
-        std::fprintf(stderr, "\nposemap: warning: checkpoint not written: %s; training goes on\n", e.what());
+      if (*failed != e.what()) {  // once per cause, not every few seconds
+        std::fputc('\n', stderr);
+        print_note("warning: ", fmt::format("checkpoint not written: {}; training goes on", e.what()));
+      }
       *failed = e.what();
     }
   };
@@ -108,12 +119,11 @@ void resume_as_trained(TrainArgs& args, const model::PoseModel& m) {
   if (!t.is_object()) return;
   const auto bc = t.find("back_constraints");
   if (bc != t.end() && bc->is_boolean() && bc->get<bool>() && !args.back_constraints) {
-    std::fprintf(stderr, "posemap: note: %s was trained with --back-constraints; training goes on with them\n",
-                 args.resume.c_str());
+    print_note("note: ", args.resume + " was trained with --back-constraints; training goes on with them");
     args.back_constraints = true;
   } else if (bc == t.end() && !args.back_constraints) {
-    std::fprintf(stderr, "posemap: note: %s does not record whether it was trained with --back-constraints; give "
-                 "--back-constraints to go on with them\n", args.resume.c_str());
+    print_note("note: ", args.resume + " does not record whether it was trained with --back-constraints; give "
+                         "--back-constraints to go on with them");
   }
   if (const auto mode = t.find("mode"); mode != t.end() && *mode == "plain") args.plain = true;
 }
@@ -195,107 +205,6 @@ void apply_frames(const std::string& spec, const std::vector<motion::Clip>& clip
   options.selections[static_cast<std::size_t>(index)] = sel;
 }
 
-// Whitespace- or comma-separated numbers, one row per line; blank lines and
-// lines starting with '#' are skipped.
-Eigen::MatrixXd read_matrix(const std::string& path) {
-  std::string text = read_file(path);
-  std::vector<std::vector<double>> rows;
-  std::istringstream in(text);
-  std::string line;
-  int line_no = 0;
-  for (; std::getline(in, line); ) {
-    ++line_no;
-    for (char& c : line)
-      if (c == ',' || c == '\t' || c == ';' || c == '\r') c = ' ';
-    auto first = line.find_first_not_of(' ');
-    if (first == std::string::npos || line[first] == '#') continue;
-    std::vector<double> row;
-    std::size_t pos = first;
-    while (pos < line.size()) {
-      auto end = line.find(' ', pos);
-      if (end == std::string::npos) end = line.size();
-      std::string_view tok(line.data() + pos, end - pos);
-      if (!tok.empty()) {
-        double v = 0;
-        auto [p, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
-        if (ec != std::errc() || p != tok.data() + tok.size() || !std::isfinite(v))
-          fail("{}:{}: '{}' is not a finite number", path, line_no, tok);
-        row.push_back(v);
-      }
-      pos = end + 1;
-    }
-    if (!rows.empty() && row.size() != rows[0].size())
-      fail("{}:{}: {} values, but the first row has {}", path, line_no, row.size(), rows[0].size());
-    rows.push_back(std::move(row));
-  }
-  if (rows.empty()) fail("{}: no numbers found", path);
-  Eigen::MatrixXd m(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(rows[0].size()));
-  for (std::size_t i = 0; i < rows.size(); ++i)
-    for (std::size_t j = 0; j < rows[i].size(); ++j)
-      m(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = rows[i][j];
-  return m;
-}
-
-// The inputs: BVH files, and every .bvh under a folder (recursively, in
-// path order).  A folder's clip that cannot be read or has another rig (or
-// frame rate) than the first is skipped and reported; a named file must read.
-// Clips are parsed one at a time, so only one file's text is held at once.
-std::vector<motion::Clip> read_clips(const std::vector<std::string>& inputs) {
-  std::vector<motion::Clip> clips;
-  int skipped = 0;
-  auto skip = [&](const std::filesystem::path& p, const std::string& why) {
-    ++skipped;
-    std::fprintf(stderr, "posemap: skipped %s: %s\n", p.string().c_str(), why.c_str());
-  };
-  for (const std::string& in : inputs) {
-    std::error_code ec;
-    if (!std::filesystem::is_directory(in, ec)) {
-      clips.push_back(motion::read_bvh(in));
-      continue;
-    }
-    std::vector<std::filesystem::path> files;
-    for (auto it = std::filesystem::recursive_directory_iterator(
-             in, std::filesystem::directory_options::skip_permission_denied, ec);
-         !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
-      std::string ext = it->path().extension().string();
-      for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-      if (ext == ".bvh" && it->is_regular_file(ec)) files.push_back(it->path());
-    }
-    if (ec) fail("{}: cannot list the folder: {}", in, ec.message());
-    std::sort(files.begin(), files.end());
-    if (files.empty()) fail("{}: no .bvh files in the folder", in);
-    for (const auto& f : files) {
-      motion::Clip clip;
-      try {
-        clip = motion::read_bvh(f);
-      } catch (const Error& e) {
-        skip(f, fmt::format("unreadable ({})", e.what()));
-        continue;
-      }
-      if (!clips.empty()) {
-        // Other performers on the same rig are retargeted later (build_dataset);
-        // only clips that cannot be matched at all are another rig.
-        motion::JointMatch match;
-        std::string diff = motion::match_skeleton(clips.front().skeleton, clip.skeleton, {}, match);
-        if (!diff.empty()) {
-          skip(f, fmt::format("another rig than {} ({})", clips.front().name, diff));
-          continue;
-        }
-        double a = clips.front().frame_time, b = clip.frame_time;
-        if (std::abs(a - b) > 1e-4 * std::max(std::abs(a), std::abs(b))) {
-          skip(f, fmt::format("frame time {} s, not the {} s of {}", b, a, clips.front().name));
-          continue;
-        }
-      }
-      clips.push_back(std::move(clip));
-    }
-  }
-  if (skipped > 0)
-    std::fprintf(stderr, "posemap: %d clip(s) skipped, %zu used\n", skipped, clips.size());
-  if (clips.empty()) fail("no clip could be used");
-  return clips;
-}
-
 // BVH clips through the motion pipeline: read, trimmed (--frames),
 // subsampled (--every), retargeted (--skeleton, --joint-map) and stacked.
 motion::Dataset read_dataset(const TrainArgs& args) {
@@ -312,7 +221,7 @@ motion::Dataset read_dataset(const TrainArgs& args) {
   }
   if (!args.joint_map.empty()) dopt.joint_map = motion::load_joint_map(args.joint_map);
   motion::Dataset data = motion::build_dataset(clips, dopt);
-  for (const std::string& n : data.notes) std::fprintf(stderr, "posemap: note: %s\n", n.c_str());
+  for (const std::string& n : data.notes) print_note("note: ", n);
   return data;
 }
 
@@ -419,7 +328,10 @@ void check_args(const TrainArgs& args) {
   if (args.resume.empty() && args.matrix.empty() && args.inputs.empty())
     fail("nothing to train on: give BVH clips or --matrix FILE");
   if (!args.matrix.empty() && (!args.frames.empty() || args.every != 1))
-    fail("--frames and --every apply to BVH clips, not to --matrix");
+    fail("--frames and --every apply to BVH clips, not to --matrix; keep every K-th row of the matrix yourself "
+         "(for example awk 'NR % K == 1' {} > fewer.txt)",
+         args.matrix);
+  if (args.model == "sparse" && args.dynamics != "none") fail("{}", kSparseDynamics);
 }
 
 // The training itself: the resumed model further, or a new one of the clips
@@ -453,6 +365,32 @@ model::PoseModel train_model(const TrainArgs& args, const std::optional<model::P
   return model::PoseModel::matrix_model({seg}, std::move(g.gp));
 }
 
+// The GP for `rows` × `features` (choice.kind resolved) and what training
+// it will cost; throws Error when it would not fit in memory, advising only
+// what this run can take (no --every for a matrix, no sparse model with
+// dynamics).
+gp::TrainEstimate plan_training(const TrainArgs& args, const gp::SgplvmOptions& options,
+                                const std::optional<model::PoseModel>& resumed, long long rows, int features,
+                                gp::ModelChoice& choice) {
+  const bool dense_terms = options.dynamics.order > 0;
+  const gp::ModelKind kind = !resumed                          ? gp::resolve_model_kind(choice, rows, dense_terms)
+                             : resumed->gp().kind() == "sparse" ? gp::ModelKind::Sparse
+                                                                : gp::ModelKind::Dense;
+  if (resumed && kind == gp::ModelKind::Sparse) {
+    const auto* s = dynamic_cast<const gp::SparseSgplvm*>(&resumed->gp());
+    if (s) choice.inducing = s->inducing();
+  }
+  if (kind == gp::ModelKind::Sparse && dense_terms) fail("{}", kSparseDynamics);
+  choice.kind = kind;
+  gp::TrainEstimate estimate = gp::estimate_training(kind, rows, features, args.latent_dim, args.inducing,
+                                                     args.iterations, args.threads, args.back_constraints);
+  gp::FitAdvice advice;
+  advice.every = args.matrix.empty() && !resumed;
+  advice.sparse = !dense_terms && !resumed;
+  gp::check_fits(estimate, gp::available_memory_bytes(), args.latent_dim, advice);
+  return estimate;
+}
+
 void run_train(const TrainArgs& given) {
   check_args(given);
   gp::OptimizerKind optimizer = gp::parse_optimizer_name(given.optimizer);
@@ -477,13 +415,22 @@ void run_train(const TrainArgs& given) {
   train.back_constraints = args.back_constraints;
   train.optimizer_options.max_iterations = args.iterations;
 
-  // The data: a plain matrix, or BVH clips through the motion pipeline.
+  gp::ModelChoice choice;
+  choice.kind = gp::parse_model_kind(args.model);
+  choice.inducing = args.inducing;
+  if (args.inducing < 1) fail("--inducing {}: expected at least 1", args.inducing);
+
+  // The data: a plain matrix (its cost estimated from its first rows and
+  // its size before the rest is read), or BVH clips through the motion pipeline.
   Eigen::MatrixXd Y;
   std::optional<motion::Dataset> data;
   if (resumed) {
     // Nothing to read: the sizes below come from the model.
   } else if (!args.matrix.empty()) {
-    Y = read_matrix(args.matrix);
+    Y = read_matrix(args.matrix, [&](long long rows, long long cols) {
+      gp::ModelChoice c = choice;
+      plan_training(args, options, resumed, rows, static_cast<int>(cols), c);
+    });
   } else {
     data = read_dataset(args);
   }
@@ -491,30 +438,11 @@ void run_train(const TrainArgs& given) {
 
   // What training will cost, before anything large is allocated (the
   // features of a motion model number about the skeleton's channels).
-  gp::ModelChoice choice;
-  choice.kind = gp::parse_model_kind(args.model);
-  choice.inducing = args.inducing;
-  if (args.inducing < 1) fail("--inducing {}: expected at least 1", args.inducing);
   const long long rows = resumed ? resumed->gp().rows() : data ? data->rows() : Y.rows();
   const int feature_count = resumed ? resumed->gp().features()
                             : data  ? data->skeleton.channel_count
                                     : static_cast<int>(Y.cols());
-  const bool dense_terms = options.dynamics.order > 0;
-  const gp::ModelKind kind = !resumed                          ? gp::resolve_model_kind(choice, rows, dense_terms)
-                             : resumed->gp().kind() == "sparse" ? gp::ModelKind::Sparse
-                                                                : gp::ModelKind::Dense;
-  if (resumed && kind == gp::ModelKind::Sparse) {
-    const auto* s = dynamic_cast<const gp::SparseSgplvm*>(&resumed->gp());
-    if (s) choice.inducing = s->inducing();
-  }
-  if (kind == gp::ModelKind::Sparse && options.dynamics.order > 0)
-    fail("--dynamics needs the dense model (the sparse model has no dynamics term); add --model dense, or thin "
-         "the {} rows with --every K",
-         rows);
-  choice.kind = kind;
-  gp::TrainEstimate estimate = gp::estimate_training(kind, rows, feature_count, args.latent_dim, args.inducing,
-                                                     args.iterations, args.threads, args.back_constraints);
-  gp::check_fits(estimate, gp::available_memory_bytes(), args.latent_dim);
+  const gp::TrainEstimate estimate = plan_training(args, options, resumed, rows, feature_count, choice);
   std::fprintf(stderr, "posemap: training a %s\n", gp::describe(estimate).c_str());
 
   Progress progress(data ? fmt::format("training {} frames", data->rows())
@@ -552,7 +480,8 @@ void add_train_command(CLI::App& app) {
                   "are skipped and reported)");
   cmd->add_option("-o,--output", args->output, "Model file to write (JSON)")->required();
   cmd->add_option("--matrix", args->matrix,
-                  "Train on a numeric matrix instead (whitespace- or comma-separated, one row per point)");
+                  "Train on a numeric matrix instead (whitespace- or comma-separated, one row per point; read in "
+                  "blocks, its memory estimated from its first rows and size)");
   cmd->add_option("--every", args->every, "Keep every K-th frame");
   cmd->add_option("--frames", args->frames, "CLIP:A:B frame range of one clip (name or 1-based number; repeatable)");
   cmd->add_option("--encoding", args->encoding, "Feature encoding: continuous (exponential maps, root height and planar velocity; the default) or paper (every channel as in the file, eq. (1)-(2))")->capture_default_str();
@@ -564,7 +493,8 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--scales", args->scales,
                   "Scaled model: optimise the scales w jointly (joint) or at their closed form (profile)")
       ->capture_default_str();
-  cmd->add_option("--threads", args->threads, "Threads (0: by problem size)");
+  cmd->add_option("--threads", args->threads, fmt::format("Threads (0: by problem size; at most {})", kMaxThreads))
+      ->check(CLI::Range(0, kMaxThreads));
   cmd->add_option("--model", args->model,
                   fmt::format("GP: dense (exact, O(N^3)), sparse (M inducing inputs, O(N M^2)) or auto "
                               "(sparse above {} rows, unless --dynamics asks for the dense model)",
@@ -587,7 +517,8 @@ void add_train_command(CLI::App& app) {
                   "JSON {\"clip joint name\": \"reference joint name\", ...} for renamed joints");
   cmd->add_flag("--json", args->json, "Print a JSON summary");
   cmd->add_option("--checkpoint", args->checkpoint,
-                  "Write the model so far to -o every SECONDS while training (continue a killed run with --resume)");
+                  "Write the model so far to -o every SECONDS while training (continue a killed run with --resume)")
+      ->check(finite_number() & CLI::Range(0.0, 1e9));
   cmd->add_option("--resume", args->resume,
                   "Continue training MODEL (a model or checkpoint file; its data are inside, so give no clips)");
   cmd->callback([args] { run_train(*args); });

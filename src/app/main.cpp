@@ -4,11 +4,24 @@
 
 #include <cstdio>
 #include <exception>
+#include <new>
+#include <string_view>
 
 #include "app/commands.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/interrupt.h"
+#include "base/terminal.h"
+
+namespace {
+// One line on stderr with the message escaped (base/terminal.h): a clip or
+// path name with ESC, BEL, CR or LF must not act on the terminal, and a NUL
+// must not cut the message short (fwrite of the whole escaped text).
+void print_message(std::string_view lead, std::string_view message) {
+  const std::string line = std::string(lead) + posemap::printable(message) + "\n";
+  std::fwrite(line.data(), 1, line.size(), stderr);
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -44,10 +57,19 @@ int main(int argc, char** argv) {
     // (130 / 143 / 129 in a shell), so `posemap train && next` goes no further.
     posemap::end_by_signal(e.signal);
   } catch (const posemap::Error& e) {
-    std::fprintf(stderr, "posemap: error: %s\n", e.what());
+    print_message("posemap: error: ", e.what());
+    return 1;
+  } catch (const std::bad_alloc&) {
+    // Estimates refuse what will not fit before it is allocated; one that
+    // missed (another process took the memory meanwhile, a limit unseen)
+    // still ends with a message a user can act on, not "internal error".
+    print_message("posemap: error: ",
+                  "out of memory: this command needed more memory than the system, its RLIMIT_AS (ulimit -v) or "
+                  "its cgroup allows; free memory or raise the limit, or make the work smaller (fewer frames "
+                  "with --every, the sparse model, a smaller --grid)");
     return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "posemap: internal error: %s\n", e.what());
+    print_message("posemap: internal error: ", e.what());
     return 2;
   }
   return 0;

@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cstdio>
 
+#include "app/cli_options.h"
 #include "base/error.h"
 
 namespace posemap::app {
@@ -41,7 +42,7 @@ maps::MapSpec MapArgs::spec(const model::PoseModel& model) const {
   s.normalization = maps::parse_normalization(normalize);  // option errors before any work
   maps::check_grid_fits(model, grid);
   s.parts = maps::model_parts(model, parts);
-  for (const auto& w : s.parts->warnings) std::fprintf(stderr, "posemap: warning: %s\n", w.c_str());
+  for (const auto& w : s.parts->warnings) print_note("warning: ", w);
   return s;
 }
 
