@@ -4,7 +4,7 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 pkgs=(build-essential cmake ninja-build clang lld libclang-rt-14-dev pkg-config
-      libeigen3-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev libfmt-dev
+      libeigen3-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev libboost1.74-dev libfmt-dev
       libstb-dev libopenblas-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
       chromium)
 # Node.js and npm: the machine may already have them from outside Debian (a

@@ -24,7 +24,9 @@ if(HTTPLIB_LIBRARY)
   endif()
   target_link_libraries(posemap_app PUBLIC ${HTTPLIB_LIBRARY})
 endif()
-target_link_libraries(posemap_app PUBLIC Threads::Threads)
+# The studio's transport (server_http.cpp): Boost.Beast/Asio, header-only.
+find_package(Boost 1.74 REQUIRED)
+target_link_libraries(posemap_app PUBLIC Threads::Threads Boost::headers)
 
 add_executable(posemap main.cpp)
 target_link_libraries(posemap PRIVATE posemap_app)

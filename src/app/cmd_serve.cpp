@@ -10,6 +10,8 @@
 #include <thread>
 #include <vector>
 
+#include <sys/resource.h>
+
 #include "app/commands.h"
 #include "app/server.h"
 #include "app/web_assets.h"
@@ -31,6 +33,60 @@ bool is_bvh(const std::string& path) {
   return ext == ".bvh";
 }
 
+// Each connection is a file descriptor; the soft limit (often 1,024) would
+// refuse connections long before the --max-connections cap.
+void raise_open_file_limit() {
+  rlimit r{};
+  if (::getrlimit(RLIMIT_NOFILE, &r) == 0 && r.rlim_cur < r.rlim_max) {
+    r.rlim_cur = r.rlim_max;
+    ::setrlimit(RLIMIT_NOFILE, &r);
+  }
+}
+
+// The caps of docs/api.md "Limits" (MiB on the command line), each
+// answered with a JSON error.
+struct LimitOptions {
+  std::size_t body_mb, clips_mb, model_mb, bodies_mb, clips, connections;
+  LimitOptions() {
+    const ServerOptions d;
+    body_mb = d.max_body >> 20;
+    clips_mb = d.max_clip_bytes >> 20;
+    model_mb = d.max_model_bytes >> 20;
+    bodies_mb = d.max_bodies >> 20;
+    clips = d.max_clips;
+    connections = d.max_connections;
+  }
+  void apply(ServerOptions& o) const {
+    o.max_body = body_mb << 20;
+    o.max_clip_bytes = clips_mb << 20;
+    o.max_model_bytes = model_mb << 20;
+    o.max_bodies = bodies_mb << 20;
+    o.max_clips = clips;
+    o.max_connections = connections;
+  }
+};
+
+void add_limit_options(CLI::App& cmd, LimitOptions& l) {
+  const auto mb = CLI::Range(std::size_t{1}, std::size_t{1} << 20);
+  cmd.add_option("--max-body-mb", l.body_mb, "Largest request body (a BVH or model upload), in MiB; larger: 413 before it is read")
+      ->capture_default_str()->check(mb);
+  cmd.add_option("--max-clips-mb", l.clips_mb, "Memory the clips may take (8 bytes a value), in MiB; beyond it an upload gets 413")
+      ->capture_default_str()->check(mb);
+  cmd.add_option("--max-model-mb", l.model_mb,
+                 "Memory a model may take once loaded, in MiB, estimated from the file before it is parsed (a dense "
+                 "model's N x N kernel); larger, or more than the machine has free: 413")
+      ->capture_default_str()->check(mb);
+  cmd.add_option("--max-bodies-mb", l.bodies_mb, "Request bodies being read or handled at once, in MiB; beyond it: 503, retry")
+      ->capture_default_str()->check(mb);
+  cmd.add_option("--max-clips", l.clips, "Clips in memory at once; one more: 413")
+      ->capture_default_str()->check(CLI::Range(std::size_t{1}, std::size_t{100000}));
+  cmd.add_option("--max-connections", l.connections,
+                 "Open connections; one more is answered 503 and closed. Fixed caps: request line and headers 32 KiB "
+                 "(431), a JSON body 1 MiB (413), a request's head within 20 s and a body at 256 KiB/s (else the "
+                 "connection is closed), a POST without Content-Length or with a chunked body: 411")
+      ->capture_default_str()->check(CLI::Range(std::size_t{16}, std::size_t{1000000}));
+}
+
 }  // namespace
 
 void add_serve_command(CLI::App& app) {
@@ -42,6 +98,8 @@ void add_serve_command(CLI::App& app) {
     bool open = false;
     bool quiet = false;
     std::vector<std::string> allow_hosts;
+    bool no_token = false;
+    LimitOptions limits;
   };
   auto opts = std::make_shared<Opts>();
   auto* cmd = app.add_subcommand(
@@ -57,10 +115,18 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--allow-host", opts->allow_hosts,
                   "Also answer requests addressed to this host name (besides localhost, IP addresses, --host and "
                   "this machine's name; others are refused against DNS rebinding); repeatable");
+  cmd->add_flag("--no-token", opts->no_token,
+                "Do not require the access token. By default each run makes a secret token, prints it in the URL "
+                "(http://127.0.0.1:PORT/?token=...) and refuses API requests without it (401), so other users and "
+                "programs on this machine cannot drive the studio; use this only on a machine only you use");
+  add_limit_options(*cmd, opts->limits);
   cmd->callback([opts] {
     // The studio may save over a file it read (a model it opened).
     set_input_tracking(false);
+    raise_open_file_limit();
     ServerOptions so;
+    opts->limits.apply(so);
+    so.token = !opts->no_token;
     so.host = opts->host;
     so.port = opts->port;
     so.quiet = opts->quiet;
@@ -84,6 +150,9 @@ void add_serve_command(CLI::App& app) {
     server.bind();
     const std::string url = server.url();
     fmt::print("posemap studio: {}\n", url);
+    if (!so.token) {
+      fmt::print("warning: --no-token: any program or user on this machine can drive the studio\n");
+    }
     if (web_assets().empty()) {
       fmt::print("note: the front end was not built into this binary (run `npm ci && npm run build` in web/, "
                  "then rebuild); the JSON API still works\n");

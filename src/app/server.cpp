@@ -1,8 +1,10 @@
-// The studio server: the routes of docs/api.md on cpp-httplib, one file per
-// resource (server_routes_*.cpp) over the state in server_session.h.  Every
-// handler runs inside `guarded` (server_params.h), which turns posemap::Error
-// and bad input into a 4xx JSON answer and anything else into a 500, so no
-// request can take the process down.
+// The studio server: the routes of docs/api.md on the asynchronous transport
+// of server_http.h, one file per resource (server_routes_*.cpp) over the
+// state in server_session.h.  Every handler runs inside `guarded`
+// (server_params.h), which turns posemap::Error and bad input into a 4xx
+// JSON answer and anything else into a 500, so no request can take the
+// process down.  What may reach a route at all is decided here, from the
+// request's head, before its body is read (head_check).
 #include "app/server.h"
 
 #include "app/server_routes.h"  // first: Eigen before httplib
@@ -11,101 +13,118 @@
 #include <cstdio>
 #include <thread>
 
-#include <netinet/in.h>
-#include <netinet/tcp.h>
-#include <sys/socket.h>
-
 #include "app/server_guard.h"
 #include "base/error.h"
+#include "base/terminal.h"
 #include "motion/samples.h"
 
 namespace posemap::app {
 
 using namespace studio;
 
+namespace {
+
+HttpLimits limits_of(const ServerOptions& o) {
+  HttpLimits l;
+  l.max_header = o.max_header;
+  l.max_body = o.max_body;
+  l.max_bodies = std::max(o.max_bodies, o.max_body);
+  l.max_connections = o.max_connections;
+  return l;
+}
+
+// Routes whose body is not JSON (a BVH clip, a model file).
+bool takes_text_body(const std::string& path) { return path == "/api/clips" || path == "/api/model"; }
+
+}  // namespace
+
 struct StudioServer::Impl {
-  GuardedHttpServer http;
   Session session;
   const ServerOptions& options;
+  const std::string token;
+  // After the session: destroyed first, so no route outlives the state it uses.
+  HttpServer http;
   int bound_port = -1;
   std::thread listener;
 
-  explicit Impl(ServerOptions o) : session(std::move(o)), options(session.options) { routes(); }
-
-  // ------------------------------------------------------ guard (issue 14)
-  // Worker threads, timeouts and limits against idle sockets and big bodies;
-  // the Host/Origin/Content-Type checks are in server_guard.cpp.
-  void configure_guard() {
-    http.new_task_queue = [] { return new_elastic_task_queue(8, 1024); };
-    http.set_payload_max_length(options.max_body);
-    // A request's bytes arrive together on a working connection; a client
-    // that stops sending for 2 s is dropped (httplib's default is 5 s).
-    http.set_read_timeout(2, 0);
-    http.set_write_timeout(10, 0);
-    http.set_default_headers(security_headers());
+  explicit Impl(ServerOptions o)
+      : session(std::move(o)),
+        options(session.options),
+        token(options.token ? new_access_token() : std::string()),
+        http(limits_of(options), send_error) {
+    routes();
   }
 
-  bool refuse_request(const httplib::Request& req, httplib::Response& res) {
+  std::string cookie() const { return token_cookie_name(bound_port); }
+
+  // Host/Origin/Referer/Content-Type (server_guard.cpp), the token, the
+  // JSON bodies' cap: answered before a body byte is read.
+  bool refuse_head(const httplib::Request& req, httplib::Response& res) {
     GuardOptions g;
     g.bound_host = options.host;
     g.allowed_hosts = options.allowed_hosts;
     g.max_body = options.max_body;
     int status = 0;
-    const std::string why = check_request(req, g, status);
+    std::string why = check_request(req, g, status);
+    const bool api = req.path == "/api" || req.path.starts_with("/api/");
+    if (why.empty() && api && !token.empty() && !carries_token(req, token, cookie())) {
+      status = 401;
+      why = "this studio needs its access token: open the address `posemap serve` printed (" + url_of(true) +
+            "...), or send the header Authorization: Bearer TOKEN (or X-Posemap-Token: TOKEN); "
+            "`posemap serve --no-token` turns the token off on a machine only you use";
+    }
+    if (why.empty() && !token.empty() && (req.path == "/" || req.path == "/index.html") &&
+        !carries_token(req, token, cookie())) {
+      // The page without its token could do nothing: say how to open it.
+      res.status = 401;
+      res.set_content(
+          "<!doctype html><meta charset=utf-8><title>posemap studio: access token needed</title>"
+          "<body style=\"font-family:system-ui;background:#15171a;color:#ddd;padding:40px\">"
+          "<h1>This studio needs its access token</h1><p>Open the address that <code>posemap serve</code> printed "
+          "when it started (<code>" + url_of(true) + "...</code>); the page then keeps the token in a cookie.</p>",
+          "text/html; charset=utf-8");
+      return true;
+    }
+    const std::size_t length = req.has_header("Content-Length")
+                                   ? std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10)
+                                   : 0;
+    if (why.empty() && api && !takes_text_body(req.path) && length > options.max_json_body) {
+      status = 413;
+      why = fmt::format("a JSON body of {} bytes is over the limit of {} bytes for {} (docs/api.md \"Limits\")",
+                        length, options.max_json_body, req.path.substr(0, 80));
+    }
     if (why.empty()) return false;
-    // The body (if any) is left unread: close the connection rather than
-    // parse it as the next request.
-    res.set_header("Connection", "close");
     send_error(res, status, why);
     return true;
   }
 
-  // Connections, errors and the request log.
-  void configure_http() {
-    // A page keeps a few connections open and sends many small requests
-    // (one per hover): httplib's default of 5 requests per connection would
-    // make it reconnect all the time.
-    http.set_keep_alive_max_count(100000);
-    http.set_keep_alive_timeout(5);
-    // Browsers accept brotli, which Debian's httplib runs at its slowest
-    // quality (1.3 s for a 300 kB maps answer); on a local connection the
-    // bytes cost far less, so responses go uncompressed.  The Request is the
-    // server's own non-const object; only the header map is touched.
-    // TCP_NODELAY (inherited by accepted sockets): without it small answers
-    // wait ~40 ms for a delayed ACK.  SO_REUSEADDR only, not httplib's default
-    // SO_REUSEPORT, so a port already in use is reported instead of shared.
-    http.set_socket_options([](socket_t sock) {
-      int yes = 1;
-      ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
-      ::setsockopt(sock, IPPROTO_TCP, TCP_NODELAY, &yes, sizeof(yes));
-    });
-    http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-      if (refuse_request(req, res)) return httplib::Server::HandlerResponse::Handled;
-      const_cast<httplib::Request&>(req).headers.erase("Accept-Encoding");
-      return httplib::Server::HandlerResponse::Unhandled;
-    });
-    http.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
-      send_error(res, 500, "internal error");
-    });
-    http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
-      if (!res.body.empty()) return;
-      if (res.status == 413) send_error(res, 413, "request body too large");
-      else if (res.status == 400) send_error(res, 400, "malformed request");
-      else if (res.status == 404) send_error(res, 404, fmt::format("no such route: {} {}", req.method, req.path));
-      else send_error(res, res.status, "request failed");
-    });
-    if (!options.quiet) {
-      http.set_logger([](const httplib::Request& req, const httplib::Response& res) {
-        if (res.status >= 400 || (req.method != "GET" && req.method != "HEAD")) {
-          std::fprintf(stderr, "%s %s -> %d\n", req.method.c_str(), req.path.c_str(), res.status);
-        }
-      });
+  std::string url_of(bool cut_token) const {
+    const std::string& h = options.host;
+    const std::string host = h == "0.0.0.0" ? "127.0.0.1" : (h.find(':') != std::string::npos ? "[" + h + "]" : h);
+    std::string u = fmt::format("http://{}:{}/", host, bound_port);
+    if (!token.empty()) u += cut_token ? "?token=" : "?token=" + token;
+    return u;
+  }
+
+  // The cookie after a load with ?token=, and the request log (every
+  // client-controlled byte escaped: a path with ESC/BEL once retitled the
+  // terminal, an encoded newline forged log lines).
+  void on_answer(const httplib::Request& req, httplib::Response& res) {
+    if (!token.empty() && token_in_query(req, token)) {
+      res.set_header("Set-Cookie", cookie() + "=" + token + "; Path=/; HttpOnly; SameSite=Strict");
+    }
+    if (options.quiet) return;
+    if (res.status >= 400 || (req.method != "GET" && req.method != "HEAD")) {
+      const std::string line =
+          fmt::format("{} {} -> {}\n", printable(req.method.substr(0, 20)), printable(req.path.substr(0, 300)), res.status);
+      std::fputs(line.c_str(), stderr);
     }
   }
 
   void routes() {
-    configure_guard();
-    configure_http();
+    http.set_default_headers(security_headers());
+    http.set_head_check([this](const httplib::Request& req, httplib::Response& res) { return refuse_head(req, res); });
+    http.set_answer_hook([this](const httplib::Request& req, httplib::Response& res) { on_answer(req, res); });
     add_status_routes(http, session);
     add_model_routes(http, session);
     add_maps_routes(http, session);
@@ -136,26 +155,18 @@ void StudioServer::add_sample_clips() {
 
 int StudioServer::bind() {
   auto& o = impl_->options;
-  if (o.port == 0) {
-    impl_->bound_port = impl_->http.bind_to_any_port(o.host);
-    if (impl_->bound_port < 0) fail("cannot bind {}: no free port", o.host);
-  } else {
-    if (o.port < 1 || o.port > 65535) fail("--port {} is outside 1..65535", o.port);
-    if (!impl_->http.bind_to_port(o.host, o.port)) {
-      fail("cannot listen on {}:{} (in use, or not an address of this machine); try another --port", o.host, o.port);
-    }
-    impl_->bound_port = o.port;
-  }
-  impl_->http.widen_backlog();
+  if (o.port < 0 || o.port > 65535) fail("--port {} is outside 1..65535", o.port);
+  impl_->bound_port = impl_->http.bind(o.host, o.port);
   return impl_->bound_port;
 }
 
-void StudioServer::listen() { impl_->http.listen_after_bind(); }
+void StudioServer::listen() { impl_->http.run(); }
 
 int StudioServer::start() {
   const int p = bind();
-  impl_->listener = std::thread([this] { impl_->http.listen_after_bind(); });
-  // Wait until the listener accepts (tests connect right away).
+  impl_->listener = std::thread([this] { impl_->http.run(); });
+  // Wait until the listener accepts (tests connect right away; the socket
+  // already listens, so an early connection waits in its queue anyway).
   for (int i = 0; i < 500 && !impl_->http.is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(2));
   return p;
 }
@@ -174,10 +185,7 @@ std::size_t StudioServer::cached_grids() const {
   return m ? m->cached_grids() : 0;
 }
 
-std::string StudioServer::url() const {
-  const std::string& h = impl_->options.host;
-  const std::string host = h == "0.0.0.0" ? "127.0.0.1" : (h.find(':') != std::string::npos ? "[" + h + "]" : h);
-  return fmt::format("http://{}:{}/", host, impl_->bound_port);
-}
+std::string StudioServer::url() const { return impl_->url_of(false); }
+const std::string& StudioServer::token() const { return impl_->token; }
 
 }  // namespace posemap::app

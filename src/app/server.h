@@ -1,7 +1,8 @@
 // The studio's HTTP server (`posemap serve`): the embedded front end and the
 // JSON API of docs/api.md over one pose model, plus clips and one background
-// training job.  cpp-httplib serves requests concurrently on a thread pool;
-// the model is swapped atomically (readers keep the one they started with).
+// training job.  An asynchronous transport (server_http.h) holds the
+// connections and runs the routes on a worker pool; the model is swapped
+// atomically (readers keep the one they started with).
 #pragma once
 
 #include <memory>
@@ -13,13 +14,22 @@
 
 namespace posemap::app {
 
+// Every cap is stated in `serve --help` and docs/api.md "Limits".
 struct ServerOptions {
   std::string host = "127.0.0.1";
   int port = 8080;                          // 0: any free port
   std::size_t max_body = 64 * 1024 * 1024;  // request bodies (BVH uploads, model files)
-  int max_grid = 512;                       // largest G of any grid request
-  bool quiet = false;                       // no request log on stderr
-  std::vector<std::string> allowed_hosts;   // Host names admitted besides loopback/IP literals
+  std::size_t max_json_body = 1024 * 1024;  // bodies of the JSON routes (parsed into a tree ~20 x their size)
+  std::size_t max_bodies = 256 * 1024 * 1024;  // bodies being read or handled at once
+  std::size_t max_header = 32 * 1024;          // request line and headers
+  std::size_t max_connections = 4096;          // open connections
+  std::size_t max_clips = 100;                 // clips in memory
+  std::size_t max_clip_bytes = 512ull << 20;   // the clips' frames in memory (8 bytes a value)
+  std::size_t max_model_bytes = 1ull << 30;    // a model's memory once loaded (estimated before parsing)
+  int max_grid = 512;                          // largest G of any grid request
+  bool quiet = false;                          // no request log on stderr
+  bool token = true;                           // require the per-run access token (serve --no-token: false)
+  std::vector<std::string> allowed_hosts;      // Host names admitted besides loopback/IP literals
 };
 
 class StudioServer {
@@ -45,7 +55,11 @@ class StudioServer {
   int port() const;
   // Grid pose sets cached for the current model (bounded, least recently used).
   std::size_t cached_grids() const;
+  // The page's address, with ?token=... when the token is required.
   std::string url() const;
+  // The access token ("" with --no-token): clients send it as
+  // Authorization: Bearer TOKEN or X-Posemap-Token (the page keeps a cookie).
+  const std::string& token() const;
 
  private:
   struct Impl;

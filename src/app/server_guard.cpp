@@ -5,6 +5,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <random>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -51,6 +53,17 @@ std::string cut(const std::string& s) { return s.size() > 80 ? s.substr(0, 80) +
 
 }  // namespace
 
+// Whether a URL's (Origin's, Referer's) scheme://authority is the Host this
+// request was sent to.
+static bool same_site_as(const std::string& url, const httplib::Request& req, const GuardOptions& o) {
+  const auto sep = url.find("://");
+  if (sep == std::string::npos) return false;
+  std::string authority = lower(url.substr(sep + 3));
+  authority = authority.substr(0, authority.find_first_of("/?#"));
+  return req.has_header("Host") ? authority == lower(req.get_header_value("Host"))
+                                : host_allowed(host_name_of(authority), o);
+}
+
 std::string host_name_of(const std::string& authority) {
   std::string a = lower(authority);
   if (a.empty()) return {};
@@ -82,19 +95,21 @@ std::string check_request(const httplib::Request& req, const GuardOptions& o, in
     }
   }
   const bool changes_state = req.method != "GET" && req.method != "HEAD" && req.method != "OPTIONS";
-  if (changes_state) {
+  const bool api = req.path == "/api" || req.path.starts_with("/api/");
+  if (changes_state || api) {
+    const char* what = changes_state ? "may not change the studio" : "may not use the studio's API";
     if (req.has_header("Origin")) {
       const std::string origin = req.get_header_value("Origin");
-      const auto sep = origin.find("://");
-      const std::string authority = sep == std::string::npos ? std::string() : lower(origin.substr(sep + 3));
-      const bool same = req.has_header("Host") ? authority == lower(req.get_header_value("Host"))
-                                               : host_allowed(host_name_of(authority), o);
-      if (!same) return "requests from other web pages (Origin '" + cut(origin) + "') may not change the studio";
+      if (!same_site_as(origin, req, o)) return "requests from other web pages (Origin '" + cut(origin) + "') " + what;
+    } else if (changes_state && req.has_header("Referer")) {
+      // A form or an old browser may send only a Referer; it must be this studio.
+      const std::string referer = req.get_header_value("Referer");
+      if (!same_site_as(referer, req, o)) return "requests from other web pages (Referer '" + cut(referer) + "') " + what;
     }
     if (req.has_header("Sec-Fetch-Site")) {
       const std::string site = lower(req.get_header_value("Sec-Fetch-Site"));
       if (site != "same-origin" && site != "none") {
-        return "requests from other web pages (Sec-Fetch-Site " + cut(site) + ") may not change the studio";
+        return "requests from other web pages (Sec-Fetch-Site " + cut(site) + ") " + what;
       }
     }
   }
@@ -135,9 +150,66 @@ httplib::Headers security_headers() {
   };
 }
 
-void GuardedHttpServer::widen_backlog() {
-  const socket_t s = svr_sock_;
-  if (s != INVALID_SOCKET) ::listen(s, SOMAXCONN);
+std::string new_access_token() {
+  unsigned char bytes[24] = {};
+  bool got = false;
+  if (FILE* f = std::fopen("/dev/urandom", "rb")) {
+    got = std::fread(bytes, 1, sizeof bytes, f) == sizeof bytes;
+    std::fclose(f);
+  }
+  if (!got) {
+    std::random_device rd;
+    for (auto& b : bytes) b = static_cast<unsigned char>(rd());
+  }
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (unsigned char b : bytes) {
+    out += hex[b >> 4];
+    out += hex[b & 15];
+  }
+  return out;
+}
+
+std::string token_cookie_name(int port) { return "posemap_token_" + std::to_string(port); }
+
+namespace {
+
+bool same_secret(const std::string& a, const std::string& b) {
+  if (a.size() != b.size() || a.empty()) return false;
+  unsigned char diff = 0;  // no early exit: the time does not tell how much matched
+  for (std::size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i]);
+  return diff == 0;
+}
+
+std::string trim(std::string s) {
+  const auto b = s.find_first_not_of(" \t");
+  if (b == std::string::npos) return {};
+  return s.substr(b, s.find_last_not_of(" \t") - b + 1);
+}
+
+}  // namespace
+
+bool token_in_query(const httplib::Request& req, const std::string& token) {
+  return req.has_param("token") && same_secret(req.get_param_value("token"), token);
+}
+
+bool carries_token(const httplib::Request& req, const std::string& token, const std::string& cookie) {
+  if (token_in_query(req, token)) return true;
+  const std::string auth = req.get_header_value("Authorization");
+  if (auth.size() > 7 && lower(auth.substr(0, 7)) == "bearer " && same_secret(trim(auth.substr(7)), token)) return true;
+  if (same_secret(trim(req.get_header_value("X-Posemap-Token")), token)) return true;
+  const auto n = req.get_header_value_count("Cookie");
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::string all = req.get_header_value("Cookie", k);
+    for (std::size_t pos = 0; pos <= all.size();) {
+      const auto end = std::min(all.find(';', pos), all.size());
+      const std::string pair = trim(all.substr(pos, end - pos));
+      const auto eq = pair.find('=');
+      if (eq != std::string::npos && pair.substr(0, eq) == cookie && same_secret(pair.substr(eq + 1), token)) return true;
+      pos = end + 1;
+    }
+  }
+  return false;
 }
 
 namespace {

@@ -1,8 +1,7 @@
-// The studio's defences that sit in front of every route (issue 14): which
-// Host and Origin may talk to it, which Content-Type a JSON route takes, the
-// request-body limit for chunked uploads, the security headers of every
-// answer, and a worker pool that grows with the open connections so idle or
-// trickling sockets cannot starve a normal request.
+// The studio's defences that sit in front of every route (issues 14, 25):
+// which Host, Origin and Referer may talk to it, the access token, which
+// Content-Type a JSON route takes, the security headers of every answer, and
+// the worker pool the routes run on.
 #pragma once
 
 #include <cstddef>
@@ -31,9 +30,11 @@ std::string host_name_of(const std::string& authority);
 //    its own domain name), the bound host, this machine's name or an allowed
 //    host.  Checked on every request: it is what keeps a rebinding page from
 //    reading GET /api/model/file.
-//  - Origin / Sec-Fetch-Site on anything but GET, HEAD and OPTIONS: a browser
+//  - Origin / Sec-Fetch-Site on anything but GET, HEAD and OPTIONS, and on
+//    every GET of the API (maps and grids cost seconds of CPU): a browser
 //    names the page that sent the request; it must be this server (same
-//    Host).  Requests without either header (curl, scripts) pass.
+//    Host).  Without Origin a state change's Referer, when sent, must be
+//    this server too.  Requests without these headers (curl, scripts) pass.
 //  - JSON routes (POST /api/query, /api/synth, /api/train...) require
 //    Content-Type application/json, which a foreign page cannot send
 //    without a CORS preflight this server never grants.
@@ -41,24 +42,25 @@ std::string host_name_of(const std::string& authority);
 //    past the body limit.
 std::string check_request(const httplib::Request& req, const GuardOptions& options, int& status);
 
+// The per-run access token (issue 25 item 4): 48 hex digits from
+// /dev/urandom (std::random_device when that cannot be read).
+std::string new_access_token();
+// The cookie that keeps the token after the first load; its name holds the
+// port, as cookies are shared by every port of a host.
+std::string token_cookie_name(int port);
+// Whether the request carries `token`: Authorization: Bearer, X-Posemap-Token,
+// the cookie or ?token= (compared in constant time).
+bool carries_token(const httplib::Request& req, const std::string& token, const std::string& cookie);
+// Whether ?token= of the request is `token` (then the answer sets the cookie).
+bool token_in_query(const httplib::Request& req, const std::string& token);
+
 // The headers every answer carries: no framing, no MIME sniffing, a content
 // security policy that allows the studio's own scripts and styles only.
 httplib::Headers security_headers();
 
-// httplib's server with a longer listen queue: the library listens with a
-// backlog of 5, so a burst of connections (a page opening, or a flood) had
-// new connections' SYNs dropped and retried after 1 s, 3 s, ...
-class GuardedHttpServer : public httplib::Server {
- public:
-  // Call after bind: listen() again on a listening socket only resizes its queue.
-  void widen_backlog();
-};
-
-// Serves each connection on a thread of its own, from `min_threads` kept
-// warm up to `max_threads`; extra threads end after a few idle seconds.
-// httplib's fixed ThreadPool gives every open connection (even an idle
-// keep-alive one) a worker until it times out, so 16 idle sockets stalled
-// every other request.
+// Runs the route handlers of the transport (server_http.h), from
+// `min_threads` kept warm up to `max_threads` (then queued); extra threads
+// end after a few idle seconds.
 httplib::TaskQueue* new_elastic_task_queue(std::size_t min_threads, std::size_t max_threads);
 
 }  // namespace posemap::app

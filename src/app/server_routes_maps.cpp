@@ -8,7 +8,7 @@
 
 namespace posemap::app::studio {
 
-void add_maps_routes(httplib::Server& http, Session& s) {
+void add_maps_routes(HttpServer& http, Session& s) {
   http.Get("/api/latent/grid", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     auto m = s.require_model();
     const int grid = s.grid_param(req);

@@ -1,12 +1,14 @@
 // The model routes (GET/POST /api/model, the model file) and the training job (/api/train...).
 #include "app/server_routes.h"
 
+#include "app/server_limits.h"
+
 #include "gp/sgplvm.h"
 #include "motion/encoding.h"
 
 namespace posemap::app::studio {
 
-void add_model_routes(httplib::Server& http, Session& s) {
+void add_model_routes(HttpServer& http, Session& s) {
   http.Get("/api/model", guarded([&s](const httplib::Request&, httplib::Response& res) {
     send_json(res, s.require_model()->summary);
   }));
@@ -17,6 +19,9 @@ void add_model_routes(httplib::Server& http, Session& s) {
   }));
   http.Post("/api/model", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     if (req.body.empty()) http_fail(400, "the body must be a model file (posemap train -o MODEL)");
+    // Its size from a streaming pass first: a dense model's N x N kernel
+    // must be refused before anything that large is built.
+    check_model_upload(req.body, s.options.max_model_bytes);
     s.set_model(model::PoseModel::from_text(req.body, "uploaded model"), param_string(req, "name", "uploaded"));
     send_json(res, s.current()->summary);
   }));

@@ -5,7 +5,7 @@
 
 namespace posemap::app::studio {
 
-void add_pose_routes(httplib::Server& http, Session& s) {
+void add_pose_routes(HttpServer& http, Session& s) {
   http.Get("/api/pose", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     auto m = s.require_model();
     Eigen::MatrixXd X(1, 2);

@@ -43,7 +43,7 @@ void handle_query(const Session& s, ModelState& m, const json& body, httplib::Re
 
 }  // namespace
 
-void add_query_routes(httplib::Server& http, Session& s) {
+void add_query_routes(HttpServer& http, Session& s) {
   http.Post("/api/query", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     auto m = s.require_model();
     const json body = parse_body(req);

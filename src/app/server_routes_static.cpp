@@ -5,7 +5,7 @@
 
 namespace posemap::app::studio {
 
-void add_static_routes(httplib::Server& http) {
+void add_static_routes(HttpServer& http) {
   auto unknown = guarded([](const httplib::Request& req, httplib::Response&) {
     http_fail(404, "no such API route: {} {} (see GET /api)", req.method, req.path);
   });

@@ -5,7 +5,7 @@
 
 namespace posemap::app::studio {
 
-void add_status_routes(httplib::Server& http, Session& s) {
+void add_status_routes(HttpServer& http, Session& s) {
   http.Get("/api", guarded([](const httplib::Request&, httplib::Response& res) {
     send_json(res, json{{"name", "posemap studio API"}, {"docs", "docs/api.md"},
                         {"routes", {"GET /api/status", "GET /api/model", "GET /api/model/file", "POST /api/model",

@@ -20,7 +20,7 @@ void check_key_inside(const maps::LatentBox& b, const Eigen::Vector2d& x, const 
 
 }  // namespace
 
-void add_synth_routes(httplib::Server& http, Session& s) {
+void add_synth_routes(HttpServer& http, Session& s) {
   http.Post("/api/synth", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     auto m = s.require_model();
     const json body = parse_body(req);

@@ -234,7 +234,7 @@ json Session::job_json(std::size_t since) {
   json j = {{"id", job.id}, {"state", job.state}, {"iteration", job.iteration}, {"total", job.total},
             {"gradient_norm", job.gradient_norm}, {"settings", job.settings},
             {"model_ready", job.model_ready}, {"partial_available", job.partial != nullptr},
-            {"warnings", job.warnings}};
+            {"warnings", job.warnings}, {"ended", job.ended}};
   double elapsed = job.seconds;
   if (job.state == "running") {
     elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - job.started).count();

@@ -16,7 +16,15 @@ struct ServerFixture {
   app::StudioServer server;
   int port = 0;
   explicit ServerFixture(std::size_t max_body) : server(options(max_body)) { port = server.start(); }
+  explicit ServerFixture(const app::ServerOptions& o) : server(o) { port = server.start(); }
+  // A client that sends the server's access token (Authorization: Bearer).
   httplib::Client client(int timeout_s = 60) const {
+    httplib::Client c = anonymous_client(timeout_s);
+    if (!server.token().empty()) c.set_bearer_token_auth(server.token());
+    return c;
+  }
+  // One without it: the API answers 401.
+  httplib::Client anonymous_client(int timeout_s = 60) const {
     httplib::Client c("127.0.0.1", port);
     c.set_read_timeout(timeout_s, 0);
     c.set_connection_timeout(timeout_s, 0);
