@@ -72,8 +72,10 @@ function freePort() {
 // ------------------------------------------------------------------ server
 const port = await freePort();
 // A function: the test restarts the server on the same port (item 16).
+// One access token for every start (issue 25): the page's cookie stays valid across the restart.
+const token = Array.from({ length: 48 }, () => Math.floor(Math.random() * 16).toString(16)).join('');
 const startServer = () => spawn(posemap, ['serve', ...inputs, '--port', String(port), '--quiet'], {
-  stdio: ['ignore', 'pipe', 'pipe'],
+  stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, POSEMAP_TOKEN: token },
 });
 let server = startServer();
 let serverOut = '';
