@@ -28,7 +28,7 @@ using namespace testing;
 
 bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
-struct Run {
+struct Measured {
   int code = -1;
   long peak_kib = 0;  // the child's peak resident set (ru_maxrss)
   std::string output;
@@ -36,7 +36,7 @@ struct Run {
 
 // posemap ARGS with RLIMIT_AS at `as_limit` bytes (0: as it is), stdout and
 // stderr into `log`; its exit status and peak memory from wait4.
-Run run_measured(const std::vector<std::string>& args, const fs::path& log, rlim_t as_limit = 0) {
+Measured run_measured(const std::vector<std::string>& args, const fs::path& log, rlim_t as_limit = 0) {
   pid_t pid = ::fork();
   if (pid == 0) {
     if (as_limit > 0) {
@@ -54,7 +54,7 @@ Run run_measured(const std::vector<std::string>& args, const fs::path& log, rlim
     ::execv(bin.c_str(), argv.data());
     ::_exit(127);
   }
-  Run r;
+  Measured r;
   int status = 0;
   struct rusage ru{};
   ::wait4(pid, &status, 0, &ru);
@@ -71,7 +71,7 @@ class CliMemory : public ::testing::Test {
     fs::create_directories(dir_);
   }
   void TearDown() override { fs::remove_all(dir_); }
-  // `rows` × `cols` numbers as text, about `width` bytes per number.
+  // `rows` × `cols` numbers as text, 9 bytes each ("0.123000 ").
   fs::path matrix(const std::string& name, int rows, int cols) {
     std::string text;
     text.reserve(static_cast<size_t>(rows) * cols * 11);
@@ -90,8 +90,8 @@ TEST_F(CliMemory, AHugeMatrixIsRefusedFromItsFirstRowsWithoutReadingItWhole) {
   const fs::path m = matrix("big.txt", 40000, 100);
   const std::uintmax_t bytes = fs::file_size(m);
   ASSERT_GT(bytes, 30u << 20);
-  const Run base = run_measured({"--version"}, dir_ / "version.log");
-  const Run r = run_measured({"train", "--matrix", m.string(), "--model", "dense", "-o", (dir_ / "x.json").string()},
+  const Measured base = run_measured({"--version"}, dir_ / "version.log");
+  const Measured r = run_measured({"train", "--matrix", m.string(), "--model", "dense", "-o", (dir_ / "x.json").string()},
                              dir_ / "train.log");
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_TRUE(has(r.output, "needs about")) << r.output;
@@ -107,7 +107,7 @@ TEST_F(CliMemory, AHugeMatrixIsRefusedFromItsFirstRowsWithoutReadingItWhole) {
 TEST_F(CliMemory, UlimitVCountsAsALimitAndIsNamed) {
   // 6,000 rows: a dense GP needs about 2.6 GB, over a 1.5 GB address space.
   const fs::path m = matrix("mid.txt", 6000, 3);
-  const Run r = run_measured({"train", "--matrix", m.string(), "--model", "dense", "--iterations", "1", "-o",
+  const Measured r = run_measured({"train", "--matrix", m.string(), "--model", "dense", "--iterations", "1", "-o",
                               (dir_ / "x.json").string()},
                              dir_ / "train.log", rlim_t{1500} << 20);
   EXPECT_EQ(r.code, 1) << r.output;
