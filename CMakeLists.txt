@@ -72,6 +72,9 @@ add_subdirectory(src/app)
 add_library(posemap_lib INTERFACE)
 target_link_libraries(posemap_lib INTERFACE posemap_synth posemap_maps posemap_model posemap_gp posemap_motion posemap_base)
 
+# `import posemap` (python/): on where pybind11, python3-dev and numpy are found.
+add_subdirectory(python)
+
 # `cmake --install`: the program, the sample clips, libposemap's static
 # libraries and headers, and a package config so that another project can
 # `find_package(posemap)` and link `posemap::posemap` (see examples/).

@@ -55,3 +55,15 @@ if(POSEMAP_NODE)
   set_tests_properties(web_studio PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 600
     ENVIRONMENT "POSEMAP_TEST_ARTIFACTS=${PROJECT_BINARY_DIR}/test-artifacts")
 endif()
+
+# The Python module's pytest suite (python/tests) on the samples, compared with
+# the CLI's files; shared-clip cases skip without ../shared/mocap.  Labelled
+# `slow` as well as `python`: the ASan step (ctest -LE "slow|web") leaves it
+# out, since the module is not built under sanitizers (a Python interpreter
+# under ASan is not workable).
+if(TARGET _posemap)
+  add_test(NAME python_tests
+           COMMAND ${POSEMAP_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(python_tests PROPERTIES LABELS "python;slow" TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;POSEMAP_BINARY=$<TARGET_FILE:posemap>;POSEMAP_MOCAP_DIR=${POSEMAP_MOCAP_DIR}")
+endif()
