@@ -6,7 +6,7 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 pkgs=(build-essential cmake ninja-build clang lld libclang-rt-14-dev pkg-config
       libeigen3-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev libboost1.74-dev libfmt-dev
       libstb-dev libopenblas-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
-      chromium)
+      chromium pybind11-dev python3-pybind11 python3-dev python3-numpy python3-pytest python3-matplotlib)
 # Node.js and npm: the machine may already have them from outside Debian (a
 # newer Node); Debian's npm then conflicts with it, so only install what is absent.
 command -v node >/dev/null 2>&1 || pkgs+=(nodejs)
