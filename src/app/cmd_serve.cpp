@@ -118,7 +118,9 @@ void add_serve_command(CLI::App& app) {
   cmd->add_flag("--no-token", opts->no_token,
                 "Do not require the access token. By default each run makes a secret token, prints it in the URL "
                 "(http://127.0.0.1:PORT/?token=...) and refuses API requests without it (401), so other users and "
-                "programs on this machine cannot drive the studio; use this only on a machine only you use");
+                "programs on this machine cannot drive the studio; use this only on a machine only you use. "
+                "POSEMAP_TOKEN in the environment (32 to 256 of A-Z a-z 0-9 - _) is used as the token instead, "
+                "so a page keeps working across restarts");
   add_limit_options(*cmd, opts->limits);
   cmd->callback([opts] {
     // The studio may save over a file it read (a model it opened).
@@ -127,6 +129,15 @@ void add_serve_command(CLI::App& app) {
     ServerOptions so;
     opts->limits.apply(so);
     so.token = !opts->no_token;
+    // From the environment, not an option: a command line is visible to
+    // every user of the machine (/proc/PID/cmdline), the environment is not.
+    if (const char* t = std::getenv("POSEMAP_TOKEN"); t && *t && so.token) {
+      so.fixed_token = t;
+      const bool ok = so.fixed_token.size() >= 32 && so.fixed_token.size() <= 256 &&
+                      so.fixed_token.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_") ==
+                          std::string::npos;
+      if (!ok) fail("POSEMAP_TOKEN must be 32 to 256 characters of A-Z a-z 0-9 - _ (unset it for a random token)");
+    }
     so.host = opts->host;
     so.port = opts->port;
     so.quiet = opts->quiet;

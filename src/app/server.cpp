@@ -50,7 +50,7 @@ struct StudioServer::Impl {
   explicit Impl(ServerOptions o)
       : session(std::move(o)),
         options(session.options),
-        token(options.token ? new_access_token() : std::string()),
+        token(!options.token ? std::string() : !options.fixed_token.empty() ? options.fixed_token : new_access_token()),
         http(limits_of(options), send_error) {
     routes();
   }

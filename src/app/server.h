@@ -29,6 +29,7 @@ struct ServerOptions {
   int max_grid = 512;                          // largest G of any grid request
   bool quiet = false;                          // no request log on stderr
   bool token = true;                           // require the per-run access token (serve --no-token: false)
+  std::string fixed_token;                     // the token to use ($POSEMAP_TOKEN); empty: a new random one
   std::vector<std::string> allowed_hosts;      // Host names admitted besides loopback/IP literals
 };
 

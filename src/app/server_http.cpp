@@ -7,6 +7,7 @@
 #include <boost/beast/http.hpp>
 
 #include <atomic>
+#include <limits>
 #include <optional>
 #include <regex>
 #include <thread>
@@ -128,7 +129,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
     head_->header_limit(static_cast<std::uint32_t>(s_.limits.max_header));
     // The body limit is checked in on_head, with the studio's message (the
     // parser's own default would refuse any body over 1 MB as malformed).
-    head_->body_limit(boost::none);
+    // Not boost::none: Beast 1.74 compares the length with the optional, and
+    // any length is "greater" than none.
+    head_->body_limit(std::numeric_limits<std::uint64_t>::max());
     req_ = httplib::Request();
     res_ = httplib::Response();
     // One deadline for the whole head, however slowly its bytes come.

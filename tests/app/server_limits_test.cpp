@@ -72,7 +72,7 @@ std::string read_answer(int fd) {
   return answer;
 }
 
-std::string exchange(int port, const std::string& request) {
+std::string send_and_read(int port, const std::string& request) {
   const int fd = connect_to(port);
   if (fd < 0) return "(no connection)";
   ::send(fd, request.data(), request.size(), MSG_NOSIGNAL);
@@ -153,19 +153,19 @@ TEST(ServerHttp, OversizedHeadsGet431) {
   const std::string auth = "Authorization: Bearer " + f.server.token() + "\r\n";
   const std::string one = "GET /api/status HTTP/1.1\r\nHost: 127.0.0.1\r\n" + auth + "X-Big: " +
                           std::string(40 * 1024, 'a') + "\r\n\r\n";
-  EXPECT_EQ(status_line(exchange(f.port, one)), "HTTP/1.1 431 Request Header Fields Too Large");
+  EXPECT_EQ(status_line(send_and_read(f.port, one)), "HTTP/1.1 431 Request Header Fields Too Large");
   std::string many = "GET /api/status HTTP/1.1\r\nHost: 127.0.0.1\r\n" + auth;
   for (int i = 0; i < 400; ++i) many += fmt::format("X-H{}: {}\r\n", i, std::string(100, 'b'));
-  EXPECT_EQ(status_line(exchange(f.port, many + "\r\n")), "HTTP/1.1 431 Request Header Fields Too Large");
+  EXPECT_EQ(status_line(send_and_read(f.port, many + "\r\n")), "HTTP/1.1 431 Request Header Fields Too Large");
   const std::string ok = "GET /api/status HTTP/1.1\r\nHost: 127.0.0.1\r\n" + auth + "Connection: close\r\n\r\n";
-  EXPECT_EQ(status_line(exchange(f.port, ok)), "HTTP/1.1 200 OK");
+  EXPECT_EQ(status_line(send_and_read(f.port, ok)), "HTTP/1.1 200 OK");
 }
 
 TEST(ServerHttp, PostWithoutContentLengthGets411) {
   Server f;
   const std::string req = "POST /api/clips/samples HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " +
                           f.server.token() + "\r\nContent-Type: application/json\r\n\r\n";
-  const std::string a = exchange(f.port, req);
+  const std::string a = send_and_read(f.port, req);
   EXPECT_EQ(status_line(a), "HTTP/1.1 411 Length Required") << a;
   EXPECT_NE(a.find("Content-Length"), std::string::npos);
 }
@@ -175,7 +175,7 @@ TEST(ServerHttp, ExpectContinueGetsTheRefusalNotContinue) {
   const std::string auth = "Authorization: Bearer " + f.server.token() + "\r\n";
   const std::string big = "POST /api/clips?name=big HTTP/1.1\r\nHost: 127.0.0.1\r\n" + auth +
                           "Content-Type: text/plain\r\nContent-Length: 1000000\r\nExpect: 100-continue\r\n\r\n";
-  const std::string a = exchange(f.port, big);
+  const std::string a = send_and_read(f.port, big);
   EXPECT_EQ(status_line(a), "HTTP/1.1 413 Payload Too Large") << a.substr(0, 300);
   EXPECT_NE(a.find("65536"), std::string::npos) << a;
   // An upload that is accepted gets its 100 Continue, then the answer.
@@ -201,7 +201,7 @@ TEST(ServerHttp, ABodyWithoutContentTypeIsNotCutAt8kB) {
       "POST /api/clips?name=walk HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer {}\r\nContent-Length: {}\r\n"
       "Connection: close\r\n\r\n{}",
       f.server.token(), bvh.size(), bvh);
-  const std::string a = exchange(f.port, req);
+  const std::string a = send_and_read(f.port, req);
   EXPECT_EQ(status_line(a), "HTTP/1.1 200 OK") << a.substr(0, 400);
 }
 
@@ -280,14 +280,14 @@ TEST(ServerCaps, BodiesAtOnceAreCapped) {
   EXPECT_EQ(r->get_header_value("Retry-After"), "2");
   ::close(slow);
   // Released when that connection ends.
-  httplib::Result again;
-  for (int i = 0; i < 50; ++i) {
-    again = f.client().Post("/api/clips?name=second", sample_bvh(), "text/plain");
-    if (again && again->status != 503) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  int status = 0;
+  std::string body;
+  for (int i = 0; i < 50 && (status == 0 || status == 503); ++i) {
+    if (i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    auto again = f.client().Post("/api/clips?name=second", sample_bvh(), "text/plain");
+    if (again) status = again->status, body = again->body;
   }
-  ASSERT_TRUE(again);
-  EXPECT_EQ(again->status, 200) << again->body;
+  EXPECT_EQ(status, 200) << body;
 }
 
 TEST(ServerCaps, ConnectionsAreCapped) {
@@ -304,13 +304,13 @@ TEST(ServerCaps, ConnectionsAreCapped) {
   ::close(extra);
   EXPECT_EQ(status_line(a), "HTTP/1.1 503 Service Unavailable") << a;
   for (int fd : held) ::close(fd);
-  httplib::Result ok;
-  for (int i = 0; i < 50 && !(ok && ok->status == 200); ++i) {
-    ok = f.client().Get("/api/status");
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  int status = 0;
+  for (int i = 0; i < 50 && status != 200; ++i) {
+    if (i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    auto ok = f.client().Get("/api/status");
+    if (ok) status = ok->status;
   }
-  ASSERT_TRUE(ok);
-  EXPECT_EQ(ok->status, 200);
+  EXPECT_EQ(status, 200);
 }
 
 // ---------------------------------------------------------------- clip names
