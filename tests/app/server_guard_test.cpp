@@ -85,7 +85,16 @@ TEST(ServerGuard, ForeignOriginCannotChangeState) {
   auto null_origin = c.Post("/api/clips/samples", {{"Origin", "null"}}, "{}", "application/json");
   ASSERT_TRUE(null_origin);
   EXPECT_EQ(null_origin->status, 403) << null_origin->body;
+  // Without Origin, a Referer from another site gives it away (item 13).
+  auto referer = c.Post("/api/clips/samples", {{"Referer", "http://evil.example/page"}}, "{}", "application/json");
+  ASSERT_TRUE(referer);
+  EXPECT_EQ(referer->status, 403) << referer->body;
   EXPECT_EQ(clip_count(c), 0u);
+  auto own_referer = c.Post("/api/clips?name=r", {{"Referer", fmt::format("http://127.0.0.1:{}/", f.port)}},
+                            motion::format_bvh(motion::sample_clips()[0]), "text/plain");
+  ASSERT_TRUE(own_referer);
+  EXPECT_EQ(own_referer->status, 200) << own_referer->body;
+  ASSERT_EQ(c.Delete("/api/clips")->status, 200);
 
   // The studio page itself (same origin) and scripts without an Origin work.
   const httplib::Headers self = {{"Origin", fmt::format("http://127.0.0.1:{}", f.port)},
@@ -94,8 +103,16 @@ TEST(ServerGuard, ForeignOriginCannotChangeState) {
   ASSERT_TRUE(ok);
   EXPECT_EQ(ok->status, 200) << ok->body;
   EXPECT_EQ(clip_count(c), 3u);
-  // Reading needs no Origin check, and every answer forbids framing.
-  auto get = c.Get("/api/status", evil);
+  // Reading the API from another page is refused too (issue 25 item 8: six
+  // cross-site /api/maps?grid=512 cost 10.5 s of CPU), and every answer
+  // forbids framing.
+  auto foreign_get = c.Get("/api/status", evil);
+  ASSERT_TRUE(foreign_get);
+  EXPECT_EQ(foreign_get->status, 403) << foreign_get->body;
+  auto cross_get = c.Get("/api/maps?grid=512", {{"Sec-Fetch-Site", "cross-site"}});
+  ASSERT_TRUE(cross_get);
+  EXPECT_EQ(cross_get->status, 403) << cross_get->body;
+  auto get = c.Get("/api/status", {{"Sec-Fetch-Site", "same-origin"}});
   ASSERT_TRUE(get);
   EXPECT_EQ(get->status, 200);
   EXPECT_EQ(get->get_header_value("X-Frame-Options"), "DENY");
