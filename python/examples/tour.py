@@ -27,10 +27,15 @@ def main():
         print(f"{c.name}: {c.frames.shape[0]} frames x {c.frames.shape[1]} channels, {len(c.skeleton)} joints")
 
     t0 = time.perf_counter()
-    model = posemap.train(clips, iterations=a.iterations,
-                          callback=lambda i, f: print(f"\r  iteration {i}: objective {f:.6g}", end="") or True)
+
+    def progress(iteration, objective):  # return False to stop; Ctrl-C raises KeyboardInterrupt (e.model kept)
+        if iteration % 50 == 0:
+            print(f"  iteration {iteration}: objective {objective:.6g}")
+        return True
+
+    model = posemap.train(clips, iterations=a.iterations, callback=progress)
     t = model.training
-    print(f"\ntrained a {model.kind} model in {time.perf_counter() - t0:.1f} s: objective {t['objective']:.6g} "
+    print(f"trained a {model.kind} model in {time.perf_counter() - t0:.1f} s: objective {t['objective']:.6g} "
           f"after {t['iterations']} iterations; latent {model.latent.shape}")
     model.save(os.path.join(a.output, "model.json"))  # the CLI reads it: posemap maps tour-out/model.json ...
 

@@ -49,9 +49,39 @@ def model_file(tmp_path_factory, clips):
     m = posemap.train(clips, iterations=ITERATIONS)
     path = tmp_path_factory.mktemp("model") / "py.json"
     m.save(str(path))
-    return path, m
+    # As the CLI sees it: loaded from the file (its caches are recomputed
+    # from the saved parameters, not kept from the last training step).
+    return path, posemap.Model.load(str(path))
 
 
 @pytest.fixture(scope="session")
 def model(model_file):
     return model_file[1]
+
+
+# The CLI's numbers against the module's: equal up to the last bits of a
+# double (the program and the module are separate builds, and BLAS and the
+# compiler may round them differently), so floats within RTOL, everything
+# else (levels, counts, names, shapes) exactly.  The inverse mapping is an
+# optimisation: its answer moves ~1e-7 with the last bits of its objective.
+RTOL = 1e-6
+
+
+def assert_same(a, b, path="", rtol=RTOL):
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), f"{path}: keys {sorted(a)} != {sorted(b)}"
+        # A ratio of two rounding errors (the bone drift of exact forward
+        # kinematics is ~1e-14) is noise, not a figure.
+        tiny = all(abs(d.get(k, 1)) < 1e-9 for d in (a, b) for k in ("value", "reference"))
+        for k in a:
+            if k == "ratio" and tiny:
+                continue
+            assert_same(a[k], b[k], f"{path}.{k}", rtol)
+    elif isinstance(a, (list, tuple)):
+        assert isinstance(b, (list, tuple)) and len(a) == len(b), f"{path}: {len(a)} items != {len(b)}"
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_same(x, y, f"{path}[{i}]", rtol)
+    elif isinstance(a, float) and not isinstance(b, bool) and isinstance(b, (int, float)):
+        assert a == pytest.approx(b, rel=rtol, abs=rtol, nan_ok=True), f"{path}: {a} != {b}"
+    else:
+        assert a == b, f"{path}: {a!r} != {b!r}"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import posemap
-from conftest import SAMPLE_FILES
+from conftest import RTOL, SAMPLE_FILES, assert_same
 
 GRID = 24  # small: the maps' numbers, not their pictures
 KEYS = ["frame:walk:0", "frame:jump_down:40"]
@@ -37,10 +37,12 @@ def test_maps_equal_the_cli_files(cli, model_file, pose_maps, tmp_path):
     path, _ = model_file
     cli("maps", path, "--base", "mean", "--grid", GRID, "--size", 64, "-o", tmp_path / "maps")
     j = json.loads((tmp_path / "maps" / "maps.json").read_text())
-    np.testing.assert_array_equal(np.array(j["height"]), pose_maps["height"].ravel())
+    np.testing.assert_allclose(np.array(j["height"]), pose_maps["height"].ravel(), rtol=RTOL)
     for p, part in enumerate(pose_maps["parts"]):
-        for k in ("d", "b", "level"):
-            np.testing.assert_array_equal(np.array(j["maps"][part][k]), pose_maps[k][p].ravel(), err_msg=f"{part}.{k}")
+        for k in ("d", "b"):
+            np.testing.assert_allclose(np.array(j["maps"][part][k]), pose_maps[k][p].ravel(), rtol=RTOL, atol=1e-9,
+                                       err_msg=f"{part}.{k}")
+        np.testing.assert_array_equal(np.array(j["maps"][part]["level"]), pose_maps["level"][p].ravel())
     assert j["box"] == dict(zip(("x0", "x1", "y0", "y1"), pose_maps["box"]))
 
 
@@ -59,7 +61,12 @@ def test_query_equals_the_cli(cli, model_file):
     path, m = model_file
     for labels in ("L5,L5,L1,L1,L5", "L0,L0,L0,L0,L3"):
         out = cli("query", path, "--labels", labels, "--grid", GRID, "--json", json_out=True)
-        assert posemap.query(m, labels, grid=GRID) == out
+        ours = posemap.query(m, labels, grid=GRID)
+        # Captured poses of equal h (the samples' repeated gait cycles) come
+        # in either order as the last bits of h fall.
+        for a in (ours, out):
+            a["captured"].sort(key=lambda p: (-round(p["height"], 6), p["clip"], p["index"]))
+        assert_same(ours, out)
 
 
 def test_synth_clip_and_report(model, tmp_path):
@@ -80,9 +87,11 @@ def test_synth_equals_the_cli(cli, model_file, tmp_path):
         j = cli("synth", path, "--key", KEYS[0], "--key", KEYS[1], "--source", source, "-o", out, "--json",
                 json_out=True)
         clip, report = posemap.synth(m, KEYS, source=source, name=out.stem)
-        assert out.read_text() == posemap.format_bvh(clip)
+        from_cli = posemap.read_bvh(str(out))
+        assert from_cli.frames.shape == clip.frames.shape
+        np.testing.assert_allclose(from_cli.frames, clip.frames, rtol=RTOL, atol=1e-6)
         j.pop("output")
-        assert report == j
+        assert_same(report, j)
 
 
 def test_metrics(model):
@@ -99,4 +108,4 @@ def test_metrics_equal_the_cli(cli, model, tmp_path):
     posemap.write_bvh(clip, str(tmp_path / "s.bvh"))
     j = cli("metrics", tmp_path / "s.bvh", "--reference", SAMPLE_FILES[0], "--json", json_out=True)
     j.pop("clip"), j.pop("references")
-    assert posemap.metrics(clip, [posemap.read_bvh(str(SAMPLE_FILES[0]))]) == j
+    assert_same(posemap.metrics(clip, [posemap.read_bvh(str(SAMPLE_FILES[0]))]), j)

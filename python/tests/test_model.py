@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import posemap
-from conftest import SAMPLE_FILES
+from conftest import RTOL, SAMPLE_FILES
 
 
 def test_predict_has_gpys_shapes(model):
@@ -43,7 +43,7 @@ def test_reconstruct_equals_the_cli(cli, model_file, tmp_path):
     x = m.latent[10]
     out = tmp_path / "r.bvh"
     cli("reconstruct", path, "--at", f"{x[0]!r},{x[1]!r}", "-o", out)
-    np.testing.assert_array_equal(posemap.read_bvh(str(out)).frames, m.reconstruct(x).frames)
+    np.testing.assert_allclose(posemap.read_bvh(str(out)).frames, m.reconstruct(x).frames, rtol=RTOL, atol=1e-9)
 
 
 def test_infer_new_of_training_frames_lands_near_them(model, clips):
@@ -60,8 +60,8 @@ def test_infer_new_equals_the_cli_project(cli, model_file):
     path, m = model_file
     out = cli("project", path, SAMPLE_FILES[1], "--json", json_out=True)
     X, var = m.infer_new(posemap.read_bvh(str(SAMPLE_FILES[1])))
-    np.testing.assert_array_equal(np.array([f["latent"] for f in out["frames"]]), X)
-    np.testing.assert_array_equal(np.array([f["variance"] for f in out["frames"]]), var[:, 0])
+    np.testing.assert_allclose(np.array([f["latent"] for f in out["frames"]]), X, rtol=RTOL, atol=1e-6)
+    np.testing.assert_allclose(np.array([f["variance"] for f in out["frames"]]), var[:, 0], rtol=1e-5)  # at points within RTOL
 
 
 def test_infer_new_refuses_another_width(model):

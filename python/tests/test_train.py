@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import posemap
-from conftest import ITERATIONS, SAMPLE_FILES
+from conftest import ITERATIONS, RTOL, SAMPLE_FILES
 
 
 def test_trained_model(model, clips):
@@ -113,4 +113,4 @@ def test_cli_reads_the_python_model(cli, model_file, tmp_path):
     ys = np.linspace(box["y0"], box["y1"], 20)
     gx, gy = np.meshgrid(xs, ys)  # cell iy * G + ix
     h = m.height(np.column_stack([gx.ravel(), gy.ravel()]))
-    np.testing.assert_allclose(np.array(field["height"]), h, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(np.array(field["height"]), h, rtol=RTOL)
