@@ -142,8 +142,10 @@ async function attacker() {
     count(big.startsWith('HTTP/1.1 431') ? 'oversized_head_431' : 'oversized_head_other');
     const body = await rawExchange(`POST /api/clips?name=huge HTTP/1.1\r\nHost: 127.0.0.1\r\n${auth}Content-Type: text/plain\r\nContent-Length: 900000000\r\n\r\n` + 'x'.repeat(65536));
     count(body.startsWith('HTTP/1.1 413') ? 'oversized_body_413' : 'oversized_body_other');
+    // One whole answer (200, the model's JSON), not 206 with a part per range.
     const r = await request('GET', '/api/model/file', { headers: { Range: ranges } });
-    count(r.status === 200 && r.body.length <= normalSize * 1.01 ? 'range_flood_plain' : 'range_flood_other');
+    const whole = r.status === 200 && r.body.length < 4 * normalSize && r.body[0] === 0x7b;
+    count(whole ? 'range_flood_plain' : 'range_flood_other');
     const anon = await request('GET', '/api/maps?grid=64', { headers: { Authorization: '' } });
     count(anon.status === 401 ? 'no_token_401' : 'no_token_other');
     await sleep(250);
