@@ -151,6 +151,45 @@ void limit_catch_up(std::vector<Eigen::Vector3d>& target, const std::vector<Eige
   }
 }
 
+// The runs of contact, split between two pinned frames that one run holds
+// (each part then keeps its own pinned frame's foot position).
+std::vector<std::pair<int, int>> contact_runs(const std::vector<bool>& c, const std::vector<int>& pins) {
+  const int F = static_cast<int>(c.size());
+  std::vector<std::pair<int, int>> runs;
+  for (int f = 0; f < F; ++f) {
+    if (!c[static_cast<size_t>(f)] || (f > 0 && c[static_cast<size_t>(f - 1)])) continue;
+    int e = f;
+    while (e + 1 < F && c[static_cast<size_t>(e + 1)]) ++e;
+    int start = f;
+    auto p = std::lower_bound(pins.begin(), pins.end(), f);
+    for (; p != pins.end() && std::next(p) != pins.end() && *std::next(p) <= e; ++p) {
+      const int mid = (*p + *std::next(p)) / 2;
+      runs.push_back({start, mid});
+      start = mid + 1;
+    }
+    runs.push_back({start, e});
+  }
+  return runs;
+}
+
+// Pinned frames keep their pose: the correction target − ankle is zero
+// there and grows by at most `rate` per frame away from them.
+void fade_at_pins(std::vector<Eigen::Vector3d>& target, const std::vector<Eigen::Vector3d>& ankle,
+                  const std::vector<int>& pins, double rate) {
+  if (pins.empty()) return;
+  const int F = static_cast<int>(target.size());
+  size_t next = 0;
+  for (int f = 0; f < F; ++f) {
+    while (next < pins.size() && pins[next] < f) ++next;
+    int d = F;
+    if (next < pins.size()) d = pins[next] - f;
+    if (next > 0) d = std::min(d, f - pins[next - 1]);
+    const Eigen::Vector3d corr = target[static_cast<size_t>(f)] - ankle[static_cast<size_t>(f)];
+    const double cap = rate * d;
+    if (corr.norm() > cap) target[static_cast<size_t>(f)] = ankle[static_cast<size_t>(f)] + corr * (cap / corr.norm());
+  }
+}
+
 // The ankles' targets: per leg, the locks (intervals of contact) with blends
 // whose length lets the foot catch up at no more than one leg length per
 // second; `locked_frames` counts the leg-frames held fully.
@@ -162,19 +201,19 @@ std::vector<std::vector<Eigen::Vector3d>> lock_targets(const std::vector<std::ve
   const int up = fig.up_axis;
   const int kmin = std::max(1, static_cast<int>(std::lround(o.blend_seconds / dt)));
   std::vector<std::vector<Eigen::Vector3d>> target = ankle;
+  std::vector<int> pins;
+  for (int p : o.pinned)
+    if (p >= 0 && p < F) pins.push_back(p);
+  std::sort(pins.begin(), pins.end());
+  pins.erase(std::unique(pins.begin(), pins.end()), pins.end());
   for (size_t l = 0; l < L; ++l) {
-    const auto& c = contact[l];
-    std::vector<std::pair<int, int>> runs;
-    for (int f = 0; f < F; ++f)
-      if (c[static_cast<size_t>(f)] && (f == 0 || !c[static_cast<size_t>(f - 1)])) {
-        int e = f;
-        while (e + 1 < F && c[static_cast<size_t>(e + 1)]) ++e;
-        runs.push_back({f, e});
-      }
+    const std::vector<std::pair<int, int>> runs = contact_runs(contact[l], pins);
     std::vector<double> weight(static_cast<size_t>(F), 0.0);
     for (size_t r = 0; r < runs.size(); ++r) {
       auto [a, b] = runs[r];
-      Eigen::Vector3d lock = ankle[l][static_cast<size_t>(a)];
+      // A lock across a pinned frame holds the foot where that frame has it.
+      auto pin = std::lower_bound(pins.begin(), pins.end(), a);
+      Eigen::Vector3d lock = ankle[l][static_cast<size_t>(pin != pins.end() && *pin <= b ? *pin : a)];
       int gap_before = r > 0 ? (a - runs[r - 1].second) / 2 : a;
       int gap_after = r + 1 < runs.size() ? (runs[r + 1].first - b) / 2 : F - 1 - b;
       auto catch_up = [&](int f) {
@@ -198,6 +237,7 @@ std::vector<std::vector<Eigen::Vector3d>> lock_targets(const std::vector<std::ve
       }
     }
     limit_catch_up(target[l], ankle[l], weight, fig.leg_length * dt, up);
+    fade_at_pins(target[l], ankle[l], pins, fig.leg_length * dt);
   }
   return target;
 }
@@ -275,7 +315,11 @@ FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
   }
   std::vector<Eigen::Vector3d> pole(L, Eigen::Vector3d::Zero());
   const std::vector<Eigen::Vector3d> usual = usual_knee_bends(clip, fig);
+  std::vector<bool> pinned(static_cast<size_t>(F), false);
+  for (int p : o.pinned)
+    if (p >= 0 && p < F) pinned[static_cast<size_t>(p)] = true;
   for (int f = 0; f < F; ++f) {
+    if (pinned[static_cast<size_t>(f)]) continue;
     double* frame = clip.frames.row(f).data();
     forward_kinematics(s, frame, pose);
     bool changed = false;

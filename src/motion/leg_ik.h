@@ -38,6 +38,11 @@ struct FootLockOptions {
   bool lock = true;            // lock feet in contact
   bool clamp = true;           // no foot point below the floor
   double blend_seconds = 0.15; // shortest blend in and out of a lock
+  // Frames whose pose the lock must leave as it is (a synthesis's keys,
+  // method.md §6.5 "Keys keep their pose"): a lock that holds a foot across
+  // one of them holds it where the key has it, and every correction fades to
+  // zero there at no more than one leg length per second.  Sorted or not.
+  std::vector<int> pinned;
 };
 
 struct FootLockReport {

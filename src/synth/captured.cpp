@@ -21,6 +21,7 @@
 // planted.
 #include "synth/captured.h"
 #include "synth/captured_library.h"
+#include "synth/references.h"
 
 #include <fmt/format.h>
 
@@ -310,6 +311,7 @@ class CapturedSynthesis {
   std::vector<double> at;             // stream position of each output frame
   std::vector<double> speed;          // captured seconds per output second there
   std::vector<int> key_frames;
+  std::vector<std::pair<double, double>> key_blends;  // stream rows where a key's pose is blended in
 
   void finish(const std::vector<ResolvedKey>& keys, const std::vector<Anchor>& anchors, const std::vector<size_t>& key_at) {
     inertialize(key_at);
@@ -321,55 +323,39 @@ class CapturedSynthesis {
   }
 
   // A blend moves planted feet with the rest of the pose.  While a jump is
-  // blended, each foot the played frames have in contact stays where its
-  // contact began (the foot lock of method.md §6.5, its blends in and out);
-  // outside the blends, and within two blend times of a key, the captured feet
-  // are left as they are.
+  // blended, or a key's pose blended in, each foot the played frames have in
+  // contact stays where its contact began (the foot lock of method.md §6.5,
+  // its blends in and out); at a key the lock holds the foot where the key
+  // has it and leaves the key's pose as it is (FootLockOptions::pinned).
+  // Outside the blends the captured feet are left as they are.
   void feet_through_blends() {
-    if (lib.figure.legs.empty() || r.transitions.empty() || !o.foot_lock) return;
+    if (lib.figure.legs.empty() || !o.foot_lock) return;
     const int F = r.clip.frame_count();
     motion::FootLockOptions fo;
     fo.clamp = false;
-    std::vector<bool> blended(static_cast<size_t>(F), false);
-    for (const Transition& t : r.transitions) {
-      const int n = static_cast<int>(std::ceil(t.blend_seconds / out_dt));
-      for (int f = t.frame; f <= std::min(F - 1, t.frame + n); ++f) blended[static_cast<size_t>(f)] = true;
-    }
-    // Keys keep their pose: no lock within w frames of a key, w doubled
-    // until the lock (whose blends stretch with the correction: at most one
-    // leg length per second) leaves every key within 0.5 mm; else no lock.
-    const motion::Clip unlocked = r.clip;
-    const double exact = 0.05 / lib.figure.cm_per_unit;
-    for (int w = static_cast<int>(std::ceil(2 * fo.blend_seconds / out_dt)) + 1; w < 8 * F; w *= 2) {
-      std::vector<bool> on = blended;
-      for (int k : key_frames)
-        for (int f = std::max(0, k - w); f <= std::min(F - 1, k + w); ++f) on[static_cast<size_t>(f)] = false;
-      std::vector<std::vector<bool>> contact(lib.figure.legs.size(), std::vector<bool>(static_cast<size_t>(F), false));
-      bool any = false;
-      for (int f = 0; f < F; ++f) {
-        if (!on[static_cast<size_t>(f)]) continue;
-        const int row = s.row[std::min(static_cast<size_t>(std::lround(at[static_cast<size_t>(f)])), s.size() - 1)];
-        if (row < 0) continue;
-        for (size_t l = 0; l < contact.size(); ++l) {
-          contact[l][static_cast<size_t>(f)] = lib.contact[l][static_cast<size_t>(row)];
-          any = any || contact[l][static_cast<size_t>(f)];
-        }
-      }
-      if (!any) {
-        r.clip = unlocked;
-        return;
-      }
-      r.clip = unlocked;
-      r.lock = motion::apply_foot_lock(r.clip, lib.figure, lib.floor, contact, fo);
-      bool kept = true;
-      for (int k : key_frames) kept = kept && r.lock.frame_change[static_cast<size_t>(k)] <= exact;
-      if (kept) {
-        r.foot_lock = true;
-        return;
+    fo.pinned = key_frames;
+    std::vector<bool> on(static_cast<size_t>(F), false);
+    auto mark = [&](int from, int to) {
+      for (int f = std::max(0, from); f <= std::min(F - 1, to); ++f) on[static_cast<size_t>(f)] = true;
+    };
+    for (const Transition& t : r.transitions) mark(t.frame, t.frame + static_cast<int>(std::ceil(t.blend_seconds / out_dt)));
+    for (int f = 0; f < F; ++f)
+      for (const auto& [from, to] : key_blends)
+        if (at[static_cast<size_t>(f)] >= from && at[static_cast<size_t>(f)] <= to) on[static_cast<size_t>(f)] = true;
+    std::vector<std::vector<bool>> contact(lib.figure.legs.size(), std::vector<bool>(static_cast<size_t>(F), false));
+    bool any = false;
+    for (int f = 0; f < F; ++f) {
+      if (!on[static_cast<size_t>(f)]) continue;
+      const int row = s.row[std::min(static_cast<size_t>(std::lround(at[static_cast<size_t>(f)])), s.size() - 1)];
+      if (row < 0) continue;
+      for (size_t l = 0; l < contact.size(); ++l) {
+        contact[l][static_cast<size_t>(f)] = lib.contact[l][static_cast<size_t>(row)];
+        any = any || contact[l][static_cast<size_t>(f)];
       }
     }
-    r.clip = unlocked;
-    r.lock = {};
+    if (!any) return;
+    r.lock = motion::apply_foot_lock(r.clip, lib.figure, lib.floor, contact, fo);
+    r.foot_lock = true;
   }
 
   void inertialize(const std::vector<size_t>& key_at) {
@@ -441,6 +427,7 @@ class CapturedSynthesis {
       if (k > 0) room = std::min(room, tk - key_at[k - 1]);
       if (k + 1 < key_at.size()) room = std::min(room, key_at[k + 1] - tk);
       const int w = std::max<int>(1, static_cast<int>(room));
+      key_blends.push_back({static_cast<double>(tk) - w, static_cast<double>(tk) + w});
       for (int d = -w + 1; d < w; ++d) {
         const long t = static_cast<long>(tk) + d;
         if (t < 0 || t >= static_cast<long>(T)) continue;
@@ -548,7 +535,9 @@ class CapturedSynthesis {
       const bool same = anchors[k].exact && anchors[k + 1].exact && lib.seg[static_cast<size_t>(a)] == lib.seg[static_cast<size_t>(b)] && b > a;
       r.segment_captured_seconds.push_back(same ? (b - a) * lib.dt : std::numeric_limits<double>::quiet_NaN());
     }
-    r.metrics = motion::compare_motion(r.clip, lib.clips);
+    const std::vector<int> along = clips_along(lib.model, r.path);
+    r.metrics = motion::compare_motion(r.clip, pick_clips(lib.clips, along));
+    for (int c : along) r.reference_clips.push_back(lib.model.segments()[static_cast<size_t>(c)].name);
   }
 };
 

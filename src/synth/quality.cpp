@@ -15,6 +15,8 @@
 #include "motion/bvh.h"
 #include "motion/retarget.h"
 #include "motion/samples.h"
+#include "synth/key_poses.h"
+#include "synth/references.h"
 
 namespace posemap::synth {
 
@@ -200,7 +202,7 @@ FrameRef frame_ref(const model::PoseModel& model, const KeySpec& spec) {
 }
 
 // The largest joint error at a model-source key the foot lock left alone,
-// against f(key), and the largest change the lock made at a key (cm).
+// against the pose it is reached at (model_key_pose), and the largest change the lock made at a key (cm).
 void model_key_errors(const TrainedRig& rig, QualityRun& run) {
   const double cm = run.metrics.figure.cm_per_unit;
   const motion::Skeleton& s = rig.model.skeleton();
@@ -209,8 +211,7 @@ void model_key_errors(const TrainedRig& rig, QualityRun& run) {
       run.key_lock_cm = std::max(run.key_lock_cm, run.result.key_change[k] * cm);
       continue;
     }
-    Eigen::MatrixXd x = run.result.keys[k].x.transpose();
-    Eigen::RowVectorXd want = rig.model.pose_channels(x).row(0);
+    Eigen::RowVectorXd want = model_key_pose(rig.model, run.result.keys[k]);
     Eigen::MatrixX3d a = motion::normalized_positions(s, want.data(), false);
     Eigen::MatrixX3d b =
         motion::normalized_positions(s, run.result.clip.frames.row(run.result.key_frames[k]).data(), false);
@@ -278,7 +279,7 @@ QualityRun evaluate(const TrainedRig& rig, const std::vector<std::string>& keys,
                           : !options.segment_seconds.empty() ? (options.exact_timing ? "seconds exact" : "seconds")
                                                              : (options.exact_timing ? "frames exact" : "frames"));
   run.result = synthesize(rig.model, resolve_keys(rig.model, specs, context), options);
-  run.metrics = motion::compare_motion(run.result.clip, rig.references);
+  run.metrics = motion::compare_motion(run.result.clip, pick_clips(rig.references, clips_along(rig.model, run.result.path)));
   if (run.result.source == Source::Model) model_key_errors(rig, run);
   for (double e : run.result.key_error_cm) run.key_error_cm = std::max(run.key_error_cm, e);
   captured_comparisons(rig, run);
@@ -299,7 +300,7 @@ QualityRun captured_between(const TrainedRig& rig, const std::string& from, cons
   run.result.clip = c;
   run.result.clip.frames = c.frames.middleRows(fa.frame, fb.frame - fa.frame + 1);
   run.result.key_frames = {0, fb.frame - fa.frame};
-  run.metrics = motion::compare_motion(run.result.clip, rig.references);
+  run.metrics = motion::compare_motion(run.result.clip, {c});
   return run;
 }
 

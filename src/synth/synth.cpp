@@ -16,9 +16,8 @@
 #include "synth/path_tools.h"
 #include "synth/training_feet.h"
 #include "model/pose_source.h"
-#include "maps/latent_picture.h"
-#include "maps/parts.h"
-#include "maps/pictures.h"
+#include "synth/key_poses.h"
+#include "synth/references.h"
 
 namespace posemap::synth {
 
@@ -171,38 +170,6 @@ double latent_speed_near(const model::PoseModel& model, const Eigen::Vector2d& x
   return TempoField(model).at(x);
 }
 
-std::vector<motion::Clip> training_reconstruction(const model::PoseModel& model) {
-  model.require_motion("the training reconstruction");
-  std::vector<motion::Clip> out;
-  for (const auto& seg : model.segments()) {
-    Eigen::MatrixXd X = model.latent().middleRows(seg.first_row, seg.rows);
-    Eigen::MatrixXd F;
-    model.predict(X, &F, nullptr);
-    motion::Clip c;
-    c.name = seg.name;
-    c.skeleton = model.skeleton();
-    c.frame_time = model.frame_time();
-    c.frames = model.encoding().decode(F);
-    out.push_back(std::move(c));
-  }
-  return out;
-}
-
-std::vector<motion::Clip> captured_clips(const model::PoseModel& model) {
-  model.require_motion("the captured clips");
-  const Eigen::MatrixXd Y = model.training_features();
-  std::vector<motion::Clip> out;
-  for (const auto& seg : model.segments()) {
-    motion::Clip c;
-    c.name = seg.name;
-    c.skeleton = model.skeleton();
-    c.frame_time = model.frame_time();
-    c.frames = model.encoding().decode(Y.middleRows(seg.first_row, seg.rows));
-    out.push_back(std::move(c));
-  }
-  return out;
-}
-
 double source_frame_time(const model::PoseModel& model) {
   int step = model.segments().empty() ? 1 : std::max(1, model.segments().front().step);
   return model.frame_time() / step;
@@ -236,6 +203,7 @@ class Synthesis {
  private:
   static constexpr int kDense = 256;    // points per segment of a linear path
   static constexpr int kSteps = 1024;  // dense steps per segment for the retiming
+  static constexpr double kKeyBlendSeconds = 0.25;  // a frame key's captured pose blended in and out
 
   const model::PoseModel& model;
   const std::vector<ResolvedKey>& keys;
@@ -567,7 +535,9 @@ class Synthesis {
     r.clip.name = "synth";
     r.clip.skeleton = model.skeleton();
     r.clip.frame_time = out_dt;
-    r.clip.frames = decode_timed(features_at(r.path, &r.clamped_values), frame_dt);
+    Eigen::MatrixXd F = features_at(r.path, &r.clamped_values);
+    blend_in_frame_keys(model, keys, r.key_frames, velocity_cols, out_dt, kKeyBlendSeconds, F);
+    r.clip.frames = decode_timed(std::move(F), frame_dt);
 
     // 4. Feet: contacts from the training rows nearest in latent space, lock and clamp.
     r.key_change.assign(keys.size(), 0.0);
@@ -576,6 +546,9 @@ class Synthesis {
       std::vector<std::vector<bool>> contact = feet->contacts_at(model, path, motion::make_track(r.clip, feet->figure.root), true);
       r.root_anchor_shift = motion::anchor_root_to_contacts(r.clip, feet->figure, contact);
       motion::FootLockOptions fo;
+      // No pinned keys here: f(x)'s feet slide, and a lock faded out at each
+      // key doubles the slide there (cmu_mb: 5.2 against 2.7 cm/s); the lock
+      // may move a key's legs, and says by how much (key_change).
       r.lock = motion::apply_foot_lock(r.clip, feet->figure, feet->floor, contact, fo);
       r.foot_lock = true;
       for (size_t k = 0; k < keys.size(); ++k) {
@@ -584,7 +557,9 @@ class Synthesis {
       }
     }
     r.source = Source::Model;
-    r.metrics = motion::compare_motion(r.clip, captured_clips(model));
+    const std::vector<int> along = clips_along(model, r.path);
+    r.metrics = motion::compare_motion(r.clip, pick_clips(captured_clips(model), along));
+    for (int c : along) r.reference_clips.push_back(model.segments()[static_cast<size_t>(c)].name);
   }
 };
 

@@ -208,9 +208,11 @@ struct SynthResult {
   double root_anchor_shift = 0.0;        // largest root shift by anchoring it to the feet in contact (units)
   std::vector<double> key_change;        // per key: largest joint displacement by the lock (units)
   std::vector<bool> key_locked;          // per key: a foot was locked or clamped there
-  // The output against the training clips as captured (captured_clips) at
-  // the output frame time (motion/metrics.h); empty for models without motion.
+  // The output against the training clips it passes through as captured
+  // (captured_clips; clips_along in synth/references.h) at the output frame
+  // time (motion/metrics.h); empty for models without motion.
   std::optional<motion::MetricsReport> metrics;
+  std::vector<std::string> reference_clips;  // the clips metrics compares with
 };
 
 // Throws Error for fewer than two keys, bad options, or q ≠ 2 with a

@@ -108,7 +108,10 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
       segs.push_back({{"steps", d.steps}, {"energy", d.energy}, {"chord_energy", d.chord_energy}});
     j["dynamics"] = {{"segments", segs}};
   }
-  if (r.metrics) j["metrics"] = motion::metrics_to_json(*r.metrics);
+  if (r.metrics) {
+    j["metrics"] = motion::metrics_to_json(*r.metrics);
+    j["metrics"]["reference_clips"] = r.reference_clips;
+  }
   return j;
 }
 

@@ -480,5 +480,36 @@ TEST(LegIk, AFlickerInAContactDoesNotMakeTheFootJump) {
   }
 }
 
+// Pinned frames (a synthesis's keys) keep their pose exactly, and the lock
+// still holds the feet elsewhere: the drifting walk's slide falls by half.
+TEST(LegIk, FootLockLeavesPinnedFramesAsTheyAre) {
+  POSEMAP_REQUIRE_MOCAP();
+  Clip walk = read_motion("cmu_mb/02_01.bvh");
+  Figure fig = analyse_figure({&walk});
+  MetricsReport base = compare_motion(walk, {walk});
+  Clip bad = walk;
+  ASSERT_TRUE(drift(bad, fig, 0.0));
+  const Clip before = bad;
+  auto contact = detect_contacts(make_track(walk, fig.root), fig, base.floor);
+  FootLockOptions o;
+  o.clamp = false;
+  const int F = bad.frame_count();
+  o.pinned = {F / 5, F / 2, F / 2 + 3, 4 * F / 5};
+  FootLockReport rep = apply_foot_lock(bad, fig, base.floor, contact, o);
+  for (int p : o.pinned) {
+    EXPECT_EQ(rep.frame_change[static_cast<size_t>(p)], 0.0) << "frame " << p;
+    EXPECT_EQ((bad.frames.row(p) - before.frames.row(p)).cwiseAbs().maxCoeff(), 0.0) << "frame " << p;
+  }
+  EXPECT_GT(rep.locked_frames, 0);
+  Clip free = before;
+  FootLockOptions none = o;
+  none.pinned.clear();
+  apply_foot_lock(free, fig, base.floor, contact, none);
+  const double drifting = compare_motion(before, {walk}).clip.slide_mean, pinned = compare_motion(bad, {walk}).clip.slide_mean,
+               unpinned = compare_motion(free, {walk}).clip.slide_mean;
+  std::printf("slide: drifting %.3f, locked %.3f, locked with 4 pinned frames %.3f\n", drifting, unpinned, pinned);
+  EXPECT_LT(pinned, 0.8 * drifting);
+}
+
 }  // namespace
 }  // namespace posemap::motion

@@ -196,7 +196,10 @@ TEST(Captured, RealWalkTravelsAsCaptured) {
   walk.frames = walk.frames.bottomRows(walk.frame_count() - 1).eval();  // frame 0 is a T-pose
   motion::Clip run = motion::read_bvh(testing::mocap_dir() / "cmu_mb" / "49_04.bvh");
   run.frames = run.frames.bottomRows(run.frame_count() - 1).eval();
-  const model::PoseModel m = model_of({walk, run}, motion::EncodingKind::Continuous, 100);
+  // Few iterations: two frames of one clip play that clip whatever the map
+  // looks like (its own trajectory is the guide), and a full-rate dense
+  // model costs ~0.25 s an iteration (more under the sanitizers).
+  const model::PoseModel m = model_of({walk, run}, motion::EncodingKind::Continuous, 25);
   expect_plays_the_clip(m, walk, 10, 300);
 }
 

@@ -155,7 +155,10 @@ TEST(DynamicsPath, FollowsTheWalkBetweenTwoOfItsFramesWhereTheChordCutsAcross) {
   const auto& ref = *dyn.metrics->reference;
   EXPECT_LE(c.joint_speed_p99, 1.2 * ref.joint_speed_p99);
   EXPECT_LE(c.slide_mean, 1.5 * ref.slide_mean + 1e-9);
-  EXPECT_LE(c.root_turn_rate_max, ref.root_turn_rate_max * (1 + 1e-9));
+  // The retiming holds the turn rate under every training clip's largest
+  // (method.md §6.4), not only under the clips the path passes through.
+  const motion::MetricsReport all = motion::compare_motion(dyn.clip, captured_clips(m));
+  EXPECT_LE(c.root_turn_rate_max, all.reference->root_turn_rate_max * (1 + 1e-9));
 }
 
 TEST(DynamicsPath, ThreeKeysCarryTheVelocityThroughTheMiddleOne) {

@@ -1,5 +1,6 @@
 // Synthesis on models trained on real clips and on the built-in samples.
 #include "synth/synth.h"
+#include "synth/key_poses.h"
 
 #include <gtest/gtest.h>
 
@@ -21,7 +22,8 @@ std::vector<ResolvedKey> keys_of(const model::PoseModel& model, const std::vecto
   return resolve_keys(model, k, ctx);
 }
 
-// The clip passes through its keys: the frame at each key is f(key).
+// The clip passes through its keys: the frame at each key is f(key), or for
+// a frame key the captured frame (blended in over f(x), method.md §6.5).
 void expect_passes_through_keys(const model::PoseModel& model, const SynthResult& r, bool compare_root) {
   ASSERT_EQ(r.key_frames.size(), r.keys.size());
   EXPECT_EQ(r.clip.frame_count(), r.path.rows());
@@ -31,8 +33,7 @@ void expect_passes_through_keys(const model::PoseModel& model, const SynthResult
   for (size_t k = 0; k < r.keys.size(); ++k) {
     int f = r.key_frames[k];
     EXPECT_NEAR((r.path.row(f).transpose() - r.keys[k].x).norm(), 0.0, 1e-12);
-    Eigen::MatrixXd x = r.keys[k].x.transpose();
-    Eigen::RowVectorXd want = model.pose_channels(x).row(0);
+    Eigen::RowVectorXd want = model_key_pose(model, r.keys[k]);
     Eigen::RowVectorXd got = r.clip.frames.row(f);
     // Joint positions relative to the pelvis agree (heading removed when the
     // root travels by integrated velocity), unless the foot lock moved the
