@@ -91,7 +91,7 @@ async function waitIdle(limitMs) {
 {
   const r = await request('POST', '/api/train', { body: JSON.stringify({ iterations: 30, every: 4 }), headers: { 'Content-Type': 'application/json' } });
   if (r.status !== 202) throw new Error(`first training: ${r.status} ${r.body}`);
-  jobs.accepted++; jobs.ids.add(json(r).id);
+  jobs.accepted++; jobs.ids.add(json(r).started);
   const j = await waitIdle(300000);
   if (j.state !== 'done') throw new Error(`first training ended ${j.state}: ${j.error || ''}`);
 }
@@ -161,7 +161,7 @@ async function client(k) {
     const pick = (n + k) % 10;
     if (pick === 0) {
       const r = await request('POST', '/api/train', { body: JSON.stringify({ iterations: 3 + (n % 5), every: 8 }), headers: { 'Content-Type': 'application/json' } });
-      if (r.status === 202) { jobs.accepted++; jobs.ids.add(json(r).id); }
+      if (r.status === 202) { jobs.accepted++; jobs.ids.add(json(r).started); }
       else if (r.status === 409) jobs.conflicts++;
       else { jobs.failedStart++; count(`train_${r.status}`); }
     } else if (pick === 1) {

@@ -49,12 +49,16 @@ void add_model_routes(HttpServer& http, Session& s) {
     }
     json frames = json::object();
     t.selections = s.clip_selections(body, frames);
-    s.start_job(t, json{{"every", t.every}, {"iterations", t.iterations},
+    const int started = s.start_job(t, json{{"every", t.every}, {"iterations", t.iterations},
                       {"encoding", motion::encoding_name(t.encoding)},
                       {"optimizer", body_string(body, "optimizer", "auto")},
                       {"back_constraints", t.back_constraints},
                       {"dynamics", gp::dynamics_name(t.dynamics.order, t.dynamics.balanced)}, {"frames", frames}});
-    send_json(res, s.job_json(0), 202);
+    // The status may already be a later job's (this one can end, and another
+    // client start the next, before it is read): `started` names this one.
+    json answer = s.job_json(0);
+    answer["started"] = started;
+    send_json(res, answer, 202);
   }));
   http.Post("/api/train/cancel", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     const json body = parse_body(req);
