@@ -369,9 +369,13 @@ std::vector<std::string> missed_targets(const QualityRun& run) {
                     100 * r.straight_knee_share));
   check(m.levitation_max <= r.levitation_max + 1e-9,
         fmt::format("both feet up {:.2f} s (> the captures' longest {:.2f} s)", m.levitation_max, r.levitation_max));
-  check(m.slide_height_mean <= 1.5 * r.slide_height_mean,
+  // A mean slide under 1 cm/s cannot be seen: the references' own is taken as
+  // at least that (a run, never slow near the floor, has none under the
+  // height+speed rule, and any slow foot of the output would be "inf x").
+  const double least = 1.0 / cm;
+  check(m.slide_height_mean <= 1.5 * std::max(r.slide_height_mean, least),
         fmt::format("foot slide (height rule) {:.2f}x (> 1.5)", ratio(m.slide_height_mean, r.slide_height_mean)));
-  check(m.slide_height_speed_mean <= 1.5 * r.slide_height_speed_mean,
+  check(m.slide_height_speed_mean <= 1.5 * std::max(r.slide_height_speed_mean, least),
         fmt::format("foot slide (height+speed rule) {:.2f}x (> 1.5)",
                     ratio(m.slide_height_speed_mean, r.slide_height_speed_mean)));
   check(m.penetration_max * cm <= 1.0, fmt::format("a foot {:.1f} cm below the floor (> 1)", m.penetration_max * cm));

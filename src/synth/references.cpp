@@ -55,7 +55,7 @@ std::vector<int> clips_along(const model::PoseModel& model, const Eigen::MatrixX
   if (votes.empty()) return out;
   const int most = static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin());
   for (size_t s = 0; s < votes.size(); ++s)
-    if (static_cast<int>(s) == most || votes[s] >= min_share * static_cast<double>(path.rows())) out.push_back(static_cast<int>(s));
+    if (static_cast<int>(s) == most || (votes[s] > 0 && votes[s] >= min_share * static_cast<double>(path.rows()))) out.push_back(static_cast<int>(s));
   return out;
 }
 

@@ -18,7 +18,9 @@ namespace posemap::synth {
 // Each point of `path` (one row per output frame) votes for the clip of its
 // nearest training row in latent space; the clips with at least
 // `min_share` of the votes (and always the one with most), in clip order.
-std::vector<int> clips_along(const model::PoseModel& model, const Eigen::MatrixXd& path, double min_share = 0.1);
+// By default every clip with a vote: a jump played for 5 % of a motion is
+// part of what it is made of, and without it its speeds would count as pops.
+std::vector<int> clips_along(const model::PoseModel& model, const Eigen::MatrixXd& path, double min_share = 0.0);
 
 // clips[i] for each i in `which`.
 std::vector<motion::Clip> pick_clips(const std::vector<motion::Clip>& clips, const std::vector<int>& which);
