@@ -105,6 +105,11 @@ TEST_F(CliMemory, AHugeMatrixIsRefusedFromItsFirstRowsWithoutReadingItWhole) {
 }
 
 TEST_F(CliMemory, UlimitVCountsAsALimitAndIsNamed) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  // The sanitizers reserve terabytes of shadow address space at start-up: no
+  // program of theirs starts under a 1.5 GB RLIMIT_AS.
+  GTEST_SKIP() << "an address-space limit cannot be tested under the sanitizers";
+#endif
   // 6,000 rows: a dense GP needs about 2.6 GB, over a 1.5 GB address space.
   const fs::path m = matrix("mid.txt", 6000, 3);
   const Measured r = run_measured({"train", "--matrix", m.string(), "--model", "dense", "--iterations", "1", "-o",
