@@ -29,8 +29,10 @@ find_package(Boost 1.74 REQUIRED)
 target_link_libraries(posemap_app PUBLIC Threads::Threads Boost::headers)
 # GCC 12 at -O2 with the sanitizers reports std::regex's inner std::function
 # as "maybe uninitialized" (a false positive inside libstdc++'s <regex>, in
-# the route table of this file only).
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/server_http.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+# the route table of this file only).  Under ThreadSanitizer GCC 12 warns
+# (-Wtsan) that Asio's atomic_thread_fence is not instrumented.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/server_http.cpp PROPERTIES COMPILE_OPTIONS
+                            "-Wno-maybe-uninitialized;$<$<CXX_COMPILER_ID:GNU>:-Wno-tsan>")
 
 add_executable(posemap main.cpp)
 target_link_libraries(posemap PRIVATE posemap_app)
