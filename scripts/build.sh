@@ -9,8 +9,10 @@ jobs=${POSEMAP_JOBS:-$(nproc)}
 case "$kind" in
   release) dir=build; args=(-DCMAKE_BUILD_TYPE=Release) ;;
   # Line tables only (-g1): enough for the sanitizers' stack traces, and a
-  # much lighter build than full debug information.
-  asan) dir=build-asan; args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG"
+  # much lighter build than full debug information.  -O1, not -O2: with
+  # ASan + UBSan instrumentation, -O2 made the compile 1.5x slower (leg_ik.cpp
+  # 45 s against 31 s) for tests that run only a little faster.
+  asan) dir=build-asan; args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG"
                               -DPOSEMAP_SANITIZE=ON -DPOSEMAP_BENCH=OFF) ;;
   # ThreadSanitizer at -O1 -g1, for the studio server and its training job
   # (the code that runs threads of its own): app_tests only, see below.

@@ -35,4 +35,9 @@ void print_note(std::string_view lead, std::string_view text) {
   std::fwrite(line.data(), 1, line.size(), stderr);
 }
 
+void print_text(std::FILE* to, std::string_view text) {
+  const std::string safe = printable_text(text);
+  std::fwrite(safe.data(), 1, safe.size(), to);
+}
+
 }  // namespace posemap::app

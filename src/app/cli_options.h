@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <cstdio>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -26,5 +27,8 @@ inline constexpr int kMaxThreads = 256;
 // "posemap: LEAD TEXT" on stderr, TEXT escaped for the terminal
 // (base/terminal.h): warnings and notes carry clip names and paths.
 void print_note(std::string_view lead, std::string_view text);
+// A command's summary (paths, clip and joint names in it) as terminal-safe
+// text: control bytes escaped, line breaks kept (issue 25 item 8).
+void print_text(std::FILE* to, std::string_view text);
 
 }  // namespace posemap::app

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <string>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
@@ -51,10 +52,9 @@ void run_convert(const ConvertArgs& args) {
   out.frame_time = clip.frame_time * args.every;
   motion::write_bvh(args.output, out);
   // With -o - the clip is on standard output; the summary goes to stderr.
-  std::fprintf(is_stdout_path(args.output) ? stderr : stdout, "%s", fmt::format("wrote {}: {} frames (from {} of {}: {}..{} every {}), frame time {:.10g} s\n",
+  print_text(is_stdout_path(args.output) ? stderr : stdout, fmt::format("wrote {}: {} frames (from {} of {}: {}..{} every {}), frame time {:.10g} s\n",
                                 args.output, n, args.input, clip.frame_count(), first, last - 1, args.every,
-                                out.frame_time)
-                        .c_str());
+                                out.frame_time));
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include <string>
 #include <system_error>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
@@ -103,7 +104,7 @@ std::string candidates_table(const std::vector<maps::Candidate>& list, size_t ma
 }
 
 void say(const std::string& s) {
-  std::fputs(s.c_str(), stdout);
+  print_text(stdout, s);
   std::fflush(stdout);
 }
 

@@ -7,6 +7,7 @@
 #include <iterator>
 #include <string>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
@@ -48,10 +49,9 @@ void run_fk(const FkArgs& args) {
   }
   out += "]}\n";
   write_file_atomic(args.output, out);
-  std::fprintf(is_stdout_path(args.output) ? stderr : stdout, "%s", fmt::format("wrote {}: {} joints and End Sites x {} frames (position channels: {})\n",
+  print_text(is_stdout_path(args.output) ? stderr : stdout, fmt::format("wrote {}: {} joints and End Sites x {} frames (position channels: {})\n",
                                 args.output, sk.joints.size(), clip.frame_count(),
-                                motion::position_reading_name(sk.position_reading))
-                        .c_str());
+                                motion::position_reading_name(sk.position_reading)));
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/error.h"
 #include "motion/bvh.h"
@@ -127,7 +128,7 @@ void run_inspect(const InspectArgs& args) {
     line("warnings:");
     for (const std::string& w : report.warnings) line("  - " + w);
   }
-  std::fwrite(out.data(), 1, out.size(), stdout);
+  print_text(stdout, out);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
@@ -35,15 +36,13 @@ void run_latent(const LatentArgs& a) {
   maps::LatentPictureOptions o;
   o.size = a.size;
   maps::render_latent_picture(model, field, o).write_png(a.output);
-  std::fputs(fmt::format("wrote {}: h(x) on a {}x{} grid over x1 [{:.4g}, {:.4g}], x2 [{:.4g}, {:.4g}]; "
+  print_text(summary, fmt::format("wrote {}: h(x) on a {}x{} grid over x1 [{:.4g}, {:.4g}], x2 [{:.4g}, {:.4g}]; "
                          "h from {:.5g} to {:.5g}; {} training points in {} clip(s)\n",
                          a.output, a.grid, a.grid, field.grid.box.x0, field.grid.box.x1, field.grid.box.y0,
-                         field.grid.box.y1, field.min, field.max, model.latent().rows(), model.segments().size())
-                 .c_str(),
-             summary);
+                         field.grid.box.y1, field.min, field.max, model.latent().rows(), model.segments().size()));
   if (!a.values.empty()) {
     write_file_atomic(a.values, maps::latent_field_to_json(model, field).dump() + "\n");
-    std::fputs(fmt::format("wrote {}: the raw grid of h(x)\n", a.values).c_str(), summary);
+    print_text(summary, fmt::format("wrote {}: the raw grid of h(x)\n", a.values));
   }
 }
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "app/map_args.h"
 #include "base/atomic_file.h"
@@ -77,7 +78,7 @@ void run_maps(const MapsArgs& a) {
   write_file_atomic(folder.file("maps.json"), maps::maps_to_json(m, model.skeleton()).dump() + "\n");
   out += fmt::format("wrote {}: raw d_j, b_j and levels per cell, h(x), the latent box\n", json.string());
   folder.commit();
-  std::fputs(out.c_str(), stdout);
+  print_text(stdout, out);
 }
 
 }  // namespace

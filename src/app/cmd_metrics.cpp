@@ -57,7 +57,7 @@ void run_metrics(const MetricsArgs& a) {
                                              : fmt::format(" against {} reference clip(s) resampled to its frame time",
                                                            refs.size()));
   out += motion::metrics_table(rep);
-  std::fputs(out.c_str(), stdout);
+  print_text(stdout, out);
 }
 
 }  // namespace

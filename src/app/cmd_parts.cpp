@@ -7,6 +7,7 @@
 #include <memory>
 #include <string>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/error.h"
 #include "model/pose_model.h"
@@ -75,7 +76,7 @@ void run_parts(const PartsArgs& a) {
   }
   out += fmt::format("  {:<10} {:>2} joints: {}\n", "Excluded", n_excluded, excluded.empty() ? "(none)" : excluded);
   for (const auto& w : parts.warnings) out += fmt::format("warning: {}\n", w);
-  std::fputs(out.c_str(), stdout);
+  print_text(stdout, out);
 }
 
 }  // namespace

@@ -112,7 +112,7 @@ void run_project(const ProjectArgs& args) {
     text += fmt::format("mean rms error {:.6g} (feature units); joint guard: {} of {} frames at a training "
                         "frame's point (nearer in joint positions than x*), {} polished\n",
                         total / static_cast<double>(Y.rows()), proj.from_training, Y.rows(), proj.polished);
-    std::printf("%s", text.c_str());
+    print_text(stdout, text);
   }
 }
 

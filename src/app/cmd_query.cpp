@@ -100,7 +100,7 @@ void run_query_command(const QueryArgs& a) {
     }
   }
   if (!a.mask.empty()) out += fmt::format("wrote {}: the answer region\n", a.mask);
-  std::fputs(out.c_str(), stdout);
+  print_text(stdout, out);
 }
 
 }  // namespace

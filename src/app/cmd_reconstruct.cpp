@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
@@ -54,10 +55,8 @@ void run_reconstruct(const ReconstructArgs& args) {
   Eigen::VectorXd var;
   model.predict(x, nullptr, &var);
   // The summary goes to stderr when the BVH went to stdout (-o -).
-  std::fputs(fmt::format("wrote {}: the pose at ({}), variance σ² {:.6g}, height h {:.6g}\n", args.output,
-                         fmt::join(coords, ", "), var(0), model.height(x)(0))
-                 .c_str(),
-             is_stdout_path(args.output) ? stderr : stdout);
+  print_text(is_stdout_path(args.output) ? stderr : stdout, fmt::format("wrote {}: the pose at ({}), variance σ² {:.6g}, height h {:.6g}\n", args.output,
+                         fmt::join(coords, ", "), var(0), model.height(x)(0)));
 }
 
 }  // namespace

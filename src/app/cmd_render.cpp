@@ -82,7 +82,7 @@ void run_render(const RenderArgs& a) {
   }
   o.title = fmt::format("{}: frames {}-{} every {}, {} view; dots = feet in contact", clip.name, first, last - 1, every, a.view);
   maps::render_poses(clip.skeleton, poses, parts, fig, o).write_png(a.output);
-  std::printf("%s", fmt::format("wrote {}: {} poses of {} ({} view)\n", a.output, picked.size(), a.clip, a.view).c_str());
+  print_text(stdout, fmt::format("wrote {}: {} poses of {} ({} view)\n", a.output, picked.size(), a.clip, a.view));
 }
 
 }  // namespace

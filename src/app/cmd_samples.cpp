@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <string>
 
+#include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/error.h"
 #include "motion/bvh.h"
@@ -30,10 +31,9 @@ void add_samples_command(CLI::App& app) {
       motion::write_bvh(p, clips[i]);
       size_t joints = 0;
       for (const auto& j : clips[i].skeleton.joints) joints += j.end_site ? 0 : 1;
-      std::printf("%s", fmt::format("wrote {}: {} frames, {:.2f} s, {} joints, {} channels\n", p.string(),
+      print_text(stdout, fmt::format("wrote {}: {} frames, {:.2f} s, {} joints, {} channels\n", p.string(),
                                     clips[i].frame_count(), clips[i].frame_count() * clips[i].frame_time, joints,
-                                    clips[i].skeleton.channel_count)
-                            .c_str());
+                                    clips[i].skeleton.channel_count));
     }
   });
 }

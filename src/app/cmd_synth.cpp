@@ -226,7 +226,7 @@ void run_synth(const SynthArgs& a, bool frames_given) {
     std::fprintf(a.output == "-" ? stderr : stdout, "%s\n", j.dump(2).c_str());  // -o -: the BVH is stdout
     return;
   }
-  std::fputs(summary(a, model, r, keys, o, cont).c_str(), a.output == "-" ? stderr : stdout);
+  print_text(a.output == "-" ? stderr : stdout, summary(a, model, r, keys, o, cont));
 }
 
 }  // namespace

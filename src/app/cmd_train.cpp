@@ -306,7 +306,7 @@ void write_and_report(const TrainArgs& args, model::PoseModel& model, const gp::
                           tears.tears, tears.steps,
                           tears.tears > 0 && !args.back_constraints ? " (--back-constraints keeps clips in one piece)"
                                                                      : "");
-    std::fputs(text.c_str(), summary);
+    print_text(summary, text);
   }
 }
 

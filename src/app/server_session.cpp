@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <new>
 #include <system_error>
 
 #include "base/error.h"
@@ -387,6 +388,12 @@ void Session::run_job(const std::vector<motion::Clip>& clips_in, const TrainSett
     if (load) set_model(std::move(m), name);
     else partial = std::make_shared<model::PoseModel>(std::move(m));
     state = cancelled ? "cancelled" : "done";
+  } catch (const std::bad_alloc&) {
+    // The estimate refuses what will not fit; this is one that missed (the
+    // memory went elsewhere meanwhile): a message, not "std::bad_alloc".
+    state = "failed";
+    error = "out of memory: training needed more memory than this machine, its RLIMIT_AS or its cgroup allows; "
+            "train fewer frames (a frame range, a lower rate, fewer clips) or the sparse model";
   } catch (const std::exception& e) {
     state = "failed";
     error = e.what();

@@ -62,4 +62,17 @@ std::string printable(std::string_view s) {
   return out;
 }
 
+std::string printable_text(std::string_view s) {
+  std::string out;
+  out.reserve(s.size());
+  for (std::size_t from = 0; from <= s.size();) {
+    const std::size_t nl = s.find('\n', from);
+    out += printable(s.substr(from, nl == std::string_view::npos ? std::string_view::npos : nl - from));
+    if (nl == std::string_view::npos) break;
+    out += '\n';
+    from = nl + 1;
+  }
+  return out;
+}
+
 }  // namespace posemap

@@ -16,4 +16,8 @@ namespace posemap {
 // as it is.
 std::string printable(std::string_view s);
 
+// Several lines of text (a command's summary): each line as printable()
+// writes it, the line breaks kept.
+std::string printable_text(std::string_view s);
+
 }  // namespace posemap

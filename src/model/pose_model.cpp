@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <limits>
 
 #include "base/atomic_file.h"
 #include "base/error.h"
@@ -43,10 +44,17 @@ std::vector<motion::Segment> segments_from_json(const json& j, int rows) {
     std::string where = fmt::format("segments[{}]", i);
     motion::Segment s;
     s.name = need_string(j[i], "name", where);
-    s.first_row = static_cast<int>(need_int(j[i], "first_row", where));
-    s.rows = static_cast<int>(need_int(j[i], "rows", where));
-    s.source_first_frame = static_cast<int>(need_int(j[i], "source_first_frame", where));
-    s.step = static_cast<int>(need_int(j[i], "step", where));
+    // Checked as 64-bit numbers before they become ints (2^32 + 8 would wrap to 8).
+    const auto in_int = [&](const char* key, long long lo) {
+      const long long v = need_int(j[i], key, where);
+      if (v < lo || v > std::numeric_limits<int>::max())
+        fail("{}: field '{}' = {} is outside {}..{}", where, key, v, lo, std::numeric_limits<int>::max());
+      return static_cast<int>(v);
+    };
+    s.first_row = in_int("first_row", 0);
+    s.rows = in_int("rows", 1);
+    s.source_first_frame = in_int("source_first_frame", 0);
+    s.step = in_int("step", 1);
     if (s.first_row != next || s.rows < 1 || s.step < 1)
       fail("{}: rows {}+{} (step {}) do not follow the previous segment", where, s.first_row, s.rows, s.step);
     next += s.rows;

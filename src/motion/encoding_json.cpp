@@ -2,6 +2,8 @@
 // and from_json, which checks every field and names the bad one.
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+
 #include "base/error.h"
 #include "motion/encoding.h"
 #include "motion/encoding_state.h"
@@ -24,6 +26,9 @@ double number(const nlohmann::json& j, const std::string& where) {
   if (!j.is_number()) fail("encoding JSON: field '{}' must be a number", where);
   double v = j.get<double>();
   if (!std::isfinite(v)) fail("encoding JSON: field '{}' is not finite", where);
+  // Channel means and constants are degrees or length units: beyond this no
+  // capture goes, and 1e300 would overflow decoding (issue 25 item 10).
+  if (std::abs(v) > 1e9) fail("encoding JSON: field '{}' = {:g} is beyond ±1e9", where, v);
   return v;
 }
 

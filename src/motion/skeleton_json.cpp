@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+
 #include "base/error.h"
 #include "base/json_fields.h"
 
@@ -9,6 +11,13 @@ namespace posemap::motion {
 
 using nlohmann::json;
 using namespace json_fields;
+
+namespace {
+// As the BVH reader: no rig names a joint longer, and no capture has a bone
+// (in any unit) beyond this; 1e308 would overflow forward kinematics.
+constexpr std::size_t kMaxJsonNameLength = 200;
+constexpr double kMaxOffset = 1e7;
+}  // namespace
 
 json skeleton_to_json(const Skeleton& s) {
   json joints = json::array();
@@ -35,6 +44,9 @@ Skeleton skeleton_from_json(const json& j) {
     const json& e = joints[i];
     Joint joint;
     joint.name = need_string(e, "name", where);
+    // The BVH reader's rules for names (issue 25 item 10: every field checked on load).
+    if (joint.name.empty() || joint.name.size() > kMaxJsonNameLength || joint.name.find('\0') != std::string::npos)
+      fail("{}: field 'name' must be 1 to {} characters without NUL", where, kMaxJsonNameLength);
     long long parent = need_int(e, "parent", where);
     if (parent < -1 || parent >= static_cast<long long>(i) || (i > 0 && parent < 0) || (i == 0 && parent != -1))
       fail("{}: parent {} must name an earlier joint", where, parent);
@@ -43,6 +55,8 @@ Skeleton skeleton_from_json(const json& j) {
     if (!off.is_array() || off.size() != 3 || !off[0].is_number() || !off[1].is_number() || !off[2].is_number())
       fail("{}: field 'offset' must be 3 numbers", where);
     joint.offset = Eigen::Vector3d(off[0].get<double>(), off[1].get<double>(), off[2].get<double>());
+    if (!joint.offset.allFinite() || joint.offset.cwiseAbs().maxCoeff() > kMaxOffset)
+      fail("{}: field 'offset' must be finite and within ±{:g} length units", where, kMaxOffset);
     const json& ch = need(e, "channels", where);
     if (!ch.is_array()) fail("{}: field 'channels' must be an array", where);
     for (const json& c : ch) {
@@ -55,8 +69,11 @@ Skeleton skeleton_from_json(const json& j) {
         }
       }
       if (!found) fail("{}: unknown channel {}", where, c.dump());
+      if (std::count(joint.channels.begin(), joint.channels.end(), joint.channels.back()) > 1)
+        fail("{}: channel {} is listed twice", where, c.dump());
     }
     joint.end_site = need_bool(e, "end_site", where);
+    if (joint.end_site && !joint.channels.empty()) fail("{}: an End Site has no channels", where);
     joint.first_channel = column;
     column += static_cast<int>(joint.channels.size());
     s.joints.push_back(std::move(joint));

@@ -144,6 +144,29 @@ TEST_F(CliHardening, ControlBytesInNamesDoNotReachTheTerminal) {
   EXPECT_EQ(r.output.find('\n'), r.output.size() - 1) << r.output;
 }
 
+// The same for what a command prints when it succeeds: the "wrote" line
+// names the output path, and inspect lists joint names from the file.
+TEST_F(CliHardening, SummariesEscapeControlBytesInPathsAndJointNames) {
+  const std::string out = path("out\x1b]0;owned\x07.bvh");
+  CliResult r = run(fmt::format("convert {} -o {} --frames 0:10", shq(walk()), shq(out)));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(has(r.output, "wrote " + path("out\\x1B]0;owned\\x07.bvh"))) << r.output;
+  EXPECT_EQ(r.output.find('\x1b'), std::string::npos);
+  EXPECT_EQ(r.output.find('\x07'), std::string::npos);
+  // A joint named with an ESC byte (valid UTF-8, so the parser keeps it).
+  std::string text = read_file(walk());
+  const std::size_t at = text.find("ROOT ");
+  ASSERT_NE(at, std::string::npos);
+  const std::size_t end = text.find_first_of("\r\n", at);
+  text.replace(at, end - at, "ROOT Hips\x1b[2J");
+  const std::string evil = path("evil-joint.bvh");
+  write_file_atomic(evil, text);
+  r = run("inspect " + shq(evil));
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(has(r.output, "Hips\\x1B[2J")) << r.output;
+  EXPECT_EQ(r.output.find('\x1b'), std::string::npos);
+}
+
 }  // namespace
 }  // namespace posemap
 

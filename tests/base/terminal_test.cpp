@@ -26,5 +26,12 @@ TEST(Printable, EscapesC1BidiAndInvalidBytes) {
   EXPECT_EQ(printable("\xC0\xAF"), "\\xC0\\xAF");                     // overlong '/'
 }
 
+TEST(Terminal, PrintableTextKeepsLineBreaksAndEscapesTheRest) {
+  EXPECT_EQ(printable_text("wrote a.bvh: 3 frames\nwrote b.png\n"), "wrote a.bvh: 3 frames\nwrote b.png\n");
+  EXPECT_EQ(printable_text("wrote \x1b]0;owned\x07.bvh\n\rx\n"), "wrote \\x1B]0;owned\\x07.bvh\n\\x0Dx\n");
+  EXPECT_EQ(printable_text("\n\n"), "\n\n");
+  EXPECT_EQ(printable_text(""), "");
+}
+
 }  // namespace
 }  // namespace posemap
