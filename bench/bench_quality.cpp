@@ -210,7 +210,7 @@ void header(const synth::TrainedRig& rig) {
     frames += s.rows;
   }
   std::printf("\n### %s\n\n%zu clips (%s), %d frames at %.0f fps; %s GP, %s, %d iterations\n\n", rig.spec.name.c_str(),
-              m.segments().size(), clips.c_str(), frames, 1.0 / m.frame_time(), m.gp().kind().c_str(),
+              m.segments().size(), clips.c_str(), frames, 1.0 / m.frame_time(), gp::model_kind_name(m.gp().kind()),
               info.value("optimizer", std::string("?")).c_str(), info.value("iterations", 0));
   std::fputs(
       "| case | source | frames | s | fastest p99 × | fastest max × | pops % | straight knees % (captures) | "

@@ -129,7 +129,7 @@ void bind_model(py::module_& m) {
       .def_property_readonly("latent_dim", &PoseModel::latent_dim)
       .def_property_readonly("rows", [](const PoseModel& s) { return s.gp().rows(); }, "Training rows N.")
       .def_property_readonly("features", [](const PoseModel& s) { return s.gp().features(); }, "Features D.")
-      .def_property_readonly("kind", [](const PoseModel& s) { return s.gp().kind(); }, "'dense' or 'sparse'.")
+      .def_property_readonly("kind", [](const PoseModel& s) { return std::string(gp::model_kind_name(s.gp().kind())); }, "'dense' or 'sparse'.")
       .def_property_readonly("plain", [](const PoseModel& s) { return s.gp().plain(); })
       .def_property_readonly("alpha", [](const PoseModel& s) { return s.gp().alpha(); })
       .def_property_readonly("beta", [](const PoseModel& s) { return s.gp().beta(); })
@@ -170,7 +170,7 @@ void bind_model(py::module_& m) {
            "The poses f(x) at the latent points X: a Clip with one frame per row (a matrix model: its rows).")
       .def("__repr__", [](const PoseModel& s) {
         return fmt::format("<posemap.Model: {} GP, {} rows x {} features, latent dimension {}, {} clip(s)>",
-                           s.gp().kind(), s.gp().rows(), s.gp().features(), s.latent_dim(), s.segments().size());
+                           gp::model_kind_name(s.gp().kind()), s.gp().rows(), s.gp().features(), s.latent_dim(), s.segments().size());
       });
 }
 

@@ -66,7 +66,7 @@ synth::SynthOptions synth_options(const model::PoseModel& model, const SynthArgs
   if (!(a.blend > 0) || !std::isfinite(a.blend) || a.blend > 5) fail("blend must be between 0 and 5 seconds (got {})", a.blend);
   o.blend_seconds = a.blend;
   o.path = synth::parse_path_kind(a.path);
-  o.frames_per_segment = a.frames_per_segment.value_or(30);
+  o.frames_per_segment = a.frames_per_segment.value_or(0);  // 0: none given
   const int timings = (a.frames_per_segment ? 1 : 0) + (!a.seconds.empty() ? 1 : 0) + (a.duration > 0 ? 1 : 0);
   if (timings > 1) fail("give one of frames_per_segment, seconds and duration, not more");
   if (cont && timings > 0) fail("continue_seconds sets its own timing (the training clips' pace)");
@@ -169,9 +169,10 @@ void bind_synth(py::module_& m) {
         a.nearest = nearest;
         return run_synth(model, a);
       },
-      py::arg("model"), py::arg("keys"), py::kw_only(), py::arg("source") = "captured", py::arg("path") = "spline",
+      py::arg("model"), py::arg("keys"), py::kw_only(), py::arg("source") = synth::source_name(synth::kDefaultSource),
+      py::arg("path") = synth::path_kind_name(synth::kDefaultPath),
       py::arg("frames_per_segment") = py::none(), py::arg("seconds") = py::none(), py::arg("duration") = py::none(),
-      py::arg("fps") = py::none(), py::arg("blend") = 0.25, py::arg("foot_lock") = true,
+      py::arg("fps") = py::none(), py::arg("blend") = synth::kDefaultBlendSeconds, py::arg("foot_lock") = true,
       py::arg("exact_timing") = false, py::arg("min_height") = py::none(), py::arg("smooth") = false,
       py::arg("continue_seconds") = py::none(), py::arg("name") = "synth",
       py::arg("base") = std::string(maps::kDefaultBase), py::arg("grid") = maps::kDefaultGrid,

@@ -17,6 +17,7 @@
 #include "gp/train.h"
 #include "gp/train_estimate.h"
 #include "model/pose_model.h"
+#include "model/train_plan.h"
 #include "motion/dataset.h"
 #include "motion/encoding.h"
 
@@ -26,12 +27,12 @@ namespace {
 struct TrainArgs {
   std::string model = "auto";
   int inducing = gp::kDefaultInducing;
-  std::string encoding = "continuous";
-  bool back_constraints = false;
+  std::string encoding = motion::encoding_name(model::kDefaultEncoding);
+  bool back_constraints = model::kDefaultBackConstraints;
   std::string dynamics = "none";
   bool balanced = false;
-  int iterations = 1000;
-  int latent_dim = 2;
+  int iterations = model::kDefaultIterations;
+  int latent_dim = model::kDefaultLatentDim;
   bool plain = false;
   std::string optimizer = "auto";
   std::string scales = "joint";
@@ -101,21 +102,25 @@ gp::SgplvmOptions model_options(const TrainArgs& a) {
 // The GP's kind for this size, and a refusal before anything large is
 // allocated when training would not fit in memory (as the CLI).
 void plan(const TrainArgs& a, const gp::SgplvmOptions& o, long long rows, int features, gp::ModelChoice& choice) {
-  const bool dense_terms = o.dynamics.order > 0;
-  choice.kind = gp::resolve_model_kind(choice, rows, dense_terms);
-  if (choice.kind == gp::ModelKind::Sparse && dense_terms)
+  model::TrainRequest req;
+  req.rows = rows;
+  req.features = features;
+  req.latent_dim = a.latent_dim;
+  req.iterations = a.iterations;
+  req.threads = a.threads;
+  req.choice = choice;
+  req.dynamics = o.dynamics.order > 0;
+  req.back_constraints = a.back_constraints;
+  const model::TrainPlan p = model::plan_training(req, gp::available_memory_bytes());
+  if (p.refusal == model::Refusal::SparseDynamics)
     fail("dynamics needs the dense model (the sparse model has no dynamics term): give model='dense' or 'auto'");
-  const gp::TrainEstimate e = gp::estimate_training(choice.kind, rows, features, a.latent_dim, a.inducing,
-                                                    a.iterations, a.threads, a.back_constraints);
-  gp::FitAdvice advice;
-  advice.sparse = !dense_terms;
-  gp::check_fits(e, gp::available_memory_bytes(), a.latent_dim, advice);
+  choice = p.choice;
 }
 
 nlohmann::json training_info(const TrainArgs& a, const model::PoseModel& m, const gp::TrainReport& r) {
   const gp::LatentGp& g = m.gp();
   return {{"optimizer", gp::optimizer_name(r.optimizer)},
-          {"model", g.kind()},
+          {"model", gp::model_kind_name(g.kind())},
           {"mode", a.plain ? "plain" : "scaled"},
           {"back_constraints", a.back_constraints},
           {"dynamics", g.dynamics() ? g.dynamics()->name() : "none"},
@@ -192,8 +197,9 @@ void bind_train(py::module_& m) {
         return train(data, a, callback);
       },
       py::arg("data"), py::kw_only(), py::arg("model") = "auto", py::arg("inducing") = gp::kDefaultInducing,
-      py::arg("encoding") = "continuous", py::arg("back_constraints") = false, py::arg("dynamics") = "none",
-      py::arg("iterations") = 1000, py::arg("latent_dim") = 2, py::arg("plain") = false,
+      py::arg("encoding") = motion::encoding_name(model::kDefaultEncoding),
+      py::arg("back_constraints") = model::kDefaultBackConstraints, py::arg("dynamics") = "none",
+      py::arg("iterations") = model::kDefaultIterations, py::arg("latent_dim") = model::kDefaultLatentDim, py::arg("plain") = false,
       py::arg("optimizer") = "auto", py::arg("scales") = "joint", py::arg("balanced") = false, py::arg("every") = 1,
       py::arg("threads") = 0, py::arg("callback") = py::none(),
       R"(Train a Scaled GPLVM, as `posemap train`, and return the Model.

@@ -21,6 +21,7 @@
 #include "base/error.h"
 #include "base/progress.h"
 #include "model/pose_model.h"
+#include "model/train_plan.h"
 #include "gp/sgplvm.h"
 #include "maps/filmstrip.h"
 #include "maps/latent_picture.h"
@@ -59,8 +60,8 @@ fs::path find_samples_dir() {
 
 struct DemoArgs {
   std::string output = "demo-out";
-  int iterations = 1000;
-  std::string encoding = "continuous";
+  int iterations = model::kDefaultIterations;
+  std::string encoding = motion::encoding_name(model::kDefaultEncoding);
   std::string base = "frame:walk:0";
   int grid = 100;
   // An absolute height: the pP form (percentiles of the heights at the
@@ -70,9 +71,9 @@ struct DemoArgs {
   std::string normalize = "data";
   // Smooth trajectories (gp/back_constraint.h): the latent picture reads like
   // the paper's Fig. 1 and the query regions are wider.
-  bool back_constraints = true;
+  bool back_constraints = model::kDefaultBackConstraints;
   bool foot_lock = true;
-  std::string source = "captured";
+  std::string source = synth::source_name(synth::kDefaultSource);
   bool quiet = false;
 };
 

@@ -29,10 +29,10 @@ struct SynthArgs {
   std::string model;
   std::vector<std::string> keys;
   std::string output;
-  std::string source = "captured";
-  double blend = 0.25;
-  std::string path = "spline";
-  int frames_per_segment = 30;
+  std::string source = synth::source_name(synth::kDefaultSource);
+  double blend = synth::kDefaultBlendSeconds;
+  std::string path = synth::path_kind_name(synth::kDefaultPath);
+  int frames_per_segment = synth::kDefaultFramesPerSegment;
   std::string tempo;
   std::vector<double> seconds;
   double duration = 0;
@@ -174,7 +174,7 @@ void run_synth(const SynthArgs& a, bool frames_given) {
     fail("--blend must be between 0 and 5 seconds (got {})", a.blend);
   o.blend_seconds = a.blend;
   o.path = synth::parse_path_kind(a.path);
-  o.frames_per_segment = a.frames_per_segment;
+  o.frames_per_segment = frames_given ? a.frames_per_segment : 0;
   int timings = (frames_given ? 1 : 0) + (!a.tempo.empty() ? 1 : 0) + (!a.seconds.empty() ? 1 : 0) + (a.duration > 0 ? 1 : 0);
   if (timings > 1) fail("give one of --frames-per-segment, --seconds, --duration and --tempo data, not both or more");
   if (cont && timings > 0)
@@ -253,7 +253,8 @@ void add_synth_command(CLI::App& app) {
                   "where h is high) or dynamics (C², follows the mean prediction of the model's dynamics from key to "
                   "key; a model trained with --dynamics)")
       ->capture_default_str();
-  auto* fps = cmd->add_option("--frames-per-segment", args->frames_per_segment, "Frames from one key to the next");
+  auto* fps = cmd->add_option("--frames-per-segment", args->frames_per_segment, "Frames from one key to the next (a fixed tempo)")
+                   ->capture_default_str();
   cmd->add_option("--seconds", args->seconds, "Seconds from one key to the next: one value for all segments, or one per segment")->check(finite_number());
   cmd->add_option("--duration", args->duration, "Seconds in all, split over the segments by the time each needs at the training clips' pace")->check(finite_number());
   cmd->add_flag("--exact-timing", args->exact_timing,

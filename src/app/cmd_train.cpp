@@ -30,6 +30,7 @@
 #include "gp/sgplvm.h"
 #include "gp/sparse_sgplvm.h"
 #include "gp/train_estimate.h"
+#include "model/train_plan.h"
 #include "motion/bvh.h"
 #include "motion/dataset.h"
 #include "motion/retarget.h"
@@ -44,13 +45,14 @@ struct TrainArgs {
   std::string matrix;
   int every = 1;
   std::vector<std::string> frames;
-  std::string encoding = "continuous";
-  int latent_dim = 2;
-  int iterations = 1000;
+  std::string encoding = motion::encoding_name(model::kDefaultEncoding);
+  int latent_dim = model::kDefaultLatentDim;
+  int iterations = model::kDefaultIterations;
   std::string optimizer = "auto";
   std::string scales = "joint";
   bool plain = false;
-  bool back_constraints = false;
+  bool back_constraints = model::kDefaultBackConstraints;
+  bool back_constraints_given = false;  // --back-constraints or --no-back-constraints on the command line
   std::string dynamics = "none";  // GPDM: none, 1 or 2 (method.md §3.1)
   bool balanced = false;
   bool json = false;
@@ -118,12 +120,14 @@ void resume_as_trained(TrainArgs& args, const model::PoseModel& m) {
   const nlohmann::json& t = m.training_info();
   if (!t.is_object()) return;
   const auto bc = t.find("back_constraints");
-  if (bc != t.end() && bc->is_boolean() && bc->get<bool>() && !args.back_constraints) {
-    print_note("note: ", args.resume + " was trained with --back-constraints; training goes on with them");
-    args.back_constraints = true;
-  } else if (bc == t.end() && !args.back_constraints) {
-    print_note("note: ", args.resume + " does not record whether it was trained with --back-constraints; give "
-                         "--back-constraints to go on with them");
+  const bool recorded = bc != t.end() && bc->is_boolean();
+  if (recorded && bc->get<bool>() && args.back_constraints_given && !args.back_constraints)
+    print_note("note: ", args.resume + " was trained with back-constraints; training goes on with them");
+  if (recorded && (bc->get<bool>() || !args.back_constraints_given)) args.back_constraints = bc->get<bool>();
+  if (!recorded && !args.back_constraints_given) {
+    print_note("note: ", args.resume + " does not record whether it was trained with back-constraints; training "
+                         "goes on without them (give --back-constraints to go on with them)");
+    args.back_constraints = false;
   }
   if (const auto mode = t.find("mode"); mode != t.end() && *mode == "plain") args.plain = true;
 }
@@ -162,7 +166,7 @@ GpPtr train_resumed(const model::PoseModel& m, const std::string& path, const gp
     report = g->train(train);
     return g;
   }
-  fail("--resume {}: a {} model, which posemap cannot train further", path, m.gp().kind());
+  fail("--resume {}: a {} model, which posemap cannot train further", path, gp::model_kind_name(m.gp().kind()));
 }
 
 int parse_int(std::string_view s, const std::string& what) {
@@ -254,7 +258,7 @@ void write_and_report(const TrainArgs& args, model::PoseModel& model, const gp::
                 static_cast<double>(gp.rows()) * gp.scales().array().log().sum();
 
   nlohmann::json info = {{"optimizer", gp::optimizer_name(report.optimizer)},
-                         {"model", gp.kind()},
+                         {"model", gp::model_kind_name(gp.kind())},
                          {"mode", args.plain ? "plain" : "scaled"},
                          {"back_constraints", args.back_constraints},
                          {"dynamics", gp.dynamics() ? gp.dynamics()->name() : "none"},
@@ -372,23 +376,24 @@ model::PoseModel train_model(const TrainArgs& args, const std::optional<model::P
 gp::TrainEstimate plan_training(const TrainArgs& args, const gp::SgplvmOptions& options,
                                 const std::optional<model::PoseModel>& resumed, long long rows, int features,
                                 gp::ModelChoice& choice) {
-  const bool dense_terms = options.dynamics.order > 0;
-  const gp::ModelKind kind = !resumed                          ? gp::resolve_model_kind(choice, rows, dense_terms)
-                             : resumed->gp().kind() == "sparse" ? gp::ModelKind::Sparse
-                                                                : gp::ModelKind::Dense;
-  if (resumed && kind == gp::ModelKind::Sparse) {
-    const auto* s = dynamic_cast<const gp::SparseSgplvm*>(&resumed->gp());
-    if (s) choice.inducing = s->inducing();
+  model::TrainRequest req;
+  req.rows = rows;
+  req.features = features;
+  req.latent_dim = args.latent_dim;
+  req.iterations = args.iterations;
+  req.threads = args.threads;
+  req.choice = choice;
+  req.dynamics = options.dynamics.order > 0;
+  req.back_constraints = args.back_constraints;
+  if (resumed) {
+    req.resumed = resumed->gp().kind();
+    if (const auto* s = dynamic_cast<const gp::SparseSgplvm*>(&resumed->gp())) req.choice.inducing = s->inducing();
   }
-  if (kind == gp::ModelKind::Sparse && dense_terms) fail("{}", kSparseDynamics);
-  choice.kind = kind;
-  gp::TrainEstimate estimate = gp::estimate_training(kind, rows, features, args.latent_dim, args.inducing,
-                                                     args.iterations, args.threads, args.back_constraints);
-  gp::FitAdvice advice;
-  advice.every = args.matrix.empty() && !resumed;
-  advice.sparse = !dense_terms && !resumed;
-  gp::check_fits(estimate, gp::available_memory_bytes(), args.latent_dim, advice);
-  return estimate;
+  req.advice.every = args.matrix.empty() && !resumed;
+  const model::TrainPlan plan = model::plan_training(req, gp::available_memory_bytes());
+  if (plan.refusal == model::Refusal::SparseDynamics) fail("{}", kSparseDynamics);
+  choice = plan.choice;
+  return plan.estimate;
 }
 
 void run_train(const TrainArgs& given) {
@@ -502,9 +507,11 @@ void add_train_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--inducing", args->inducing, "Inducing inputs M of the sparse model")->capture_default_str();
   cmd->add_flag("--plain", args->plain, "Unscaled GPLVM of eq. (4), unit Gaussian prior on X only (as GPy/GPc)");
-  cmd->add_flag("--back-constraints", args->back_constraints,
-                "Train with X a smooth function of the data (x_i = sum_j a_j k(y_i, y_j); the sparse model: over M "
-                "frames spread through the data), so clips' trajectories do not tear");
+  auto* bc = cmd->add_flag("--back-constraints,!--no-back-constraints", args->back_constraints,
+                           fmt::format("Train with X a smooth function of the data (x_i = sum_j a_j k(y_i, y_j); the "
+                                       "sparse model: over M frames spread through the data), so clips' "
+                                       "trajectories do not tear (default: {}; --resume: as the model was trained)",
+                                       model::kDefaultBackConstraints ? "on" : "off"));
   cmd->add_option("--dynamics", args->dynamics,
                   "GPDM dynamics on each clip's latent trajectory: none, 1 (x_t from x_t-1) or 2 (from x_t-1 and "
                   "x_t-2); dense model only (method.md 3.1)")
@@ -521,7 +528,10 @@ void add_train_command(CLI::App& app) {
       ->check(finite_number() & CLI::Range(0.0, 1e9));
   cmd->add_option("--resume", args->resume,
                   "Continue training MODEL (a model or checkpoint file; its data are inside, so give no clips)");
-  cmd->callback([args] { run_train(*args); });
+  cmd->callback([args, bc] {
+    args->back_constraints_given = bc->count() > 0;
+    run_train(*args);
+  });
 }
 
 }  // namespace posemap::app

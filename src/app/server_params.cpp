@@ -6,6 +6,10 @@
 #include <cstdint>
 
 #include "base/error.h"
+#include "gp/sgplvm.h"
+#include "model/train_plan.h"
+#include "motion/encoding.h"
+#include "synth/synth.h"
 
 namespace posemap::app::studio {
 
@@ -167,10 +171,24 @@ void check_spec_is_local(const std::string& spec, const char* what) {
   }
 }
 
-json query_defaults_json() {
-  return json{{"levels", maps::kDefaultLevels}, {"grid", maps::kDefaultGrid},
-              {"base", std::string(maps::kDefaultBase)}, {"threshold", std::string(maps::kDefaultThreshold)},
-              {"normalize", std::string(maps::kDefaultNormalization)}, {"nearest", true}};
+json defaults_json() {
+  json j{{"levels", maps::kDefaultLevels}, {"grid", maps::kDefaultGrid},
+         {"base", std::string(maps::kDefaultBase)}, {"threshold", std::string(maps::kDefaultThreshold)},
+         {"normalize", std::string(maps::kDefaultNormalization)}, {"nearest", true}};
+  j["train"] = {{"iterations", model::kDefaultIterations},
+                {"encoding", motion::encoding_name(model::kDefaultEncoding)},
+                {"back_constraints", model::kDefaultBackConstraints},
+                {"every", 1},
+                {"optimizer", gp::optimizer_name(gp::OptimizerKind::Auto)},
+                {"dynamics", "none"}};
+  j["synth"] = {{"source", synth::source_name(synth::kDefaultSource)},
+                {"path", synth::path_kind_name(synth::kDefaultPath)},
+                {"tempo", synth::kDefaultTempoData ? "data" : "fixed"},
+                {"frames_per_segment", synth::kDefaultFramesPerSegment},
+                {"blend", synth::kDefaultBlendSeconds},
+                {"continue_seconds", synth::kDefaultContinueSeconds},
+                {"foot_lock", true}};
+  return j;
 }
 
 // ------------------------------------------------------------ answers

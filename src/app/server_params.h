@@ -69,8 +69,9 @@ int body_label(const json& v, int part, int levels);
 // Base pose specs that read no server files (pose:FILE would read any path).
 void check_spec_is_local(const std::string& spec, const char* what);
 
-// The query defaults (maps/query.h), shared by the CLI, this API and the page.
-json query_defaults_json();
+// The defaults of the query, training and synthesis (the CLI's: one
+// definition in each layer), served to the page in /api/status.
+json defaults_json();
 // The studio's one subsample limit (the page's field has the same maximum).
 inline constexpr int kMaxEvery = 100;
 

@@ -38,10 +38,10 @@ void add_model_routes(HttpServer& http, Session& s) {
                  "POST /api/train");
     TrainSettings t;
     t.every = body_int(body, "every", 1, 1, kMaxEvery);
-    t.iterations = body_int(body, "iterations", 300, 1, 100000);
-    t.encoding = motion::parse_encoding_name(body_string(body, "encoding", "continuous"));
+    t.iterations = body_int(body, "iterations", model::kDefaultIterations, 1, 100000);
+    t.encoding = motion::parse_encoding_name(body_string(body, "encoding", motion::encoding_name(model::kDefaultEncoding)));
     t.optimizer = gp::parse_optimizer_name(body_string(body, "optimizer", "auto"));
-    t.back_constraints = body_bool(body, "back_constraints", false);
+    t.back_constraints = body_bool(body, "back_constraints", model::kDefaultBackConstraints);
     // GPDM (method.md §3.1): "none", "1", "2", "1-balanced" or "2-balanced".
     t.dynamics = gp::parse_dynamics(body_string(body, "dynamics", "none"));
     if (body.contains("latent_dim") && body_int(body, "latent_dim", 2, 1, 100) != 2) {

@@ -14,13 +14,15 @@ void add_status_routes(HttpServer& http, Session& s) {
                                     "POST /api/query", "POST /api/synth", "GET /api/synth/{id}.bvh",
                                     "GET /api/clips", "POST /api/clips", "POST /api/clips/samples",
                                     "DELETE /api/clips", "DELETE /api/clips/{name}", "GET /api/train",
-                                    "POST /api/train", "POST /api/train/cancel", "POST /api/train/partial"}}});
+                                    "POST /api/train", "POST /api/train/cancel", "POST /api/train/partial",
+                                    "GET /api/session", "POST /api/session", "GET /api/motion", "GET /api/project",
+                                    "POST /api/project"}}});
   }));
 
   http.Get("/api/status", guarded([&s](const httplib::Request&, httplib::Response& res) {
     json j = {{"version", POSEMAP_VERSION}, {"web", !web_assets().empty()}};
     auto m = s.current();
-    j["model"] = m ? json{{"name", m->name}, {"frames", m->model.latent().rows()}, {"id", m->summary.value("id", 0)}}
+    j["model"] = m ? json{{"name", m->name}, {"frames", m->model.latent().rows()}, {"id", m->summary["id"]}}
                    : json(nullptr);
     {
       std::lock_guard lock(s.state_mutex);
@@ -28,7 +30,7 @@ void add_status_routes(HttpServer& http, Session& s) {
       j["model_revision"] = s.model_revision;
       j["clips_revision"] = s.clips_revision;
     }
-    j["defaults"] = query_defaults_json();
+    j["defaults"] = defaults_json();
     j["max_every"] = kMaxEvery;
     j["job"] = s.job_json(SIZE_MAX);
     send_json(res, j);

@@ -38,7 +38,7 @@ void add_synth_routes(HttpServer& http, Session& s) {
         http_fail(400, "'continue' must be a number of seconds from 0.1 to 30");
       cont = c.get<double>();
     }
-    const std::string source = body_string(body, "source", "captured");
+    const std::string source = body_string(body, "source", synth::source_name(synth::kDefaultSource));
     if (source != "captured" && source != "model") http_fail(400, "'source' must be \"captured\" or \"model\"");
     if (cont > 0 && source == "model" && !m->model.gp().dynamics())
       http_fail(400, "'continue' with \"source\": \"model\" needs a model trained with dynamics (train with "
@@ -82,11 +82,11 @@ void add_synth_routes(HttpServer& http, Session& s) {
         http_fail(400, "'blend' must be a number of seconds above 0, at most 5");
       o.blend_seconds = b.get<double>();
     }
-    o.path = synth::parse_path_kind(body_string(body, "path", "linear"));
-    o.frames_per_segment = body_int(body, "frames_per_segment", 30, 1, 2000);
-    // Captured frames play at their captured timing unless a fixed tempo or frames per segment are asked.
-    const std::string tempo =
-        body_string(body, "tempo", source == "captured" && !body.contains("frames_per_segment") ? "data" : "fixed");
+    o.path = synth::parse_path_kind(body_string(body, "path", synth::path_kind_name(synth::kDefaultPath)));
+    o.frames_per_segment = body_int(body, "frames_per_segment", synth::kDefaultFramesPerSegment, 1, 2000);
+    // The training clips' pace (as `posemap synth`) unless a fixed tempo or frames per segment are asked.
+    const std::string tempo = body_string(
+        body, "tempo", synth::kDefaultTempoData && !body.contains("frames_per_segment") ? "data" : "fixed");
     if (tempo != "fixed" && tempo != "data") http_fail(400, "'tempo' must be \"fixed\" or \"data\"");
     o.tempo_data = tempo == "data";
     o.smooth = body_bool(body, "smooth", false);
@@ -106,19 +106,23 @@ void add_synth_routes(HttpServer& http, Session& s) {
     if (r.clip.frame_count() > static_cast<int>(kMaxSynthFrames))
       http_fail(400, "the motion would have {} frames (at most {})", r.clip.frame_count(), kMaxSynthFrames);
     int id = 0;
+    std::string bvh = motion::format_bvh(r.clip);
     {
       std::lock_guard lock(s.state_mutex);
       id = s.next_synth++;
-      s.synth_bvh[id] = motion::format_bvh(r.clip);
+      s.synth_bvh[id] = bvh;
       while (s.synth_bvh.size() > 16) s.synth_bvh.erase(s.synth_bvh.begin());
     }
     // `posemap synth --json`'s document, with the motion's world positions
     // and where to download its BVH.
     json j = synth::synth_to_json(r, o);
     j["id"] = id;
+    j["model_id"] = m->summary["id"];
     j["positions"] = frames_positions_json(m->model.skeleton(), r.clip.frames);
     j["bvh_url"] = fmt::format("/api/synth/{}.bvh", id);
     send_json(res, j);
+    // The newest motion is the session's (a reload or a restart brings it back).
+    s.set_last_motion(LastMotion{id, m->summary["id"].get<std::string>(), std::move(j), std::move(bvh)});
   }));
   http.Get(R"(/api/synth/(\d{1,9})\.bvh)", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     const int id = std::stoi(req.matches[1]);

@@ -68,7 +68,7 @@ ModelState::ModelState(model::PoseModel m, std::string n) : model(std::move(m)),
       {"name", name},
       {"frames", model.latent().rows()},
       {"features", g.features()},
-      {"gp", g.kind()},
+      {"gp", gp::model_kind_name(g.kind())},
       {"latent_dim", model.latent_dim()},
       {"dynamics", g.dynamics() ? g.dynamics()->name() : "none"},
       {"encoding", motion::encoding_name(model.encoding().kind())},
@@ -153,19 +153,21 @@ model::PoseModel train_studio_model(const std::vector<motion::Clip>& clips, cons
   motion::Dataset data = motion::build_dataset(clips, dopt);
   for (const std::string& note : data.notes) warn(note);  // clips retargeted to the first one's skeleton
   if (data.rows() < 3) fail("the dataset has {} frames; training needs at least 3", data.rows());
-  // The choice of `posemap train` (the sparse GP above gp::kSparseAboveRows
-  // rows unless dynamics ask for the dense one), a ceiling on those dense
-  // runs, and a refusal (naming 'every') when even that would not fit.
-  gp::ModelChoice choice;
-  const bool dynamics = s.dynamics.order > 0;
-  choice.kind = gp::resolve_model_kind({gp::ModelKind::Auto, gp::kDefaultInducing}, data.rows(), dynamics);
-  if (choice.kind == gp::ModelKind::Dense && data.rows() > kStudioDenseMaxRows)
+  // The plan of `posemap train` (model/train_plan.h), with a ceiling on the
+  // dense runs that dynamics ask for.
+  model::TrainRequest req;
+  req.rows = data.rows();
+  req.features = data.skeleton.channel_count;
+  req.iterations = s.iterations;
+  req.dynamics = s.dynamics.order > 0;
+  req.back_constraints = s.back_constraints;
+  req.dense_max_rows = kStudioDenseMaxRows;
+  const model::TrainPlan plan = model::plan_training(req, gp::available_memory_bytes());
+  if (plan.refusal == model::Refusal::DenseCeiling)
     fail("the dataset has {} frames: dynamics need the dense model, which the studio trains on at most {} frames; "
          "raise 'every' or turn dynamics off",
          data.rows(), kStudioDenseMaxRows);
-  gp::check_fits(gp::estimate_training(choice.kind, data.rows(), data.skeleton.channel_count, 2, choice.inducing,
-                                       s.iterations, 0, s.back_constraints),
-                 gp::available_memory_bytes(), 2);
+  const gp::ModelChoice choice = plan.choice;
   gp::SgplvmOptions so;
   so.latent_dim = 2;
   so.dynamics = s.dynamics;
@@ -251,12 +253,30 @@ json Session::job_json(std::size_t since) {
   return j;
 }
 
-void Session::set_model(model::PoseModel m, std::string name) {
+void Session::set_model(model::PoseModel m, std::string name, bool persist) {
+  const std::string text = m.to_text();
+  const std::string id = model_id_of(text);
   auto s = std::make_shared<ModelState>(std::move(m), std::move(name));
-  std::lock_guard lock(state_mutex);
-  s->summary["id"] = ++model_revision;
-  model = std::move(s);
-  synth_bvh.clear();
+  s->summary["id"] = id;
+  bool motion_dropped = false;
+  {
+    std::lock_guard lock(state_mutex);
+    ++model_revision;
+    const bool same = model && model->summary["id"] == id;
+    model = std::move(s);
+    // The same model again keeps its motions; another one's are not its own.
+    if (!same) synth_bvh.clear();
+    if (last_motion && last_motion->model_id != id) {
+      last_motion.reset();
+      motion_dropped = true;
+    }
+  }
+  if (!persist) return;
+  autosave([&](const std::filesystem::path& dir) {
+    write_model_part(dir, text);
+    if (motion_dropped) write_motion_part(dir, nullptr, "");
+  });
+  autosave_session();  // the model's name
 }
 
 void Session::add_clip(motion::Clip c) {

@@ -8,6 +8,8 @@
 
 #include <atomic>
 #include <chrono>
+#include <filesystem>
+#include <functional>
 #include <list>
 #include <map>
 #include <memory>
@@ -17,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "app/project_file.h"
 #include "app/server.h"
 #include "gp/optimizer.h"
 #include "gp/sgplvm.h"
@@ -24,6 +27,7 @@
 #include "maps/parts.h"
 #include "maps/pose_maps.h"
 #include "model/pose_model.h"
+#include "model/train_plan.h"
 #include "motion/dataset.h"
 #include "motion/encoding.h"
 
@@ -61,10 +65,10 @@ struct ModelState {
 
 struct TrainSettings {
   int every = 1;
-  motion::EncodingKind encoding = motion::EncodingKind::Paper;
-  int iterations = 300;
+  motion::EncodingKind encoding = model::kDefaultEncoding;
+  int iterations = model::kDefaultIterations;
   gp::OptimizerKind optimizer = gp::OptimizerKind::Auto;
-  bool back_constraints = false;
+  bool back_constraints = model::kDefaultBackConstraints;
   gp::DynamicsOptions dynamics;  // GPDM on the clips' trajectories (dense model only)
   std::vector<std::optional<motion::ClipSelection>> selections;  // per clip of the snapshot
 };
@@ -94,6 +98,16 @@ struct Job {
   int ended = 0;  // jobs that have left "running" (done, cancelled or failed); id - ended is 0 or 1
 };
 
+// The newest generated motion, kept (and autosaved) so a reload or a
+// restart brings it back: its synthesis document (with positions), BVH and
+// the id of the model it was made on.
+struct LastMotion {
+  int id = 0;
+  std::string model_id;
+  json doc;
+  std::string bvh;
+};
+
 struct Session {
   ServerOptions options;
 
@@ -104,6 +118,14 @@ struct Session {
   int next_synth = 1;
   int model_revision = 0;  // +1 per model change: pages poll /api/status for it
   int clips_revision = 0;  // +1 per clip change
+  json page_session;        // the page's work (POST /api/session), null until one is saved
+  std::optional<LastMotion> last_motion;
+  std::string autosave_error;  // the last state-folder write that failed ("" when the last one worked)
+
+  // The state folder (options.state_dir; serve --state): every change of
+  // the model, the page's session and the last motion is written there
+  // (server_state.cpp), one writer at a time.
+  std::mutex io_mutex;
 
   // The job, its thread (moved only with job.m held, joined only without
   // it: see start_job) and, once stop_job has run, the refusal of new jobs;
@@ -128,7 +150,22 @@ struct Session {
   json clips_json() const;  // call with state_mutex held
   json job_json(std::size_t since);
 
-  void set_model(model::PoseModel m, std::string name);
+  // The model's id is the content hash of its file text; `persist` writes
+  // it to the state folder (not when it was just read from there).
+  void set_model(model::PoseModel m, std::string name, bool persist = true);
+  // The page's work, checked (400 naming the field) and autosaved.
+  void set_page_session(json session);
+  // Keeps a new motion as the last one (and autosaves it).
+  void set_last_motion(LastMotion m);
+  // The model, session, clips' names and last motion (GET /api/project).
+  Project project();
+  // Opens a project (POST /api/project, serve --project, the state folder
+  // at start): its model (when it has one), session and, when it was made
+  // on that model, its motion under a new id.  `persist`: write the parts
+  // to the state folder.
+  void open_project(const Project& p, bool persist);
+  // StudioServer::restore_state: the state folder's parts, opened.
+  std::string restore_state(bool with_model);
   void add_clip(motion::Clip c);  // replaces a clip of the same name
   // A clip that cannot be trained with the clips already added is refused
   // when it is added, not at Train.
@@ -145,6 +182,11 @@ struct Session {
   void stop_job();
 
  private:
+  // Runs `write(options.state_dir)` under io_mutex when there is a state
+  // folder; a failure is kept in autosave_error and said once on stderr,
+  // never thrown (the work in memory stays; the page shows the error).
+  void autosave(const std::function<void(const std::filesystem::path&)>& write);
+  void autosave_session();
   void run_job(const std::vector<motion::Clip>& clips_in, const TrainSettings& s);
 };
 

@@ -21,6 +21,7 @@
 
 #include "gp/gpdm.h"
 #include "gp/kernel.h"
+#include "gp/model_kind.h"
 
 namespace posemap::gp {
 
@@ -46,8 +47,8 @@ class LatentGp {
  public:
   virtual ~LatentGp() = default;
 
-  // "dense" or "sparse" (the model file's gp.kind).
-  virtual std::string kind() const = 0;
+  // Dense or Sparse (model_kind_name: the model file's gp.kind).
+  virtual ModelKind kind() const = 0;
   virtual int rows() const = 0;
   virtual int features() const = 0;
   // The columns the objective models (the D of h(x)).

@@ -78,7 +78,7 @@ double projection_phi(const ProjectionBasis& b, const Eigen::RowVectorXd& yc, co
 Eigen::MatrixXd project_features(const LatentGp& model, const Eigen::MatrixXd& features, const ProjectOptions& o) {
   if (const auto* dense = dynamic_cast<const Sgplvm*>(&model)) return project_features(*dense, features, o);
   if (const auto* sparse = dynamic_cast<const SparseSgplvm*>(&model)) return project_features(*sparse, features, o);
-  fail("the inverse mapping does not know GP kind '{}'", model.kind());
+  fail("the inverse mapping does not know GP kind '{}'", model_kind_name(model.kind()));
 }
 
 Eigen::MatrixXd project_features(const SparseSgplvm& m, const Eigen::MatrixXd& features, const ProjectOptions& o) {

@@ -154,7 +154,7 @@ class Sgplvm final : public GplvmBase {
   // Optimises X, α, β, γ (and w) from the current state.
   TrainReport train(const TrainOptions& options = {});
 
-  std::string kind() const override { return "dense"; }
+  ModelKind kind() const override { return ModelKind::Dense; }
   // K⁻¹Y (N × D), for callers that batch f(x) themselves (the pose maps' grid).
   const Eigen::MatrixXd& kinv_y() const { return KinvY_; }
   // K⁻¹ (N × N, both triangles), for the same (gp/grid_predict.h).

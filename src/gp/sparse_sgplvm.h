@@ -112,7 +112,7 @@ class SparseSgplvm final : public GplvmBase {
   // (their N × N kernel is what this model avoids): Error.
   TrainReport train(const TrainOptions& options = {});
 
-  std::string kind() const override { return "sparse"; }
+  ModelKind kind() const override { return ModelKind::Sparse; }
   int inducing() const { return static_cast<int>(Z_.rows()); }
   const Eigen::MatrixXd& inducing_inputs() const { return Z_; }
   double jitter() const { return eps_; }

@@ -8,11 +8,10 @@
 #include <cstdint>
 #include <string>
 
+#include "gp/model_kind.h"
+
 namespace posemap::gp {
 
-enum class ModelKind { Auto, Dense, Sparse };
-ModelKind parse_model_kind(const std::string& name);  // "auto", "dense", "sparse"; throws Error
-const char* model_kind_name(ModelKind kind);
 
 // Auto picks the sparse model above this many rows, unless the run asks
 // for a term only the dense model has (dynamics, back-constraints).

@@ -198,7 +198,7 @@ std::string PoseModel::to_text() const {
   // Version 2 added the sparse GP ("gp.kind"), version 3 the GPDM dynamics
   // ("gp.dynamics"); a file is written with the oldest version that holds
   // it, so older posemaps keep reading what they can.
-  j["version"] = gp_->dynamics() ? 3 : gp_->kind() == "dense" ? 1 : 2;
+  j["version"] = gp_->dynamics() ? 3 : gp_->kind() == gp::ModelKind::Dense ? 1 : 2;
   j["segments"] = segments_json(segments_);
   if (has_motion_) {
     j["motion"] = {{"skeleton", motion::skeleton_to_json(skeleton_)},

@@ -444,7 +444,7 @@ class CapturedSynthesis {
     for (size_t k = 0; k + 1 < key_at.size(); ++k) {
       const double captured = static_cast<double>(key_at[k + 1] - key_at[k]) * lib.dt;
       double asked = captured;
-      if (!o.tempo_data) {
+      if (!uses_data_tempo(o)) {
         if (!o.segment_seconds.empty()) asked = o.segment_seconds[o.segment_seconds.size() == 1 ? 0 : k];
         else if (o.duration > 0) {
           const double total = static_cast<double>(key_at.back() - key_at.front()) * lib.dt;

@@ -106,7 +106,7 @@ model::PoseModel train_like_cli(const std::vector<motion::Clip>& clips, int iter
   choice.inducing = gp::kDefaultInducing;
   model::TrainedPoseModel t = model::train_pose_model(data, motion::EncodingKind::Continuous, so, to, choice);
   t.model.set_training_info({{"optimizer", gp::optimizer_name(t.report.optimizer)},
-                             {"model", t.model.gp().kind()},
+                             {"model", gp::model_kind_name(t.model.gp().kind())},
                              {"iterations", t.report.iterations},
                              {"seconds", t.report.seconds},
                              {"stop_reason", gp::stop_reason_name(t.report.reason)},
@@ -275,7 +275,7 @@ QualityRun evaluate(const TrainedRig& rig, const std::vector<std::string>& keys,
   for (const auto& k : keys) specs.push_back(parse_key_spec(k));
   QualityRun run;
   run.label = fmt::format("{} / {}", path_kind_name(options.path),
-                          options.tempo_data                 ? "data"
+                          uses_data_tempo(options)           ? "data"
                           : !options.segment_seconds.empty() ? (options.exact_timing ? "seconds exact" : "seconds")
                                                              : (options.exact_timing ? "frames exact" : "frames"));
   run.result = synthesize(rig.model, resolve_keys(rig.model, specs, context), options);

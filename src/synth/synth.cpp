@@ -166,6 +166,10 @@ std::string path_kind_name(PathKind kind) {
   return "linear";
 }
 
+bool uses_data_tempo(const SynthOptions& o) {
+  return o.tempo_data || (o.segment_seconds.empty() && !(o.duration > 0) && o.frames_per_segment <= 0);
+}
+
 double latent_speed_near(const model::PoseModel& model, const Eigen::Vector2d& x) {
   return TempoField(model).at(x);
 }
@@ -229,8 +233,7 @@ class Synthesis {
     if (keys.size() < 2) fail("synthesis needs at least two keys (a start and an end); got {}", keys.size());
     if (model.latent_dim() != 2)
       fail("synthesis needs a 2-D latent space; this model has {} latent dimension(s)", model.latent_dim());
-    const bool timed = !o.segment_seconds.empty() || o.duration > 0;
-    if (!o.tempo_data && !timed && (o.frames_per_segment < 1 || o.frames_per_segment > 100000))
+    if (o.frames_per_segment < 0 || o.frames_per_segment > 100000)
       fail("--frames-per-segment must be between 1 and 100000 (got {})", o.frames_per_segment);
     if (o.path == PathKind::Confident && (o.grid < 8 || o.grid > 1024))
       fail("the confident path's grid must be between 8 and 1024 (got {})", o.grid);
@@ -387,7 +390,7 @@ class Synthesis {
     // motion: the root travels v(x) × data time per step, consistent with the
     // limbs, whatever the timing asks for.
     feet.emplace(model);
-    if (o.tempo_data && !TempoField::possible(model)) fail("--tempo data needs training clips of at least two frames");
+    if (uses_data_tempo(o) && !TempoField::possible(model)) fail("--tempo data needs training clips of at least two frames");
     if (TempoField::possible(model)) tempo.emplace(model);
     for (auto& p : segs) p = resample(p, kSteps);
     std::vector<std::string> feature_names = model.encoding().feature_names();
@@ -454,14 +457,14 @@ class Synthesis {
       double seconds = -1;
       if (!o.segment_seconds.empty()) seconds = o.segment_seconds[o.segment_seconds.size() == 1 ? 0 : k];
       else if (o.duration > 0) seconds = o.duration * (total_need > 0 ? seg_need[k] / total_need : 1.0 / static_cast<double>(segs.size()));
-      if (o.tempo_data) seconds = seg_need[k];
+      if (uses_data_tempo(o)) seconds = seg_need[k];
       if (seconds > 0) {
         if (seconds / out_dt > 100000) fail("{:.4g} s at {:.4g} s per frame is too many frames", seconds, out_dt);
         n = std::max(1, static_cast<int>(std::lround(seconds / out_dt)));
       }
       r.segment_asked_seconds.push_back(n * out_dt);
       // Faster than the training clips allow: slowed to what it needs.
-      const bool slow = !o.tempo_data && !o.exact_timing && seg_need[k] > n * out_dt * (1 + 1e-9);
+      const bool slow = !uses_data_tempo(o) && !o.exact_timing && seg_need[k] > n * out_dt * (1 + 1e-9);
       if (slow && seg_need[k] / out_dt > 100000)
         fail("segment {} needs {:.4g} s at {:.4g} s per frame: too many frames", k + 1, seg_need[k], out_dt);
       if (slow) n = std::max(n, static_cast<int>(std::ceil(seg_need[k] / out_dt - 1e-9)));

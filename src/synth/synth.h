@@ -113,14 +113,29 @@ enum class PathKind { Linear, Spline, Confident, Dynamics };
 PathKind parse_path_kind(std::string_view text);
 std::string path_kind_name(PathKind kind);
 
+// The defaults of synthesis, defined once: SynthOptions' members below,
+// `posemap synth`'s options, POST /api/synth, the studio page (which reads
+// GET /api/defaults), the demo and the Python module all take these
+// (docs/architecture.md, "Defaults").
+inline constexpr Source kDefaultSource = Source::Captured;
+inline constexpr PathKind kDefaultPath = PathKind::Spline;  // C² through the keys: no corner at a key
+inline constexpr double kDefaultBlendSeconds = 0.25;
+inline constexpr int kDefaultFramesPerSegment = 30;          // used when the tempo is fixed
+inline constexpr bool kDefaultTempoData = true;              // the training clips' own pace
+inline constexpr double kDefaultContinueSeconds = 2.0;       // a continuation from one key
+
 struct SynthOptions {
-  Source source = Source::Captured;
+  Source source = kDefaultSource;
   // Captured source: how long a jump between captured frames is blended
   // (the inertialization's offset decays to zero over this time).
-  double blend_seconds = 0.25;
-  PathKind path = PathKind::Linear;
-  int frames_per_segment = 30;  // frames from one key to the next (not counting the start)
-  bool tempo_data = false;      // overrides frames_per_segment
+  double blend_seconds = kDefaultBlendSeconds;
+  PathKind path = kDefaultPath;
+  // The timing: segment_seconds, else duration, else frames_per_segment
+  // (> 0: frames from one key to the next, not counting the start); none of
+  // them given, or tempo_data set, is the training clips' own pace
+  // (method.md §6.6, kDefaultTempoData): see uses_data_tempo().
+  int frames_per_segment = 0;
+  bool tempo_data = false;
   std::vector<double> segment_seconds;  // one value for every segment, or one per segment (overrides frames)
   double duration = 0.0;        // > 0: total seconds, split by latent length (overrides frames)
   double frame_time = 0.0;      // output frame time; 0: the model's (its training rows')
@@ -138,6 +153,10 @@ struct SynthOptions {
   bool exact_timing = false;
   motion::RootStart start;      // continuous encoding: where the root starts
 };
+
+// True when `o` plays at the training clips' pace: tempo_data, or no fixed
+// timing given (the default).
+bool uses_data_tempo(const SynthOptions& o);
 
 // A dynamics path's segment: its steps (training row times before the
 // retiming) and E of (M12) on it and on the chord with as many steps.

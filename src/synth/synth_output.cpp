@@ -65,16 +65,17 @@ nlohmann::json synth_to_json(const SynthResult& r, const SynthOptions& o) {
   j["straight_mean_height"] = r.straight_mean_height;
   j["latent_length"] = r.latent_length;
   j["tempo"] = r.tempo;
-  nlohmann::json timing = o.tempo_data ? nlohmann::json("data")
+  const bool data_tempo = uses_data_tempo(o);
+  nlohmann::json timing = data_tempo ? nlohmann::json("data")
                           : !o.segment_seconds.empty() ? nlohmann::json("seconds")
                           : o.duration > 0 ? nlohmann::json("duration")
                                            : nlohmann::json("frames");
   j["options"] = {{"source", source_name(o.source)},
                   {"path", path_kind_name(o.path)},
-                  {"frames_per_segment", o.tempo_data || !o.segment_seconds.empty() || o.duration > 0
+                  {"frames_per_segment", data_tempo || !o.segment_seconds.empty() || o.duration > 0
                                              ? nlohmann::json(nullptr)
                                              : nlohmann::json(o.frames_per_segment)},
-                  {"tempo", o.tempo_data ? "data" : "fixed"},
+                  {"tempo", data_tempo ? "data" : "fixed"},
                   {"timing", timing},
                   {"smooth", o.smooth},
                   {"foot_lock", o.foot_lock},

@@ -484,7 +484,8 @@ TEST_F(CliOutputs, ResumeKeepsTheBackConstraints) {
     ASSERT_EQ(r.code, 0) << run(cmd).output;
     EXPECT_EQ(nlohmann::json::parse(r.output)["back_constraints"], true);
     EXPECT_EQ(nlohmann::json::parse(read_file(to))["training"]["back_constraints"], true);
-    EXPECT_TRUE(has(stderr_of(cmd), "was trained with --back-constraints; training goes on with them"));
+    // Even asked to drop them: the model's parameters are theirs.
+    EXPECT_TRUE(has(stderr_of(cmd + " --no-back-constraints"), "was trained with back-constraints; training goes on with them"));
   }
 }
 

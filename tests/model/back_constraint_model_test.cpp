@@ -46,7 +46,7 @@ TEST(BackConstraint, SparseSampleTrajectoriesDoNotTear) {
   PoseModel plain = train_pose_model(data, motion::EncodingKind::Continuous, so, to, sparse).model;
   to.back_constraints = true;
   PoseModel bc = train_pose_model(data, motion::EncodingKind::Continuous, so, to, sparse).model;
-  ASSERT_EQ(bc.gp().kind(), "sparse");
+  ASSERT_EQ(bc.gp().kind(), gp::ModelKind::Sparse);
   const int steps = static_cast<int>(data.rows()) - static_cast<int>(data.segments.size());
   int t_plain = tears(plain), t_bc = tears(bc);
   std::printf("sparse, %d rows: tears %d without, %d with back-constraints\n", static_cast<int>(data.rows()), t_plain,

@@ -186,7 +186,7 @@ TEST(Synth, BadInputsGiveClearErrors) {
   EXPECT_THROW(synthesize(model, keys_of(model, {"x:0,0"}), {}), Error);
   SynthOptions o;
   o.source = Source::Model;  // the paper's f(x) synthesis
-  o.frames_per_segment = 0;
+  o.frames_per_segment = -1;
   EXPECT_THROW(synthesize(model, keys_of(model, {"x:0,0", "x:1,1"}), o), Error);
   EXPECT_THROW(keys_of(model, {"frame:nosuch:0", "x:0,0"}), Error);
   QueryContext ctx;

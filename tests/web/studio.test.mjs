@@ -74,7 +74,9 @@ const port = await freePort();
 // A function: the test restarts the server on the same port (item 16).
 // One access token for every start (issue 25): the page's cookie stays valid across the restart.
 const token = Array.from({ length: 48 }, () => Math.floor(Math.random() * 16).toString(16)).join('');
-const startServer = () => spawn(posemap, ['serve', ...inputs, '--port', String(port), '--quiet'], {
+// Its own state folder (issue 27 item 8): the restart below restores from it.
+const stateDir = mkdtempSync(path.join(tmpdir(), 'posemap-studio-state-'));
+const startServer = () => spawn(posemap, ['serve', ...inputs, '--port', String(port), '--quiet', '--state', stateDir], {
   stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, POSEMAP_TOKEN: token },
 });
 let server = startServer();
@@ -108,6 +110,7 @@ const cleanup = async () => {
   }
   server.kill('SIGTERM');
   rmSync(profile, { recursive: true, force: true });
+  rmSync(stateDir, { recursive: true, force: true });
 };
 
 try {
@@ -223,6 +226,23 @@ try {
   const title = await page.title();
   check(/posemap/i.test(title), `page loaded from the binary (title "${title}")`);
   await shot('start');
+  // One set of defaults: the forms start at the server's (the CLI's) training
+  // and synthesis defaults, served in /api/status.
+  {
+    const f = await page.evaluate(async () => {
+      const d = (await (await fetch('/api/status')).json()).defaults;
+      const v = (id) => document.getElementById(id);
+      return { d, iterations: v('opt-iterations').value, encoding: v('opt-encoding').value, bc: v('opt-bc').checked,
+        source: v('opt-source').value, path: v('opt-path').value, tempo: v('opt-tempo').value, fps: v('opt-fps').value,
+        cont: v('opt-continue').value };
+    });
+    check(f.d.train.iterations === 1000 && f.d.synth.path === 'spline' && f.d.train.back_constraints === true,
+      `the served defaults are the CLI's (${JSON.stringify(f.d.train)} ${JSON.stringify(f.d.synth)})`);
+    check(Number(f.iterations) === f.d.train.iterations && f.encoding === f.d.train.encoding && f.bc === f.d.train.back_constraints &&
+      f.source === f.d.synth.source && f.path === f.d.synth.path && f.tempo === f.d.synth.tempo &&
+      Number(f.fps) === f.d.synth.frames_per_segment && Number(f.cont) === f.d.synth.continue_seconds,
+      `the forms start at the served defaults (${JSON.stringify({ ...f, d: undefined })})`);
+  }
 
   // ---------------------------------------------------------------- train
   // (skipped when the server was started on a model: POSEMAP_STUDIO_INPUTS=model.json)
@@ -867,9 +887,21 @@ try {
   const modelPath = path.join(artifacts, 'studio-model.json');
   await saved.saveAs(modelPath);
   const framesBefore = await page.evaluate(() => window.studio.state.model.frames);
+  const idBefore = await page.evaluate(() => window.studio.state.modelId);
   await page.setInputFiles('#open-model', modelPath);
+  await sleep(1500);
+  // Model ids are content hashes (item 8): the same file is the same model, its keys stay current.
+  check((await page.evaluate(() => window.studio.state.modelId)) === idBefore && (await page.locator('#restamp-keys').isHidden()),
+    `a saved model opens again as the same model (id ${idBefore}), its keys current`);
+  // A model of other bytes is another model: the keys are marked as the older model's.
+  const copy = JSON.parse(readFileSync(modelPath, 'utf8'));
+  copy.training = { ...(copy.training || {}), note: 'a copy' };
+  const copyPath = path.join(artifacts, 'studio-model-copy.json');
+  writeFileSync(copyPath, JSON.stringify(copy));
+  await page.setInputFiles('#open-model', copyPath);
   await waitFor(() => window.studio.state.model && window.studio.state.field && !document.getElementById('restamp-keys').hidden, null, 20000);
-  check((await page.evaluate(() => window.studio.state.model.frames)) === framesBefore, 'a saved model opens again');
+  check((await page.evaluate(() => window.studio.state.model.frames)) === framesBefore && (await page.evaluate(() => window.studio.state.modelId)) !== idBefore,
+    'another model file opens with an id of its own');
   check(await page.evaluate(() => document.getElementById('generate').disabled), 'keys of the older model are marked and do not generate until kept');
 
   // ------------------------------------------------------- two pages at once
@@ -976,6 +1008,9 @@ try {
   // (item 16) The page says the server is gone, then that it is back, and
   // loads what the restarted server holds.
   const errorsUp = consoleErrors.length; // the requests that fail meanwhile log errors
+  const before = await page.evaluate(() => ({ model: window.studio.state.modelId, keys: window.studio.state.keys.length, motion: window.studio.state.motion?.id ?? null }));
+  check(before.motion !== null, `a reload brought the last motion back from the server (motion ${before.motion})`);
+  await sleep(800); // the session's last save reaches the server
   server.kill('SIGTERM');
   await waitFor(() => !document.getElementById('conn').hidden && /gone/.test(document.getElementById('conn').textContent), null, 10000).catch(() => {});
   check(/server gone/.test(await page.textContent('#conn')), `"${await page.textContent('#conn')}" shows while the server is away`);
@@ -983,6 +1018,36 @@ try {
   await serverUrl(server);
   await waitFor(() => /reconnected/.test(document.getElementById('conn').textContent), null, 20000).catch(() => {});
   check(/reconnected/.test(await page.textContent('#conn')), 'and "reconnected" when it is back');
+  // (item 8) The restarted server restored the model, the session and the
+  // last motion from its state folder: the same model id, so the keys stay
+  // current and the motion stays, its download link working.
+  await waitFor(() => document.getElementById('model-status').classList.contains('ready') && window.studio.state.field && window.studio.state.maps, null, 30000).catch(() => {});
+  const after = await page.evaluate(() => {
+    const s = window.studio.state;
+    return { model: s.modelId, keys: s.keys.length, stale: s.keys.filter((k) => k.model !== s.modelId).length, motion: s.motion?.id ?? null, status: document.getElementById('model-status').textContent };
+  });
+  check(after.model === before.model && after.keys === before.keys && after.stale === 0 && /frames/.test(after.status),
+    `after the restart: the same model (${after.model}), ${after.keys} keys none marked older, status "${after.status}"`);
+  const bvhStatus = await page.evaluate(async () => (await fetch(window.studio.state.motion.bvh_url)).status).catch(() => 0);
+  check(after.motion === before.motion && bvhStatus === 200, `and the same motion (${after.motion}), its BVH downloadable (${bvhStatus})`);
+  const serverSession = await page.evaluate(async () => (await (await fetch('/api/session')).json()).session);
+  check(serverSession?.keys?.length === before.keys, `the server kept the page's session (${serverSession?.keys?.length} keys)`);
+
+  // (item 8) A project file: saved from the page, read by the CLI, opened again.
+  const [proj] = await Promise.all([page.waitForEvent('download'), page.click('#save-project')]);
+  const projPath = path.join(artifacts, 'studio.posemap');
+  await proj.saveAs(projPath);
+  const pj = JSON.parse(readFileSync(projPath, 'utf8'));
+  check(pj.format === 'posemap-project' && pj.model_id === before.model && pj.session?.keys?.length === before.keys && pj.motion?.frames > 0 && pj.clips.length > 0,
+    `Save project writes the model, ${pj.session?.keys?.length} keys, ${pj.clips?.length} clip names and a ${pj.motion?.frames}-frame motion`);
+  const unpacked = path.join(stateDir, 'unpacked');
+  const unpackOut = execFileSync(posemap, ['unpack', projPath, '-o', unpacked], { encoding: 'utf8' });
+  check(['model.posemap.json', 'session.json', 'motion.json', 'motion.bvh'].every((f) => existsSync(path.join(unpacked, f))), `posemap unpack reads it: ${unpackOut.trim()}`);
+  await page.click('#clear-keys');
+  await page.setInputFiles('#open-project', projPath);
+  await waitFor((n) => window.studio.state.keys.length === n && window.studio.state.motion && window.studio.state.field, before.keys, 30000).catch(() => {});
+  const reopened = await page.evaluate(() => ({ model: window.studio.state.modelId, keys: window.studio.state.keys.length, motion: !!window.studio.state.motion }));
+  check(reopened.model === before.model && reopened.keys === before.keys && reopened.motion, `Open project brings back the model, ${reopened.keys} keys and the motion`);
   consoleErrors.push(...consoleErrors.splice(errorsUp).filter((e) => !/ERR_CONNECTION_REFUSED|ERR_CONNECTION_RESET|Failed to fetch|status of 50\d/.test(e)));
 
   check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);

@@ -201,7 +201,7 @@ function renderKeys() {
   $('continue').disabled = n < 1 || !model || stale || (!dynamics && $('opt-source').value !== 'captured');
   // The dynamics path needs a model with dynamics.
   $('opt-path').querySelector('option[value="dynamics"]').disabled = !dynamics;
-  if (!dynamics && $('opt-path').value === 'dynamics') $('opt-path').value = 'linear';
+  if (!dynamics && $('opt-path').value === 'dynamics') $('opt-path').value = store.state.defaults?.synth?.path ?? 'spline';
   $('generate').title = stale ? 'Some keys were placed on an older model: keep them (button) or clear them first' : 'Synthesise a motion through the keys';
 }
 

@@ -10,12 +10,12 @@ import { mountMapsPanel, setBase } from './maps_panel.js';
 import { loadMotion, mountPlayer } from './player.js';
 import { mountPoseView } from './pose_view.js';
 import { mountQueryPanel } from './query_panel.js';
-import { loadSession, markReady, mountSession } from './session.js';
+import { applySession, hasTabSession, loadSession, markReady, mountSession } from './session.js';
 import { store } from './store.js';
 import { loadModel, mountModelFiles, refreshStatus, syncWithServer } from './sync.js';
 import { mountTrainingPanel } from './training_panel.js';
 
-const session = loadSession();
+let session = loadSession();
 const viewer = mountPoseView();
 const latent = mountLatentPanel();
 mountMapsPanel();
@@ -36,9 +36,36 @@ mountSession(session, (data) => {
   }
 });
 
+// The training and synthesis forms start at the server's defaults (the
+// CLI's, /api/status), unless this tab's session holds its own values.
+function applyFormDefaults(d, saved) {
+  const values = {
+    'opt-iterations': d?.train?.iterations, 'opt-encoding': d?.train?.encoding, 'opt-bc': d?.train?.back_constraints,
+    'opt-every': d?.train?.every, 'opt-source': d?.synth?.source, 'opt-path': d?.synth?.path,
+    'opt-tempo': d?.synth?.tempo, 'opt-fps': d?.synth?.frames_per_segment, 'opt-continue': d?.synth?.continue_seconds,
+  };
+  for (const [id, v] of Object.entries(values)) {
+    if (v === undefined || (saved && id in saved)) continue;
+    const el = $(id);
+    if (el.type === 'checkbox') el.checked = !!v;
+    else el.value = String(v);
+    el.dispatchEvent(new Event('change'));
+  }
+}
+
 async function start() {
+  // A tab without work of its own starts from the server's session (the
+  // newest of any tab, kept across restarts), else from localStorage's.
+  if (!hasTabSession()) {
+    const saved = await getJson('/api/session').catch(() => null);
+    if (saved?.session && typeof saved.session === 'object') {
+      session = saved.session;
+      applySession(session);
+    }
+  }
   store.set({ ranges: session?.ranges || {} });
   const s = await getJson('/api/status');
+  applyFormDefaults(s.defaults, session?.form);
   $('opt-every').max = s.max_every ?? 100;
   // The page's query settings: the session's, else the server's defaults
   // (the same as `posemap query`).
