@@ -12,6 +12,7 @@
 #include "base/error.h"
 #include "model/pose_model.h"
 #include "maps/latent_picture.h"
+#include "maps/pictures.h"
 
 namespace posemap::app {
 namespace {

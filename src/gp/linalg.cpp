@@ -4,33 +4,24 @@
 #include <cstddef>
 #include <thread>
 
-// OpenBLAS's own prototypes (Fortran LAPACK with hidden string lengths, CBLAS);
-// declared here so no particular cblas.h/lapacke.h layout is needed.
+// OpenBLAS's cblas.h (libopenblas-dev): CBLAS and its thread controls.
+#include <cblas.h>
+
+// LAPACK's Cholesky routines through the Fortran ABI (hidden string lengths):
+// OpenBLAS exports them, and Debian has no C header for them without LAPACKE.
 extern "C" {
 void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info, std::size_t);
 void dpotri_(const char* uplo, const int* n, double* a, const int* lda, int* info, std::size_t);
-void cblas_dtrsm(int order, int side, int uplo, int transa, int diag, int m, int n, double alpha,
-                 const double* a, int lda, double* b, int ldb);
-void cblas_dtrmm(int order, int side, int uplo, int transa, int diag, int m, int n, double alpha,
-                 const double* a, int lda, double* b, int ldb);
-void cblas_dsyrk(int order, int uplo, int trans, int n, int k, double alpha, const double* a,
-                 int lda, double beta, double* c, int ldc);
-void cblas_dgemm(int order, int transa, int transb, int m, int n, int k, double alpha,
-                 const double* a, int lda, const double* b, int ldb, double beta, double* c,
-                 int ldc);
-void cblas_dsymm(int order, int side, int uplo, int m, int n, double alpha, const double* a,
-                 int lda, const double* b, int ldb, double beta, double* c, int ldc);
-void openblas_set_num_threads(int);
-int openblas_get_num_threads(void);
-char* openblas_get_corename(void);
 }
 
 namespace posemap::gp::linalg {
 
 namespace {
-// CBLAS enum values (cblas.h).
-constexpr int kColMajor = 102, kNoTrans = 111, kTrans = 112, kLower = 122, kLeft = 141,
-              kRight = 142, kNonUnit = 131;
+constexpr CBLAS_ORDER kColMajor = CblasColMajor;
+constexpr CBLAS_TRANSPOSE kNoTrans = CblasNoTrans, kTrans = CblasTrans;
+constexpr CBLAS_UPLO kLower = CblasLower;
+constexpr CBLAS_SIDE kLeft = CblasLeft, kRight = CblasRight;
+constexpr CBLAS_DIAG kNonUnit = CblasNonUnit;
 int as_int(Eigen::Index i) { return static_cast<int>(i); }
 
 // Recursive halving (as in ReLAPACK) so nearly all the work is Level-3

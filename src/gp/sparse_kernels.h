@@ -13,21 +13,16 @@
 #include "gp/linalg.h"
 #include "gp/vector_kernels.h"
 
-// OpenBLAS's CBLAS prototypes (as in linalg.cpp): the row blocks of Y are
-// strided views (leading dimension N), which linalg.h's whole-matrix
-// wrappers do not take.
-extern "C" {
-void cblas_dsyrk(int order, int uplo, int trans, int n, int k, double alpha, const double* a,
-                 int lda, double beta, double* c, int ldc);
-void cblas_dgemm(int order, int transa, int transb, int m, int n, int k, double alpha,
-                 const double* a, int lda, const double* b, int ldb, double beta, double* c,
-                 int ldc);
-}
+// CBLAS directly: the row blocks of Y are strided views (leading dimension
+// N), which linalg.h's whole-matrix wrappers do not take.
+#include <cblas.h>
 
 namespace posemap::gp::sparse_detail {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr int kColMajor = 102, kNoTrans = 111, kTrans = 112, kLower = 122;
+constexpr CBLAS_ORDER kColMajor = CblasColMajor;
+constexpr CBLAS_TRANSPOSE kNoTrans = CblasNoTrans, kTrans = CblasTrans;
+constexpr CBLAS_UPLO kLower = CblasLower;
 
 // OpenBLAS at one thread for a scope (the chunk workers are the threads).
 class BlasOneThread {

@@ -7,7 +7,6 @@
 
 #include "base/error.h"
 #include "gp/grid_predict.h"
-#include "maps/pictures.h"
 
 namespace posemap::maps {
 

@@ -11,7 +11,6 @@
 #include "base/error.h"
 #include "base/json_fields.h"
 #include "model/pose_model.h"
-#include "maps/pose_maps.h"
 #include "motion/dataset.h"
 #include "motion/encoding.h"
 #include "motion/fk.h"

@@ -56,6 +56,22 @@ struct PlotFrame {
   void draw_axes(Image& image, int text_scale = 1) const;
 };
 
+// The latent picture of a field (Fig. 1): the heat map of h(x) with a colour
+// bar, the training points coloured by clip and joined along each clip, and a
+// legend with the clip names.
+struct LatentPictureOptions {
+  int size = 640;             // side of the square plot area in pixels
+  bool points = true;         // training points, joined along each clip
+  bool legend = true;         // clip names beside their colours
+  bool colorbar = true;       // h(x) scale
+  std::string title = "Latent space: height h(x)";
+  // Extra markers (e.g. a path or key points) can be drawn afterwards with
+  // PlotFrame above.
+};
+
+Image render_latent_picture(const model::PoseModel& model, const LatentField& field,
+                            const LatentPictureOptions& options = {});
+
 struct MapPictureOptions {
   int size = 400;        // plot area side in pixels
   bool points = true;    // training points
