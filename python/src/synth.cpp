@@ -46,20 +46,6 @@ struct SynthArgs {
   bool nearest = true;
 };
 
-// As the CLI and the studio: an x: key at most one box width beyond the
-// training points' latent box (far keys decode to poses no clip holds).
-void check_latent_keys(const model::PoseModel& model, const std::vector<synth::KeySpec>& specs) {
-  const maps::LatentBox b = maps::latent_box(model);
-  const double wx = b.x1 - b.x0, wy = b.y1 - b.y0;
-  for (const synth::KeySpec& k : specs) {
-    if (k.kind != synth::KeySpec::Kind::Latent) continue;
-    const double x = k.x[0], y = k.x[1];
-    if (!std::isfinite(x) || !std::isfinite(y) || x < b.x0 - wx || x > b.x1 + wx || y < b.y0 - wy || y > b.y1 + wy)
-      fail("key {}: ({:.4g}, {:.4g}) is far outside the latent box [{:.4g}, {:.4g}] x [{:.4g}, {:.4g}]", k.text, x,
-           y, b.x0, b.x1, b.y0, b.y1);
-  }
-}
-
 synth::SynthOptions synth_options(const model::PoseModel& model, const SynthArgs& a, bool cont) {
   synth::SynthOptions o;
   o.source = synth::parse_source(a.source);
@@ -91,7 +77,7 @@ py::tuple run_synth(const model::PoseModel& model, const SynthArgs& a) {
   if (!cont && a.keys.size() < 2) fail("give at least two keys (a start and an end); got {}", a.keys.size());
   std::vector<synth::KeySpec> specs;
   for (const auto& k : a.keys) specs.push_back(synth::parse_key_spec(k));
-  check_latent_keys(model, specs);
+  synth::check_latent_keys(model, specs);
   synth::QueryContext ctx;
   ctx.maps = a.spec;
   ctx.threshold = maps::parse_threshold(a.threshold);

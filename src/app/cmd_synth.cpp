@@ -128,19 +128,6 @@ std::string summary(const SynthArgs& a, const model::PoseModel& model, const syn
 // As the studio's POST /api/synth: an x: key at most one box width beyond
 // the training points' latent box (issue 25: x:1e308,0 gave a BVH of NaN
 // with exit 0; far keys decode to poses no clip holds).
-void check_latent_keys(const model::PoseModel& model, const std::vector<synth::KeySpec>& specs) {
-  const maps::LatentBox b = maps::latent_box(model);
-  const double wx = b.x1 - b.x0, wy = b.y1 - b.y0;
-  for (const synth::KeySpec& k : specs) {
-    if (k.kind != synth::KeySpec::Kind::Latent) continue;
-    const double x = k.x[0], y = k.x[1];
-    if (!std::isfinite(x) || !std::isfinite(y) || x < b.x0 - wx || x > b.x1 + wx || y < b.y0 - wy || y > b.y1 + wy)
-      fail("--key {}: ({:.4g}, {:.4g}) is far outside the latent box [{:.4g}, {:.4g}] x [{:.4g}, {:.4g}] (at most one "
-           "box width beyond it; posemap latent draws the box)",
-           k.text, x, y, b.x0, b.x1, b.y0, b.y1);
-  }
-}
-
 // No NaN reaches a BVH with exit 0 (issue 25): a model or key that gives a
 // pose of NaN or infinity fails, naming the first frame and channel.
 void check_frames_finite(const motion::Clip& clip) {
@@ -163,7 +150,7 @@ void run_synth(const SynthArgs& a, bool frames_given) {
     fail("give at least two --key options (a start and an end), or one with --continue SECONDS; got {}", a.keys.size());
   std::vector<synth::KeySpec> specs;
   for (const auto& k : a.keys) specs.push_back(synth::parse_key_spec(k));
-  check_latent_keys(model, specs);
+  synth::check_latent_keys(model, specs);
   synth::QueryContext ctx;
   ctx.maps = a.map.spec(model);
   ctx.threshold = maps::parse_threshold(a.threshold);

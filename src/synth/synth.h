@@ -97,6 +97,13 @@ struct ResolvedKey {
 std::vector<ResolvedKey> resolve_keys(const model::PoseModel& model, const std::vector<KeySpec>& keys,
                                       const QueryContext& context = {});
 
+// Throws Error unless the point is finite and at most one box width beyond
+// the training points' latent box: far keys decode to extrapolated poses no
+// clip holds (a key at 1e6 to the mean pose with h = −∞).  `what` names the
+// key in the message.  check_latent_keys does it for every x: key.
+void check_key_near_box(const maps::LatentBox& box, const Eigen::Vector2d& x, std::string_view what);
+void check_latent_keys(const model::PoseModel& model, const std::vector<KeySpec>& keys);
+
 // Where the output's poses come from (method.md §6.8):
 //   Captured  the training clips' own frames, played along the latent path at
 //             their captured timing with their own root motion, jumps between
