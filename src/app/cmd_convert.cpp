@@ -10,6 +10,7 @@
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "motion/bvh.h"
+#include "motion/dataset.h"
 
 namespace posemap::app {
 namespace {
@@ -21,30 +22,13 @@ struct ConvertArgs {
   int every = 1;
 };
 
-// "A:B" (0-based, B excluded, either side may be empty) -> [first, last).
-void parse_range(const std::string& text, int count, int& first, int& last) {
-  first = 0;
-  last = count;
-  auto colon = text.find(':');
-  if (colon == std::string::npos) fail("--frames '{}': expected A:B (first frame, end frame excluded)", text);
-  auto number = [&](std::string_view s, int& out) {
-    if (s.empty()) return;
-    auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
-    if (ec != std::errc() || p != s.data() + s.size() || out < 0)
-      fail("--frames '{}': '{}' is not a non-negative whole number", text, s);
-  };
-  std::string_view all(text);
-  number(all.substr(0, colon), first);
-  number(all.substr(colon + 1), last);
-  if (last > count) fail("--frames '{}': the clip has only {} frames", text, count);
-  if (first >= last) fail("--frames '{}': empty range (the clip has {} frames)", text, count);
-}
-
 void run_convert(const ConvertArgs& args) {
   motion::Clip clip = motion::read_bvh(args.input);
   if (args.every < 1) fail("--every {}: expected a whole number of at least 1", args.every);
   int first = 0, last = clip.frame_count();
-  if (!args.frames.empty()) parse_range(args.frames, clip.frame_count(), first, last);
+  if (!args.frames.empty())
+    std::tie(first, last) = motion::resolve_frame_range(motion::parse_frame_range(args.frames), clip.frame_count(),
+                                                        "--frames " + args.frames);
   motion::Clip out = clip;
   int n = (last - first + args.every - 1) / args.every;
   out.frames.resize(n, clip.frames.cols());
@@ -64,7 +48,7 @@ void add_convert_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("convert", "Trim and subsample a BVH clip (keeps names, offsets, channels, orders)");
   cmd->add_option("input", args->input, "BVH file to read")->required();
   cmd->add_option("-o,--output", args->output, "BVH file to write (- for standard output)")->required();
-  cmd->add_option("--frames", args->frames, "Frame range A:B, 0-based, B excluded (e.g. 1: drops frame 0)");
+  cmd->add_option("--frames", args->frames, "Frame range A:B, 0-based, B excluded, negative from the end (e.g. 1: drops frame 0)");
   cmd->add_option("--every", args->every, "Keep every K-th frame (frame time is multiplied by K)");
   cmd->callback([args] { run_convert(*args); });
 }

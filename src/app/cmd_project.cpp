@@ -33,14 +33,6 @@ struct ProjectArgs {
   bool no_guard = false;
 };
 
-int parse_frame(std::string_view s, const std::string& spec) {
-  int v = 0;
-  auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || p != s.data() + s.size() || v < 0)
-    fail("--frames '{}': '{}' is not a non-negative whole number", spec, s);
-  return v;
-}
-
 void run_project(const ProjectArgs& args) {
   model::PoseModel model = model::PoseModel::load(args.model);
   model.require_motion("project");
@@ -49,15 +41,7 @@ void run_project(const ProjectArgs& args) {
   motion::DatasetOptions options;
   options.reference = model.skeleton();
   options.reference_name = "the model's";
-  if (!args.frames.empty()) {
-    auto colon = args.frames.find(':');
-    if (colon == std::string::npos) fail("--frames '{}': expected A:B (first frame, end frame excluded)", args.frames);
-    motion::ClipSelection sel;
-    std::string_view all(args.frames);
-    if (colon > 0) sel.begin = parse_frame(all.substr(0, colon), args.frames);
-    if (colon + 1 < all.size()) sel.end = parse_frame(all.substr(colon + 1), args.frames);
-    options.selections.push_back(sel);
-  }
+  if (!args.frames.empty()) options.selections.push_back(motion::parse_frame_range(args.frames));
   motion::Dataset data = motion::build_dataset({clip}, options);
   for (const std::string& n : data.notes) print_note("note: ", n);
   Eigen::MatrixXd Y = model.encoding().encode(data);
@@ -123,7 +107,7 @@ void add_project_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("project", "Map every frame of a clip to its latent point (inverse mapping)");
   cmd->add_option("model", args->model, "Model file (from posemap train)")->required();
   cmd->add_option("input", args->input, "BVH clip on the model's skeleton")->required();
-  cmd->add_option("--frames", args->frames, "Frame range A:B, 0-based, B excluded (after a T-pose frame is dropped)");
+  cmd->add_option("--frames", args->frames, "Frame range A:B, 0-based, B excluded, negative from the end (after a T-pose frame is dropped)");
   cmd->add_option("--threads", args->threads, fmt::format("Worker threads (0: one per core; at most {})", kMaxThreads))
       ->capture_default_str()
       ->check(CLI::Range(0, kMaxThreads));

@@ -11,6 +11,7 @@
 #include "app/cli_options.h"
 #include "app/commands.h"
 #include "base/error.h"
+#include "motion/dataset.h"
 #include "maps/filmstrip.h"
 #include "maps/parts.h"
 #include "motion/bvh.h"
@@ -31,28 +32,13 @@ struct RenderArgs {
   std::string parts;
 };
 
-int parse_frame(std::string_view s, int frames, const std::string& spec) {
-  int v = 0;
-  auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || p != s.data() + s.size()) fail("--frames '{}': '{}' is not a whole number", spec, s);
-  if (v < 0) v += frames;
-  return v;
-}
-
 void run_render(const RenderArgs& a) {
   motion::Clip clip = motion::read_bvh(a.clip);
   const int n = clip.frame_count();
   if (n == 0) fail("{}: the clip has no frames", a.clip);
   int first = 0, last = n;  // [first, last)
-  if (!a.frames.empty()) {
-    auto colon = a.frames.find(':');
-    if (colon == std::string::npos) fail("--frames '{}': expected A:B (0-based, B excluded; either may be empty)", a.frames);
-    std::string_view sa(a.frames.data(), colon), sb(a.frames.data() + colon + 1, a.frames.size() - colon - 1);
-    if (!sa.empty()) first = parse_frame(sa, n, a.frames);
-    if (!sb.empty()) last = parse_frame(sb, n, a.frames);
-    if (first < 0 || first >= n || last <= first || last > n)
-      fail("--frames '{}': the clip has frames 0 to {}; the range {}:{} is empty or outside it", a.frames, n - 1, first, last);
-  }
+  if (!a.frames.empty())
+    std::tie(first, last) = motion::resolve_frame_range(motion::parse_frame_range(a.frames), n, "--frames " + a.frames);
   if (a.every < 0) fail("--every must be a positive whole number (got {})", a.every);
   if (a.cell < 60 || a.cell > 2000) fail("--cell must be between 60 and 2000 pixels (got {})", a.cell);
   if (a.columns < 1 || a.columns > 200) fail("--columns must be between 1 and 200 (got {})", a.columns);

@@ -187,7 +187,6 @@ void apply_frames(const std::string& spec, const std::vector<motion::Clip>& clip
   if (mid == std::string::npos)
     fail("--frames '{}': expected CLIP:A:B (clip name or number, first frame, end frame excluded)", spec);
   std::string clip = spec.substr(0, mid);
-  std::string_view a(spec.data() + mid + 1, last - mid - 1), b(spec.data() + last + 1, spec.size() - last - 1);
   int index = -1;
   for (std::size_t i = 0; i < clips.size(); ++i)
     if (clips[i].name == clip) index = static_cast<int>(i);
@@ -200,9 +199,7 @@ void apply_frames(const std::string& spec, const std::vector<motion::Clip>& clip
     for (const auto& c : clips) names += (names.empty() ? "" : ", ") + c.name;
     fail("--frames '{}': no input clip '{}' (the clips are: {})", spec, clip, names);
   }
-  motion::ClipSelection sel;
-  if (!a.empty()) sel.begin = parse_int(a, "--frames '" + spec + "'");
-  if (!b.empty()) sel.end = parse_int(b, "--frames '" + spec + "'");
+  const motion::ClipSelection sel = motion::parse_frame_range(spec.substr(mid + 1));
   if (options.selections.size() < clips.size()) options.selections.resize(clips.size());
   if (options.selections[static_cast<std::size_t>(index)])
     fail("--frames '{}': clip '{}' already has a frame range", spec, clips[static_cast<std::size_t>(index)].name);

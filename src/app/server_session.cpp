@@ -323,7 +323,9 @@ std::vector<std::optional<motion::ClipSelection>> Session::clip_selections(const
     if (b < 0 || b >= n || (e != -1 && (e <= b || e > n)))
       http_fail(400, "'frames'.{} = [{}, {}] is outside the clip's {} frames (0 <= begin < end <= {})",
                 name.substr(0, 80), b, e, n, n);
-    out[static_cast<std::size_t>(it - clips.begin())] = motion::ClipSelection{static_cast<int>(b), static_cast<int>(e)};
+    motion::ClipSelection sel{static_cast<int>(b), std::nullopt};
+    if (e != -1) sel.end = static_cast<int>(e);  // the API's -1: to the end
+    out[static_cast<std::size_t>(it - clips.begin())] = sel;
     echo[name] = {b, e};
   }
   return out;

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <charconv>
 #include <cmath>
 #include <string>
 
@@ -95,12 +96,10 @@ Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& opti
     if (available <= 0) fail("{} has no frames{}", clip_label(clip, i), skip ? " besides its T-pose frame" : "");
     ClipSelection sel;
     if (i < options.selections.size() && options.selections[i]) sel = *options.selections[i];
-    int end = sel.end < 0 ? available : sel.end;
-    if (sel.begin < 0 || sel.begin >= available || end <= sel.begin || end > available)
-      fail("{}: frame range {}:{} is outside its {} frames{}", clip_label(clip, i), sel.begin, end, available,
-           skip ? " (after dropping the T-pose first frame)" : "");
-    int rows = (end - sel.begin + options.every - 1) / options.every;
-    picked.emplace_back(skip + sel.begin, rows);
+    const auto [begin, end] = resolve_frame_range(
+        sel, available, clip_label(clip, i) + (skip ? " (after dropping the T-pose first frame)" : ""));
+    int rows = (end - begin + options.every - 1) / options.every;
+    picked.emplace_back(skip + begin, rows);
     total += rows;
   }
 
@@ -119,6 +118,34 @@ Dataset build_dataset(const std::vector<Clip>& clips, const DatasetOptions& opti
     data.segments.push_back(std::move(seg));
   }
   return data;
+}
+
+ClipSelection parse_frame_range(std::string_view text) {
+  const std::size_t colon = text.find(':');
+  if (colon == std::string_view::npos || text.find(':', colon + 1) != std::string_view::npos)
+    fail("frame range '{}': expected A:B (first frame, end frame excluded; either may be empty, negative counts "
+         "from the end)",
+         text);
+  const auto number = [&](std::string_view s) {
+    int v = 0;
+    const auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc() || p != s.data() + s.size())
+      fail("frame range '{}': '{}' is not a whole number", text, s);
+    return v;
+  };
+  ClipSelection s;
+  if (colon > 0) s.begin = number(text.substr(0, colon));
+  if (colon + 1 < text.size()) s.end = number(text.substr(colon + 1));
+  return s;
+}
+
+std::pair<int, int> resolve_frame_range(const ClipSelection& s, int count, std::string_view what) {
+  const long long first = s.begin < 0 ? static_cast<long long>(count) + s.begin : s.begin;
+  const long long last = !s.end ? count : *s.end < 0 ? static_cast<long long>(count) + *s.end : *s.end;
+  if (first < 0 || first >= count || last <= first || last > count)
+    fail("{}: frame range {}:{} is empty or outside its {} frames (0 to {})", what, s.begin,
+         s.end ? std::to_string(*s.end) : std::string(), count, count - 1);
+  return {static_cast<int>(first), static_cast<int>(last)};
 }
 
 }  // namespace posemap::motion

@@ -4,6 +4,8 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <vector>
 
 #include "motion/retarget.h"
@@ -11,10 +13,20 @@
 
 namespace posemap::motion {
 
+// Frames [begin, end) of a clip, 0-based after any T-pose frame is dropped;
+// a negative number counts from the end (-1: the last frame), as in
+// Python's slices; no end: to the end.
 struct ClipSelection {
-  int begin = 0;    // first frame (0-based, after any T-pose frame is dropped)
-  int end = -1;     // one past the last frame; -1: to the end
+  int begin = 0;
+  std::optional<int> end;
 };
+
+// "A:B", the frame-range text of every command (`--frames`): either side
+// may be empty, negatives count from the end.  Throws Error naming the text.
+ClipSelection parse_frame_range(std::string_view text);
+// [first, last) of `s` within `count` frames; throws Error naming `what`
+// when it is empty or outside them.
+std::pair<int, int> resolve_frame_range(const ClipSelection& s, int count, std::string_view what);
 
 struct DatasetOptions {
   int every = 1;                      // keep every K-th frame

@@ -215,5 +215,27 @@ TEST(Dataset, BadOptionsAreErrors) {
   EXPECT_FALSE(error_of({}).empty());
 }
 
+// One frame-range syntax for every command: A:B, either side empty,
+// negatives from the end (Python's slices).
+TEST(Dataset, FrameRangesParseAndResolveAlike) {
+  const auto range = [](const char* text, int count) { return resolve_frame_range(parse_frame_range(text), count, "x"); };
+  EXPECT_EQ(range("0:10", 100), std::make_pair(0, 10));
+  EXPECT_EQ(range("5:", 100), std::make_pair(5, 100));
+  EXPECT_EQ(range(":20", 100), std::make_pair(0, 20));
+  EXPECT_EQ(range(":", 100), std::make_pair(0, 100));
+  EXPECT_EQ(range("-10:", 100), std::make_pair(90, 100));
+  EXPECT_EQ(range("0:-1", 100), std::make_pair(0, 99));
+  EXPECT_EQ(range("-30:-10", 100), std::make_pair(70, 90));
+  for (const char* bad : {"10", "1:2:3", "a:5", "0:5x", "0:1e3"}) EXPECT_THROW(parse_frame_range(bad), Error) << bad;
+  for (const char* empty : {"10:10", "20:10", "0:101", "-101:", "100:"}) {
+    try {
+      range(empty, 100);
+      ADD_FAILURE() << empty << " resolved";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("outside its 100 frames"), std::string::npos) << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace posemap::motion
