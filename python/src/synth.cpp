@@ -96,12 +96,6 @@ py::tuple run_synth(const model::PoseModel& model, const SynthArgs& a) {
   }
   if (cont) o.path = synth::PathKind::Spline;  // as synthesize_continuation draws it
   r->clip.name = a.name;
-  const auto& f = r->clip.frames;
-  for (Eigen::Index i = 0; i < f.rows(); ++i)
-    for (Eigen::Index c = 0; c < f.cols(); ++c)
-      if (!std::isfinite(f(i, c)))
-        fail("the synthesised motion has a number that is not finite at frame {}, channel {} (choose keys nearer "
-             "the training poses)", i, c);
   py::object report = json_to_python(synth::synth_to_json(*r, o));
   return py::make_tuple(std::make_shared<motion::Clip>(std::move(r->clip)), report);
 }

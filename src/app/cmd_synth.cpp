@@ -125,21 +125,6 @@ std::string summary(const SynthArgs& a, const model::PoseModel& model, const syn
   return out;
 }
 
-// As the studio's POST /api/synth: an x: key at most one box width beyond
-// the training points' latent box (issue 25: x:1e308,0 gave a BVH of NaN
-// with exit 0; far keys decode to poses no clip holds).
-// No NaN reaches a BVH with exit 0 (issue 25): a model or key that gives a
-// pose of NaN or infinity fails, naming the first frame and channel.
-void check_frames_finite(const motion::Clip& clip) {
-  const auto& f = clip.frames;
-  for (Eigen::Index i = 0; i < f.rows(); ++i)
-    for (Eigen::Index c = 0; c < f.cols(); ++c)
-      if (!std::isfinite(f(i, c)))
-        fail("the synthesised motion has a number that is not finite at frame {}, channel {}; nothing written "
-             "(the model gives no pose there: check its file, or choose keys nearer the training poses)",
-             i, c);
-}
-
 void run_synth(const SynthArgs& a, bool frames_given) {
   model::PoseModel model = model::PoseModel::load(a.model);
   model.require_motion("motion synthesis");
@@ -203,7 +188,6 @@ void run_synth(const SynthArgs& a, bool frames_given) {
                                           key.description));
   }
   r.clip.name = std::filesystem::path(a.output).stem().string();
-  check_frames_finite(r.clip);
   motion::write_bvh(a.output, r.clip);
   if (!a.picture.empty()) synth::render_path_picture(model, r).write_png(a.picture);
   if (a.json) {

@@ -122,7 +122,11 @@ SynthResult synthesize_continuation(const model::PoseModel& model, const Resolve
   if (model.latent_dim() != 2)
     fail("synthesis needs a 2-D latent space; this model has {} latent dimension(s)", model.latent_dim());
   // Captured frames need no dynamics: the clips play on, cycle to cycle.
-  if (o.source == Source::Captured) return detail::continue_captured(model, key, seconds, o);
+  if (o.source == Source::Captured) {
+    SynthResult r = detail::continue_captured(model, key, seconds, o);
+    check_frames_finite(r.clip);
+    return r;
+  }
   need_dynamics(model);
   o.path = PathKind::Spline;
   o.tempo_data = true;

@@ -582,9 +582,21 @@ class Synthesis {
 
 }  // namespace
 
+void check_frames_finite(const motion::Clip& clip) {
+  const auto& f = clip.frames;
+  for (Eigen::Index i = 0; i < f.rows(); ++i)
+    for (Eigen::Index c = 0; c < f.cols(); ++c)
+      if (!std::isfinite(f(i, c)))
+        fail("the synthesised motion has a number that is not finite at frame {}, channel {} (the model gives no "
+             "pose there: check its file, or choose keys nearer the training poses)",
+             i, c);
+}
+
 SynthResult synthesize(const model::PoseModel& model, const std::vector<ResolvedKey>& keys,
                        const SynthOptions& o) {
-  return Synthesis(model, keys, o).run();
+  SynthResult r = Synthesis(model, keys, o).run();
+  check_frames_finite(r.clip);
+  return r;
 }
 
 }  // namespace posemap::synth

@@ -97,6 +97,11 @@ struct ResolvedKey {
 std::vector<ResolvedKey> resolve_keys(const model::PoseModel& model, const std::vector<KeySpec>& keys,
                                       const QueryContext& context = {});
 
+// Throws Error naming the first frame and channel of `clip` that is NaN or
+// infinite: no such motion is returned (synthesize and the continuation
+// check their output), so none reaches a BVH.
+void check_frames_finite(const motion::Clip& clip);
+
 // Throws Error unless the point is finite and at most one box width beyond
 // the training points' latent box: far keys decode to extrapolated poses no
 // clip holds (a key at 1e6 to the mean pose with h = −∞).  `what` names the
