@@ -17,7 +17,7 @@
 #include "app/cli_options.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
-#include "motion/retarget.h"
+#include "motion/clip_folder.h"
 
 namespace posemap::app {
 
@@ -52,20 +52,6 @@ bool parse_row(std::string& line, const std::string& path, long long line_no, st
   return true;
 }
 
-// Why a folder's .bvh entry is no file to read ("" when it is one).
-std::string not_a_clip(const std::filesystem::path& p) {
-  struct stat st{};
-  if (::stat(p.c_str(), &st) != 0) {
-    if (errno == ELOOP) return "a symbolic link loop";
-    if (errno == ENOENT) return "a symbolic link to nothing";
-    return std::strerror(errno);
-  }
-  if (S_ISREG(st.st_mode)) return {};
-  if (S_ISFIFO(st.st_mode)) return "a FIFO (named pipe), not a file";
-  if (S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode)) return "a device, not a file";
-  if (S_ISSOCK(st.st_mode)) return "a socket, not a file";
-  return "not a regular file";
-}
 
 }  // namespace
 
@@ -134,64 +120,13 @@ Eigen::MatrixXd read_matrix(const std::string& path, const std::function<void(lo
 }
 
 std::vector<motion::Clip> read_clips(const std::vector<std::string>& inputs) {
-  std::vector<motion::Clip> clips;
   int skipped = 0;
-  auto skip = [&](const std::filesystem::path& p, const std::string& why) {
-    ++skipped;
-    print_note("skipped ", p.string() + ": " + why);
-  };
-  for (const std::string& in : inputs) {
-    std::error_code ec;
-    if (!std::filesystem::is_directory(in, ec)) {
-      clips.push_back(motion::read_bvh(in));
-      continue;
-    }
-    std::vector<std::filesystem::path> files;
-    for (auto it = std::filesystem::recursive_directory_iterator(
-             in, std::filesystem::directory_options::skip_permission_denied, ec);
-         !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
-      std::string ext = it->path().extension().string();
-      for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-      if (ext != ".bvh") continue;
-      std::error_code dir_ec;
-      if (!it->is_symlink(dir_ec) && it->is_directory(dir_ec)) continue;  // a folder named *.bvh: listed inside
-      // Said, not passed over (issue 25): a FIFO, device or link loop named *.bvh.
-      if (const std::string why = not_a_clip(it->path()); !why.empty())
-        skip(it->path(), why);
-      else
-        files.push_back(it->path());
-    }
-    if (ec) fail("{}: cannot list the folder: {}", in, ec.message());
-    std::sort(files.begin(), files.end());
-    if (files.empty()) fail("{}: no .bvh files in the folder", in);
-    for (const auto& f : files) {
-      motion::Clip clip;
-      try {
-        clip = motion::read_bvh(f);
-      } catch (const Error& e) {
-        skip(f, fmt::format("unreadable ({})", e.what()));
-        continue;
-      }
-      if (!clips.empty()) {
-        // Other performers on the same rig are retargeted later (build_dataset);
-        // only clips that cannot be matched at all are another rig.
-        motion::JointMatch match;
-        std::string diff = motion::match_skeleton(clips.front().skeleton, clip.skeleton, {}, match);
-        if (!diff.empty()) {
-          skip(f, fmt::format("another rig than {} ({})", clips.front().name, diff));
-          continue;
-        }
-        double a = clips.front().frame_time, b = clip.frame_time;
-        if (std::abs(a - b) > 1e-4 * std::max(std::abs(a), std::abs(b))) {
-          skip(f, fmt::format("frame time {} s, not the {} s of {}", b, a, clips.front().name));
-          continue;
-        }
-      }
-      clips.push_back(std::move(clip));
-    }
-  }
+  std::vector<motion::Clip> clips = motion::read_training_clips(
+      {inputs.begin(), inputs.end()}, [&](const std::filesystem::path& p, const std::string& why) {
+        ++skipped;
+        print_note("skipped ", p.string() + ": " + why);
+      });
   if (skipped > 0) print_note("", fmt::format("{} clip(s) skipped, {} used", skipped, clips.size()));
-  if (clips.empty()) fail("no clip could be used");
   return clips;
 }
 

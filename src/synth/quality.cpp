@@ -13,6 +13,7 @@
 #include "maps/parts.h"
 #include "maps/pose_maps.h"
 #include "motion/bvh.h"
+#include "motion/clip_folder.h"
 #include "motion/retarget.h"
 #include "motion/samples.h"
 #include "synth/key_poses.h"
@@ -53,46 +54,9 @@ TrainedRig rig_from_model(RigSpec spec, model::PoseModel model) {
 }
 
 std::vector<motion::Clip> read_clip_folder(const std::filesystem::path& folder, std::vector<std::string>* skipped) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  std::vector<fs::path> files;
-  for (auto it = fs::recursive_directory_iterator(folder, fs::directory_options::skip_permission_denied, ec);
-       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
-    std::string ext = it->path().extension().string();
-    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    if (ext == ".bvh" && it->is_regular_file(ec)) files.push_back(it->path());
-  }
-  if (ec) fail("{}: cannot list the folder: {}", folder.string(), ec.message());
-  std::sort(files.begin(), files.end());
-  std::vector<motion::Clip> clips;
-  auto skip = [&](const fs::path& p, const std::string& why) {
+  return motion::read_training_clips({folder}, [skipped](const std::filesystem::path& p, const std::string& why) {
     if (skipped) skipped->push_back(fmt::format("{}: {}", p.string(), why));
-  };
-  for (const fs::path& f : files) {
-    motion::Clip clip;
-    try {
-      clip = motion::read_bvh(f);
-    } catch (const Error& e) {
-      skip(f, fmt::format("unreadable ({})", e.what()));
-      continue;
-    }
-    if (!clips.empty()) {
-      motion::JointMatch match;
-      const std::string diff = motion::match_skeleton(clips.front().skeleton, clip.skeleton, {}, match);
-      if (!diff.empty()) {
-        skip(f, fmt::format("another rig than {} ({})", clips.front().name, diff));
-        continue;
-      }
-      const double a = clips.front().frame_time, b = clip.frame_time;
-      if (std::abs(a - b) > 1e-4 * std::max(std::abs(a), std::abs(b))) {
-        skip(f, fmt::format("frame time {} s, not the {} s of {}", b, a, clips.front().name));
-        continue;
-      }
-    }
-    clips.push_back(std::move(clip));
-  }
-  if (clips.empty()) fail("{}: no clip could be used", folder.string());
-  return clips;
+  });
 }
 
 model::PoseModel train_like_cli(const std::vector<motion::Clip>& clips, int iterations) {
