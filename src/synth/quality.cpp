@@ -13,6 +13,7 @@
 #include "maps/parts.h"
 #include "maps/pose_maps.h"
 #include "motion/bvh.h"
+#include "model/train_plan.h"
 #include "motion/clip_folder.h"
 #include "motion/retarget.h"
 #include "motion/samples.h"
@@ -65,10 +66,14 @@ model::PoseModel train_like_cli(const std::vector<motion::Clip>& clips, int iter
   so.warn = [](const std::string&) {};
   gp::TrainOptions to;
   to.optimizer_options.max_iterations = iterations;
-  gp::ModelChoice choice;
-  choice.kind = gp::resolve_model_kind({gp::ModelKind::Auto, gp::kDefaultInducing}, data.rows(), false);
-  choice.inducing = gp::kDefaultInducing;
-  model::TrainedPoseModel t = model::train_pose_model(data, motion::EncodingKind::Continuous, so, to, choice);
+  to.back_constraints = model::kDefaultBackConstraints;
+  // The CLI's plan and defaults (model/train_plan.h).
+  model::TrainRequest req;
+  req.rows = data.rows();
+  req.features = data.skeleton.channel_count;
+  req.iterations = iterations;
+  const gp::ModelChoice choice = model::plan_training(req, 0).choice;
+  model::TrainedPoseModel t = model::train_pose_model(data, model::kDefaultEncoding, so, to, choice);
   t.model.set_training_info({{"optimizer", gp::optimizer_name(t.report.optimizer)},
                              {"model", gp::model_kind_name(t.model.gp().kind())},
                              {"iterations", t.report.iterations},

@@ -64,10 +64,10 @@ TrainedRig rig_from_model(RigSpec spec, model::PoseModel model);
 std::vector<motion::Clip> read_clip_folder(const std::filesystem::path& folder,
                                            std::vector<std::string>* skipped = nullptr);
 // A model trained as `posemap train` trains with every default
-// (app/cmd_train.cpp): all frames, continuous encoding, q = 2, scaled, joint
-// scales, no back-constraints, no dynamics, 1000 iterations, the optimiser
-// and GP by size (above 1000 rows the sparse GP with 200 inducing inputs and
-// L-BFGS, else the dense GP and SCG).
+// (model/train_plan.h): all frames, continuous encoding, q = 2, scaled, joint
+// scales, back-constraints, no dynamics, 1000 iterations, the optimiser and
+// GP by the training plan (above 1000 rows the sparse GP with 200 inducing
+// inputs and L-BFGS, else the dense GP and SCG).
 model::PoseModel train_like_cli(const std::vector<motion::Clip>& clips, int iterations = 1000);
 // The model's training rows as captured (PoseModel::training_features,
 // decoded), one clip per segment, each clip's root height shifted so that its
