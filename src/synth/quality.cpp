@@ -103,22 +103,14 @@ double clip_floor(const motion::Clip& c, const motion::Figure& figure) {
 
 // As synth/captured_library.h's Library builds and levels its clips.
 std::vector<motion::Clip> captured_references(const model::PoseModel& model) {
-  const Eigen::MatrixXd F = model.training_features();
+  std::vector<motion::Clip> clips = captured_clips(model);
   motion::Dataset cap;
   cap.skeleton = model.skeleton();
   cap.frame_time = model.frame_time();
   cap.segments = model.segments();
-  cap.frames.resize(F.rows(), model.skeleton().channel_count);
-  std::vector<motion::Clip> clips;
-  for (const motion::Segment& g : cap.segments) {
-    cap.frames.middleRows(g.first_row, g.rows) = model.encoding().decode(F.middleRows(g.first_row, g.rows));
-    motion::Clip c;
-    c.name = g.name;
-    c.skeleton = cap.skeleton;
-    c.frame_time = cap.frame_time;
-    c.frames = cap.frames.middleRows(g.first_row, g.rows);
-    clips.push_back(std::move(c));
-  }
+  cap.frames.resize(model.latent().rows(), model.skeleton().channel_count);
+  for (std::size_t s = 0; s < clips.size(); ++s)
+    cap.frames.middleRows(cap.segments[s].first_row, cap.segments[s].rows) = clips[s].frames;
   std::vector<const motion::Clip*> ptr;
   for (const auto& c : clips) ptr.push_back(&c);
   const motion::Figure figure = motion::analyse_figure(ptr);
