@@ -10,13 +10,17 @@
 #include <thread>
 #include <vector>
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include "app/commands.h"
 #include "app/server.h"
 #include "app/web_assets.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/terminal.h"
 #include "model/pose_model.h"
 #include "motion/bvh.h"
 
@@ -87,21 +91,93 @@ void add_limit_options(CLI::App& cmd, LimitOptions& l) {
       ->capture_default_str()->check(CLI::Range(std::size_t{16}, std::size_t{1000000}));
 }
 
+// Where the studio keeps its work by default: $XDG_STATE_HOME/posemap/studio,
+// else ~/.local/state/posemap/studio (the XDG base directory rule); empty
+// without either variable.
+std::filesystem::path default_state_dir() {
+  if (const char* x = std::getenv("XDG_STATE_HOME"); x && *x == '/') return std::filesystem::path(x) / "posemap" / "studio";
+  if (const char* h = std::getenv("HOME"); h && *h == '/')
+    return std::filesystem::path(h) / ".local" / "state" / "posemap" / "studio";
+  return {};
+}
+
+// Makes the state folder (0700: it holds the user's work) and takes its
+// lock for this process's life, so two servers never write one folder; on
+// failure, says why and returns false (the studio then runs without it).
+bool open_state_dir(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir)) {
+    fmt::print(stderr, "warning: cannot make the state folder {} ({}); work is not autosaved\n", printable(dir.string()),
+               ec ? ec.message() : "not a folder");
+    return false;
+  }
+  std::filesystem::permissions(dir, std::filesystem::perms::owner_all, ec);
+  const int fd = ::open((dir / "lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  if (fd < 0 || ::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    fmt::print(stderr,
+               "warning: another posemap serve uses the state folder {}; this one does not autosave "
+               "(give it --state OTHER_FOLDER)\n",
+               printable(dir.string()));
+    if (fd >= 0) ::close(fd);
+    return false;
+  }
+  return true;  // the descriptor stays open: the lock lasts until exit
+}
+
+// What `posemap serve` is given.
+struct ServeOptions {
+  std::vector<std::string> inputs;
+  bool samples = false;
+  std::string host = "127.0.0.1";
+  int port = 8080;
+  bool open = false;
+  bool quiet = false;
+  std::vector<std::string> allow_hosts;
+  bool no_token = false;
+  std::string state;
+  bool no_state = false;
+  std::string project;
+  LimitOptions limits;
+};
+
+// The command line's inputs and the state folder's work, opened in order.
+void open_inputs(StudioServer& server, const ServeOptions& o, const std::filesystem::path& state_dir) {
+  std::vector<std::string> bvhs, models;
+  for (const auto& in : o.inputs) (is_bvh(in) ? bvhs : models).push_back(in);
+  if (models.size() > 1) fail("serve takes one model file, got {}", models.size());
+  if (!models.empty() && (!bvhs.empty() || o.samples)) {
+    fail("give either a model file or BVH clips / --samples, not both");
+  }
+  if (!o.project.empty() && !models.empty()) fail("give either --project or a model file, not both");
+  // The state folder's work first (a model given next is then saved over
+  // it, and keys placed on the other show as an older model's), unless a
+  // project is opened instead; its model only when no model is given.
+  if (!state_dir.empty() && o.project.empty()) {
+    try {
+      const std::string restored = server.restore_state(models.empty());
+      if (!restored.empty()) fmt::print("restored {} from {}\n", restored, printable(state_dir.string()));
+    } catch (const Error& e) {
+      fmt::print(stderr, "warning: could not restore the work in {}: {}; starting afresh (it is overwritten at the "
+                         "next change)\n", printable(state_dir.string()), e.what());
+    }
+  }
+  if (!o.project.empty()) server.open_project_text(read_file(o.project), o.project);
+  if (!models.empty()) {
+    server.set_model(model::PoseModel::load(models[0]), std::filesystem::path(models[0]).stem().string());
+  }
+  for (const auto& b : bvhs) {
+    motion::Clip c = motion::read_bvh(b);
+    c.name = std::filesystem::path(b).stem().string();
+    server.add_clip(std::move(c));
+  }
+  if (o.samples) server.add_sample_clips();
+}
+
 }  // namespace
 
 void add_serve_command(CLI::App& app) {
-  struct Opts {
-    std::vector<std::string> inputs;
-    bool samples = false;
-    std::string host = "127.0.0.1";
-    int port = 8080;
-    bool open = false;
-    bool quiet = false;
-    std::vector<std::string> allow_hosts;
-    bool no_token = false;
-    LimitOptions limits;
-  };
-  auto opts = std::make_shared<Opts>();
+  auto opts = std::make_shared<ServeOptions>();
   auto* cmd = app.add_subcommand(
       "serve",
       "Start the studio: an interactive page (latent picture, pose maps, queries, synthesis) served from this "
@@ -121,6 +197,13 @@ void add_serve_command(CLI::App& app) {
                 "programs on this machine cannot drive the studio; use this only on a machine only you use. "
                 "POSEMAP_TOKEN in the environment (32 to 256 of A-Z a-z 0-9 - _) is used as the token instead, "
                 "so a page keeps working across restarts");
+  cmd->add_option("--state", opts->state,
+                  "Folder the studio autosaves its work to and restores it from at start: the model, the page's "
+                  "session (keys, labels, base, settings) and the last motion (default $XDG_STATE_HOME/posemap/studio "
+                  "or ~/.local/state/posemap/studio; one server per folder)");
+  cmd->add_flag("--no-state", opts->no_state, "Keep nothing between runs (no state folder)");
+  cmd->add_option("--project", opts->project,
+                  "Open a project file (the studio's Save project, or posemap pack): its model, session and motion");
   add_limit_options(*cmd, opts->limits);
   cmd->callback([opts] {
     // The studio may save over a file it read (a model it opened).
@@ -142,22 +225,11 @@ void add_serve_command(CLI::App& app) {
     so.port = opts->port;
     so.quiet = opts->quiet;
     so.allowed_hosts = opts->allow_hosts;
+    if (opts->no_state && !opts->state.empty()) fail("give either --state DIR or --no-state, not both");
+    if (!opts->no_state) so.state_dir = opts->state.empty() ? default_state_dir() : std::filesystem::path(opts->state);
+    if (!so.state_dir.empty() && !open_state_dir(so.state_dir)) so.state_dir.clear();
     StudioServer server(so);
-    std::vector<std::string> bvhs, models;
-    for (const auto& in : opts->inputs) (is_bvh(in) ? bvhs : models).push_back(in);
-    if (models.size() > 1) fail("serve takes one model file, got {}", models.size());
-    if (!models.empty() && (!bvhs.empty() || opts->samples)) {
-      fail("give either a model file or BVH clips / --samples, not both");
-    }
-    if (!models.empty()) {
-      server.set_model(model::PoseModel::load(models[0]), std::filesystem::path(models[0]).stem().string());
-    }
-    for (const auto& b : bvhs) {
-      motion::Clip c = motion::read_bvh(b);
-      c.name = std::filesystem::path(b).stem().string();
-      server.add_clip(std::move(c));
-    }
-    if (opts->samples) server.add_sample_clips();
+    open_inputs(server, *opts, so.state_dir);
     server.bind();
     const std::string url = server.url();
     fmt::print("posemap studio: {}\n", url);
@@ -168,6 +240,7 @@ void add_serve_command(CLI::App& app) {
       fmt::print("note: the front end was not built into this binary (run `npm ci && npm run build` in web/, "
                  "then rebuild); the JSON API still works\n");
     }
+    if (!so.state_dir.empty()) fmt::print("work is autosaved to {}\n", printable(so.state_dir.string()));
     if (opts->host != "127.0.0.1" && opts->host != "localhost" && opts->host != "::1") {
       fmt::print("warning: listening on {}: other machines can reach the studio\n", opts->host);
     }

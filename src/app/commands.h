@@ -23,5 +23,6 @@ void add_query_command(CLI::App& app);
 void add_synth_command(CLI::App& app);
 void add_metrics_command(CLI::App& app);
 void add_render_command(CLI::App& app);
+void add_pack_commands(CLI::App& app);  // pack and unpack
 
 }  // namespace posemap::app

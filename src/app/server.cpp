@@ -34,7 +34,9 @@ HttpLimits limits_of(const ServerOptions& o) {
 }
 
 // Routes whose body is not JSON (a BVH clip, a model file).
-bool takes_text_body(const std::string& path) { return path == "/api/clips" || path == "/api/model"; }
+bool takes_text_body(const std::string& path) {
+  return path == "/api/clips" || path == "/api/model" || path == "/api/project";
+}
 
 }  // namespace
 
@@ -132,6 +134,7 @@ struct StudioServer::Impl {
     add_query_routes(http, session);
     add_synth_routes(http, session);
     add_clip_routes(http, session);
+    add_project_routes(http, session);
     add_static_routes(http);  // the catch-alls last
   }
 };
@@ -148,6 +151,12 @@ StudioServer::StudioServer(ServerOptions options) : impl_(std::make_unique<Impl>
 StudioServer::~StudioServer() { stop(); }
 
 void StudioServer::set_model(model::PoseModel model, std::string name) { impl_->session.set_model(std::move(model), std::move(name)); }
+std::string StudioServer::restore_state(bool with_model) { return impl_->session.restore_state(with_model); }
+void StudioServer::open_project_text(const std::string& text, const std::string& name) {
+  const Project p = project_from_text(text, name);
+  if (p.model_text.empty()) fail("{}: the project holds no model (field 'model' is null)", name);
+  impl_->session.open_project(p, true);
+}
 void StudioServer::add_clip(motion::Clip clip) { impl_->session.add_clip(std::move(clip)); }
 void StudioServer::add_sample_clips() {
   for (auto& c : builtin_sample_clips()) impl_->session.add_clip(std::move(c));

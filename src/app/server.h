@@ -5,6 +5,7 @@
 // atomically (readers keep the one they started with).
 #pragma once
 
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -31,6 +32,7 @@ struct ServerOptions {
   bool token = true;                           // require the per-run access token (serve --no-token: false)
   std::string fixed_token;                     // the token to use ($POSEMAP_TOKEN); empty: a new random one
   std::vector<std::string> allowed_hosts;      // Host names admitted besides loopback/IP literals
+  std::filesystem::path state_dir;             // autosave folder (serve --state); empty: none
 };
 
 class StudioServer {
@@ -43,6 +45,14 @@ class StudioServer {
   void set_model(model::PoseModel model, std::string name = "model");
   void add_clip(motion::Clip clip);  // replaces a clip of the same name
   void add_sample_clips();           // the built-in samples
+  // Restores what options.state_dir holds (project_file.h): its model unless
+  // `with_model` is false (a model given on the command line wins), the
+  // page's session, and the last motion when it was made on the model then
+  // current.  Returns what was restored, in words ("" for nothing); throws
+  // Error naming a file that cannot be read.
+  std::string restore_state(bool with_model);
+  // Opens a project file's parts (serve --project), autosaved as they come.
+  void open_project_text(const std::string& text, const std::string& name);
 
   // Binds the socket; returns the bound port.  Throws Error when it cannot.
   int bind();

@@ -44,9 +44,11 @@ bool host_allowed(const std::string& name, const GuardOptions& o) {
                      [&](const std::string& h) { return lower(h) == name; });
 }
 
-// Routes whose body is not JSON (a BVH clip, a model file); every other POST
-// under /api takes JSON.
-bool takes_text_body(const std::string& path) { return path == "/api/clips" || path == "/api/model"; }
+// Routes whose body is an uploaded file (a BVH clip, a model, a project),
+// of any Content-Type; every other POST under /api takes JSON.
+bool takes_text_body(const std::string& path) {
+  return path == "/api/clips" || path == "/api/model" || path == "/api/project";
+}
 
 // At most this many characters of a client's header in a message.
 std::string cut(const std::string& s) { return s.size() > 80 ? s.substr(0, 80) + "..." : s; }

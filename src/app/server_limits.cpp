@@ -15,6 +15,8 @@ class ShapeScanner : public nlohmann::json_sax<json> {
  public:
   ModelShape shape;
 
+  explicit ShapeScanner(const char* under) : under_(under), off_(under ? 1 : 0) {}
+
   bool null() override { return scalar(); }
   bool boolean(bool) override { return scalar(); }
   bool number_integer(number_integer_t v) override { return number(static_cast<double>(v)); }
@@ -42,14 +44,20 @@ class ShapeScanner : public nlohmann::json_sax<json> {
   std::vector<std::string> path_;
   std::vector<long long*> counters_;  // per depth: the row count an element adds to
 
-  bool in_gp_field(const char* name) const { return path_.size() == 2 && path_[0] == "gp" && path_[1] == name; }
+  const char* under_;
+  std::size_t off_;  // depth of the model's root
+  bool in_model(std::size_t depth) const {
+    return path_.size() == depth + off_ && (!under_ || path_[0] == under_) && path_[off_] == "gp";
+  }
+  bool in_gp_field(const char* name) const { return in_model(2) && path_[off_ + 1] == name; }
 
   void count_element() {
     // An element directly inside gp.latent / gp.centred_data / gp.inducing.
-    if (path_.size() == 3 && path_[0] == "gp") {
-      if (path_[1] == "latent") ++latent_rows_;
-      else if (path_[1] == "centred_data") ++data_rows_;
-      else if (path_[1] == "inducing") ++shape.inducing;
+    if (in_model(3)) {
+      const std::string& f = path_[off_ + 1];
+      if (f == "latent") ++latent_rows_;
+      else if (f == "centred_data") ++data_rows_;
+      else if (f == "inducing") ++shape.inducing;
       shape.rows = std::max({shape.rows, latent_rows_, data_rows_});
     }
   }
@@ -81,8 +89,8 @@ std::string gib(double bytes) { return fmt::format("{:.1f} GiB", bytes / (1024.0
 
 }  // namespace
 
-ModelShape scan_model_shape(const std::string& text) {
-  ShapeScanner scanner;
+ModelShape scan_model_shape(const std::string& text, const char* under) {
+  ShapeScanner scanner(under);
   json::sax_parse(text, &scanner);
   return scanner.shape;
 }
@@ -96,8 +104,8 @@ double model_memory_estimate(const ModelShape& s, std::size_t text_bytes) {
   return common + 8.0 * (2048.0 * M + 8.0 * M * M + 4.0 * M * D);
 }
 
-void check_model_upload(const std::string& text, std::size_t budget) {
-  const ModelShape s = scan_model_shape(text);
+void check_model_upload(const std::string& text, std::size_t budget, const char* under) {
+  const ModelShape s = scan_model_shape(text, under);
   const double bytes = model_memory_estimate(s, text.size());
   const std::uint64_t free = gp::available_memory_bytes();
   const double limit = std::min(static_cast<double>(budget), free ? 0.9 * static_cast<double>(free) : 1e300);

@@ -20,7 +20,9 @@ struct ModelShape {
   long long inducing = 0;    // rows of gp.inducing (sparse)
 };
 // Throws HttpError 400 when `text` is not JSON (the parser's message).
-ModelShape scan_model_shape(const std::string& text);
+// `under`: the model sits in that field of the document (a project file's
+// "model"), not at its root.
+ModelShape scan_model_shape(const std::string& text, const char* under = nullptr);
 
 // Peak bytes of loading such a model: the JSON tree (about 6 x the text),
 // the data, and the GP's five N x N matrices (dense) or its N x M and M x M
@@ -29,7 +31,7 @@ double model_memory_estimate(const ModelShape& shape, std::size_t text_bytes);
 
 // Throws HttpError 413 naming the figures when the estimate is over `budget`
 // bytes (serve --max-model-mb) or over the memory this machine has free.
-void check_model_upload(const std::string& text, std::size_t budget);
+void check_model_upload(const std::string& text, std::size_t budget, const char* under = nullptr);
 
 // 8 bytes per value of every clip's frames.
 std::size_t clip_bytes(const motion::Clip& c);

@@ -15,6 +15,7 @@ void add_pose_routes(HttpServer& http, Session& s);    // /api/pose, /api/pose.b
 void add_query_routes(HttpServer& http, Session& s);   // POST /api/query
 void add_synth_routes(HttpServer& http, Session& s);   // POST /api/synth, GET /api/synth/{id}.bvh
 void add_clip_routes(HttpServer& http, Session& s);    // /api/clips...
+void add_project_routes(HttpServer& http, Session& s);  // /api/session, /api/motion, /api/project
 // Unknown /api routes (404 JSON) and the embedded front end: register last.
 void add_static_routes(HttpServer& http);
 

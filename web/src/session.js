@@ -7,6 +7,11 @@
 //   tab asks the open ones for them;
 // - localStorage keeps the last state written by any tab, only to seed a tab
 //   opened when no other is open.  No tab's save overwrites another tab's.
+// - the server (POST /api/session) keeps the newest state of any tab in its
+//   state folder, with the model and the last motion (issue 27 item 8): a
+//   new tab, another browser or a restarted server starts from it.
+import { postJson } from './api.js';
+import { toast } from './dom.js';
 import { store } from './store.js';
 
 const SESSION_KEY = 'posemap-studio-session';
@@ -28,6 +33,57 @@ export function loadSession() {
   return read(sessionStorage) || read(localStorage);
 }
 
+// This tab has work of its own (a reload), which wins over the server's.
+export const hasTabSession = () => !!read(sessionStorage);
+
+// A session from elsewhere (the server's, a project): its forms and its
+// work in the store.  Keys keep the id of the model they were placed on.
+export function applySession(session) {
+  applyForms(session);
+  const s = store.state;
+  const keys = Array.isArray(session.keys) ? session.keys.filter((k) => Array.isArray(k.x)).map((k) => ({ ...k, x: [...k.x], model: k.model ?? null })) : s.keys;
+  store.set({
+    keys,
+    labels: Array.isArray(session.labels) && session.labels.length === 5 ? session.labels : s.labels,
+    base: session.base ?? s.base,
+    levels: session.levels ?? s.levels,
+    thresholdP: session.thresholdP ?? s.thresholdP,
+    normalize: session.normalize ?? s.normalize,
+    ranges: session.ranges || s.ranges,
+  });
+}
+
+function applyForms(session) {
+  for (const id of FORM_IDS) {
+    const el = document.getElementById(id);
+    if (session?.form && id in session.form) {
+      if (el.type === 'checkbox') el.checked = !!session.form[id];
+      else el.value = session.form[id];
+    }
+  }
+}
+
+// To the server at most every half second (a drag saves many times).
+let serverTimer = 0;
+let serverText = '';
+let autosaveWarned = false;
+function saveToServer(text) {
+  serverText = text;
+  if (serverTimer) return;
+  serverTimer = setTimeout(async () => {
+    serverTimer = 0;
+    try {
+      const r = await postJson('/api/session', JSON.parse(serverText));
+      if (r.autosave_error && !autosaveWarned) {
+        autosaveWarned = true;
+        toast('The server could not autosave your work (it is kept while the server runs).', 'error', { detail: r.autosave_error });
+      }
+    } catch {
+      /* the server is away: the "server gone" badge says so; the next change saves */
+    }
+  }, 500);
+}
+
 const keysOut = (keys) => keys.map((k) => ({ x: k.x, model: k.model, ...(k.approx ? { approx: k.approx } : {}), ...(k.spec ? { spec: k.spec } : {}) }));
 
 function saveSession() {
@@ -43,6 +99,7 @@ function saveSession() {
     keys: keysOut(s.keys), modelId: s.modelId, form, ranges: s.ranges,
   };
   const text = JSON.stringify(data);
+  saveToServer(text);
   for (const storage of [sessionStorage, localStorage]) {
     try {
       storage.setItem(SESSION_KEY, text);
@@ -74,14 +131,8 @@ function broadcast(fields) {
 // `onRemote` is told of what another tab changed (the page loads the maps of
 // a new base, plays a new motion).
 export function mountSession(session, onRemote) {
-  for (const id of FORM_IDS) {
-    const el = document.getElementById(id);
-    if (session?.form && id in session.form) {
-      if (el.type === 'checkbox') el.checked = !!session.form[id];
-      else el.value = session.form[id];
-    }
-    el.addEventListener('change', saveSession);
-  }
+  applyForms(session);
+  for (const id of FORM_IDS) document.getElementById(id).addEventListener('change', saveSession);
   store.subscribe(['base', 'labels', 'levels', 'thresholdP', 'normalize', 'keys', 'modelId', 'ranges'], saveSession);
   for (const f of SHARED) store.subscribe([f], () => broadcast([f]));
   if (!channel) return;

@@ -2,10 +2,11 @@
 // changes, here or in another tab), the clip list and the job from
 // /api/status (polled), and the model files (open, save) in the top bar.
 import { getJson, postText } from './api.js';
+import { applySession } from './session.js';
 import { $, notifyError, toast } from './dom.js';
 import { setBase } from './maps_panel.js';
 import { GRID } from './model_util.js';
-import { stopPlayback } from './player.js';
+import { loadMotion, stopPlayback } from './player.js';
 import { showPose } from './pose_view.js';
 import { store } from './store.js';
 
@@ -29,6 +30,26 @@ export function mountModelFiles() {
     $('model-status').textContent = `${m.segments.length} clips · ${m.frames} frames · ${m.gp} GP · D = ${m.features} · ${m.encoding}`;
     $('model-status').classList.add('ready');
     $('save-model').classList.remove('disabled');
+    $('save-project').classList.remove('disabled');
+  });
+  // A project (Save project, or `posemap pack`): the server opens its model,
+  // session and motion; the page takes its keys, labels, base and settings.
+  $('open-project-btn').addEventListener('click', () => $('open-project').click());
+  $('open-project').addEventListener('change', async (e) => {
+    const f = e.target.files[0];
+    e.target.value = '';
+    if (!f) return;
+    try {
+      const r = await postText('/api/project', await f.text());
+      applySession(r.session || {});
+      stopPlayback();
+      store.set({ motion: null });
+      reloadModel = true;
+      await syncWithServer();
+      toast(`Opened the project ${f.name}`, 'info');
+    } catch (err) {
+      notifyError(`Could not open ${f.name} as a project.`, err);
+    }
   });
 }
 
@@ -46,6 +67,7 @@ export async function refreshStatus() {
 // Every page learns of models, clips and jobs changed elsewhere (another
 // tab, a script): /api/status carries revisions, polled once a second.
 let loadingModel = false;
+let reloadModel = false; // after a reconnect or a project: load the model whatever its id
 export async function syncWithServer() {
   try {
     const s = await refreshStatus();
@@ -56,8 +78,9 @@ export async function syncWithServer() {
       $('model-status').textContent = 'the server holds no model now: train or open one';
       $('model-status').classList.remove('ready');
     }
-    if (id !== null && id !== store.state.modelId && !loadingModel) {
+    if (id !== null && (id !== store.state.modelId || reloadModel) && !loadingModel) {
       loadingModel = true;
+      reloadModel = false;
       try {
         await loadModel();
       } finally {
@@ -85,8 +108,10 @@ function connection(ok) {
       if (online) el.hidden = true;
     }, 4000);
     // A restarted server may hold another model (or none): load what it has.
+    // Model ids are content hashes, so the same model (restored from the
+    // server's state folder) keeps its keys and motion.
     seenClips = null;
-    store.set({ modelId: null });
+    reloadModel = true;
   }
 }
 
@@ -98,9 +123,11 @@ export async function loadModel() {
   // Keys survive a model change but are marked as placed on the older model
   // (their latent points mean other poses now) until the user keeps them.
   for (const k of s.keys) if (k.model == null) k.model = m.id;
-  stopPlayback();
+  // The same model again (a reconnect, a project) keeps the motion.
+  const keep = s.modelId === m.id && s.motion && s.motion.kind !== 'clip';
+  if (!keep) stopPlayback();
   // Until the new heat map and maps arrive, nothing of the old model shows.
-  store.set({ model: m, modelId: m.id, motion: null, region: null, field: null, maps: null });
+  store.set({ model: m, modelId: m.id, motion: keep ? s.motion : null, region: null, field: null, maps: null });
   store.set({ field: await getJson(`/api/latent/grid?grid=${GRID}`) });
   const base = !s.base.startsWith('frame:') || !changed ? s.base : 'mean';
   await setBase(base).catch(() => setBase('mean'));
@@ -111,4 +138,19 @@ export async function loadModel() {
   const pose = await getJson(`/api/pose?x=${at[0]}&y=${at[1]}`);
   showPose(pose.positions, `${first.name} · frame 0`);
   if (changed && s.keys.length) toast('The model changed: the keys were placed on the older model (see the key list).', 'info');
+  if (!store.state.motion) await restoreMotion();
+}
+
+// The server's last motion (kept across reloads and restarts), when it was
+// made on the model shown.
+async function restoreMotion() {
+  try {
+    // Asked first, so a page without one makes no failing request.
+    const saved = await getJson('/api/session');
+    if (saved.motion?.model_id !== store.state.modelId) return;
+    const r = await getJson('/api/motion');
+    if (r.model_id === store.state.modelId && !store.state.motion) loadMotion(r);
+  } catch {
+    /* the server went away meanwhile: the badge says so */
+  }
 }
