@@ -947,9 +947,14 @@ try {
   check(/100000 iterations/.test(settingsText), `the job's real settings are shown in the other page: "${settingsText}"`);
   // Each tab keeps its own forms, also over a reload.
   const ownIters = await page.inputValue('#opt-iterations');
+  const motionBeforeReload = await page.evaluate(() => window.studio.state.motion?.id ?? null);
   await page.reload();
   await openStudio(page);
   await waitFor(() => window.studio.state.maps);
+  // (item 8) The motion survives a reload: the server keeps the last one.
+  await waitFor((id) => (window.studio.state.motion?.id ?? null) === id, motionBeforeReload, 10000).catch(() => {});
+  const motionAfterReload = await page.evaluate(() => window.studio.state.motion?.id ?? null);
+  check(motionBeforeReload !== null && motionAfterReload === motionBeforeReload, `a reload brings the motion back from the server (motion ${motionBeforeReload} → ${motionAfterReload})`);
   check(ownIters !== '100000' && (await page.inputValue('#opt-iterations')) === ownIters, `the first tab keeps its own iterations (${ownIters}) after the other typed 100000 and a reload`);
   await page2.close();
 
@@ -1008,8 +1013,14 @@ try {
   // (item 16) The page says the server is gone, then that it is back, and
   // loads what the restarted server holds.
   const errorsUp = consoleErrors.length; // the requests that fail meanwhile log errors
-  const before = await page.evaluate(() => ({ model: window.studio.state.modelId, keys: window.studio.state.keys.length, motion: window.studio.state.motion?.id ?? null }));
-  check(before.motion !== null, `a reload brought the last motion back from the server (motion ${before.motion})`);
+  // A motion through the keys as they are now, to be there after the restart.
+  if (!(await page.evaluate(() => document.getElementById('generate').disabled))) {
+    await page.evaluate(() => { window.__motionBefore = window.studio.state.motion; });
+    await page.click('#generate');
+    await waitFor(() => window.studio.state.motion && window.studio.state.motion !== window.__motionBefore, null, 60000).catch(() => {});
+  }
+  const held = await page.evaluate(() => ({ model: window.studio.state.modelId, keys: window.studio.state.keys.length, motion: window.studio.state.motion?.id ?? null }));
+  check(held.motion !== null, `a motion through the current keys before the restart (motion ${held.motion})`);
   await sleep(800); // the session's last save reaches the server
   server.kill('SIGTERM');
   await waitFor(() => !document.getElementById('conn').hidden && /gone/.test(document.getElementById('conn').textContent), null, 10000).catch(() => {});
@@ -1022,32 +1033,32 @@ try {
   // last motion from its state folder: the same model id, so the keys stay
   // current and the motion stays, its download link working.
   await waitFor(() => document.getElementById('model-status').classList.contains('ready') && window.studio.state.field && window.studio.state.maps, null, 30000).catch(() => {});
-  const after = await page.evaluate(() => {
+  const back = await page.evaluate(() => {
     const s = window.studio.state;
     return { model: s.modelId, keys: s.keys.length, stale: s.keys.filter((k) => k.model !== s.modelId).length, motion: s.motion?.id ?? null, status: document.getElementById('model-status').textContent };
   });
-  check(after.model === before.model && after.keys === before.keys && after.stale === 0 && /frames/.test(after.status),
-    `after the restart: the same model (${after.model}), ${after.keys} keys none marked older, status "${after.status}"`);
+  check(back.model === held.model && back.keys === held.keys && back.stale === 0 && /frames/.test(back.status),
+    `after the restart: the same model (${back.model}), ${back.keys} keys none marked older, status "${back.status}"`);
   const bvhStatus = await page.evaluate(async () => (await fetch(window.studio.state.motion.bvh_url)).status).catch(() => 0);
-  check(after.motion === before.motion && bvhStatus === 200, `and the same motion (${after.motion}), its BVH downloadable (${bvhStatus})`);
+  check(back.motion === held.motion && bvhStatus === 200, `and the same motion (${back.motion}), its BVH downloadable (${bvhStatus})`);
   const serverSession = await page.evaluate(async () => (await (await fetch('/api/session')).json()).session);
-  check(serverSession?.keys?.length === before.keys, `the server kept the page's session (${serverSession?.keys?.length} keys)`);
+  check(serverSession?.keys?.length === held.keys, `the server kept the page's session (${serverSession?.keys?.length} keys)`);
 
   // (item 8) A project file: saved from the page, read by the CLI, opened again.
   const [proj] = await Promise.all([page.waitForEvent('download'), page.click('#save-project')]);
   const projPath = path.join(artifacts, 'studio.posemap');
   await proj.saveAs(projPath);
   const pj = JSON.parse(readFileSync(projPath, 'utf8'));
-  check(pj.format === 'posemap-project' && pj.model_id === before.model && pj.session?.keys?.length === before.keys && pj.motion?.frames > 0 && pj.clips.length > 0,
+  check(pj.format === 'posemap-project' && pj.model_id === held.model && pj.session?.keys?.length === held.keys && pj.motion?.frames > 0 && pj.clips.length > 0,
     `Save project writes the model, ${pj.session?.keys?.length} keys, ${pj.clips?.length} clip names and a ${pj.motion?.frames}-frame motion`);
   const unpacked = path.join(stateDir, 'unpacked');
   const unpackOut = execFileSync(posemap, ['unpack', projPath, '-o', unpacked], { encoding: 'utf8' });
   check(['model.posemap.json', 'session.json', 'motion.json', 'motion.bvh'].every((f) => existsSync(path.join(unpacked, f))), `posemap unpack reads it: ${unpackOut.trim()}`);
   await page.click('#clear-keys');
   await page.setInputFiles('#open-project', projPath);
-  await waitFor((n) => window.studio.state.keys.length === n && window.studio.state.motion && window.studio.state.field, before.keys, 30000).catch(() => {});
+  await waitFor((n) => window.studio.state.keys.length === n && window.studio.state.motion && window.studio.state.field, held.keys, 30000).catch(() => {});
   const reopened = await page.evaluate(() => ({ model: window.studio.state.modelId, keys: window.studio.state.keys.length, motion: !!window.studio.state.motion }));
-  check(reopened.model === before.model && reopened.keys === before.keys && reopened.motion, `Open project brings back the model, ${reopened.keys} keys and the motion`);
+  check(reopened.model === held.model && reopened.keys === held.keys && reopened.motion, `Open project brings back the model, ${reopened.keys} keys and the motion`);
   consoleErrors.push(...consoleErrors.splice(errorsUp).filter((e) => !/ERR_CONNECTION_REFUSED|ERR_CONNECTION_RESET|Failed to fetch|status of 50\d/.test(e)));
 
   check(consoleErrors.length === 0, `no errors in the page console${consoleErrors.length ? `: ${consoleErrors.slice(0, 3).join(' | ')}` : ''}`);

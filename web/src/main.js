@@ -12,7 +12,7 @@ import { mountPoseView } from './pose_view.js';
 import { mountQueryPanel } from './query_panel.js';
 import { applySession, hasTabSession, loadSession, markReady, mountSession } from './session.js';
 import { store } from './store.js';
-import { loadModel, mountModelFiles, refreshStatus, syncWithServer } from './sync.js';
+import { loadModel, mountModelFiles, refreshStatus, restoreMotionLater, syncWithServer } from './sync.js';
 import { mountTrainingPanel } from './training_panel.js';
 
 let session = loadSession();
@@ -32,7 +32,7 @@ mountSession(session, (data) => {
   if (data.base && data.base !== s.base && s.model) setBase(data.base).catch(() => {});
   if ('motion' in data && data.motion?.id !== s.motion?.id) {
     if (data.motion && s.model) loadMotion(data.motion);
-    else if (!data.motion) store.set({ motion: null });
+    else if (!data.motion && !data.reply) store.set({ motion: null });
   }
 });
 
@@ -82,6 +82,7 @@ async function start() {
   if (Array.isArray(session?.labels) && session.labels.length === 5) store.set({ labels: session.labels });
   await refreshStatus();
   if (s.model) {
+    restoreMotionLater(session?.motionId);
     await loadModel();
     // Keys of the session belong to the model it showed; another model is
     // "older" for them.

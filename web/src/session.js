@@ -97,6 +97,8 @@ function saveSession() {
   const data = {
     base: s.base, labels: s.labels, levels: s.levels, thresholdP: s.thresholdP, normalize: s.normalize,
     keys: keysOut(s.keys), modelId: s.modelId, form, ranges: s.ranges,
+    // The generated motion shown (a reload asks the server for it again).
+    motionId: s.motion && s.motion.kind !== 'clip' ? s.motion.id : null,
   };
   const text = JSON.stringify(data);
   saveToServer(text);
@@ -133,12 +135,13 @@ function broadcast(fields) {
 export function mountSession(session, onRemote) {
   applyForms(session);
   for (const id of FORM_IDS) document.getElementById(id).addEventListener('change', saveSession);
-  store.subscribe(['base', 'labels', 'levels', 'thresholdP', 'normalize', 'keys', 'modelId', 'ranges'], saveSession);
+  store.subscribe(['base', 'labels', 'levels', 'thresholdP', 'normalize', 'keys', 'modelId', 'ranges', 'motion'], saveSession);
   for (const f of SHARED) store.subscribe([f], () => broadcast([f]));
   if (!channel) return;
   channel.onmessage = ({ data }) => {
     if (data?.type === 'hello') {
-      if (ready) channel.postMessage(shared(SHARED));
+      // A reply: what this tab has, not an edit (its "no motion" clears nothing).
+      if (ready) channel.postMessage({ ...shared(SHARED), reply: true });
       return;
     }
     if (data?.type !== 'state' || !ready) return;

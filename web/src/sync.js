@@ -44,6 +44,7 @@ export function mountModelFiles() {
       applySession(r.session || {});
       stopPlayback();
       store.set({ motion: null });
+      restoreMotionLater(r.motion);
       reloadModel = true;
       await syncWithServer();
       toast(`Opened the project ${f.name}`, 'info');
@@ -141,13 +142,23 @@ export async function loadModel() {
   if (!store.state.motion) await restoreMotion();
 }
 
-// The server's last motion (kept across reloads and restarts), when it was
-// made on the model shown.
+// The motion the session showed (its id; null: none), asked of the server
+// once the model is loaded.
+let wantedMotion = null;
+export function restoreMotionLater(id) {
+  wantedMotion = id ?? null;
+}
+
+// The server's last motion (kept across reloads and restarts) when it is the
+// one the session showed and was made on the model shown: a motion the user
+// let go (by editing the keys) stays gone.
 async function restoreMotion() {
+  if (wantedMotion === null) return;
   try {
     // Asked first, so a page without one makes no failing request.
     const saved = await getJson('/api/session');
-    if (saved.motion?.model_id !== store.state.modelId) return;
+    if (saved.motion?.model_id !== store.state.modelId || saved.motion?.id !== wantedMotion) return;
+    wantedMotion = null;
     const r = await getJson('/api/motion');
     if (r.model_id === store.state.modelId && !store.state.motion) loadMotion(r);
   } catch {
