@@ -24,5 +24,6 @@ void add_synth_command(CLI::App& app);
 void add_metrics_command(CLI::App& app);
 void add_render_command(CLI::App& app);
 void add_pack_commands(CLI::App& app);  // pack and unpack
+void add_export_command(CLI::App& app);
 
 }  // namespace posemap::app

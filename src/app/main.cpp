@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
   posemap::app::add_metrics_command(app);
   posemap::app::add_render_command(app);
   posemap::app::add_pack_commands(app);
+  posemap::app::add_export_command(app);
   // Ctrl-C / SIGTERM / SIGHUP remove temporary outputs; -o may not name an input.
   posemap::install_interrupt_handler();
   posemap::set_input_tracking(true);

@@ -11,7 +11,7 @@ void add_status_routes(HttpServer& http, Session& s) {
                         {"routes", {"GET /api/status", "GET /api/model", "GET /api/model/file", "POST /api/model",
                                     "GET /api/latent/grid", "GET /api/latent.png", "GET /api/maps",
                                     "GET /api/maps/{part}.png", "GET /api/pose", "GET /api/pose.bvh", "GET /api/clip",
-                                    "POST /api/query", "POST /api/synth", "GET /api/synth/{id}.bvh",
+                                    "POST /api/query", "POST /api/synth", "GET /api/synth/{id}.bvh", "GET /api/synth/{id}.glb",
                                     "GET /api/clips", "POST /api/clips", "POST /api/clips/samples",
                                     "DELETE /api/clips", "DELETE /api/clips/{name}", "GET /api/train",
                                     "POST /api/train", "POST /api/train/cancel", "POST /api/train/partial",

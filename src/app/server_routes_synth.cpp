@@ -1,6 +1,7 @@
 // Motion synthesis between key points (POST /api/synth) and its BVH files.
 #include "app/server_routes.h"
 
+#include "app/gltf_export.h"
 #include "motion/bvh.h"
 #include "synth/continuation.h"
 #include "synth/synth.h"
@@ -20,7 +21,10 @@ void check_key_inside(const maps::LatentBox& b, const Eigen::Vector2d& x, const 
 
 }  // namespace
 
+void add_synth_file_routes(HttpServer& http, Session& s);
+
 void add_synth_routes(HttpServer& http, Session& s) {
+  add_synth_file_routes(http, s);
   http.Post("/api/synth", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     auto m = s.require_model();
     const json body = parse_body(req);
@@ -124,6 +128,10 @@ void add_synth_routes(HttpServer& http, Session& s) {
     // The newest motion is the session's (a reload or a restart brings it back).
     s.set_last_motion(LastMotion{id, m->summary["id"].get<std::string>(), std::move(j), std::move(bvh)});
   }));
+}
+
+// The generated motions' files: BVH as made, glTF made from it.
+void add_synth_file_routes(HttpServer& http, Session& s) {
   http.Get(R"(/api/synth/(\d{1,9})\.bvh)", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     const int id = std::stoi(req.matches[1]);
     std::string text;
@@ -135,6 +143,20 @@ void add_synth_routes(HttpServer& http, Session& s) {
     }
     res.set_header("Content-Disposition", fmt::format("attachment; filename=\"motion-{}.bvh\"", id));
     res.set_content(text, "text/plain; charset=utf-8");
+  }));
+  // The same motion as binary glTF (gltf_export.h), made from its BVH.
+  http.Get(R"(/api/synth/(\d{1,9})\.glb)", guarded([&s](const httplib::Request& req, httplib::Response& res) {
+    const int id = std::stoi(req.matches[1]);
+    std::string text;
+    {
+      std::lock_guard lock(s.state_mutex);
+      auto it = s.synth_bvh.find(id);
+      if (it == s.synth_bvh.end()) http_fail(404, "no generated motion {} (only the newest 16 are kept)", id);
+      text = it->second;
+    }
+    const std::string glb = clip_to_glb(motion::parse_bvh(text, fmt::format("motion-{}", id)));
+    res.set_header("Content-Disposition", fmt::format("attachment; filename=\"motion-{}.glb\"", id));
+    res.set_content(glb, "model/gltf-binary");
   }));
 }
 

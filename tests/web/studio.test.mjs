@@ -742,6 +742,47 @@ try {
   check(framesLine && Number(framesLine[1]) === motion.frames, `BVH has ${framesLine?.[1]} frames = the motion's ${motion.frames}`);
   check(new RegExp(`\\b${motion.frames}\\b`).test(inspect), 'inspect reports the same frame count');
 
+  // The same motion as glTF (exports): the studio's .glb read by three.js's
+  // GLTFLoader (here in node, the same module the page bundles: the page's
+  // CSP runs no test code) and played by its AnimationMixer puts every joint
+  // where `posemap fk` puts it in the BVH.
+  check(!(await page.evaluate(() => document.getElementById('download-glb').classList.contains('disabled'))), 'a glTF download is offered for the motion');
+  const glbHref = await page.evaluate(() => document.getElementById('download-glb').href);
+  const glbRes = await fetch(glbHref, { headers: { Authorization: `Bearer ${token}` } });
+  const glbBytes = new Uint8Array(await glbRes.arrayBuffer());
+  writeFileSync(path.join(artifacts, 'studio-motion.glb'), glbBytes);
+  const fkPath = path.join(artifacts, 'studio-motion-fk.json');
+  execFileSync(posemap, ['fk', bvhPath, '-o', fkPath]);
+  const fk = JSON.parse(readFileSync(fkPath, 'utf8'));
+  const gltfCheck = await (async () => {
+    const THREE = await import(path.join(root, 'web', 'node_modules', 'three', 'build', 'three.module.js'));
+    const { GLTFLoader } = await import(path.join(root, 'web', 'node_modules', 'three', 'examples', 'jsm', 'loaders', 'GLTFLoader.js'));
+    const gltf = await new Promise((resolve, reject) => new GLTFLoader().parse(glbBytes.buffer.slice(glbBytes.byteOffset, glbBytes.byteOffset + glbBytes.byteLength), '', resolve, reject));
+    const mixer = new THREE.AnimationMixer(gltf.scene);
+    // Once and held at the end: a looping action wraps its last frame to the first.
+    mixer.clipAction(gltf.animations[0]).setLoop(THREE.LoopOnce).play().clampWhenFinished = true;
+    const nodes = fk.joints.map((n) => gltf.scene.getObjectByName(THREE.PropertyBinding.sanitizeNodeName(n)));
+    const skinned = [];
+    gltf.scene.traverse((o) => o.isSkinnedMesh && skinned.push(o));
+    let worst = 0;
+    const v = new THREE.Vector3();
+    const frameTime = Number(text.match(/Frame Time:\s*(\S+)/)[1]); // the BVH's own
+    for (let f = 0; f < fk.frames.length; f++) {
+      mixer.setTime(f * frameTime);
+      gltf.scene.updateMatrixWorld(true);
+      nodes.forEach((o, j) => {
+        if (!o) return;
+        o.getWorldPosition(v);
+        const p = fk.frames[f][j];
+        worst = Math.max(worst, Math.hypot(v.x - p[0], v.y - p[1], v.z - p[2]));
+      });
+    }
+    return { missing: nodes.filter((o) => !o).length, worst, skinned: skinned.length, bones: skinned[0]?.skeleton.bones.length ?? 0, clipSeconds: gltf.animations[0].duration };
+  })().catch((e) => ({ error: String(e.stack || e) }));
+  const figSize = await page.evaluate(() => window.studio.state.model.size);
+  check(glbRes.status === 200 && !gltfCheck.error && gltfCheck.missing === 0 && gltfCheck.skinned === 1 && gltfCheck.bones === fk.joints.length && gltfCheck.worst < 1e-3 * figSize,
+    `GLTFLoader reads the motion's .glb: ${gltfCheck.bones} bones in a skinned bone mesh, ${gltfCheck.clipSeconds?.toFixed(2)} s, joints within ${gltfCheck.worst?.toExponential(2)} of the BVH's FK (figure ${figSize?.toFixed(1)})${gltfCheck.error ? ` ${gltfCheck.error}` : ''}`);
+
   // ------------------------------------------- the dynamics: path and Continue
   if (!preloaded) {
     check(!(await page.evaluate(() => document.querySelector('#opt-path option[value="dynamics"]').disabled)),

@@ -1,5 +1,5 @@
 // The player under the 3-D view: play / pause / scrub / step / speed / loop
-// of the generated motion or a training clip, its BVH download, and the
+// of the generated motion or a training clip, its BVH and glTF downloads, and the
 // chooser of the training clip to play.
 import { getJson } from './api.js';
 import { $, fmt, notifyError, typing } from './dom.js';
@@ -52,6 +52,7 @@ export function loadMotion(r) {
   if (r.kind !== 'clip') {
     $('clip-play').value = '';
     $('download').href = r.bvh_url;
+    $('download-glb').href = r.bvh_url.replace(/\.bvh$/, '.glb');
   }
   store.set({ motion: r, frame: 0 });
 }
@@ -107,11 +108,13 @@ function updatePlayer() {
   if (!has) {
     $('time').textContent = '0 / 0';
     $('download').classList.add('disabled');
+    $('download-glb').classList.add('disabled');
     $('play').textContent = '▶';
     return;
   }
   const f = Math.floor(frame);
   $('download').classList.toggle('disabled', m.kind === 'clip');
+  $('download-glb').classList.toggle('disabled', m.kind === 'clip');
   $('scrub').max = m.frames - 1;
   $('scrub').value = f;
   $('frame-input').max = m.frames - 1;
