@@ -81,9 +81,18 @@ Eigen::MatrixXd continue_latent(const model::PoseModel& model, const ResolvedKey
     *typical = sw > 1e-12 ? len / sw : 0.0;
     return sw > 1e-12 ? Eigen::RowVectorXd(v / sw) : v;
   };
+  // Away from the training points the mean is the kernel's linear term
+  // θ3 zᵀz', a linear map that can grow geometrically: a first-order
+  // continuation from the edge of the samples' model left the latent space
+  // and reached 10¹⁰ in 80 steps, and its retiming asked for 1.2·10⁴ s
+  // (issue 27 item 9).  The prediction ends where it leaves the training
+  // points' box widened by a tenth: the motion ends there, as where the
+  // dynamics settle.
+  const maps::LatentBox box = maps::latent_box(model, 0.1);
   const Eigen::MatrixXd history = continuation_history(model, key);
   Eigen::MatrixXd all(history.rows() + steps, X.cols());
   all.topRows(history.rows()) = history;
+  Eigen::Index made = 0;
   for (Eigen::Index s = 0; s < steps; ++s) {
     const Eigen::Index at = history.rows() + s;
     Eigen::RowVectorXd next = d.predict_next(all.topRows(at));
@@ -92,9 +101,14 @@ Eigen::MatrixXd continue_latent(const model::PoseModel& model, const ResolvedKey
     const Eigen::RowVectorXd v = from.empty() ? Eigen::RowVectorXd::Zero(X.cols()) : drift(last, &typical);
     const double step = (next - last).norm();
     if (typical > 0 && step < typical) next += (1.0 - step / typical) * v;
+    if (!(next(0) >= box.x0 && next(0) <= box.x1 && next(1) >= box.y0 && next(1) <= box.y1)) break;
     all.row(at) = next;
+    made = s + 1;
   }
-  return all.bottomRows(steps);
+  if (made == 0)
+    fail("--continue: the dynamics lead out of the latent space at once from ({:.4g}, {:.4g}); continue from a key "
+         "nearer the training clips", key.x.x(), key.x.y());
+  return all.middleRows(history.rows(), made);
 }
 
 std::vector<ResolvedKey> continuation_keys(const model::PoseModel& model, const ResolvedKey& key, int steps,
@@ -146,10 +160,14 @@ SynthResult synthesize_continuation(const model::PoseModel& model, const Resolve
   // bisected once the time asked is bracketed, and at most 4× the first
   // guess (beyond that the dynamics have settled; the result is the closest).
   const int first = whole(seconds / model.frame_time());
-  int steps = first, lo = 0, hi = 0;
+  int steps = first, lo = 0, hi = 0, most = std::min(4 * first, 100000);
   SynthResult best;
   double best_err = std::numeric_limits<double>::infinity();
   for (int pass = 0; pass < 8; ++pass) {
+    // Fewer points than asked: the prediction left the latent space, and
+    // more steps would add nothing.
+    const int predicted = static_cast<int>(continue_latent(model, key, steps).rows());
+    if (predicted < steps) most = steps = predicted;
     SynthResult r = synthesize(model, continuation_keys(model, key, steps, stride), o);
     const double took = r.clip.frame_count() > 1 ? (r.clip.frame_count() - 1) * r.clip.frame_time : 0.0;
     const double err = std::abs(took - seconds);
@@ -161,7 +179,7 @@ SynthResult synthesize_continuation(const model::PoseModel& model, const Resolve
     // key is the last point whatever the stride).
     int next = took > 0 ? whole(steps * seconds / took) : 2 * steps;
     if (lo && hi && (next <= lo || next >= hi)) next = (lo + hi) / 2;
-    next = std::clamp(next, 1, std::min(4 * first, 100000));
+    next = std::clamp(next, 1, most);
     if (next == steps || (lo && hi && hi - lo <= 1)) break;
     steps = next;
   }

@@ -21,8 +21,11 @@ namespace posemap::synth {
 Eigen::MatrixXd continuation_history(const model::PoseModel& model, const ResolvedKey& key);
 
 // The `steps` latent points after the key (not including it), each the
-// mean prediction from the ones before.  Throws Error naming --continue
-// when the model has no dynamics.
+// mean prediction from the ones before, or fewer: the prediction ends where
+// it would leave the training points' box widened by a tenth (beyond it the
+// mean is the kernel's linear term, which can grow without bound).  Throws
+// Error naming --continue when the model has no dynamics, or when the very
+// first step leaves.
 Eigen::MatrixXd continue_latent(const model::PoseModel& model, const ResolvedKey& key, int steps);
 
 // The key followed by every `stride`-th predicted point and the last one

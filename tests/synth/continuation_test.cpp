@@ -183,6 +183,48 @@ TEST(DynamicsPath, ThreeKeysCarryTheVelocityThroughTheMiddleOne) {
   EXPECT_GT(in.dot(out) / (in.norm() * out.norm()), 0.9);
 }
 
+// Issue 27 item 9: the studio's Continue (first-order dynamics, 2 s) on a
+// model trained without back-constraints failed from keys near the edge of
+// the latent space ("1.242e+04 s at 0.03333 s per frame is too many
+// frames"): the dynamics' mean left the training points along its linear
+// term and grew geometrically.  From every key of a grid over the box the
+// predicted points now stay in the box widened by a tenth, and the motion
+// lasts about the time asked (shorter where the prediction leaves).
+TEST(Continuation, FirstOrderStaysInTheLatentSpaceFromEveryKey) {
+  motion::Dataset data = motion::build_dataset(motion::sample_clips(), {});  // every frame, as the studio
+  gp::SgplvmOptions so;
+  so.warn = quiet;
+  so.dynamics.order = 1;
+  gp::TrainOptions to;
+  to.back_constraints = false;
+  to.optimizer_options.max_iterations = 300;
+  const model::PoseModel m = model::train_pose_model(data, motion::EncodingKind::Continuous, so, to).model;
+  const maps::LatentBox inner = maps::latent_box(m, 0.0), box = maps::latent_box(m, 0.1);
+  SynthOptions o;
+  o.source = Source::Model;
+  for (int i = 0; i <= 4; ++i) {
+    for (int j = 0; j <= 4; ++j) {
+      ResolvedKey key;
+      key.x = {inner.x0 + (inner.x1 - inner.x0) * i / 4.0, inner.y0 + (inner.y1 - inner.y0) * j / 4.0};
+      key.spec.x = key.x;
+      const std::string at = fmt::format("from ({:.3g}, {:.3g})", key.x.x(), key.x.y());
+      try {
+        const Eigen::MatrixXd X = continue_latent(m, key, 120);
+        for (Eigen::Index r = 0; r < X.rows(); ++r)
+          ASSERT_TRUE(X(r, 0) >= box.x0 && X(r, 0) <= box.x1 && X(r, 1) >= box.y0 && X(r, 1) <= box.y1)
+              << at << ": step " << r + 1 << " at (" << X(r, 0) << ", " << X(r, 1) << ")";
+        const SynthResult r = synthesize_continuation(m, key, 2.0, o);
+        const double took = (r.clip.frame_count() - 1) * r.clip.frame_time;
+        EXPECT_GT(r.clip.frame_count(), 1) << at;
+        EXPECT_LE(took, 3.0) << at;  // about the 2 s asked (the search's closest), not 10⁴ s
+      } catch (const Error& e) {
+        // Only a key from which the very first step leaves may be refused, by name.
+        EXPECT_NE(std::string(e.what()).find("at once"), std::string::npos) << at << ": " << e.what();
+      }
+    }
+  }
+}
+
 TEST(Continuation, RefusesAModelWithoutDynamics) {
   const model::PoseModel m = dynamics_model(0, 0);
   ResolvedKey key;
