@@ -214,7 +214,7 @@ TEST(SparseModel, TrainsAndSavesExactly) {
 
   // The GP's own JSON, through text, restores it exactly (full precision).
   std::shared_ptr<const LatentGp> read = gp_from_json(nlohmann::json::parse(m.to_json().dump()));
-  ASSERT_EQ(read->kind(), "sparse");
+  ASSERT_EQ(read->kind(), gp::ModelKind::Sparse);
   const LatentGp& back = *read;
   const auto& s = dynamic_cast<const SparseSgplvm&>(back);
   EXPECT_TRUE(s.inducing_inputs() == m.inducing_inputs());

@@ -88,7 +88,7 @@ TEST(StopFlag, SparseCheckpointsHoldTheCurrentSparseModel) {
   int seen = 0;
   double last_objective = 0.0;
   t.checkpoint = [&](std::shared_ptr<const LatentGp> g) {
-    ASSERT_EQ(g->kind(), "sparse");
+    ASSERT_EQ(g->kind(), gp::ModelKind::Sparse);
     last_objective = dynamic_cast<const SparseSgplvm&>(*g).objective();
     ++seen;
   };
