@@ -2,6 +2,7 @@
 #include "app/server_routes.h"
 
 #include "app/gltf_export.h"
+#include "app/motion_edit.h"
 #include "motion/bvh.h"
 #include "synth/continuation.h"
 #include "synth/synth.h"
@@ -130,7 +131,33 @@ void add_synth_routes(HttpServer& http, Session& s) {
   }));
 }
 
-// The generated motions' files: BVH as made, glTF made from it.
+namespace {
+
+// ?in=A&out=B (frames kept, 0-based, inclusive) and ?in_place=1 (the root's
+// ground travel removed) on a download (motion_edit.h).
+bool wants_edit(const httplib::Request& req) {
+  return req.has_param("in") || req.has_param("out") || req.has_param("in_place");
+}
+
+motion::Clip download_clip(Session& s, const httplib::Request& req, const std::string& text, int id) {
+  motion::Clip clip = motion::parse_bvh(text, fmt::format("motion-{}", id));
+  if (!wants_edit(req)) return clip;
+  DownloadEdit e;
+  const int last = clip.frame_count() - 1;
+  e.in = param_int(req, "in", 0, 0, last);
+  e.out = param_int(req, "out", last, 0, last);
+  if (e.out < e.in) http_fail(400, "'out' ({}) is before 'in' ({})", e.out, e.in);
+  const std::string place = param_string(req, "in_place", "0");
+  if (place != "0" && place != "1") http_fail(400, "parameter 'in_place' must be 0 or 1, got '{}'", place.substr(0, 20));
+  e.in_place = place == "1";
+  if (auto m = s.current(); m && m->model.has_motion()) e.up_axis = m->model.encoding().up_axis();
+  return edit_for_download(clip, e);
+}
+
+}  // namespace
+
+// The generated motions' files: BVH as made, glTF made from it; either
+// trimmed or in place when asked.
 void add_synth_file_routes(HttpServer& http, Session& s) {
   http.Get(R"(/api/synth/(\d{1,9})\.bvh)", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     const int id = std::stoi(req.matches[1]);
@@ -141,6 +168,7 @@ void add_synth_file_routes(HttpServer& http, Session& s) {
       if (it == s.synth_bvh.end()) http_fail(404, "no generated motion {} (only the newest 16 are kept)", id);
       text = it->second;
     }
+    if (wants_edit(req)) text = motion::format_bvh(download_clip(s, req, text, id));
     res.set_header("Content-Disposition", fmt::format("attachment; filename=\"motion-{}.bvh\"", id));
     res.set_content(text, "text/plain; charset=utf-8");
   }));
@@ -154,7 +182,7 @@ void add_synth_file_routes(HttpServer& http, Session& s) {
       if (it == s.synth_bvh.end()) http_fail(404, "no generated motion {} (only the newest 16 are kept)", id);
       text = it->second;
     }
-    const std::string glb = clip_to_glb(motion::parse_bvh(text, fmt::format("motion-{}", id)));
+    const std::string glb = clip_to_glb(download_clip(s, req, text, id));
     res.set_header("Content-Disposition", fmt::format("attachment; filename=\"motion-{}.glb\"", id));
     res.set_content(glb, "model/gltf-binary");
   }));

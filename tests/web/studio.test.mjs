@@ -783,6 +783,47 @@ try {
   check(glbRes.status === 200 && !gltfCheck.error && gltfCheck.missing === 0 && gltfCheck.skinned === 1 && gltfCheck.bones === fk.joints.length && gltfCheck.worst < 1e-3 * figSize,
     `GLTFLoader reads the motion's .glb: ${gltfCheck.bones} bones in a skinned bone mesh, ${gltfCheck.clipSeconds?.toFixed(2)} s, joints within ${gltfCheck.worst?.toExponential(2)} of the BVH's FK (figure ${figSize?.toFixed(1)})${gltfCheck.error ? ` ${gltfCheck.error}` : ''}`);
 
+  // (item 4) A marker per key on the timeline, and the downloads' trim and in place.
+  const marks = await page.evaluate(() => ({
+    n: document.querySelectorAll('#key-marks .key-mark').length,
+    keys: window.studio.state.motion.key_frames.length,
+    last: window.studio.state.motion.key_frames.at(-1),
+    label: document.querySelector('#key-marks .key-mark:last-child')?.getAttribute('aria-label'),
+  }));
+  check(marks.n === marks.keys && marks.n >= 2, `a marker per key on the timeline (${marks.n}, the last "${marks.label}")`);
+  await page.click('#key-marks .key-mark:last-child', { force: true });
+  check((await page.evaluate(() => window.studio.state.frame)) === marks.last, `a marker's click goes to its key's frame (${marks.last})`);
+  await page.click('#dl-opts summary');
+  const setField = (id, v) => page.evaluate(([i, x]) => {
+    const el = document.getElementById(i);
+    if (el.type === 'checkbox') el.checked = x;
+    else el.value = String(x);
+    el.dispatchEvent(new Event('change'));
+  }, [id, v]);
+  await setField('dl-in', 5);
+  await setField('dl-out', 14);
+  await setField('dl-inplace', true);
+  const trimmedHref = await page.evaluate(() => document.getElementById('download').href);
+  const trimmed = await (await fetch(trimmedHref, { headers: { Authorization: `Bearer ${token}` } })).text();
+  const trimmedPath = path.join(artifacts, 'studio-motion-trimmed.bvh');
+  writeFileSync(trimmedPath, trimmed);
+  const trimmedFk = path.join(artifacts, 'studio-motion-trimmed-fk.json');
+  let rootDrift = NaN;
+  try {
+    execFileSync(posemap, ['fk', trimmedPath, '-o', trimmedFk]);
+    const tf = JSON.parse(readFileSync(trimmedFk, 'utf8'));
+    rootDrift = Math.max(...tf.frames.map((f) => Math.hypot(f[0][0] - tf.frames[0][0][0], f[0][2] - tf.frames[0][0][2])));
+  } catch (e) {
+    console.error(e.stderr || e.message);
+  }
+  check(/Frames:\s*10\b/.test(trimmed) && /in=5/.test(trimmedHref) && /in_place=1/.test(trimmedHref) && rootDrift < 1e-6,
+    `trim 5–14 and in place: the BVH has 10 frames and its root stays over one point (moves ${rootDrift})`);
+  await setField('dl-inplace', false);
+  await setField('dl-in', 0);
+  await setField('dl-out', 1e9);
+  check(!/[?]/.test(await page.evaluate(() => document.getElementById('download').href)), 'the whole range again downloads the motion as made');
+  await page.click('#dl-opts summary');
+
   // ------------------------------------------- the dynamics: path and Continue
   if (!preloaded) {
     check(!(await page.evaluate(() => document.querySelector('#opt-path option[value="dynamics"]').disabled)),

@@ -36,6 +36,9 @@ export function mountPlayer() {
     }
   });
   store.subscribe(['motion', 'frame', 'playing'], updatePlayer);
+  store.subscribe(['motion'], renderKeyMarks);
+  store.subscribe(['motion'], resetDownloadRange);
+  for (const id of ['dl-in', 'dl-out', 'dl-inplace']) $(id).addEventListener('change', downloadLinks);
   store.subscribe(['model'], renderClipChooser);
 }
 
@@ -49,11 +52,7 @@ export function playMotion(r) {
 export function loadMotion(r) {
   r.positionsArr = new Float32Array(r.positions);
   r.J = store.state.model.parents.length;
-  if (r.kind !== 'clip') {
-    $('clip-play').value = '';
-    $('download').href = r.bvh_url;
-    $('download-glb').href = r.bvh_url.replace(/\.bvh$/, '.glb');
-  }
+  if (r.kind !== 'clip') $('clip-play').value = ''; // its download links follow the motion (downloadLinks)
   store.set({ motion: r, frame: 0 });
 }
 
@@ -149,4 +148,61 @@ async function playTrainingClip(k) {
   r.kind = 'clip';
   $('synth-status').textContent = `training clip ${r.name}: ${r.frames} frames · ${fmt(r.frames * r.frame_time, 1)} s (${r.source})`;
   playMotion(r);
+}
+
+// The keys on the timeline (item 4): a marker at each key's frame, its time
+// in its name; a click goes to that frame.
+function renderKeyMarks() {
+  const box = $('key-marks');
+  box.replaceChildren();
+  const m = store.state.motion;
+  if (!m || m.kind === 'clip' || !Array.isArray(m.key_frames) || m.frames < 2) return;
+  m.key_frames.forEach((f, k) => {
+    const b = document.createElement('button');
+    b.type = 'button';
+    b.className = 'key-mark';
+    b.style.left = `${(100 * f) / (m.frames - 1)}%`;
+    const what = `key ${k + 1} at ${fmt(f * m.frame_time, 2)} s (frame ${f})`;
+    b.title = what;
+    b.setAttribute('aria-label', `Go to ${what}`);
+    b.addEventListener('click', () => {
+      stopPlayback();
+      setFrame(f);
+    });
+    box.appendChild(b);
+  });
+}
+
+// A new motion downloads whole, as generated, until the trim says otherwise.
+function resetDownloadRange() {
+  const m = store.state.motion;
+  const last = m ? Math.max(0, m.frames - 1) : 0;
+  for (const id of ['dl-in', 'dl-out']) $(id).max = String(last);
+  $('dl-in').value = '0';
+  $('dl-out').value = String(last);
+  downloadLinks();
+}
+
+// The BVH and glTF links with the trim (in, out) and in place asked
+// (docs/api.md, GET /api/synth/ID.bvh).
+function downloadLinks() {
+  const m = store.state.motion;
+  if (!m || m.kind === 'clip' || !m.bvh_url) return;
+  const last = m.frames - 1;
+  const clampFrame = (v, d) => Math.max(0, Math.min(last, Number.isFinite(v) ? Math.round(v) : d));
+  let a = clampFrame(Number($('dl-in').value), 0);
+  let b = clampFrame(Number($('dl-out').value), last);
+  if (b < a) [a, b] = [b, a];
+  $('dl-in').value = String(a);
+  $('dl-out').value = String(b);
+  const q = new URLSearchParams();
+  if (a > 0) q.set('in', String(a));
+  if (b < last) q.set('out', String(b));
+  if ($('dl-inplace').checked) q.set('in_place', '1');
+  const tail = q.toString() ? `?${q}` : '';
+  $('download').href = m.bvh_url + tail;
+  $('download-glb').href = m.bvh_url.replace(/\.bvh$/, '.glb') + tail;
+  // Marked, not retitled: the row keeps its width.
+  $('dl-opts').querySelector('summary').classList.toggle('on', !!tail);
+  $('dl-opts').querySelector('summary').title = tail ? `Downloads hold frames ${a}–${b}${$('dl-inplace').checked ? ', in place' : ''}` : 'What the downloads hold: a frame range (in, out) and in place (the root\'s travel removed)';
 }
