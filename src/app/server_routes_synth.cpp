@@ -23,6 +23,9 @@ void check_key_inside(const maps::LatentBox& b, const Eigen::Vector2d& x, const 
 }  // namespace
 
 void add_synth_file_routes(HttpServer& http, Session& s);
+// The seconds of each segment from the keys' "time" (the timeline's), or
+// none when no key has one.
+std::vector<double> key_segment_seconds(const json& keys);
 
 void add_synth_routes(HttpServer& http, Session& s) {
   add_synth_file_routes(http, s);
@@ -97,6 +100,16 @@ void add_synth_routes(HttpServer& http, Session& s) {
     o.smooth = body_bool(body, "smooth", false);
     o.foot_lock = body_bool(body, "foot_lock", true);
     o.exact_timing = body_bool(body, "exact_timing", false);
+    // Per-key times (the studio's timeline): each key reached at its time.
+    if (std::vector<double> secs = key_segment_seconds(kj); !secs.empty()) {
+      if (cont > 0) http_fail(400, "'time' on a key does not apply to 'continue'");
+      double total = 0;
+      for (double t : secs) total += t;
+      if (total / synth::source_frame_time(m->model) > static_cast<double>(kMaxSynthFrames))
+        http_fail(400, "the keys' times make a motion of {:.4g} s, over {} frames", total, kMaxSynthFrames);
+      o.segment_seconds = std::move(secs);
+      o.tempo_data = false;
+    }
     if (o.path == synth::PathKind::Dynamics && !m->model.gp().dynamics())
       http_fail(400, "'path': \"dynamics\" needs a model trained with dynamics (train with \"dynamics\": \"1\" or \"2\")");
     // Before any work: a fixed tempo gives (keys - 1) × frames_per_segment frames.
@@ -155,6 +168,26 @@ motion::Clip download_clip(Session& s, const httplib::Request& req, const std::s
 }
 
 }  // namespace
+
+std::vector<double> key_segment_seconds(const json& kj) {
+  bool any = false;
+  for (std::size_t i = 1; i < kj.size(); ++i) any = any || (kj[i].is_object() && kj[i].contains("time"));
+  if (!any) return {};
+  std::vector<double> t(kj.size(), 0.0), out;
+  for (std::size_t i = 0; i < kj.size(); ++i) {
+    const bool has = kj[i].is_object() && kj[i].contains("time");
+    if (!has && i > 0) http_fail(400, "keys[{}]: no 'time' (give every key after the first a time, or none)", i);
+    if (!has) continue;
+    const json& v = kj[i]["time"];
+    if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() < 0 || v.get<double>() > 3600)
+      http_fail(400, "keys[{}].time must be a number of seconds from 0 to 3600", i);
+    t[i] = v.get<double>();
+    if (i == 0 && t[0] != 0) http_fail(400, "keys[0].time must be 0 (the motion starts at the first key)");
+    if (i > 0 && !(t[i] > t[i - 1])) http_fail(400, "keys[{}].time ({}) must be later than keys[{}]'s ({})", i, t[i], i - 1, t[i - 1]);
+    if (i > 0) out.push_back(t[i] - t[i - 1]);
+  }
+  return out;
+}
 
 // The generated motions' files: BVH as made, glTF made from it; either
 // trimmed or in place when asked.

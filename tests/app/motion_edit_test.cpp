@@ -85,5 +85,38 @@ TEST(MotionEdit, TheStudiosDownloadsTakeInOutAndInPlace) {
   EXPECT_EQ(c.Get(url + "?in_place=yes")->status, 400);
 }
 
+// The timeline's per-key times (issue 27 item 4): "time" on every key after
+// the first sets the second at which each is reached.
+TEST(MotionEdit, KeyTimesSetWhenEachKeyIsReached) {
+  testing::ServerFixture f(testing::ServerFixture::options(64 << 20));
+  auto c = f.client();
+  ASSERT_EQ(c.Post("/api/clips?name=walk", read_file(testing::source_dir() / "samples" / "walk.bvh"), "text/plain")->status, 200);
+  ASSERT_EQ(c.Post("/api/train", R"({"every": 3, "iterations": 20})", "application/json")->status, 202);
+  for (int i = 0; i < 3000 && json::parse(c.Get("/api/train")->body)["state"] == "running"; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  for (const char* source : {"captured", "model"}) {
+    const json body = {{"source", source},
+                       {"keys", {{{"spec", "frame:walk:0"}}, {{"spec", "frame:walk:15"}, {"time", 1.0}},
+                                 {{"spec", "frame:walk:-1"}, {"time", 3.5}}}}};
+    auto r = c.Post("/api/synth", body.dump(), "application/json");
+    ASSERT_EQ(r->status, 200) << source << ": " << r->body;
+    const json j = json::parse(r->body);
+    const double dt = j["frame_time"];
+    const std::vector<int> kf = j["key_frames"];
+    ASSERT_EQ(kf.size(), 3u);
+    EXPECT_NEAR(kf[1] * dt, 1.0, 1.5 * dt) << source;
+    EXPECT_NEAR(kf[2] * dt, 3.5, 1.5 * dt) << source;
+  }
+  auto bad = [&](const char* keys, const char* mentions) {
+    auto r = c.Post("/api/synth", std::string(R"({"keys": )") + keys + "}", "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << keys;
+    EXPECT_NE(r->body.find(mentions), std::string::npos) << r->body;
+  };
+  bad(R"([{"spec": "frame:walk:0"}, {"spec": "frame:walk:5", "time": 1}, {"spec": "frame:walk:9"}])", "keys[2]: no 'time'");
+  bad(R"([{"spec": "frame:walk:0"}, {"spec": "frame:walk:5", "time": 2}, {"spec": "frame:walk:9", "time": 1}])", "later than");
+  bad(R"([{"spec": "frame:walk:0", "time": 1}, {"spec": "frame:walk:5", "time": 2}])", "keys[0].time must be 0");
+}
+
 }  // namespace
 }  // namespace posemap::app

@@ -824,6 +824,26 @@ try {
   check(!/[?]/.test(await page.evaluate(() => document.getElementById('download').href)), 'the whole range again downloads the motion as made');
   await page.click('#dl-opts summary');
 
+  // (item 4) Dragging a key's marker sets the time its key is reached: the
+  // motion is made again with that key at the frame it was dropped on.
+  if (marks.n >= 3) {
+    const mid = page.locator('#key-marks .key-mark:nth-child(2)');
+    const bb = await mid.boundingBox();
+    const track = await page.locator('#key-marks').boundingBox();
+    const m0 = await page.evaluate(() => ({ id: window.studio.state.motion.id, kf: window.studio.state.motion.key_frames, frames: window.studio.state.motion.frames, dt: window.studio.state.motion.frame_time }));
+    const target = Math.round(m0.kf[1] * 0.6 + m0.kf[0] * 0.4);
+    const tx = track.x + (track.width * target) / (m0.frames - 1);
+    await page.mouse.move(bb.x + bb.width / 2, bb.y + bb.height / 2);
+    await page.mouse.down();
+    await page.mouse.move((bb.x + bb.width / 2 + tx) / 2, bb.y + bb.height / 2);
+    await page.mouse.move(tx, bb.y + bb.height / 2);
+    await page.mouse.up();
+    await waitFor((id) => window.studio.state.motion && window.studio.state.motion.id !== id, m0.id, 60000).catch(() => {});
+    const m1 = await page.evaluate(() => ({ kf: window.studio.state.motion?.key_frames, dt: window.studio.state.motion?.frame_time, time: window.studio.state.keys[1]?.time }));
+    check(m1.kf && Math.abs(m1.kf[1] * m1.dt - target * m0.dt) <= 2 * m0.dt && Math.abs(m1.time - target * m0.dt) < 1e-9,
+      `dragging key 2's marker from frame ${m0.kf[1]} to ${target} makes the motion again with it at ${m1.kf?.[1]} (time ${m1.time?.toFixed(2)} s)`);
+  }
+
   // ------------------------------------------- the dynamics: path and Continue
   if (!preloaded) {
     check(!(await page.evaluate(() => document.querySelector('#opt-path option[value="dynamics"]').disabled)),

@@ -32,7 +32,8 @@ export function mountKeysPanel() {
   $('opt-source').addEventListener('change', () => store.notify('keys'));
   $('generate').addEventListener('click', () => generateMotion({
     // An exact frame key goes as its spec: the captured frame itself.
-    keys: store.state.keys.map((k) => (k.spec ? { spec: k.spec } : { x: k.x })),
+    // With its time when the timeline set one (item 4).
+    keys: store.state.keys.map((k) => ({ ...(k.spec ? { spec: k.spec } : { x: k.x }), ...(k.time != null ? { time: k.time } : {}) })),
     source: $('opt-source').value,
     path: $('opt-path').value,
     tempo: $('opt-tempo').value,
@@ -90,6 +91,8 @@ function undo() {
 function editKeys(edit) {
   pushUndo();
   edit(store.state.keys);
+  // A key added, removed or moved in the order: the timeline's times no longer fit.
+  for (const k of store.state.keys) delete k.time;
   store.set({ motion: null });
   stopPlayback();
   store.notify('keys');
@@ -272,4 +275,18 @@ function mountExactFrame() {
     const p = pick();
     if (p) setBase(`frame:${p.s}:${p.i}`);
   });
+}
+
+// The timeline's times (item 4): each key reached at times[k] seconds
+// (times[0] = 0), undoable; the motion is made again at once.
+export function setKeyTimes(times) {
+  const keys = store.state.keys;
+  if (times.length !== keys.length || store.state.keys.length < 2) return;
+  pushUndo();
+  keys.forEach((k, i) => {
+    if (i === 0) delete k.time;
+    else k.time = times[i];
+  });
+  store.notify('keys');
+  if (!$('generate').disabled) $('generate').click();
 }

@@ -3,6 +3,7 @@
 // chooser of the training clip to play.
 import { getJson } from './api.js';
 import { $, fmt, notifyError, typing } from './dom.js';
+import { setKeyTimes } from './keys_panel.js';
 import { store } from './store.js';
 
 export function mountPlayer() {
@@ -151,7 +152,8 @@ async function playTrainingClip(k) {
 }
 
 // The keys on the timeline (item 4): a marker at each key's frame, its time
-// in its name; a click goes to that frame.
+// in its name; a click goes to that frame; dragging one (not the first, the
+// start) sets the time its key is reached, and the motion is made again.
 function renderKeyMarks() {
   const box = $('key-marks');
   box.replaceChildren();
@@ -166,9 +168,11 @@ function renderKeyMarks() {
     b.title = what;
     b.setAttribute('aria-label', `Go to ${what}`);
     b.addEventListener('click', () => {
+      if (dragged) return;
       stopPlayback();
       setFrame(f);
     });
+    if (k > 0) b.addEventListener('pointerdown', (e) => dragMark(e, b, k));
     box.appendChild(b);
   });
 }
@@ -205,4 +209,35 @@ function downloadLinks() {
   // Marked, not retitled: the row keeps its width.
   $('dl-opts').querySelector('summary').classList.toggle('on', !!tail);
   $('dl-opts').querySelector('summary').title = tail ? `Downloads hold frames ${a}–${b}${$('dl-inplace').checked ? ', in place' : ''}` : 'What the downloads hold: a frame range (in, out) and in place (the root\'s travel removed)';
+}
+
+// Dragging a key's marker: it moves between its neighbours (a frame from
+// each) and the time readout shows where; on release every key gets its
+// time, the dragged one the new one (keys_panel.js setKeyTimes).
+let dragged = false;
+function dragMark(e, b, k) {
+  const m = store.state.motion;
+  const track = $('key-marks').getBoundingClientRect();
+  const kf = m.key_frames;
+  const lo = kf[k - 1] + 1;
+  const hi = k + 1 < kf.length ? kf[k + 1] - 1 : Number.MAX_SAFE_INTEGER;
+  let frame = kf[k];
+  dragged = false;
+  b.setPointerCapture(e.pointerId);
+  const move = (ev) => {
+    const f = Math.round(((ev.clientX - track.left) / Math.max(1, track.width)) * (m.frames - 1));
+    frame = Math.max(lo, Math.min(hi, f));
+    dragged = dragged || frame !== kf[k];
+    b.style.left = `${(100 * Math.min(frame, m.frames - 1)) / (m.frames - 1)}%`;
+    $('time').textContent = `key ${k + 1} → ${fmt(frame * m.frame_time, 2)} s`;
+  };
+  const up = () => {
+    b.removeEventListener('pointermove', move);
+    b.removeEventListener('pointerup', up);
+    if (!dragged) return;
+    setKeyTimes(kf.map((f, i) => (i === k ? frame : f) * m.frame_time));
+    setTimeout(() => (dragged = false), 0);
+  };
+  b.addEventListener('pointermove', move);
+  b.addEventListener('pointerup', up);
 }
