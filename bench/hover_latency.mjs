@@ -39,7 +39,7 @@ const port = await new Promise((resolve) => {
     s.close(() => resolve(p));
   });
 });
-const server = spawn(posemap, ['serve', model, '--port', String(port), '--quiet'], { stdio: ['ignore', 'pipe', 'inherit'] });
+const server = spawn(posemap, ['serve', model, '--port', String(port), '--quiet', '--no-state'], { stdio: ['ignore', 'pipe', 'inherit'] });
 const url = `http://127.0.0.1:${port}`;
 try {
   for (let i = 0; ; i++) {

@@ -30,7 +30,7 @@ const endAt = Date.now() + minutes * 60000;
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 // ------------------------------------------------------------- server
-const server = spawn(posemap, ['serve', '--samples', '--port', '0', '--quiet'], { stdio: ['ignore', 'pipe', 'pipe'] });
+const server = spawn(posemap, ['serve', '--samples', '--port', '0', '--quiet', '--no-state'], { stdio: ['ignore', 'pipe', 'pipe'] });
 let out = '';
 server.stdout.on('data', (d) => (out += d));
 server.stderr.on('data', (d) => (out += d));
