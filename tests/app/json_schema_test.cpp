@@ -127,7 +127,7 @@ TEST_F(OneSchema, MapsQueryAndSynthAnswerAlikeFromTheCliAndTheApi) {
   const json cli_synth = json::parse(s.output);
   const json api_synth = api.post("/api/synth", {{"keys", {"frame:walk:0", "frame:jump_down:10"}}, {"path", "linear"},
                                                  {"frames_per_segment", 12}, {"exact_timing", true}});
-  EXPECT_EQ(differences(cli_synth, api_synth, {".output"}, {".id", ".bvh_url", ".positions"}),
+  EXPECT_EQ(differences(cli_synth, api_synth, {".output"}, {".id", ".model_id", ".bvh_url", ".positions"}),
             std::vector<std::string>{});
   EXPECT_EQ(cli_synth["frames"], api_synth["frames"]);
 }

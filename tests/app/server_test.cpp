@@ -215,7 +215,8 @@ TEST(Server, AnswersDuringTrainingAndCancels) {
   ASSERT_EQ(partial->status, 200) << partial->body;
   const json after = body_of(c.Get("/api/model"));
   EXPECT_GT(after["frames"].get<int>(), 100);
-  EXPECT_GT(after["id"].get<int>(), first_model["id"].get<int>());
+  // Another model, another id (the content hash of its file).
+  EXPECT_NE(after["id"], first_model["id"]);
   expect_4xx(c.Post("/api/train/partial", "{}", "application/json"), 409, "no partial model", "partial twice");
 }
 
