@@ -908,6 +908,15 @@ try {
   const latentClip = await canvasPixels('#latent');
   check((await differs(latentBeforeClip, latentClip)) > 20, 'the clip\'s latent path is drawn on the map');
   check(await page.evaluate(() => document.getElementById('download').classList.contains('disabled')), 'no BVH download for a training clip');
+  // Exact keys and bases from the timeline: the clip's frame there is the exact frame of card 4.
+  const exactFromTimeline = await page.evaluate(() => ({ clip: document.getElementById('exact-clip').value, frame: document.getElementById('exact-frame').value }));
+  check(exactFromTimeline.clip === '1' && exactFromTimeline.frame === String(scrubTo), `the timeline's clip frame is card 4's exact frame (${JSON.stringify(exactFromTimeline)})`);
+  const nKeysTimeline = await page.evaluate(() => window.studio.state.keys.length);
+  await page.click('#exact-key');
+  const timelineKey = await page.evaluate(() => window.studio.state.keys.at(-1)?.spec);
+  check(timelineKey === `frame:${clip.name}:${scrubTo}`, `+ key makes the timeline's frame a key (${timelineKey})`);
+  await page.click('#undo');
+  check((await page.evaluate(() => window.studio.state.keys.length)) === nKeysTimeline, 'and undo takes it back');
   await shot('clip-playback');
 
   // ------------------------------------------------ drag and drop, open model

@@ -121,6 +121,12 @@ function updatePlayer() {
   if (document.activeElement !== $('frame-input')) $('frame-input').value = f;
   $('time').textContent = `${f} / ${m.frames - 1} · ${fmt(f * m.frame_time, 2)} s / ${fmt((m.frames - 1) * m.frame_time, 2)} s`;
   $('play').textContent = playing ? '❚❚' : '▶';
+  // A training clip's frame on the timeline is the exact frame card 4's
+  // "+ key" and "as base" take (item 14: exact keys and bases from the timeline).
+  if (m.kind === 'clip' && m.segment != null && document.activeElement !== $('exact-frame')) {
+    $('exact-clip').value = String(m.segment);
+    $('exact-frame').value = String(f);
+  }
 }
 
 // The chosen clip replaces the generated motion in the player (the keys stay;
