@@ -4,7 +4,10 @@
 // at the first kept frame's values; its height and every rotation stay).
 #pragma once
 
+#include <vector>
+
 #include "motion/skeleton.h"
+#include "synth/synth.h"
 
 namespace posemap::app {
 
@@ -21,5 +24,12 @@ int travelling_joint(const motion::Skeleton& skeleton, int up_axis);
 
 // Throws Error naming the range when in/out are outside the clip or out < in.
 motion::Clip edit_for_download(const motion::Clip& clip, const DownloadEdit& edit);
+
+// Holds (the studio's timeline): key k's frame repeated for round(hold[k] /
+// frame time) frames after it, so its pose, the root included, stays still
+// that long; the frames after it, the keys', jumps' and spans' frame numbers
+// move on by as many.  The metrics and retiming figures stay those of the
+// motion before its holds.  Returns the frames added per key.
+std::vector<int> apply_holds(synth::SynthResult& r, const std::vector<double>& hold_seconds);
 
 }  // namespace posemap::app

@@ -26,6 +26,8 @@ void add_synth_file_routes(HttpServer& http, Session& s);
 // The seconds of each segment from the keys' "time" (the timeline's), or
 // none when no key has one.
 std::vector<double> key_segment_seconds(const json& keys);
+// Each key's "hold" in seconds (0 without one), or none when no key has one.
+std::vector<double> key_holds(const json& keys);
 
 void add_synth_routes(HttpServer& http, Session& s) {
   add_synth_file_routes(http, s);
@@ -119,8 +121,11 @@ void add_synth_routes(HttpServer& http, Session& s) {
                 o.frames_per_segment, kMaxSynthFrames);
     }
     const auto resolved = synth::resolve_keys(m->model, keys, ctx);
-    const synth::SynthResult r = cont > 0 ? synth::synthesize_continuation(m->model, resolved.front(), cont, o)
-                                          : synth::synthesize(m->model, resolved, o);
+    synth::SynthResult r = cont > 0 ? synth::synthesize_continuation(m->model, resolved.front(), cont, o)
+                                    : synth::synthesize(m->model, resolved, o);
+    // Holds (the timeline's): each key's pose kept still for its seconds.
+    const std::vector<double> holds = key_holds(kj);
+    const std::vector<int> held = holds.empty() ? std::vector<int>{} : apply_holds(r, holds);
     if (r.clip.frame_count() > static_cast<int>(kMaxSynthFrames))
       http_fail(400, "the motion would have {} frames (at most {})", r.clip.frame_count(), kMaxSynthFrames);
     int id = 0;
@@ -138,6 +143,7 @@ void add_synth_routes(HttpServer& http, Session& s) {
     j["model_id"] = m->summary["id"];
     j["positions"] = frames_positions_json(m->model.skeleton(), r.clip.frames);
     j["bvh_url"] = fmt::format("/api/synth/{}.bvh", id);
+    if (!held.empty()) j["holds"] = held;  // frames added after each key
     send_json(res, j);
     // The newest motion is the session's (a reload or a restart brings it back).
     s.set_last_motion(LastMotion{id, m->summary["id"].get<std::string>(), std::move(j), std::move(bvh)});
@@ -187,6 +193,20 @@ std::vector<double> key_segment_seconds(const json& kj) {
     if (i > 0) out.push_back(t[i] - t[i - 1]);
   }
   return out;
+}
+
+std::vector<double> key_holds(const json& kj) {
+  std::vector<double> out(kj.size(), 0.0);
+  bool any = false;
+  for (std::size_t i = 0; i < kj.size(); ++i) {
+    if (!kj[i].is_object() || !kj[i].contains("hold")) continue;
+    const json& v = kj[i]["hold"];
+    if (!v.is_number() || !(v.get<double>() >= 0 && v.get<double>() <= 10))
+      http_fail(400, "keys[{}].hold must be a number of seconds from 0 to 10", i);
+    out[i] = v.get<double>();
+    any = any || out[i] > 0;
+  }
+  return any ? out : std::vector<double>{};
 }
 
 // The generated motions' files: BVH as made, glTF made from it; either

@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <string>
 #include <thread>
 
@@ -85,9 +86,10 @@ TEST(MotionEdit, TheStudiosDownloadsTakeInOutAndInPlace) {
   EXPECT_EQ(c.Get(url + "?in_place=yes")->status, 400);
 }
 
-// The timeline's per-key times (issue 27 item 4): "time" on every key after
-// the first sets the second at which each is reached.
-TEST(MotionEdit, KeyTimesSetWhenEachKeyIsReached) {
+// The timeline's per-key times and holds (issue 27 item 4): "time" on every
+// key after the first sets the second at which each is reached; "hold" keeps
+// a key's pose still after it.
+TEST(MotionEdit, KeyTimesSetWhenEachKeyIsReachedAndHoldsKeepItsPose) {
   testing::ServerFixture f(testing::ServerFixture::options(64 << 20));
   auto c = f.client();
   ASSERT_EQ(c.Post("/api/clips?name=walk", read_file(testing::source_dir() / "samples" / "walk.bvh"), "text/plain")->status, 200);
@@ -113,6 +115,27 @@ TEST(MotionEdit, KeyTimesSetWhenEachKeyIsReached) {
     EXPECT_EQ(r->status, 400) << keys;
     EXPECT_NE(r->body.find(mentions), std::string::npos) << r->body;
   };
+  // A hold keeps a key's pose, the root included, still for its seconds.
+  const char* three = R"([{"spec": "frame:walk:0"}, {"spec": "frame:walk:15"}, {"spec": "frame:walk:-1"}])";
+  const json plain = json::parse(c.Post("/api/synth", std::string(R"({"keys": )") + three + "}", "application/json")->body);
+  json held_keys = json::parse(three);
+  held_keys[1]["hold"] = 0.5;
+  auto hr = c.Post("/api/synth", json{{"keys", held_keys}}.dump(), "application/json");
+  ASSERT_EQ(hr->status, 200) << hr->body;
+  const json held = json::parse(hr->body);
+  const double dt = held["frame_time"];
+  const int n = static_cast<int>(std::lround(0.5 / dt));
+  EXPECT_EQ(held["frames"].get<int>(), plain["frames"].get<int>() + n);
+  EXPECT_EQ(held["holds"], (json{0, n, 0}));
+  const int k1 = held["key_frames"][1], k2 = held["key_frames"][2];
+  EXPECT_EQ(k1, plain["key_frames"][1].get<int>());
+  EXPECT_EQ(k2, plain["key_frames"][2].get<int>() + n);
+  const std::vector<double> pos = held["positions"];
+  const std::size_t per = pos.size() / held["frames"].get<std::size_t>();
+  for (int f = k1 + 1; f <= k1 + n; ++f)
+    for (std::size_t i = 0; i < per; ++i)
+      ASSERT_EQ(pos[static_cast<std::size_t>(f) * per + i], pos[static_cast<std::size_t>(k1) * per + i]) << "frame " << f;
+  bad(R"([{"spec": "frame:walk:0"}, {"spec": "frame:walk:5", "hold": -1}])", "keys[1].hold");
   bad(R"([{"spec": "frame:walk:0"}, {"spec": "frame:walk:5", "time": 1}, {"spec": "frame:walk:9"}])", "keys[2]: no 'time'");
   bad(R"([{"spec": "frame:walk:0"}, {"spec": "frame:walk:5", "time": 2}, {"spec": "frame:walk:9", "time": 1}])", "later than");
   bad(R"([{"spec": "frame:walk:0", "time": 1}, {"spec": "frame:walk:5", "time": 2}])", "keys[0].time must be 0");

@@ -842,6 +842,17 @@ try {
     const m1 = await page.evaluate(() => ({ kf: window.studio.state.motion?.key_frames, dt: window.studio.state.motion?.frame_time, time: window.studio.state.keys[1]?.time }));
     check(m1.kf && Math.abs(m1.kf[1] * m1.dt - target * m0.dt) <= 2 * m0.dt && Math.abs(m1.time - target * m0.dt) < 1e-9,
       `dragging key 2's marker from frame ${m0.kf[1]} to ${target} makes the motion again with it at ${m1.kf?.[1]} (time ${m1.time?.toFixed(2)} s)`);
+    // A click on it: its time and hold; a hold keeps its pose still that long.
+    const h0 = await page.evaluate(() => ({ id: window.studio.state.motion.id, frames: window.studio.state.motion.frames, dt: window.studio.state.motion.frame_time }));
+    await page.click('#key-marks .key-mark:nth-child(2)', { force: true });
+    const popShown = !(await page.locator('#key-pop').isHidden());
+    await page.fill('#key-hold', '0.5');
+    await page.dispatchEvent('#key-hold', 'change');
+    await waitFor((id) => window.studio.state.motion && window.studio.state.motion.id !== id, h0.id, 60000).catch(() => {});
+    const h1 = await page.evaluate(() => ({ frames: window.studio.state.motion?.frames, holds: window.studio.state.motion?.holds, hold: window.studio.state.keys[1]?.hold }));
+    const n = Math.round(0.5 / h0.dt);
+    check(popShown && h1.hold === 0.5 && h1.frames === h0.frames + n && h1.holds?.[1] === n,
+      `a marker's hold field holds key 2 for 0.5 s: ${h0.frames} → ${h1.frames} frames (holds ${JSON.stringify(h1.holds)})`);
   }
 
   // ------------------------------------------- the dynamics: path and Continue

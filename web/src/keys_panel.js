@@ -33,7 +33,7 @@ export function mountKeysPanel() {
   $('generate').addEventListener('click', () => generateMotion({
     // An exact frame key goes as its spec: the captured frame itself.
     // With its time when the timeline set one (item 4).
-    keys: store.state.keys.map((k) => ({ ...(k.spec ? { spec: k.spec } : { x: k.x }), ...(k.time != null ? { time: k.time } : {}) })),
+    keys: store.state.keys.map((k) => ({ ...(k.spec ? { spec: k.spec } : { x: k.x }), ...(k.time != null ? { time: k.time } : {}), ...(k.hold ? { hold: k.hold } : {}) })),
     source: $('opt-source').value,
     path: $('opt-path').value,
     tempo: $('opt-tempo').value,
@@ -287,6 +287,18 @@ export function setKeyTimes(times) {
     if (i === 0) delete k.time;
     else k.time = times[i];
   });
+  store.notify('keys');
+  if (!$('generate').disabled) $('generate').click();
+}
+
+// A key's hold (item 4): its pose kept still for `seconds`, undoable; the
+// motion is made again at once.
+export function setKeyHold(k, seconds) {
+  const key = store.state.keys[k];
+  if (!key || (key.hold ?? 0) === seconds) return;
+  pushUndo();
+  if (seconds > 0) key.hold = seconds;
+  else delete key.hold;
   store.notify('keys');
   if (!$('generate').disabled) $('generate').click();
 }

@@ -3,7 +3,7 @@
 // chooser of the training clip to play.
 import { getJson } from './api.js';
 import { $, fmt, notifyError, typing } from './dom.js';
-import { setKeyTimes } from './keys_panel.js';
+import { setKeyHold, setKeyTimes } from './keys_panel.js';
 import { store } from './store.js';
 
 export function mountPlayer() {
@@ -40,6 +40,11 @@ export function mountPlayer() {
   store.subscribe(['motion'], renderKeyMarks);
   store.subscribe(['motion'], resetDownloadRange);
   for (const id of ['dl-in', 'dl-out', 'dl-inplace']) $(id).addEventListener('change', downloadLinks);
+  $('key-pop-close').addEventListener('click', () => ($('key-pop').hidden = true));
+  $('key-hold').addEventListener('change', () => {
+    const k = Number($('key-pop').dataset.key);
+    setKeyHold(k, Math.max(0, Math.min(10, Number($('key-hold').value) || 0)));
+  });
   store.subscribe(['model'], renderClipChooser);
 }
 
@@ -163,6 +168,7 @@ async function playTrainingClip(k) {
 function renderKeyMarks() {
   const box = $('key-marks');
   box.replaceChildren();
+  $('key-pop').hidden = true;
   const m = store.state.motion;
   if (!m || m.kind === 'clip' || !Array.isArray(m.key_frames) || m.frames < 2) return;
   m.key_frames.forEach((f, k) => {
@@ -177,6 +183,7 @@ function renderKeyMarks() {
       if (dragged) return;
       stopPlayback();
       setFrame(f);
+      openKeyPop(k);
     });
     if (k > 0) b.addEventListener('pointerdown', (e) => dragMark(e, b, k));
     box.appendChild(b);
@@ -246,4 +253,17 @@ function dragMark(e, b, k) {
   };
   b.addEventListener('pointermove', move);
   b.addEventListener('pointerup', up);
+}
+
+// A key's marker clicked: its time and its hold (keys_panel.js setKeyHold).
+function openKeyPop(k) {
+  const m = store.state.motion;
+  const key = store.state.keys[k];
+  if (!m || !key) return;
+  const pop = $('key-pop');
+  pop.dataset.key = String(k);
+  pop.style.left = `calc(8px + (100% - 16px) * ${m.key_frames[k] / Math.max(1, m.frames - 1)})`;
+  $('key-pop-what').textContent = `key ${k + 1} · ${fmt(m.key_frames[k] * m.frame_time, 2)} s`;
+  $('key-hold').value = String(key.hold ?? 0);
+  pop.hidden = false;
 }

@@ -84,7 +84,7 @@ function saveToServer(text) {
   }, 500);
 }
 
-const keysOut = (keys) => keys.map((k) => ({ x: k.x, model: k.model, ...(k.approx ? { approx: k.approx } : {}), ...(k.spec ? { spec: k.spec } : {}), ...(k.time != null ? { time: k.time } : {}) }));
+const keysOut = (keys) => keys.map((k) => ({ x: k.x, model: k.model, ...(k.approx ? { approx: k.approx } : {}), ...(k.spec ? { spec: k.spec } : {}), ...(k.time != null ? { time: k.time } : {}), ...(k.hold ? { hold: k.hold } : {}) }));
 
 function saveSession() {
   if (!ready) return;
