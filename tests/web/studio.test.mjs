@@ -905,6 +905,9 @@ try {
   const c1 = await page.evaluate(() => window.studio.state.frame);
   const vc2 = await viewerStats();
   check(c1 !== c0 && vc1.hash !== vc2.hash && vc2.figure > 0.002, `the clip plays (frame ${c0.toFixed(1)} -> ${c1.toFixed(1)}), the figure animates`);
+  // A floor shadow under the figure and the motion's trail on the floor.
+  const floor = await page.evaluate(() => window.studio.viewerFloor());
+  check(floor.shadow && floor.trail === clip.frames && floor.trailVisible, `a floor shadow and a trail of the clip's ${floor.trail} root positions in the 3-D view`);
   check(/training clip/.test(await page.textContent('#pose-caption')), `caption: "${await page.textContent('#pose-caption')}"`);
   await page.click('#play'); // pause
   const cp = await page.evaluate(() => window.studio.state.frame);

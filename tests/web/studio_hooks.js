@@ -69,6 +69,13 @@
       plot.zoomAt(p.x + p.w / 2, p.y + p.h / 2, f);
     },
     viewerRenderMs: () => stats.render.at(-1) ?? NaN,
+    // The floor shadow and the motion's trail in the 3-D view.
+    viewerFloor: () => ({
+      shadow: !!studio.viewer.shadow?.visible,
+      shadowAt: studio.viewer.shadow ? [studio.viewer.shadow.position.x, studio.viewer.shadow.position.z] : null,
+      trail: studio.viewer.trail ? studio.viewer.trail.geometry.attributes.position.count : 0,
+      trailVisible: !!studio.viewer.trail?.visible,
+    }),
     layoutCalls: () => layoutCalls,
     plotDrawMs: () => stats.plotDraw.slice(),
   };

@@ -21,6 +21,7 @@ export function mountPoseView() {
   store.subscribe(['maps'], showGhost);
   // The motion's frame shows whenever the cursor is on no plot.
   store.subscribe(['motion', 'frame', 'hover'], showMotionFrame);
+  store.subscribe(['motion'], showTrail);
   return viewer;
 }
 
@@ -46,6 +47,24 @@ function showMotionFrame() {
   viewer.setOrigin([p0[3 * root], p0[3 * root + 2]]);
   viewer.setPose(framePositions(f), { centre: false, root });
   $('pose-caption').textContent = m.kind === 'clip' ? `training clip ${m.name} (${m.source}) · frame ${f}` : `generated motion · frame ${f}`;
+}
+
+// The motion's root over the floor, from its first frame (the trail).
+function showTrail() {
+  const { motion: m, model } = store.state;
+  if (!m || !model || !m.positionsArr) {
+    viewer.setTrail(null);
+    return;
+  }
+  const J = m.J;
+  const r = model.root;
+  const a = m.positionsArr;
+  const xz = new Float32Array(m.frames * 2);
+  for (let f = 0; f < m.frames; f++) {
+    xz[2 * f] = a[(f * J + r) * 3] - a[r * 3];
+    xz[2 * f + 1] = a[(f * J + r) * 3 + 2] - a[r * 3 + 2];
+  }
+  viewer.setTrail(xz);
 }
 
 const requestPose = latestOnly(async ({ at, t0, keyboard = false }) => {

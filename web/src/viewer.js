@@ -144,6 +144,16 @@ export class Viewer {
     // A floor before any model is loaded (replaced to the skeleton's scale).
     this.grid = new THREE.GridHelper(8, 32, 0x4a525c, 0x262b31);
     this.scene.add(this.grid);
+    // A soft shadow under the figure's root, and the motion's root path on
+    // the floor (its trail): where the figure stands and where it goes.
+    this.shadow = new THREE.Mesh(
+      new THREE.CircleGeometry(1, 40),
+      new THREE.MeshBasicMaterial({ color: 0x000000, transparent: true, opacity: 0.38, depthWrite: false }),
+    );
+    this.shadow.rotation.x = -Math.PI / 2;
+    this.shadow.scale.setScalar(0.2);
+    this.scene.add(this.shadow);
+    this.trail = null;
     this.camera.position.set(2.2, 1.6, 3.8);
     this.controls.target.set(0, 0.6, 0);
     this.controls.update();
@@ -164,6 +174,9 @@ export class Viewer {
     this.grid = new THREE.GridHelper(extent, 32, 0x4a525c, 0x262b31);
     this.grid.position.y = sk.ground;
     this.scene.add(this.grid);
+    this.shadow.scale.setScalar(sk.size * 0.16);
+    this.shadow.position.y = sk.ground + sk.size * 0.002;
+    this.setTrail(null);
     this.camera.near = sk.size * 0.01;
     this.camera.far = sk.size * 100;
     this.camera.updateProjectionMatrix();
@@ -224,15 +237,47 @@ export class Viewer {
     const ry = typeof positions[0] === 'number' ? positions[3 * root + 1] : positions[root][1];
     if (centre) {
       this.figure.set(positions, [p[0], 0, p[1]]);
+      this.shadow.position.x = 0;
+      this.shadow.position.z = 0;
       this.followTo(0, 0);
       this.followHeight(null);
     } else {
       const o = this.origin ?? [0, 0];
       this.figure.set(positions, [o[0], 0, o[1]]);
+      this.shadow.position.x = p[0] - o[0];
+      this.shadow.position.z = p[1] - o[1];
       this.followTo(p[0] - o[0], p[1] - o[1]);
       this.followHeight(ry);
     }
+    // The trail belongs to the motion: a centred pose (a hover) hides it.
+    if (this.trail) this.trail.visible = !centre;
     this.lastPoseAt = performance.now();
+    this.invalidate();
+  }
+
+  // The motion's root path on the floor, relative to where it starts
+  // ([x0, z0, x1, z1, ...]); null removes it.  Dim, so it never reads as
+  // the figure.
+  setTrail(xz) {
+    if (this.trail) {
+      this.scene.remove(this.trail);
+      this.trail.geometry.dispose();
+      this.trail = null;
+    }
+    if (xz && xz.length >= 4) {
+      const y = (this.ground ?? 0) + (this.size ?? 1) * 0.003;
+      const n = xz.length / 2;
+      const arr = new Float32Array(n * 3);
+      for (let i = 0; i < n; i++) {
+        arr[3 * i] = xz[2 * i];
+        arr[3 * i + 1] = y;
+        arr[3 * i + 2] = xz[2 * i + 1];
+      }
+      const g = new THREE.BufferGeometry();
+      g.setAttribute('position', new THREE.BufferAttribute(arr, 3));
+      this.trail = new THREE.Line(g, new THREE.LineBasicMaterial({ color: 0x4f4420 }));
+      this.scene.add(this.trail);
+    }
     this.invalidate();
   }
 
