@@ -22,9 +22,7 @@ struct ExportArgs {
 };
 
 void run_export(const ExportArgs& a) {
-  std::string ext = std::filesystem::path(a.output).extension().string();
-  for (auto& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (!is_stdout_path(a.output) && ext != ".glb")
+  if (!is_stdout_path(a.output) && !is_glb_path(a.output))
     fail("-o {}: export writes binary glTF; name the file .glb", a.output);
   check_output_path(a.output);
   const motion::Clip clip = motion::read_bvh(a.input);

@@ -12,7 +12,9 @@
 
 #include "app/cli_options.h"
 #include "app/commands.h"
+#include "app/gltf_export.h"
 #include "app/map_args.h"
+#include "base/atomic_file.h"
 #include "base/error.h"
 #include "model/pose_model.h"
 #include "maps/parts.h"
@@ -188,7 +190,9 @@ void run_synth(const SynthArgs& a, bool frames_given) {
                                           key.description));
   }
   r.clip.name = std::filesystem::path(a.output).stem().string();
-  motion::write_bvh(a.output, r.clip);
+  // OUT.glb: binary glTF (posemap export's file), else BVH.
+  if (is_glb_path(a.output)) write_file_atomic(a.output, clip_to_glb(r.clip));
+  else motion::write_bvh(a.output, r.clip);
   if (!a.picture.empty()) synth::render_path_picture(model, r).write_png(a.picture);
   if (a.json) {
     nlohmann::json j = synth::synth_to_json(r, o);
@@ -209,7 +213,7 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--key", args->keys,
                   "Key point, in order (repeat; one with --continue): x:X,Y, frame:CLIP:INDEX, query:LABELS[@RANK] or pose:FILE.bvh:FRAME")
       ->required();
-  cmd->add_option("-o,--output", args->output, "BVH to write")->required();
+  cmd->add_option("-o,--output", args->output, "BVH to write (OUT.glb: binary glTF 2.0, as posemap export)")->required();
   cmd->add_option("--source", args->source,
                   "captured (the training clips' own frames along the path, at their captured timing and root motion, "
                   "jumps between clips blended; GP poses only where no captured frame is near) or model (the GP mean "

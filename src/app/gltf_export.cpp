@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
+#include <cctype>
 #include <cstdint>
 #include <cstring>
 #include <vector>
@@ -156,6 +157,12 @@ void put_u32(std::string& out, std::uint32_t v) {
 }
 
 }  // namespace
+
+bool is_glb_path(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  for (auto& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".glb";
+}
 
 std::string clip_to_glb(const motion::Clip& clip) {
   const auto& sk = clip.skeleton;

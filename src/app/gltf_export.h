@@ -24,4 +24,8 @@ namespace posemap::app {
 
 std::string clip_to_glb(const motion::Clip& clip);
 
+// True for a path ending in .glb (any case): commands that write a clip
+// (export, synth) write binary glTF there.
+bool is_glb_path(const std::filesystem::path& path);
+
 }  // namespace posemap::app

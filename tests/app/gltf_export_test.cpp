@@ -148,6 +148,32 @@ TEST(CliExport, GlbOfRealCapturesMatchesFk) {
   expect_matches_fk(testing::mocap_dir() / "misc" / "sprint.bvh");
 }
 
+// posemap synth ... -o OUT.glb writes the motion it would write as BVH, as glTF.
+TEST(CliExport, SynthWritesGlbWhenTheOutputSaysSo) {
+  char tmpl[] = "/tmp/posemap-synth-glb-XXXXXX";
+  const fs::path dir = ::mkdtemp(tmpl);
+  const std::string model = shq((dir / "m.json").string());
+  const auto t = run("train " + shq((testing::source_dir() / "samples" / "walk.bvh").string()) +
+                     " --every 3 --iterations 20 -o " + model);
+  ASSERT_EQ(t.code, 0) << t.output;
+  const std::string keys = " --key frame:walk:0 --key frame:walk:-1 -o ";
+  const auto b = run("synth " + model + keys + shq((dir / "m.bvh").string()));
+  ASSERT_EQ(b.code, 0) << b.output;
+  const auto g = run("synth " + model + keys + shq((dir / "m.glb").string()));
+  ASSERT_EQ(g.code, 0) << g.output;
+  const motion::Clip clip = motion::read_bvh(dir / "m.bvh");
+  const Glb glb(read_file(dir / "m.glb"));
+  const auto fk = motion::world_positions(clip);
+  const auto mine = glb_world_positions(glb, clip.skeleton.joints.size());
+  ASSERT_EQ(mine.size(), fk.size());
+  double worst = 0;
+  for (std::size_t f = 0; f < fk.size(); ++f)
+    for (std::size_t j = 0; j < fk[f].size(); ++j) worst = std::max(worst, (mine[f][j] - fk[f][j]).norm());
+  // The BVH is written with 6 decimals, the glTF from the doubles: within 1e-4 of the figure's size.
+  EXPECT_LT(worst, 1e-4 * motion::skeleton_size(clip.skeleton));
+  fs::remove_all(dir);
+}
+
 TEST(CliExport, RefusesAnOutputThatIsNotGlbAndAMissingInput) {
   const auto txt = run("export " + shq((testing::source_dir() / "samples" / "walk.bvh").string()) + " -o /tmp/posemap-x.txt");
   EXPECT_NE(txt.code, 0);
