@@ -67,3 +67,17 @@ def test_infer_new_equals_the_cli_project(cli, model_file):
 def test_infer_new_refuses_another_width(model):
     with pytest.raises(posemap.Error, match="57 column"):
         model.infer_new(np.zeros((4, 10)))
+
+
+def test_a_binary_model_is_a_numpy_archive(model, tmp_path):
+    # Model.save("*.npz") writes the binary form: numpy reads its arrays as
+    # they are, and posemap loads it back to the same model.
+    path = tmp_path / "model.npz"
+    model.save(str(path))
+    with np.load(path) as z:
+        names = set(z.files)
+        assert "model.json" in names
+        latent = [z[n] for n in names if n != "model.json" and z[n].shape == model.latent.shape]
+    assert any(np.array_equal(a, model.latent) for a in latent)
+    again = posemap.Model.load(str(path))
+    np.testing.assert_array_equal(again.latent, model.latent)

@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "base/error.h"
+#include "base/npz.h"
 #include "gp/projection.h"
 
 namespace posemap::gp {
@@ -57,6 +58,8 @@ void check_range(const Eigen::MatrixXd& m, const char* name, double bound) {
 Eigen::MatrixXd matrix_from_json(const nlohmann::json& j, const char* name, Eigen::Index rows,
                                  Eigen::Index cols) {
   const auto& v = field(j, name);
+  // A binary model (base/npz.h): the field names an array of the archive.
+  if (v.is_object() && npz::current_archive()) return npz::current_archive()->matrix(v, rows, cols, name);
   if (!v.is_array() || static_cast<Eigen::Index>(v.size()) != rows)
     fail("gp: field '{}' must be an array of {} rows", name, rows);
   // The shape first: the matrix is allocated only for numbers the file holds
@@ -79,6 +82,7 @@ Eigen::MatrixXd matrix_from_json(const nlohmann::json& j, const char* name, Eige
 }
 
 nlohmann::json rows_json(const Eigen::MatrixXd& m) {
+  if (npz::Writer* w = npz::current_writer()) return w->add(m);  // a binary model: the array beside the JSON
   nlohmann::json a = nlohmann::json::array();
   for (Eigen::Index i = 0; i < m.rows(); ++i) {
     nlohmann::json row = nlohmann::json::array();

@@ -1,6 +1,9 @@
 #include "gp/latent_gp.h"
 
+#include <algorithm>
+
 #include "base/error.h"
+#include "base/npz.h"
 #include "gp/sgplvm.h"
 #include "gp/sparse_sgplvm.h"
 #include "gp/train_estimate.h"
@@ -55,7 +58,9 @@ std::shared_ptr<const LatentGp> gp_from_json(const nlohmann::json& j) {
   if (D > kMaxFeatures) fail("gp: field 'features' is {}; at most {} is read", D, kMaxFeatures);
   if (N > 0 && D > 0 && q > 0) {
     const auto it = j.find("inducing");
-    const long long M = kind == "sparse" && it != j.end() && it->is_array() ? static_cast<long long>(it->size()) : 0;
+    const long long M = kind != "sparse" || it == j.end() ? 0
+                        : it->is_array()                  ? static_cast<long long>(it->size())
+                                                          : std::max(0LL, npz::Archive::reference_rows(*it));
     check_model_fits(kind == "sparse", N, D, q, M, available_memory_bytes());
   }
   if (kind == "dense") return std::make_shared<const Sgplvm>(Sgplvm::from_json(j));

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "base/error.h"
+#include "base/npz.h"
 #include "gp/gplvm_train.h"
 #include "gp/back_constraint.h"
 #include "gp/linalg.h"
@@ -219,8 +220,11 @@ SparseSgplvm SparseSgplvm::from_json(const nlohmann::json& j) {
   // The shared fields through the shared reader's checks.
   GplvmData d = GplvmData::from_json(j);
   auto it = j.find("inducing");
-  if (it == j.end() || !it->is_array() || it->empty()) fail("gp: field 'inducing' must be an array of rows");
-  const auto M = static_cast<Eigen::Index>(it->size());
+  // Rows as text, or an array of a binary model's archive (base/npz.h).
+  const long long rows = it == j.end() ? 0 : it->is_array() ? static_cast<long long>(it->size())
+                                                            : npz::Archive::reference_rows(*it);
+  if (rows < 1) fail("gp: field 'inducing' must be an array of rows");
+  const auto M = static_cast<Eigen::Index>(rows);
   if (M > d.latent.rows()) fail("gp: field 'inducing' has {} rows, more than the {} training rows", M, d.latent.rows());
   Eigen::MatrixXd Z = matrix_from_json(j, "inducing", M, d.latent.cols());
   if (!Z.allFinite()) fail("gp: field 'inducing' holds a number that is not finite");

@@ -7,6 +7,7 @@
 
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/npz.h"
 #include "base/json_fields.h"
 #include "base/parallel.h"
 #include "gp/gplvm_base.h"
@@ -213,9 +214,32 @@ std::string PoseModel::to_text() const {
   return j.dump() + "\n";
 }
 
-void PoseModel::save(const std::filesystem::path& path) const { write_file_atomic(path, to_text()); }
+bool PoseModel::is_binary_path(const std::filesystem::path& path) { return path.extension() == ".npz"; }
 
-PoseModel PoseModel::load(const std::filesystem::path& path) { return from_text(read_file(path), path.string()); }
+void PoseModel::save(const std::filesystem::path& path) const {
+  if (!is_binary_path(path)) {
+    write_file_atomic(path, to_text());
+    return;
+  }
+  // Binary (docs/model-format.md, "Binary"): the same document, its large
+  // matrices as arrays of the archive.
+  npz::Writer arrays;
+  std::string text;
+  {
+    npz::UseWriter use(arrays);
+    text = to_text();
+  }
+  arrays.write(path, kBinaryDocument, text);
+}
+
+PoseModel PoseModel::load(const std::filesystem::path& path) {
+  if (!is_stdout_path(path) && npz::Archive::looks_like_npz(path)) {
+    const npz::Archive archive(path);
+    npz::UseArchive use(archive);
+    return from_text(archive.text(kBinaryDocument), path.string());
+  }
+  return from_text(read_file(path), path.string());
+}
 
 PoseModel PoseModel::from_text(const std::string& text, const std::string& name) {
   json j;

@@ -97,8 +97,13 @@ class PoseModel {
   const motion::PositionRanges& training_position_ranges() const;
 
   // One file: JSON, tagged "posemap-model", versioned, full precision.
-  void save(const std::filesystem::path& path) const;  // atomic
-  static PoseModel load(const std::filesystem::path& path);  // throws Error naming the file and field
+  // Atomic.  A path ending in .npz is written binary (docs/model-format.md,
+  // "Binary": a NumPy archive of the large arrays and the JSON document);
+  // any other as JSON text.
+  void save(const std::filesystem::path& path) const;
+  // Either form, told by its first bytes; throws Error naming the file and field.
+  static PoseModel load(const std::filesystem::path& path);
+  static bool is_binary_path(const std::filesystem::path& path);
   // The same document as text (the studio's upload and download); `name`
   // is what error messages call it.
   std::string to_text() const;
@@ -144,6 +149,8 @@ TrajectoryTears trajectory_tears(const PoseModel& model);
 
 // The model file's format tag and the newest version this build reads.
 inline constexpr const char* kModelFormat = "posemap-model";
+// The JSON document's entry in a binary model.
+inline constexpr const char* kBinaryDocument = "model.json";
 // 1: the dense GP; 2: adds the sparse GP (gp.kind "sparse", gp.inducing);
 // 3: adds the GPDM dynamics (gp.dynamics).
 inline constexpr int kModelVersion = 3;

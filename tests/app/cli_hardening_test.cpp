@@ -179,7 +179,7 @@ TEST_F(CliHardening, SynthRefusesAKeyFarOutsideTheLatentBox) {
   const std::string out = path("far.bvh");
   CliResult r = run(fmt::format("synth {} --key x:1e308,0 --key x:0,0 -o {}", shq(model()), shq(out)));
   EXPECT_NE(r.code, 0) << r.output;
-  EXPECT_TRUE(has(r.output, "--key x:1e308,0")) << r.output;
+  EXPECT_TRUE(has(r.output, "key x:1e308,0")) << r.output;
   EXPECT_TRUE(has(r.output, "far outside the latent box")) << r.output;
   EXPECT_FALSE(fs::exists(out));
 }

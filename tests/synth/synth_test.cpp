@@ -57,6 +57,7 @@ TEST(Synth, LinearPathPassesThroughItsKeysPaperEncoding) {
   auto keys = keys_of(model, {"frame:131_01:0", "frame:131_03:20", "x:0.1,-0.2", "frame:131_01:-1"});
   SynthOptions o;
   o.source = Source::Model;  // the paper's f(x) synthesis
+  o.path = PathKind::Linear;  // the paper's straight segments
   o.frames_per_segment = 12;
   o.exact_timing = true;  // the paper's fixed frames per segment
   o.foot_lock = false;
