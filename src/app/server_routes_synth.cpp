@@ -9,19 +9,6 @@
 
 namespace posemap::app::studio {
 
-namespace {
-
-// Keys far outside the latent box decode to extrapolated poses that no
-// clip holds (and a key at 1e6 to the mean pose with h = −∞).
-void check_key_inside(const maps::LatentBox& b, const Eigen::Vector2d& x, const std::string& what) {
-  const double wx = b.x1 - b.x0, wy = b.y1 - b.y0;
-  if (x[0] < b.x0 - wx || x[0] > b.x1 + wx || x[1] < b.y0 - wy || x[1] > b.y1 + wy)
-    http_fail(400, "{} = ({:.4g}, {:.4g}) is far outside the latent box [{:.4g}, {:.4g}] x [{:.4g}, {:.4g}] "
-                   "(at most one box width beyond it)", what, x[0], x[1], b.x0, b.x1, b.y0, b.y1);
-}
-
-}  // namespace
-
 void add_synth_file_routes(HttpServer& http, Session& s);
 // The seconds of each segment from the keys' "time" (the timeline's), or
 // none when no key has one.
@@ -62,7 +49,7 @@ void add_synth_routes(HttpServer& http, Session& s) {
       const std::string what = fmt::format("keys[{}]", i);
       if (k.is_object() && k.contains("x")) {
         const Eigen::Vector2d x = latent_point(k["x"], what + ".x");
-        check_key_inside(m->box, x, what);
+        synth::check_key_near_box(m->box, x, what);
         synth::KeySpec key;
         key.kind = synth::KeySpec::Kind::Latent;
         key.x = x;
