@@ -162,7 +162,8 @@ void open_inputs(StudioServer& server, const ServeOptions& o, const std::filesys
                          "next change)\n", printable(state_dir.string()), e.what());
     }
   }
-  if (!o.project.empty()) server.open_project_text(read_file(o.project), o.project);
+  if (!o.project.empty())
+    fmt::print("opened {} from {}\n", server.open_project_text(read_file(o.project), o.project), printable(o.project));
   if (!models.empty()) {
     server.set_model(model::PoseModel::load(models[0]), std::filesystem::path(models[0]).stem().string());
   }

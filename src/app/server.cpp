@@ -152,10 +152,15 @@ StudioServer::~StudioServer() { stop(); }
 
 void StudioServer::set_model(model::PoseModel model, std::string name) { impl_->session.set_model(std::move(model), std::move(name)); }
 std::string StudioServer::restore_state(bool with_model) { return impl_->session.restore_state(with_model); }
-void StudioServer::open_project_text(const std::string& text, const std::string& name) {
+std::string StudioServer::open_project_text(const std::string& text, const std::string& name) {
   const Project p = project_from_text(text, name);
   if (p.model_text.empty()) fail("{}: the project holds no model (field 'model' is null)", name);
   impl_->session.open_project(p, true);
+  std::string out = fmt::format("the model '{}'", p.model_name);
+  if (p.session.is_object()) out += fmt::format(", the session ({} keys)", p.session.contains("keys") ? p.session["keys"].size() : 0);
+  std::lock_guard lock(impl_->session.state_mutex);
+  if (const auto& lm = impl_->session.last_motion) out += fmt::format(" and the motion ({} frames)", lm->doc.value("frames", 0));
+  return out;
 }
 void StudioServer::add_clip(motion::Clip clip) { impl_->session.add_clip(std::move(clip)); }
 void StudioServer::add_sample_clips() {

@@ -51,8 +51,9 @@ class StudioServer {
   // current.  Returns what was restored, in words ("" for nothing); throws
   // Error naming a file that cannot be read.
   std::string restore_state(bool with_model);
-  // Opens a project file's parts (serve --project), autosaved as they come.
-  void open_project_text(const std::string& text, const std::string& name);
+  // Opens a project file's parts (serve --project), autosaved as they come;
+  // returns what it held, in words.
+  std::string open_project_text(const std::string& text, const std::string& name);
 
   // Binds the socket; returns the bound port.  Throws Error when it cannot.
   int bind();
