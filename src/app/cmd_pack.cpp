@@ -58,7 +58,8 @@ void run_pack(const PackArgs& a) {
   if (fs::is_directory(a.input)) {
     p = read_project_folder(a.input);
   } else {
-    p.model_text = read_file(a.input);
+    // Any model file a command reads (the JSON document or a .npz archive).
+    p.model_text = model::PoseModel::load(a.input).to_text();
     p.model_name = fs::path(a.input).stem().string();
   }
   canonical_model(p, a.input);
@@ -94,7 +95,7 @@ void add_pack_commands(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "pack", "Write a project file (the studio's Save project) from a model file, or from a folder of a project's "
               "parts (posemap unpack's output, or posemap serve's state folder)");
-  cmd->add_option("input", pack->input, "MODEL file, or a folder holding model.posemap.json [session.json] [motion.json motion.bvh]")
+  cmd->add_option("input", pack->input, "MODEL file (.json or .npz), or a folder holding model.posemap.json [session.json] [motion.json motion.bvh]")
       ->required();
   cmd->add_option("-o,--output", pack->output, "Project file to write (.posemap)")->required();
   cmd->add_option("--name", pack->name, "The model's name in the studio (default: the file's or the session's)");
