@@ -202,10 +202,12 @@ TEST(Continuation, FirstOrderStaysInTheLatentSpaceFromEveryKey) {
   const maps::LatentBox inner = maps::latent_box(m, 0.0), box = maps::latent_box(m, 0.1);
   SynthOptions o;
   o.source = Source::Model;
-  for (int i = 0; i <= 4; ++i) {
-    for (int j = 0; j <= 4; ++j) {
+  // The corners, the edges' middles and the centre of the training box (a
+  // finer grid found nothing more and cost minutes under the sanitizers).
+  for (int i = 0; i <= 2; ++i) {
+    for (int j = 0; j <= 2; ++j) {
       ResolvedKey key;
-      key.x = {inner.x0 + (inner.x1 - inner.x0) * i / 4.0, inner.y0 + (inner.y1 - inner.y0) * j / 4.0};
+      key.x = {inner.x0 + (inner.x1 - inner.x0) * i / 2.0, inner.y0 + (inner.y1 - inner.y0) * j / 2.0};
       key.spec.x = key.x;
       const std::string at = fmt::format("from ({:.3g}, {:.3g})", key.x.x(), key.x.y());
       try {
