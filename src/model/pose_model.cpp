@@ -8,6 +8,7 @@
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/npz.h"
+#include "gp/train_estimate.h"
 #include "base/json_fields.h"
 #include "base/parallel.h"
 #include "gp/gplvm_base.h"
@@ -238,6 +239,16 @@ PoseModel PoseModel::load(const std::filesystem::path& path) {
     npz::UseArchive use(archive);
     return from_text(archive.text(kBinaryDocument), path.string());
   }
+  // The parsed document holds each number as a 16-byte value in a vector:
+  // about as many bytes as the text, with the text itself beside it.  A file
+  // that cannot be parsed in the memory left is refused before it is read.
+  std::error_code ec;
+  const double bytes = is_stdout_path(path) ? 0.0 : static_cast<double>(std::filesystem::file_size(path, ec));
+  const double available = static_cast<double>(gp::available_memory_bytes());
+  if (!ec && available > 0 && 2.5 * bytes > available)
+    fail("{}: reading this {:.2f} GiB model file needs about {:.2f} GiB, more than the {:.2f} GiB this process has "
+         "available (memory, its cgroup or ulimit -v); save the model binary (a .npz name), which loads in place",
+         path.string(), bytes / 1073741824.0, 2.5 * bytes / 1073741824.0, available / 1073741824.0);
   return from_text(read_file(path), path.string());
 }
 
