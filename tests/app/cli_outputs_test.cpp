@@ -238,9 +238,11 @@ TEST_F(CliOutputs, MapsKilledMidwayLeavesTheDestinationAsItWas) {
   EXPECT_NE(after.at("maps.json"), before.at("maps.json"));
 }
 
+// The signal tests train without back-constraints: with them the small walk
+// can converge ("no-progress") before the signal comes.
 TEST_F(CliOutputs, SigtermEndsTrainWithTheModelSoFarAndResumeGoesOn) {
   const std::string out = path("long.json");
-  pid_t pid = spawn({"train", walk(), "-o", out, "--every", "2", "--iterations", "100000", "--checkpoint", "0.05"},
+  pid_t pid = spawn({"train", walk(), "-o", out, "--every", "2", "--no-back-constraints", "--iterations", "100000", "--checkpoint", "0.05"},
                     path("train.log"));
   // A checkpoint on disk shows training is under way.
   ASSERT_TRUE(wait_for([&] { return fs::exists(out); })) << read_file(path("train.log"));
@@ -301,7 +303,7 @@ TEST_F(CliOutputs, SparseTrainingCheckpointsStopsOnSigtermAndResumes) {
 
 TEST_F(CliOutputs, AKilledTrainingResumesFromItsLastCheckpoint) {
   const std::string out = path("killed.json");
-  pid_t pid = spawn({"train", walk(), "-o", out, "--iterations", "100000", "--checkpoint", "0.05"},
+  pid_t pid = spawn({"train", walk(), "-o", out, "--no-back-constraints", "--iterations", "100000", "--checkpoint", "0.05"},
                     path("killed.log"));
   ASSERT_TRUE(wait_for([&] { return fs::exists(out); })) << read_file(path("killed.log"));
   ::kill(pid, SIGKILL);
@@ -419,7 +421,7 @@ TEST_F(CliOutputs, TrainStoppedBySignalWritesItsModelAndEndsAsStopped) {
   for (int sig : {SIGHUP, SIGTERM, SIGINT}) {
     SCOPED_TRACE(strsignal(sig));
     const std::string out = path(fmt::format("signal{}.json", sig)), log = path(fmt::format("signal{}.log", sig));
-    pid_t pid = spawn({"train", walk(), "-o", out, "--every", "2", "--iterations", "100000"}, log);
+    pid_t pid = spawn({"train", walk(), "-o", out, "--every", "2", "--no-back-constraints", "--iterations", "100000"}, log);
     ASSERT_TRUE(wait_for([&] { return has(log_of(log), "objective"); })) << log_of(log);  // progress
     ::kill(pid, sig);
     const int status = wait_status(pid);
@@ -438,7 +440,7 @@ TEST_F(CliOutputs, AFailedCheckpointWarnsAndAFailedSaveIsRescued) {
   const std::string out = path("ck.json"), log = path("ck.log");
   const fs::path tmp = dir_ / "tmpdir";
   fs::create_directories(tmp);
-  pid_t pid = spawn({"train", walk(), "-o", out, "--every", "2", "--iterations", "100000", "--checkpoint", "0.05"},
+  pid_t pid = spawn({"train", walk(), "-o", out, "--every", "2", "--no-back-constraints", "--iterations", "100000", "--checkpoint", "0.05"},
                     log, tmp.string());
   ASSERT_TRUE(wait_for([&] { return fs::exists(out); })) << read_file(log);
   auto make_folder = [&] {  // -o becomes a folder, which no write may replace
