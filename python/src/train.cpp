@@ -189,16 +189,18 @@ void bind_train(py::module_& m) {
   m.def(
       "train",
       [](const py::handle& data, const std::string& model, int inducing, const std::string& encoding,
-         bool back_constraints, const std::string& dynamics, int iterations, int latent_dim, bool plain,
+         std::optional<bool> back_constraints, const std::string& dynamics, int iterations, int latent_dim, bool plain,
          const std::string& optimizer, const std::string& scales, bool balanced, int every, int threads,
          const py::object& callback) {
-        TrainArgs a{model, inducing, encoding, back_constraints, dynamics, balanced, iterations,
+        // Unset: on for clips, off for a matrix or the plain GPLVM (as the CLI).
+        const bool bc = back_constraints.value_or(model::default_back_constraints(is_clips(data), plain));
+        TrainArgs a{model, inducing, encoding, bc, dynamics, balanced, iterations,
                     latent_dim, plain, optimizer, scales, every, threads};
         return train(data, a, callback);
       },
       py::arg("data"), py::kw_only(), py::arg("model") = "auto", py::arg("inducing") = gp::kDefaultInducing,
       py::arg("encoding") = motion::encoding_name(model::kDefaultEncoding),
-      py::arg("back_constraints") = model::kDefaultBackConstraints, py::arg("dynamics") = "none",
+      py::arg("back_constraints") = py::none(), py::arg("dynamics") = "none",
       py::arg("iterations") = model::kDefaultIterations, py::arg("latent_dim") = model::kDefaultLatentDim, py::arg("plain") = false,
       py::arg("optimizer") = "auto", py::arg("scales") = "joint", py::arg("balanced") = false, py::arg("every") = 1,
       py::arg("threads") = 0, py::arg("callback") = py::none(),
@@ -208,7 +210,8 @@ data: a Clip or a list of Clips on one skeleton (retargeted as the CLI does), or
   2-D array (rows x features; a matrix model, as `posemap train --matrix`).
 model: 'auto' (sparse above 1000 rows unless dynamics), 'dense' or 'sparse';
   inducing: M of the sparse model.  encoding: 'continuous' or 'paper'.
-back_constraints, dynamics ('none', '1', '2'), balanced, plain, scales
+back_constraints (default: on for clips, off for a matrix or plain=True),
+  dynamics ('none', '1', '2'), balanced, plain, scales
   ('joint', 'profile'), optimizer ('auto', 'scg', 'lbfgs'), iterations,
   latent_dim, every (keep every K-th frame), threads (0: by size).
 callback(iteration, objective): called after every iteration; return False to

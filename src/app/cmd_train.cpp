@@ -399,6 +399,8 @@ void run_train(const TrainArgs& given) {
   TrainArgs args = given;
   std::optional<model::PoseModel> resumed = load_resume(args);
   if (resumed) resume_as_trained(args, *resumed);
+  else if (!args.back_constraints_given)
+    args.back_constraints = model::default_back_constraints(args.matrix.empty(), args.plain);
 
   gp::SgplvmOptions options;
   options.dynamics = gp::parse_dynamics(args.dynamics);
@@ -507,7 +509,8 @@ void add_train_command(CLI::App& app) {
   auto* bc = cmd->add_flag("--back-constraints,!--no-back-constraints", args->back_constraints,
                            fmt::format("Train with X a smooth function of the data (x_i = sum_j a_j k(y_i, y_j); the "
                                        "sparse model: over M frames spread through the data), so clips' "
-                                       "trajectories do not tear (default: {}; --resume: as the model was trained)",
+                                       "trajectories do not tear (default: {} for BVH clips, off for --matrix and --plain; "
+                                       "--resume: as the model was trained)",
                                        model::kDefaultBackConstraints ? "on" : "off"));
   cmd->add_option("--dynamics", args->dynamics,
                   "GPDM dynamics on each clip's latent trajectory: none, 1 (x_t from x_t-1) or 2 (from x_t-1 and "

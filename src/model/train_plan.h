@@ -25,6 +25,12 @@ inline constexpr int kDefaultLatentDim = 2;
 // 120 Hz SFU jump gave a latent space no path could use), and the paper's
 // two queries on the samples answer only with them (the demo).
 inline constexpr bool kDefaultBackConstraints = true;
+// The default for a run: on for motion clips; a plain matrix (`--matrix`)
+// and the plain GPLVM (`--plain`, as GPy and GPc train it) keep the model
+// their peers train, without them.
+inline bool default_back_constraints(bool motion_clips, bool plain) {
+  return kDefaultBackConstraints && motion_clips && !plain;
+}
 
 // What a run asks for.
 struct TrainRequest {
