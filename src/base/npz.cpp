@@ -228,6 +228,7 @@ Archive::Archive(const std::filesystem::path& path) : path_(path.string()) {
     for (std::size_t e = 0; e + 4 <= extra_len;) {  // the ZIP64 field: sizes and offset
       const unsigned char* x = c + 46 + name_len + e;
       const std::size_t tag = get(x, 2), len = get(x + 2, 2);
+      if (len > extra_len - e - 4) fail("{}: damaged central directory entry {}", path_, i);  // past its extra field
       if (tag == 1) {
         std::size_t k = 4;
         if (size == 0xFFFFFFFFu && k + 8 <= 4 + len) size = get(x + k, 8), k += 8;
