@@ -198,16 +198,18 @@ std::vector<double> key_holds(const json& kj) {
 
 // The generated motions' files: BVH as made, glTF made from it; either
 // trimmed or in place when asked.
+// The BVH of generated motion `id`, or 404.
+static std::string stored_bvh(Session& s, int id) {
+  std::lock_guard lock(s.state_mutex);
+  auto it = s.synth_bvh.find(id);
+  if (it == s.synth_bvh.end()) http_fail(404, "no generated motion {} (only the newest 16 are kept)", id);
+  return it->second;
+}
+
 void add_synth_file_routes(HttpServer& http, Session& s) {
   http.Get(R"(/api/synth/(\d{1,9})\.bvh)", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     const int id = std::stoi(req.matches[1]);
-    std::string text;
-    {
-      std::lock_guard lock(s.state_mutex);
-      auto it = s.synth_bvh.find(id);
-      if (it == s.synth_bvh.end()) http_fail(404, "no generated motion {} (only the newest 16 are kept)", id);
-      text = it->second;
-    }
+    std::string text = stored_bvh(s, id);
     if (wants_edit(req)) text = motion::format_bvh(download_clip(s, req, text, id));
     res.set_header("Content-Disposition", fmt::format("attachment; filename=\"motion-{}.bvh\"", id));
     res.set_content(text, "text/plain; charset=utf-8");
@@ -215,13 +217,7 @@ void add_synth_file_routes(HttpServer& http, Session& s) {
   // The same motion as binary glTF (gltf_export.h), made from its BVH.
   http.Get(R"(/api/synth/(\d{1,9})\.glb)", guarded([&s](const httplib::Request& req, httplib::Response& res) {
     const int id = std::stoi(req.matches[1]);
-    std::string text;
-    {
-      std::lock_guard lock(s.state_mutex);
-      auto it = s.synth_bvh.find(id);
-      if (it == s.synth_bvh.end()) http_fail(404, "no generated motion {} (only the newest 16 are kept)", id);
-      text = it->second;
-    }
+    std::string text = stored_bvh(s, id);
     const std::string glb = clip_to_glb(download_clip(s, req, text, id));
     res.set_header("Content-Disposition", fmt::format("attachment; filename=\"motion-{}.glb\"", id));
     res.set_content(glb, "model/gltf-binary");
