@@ -14,6 +14,7 @@
 #include <mutex>
 #include <optional>
 #include <thread>
+#include <tuple>
 
 #include "base/error.h"
 #include "base/npz.h"
@@ -73,11 +74,29 @@ SparseSgplvm SparseSgplvm::initialise(const Eigen::MatrixXd& data, const SgplvmO
 
 SparseSgplvm::SparseSgplvm(GplvmData parts, Eigen::MatrixXd inducing, double jitter)
     : GplvmBase(std::move(parts)), Z_(std::move(inducing)), eps_(jitter) {
+  check_parts();
+  refresh();
+}
+
+SparseSgplvm::SparseSgplvm(GplvmData parts, Eigen::MatrixXd inducing, double jitter, Caches caches)
+    : GplvmBase(std::move(parts)), Z_(std::move(inducing)), eps_(jitter) {
+  check_parts();
+  const Eigen::Index M = Z_.rows();
+  if (caches.weights.rows() != M || caches.weights.cols() != features() || caches.variance_factor.rows() != M ||
+      caches.variance_factor.cols() != M)
+    fail("the model's prediction caches are {}×{} and {}×{}; its {} inducing inputs and {} features need {}×{} and {}×{}",
+         caches.weights.rows(), caches.weights.cols(), caches.variance_factor.rows(), caches.variance_factor.cols(),
+         M, features(), M, features(), M, M);
+  C_ = std::move(caches.weights);
+  F_ = std::move(caches.variance_factor);
+  derive_from_factor();
+}
+
+void SparseSgplvm::check_parts() const {
   if (Z_.cols() != X_.cols() || Z_.rows() < 1 || Z_.rows() > X_.rows())
     fail("the model's parts disagree in size (data {}×{}, mean {}, scales {}, latent {}×{}, inducing {}×{})",
          Y_.rows(), Y_.cols(), mean_.size(), log_w_.size(), X_.rows(), X_.cols(), Z_.rows(), Z_.cols());
   if (!(eps_ >= 0) || !std::isfinite(eps_)) fail("the inducing jitter must be a number ≥ 0");
-  refresh();
 }
 
 SparseSgplvm::SparseSgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent,
@@ -129,13 +148,18 @@ void SparseSgplvm::refresh() {
   Eigen::VectorXd lam = eig.eigenvalues().cwiseMax(0.0);
   Eigen::VectorXd s = (beta * lam.array() / (1.0 + beta * lam.array())).sqrt();
   F_ = s.asDiagonal() * eig.eigenvectors().transpose() * Li;
+  derive_from_factor();
+  // C = β S⁻¹ Φ = β L⁻ᵀ V diag(1/(1+βλ)) Vᵀ L⁻¹ Φ.
+  Eigen::VectorXd inv = (1.0 / (1.0 + beta * lam.array())).matrix();
+  C_ = beta * (Li.transpose() * (eig.eigenvectors() * (inv.asDiagonal() * (eig.eigenvectors().transpose() * (Li * Phi)))));
+}
+
+void SparseSgplvm::derive_from_factor() {
+  BlasOneThread blas;
   P_ = F_.transpose() * F_;
   // F = QU (U upper) gives P = UᵀU: R = Uᵀ.
   R_ = Eigen::HouseholderQR<Eigen::MatrixXd>(F_).matrixQR().triangularView<Eigen::Upper>().toDenseMatrix().transpose();
   p_norm_ = F_.squaredNorm();
-  // C = β S⁻¹ Φ = β L⁻ᵀ V diag(1/(1+βλ)) Vᵀ L⁻¹ Φ.
-  Eigen::VectorXd inv = (1.0 / (1.0 + beta * lam.array())).matrix();
-  C_ = beta * (Li.transpose() * (eig.eigenvectors() * (inv.asDiagonal() * (eig.eigenvectors().transpose() * (Li * Phi)))));
 }
 
 double SparseSgplvm::objective(int threads) const {
@@ -213,6 +237,10 @@ nlohmann::json SparseSgplvm::to_json() const {
   j["kind"] = "sparse";
   j["inducing"] = rows_json(Z_);
   j["inducing_jitter"] = eps_;
+  // A binary model also stores the prediction's caches, so that loading it
+  // costs its arrays' copy, not a pass over the rows (docs/model-format.md).
+  if (npz::current_writer())
+    j["predictive"] = {{"weights", rows_json(C_)}, {"variance_factor", rows_json(F_)}};
   return j;
 }
 
@@ -234,7 +262,23 @@ SparseSgplvm SparseSgplvm::from_json(const nlohmann::json& j) {
   const double jitter = jt->get<double>();
   if (!std::isfinite(jitter) || jitter < 0 || jitter > 1)
     fail("gp: field 'inducing_jitter' is {}; expected a number from 0 to 1", jitter);
-  return SparseSgplvm(std::move(d), std::move(Z), jt->get<double>());
+  auto pt = j.find("predictive");
+  if (pt == j.end()) return SparseSgplvm(std::move(d), std::move(Z), jitter);
+  if (!pt->is_object()) fail("gp: field 'predictive' must be an object of 'weights' and 'variance_factor'");
+  // Read whole, not trusted for size: each is checked against M and D.
+  Caches c;
+  for (auto [name, out, cols] : {std::tuple{"weights", &c.weights, d.centred.cols()},
+                                 std::tuple{"variance_factor", &c.variance_factor, M}}) {
+    const std::string field = std::string("predictive.") + name;
+    if (!pt->contains(name)) fail("gp: missing field '{}'", field);
+    try {
+      *out = matrix_from_json(*pt, name, M, cols);
+    } catch (const Error& e) {
+      fail("gp: field 'predictive': {}", e.what());
+    }
+    if (!out->allFinite()) fail("gp: field '{}' holds a number that is not finite", field);
+  }
+  return SparseSgplvm(std::move(d), std::move(Z), jitter, std::move(c));
 }
 
 }  // namespace posemap::gp

@@ -103,6 +103,13 @@ class SparseSgplvm final : public GplvmBase {
   static SparseSgplvm initialise(const Eigen::MatrixXd& data, const SgplvmOptions& options,
                                  const SparseOptions& sparse);
   SparseSgplvm(GplvmData parts, Eigen::MatrixXd inducing, double jitter);
+  // The prediction's caches as a binary model stores them (C = β S⁻¹ K_uf Y,
+  // M × D, and F with P = FᵀF, M × M; docs/model-format.md, "Binary"): taken
+  // as they are, so that loading does not pass over the N rows.
+  struct Caches {
+    Eigen::MatrixXd weights, variance_factor;
+  };
+  SparseSgplvm(GplvmData parts, Eigen::MatrixXd inducing, double jitter, Caches caches);
   SparseSgplvm(Eigen::VectorXd mean, Eigen::MatrixXd centred, Eigen::MatrixXd latent,
                Eigen::MatrixXd inducing, double log_alpha, double log_beta, double log_gamma,
                Eigen::VectorXd log_scales, bool plain, ScaleMode scales, std::vector<int> active_columns,
@@ -129,7 +136,10 @@ class SparseSgplvm final : public GplvmBase {
   SparseSgplvmObjective objective_function(int threads = 1, WarningSink warn = default_warning) const;
 
  private:
+  void check_parts() const;
   void refresh();
+  // P, R and ‖F‖² from F (refresh, and a model loaded with its caches).
+  void derive_from_factor();
   // The inducing inputs follow X in the parameter vector.
   const Eigen::MatrixXd* inducing_parameters() const override { return &Z_; }
   void adopt_parameters(const Eigen::VectorXd& p, Eigen::Index inducing_at, Eigen::Index trailing_at) override;
