@@ -485,7 +485,7 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("-o,--output", args->output, "Model file to write (JSON)")->required();
   cmd->add_option("--matrix", args->matrix,
                   "Train on a numeric matrix instead (whitespace- or comma-separated, one row per point; read in "
-                  "blocks, its memory estimated from its first rows and size)");
+                  "blocks, its memory estimated from its first rows and size), or a NumPy .npy file (2-D float64)");
   cmd->add_option("--every", args->every, "Keep every K-th frame");
   cmd->add_option("--frames", args->frames, "CLIP:A:B frame range of one clip (name or 1-based number; repeatable)");
   cmd->add_option("--encoding", args->encoding, "Feature encoding: continuous (exponential maps, root height and planar velocity; the default) or paper (every channel as in the file, eq. (1)-(2))")->capture_default_str();

@@ -17,6 +17,7 @@
 #include "app/cli_options.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
+#include "base/npy.h"
 #include "motion/clip_folder.h"
 
 namespace posemap::app {
@@ -56,6 +57,11 @@ bool parse_row(std::string& line, const std::string& path, long long line_no, st
 }  // namespace
 
 Eigen::MatrixXd read_matrix(const std::string& path, const std::function<void(long long, long long)>& check) {
+  // NumPy's binary form, told by its first bytes (base/npy.h); a .npy name
+  // without them is refused rather than read as text.
+  if (npy::looks_like_npy(path)) return npy::read_matrix(path, check);
+  if (std::filesystem::path(path).extension() == ".npy" && std::filesystem::is_regular_file(path))
+    fail("{}: not a .npy file (it does not start with \\x93NUMPY); --matrix reads numpy.save's files or text", path);
   std::uintmax_t size = 0;
   const int fd = open_input(path, size);
   std::vector<double> values, row;  // row-major

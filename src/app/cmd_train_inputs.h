@@ -18,6 +18,8 @@ namespace posemap::app {
 // whole: once its first rows are read, `check(rows, cols)` is called with
 // the rows the file's size implies (it throws Error when training them would
 // not fit), before the rest is read.  Throws Error naming the file and line.
+// A NumPy .npy file (2-D float64, C or Fortran order; base/npy.h) is read
+// as such, told by its first bytes, its rows checked from its header.
 Eigen::MatrixXd read_matrix(const std::string& path, const std::function<void(long long, long long)>& check);
 
 // The inputs: BVH files, and every .bvh under a folder (recursively, in path

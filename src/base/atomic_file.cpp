@@ -265,7 +265,7 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
   }
 }
 
-int open_input(const std::filesystem::path& path, std::uintmax_t& size) {
+int open_input(const std::filesystem::path& path, std::uintmax_t& size, std::uintmax_t max_bytes) {
   // O_NONBLOCK: opening a FIFO must not wait for a writer; it is refused below.
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) fail("cannot open {}: {}", path.string(), std::strerror(errno));
@@ -283,9 +283,9 @@ int open_input(const std::filesystem::path& path, std::uintmax_t& size) {
     ::close(fd);
     fail("{}: is {}; posemap reads regular files only", path.string(), kind_of(st.st_mode));
   }
-  if (static_cast<std::uintmax_t>(st.st_size) > kMaxInputBytes) {
+  if (static_cast<std::uintmax_t>(st.st_size) > max_bytes) {
     ::close(fd);
-    fail("{}: {} bytes; posemap reads files of at most {} bytes (1 GiB)", path.string(), st.st_size, kMaxInputBytes);
+    fail("{}: {} bytes; posemap reads files of at most {} bytes (1 GiB)", path.string(), st.st_size, max_bytes);
   }
   note_input(st);
   size = static_cast<std::uintmax_t>(st.st_size);

@@ -31,8 +31,9 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view conte
 // Opens a file for reading with read_file()'s checks (a regular file of at
 // most kMaxInputBytes, remembered as an input); returns the descriptor (the
 // caller closes it) and sets `size`.  For readers that stream a large file
-// rather than hold its text (train --matrix).
-int open_input(const std::filesystem::path& path, std::uintmax_t& size);
+// rather than hold its text (train --matrix); one that knows what it will
+// allocate before it reads (a .npy matrix) may allow more bytes.
+int open_input(const std::filesystem::path& path, std::uintmax_t& size, std::uintmax_t max_bytes = kMaxInputBytes);
 
 // Reads a whole regular file; throws posemap::Error naming the path on
 // failure, for a non-regular file (/dev/zero, a FIFO) or one over

@@ -9,11 +9,13 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <string>
 
 #include "base/atomic_file.h"
 #include "cli_runner.h"
+#include "model/pose_model.h"
 #include "test_support.h"
 
 namespace posemap {
@@ -76,6 +78,53 @@ TEST(CliSparse, TrainsAFolderAndEveryCommandUsesTheModel) {
                       shq((dir / "dense.json").string())));
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("training a dense GP"), std::string::npos) << r.output;
+  fs::remove_all(dir);
+}
+
+// A matrix as text and as numpy.save's .npy (C order) trains the same
+// binary model; --resume from that .npz goes on training.
+TEST(CliSparse, TrainsANpyMatrixToABinaryModelThatResumes) {
+  fs::path dir = fs::temp_directory_path() / fmt::format("posemap_cli_npy_{}", ::getpid());
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const int rows = 120, cols = 4;
+  std::string text, data;
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const double v = std::sin(0.1 * r * (c + 1)) + 0.25 * c;
+      text += fmt::format("{} ", v);
+      data.append(reinterpret_cast<const char*>(&v), 8);
+    }
+    text += "\n";
+  }
+  std::string dict = fmt::format("{{'descr': '<f8', 'fortran_order': False, 'shape': ({}, {}), }}", rows, cols);
+  dict.append(63 - (10 + dict.size()) % 64, ' ');
+  std::string npy = "\x93NUMPY\x01";
+  npy += '\0';
+  npy += static_cast<char>(dict.size() + 1);
+  npy += '\0';
+  write_file_atomic(dir / "m.npy", npy + dict + "\n" + data);
+  write_file_atomic(dir / "m.txt", text);
+  for (const char* in : {"m.npy", "m.txt"}) {
+    CliResult r = run(fmt::format("train --matrix {} --model sparse --inducing 10 --iterations 5 -o {}.npz",
+                                  shq((dir / in).string()), shq((dir / in).string())));
+    ASSERT_EQ(r.code, 0) << r.output;
+  }
+  const std::string a = (dir / "m.npy.npz").string(), b = (dir / "m.txt.npz").string();
+  const Eigen::MatrixXd X = model::PoseModel::load(b).latent();
+  EXPECT_TRUE(model::PoseModel::load(a).latent() == X);
+  CliResult r = run(fmt::format("train --resume {0} -o {0} --iterations 3 --json", shq(a)), false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(nlohmann::json::parse(r.output)["iterations"], 3);
+  EXPECT_FALSE(model::PoseModel::load(a).latent() == X);  // trained on
+  r = run(fmt::format("latent {} -o {}", shq(a), shq((dir / "latent.png").string())));
+  EXPECT_EQ(r.code, 0) << r.output;
+  // A text file named .npy is refused, naming it.
+  write_file_atomic(dir / "fake.npy", text);
+  r = run(fmt::format("train --matrix {} --model sparse -o {}", shq((dir / "fake.npy").string()),
+                      shq((dir / "x.npz").string())));
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("fake.npy: not a .npy file"), std::string::npos) << r.output;
   fs::remove_all(dir);
 }
 
