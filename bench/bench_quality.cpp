@@ -37,6 +37,7 @@
 
 #include "base/error.h"
 #include "maps/query.h"
+#include "model/train_plan.h"
 #include "motion/bvh.h"
 #include "motion/samples.h"
 #include "synth/quality.h"
@@ -87,7 +88,9 @@ nlohmann::json provenance(const std::vector<fs::path>& files, int iterations) {
   for (const fs::path& p : files)
     f.push_back({p.string(), static_cast<long long>(fs::file_size(p)),
                  static_cast<long long>(fs::last_write_time(p).time_since_epoch().count())});
-  return {{"files", f}, {"iterations", iterations}};
+  // The training defaults are part of what a cached model stands for: a model
+  // trained before back-constraints became the default is trained again.
+  return {{"files", f}, {"iterations", iterations}, {"back_constraints", model::kDefaultBackConstraints}};
 }
 
 std::vector<fs::path> bvh_files(const fs::path& folder) {
