@@ -323,10 +323,12 @@ FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
     double* frame = clip.frames.row(f).data();
     forward_kinematics(s, frame, pose);
     bool changed = false;
+    const bool clamp_here =
+        o.clamp && (o.clamp_frames.empty() || (static_cast<size_t>(f) < o.clamp_frames.size() && o.clamp_frames[static_cast<size_t>(f)]));
     for (size_t l = 0; l < L; ++l) {
       const LegChain& leg = fig.legs[l];
       Eigen::Vector3d t = target[l][static_cast<size_t>(f)];
-      if (o.clamp) t[up] = std::max(t[up], floor + below[l][static_cast<size_t>(f)]);
+      if (clamp_here) t[up] = std::max(t[up], floor + below[l][static_cast<size_t>(f)]);
       const auto H = static_cast<size_t>(leg.hip), K = static_cast<size_t>(leg.knee), A = static_cast<size_t>(leg.ankle);
       if ((t - pose.position[A]).norm() < 1e-9 * fig.leg_length) continue;
       Eigen::Vector3d knee, ank;
@@ -356,7 +358,7 @@ FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
       set_rotation(ej[l][2], knee_new.transpose() * ankle_w, frame);
       changed = true;
     }
-    if (o.clamp) {
+    if (clamp_here) {
       if (changed) forward_kinematics(s, frame, pose);
       double low = std::numeric_limits<double>::infinity();
       for (const auto& leg : fig.legs)

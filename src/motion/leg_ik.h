@@ -37,6 +37,10 @@ bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const 
 struct FootLockOptions {
   bool lock = true;            // lock feet in contact
   bool clamp = true;           // no foot point below the floor
+  // The frames the clamp applies to (empty: every frame).  A clip whose
+  // captured floor is not flat (a jump down from a box) keeps its played
+  // frames as captured and is clamped only where it was blended.
+  std::vector<bool> clamp_frames;
   double blend_seconds = 0.15; // shortest blend in and out of a lock
   // Frames whose pose the lock must leave as it is (a synthesis's keys,
   // method.md §6.5 "Keys keep their pose"): a lock that holds a foot across

@@ -38,6 +38,7 @@
 #include "base/error.h"
 #include "maps/parts.h"
 #include "model/pose_source.h"
+#include "motion/fk.h"
 #include "motion/fk_runtime.h"
 #include "motion/leg_ik.h"
 #include "motion/metrics.h"
@@ -332,7 +333,10 @@ class CapturedSynthesis {
     if (lib.figure.legs.empty() || !o.foot_lock) return;
     const int F = r.clip.frame_count();
     motion::FootLockOptions fo;
-    fo.clamp = false;
+    // In the blends no foot goes below the floor (a blend can lower one:
+    // bandai's walk → kick, 7 cm); played frames stay as captured, on their
+    // own floors (the ladder sample's box).
+    fo.clamp = true;
     fo.pinned = key_frames;
     std::vector<bool> on(static_cast<size_t>(F), false);
     auto mark = [&](int from, int to) {
@@ -353,7 +357,37 @@ class CapturedSynthesis {
         any = any || contact[l][static_cast<size_t>(f)];
       }
     }
-    if (!any) return;
+    fo.clamp_frames = on;
+    // GP poses (and the blends into and out of them) are left as f(x) has
+    // them: clamped, their feet would touch the floor and slide there.
+    for (const auto& [a, b] : r.model_spans)
+      for (int f = std::max(0, a - blend_rows); f <= std::min(F - 1, b + blend_rows); ++f)
+        fo.clamp_frames[static_cast<size_t>(f)] = false;
+    // A blend between frames that stand on a lower floor than the library's
+    // (the jump-down sample ends 23 cm below where it starts) is left there:
+    // raising it would slide and pop the feet.
+    auto lowest = [&](int f) {
+      motion::WorldPose pose;
+      motion::forward_kinematics(r.clip.skeleton, r.clip.frames.row(f).data(), pose);
+      double low = std::numeric_limits<double>::infinity();
+      for (const auto& leg : lib.figure.legs)
+        for (int j : leg.foot) low = std::min(low, pose.position[static_cast<size_t>(j)][lib.figure.up_axis]);
+      return low;
+    };
+    const double tolerance = 1.0 / lib.figure.cm_per_unit;
+    for (int f = 0; f < F;) {
+      if (!on[static_cast<size_t>(f)]) {
+        ++f;
+        continue;
+      }
+      int e = f;
+      while (e + 1 < F && on[static_cast<size_t>(e + 1)]) ++e;
+      const bool lower = (f > 0 && lowest(f - 1) < lib.floor - tolerance) || (e + 1 < F && lowest(e + 1) < lib.floor - tolerance);
+      if (lower)
+        for (int g = f; g <= e; ++g) fo.clamp_frames[static_cast<size_t>(g)] = false;
+      f = e + 1;
+    }
+    if (!any && std::find(on.begin(), on.end(), true) == on.end()) return;
     r.lock = motion::apply_foot_lock(r.clip, lib.figure, lib.floor, contact, fo);
     r.foot_lock = true;
   }
