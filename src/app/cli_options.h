@@ -28,7 +28,7 @@ inline constexpr int kMaxThreads = 256;
 // (base/terminal.h): warnings and notes carry clip names and paths.
 void print_note(std::string_view lead, std::string_view text);
 // A command's summary (paths, clip and joint names in it) as terminal-safe
-// text: control bytes escaped, line breaks kept (issue 25 item 8).
+// text: control bytes escaped, line breaks kept.
 void print_text(std::FILE* to, std::string_view text);
 
 }  // namespace posemap::app

@@ -38,7 +38,7 @@ void run_maps(const MapsArgs& a) {
   model::PoseModel model = model::PoseModel::load(a.model);
   model.require_motion("pose maps");
   const maps::MapSpec spec = a.map.spec(model);  // reads --parts
-  // Never over an input (issue 25): a model or --parts file named maps.json
+  // Never over an input: a model or --parts file named maps.json
   // in -o, known by its inode, whatever path named it.
   std::vector<std::string> names;
   for (int p = 0; p < maps::kPartCount; ++p) names.push_back(fmt::format("map_{}.png", maps::part_key(p)));

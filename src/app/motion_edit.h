@@ -1,4 +1,4 @@
-// Edits of a generated motion for its download (issue 27 item 4): a frame
+// Edits of a generated motion for its download: a frame
 // range kept (trim: in and out frames), and "in place", the motion root's
 // travel over the ground removed (its ground-plane position channels held
 // at the first kept frame's values; its height and every rotation stay).

@@ -42,7 +42,7 @@ std::string host_name_of(const std::string& authority);
 //    past the body limit.
 std::string check_request(const httplib::Request& req, const GuardOptions& options, int& status);
 
-// The per-run access token (issue 25 item 4): 48 hex digits from
+// The per-run access token: 48 hex digits from
 // /dev/urandom (std::random_device when that cannot be read).
 std::string new_access_token();
 // The cookie that keeps the token after the first load; its name holds the

@@ -1,4 +1,4 @@
-// The studio's HTTP/1.1 transport (issue 25 item 4): an asynchronous server
+// The studio's HTTP/1.1 transport: an asynchronous server
 // on Boost.Beast/Asio.  One I/O thread holds every connection, so an idle or
 // trickling socket costs a file descriptor and a few kB, not a thread (the
 // packaged cpp-httplib 0.11.4 gave each connection a thread, and honoured

@@ -1,4 +1,4 @@
-// The studio's caps on what an upload may make it hold (issue 25 item 4),
+// The studio's caps on what an upload may make it hold,
 // checked before the upload is parsed into anything large: a 1.3 MB dense
 // model claiming N = 12,000 rows once took 121 s and 4.55 GB before its 400.
 #pragma once

@@ -1,4 +1,4 @@
-// The work kept on the server (issue 27 item 8): the page's session
+// The work kept on the server: the page's session
 // (GET/POST /api/session), the last motion (GET /api/motion) and project
 // files (GET/POST /api/project), all autosaved to the state folder.
 #include "app/server_routes.h"

@@ -335,7 +335,7 @@ std::vector<std::optional<motion::ClipSelection>> Session::clip_selections(const
 // cancelled or failed) in one last locked block and never takes job.m
 // again, and the previous thread is moved out under the lock and joined
 // outside it; joining under job.m deadlocked when a job was started just as
-// the previous one ended (issue 25).
+// the previous one ended.
 int Session::start_job(const TrainSettings& s, json settings) {
   std::vector<motion::Clip> snapshot;
   {

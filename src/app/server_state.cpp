@@ -1,4 +1,4 @@
-// The studio's work kept on the server (issue 27 item 8): the page's
+// The studio's work kept on the server: the page's
 // session, the last motion, projects in and out, and the state folder they
 // are autosaved to (server_session.h, project_file.h).
 #include "app/server_session.h"

@@ -1,4 +1,4 @@
-// Text that is safe to print on a terminal (issue 25 item 8): a request path
+// Text that is safe to print on a terminal: a request path
 // or a clip name with ESC/BEL bytes once retitled and cleared the terminal
 // of whoever ran `posemap serve`, and an encoded newline forged log lines.
 #pragma once

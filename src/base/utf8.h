@@ -1,4 +1,4 @@
-// UTF-8 checks for names that end up in JSON (issue 25): nlohmann::json
+// UTF-8 checks for names that end up in JSON: nlohmann::json
 // throws on a string that is not UTF-8 when it writes one, so a Latin-1 joint
 // name or file name once lost a whole training run at the final save.
 #pragma once

@@ -43,7 +43,7 @@ Eigen::VectorXd vector(const nlohmann::json& j, const char* name, Eigen::Index s
 constexpr double kMaxLogParameter = 50;  // e^50 ≈ 5·10^21
 constexpr double kMaxModelValue = 1e6;
 
-// Every entry of `m` finite and within ±`bound` (issue 25: a log_alpha of
+// Every entry of `m` finite and within ±`bound` (a log_alpha of
 // 800 or centred data of 1e308 loaded and gave NaN poses with exit 0).
 void check_range(const Eigen::MatrixXd& m, const char* name, double bound) {
   for (Eigen::Index i = 0; i < m.size(); ++i) {

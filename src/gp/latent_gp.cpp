@@ -43,7 +43,7 @@ std::shared_ptr<const LatentGp> gp_from_json(const nlohmann::json& j) {
     kind = k.get<std::string>();
   }
   if (kind != "dense" && kind != "sparse") fail("gp: field 'kind' must be \"dense\" or \"sparse\" (got \"{}\")", kind);
-  // The kind agrees with the fields (issue 25): sparse fields without
+  // The kind agrees with the fields: sparse fields without
   // "kind": "sparse" once loaded silently as a dense model.
   const bool sparse_fields = j.contains("inducing") || j.contains("inducing_jitter");
   if (kind == "dense" && sparse_fields)

@@ -70,7 +70,7 @@ class SgplvmObjective {
   double evaluate(const Eigen::VectorXd& params, Eigen::VectorXd* grad);
   // While set, evaluate() gives up between its stages (each one BLAS call
   // or a block of columns) once *stop is true, returning +inf: Ctrl-C waits
-  // for at most one of those, not a whole evaluation (issue 14).
+  // for at most one of those, not a whole evaluation.
   void set_stop(const std::atomic<bool>* stop) { stop_ = stop; }
   // E (the peers' form, with W² in the data term) at the last evaluation.
   double last_peer_objective() const { return last_E_; }

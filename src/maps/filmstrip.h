@@ -1,4 +1,4 @@
-// Stick figures without Blender (issue 10 §6): a row (or rows) of poses, each
+// Stick figures without Blender: a row (or rows) of poses, each
 // in its own cell centred on its root, bones coloured by body part (parts.h),
 // the floor drawn and feet in contact marked.
 //

@@ -1,5 +1,5 @@
-// Held-out evaluation of the inverse mapping (docs/inverse-mapping.md,
-// issue 11): train on the first part of a clip, map every later frame to the
+// Held-out evaluation of the inverse mapping (docs/inverse-mapping.md):
+// train on the first part of a clip, map every later frame to the
 // latent space and back (f(x*(y))), and compare its joints with the frame's,
 // beside two baselines in the same features: the nearest training frame
 // (scaled by the model's w) and PCA to 2-D.  Errors are per joint and frame,

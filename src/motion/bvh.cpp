@@ -283,7 +283,7 @@ class HierarchyParser {
       j.name = sk.joints[static_cast<size_t>(j.parent)].name + "_end";
     } else {
       if (name.empty()) lex.error(line, fmt::format("expected a joint name after {}", keyword));
-      // UTF-8 only (the model is JSON): refused here, not after training (issue 25).
+      // UTF-8 only (the model is JSON): refused here, not after training.
       if (name.find('\0') != std::string_view::npos)
         lex.error(line, fmt::format("joint name {} contains a NUL byte", shown(name)));
       if (const std::size_t bad = utf8_invalid_at(name); bad != std::string_view::npos)

@@ -27,7 +27,7 @@ double number(const nlohmann::json& j, const std::string& where) {
   double v = j.get<double>();
   if (!std::isfinite(v)) fail("encoding JSON: field '{}' is not finite", where);
   // Channel means and constants are degrees or length units: beyond this no
-  // capture goes, and 1e300 would overflow decoding (issue 25 item 10).
+  // capture goes, and 1e300 would overflow decoding.
   if (std::abs(v) > 1e9) fail("encoding JSON: field '{}' = {:g} is beyond ±1e9", where, v);
   return v;
 }

@@ -1,4 +1,4 @@
-// The one forward-kinematics runtime (issue 9; ozz-animation's
+// The one forward-kinematics runtime (ozz-animation's
 // LocalToModelJob is the model): a skeleton compiled once into flat arrays
 // (parent index, OFFSET, the columns and axes of its channels, in the
 // depth-first order of the joints) and a job over one frame that writes

@@ -57,7 +57,7 @@ bool two_bone_ik(const Eigen::Vector3d& hip, const Eigen::Vector3d& knee, const 
   Eigen::Vector3d to = target - hip;
   double d = to.norm();
   Eigen::Vector3d u = d > 1e-12 ? Eigen::Vector3d(to / d) : Eigen::Vector3d((ankle - hip).normalized());
-  // A reachable distance keeps the knee bent by at least 5° (issue 24: no
+  // A reachable distance keeps the knee bent by at least 5° (no
   // straight-knee locks), unless the pose had it straighter already: the
   // hip-ankle distance at 175°, d² = a² + b² − 2ab cos 175°, or the pose's own.
   const double straight = std::sqrt(a * a + b * b - 2 * a * b * std::cos(kMaxKneeDegrees * M_PI / 180.0));

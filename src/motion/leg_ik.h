@@ -1,4 +1,4 @@
-// Foot lock and floor clamp on a clip (issue 10 §2): while a foot is in
+// Foot lock and floor clamp on a clip: while a foot is in
 // contact its ankle stays where the contact began (ground-plane position; the
 // height as the clip has it), with smooth blends in and out of each lock; no
 // foot point goes below the floor.  Each leg is moved by an analytic

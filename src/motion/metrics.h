@@ -1,4 +1,4 @@
-// Motion quality figures (issue 10): joint speed, root turn rate, foot
+// Motion quality figures: joint speed, root turn rate, foot
 // contacts, foot slide while in contact, floor penetration, bone-length drift
 // and jerk, for any clip, and the same figures of reference clips resampled to
 // the clip's frame time.

@@ -44,7 +44,7 @@ Skeleton skeleton_from_json(const json& j) {
     const json& e = joints[i];
     Joint joint;
     joint.name = need_string(e, "name", where);
-    // The BVH reader's rules for names (issue 25 item 10: every field checked on load).
+    // The BVH reader's rules for names (every field checked on load).
     if (joint.name.empty() || joint.name.size() > kMaxJsonNameLength || joint.name.find('\0') != std::string::npos)
       fail("{}: field 'name' must be 1 to {} characters without NUL", where, kMaxJsonNameLength);
     long long parent = need_int(e, "parent", where);

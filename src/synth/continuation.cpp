@@ -59,7 +59,7 @@ Eigen::MatrixXd continuation_history(const model::PoseModel& model, const Resolv
 Eigen::MatrixXd continue_latent(const model::PoseModel& model, const ResolvedKey& key, int steps) {
   const gp::GpdmDynamics& d = need_dynamics(model);
   if (steps < 1 || steps > 100000) fail("--continue: {} steps of the dynamics (expected 1 to 100000)", steps);
-  // The GPDM mean settles on a point after a second or so (issue 24): where
+  // The GPDM mean settles on a point after a second or so: where
   // its step falls below the training clips' own step there, a drift term
   // makes up the difference, the kernel-weighted mean of the training
   // clips' steps x_{i+1} − x_i near the point (eq. (3)'s weights without α),
@@ -84,8 +84,8 @@ Eigen::MatrixXd continue_latent(const model::PoseModel& model, const ResolvedKey
   // Away from the training points the mean is the kernel's linear term
   // θ3 zᵀz', a linear map that can grow geometrically: a first-order
   // continuation from the edge of the samples' model left the latent space
-  // and reached 10¹⁰ in 80 steps, and its retiming asked for 1.2·10⁴ s
-  // (issue 27 item 9).  The prediction ends where it leaves the training
+  // and reached 10¹⁰ in 80 steps, and its retiming asked for 1.2·10⁴ s.
+  // The prediction ends where it leaves the training
   // points' box widened by a tenth: the motion ends there, as where the
   // dynamics settle.
   const maps::LatentBox box = maps::latent_box(model, 0.1);

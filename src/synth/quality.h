@@ -3,7 +3,7 @@
 // measure the result against the captured training clips at the output frame
 // time (motion/metrics.h).
 //
-// Issue 24's targets (missed_targets), on a run against the captured clips
+// The quality targets of docs/quality.md (missed_targets), on a run against the captured clips
 // the model was trained on:
 //   fastest-joint speed   p99 ≤ 1.2 × the captures', max ≤ 1.5 ×
 //   pops                  ≤ 0.5 % of the steps
@@ -123,7 +123,7 @@ struct SlideBreakdown {
 };
 SlideBreakdown slide_breakdown(const QualityRun& run, double blend_seconds);
 
-// Issue 24's targets (above); one line per target missed (empty: all met).
+// The quality targets (above); one line per target missed (empty: all met).
 // Travel and tempo count for the captured source only.
 std::vector<std::string> missed_targets(const QualityRun& run);
 

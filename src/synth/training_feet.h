@@ -104,7 +104,7 @@ struct TrainingFeet {
       std::nth_element(v.begin(), v.begin() + static_cast<long>(0.95 * static_cast<double>(v.size() - 1)), v.end());
       double p95 = v[static_cast<size_t>(0.95 * static_cast<double>(v.size() - 1))];
       if (p95 > 0) speed_limit = p95;
-      // Timing from the captures, not the reconstruction (issue 24): the
+      // Timing from the captures, not the reconstruction: the
       // retiming holds each step's fastest joint, so its limit is the p99 of
       // the captured frames' fastest joint per step, where that is lower.
       std::vector<double> fastest;
