@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "base/error.h"
+#include "base/parallel.h"
 #include "gp/lbfgs.h"
 
 namespace posemap::gp {
@@ -81,44 +82,152 @@ Eigen::MatrixXd project_features(const LatentGp& model, const Eigen::MatrixXd& f
   fail("the inverse mapping does not know GP kind '{}'", model_kind_name(model.kind()));
 }
 
+namespace {
+
+// Where the sparse model's starts come from without a pass over all N rows
+// per frame: each training row belongs to the cell of its nearest inducing
+// input in latent space (found once per call, O(N·M·q) in blocks on the
+// threads), and each inducing input z has its predicted pose f(z).  A pose
+// y looks at the kCells inducing inputs whose f(z) is nearest to y in the
+// scaled features (O(M·D)), then at the rows of their cells, and takes the
+// nearest of those.  A cell keeps at most kPerCell of its rows, evenly
+// through them in row order (consecutive frames are alike, and so are the
+// tiled bench rows), as scaled feature columns side by side: the cost per
+// frame is then O(M·D + kCells·kPerCell·D) whatever N, reading memory in
+// order (the model's Y is column-major: a row is D reads N apart).
+constexpr int kCells = 4;
+constexpr int kPerCell = 512;
+
+struct SparseStarts {
+  Eigen::MatrixXd fz;             // M × D: W (f(z_m) − μ)
+  std::vector<int> first, rows;   // cell m's kept rows: rows[first[m] .. first[m + 1])
+  Eigen::MatrixXd ys;             // D × kept: W y_i of those rows, in the same order
+};
+
+SparseStarts sparse_starts(const SparseSgplvm& m, const Eigen::VectorXd& w, int threads) {
+  SparseStarts s;
+  const Eigen::MatrixXd& Z = m.inducing_inputs();
+  const Eigen::MatrixXd& X = m.latent();
+  const Eigen::Index M = Z.rows(), N = X.rows();
+  Eigen::MatrixXd F;
+  m.predict(Z, &F, nullptr);
+  s.fz = (F.rowwise() - m.mean().transpose()).array().rowwise() * w.transpose().array();
+  std::vector<int> cell(static_cast<std::size_t>(N));
+  const Eigen::Index block = 4096;
+  const Eigen::VectorXd zn = Z.rowwise().squaredNorm();
+  parallel_for(static_cast<int>((N + block - 1) / block), threads, [&](int b) {
+    const Eigen::Index i0 = b * block, n = std::min(block, N - i0);
+    // ‖x − z‖² less ‖x‖² (the same for every z of a row).
+    const Eigen::MatrixXd d = (-2.0 * (X.middleRows(i0, n) * Z.transpose())).rowwise() + zn.transpose();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      Eigen::Index best = 0;
+      d.row(i).minCoeff(&best);
+      cell[static_cast<std::size_t>(i0 + i)] = static_cast<int>(best);
+    }
+  });
+  std::vector<std::vector<int>> members(static_cast<std::size_t>(M));
+  for (Eigen::Index i = 0; i < N; ++i) members[static_cast<std::size_t>(cell[static_cast<std::size_t>(i)])].push_back(static_cast<int>(i));
+  s.first.push_back(0);
+  for (const std::vector<int>& c : members) {
+    const std::size_t n = c.size(), keep = std::min<std::size_t>(n, kPerCell);
+    for (std::size_t k = 0; k < keep; ++k) s.rows.push_back(c[k * n / keep]);
+    s.first.push_back(static_cast<int>(s.rows.size()));
+  }
+  const Eigen::MatrixXd& Y = m.centred_data();
+  s.ys.resize(Y.cols(), static_cast<Eigen::Index>(s.rows.size()));
+  for (std::size_t k = 0; k < s.rows.size(); ++k)
+    s.ys.col(static_cast<Eigen::Index>(k)) = Y.row(s.rows[k]).transpose().cwiseProduct(w);
+  return s;
+}
+
+// The `count` nearest training rows to the scaled pose ys: of every row
+// (exhaustive) or of the kept rows of the kCells cells whose f(z) is
+// nearest (ties by row).
+std::vector<int> start_rows(const SparseSgplvm& m, const SparseStarts& s, bool exhaustive, const Eigen::VectorXd& w2,
+                            const Eigen::RowVectorXd& yc, int count) {
+  std::vector<std::pair<double, int>> d;
+  if (exhaustive) {
+    const Eigen::VectorXd dist =
+        ((m.centred_data().rowwise() - yc).array().square().rowwise() * w2.transpose().array()).rowwise().sum();
+    for (Eigen::Index i = 0; i < dist.size(); ++i) d.emplace_back(dist(i), static_cast<int>(i));
+  } else {
+    const Eigen::VectorXd ys = yc.transpose().cwiseProduct(w2.cwiseSqrt());
+    const Eigen::VectorXd dz = (s.fz.rowwise() - ys.transpose()).rowwise().squaredNorm();
+    std::vector<int> order(static_cast<std::size_t>(dz.size()));
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return dz(a) < dz(b) || (dz(a) == dz(b) && a < b); });
+    // Cells until kCells are searched and they hold enough rows (an empty cell adds none).
+    for (std::size_t t = 0; t < order.size() && (t < kCells || static_cast<int>(d.size()) < count); ++t) {
+      const auto c = static_cast<std::size_t>(order[t]);
+      for (int k = s.first[c]; k < s.first[c + 1]; ++k)
+        d.emplace_back((s.ys.col(k) - ys).squaredNorm(), s.rows[static_cast<std::size_t>(k)]);
+    }
+  }
+  count = std::min<int>(count, static_cast<int>(d.size()));
+  std::partial_sort(d.begin(), d.begin() + count, d.end());
+  std::vector<int> out;
+  for (int k = 0; k < count; ++k) out.push_back(d[static_cast<std::size_t>(k)].second);
+  return out;
+}
+
+}  // namespace
+
 Eigen::MatrixXd project_features(const SparseSgplvm& m, const Eigen::MatrixXd& features, const ProjectOptions& o) {
   if (features.cols() != m.features())
     fail("poses have {} features; the model has {}", features.cols(), m.features());
+  for (Eigen::Index r = 0; r < features.rows(); ++r)
+    if (!features.row(r).allFinite()) fail("pose {} has a non-finite feature", r + 1);
   const GridBasis g = m.grid_basis();
   const ProjectionBasis basis{*g.points, *g.quad, *g.weights, m.kernel(), m.modelled_features(), 0.0};
   const Eigen::VectorXd w2 = m.scales().array().square();
   const Eigen::MatrixXd& X = m.latent();
-  const Eigen::MatrixXd& Y = m.centred_data();
   OptimizerOptions oo;
   oo.max_iterations = std::max(1, o.max_iterations);
   oo.x_tolerance = 1e-9;
   oo.f_tolerance = 1e-10;
   const int n_starts = std::clamp(o.starts, 1, m.rows());
+  int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const SparseStarts cells = o.exhaustive_starts ? SparseStarts{} : sparse_starts(m, w2.cwiseSqrt(), threads);
   Eigen::MatrixXd out(features.rows(), m.latent_dim());
-  for (Eigen::Index r = 0; r < features.rows(); ++r) {
-    if (!features.row(r).allFinite()) fail("pose {} has a non-finite feature", r + 1);
+  auto solve = [&](Eigen::Index r) {
     const Eigen::RowVectorXd yc = features.row(r) - m.mean().transpose();
     auto phi = [&](const Eigen::VectorXd& x, Eigen::VectorXd* grad) { return projection_phi(basis, yc, w2, x, grad); };
-    Eigen::VectorXd dist = ((Y.rowwise() - yc).array().square().rowwise() * w2.transpose().array()).rowwise().sum();
-    std::vector<Eigen::Index> order(static_cast<std::size_t>(m.rows()));
-    std::iota(order.begin(), order.end(), 0);
-    std::partial_sort(order.begin(), order.begin() + n_starts, order.end(), [&](Eigen::Index a, Eigen::Index b) {
-      return dist(a) < dist(b) || (dist(a) == dist(b) && a < b);
-    });
+    const std::vector<int> starts = start_rows(m, cells, o.exhaustive_starts, w2, yc, n_starts);
     double best = kInf;
-    Eigen::VectorXd best_x = X.row(order[0]).transpose();
-    for (int s = 0; s < n_starts; ++s) {
-      Eigen::VectorXd x0 = X.row(order[static_cast<std::size_t>(s)]).transpose();
+    Eigen::VectorXd best_x = X.row(starts[0]).transpose();
+    for (int i : starts) {
+      Eigen::VectorXd x0 = X.row(i).transpose();
       if (!std::isfinite(phi(x0, nullptr))) continue;
-      OptimizerResult res = lbfgs(phi, x0, oo);
+      // Done once an iteration gains less than 1e-10 of |φ|: on φ's flat
+      // floors the tolerances above cost 40 line-search probes per step for
+      // gains of 1e-11 (bench_project: a third of the evaluations, φ within
+      // 4e-11 relative of the tight answer).
+      OptimizerOptions own = oo;
+      double last = kInf;
+      own.callback = [&last](const IterationInfo& it) {
+        const bool gaining = last - it.objective >= 1e-10 * std::max(1.0, std::abs(it.objective));
+        last = it.objective;
+        return gaining;
+      };
+      OptimizerResult res = lbfgs(phi, x0, own);
       if (res.objective < best) {
         best = res.objective;
         best_x = res.x;
       }
     }
     out.row(r) = best_x.transpose();
-    if (o.progress) o.progress(static_cast<long>(r + 1));
-  }
+  };
+  // Rows in blocks of 16 over the threads; each row's answer is its own, so
+  // the result is the same for any thread count.  Progress on the caller's thread.
+  const Eigen::Index R = features.rows(), per = 16;
+  const std::thread::id caller = std::this_thread::get_id();
+  std::atomic<long> finished{0};
+  parallel_for(static_cast<int>((R + per - 1) / per), threads, [&](int b) {
+    for (Eigen::Index r = b * per; r < std::min(R, (b + 1) * per); ++r) solve(r);
+    const long n = finished += static_cast<long>(std::min(R, (b + 1) * per) - b * per);
+    if (o.progress && std::this_thread::get_id() == caller) o.progress(n);
+  });
+  if (o.progress) o.progress(finished.load());
   return out;
 }
 

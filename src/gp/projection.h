@@ -33,6 +33,10 @@ struct ProjectOptions {
   bool sequential = false;   // rows are consecutive frames: warm-start from the previous row
   int threads = 1;           // worker threads (0: the hardware's); rows split into contiguous runs
   int max_iterations = 200;  // L-BFGS iterations per start
+  // The sparse model: starts from the nearest of all N rows (a pass over
+  // them per frame) rather than of the rows near the inducing inputs whose
+  // predicted poses are nearest (below); for comparison (bench_project).
+  bool exhaustive_starts = false;
   // Called on the calling thread with the number of rows done so far.
   std::function<void(long)> progress;
 };
@@ -43,8 +47,11 @@ Eigen::MatrixXd project_features(const Sgplvm& model, const Eigen::MatrixXd& fea
                                  const ProjectOptions& options = {});
 
 // The sparse model: φ on its predictive form, without a noise floor, from
-// the `starts` nearest training rows; one thread, no warm starts (options:
-// starts, max_iterations and progress).
+// the `starts` nearest training rows among those near the inducing inputs
+// whose f(z) is nearest to the pose (gp/projection.cpp, SparseStarts: per
+// frame O(M·D + N/M·D), not O(N·D)); no warm starts (options: starts,
+// threads, max_iterations, exhaustive_starts and progress).  Each row is
+// solved on its own: the same result for any thread count.
 Eigen::MatrixXd project_features(const SparseSgplvm& model, const Eigen::MatrixXd& features,
                                  const ProjectOptions& options = {});
 

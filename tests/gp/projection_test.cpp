@@ -1,5 +1,7 @@
 // The inverse mapping (gp/projection.h): its gradient, the noise floor, and
-// that threads and warm starts change nothing but the time.
+// that threads and warm starts change nothing but the time; the sparse
+// model's starts from the inducing inputs' cells find points as good as the
+// starts from all rows, and its threads give the serial answer to the bit.
 #include "gp/projection.h"
 
 #include <gtest/gtest.h>
@@ -123,6 +125,77 @@ TEST(Projection, ThreadsAndWarmStartsGiveAtLeastAsGoodPoints) {
   Eigen::MatrixXd bad = Q;
   bad(3, 1) = std::nan("");
   EXPECT_THROW(project_features(m, bad, many), Error);
+}
+
+SparseSgplvm trained_sparse(const Eigen::MatrixXd& Y, int inducing) {
+  SgplvmOptions o;
+  o.warn = quiet;
+  SparseOptions so;
+  so.inducing = inducing;
+  SparseSgplvm m = SparseSgplvm::initialise(Y, o, so);
+  TrainOptions t;
+  t.optimizer_options.max_iterations = 40;
+  m.train(t);
+  return m;
+}
+
+TEST(SparseProjection, ThreadsGiveTheSerialAnswerAndCellsMatchAllRows) {
+  // More rows than a cell keeps (kPerCell = 512) in some cells: 3000 rows, 5 inducing inputs.
+  const Eigen::MatrixXd Y = synthetic_data(3000, 6);
+  const SparseSgplvm m = trained_sparse(Y, 5);
+  // Unseen poses: midpoints of rows three apart.
+  Eigen::MatrixXd Q(200, Y.cols());
+  for (int i = 0; i < Q.rows(); ++i) Q.row(i) = 0.5 * (Y.row(14 * i) + Y.row(14 * i + 3));
+  ProjectOptions serial;
+  serial.threads = 1;
+  const Eigen::MatrixXd P1 = project_features(m, Q, serial);
+  for (int threads : {2, 3, 0}) {
+    ProjectOptions o;
+    o.threads = threads;
+    long last = 0;
+    o.progress = [&](long done) {
+      EXPECT_GE(done, last);
+      last = done;
+    };
+    EXPECT_TRUE(project_features(m, Q, o) == P1) << threads << " threads";
+    EXPECT_EQ(last, Q.rows());
+  }
+  // Against the starts from the nearest of all rows: φ as low (to 1e-6) on
+  // nearly every pose, and the reconstructions as close overall.
+  ProjectOptions all = serial;
+  all.exhaustive_starts = true;
+  const Eigen::MatrixXd Pa = project_features(m, Q, all);
+  const GridBasis g = m.grid_basis();
+  const ProjectionBasis basis{*g.points, *g.quad, *g.weights, m.kernel(), m.modelled_features(), 0.0};
+  const Eigen::VectorXd w2 = m.scales().array().square();
+  int as_low = 0;
+  double e1 = 0, ea = 0;
+  Eigen::MatrixXd F1, Fa;
+  m.predict(P1, &F1, nullptr);
+  m.predict(Pa, &Fa, nullptr);
+  for (int i = 0; i < Q.rows(); ++i) {
+    const Eigen::RowVectorXd yc = Q.row(i) - m.mean().transpose();
+    const double p1 = projection_phi(basis, yc, w2, P1.row(i).transpose(), nullptr);
+    const double pa = projection_phi(basis, yc, w2, Pa.row(i).transpose(), nullptr);
+    if (p1 <= pa + 1e-6 * std::max(1.0, std::abs(pa))) ++as_low;
+    e1 += ((F1.row(i) - Q.row(i)).array().square() * w2.transpose().array()).sum();
+    ea += ((Fa.row(i) - Q.row(i)).array().square() * w2.transpose().array()).sum();
+  }
+  EXPECT_GE(as_low, 190) << "of " << Q.rows();
+  EXPECT_LE(e1, 1.1 * ea);
+  // A training pose comes back near its own point's reconstruction.
+  const Eigen::MatrixXd P0 = project_features(m, Y.topRows(20), serial);
+  Eigen::MatrixXd F0, Ft;
+  m.predict(P0, &F0, nullptr);
+  m.predict(m.latent().topRows(20), &Ft, nullptr);
+  for (int i = 0; i < 20; ++i) {
+    const double own = ((Ft.row(i) - Y.row(i)).array().square() * w2.transpose().array()).sum();
+    const double got = ((F0.row(i) - Y.row(i)).array().square() * w2.transpose().array()).sum();
+    EXPECT_LE(got, own * (1 + 1e-6) + 1e-9) << "row " << i;
+  }
+  Eigen::MatrixXd bad = Q;
+  bad(3, 1) = std::nan("");
+  EXPECT_THROW(project_features(m, bad, serial), Error);
 }
 
 }  // namespace
