@@ -62,6 +62,7 @@ struct TrainArgs {
   std::string skeleton;   // reference skeleton (BVH) to retarget the clips to
   std::string joint_map;  // JSON clip joint name → reference joint name
   double checkpoint = 0;  // seconds between checkpoints (0: none)
+  double max_hours = 12;  // a run estimated longer is refused (0: no limit)
   std::string resume;     // a model (or checkpoint) to continue training
 };
 
@@ -322,6 +323,8 @@ void check_args(const TrainArgs& args) {
     fail("--scales '{}': expected joint or profile", args.scales);
   check_output_writable(args.output);
   if (args.checkpoint < 0) fail("--checkpoint {}: expected seconds > 0", args.checkpoint);
+  if (!(args.max_hours >= 0) || !std::isfinite(args.max_hours))
+    fail("--max-hours {}: expected hours ≥ 0 (0: no limit)", args.max_hours);
   if (args.checkpoint > 0 && is_stdout_path(args.output))
     fail("--checkpoint writes the model so far to -o: give a file, not -o -");
   if (!args.matrix.empty() && !args.inputs.empty())
@@ -366,6 +369,19 @@ model::PoseModel train_model(const TrainArgs& args, const std::optional<model::P
   return model::PoseModel::matrix_model({seg}, std::move(g.gp));
 }
 
+// A run over --max-hours: the estimate, and what would fit in its words.
+std::string too_long(const TrainArgs& args, const model::TrainPlan& plan) {
+  std::vector<std::string> ways;
+  if (plan.fits.iterations > 0) ways.push_back(fmt::format("--iterations {}", plan.fits.iterations));
+  if (plan.fits.every > 0) ways.push_back(fmt::format("--every {}", plan.fits.every * std::max(1, args.every)));
+  if (plan.fits.sparse) ways.push_back(fmt::format("--model sparse (about {})", gp::describe_time(*plan.fits.sparse)));
+  ways.push_back(fmt::format("--max-hours {:.0f} to accept it", std::ceil(plan.estimate.seconds / 3600.0)));
+  std::string list;
+  for (std::size_t i = 0; i < ways.size(); ++i) list += (i == 0 ? "" : i + 1 == ways.size() ? " or " : ", ") + ways[i];
+  return fmt::format("this run would take about {}, over --max-hours {:g} ({}); give {}",
+                     gp::describe_time(plan.estimate), args.max_hours, gp::describe(plan.estimate), list);
+}
+
 // The GP for `rows` × `features` (choice.kind resolved) and what training
 // it will cost; throws Error when it would not fit in memory, advising only
 // what this run can take (no --every for a matrix, no sparse model with
@@ -387,8 +403,10 @@ gp::TrainEstimate plan_training(const TrainArgs& args, const gp::SgplvmOptions& 
     if (const auto* s = dynamic_cast<const gp::SparseSgplvm*>(&resumed->gp())) req.choice.inducing = s->inducing();
   }
   req.advice.every = args.matrix.empty() && !resumed;
+  req.max_hours = args.max_hours;
   const model::TrainPlan plan = model::plan_training(req, gp::available_memory_bytes());
   if (plan.refusal == model::Refusal::SparseDynamics) fail("{}", kSparseDynamics);
+  if (plan.refusal == model::Refusal::TooLong) fail("{}", too_long(args, plan));
   choice = plan.choice;
   return plan.estimate;
 }
@@ -491,6 +509,9 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--encoding", args->encoding, "Feature encoding: continuous (exponential maps, root height and planar velocity; the default) or paper (every channel as in the file, eq. (1)-(2))")->capture_default_str();
   cmd->add_option("--latent-dim", args->latent_dim, "Latent dimension q")->capture_default_str();
   cmd->add_option("--iterations", args->iterations, "Optimiser iterations")->capture_default_str();
+  cmd->add_option("--max-hours", args->max_hours,
+                  "Refuse a run whose estimate is longer, saying what would fit (0: no limit)")
+      ->capture_default_str();
   cmd->add_option("--optimizer", args->optimizer,
                   "auto (SCG for the dense model, L-BFGS for the sparse one), scg or lbfgs")
       ->capture_default_str();

@@ -137,6 +137,8 @@ std::string human_seconds(double s) {
 }
 }  // namespace
 
+std::string describe_time(const TrainEstimate& e) { return human_seconds(e.seconds); }
+
 std::string describe(const TrainEstimate& e) {
   std::string model = e.kind == ModelKind::Sparse ? fmt::format("sparse GP (M = {})", e.inducing) : "dense GP";
   return fmt::format("{}, {} rows × {} features: about {} of memory, {:.3g} s per evaluation, {} in all",

@@ -54,6 +54,8 @@ TrainEstimate estimate_training(ModelKind kind, long long rows, int features, in
                                 int iterations, int threads = 0, bool back_constraints = false);
 // One line: "dense GP, 959 rows × 76: about 0.3 GiB, 0.12 s per evaluation, 3 min for 1000 iterations".
 std::string describe(const TrainEstimate& e);
+// Its time alone: "3 min for 1000 iterations" as describe says it ("3 min").
+std::string describe_time(const TrainEstimate& e);
 
 // The memory this process may still use, the lowest of: MemAvailable of
 // /proc/meminfo; what is left below its cgroup's limit (v2: memory.max less

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 namespace posemap::model {
 
 TrainPlan plan_training(const TrainRequest& r, std::uint64_t available_memory) {
@@ -33,6 +35,27 @@ TrainPlan plan_training(const TrainRequest& r, std::uint64_t available_memory) {
   gp::FitAdvice advice = r.advice;
   advice.sparse = advice.sparse && !r.dynamics && !r.resumed;
   gp::check_fits(plan.estimate, available_memory, r.latent_dim, advice);
+  const double limit = r.max_hours * 3600.0;
+  if (r.max_hours > 0 && plan.estimate.seconds > limit) {
+    plan.refusal = Refusal::TooLong;
+    const double ratio = plan.estimate.seconds / limit;
+    plan.fits.iterations = static_cast<int>(std::floor(r.iterations / ratio));
+    // The smallest K whose every-K-th rows the estimate puts within the
+    // limit (the same kind of GP), while rows are left.
+    for (long long k = 2; advice.every && k <= 4096 && r.rows / k >= 2; ++k) {
+      const gp::TrainEstimate e = gp::estimate_training(plan.choice.kind, (r.rows + k - 1) / k, r.features, r.latent_dim,
+                                                        plan.choice.inducing, r.iterations, r.threads, r.back_constraints);
+      if (e.seconds <= limit) {
+        plan.fits.every = static_cast<int>(k);
+        break;
+      }
+    }
+    if (dense && advice.sparse) {  // not with dynamics, nor resumed (advice above)
+      const gp::TrainEstimate sparse = gp::estimate_training(gp::ModelKind::Sparse, r.rows, r.features, r.latent_dim,
+                                                             r.choice.inducing, r.iterations, r.threads, r.back_constraints);
+      if (sparse.seconds <= limit) plan.fits.sparse = sparse;
+    }
+  }
   return plan;
 }
 

@@ -45,6 +45,7 @@ struct TrainRequest {
   // Continuing a model of this kind (choice.inducing: its own M).
   std::optional<gp::ModelKind> resumed;
   long long dense_max_rows = 0;  // > 0: no dense model on more rows (the studio's ceiling)
+  double max_hours = 0;          // > 0: a run estimated to take longer is refused (TooLong)
   gp::FitAdvice advice;          // what a memory refusal may advise
 };
 
@@ -54,6 +55,14 @@ enum class Refusal {
   None,
   SparseDynamics,  // dynamics asked of the sparse model (asked for, or resumed)
   DenseCeiling,    // dynamics need the dense model, above dense_max_rows
+  TooLong,         // estimated over max_hours (the plan's estimate and fits say by how much, and what would fit)
+};
+
+// What would bring a run over max_hours within it (Refusal::TooLong).
+struct TimeFit {
+  int iterations = 0;  // at most this many iterations (0: not even one)
+  int every = 0;       // keeping every K-th row (0: not offered, or none fits)
+  std::optional<gp::TrainEstimate> sparse;  // the sparse model instead of the dense one, when it fits
 };
 
 struct TrainPlan {
@@ -61,12 +70,14 @@ struct TrainPlan {
   std::string reason;      // why that kind, a clause: "more than 1000 rows", "as asked", ...
   gp::TrainEstimate estimate;
   Refusal refusal = Refusal::None;
+  TimeFit fits;  // for TooLong
 };
 
 // Decides the GP and its estimate.  A refusal of kind (Refusal) is returned,
 // not thrown, so the caller can name its own options; a run that would not
 // fit in `available_memory` bytes (0: unknown) throws Error naming the
-// figure (gp::check_fits).
+// figure (gp::check_fits).  The memory check comes first: a run that fits
+// in neither is refused for its memory.
 TrainPlan plan_training(const TrainRequest& request, std::uint64_t available_memory);
 
 }  // namespace posemap::model

@@ -128,5 +128,27 @@ TEST(CliSparse, TrainsANpyMatrixToABinaryModelThatResumes) {
   fs::remove_all(dir);
 }
 
+// A run estimated over --max-hours is refused before training, with the
+// figure and what would fit (5e-6 h is 18 ms: a few times below this run's
+// estimate of about 0.08 s, far above one iteration's).
+TEST(CliSparse, ARunOverMaxHoursIsRefusedSayingWhatWouldFit) {
+  fs::path dir = fs::temp_directory_path() / fmt::format("posemap_cli_hours_{}", ::getpid());
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string out = (dir / "m.npz").string();
+  CliResult r = run(fmt::format("train {} --model sparse --inducing 20 --max-hours 5e-6 -o {}",
+                                shq((source_dir() / "samples").string()), shq(out)));
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("over --max-hours 5e-06"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("sparse GP (M = 20)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--iterations"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--max-hours 1 to accept it"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  r = run(fmt::format("train {} --max-hours -2 -o {}", shq((source_dir() / "samples").string()), shq(out)));
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("--max-hours -2"), std::string::npos) << r.output;
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace posemap
