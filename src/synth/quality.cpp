@@ -172,11 +172,16 @@ void model_key_errors(const TrainedRig& rig, QualityRun& run) {
       run.key_lock_cm = std::max(run.key_lock_cm, run.result.key_change[k] * cm);
       continue;
     }
-    Eigen::RowVectorXd want = model_key_pose(rig.model, run.result.keys[k]);
-    Eigen::MatrixX3d a = motion::normalized_positions(s, want.data(), false);
-    Eigen::MatrixX3d b =
-        motion::normalized_positions(s, run.result.clip.frames.row(run.result.key_frames[k]).data(), false);
-    run.key_error_cm = std::max(run.key_error_cm, (a - b).rowwise().norm().maxCoeff() * cm);
+    // The body's pose as motion::key_pose_error measures it (the joints
+    // under the figure's root, pelvis at the origin, heading removed): a
+    // ground-level node above the pelvis (bandai's joint_Root) carries root
+    // motion, not pose.
+    motion::Clip want;
+    want.skeleton = s;
+    want.frame_time = run.result.clip.frame_time;
+    want.frames = model_key_pose(rig.model, run.result.keys[k]);
+    run.key_error_cm = std::max(
+        run.key_error_cm, motion::key_pose_error(run.result.clip, run.result.key_frames[k], want, 0, run.metrics.figure) * cm);
   }
 }
 

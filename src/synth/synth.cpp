@@ -549,9 +549,12 @@ class Synthesis {
       std::vector<std::vector<bool>> contact = feet->contacts_at(model, path, motion::make_track(r.clip, feet->figure.root), true);
       r.root_anchor_shift = motion::anchor_root_to_contacts(r.clip, feet->figure, contact);
       motion::FootLockOptions fo;
-      // No pinned keys here: f(x)'s feet slide, and a lock faded out at each
-      // key doubles the slide there (cmu_mb: 5.2 against 2.7 cm/s); the lock
-      // may move a key's legs, and says by how much (key_change).
+      // Frame keys keep their captured pose (method.md §6.5): a lock across
+      // one holds the foot where the frame has it, and every correction
+      // fades out before it.  Other keys are f(x), whose feet slide: the
+      // lock may move their legs, and says by how much (key_change).
+      for (size_t k = 0; k < keys.size(); ++k)
+        if (keys[k].spec.kind == KeySpec::Kind::Frame) fo.pinned.push_back(r.key_frames[k]);
       r.lock = motion::apply_foot_lock(r.clip, feet->figure, feet->floor, contact, fo);
       r.foot_lock = true;
       for (size_t k = 0; k < keys.size(); ++k) {
