@@ -410,7 +410,11 @@ class Synthesis {
       double speed = tempo ? tempo->at(0.5 * (dense[i] + dense[i + 1])) : median_step;
       data_dt[i] = ds / speed * row_dt;
     }
-    r.speed_limit = feet->speed_limit;
+    // The limit is the fastest-joint p99 of the clips this path passes
+    // through where that is lower than the library's: a walk between two
+    // walk frames moves at a walk's pace, not at the jump's in the same
+    // library (the samples' walk ran 17x its capture).
+    r.speed_limit = std::min(feet->speed_limit, along_speed_limit(to_matrix(dense)));
     r.turn_limit = feet->turn_limit;
     {
       motion::Clip dc;
@@ -428,7 +432,7 @@ class Synthesis {
         for (size_t j = 0; j < tr.position[i].size(); ++j) disp = std::max(disp, (tr.position[i + 1][j] - tr.position[i][j]).norm());
         Eigen::AngleAxisd turn(tr.root_rotation[i].transpose() * tr.root_rotation[i + 1]);
         double deg = std::abs(turn.angle()) * 180.0 / M_PI;
-        need_dt[i] = std::max({data_dt[i], disp / feet->speed_limit, deg / feet->turn_limit});
+        need_dt[i] = std::max({data_dt[i], disp / r.speed_limit, deg / feet->turn_limit});
       }
     }
     seg_need.assign(segs.size(), 0.0);
@@ -436,6 +440,21 @@ class Synthesis {
       for (size_t i = k * kSteps; i < (k + 1) * kSteps; ++i) seg_need[k] += need_dt[i];
     total_need = std::accumulate(seg_need.begin(), seg_need.end(), 0.0);
     for (const auto& p : segs) r.latent_length += length(p);
+  }
+
+  // The p99 of the per-step fastest-joint speed over the captured clips
+  // along `path` (infinity where there are none).
+  double along_speed_limit(const Eigen::MatrixXd& p) const {
+    if (feet->figure.legs.empty() && feet->figure.root < 0) return std::numeric_limits<double>::infinity();
+    std::vector<double> fastest;
+    for (const motion::Clip& c : pick_clips(captured_clips(model), clips_along(model, p))) {
+      const std::vector<double> f = motion::fastest_joint_speeds(motion::make_track(c, feet->figure.root));
+      fastest.insert(fastest.end(), f.begin(), f.end());
+    }
+    if (fastest.empty()) return std::numeric_limits<double>::infinity();
+    const auto k = static_cast<long>(0.99 * static_cast<double>(fastest.size() - 1));
+    std::nth_element(fastest.begin(), fastest.begin() + k, fastest.end());
+    return fastest[static_cast<size_t>(k)] > 0 ? fastest[static_cast<size_t>(k)] : std::numeric_limits<double>::infinity();
   }
 
   void place_frames() {
