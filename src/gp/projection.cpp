@@ -96,7 +96,7 @@ namespace {
 // frame is then O(M·D + kCells·kPerCell·D) whatever N, reading memory in
 // order (the model's Y is column-major: a row is D reads N apart).
 constexpr int kCells = 4;
-constexpr int kPerCell = 512;
+constexpr int kPerCell = 128;
 
 struct SparseStarts {
   Eigen::MatrixXd fz;             // M × D: W (f(z_m) − μ)
@@ -113,30 +113,51 @@ SparseStarts sparse_starts(const SparseSgplvm& m, const Eigen::VectorXd& w, int 
   m.predict(Z, &F, nullptr);
   s.fz = (F.rowwise() - m.mean().transpose()).array().rowwise() * w.transpose().array();
   std::vector<int> cell(static_cast<std::size_t>(N));
-  const Eigen::Index block = 4096;
-  const Eigen::VectorXd zn = Z.rowwise().squaredNorm();
+  const Eigen::Index block = 4096, q = Z.cols();
+  // Z by rows (q values side by side) for the inner loop over inducing inputs.
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Zr = Z;
   parallel_for(static_cast<int>((N + block - 1) / block), threads, [&](int b) {
     const Eigen::Index i0 = b * block, n = std::min(block, N - i0);
-    // ‖x − z‖² less ‖x‖² (the same for every z of a row).
-    const Eigen::MatrixXd d = (-2.0 * (X.middleRows(i0, n) * Z.transpose())).rowwise() + zn.transpose();
-    for (Eigen::Index i = 0; i < n; ++i) {
-      Eigen::Index best = 0;
-      d.row(i).minCoeff(&best);
-      cell[static_cast<std::size_t>(i0 + i)] = static_cast<int>(best);
+    std::vector<double> x(static_cast<std::size_t>(q));
+    for (Eigen::Index i = i0; i < i0 + n; ++i) {
+      for (Eigen::Index c = 0; c < q; ++c) x[static_cast<std::size_t>(c)] = X(i, c);
+      double best_d = kInf;
+      int best = 0;
+      for (Eigen::Index k = 0; k < M; ++k) {
+        const double* z = Zr.data() + k * q;
+        double d = 0;
+        for (Eigen::Index c = 0; c < q; ++c) d += (z[c] - x[static_cast<std::size_t>(c)]) * (z[c] - x[static_cast<std::size_t>(c)]);
+        if (d < best_d) best_d = d, best = static_cast<int>(k);
+      }
+      cell[static_cast<std::size_t>(i)] = best;
     }
   });
-  std::vector<std::vector<int>> members(static_cast<std::size_t>(M));
-  for (Eigen::Index i = 0; i < N; ++i) members[static_cast<std::size_t>(cell[static_cast<std::size_t>(i)])].push_back(static_cast<int>(i));
+  // Counting sort of the rows by cell (row order kept within a cell).
+  std::vector<int> first(static_cast<std::size_t>(M + 1), 0), by_cell(static_cast<std::size_t>(N));
+  for (int c : cell) ++first[static_cast<std::size_t>(c) + 1];
+  for (Eigen::Index k = 0; k < M; ++k) first[static_cast<std::size_t>(k + 1)] += first[static_cast<std::size_t>(k)];
+  std::vector<int> at(first.begin(), first.end() - 1);
+  for (Eigen::Index i = 0; i < N; ++i) by_cell[static_cast<std::size_t>(at[static_cast<std::size_t>(cell[static_cast<std::size_t>(i)])]++)] = static_cast<int>(i);
   s.first.push_back(0);
-  for (const std::vector<int>& c : members) {
-    const std::size_t n = c.size(), keep = std::min<std::size_t>(n, kPerCell);
-    for (std::size_t k = 0; k < keep; ++k) s.rows.push_back(c[k * n / keep]);
+  for (Eigen::Index k = 0; k < M; ++k) {
+    const std::size_t f = static_cast<std::size_t>(first[static_cast<std::size_t>(k)]);
+    const std::size_t n = static_cast<std::size_t>(first[static_cast<std::size_t>(k + 1)]) - f;
+    const std::size_t keep = std::min<std::size_t>(n, kPerCell);
+    for (std::size_t j = 0; j < keep; ++j) s.rows.push_back(by_cell[f + j * n / keep]);
     s.first.push_back(static_cast<int>(s.rows.size()));
   }
   const Eigen::MatrixXd& Y = m.centred_data();
-  s.ys.resize(Y.cols(), static_cast<Eigen::Index>(s.rows.size()));
-  for (std::size_t k = 0; k < s.rows.size(); ++k)
-    s.ys.col(static_cast<Eigen::Index>(k)) = Y.row(s.rows[k]).transpose().cwiseProduct(w);
+  // Gathered by blocks of kept rows a feature at a time: each read is one
+  // cache line of Y's column, each block of ys stays in cache.
+  const Eigen::Index kept = static_cast<Eigen::Index>(s.rows.size()), D = Y.cols(), per = 256;
+  s.ys.resize(D, kept);
+  parallel_for(static_cast<int>((kept + per - 1) / per), threads, [&](int b) {
+    const Eigen::Index p0 = b * per, p1 = std::min(kept, p0 + per);
+    for (Eigen::Index k = 0; k < D; ++k) {
+      const double* col = Y.data() + k * Y.rows();
+      for (Eigen::Index p = p0; p < p1; ++p) s.ys(k, p) = col[s.rows[static_cast<std::size_t>(p)]] * w(k);
+    }
+  });
   return s;
 }
 

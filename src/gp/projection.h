@@ -49,7 +49,7 @@ Eigen::MatrixXd project_features(const Sgplvm& model, const Eigen::MatrixXd& fea
 // The sparse model: φ on its predictive form, without a noise floor, from
 // the `starts` nearest training rows among those near the inducing inputs
 // whose f(z) is nearest to the pose (gp/projection.cpp, SparseStarts: per
-// frame O(M·D + N/M·D), not O(N·D)); no warm starts (options: starts,
+// frame O(M·D + 512·D), not O(N·D)); no warm starts (options: starts,
 // threads, max_iterations, exhaustive_starts and progress).  Each row is
 // solved on its own: the same result for any thread count.
 Eigen::MatrixXd project_features(const SparseSgplvm& model, const Eigen::MatrixXd& features,

@@ -140,7 +140,7 @@ SparseSgplvm trained_sparse(const Eigen::MatrixXd& Y, int inducing) {
 }
 
 TEST(SparseProjection, ThreadsGiveTheSerialAnswerAndCellsMatchAllRows) {
-  // More rows than a cell keeps (kPerCell = 512) in some cells: 3000 rows, 5 inducing inputs.
+  // More rows than a cell keeps (kPerCell = 128) in some cells: 3000 rows, 5 inducing inputs.
   const Eigen::MatrixXd Y = synthetic_data(3000, 6);
   const SparseSgplvm m = trained_sparse(Y, 5);
   // Unseen poses: midpoints of rows three apart.
