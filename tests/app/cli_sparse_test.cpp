@@ -82,7 +82,8 @@ TEST(CliSparse, TrainsAFolderAndEveryCommandUsesTheModel) {
 }
 
 // A matrix as text and as numpy.save's .npy (C order) trains the same
-// binary model; --resume from that .npz goes on training.
+// binary model, projects its rows (project --matrix) and --resume from that
+// .npz goes on training.
 TEST(CliSparse, TrainsANpyMatrixToABinaryModelThatResumes) {
   fs::path dir = fs::temp_directory_path() / fmt::format("posemap_cli_npy_{}", ::getpid());
   fs::remove_all(dir);
@@ -113,6 +114,19 @@ TEST(CliSparse, TrainsANpyMatrixToABinaryModelThatResumes) {
   const std::string a = (dir / "m.npy.npz").string(), b = (dir / "m.txt.npz").string();
   const Eigen::MatrixXd X = model::PoseModel::load(b).latent();
   EXPECT_TRUE(model::PoseModel::load(a).latent() == X);
+  // project --matrix maps its rows (text or .npy alike), the same on 1 and 2 threads.
+  CliResult p1 = run(fmt::format("project {} --matrix {} --threads 1 --json", shq(a), shq((dir / "m.npy").string())), false);
+  ASSERT_EQ(p1.code, 0) << p1.output;
+  const nlohmann::json j1 = nlohmann::json::parse(p1.output);
+  EXPECT_EQ(j1["frames"].size(), static_cast<std::size_t>(rows));
+  EXPECT_EQ(j1["frames"][7]["frame"], 7);
+  CliResult p2 = run(fmt::format("project {} --matrix {} --threads 2 --json", shq(a), shq((dir / "m.txt").string())), false);
+  ASSERT_EQ(p2.code, 0) << p2.output;
+  const nlohmann::json j2 = nlohmann::json::parse(p2.output);
+  for (int i = 0; i < rows; ++i) EXPECT_EQ(j1["frames"][i]["latent"], j2["frames"][i]["latent"]) << "row " << i;
+  CliResult pc = run(fmt::format("project {} {}", shq(a), shq((source_dir() / "samples" / "walk.bvh").string())));
+  EXPECT_NE(pc.code, 0);
+  EXPECT_NE(pc.output.find("needs a motion model"), std::string::npos) << pc.output;
   CliResult r = run(fmt::format("train --resume {0} -o {0} --iterations 3 --json", shq(a)), false);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(nlohmann::json::parse(r.output)["iterations"], 3);
