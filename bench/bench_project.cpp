@@ -10,6 +10,9 @@
 // the answers and how often the cells' φ is within 1e-6 of the exhaustive one;
 // and the cells' set-up time per call alone.
 //   build/bench/bench_project [N...]     (default 10000 100000; 1000000 takes minutes to set up)
+//   build/bench/bench_project --motion   `posemap project`'s path (model::project_poses) on a
+//                                        100,000-row sparse motion model (cmu_max/131_01 repeated,
+//                                        as bench_maps), with and without the joint guard
 #include <fmt/format.h>
 
 #include <chrono>
@@ -24,6 +27,10 @@
 #include <vector>
 
 #include "gp/projection.h"
+#include "model/projection.h"
+#include "motion/bvh.h"
+#include "motion/dataset.h"
+#include "motion/encoding.h"
 #include "gp/sparse_sgplvm.h"
 
 namespace {
@@ -142,9 +149,47 @@ void run(const Eigen::MatrixXd& base, Eigen::Index N, int frames, int exhaustive
              as_good, exhaustive_frames);
 }
 
+// The command's path on a motion model: x*(y) and the joint guard
+// (model/projection.cpp), 1000 frames of the clip with noise.
+int motion_model() {
+  const std::filesystem::path f = std::filesystem::path(POSEMAP_BENCH_MOCAP_DIR) / "cmu_max/131_01.bvh";
+  if (!std::filesystem::exists(f)) {
+    fmt::print("{} absent: skipped\n", f.string());
+    return 0;
+  }
+  const motion::Clip clip = motion::read_bvh(f);
+  const motion::Dataset data = motion::build_dataset(std::vector<motion::Clip>(101, clip), {});
+  motion::Encoding enc = motion::Encoding::fit(motion::EncodingKind::Continuous, data);
+  const Eigen::MatrixXd Y = enc.encode(data);
+  gp::SgplvmOptions so;
+  so.warn = [](const std::string&) {};
+  auto g = std::make_shared<gp::SparseSgplvm>(gp::SparseSgplvm::initialise(Y, so, {}));
+  const model::PoseModel m(data.skeleton, data.frame_time, data.segments, enc, g);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal;
+  const Eigen::RowVectorXd sd = ((Y.rowwise() - Y.colwise().mean()).colwise().squaredNorm() /
+                                 static_cast<double>(Y.rows())).cwiseSqrt();
+  Eigen::MatrixXd F = Y.topRows(1000);
+  for (Eigen::Index i = 0; i < F.rows(); ++i)
+    for (Eigen::Index k = 0; k < F.cols(); ++k) F(i, k) += 0.02 * sd(k) * normal(rng);
+  fmt::print("motion model: {} rows × {} features, M = {}; 1000 frames of the clip plus noise:\n", g->rows(),
+             g->features(), g->inducing());
+  for (bool guard : {false, true}) {
+    gp::ProjectOptions po;
+    po.threads = 2;
+    po.sequential = true;
+    auto t0 = std::chrono::steady_clock::now();
+    model::project_poses(m, F, po, guard);
+    fmt::print("  model::project_poses, 2 threads, joint guard {}: {:8.0f} frames/s\n", guard ? "on " : "off",
+               static_cast<double>(F.rows()) / seconds_since(t0));
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "--motion") return motion_model();
   const char* env = std::getenv("POSEMAP_BENCH_DIR");
   const std::filesystem::path dir = env ? env : POSEMAP_BENCH_DATA_DIR;
   const Eigen::MatrixXd base = read_matrix(dir / "large3459.txt");

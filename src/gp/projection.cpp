@@ -98,14 +98,12 @@ namespace {
 constexpr int kCells = 4;
 constexpr int kPerCell = 128;
 
-struct SparseStarts {
-  Eigen::MatrixXd fz;             // M × D: W (f(z_m) − μ)
-  std::vector<int> first, rows;   // cell m's kept rows: rows[first[m] .. first[m + 1])
-  Eigen::MatrixXd ys;             // D × kept: W y_i of those rows, in the same order
-};
+}  // namespace
 
-SparseStarts sparse_starts(const SparseSgplvm& m, const Eigen::VectorXd& w, int threads) {
-  SparseStarts s;
+SparseStartIndex SparseStartIndex::build(const SparseSgplvm& m, int threads) {
+  SparseStartIndex s;
+  const Eigen::VectorXd w = m.scales();
+  s.w = w;
   const Eigen::MatrixXd& Z = m.inducing_inputs();
   const Eigen::MatrixXd& X = m.latent();
   const Eigen::Index M = Z.rows(), N = X.rows();
@@ -161,10 +159,26 @@ SparseStarts sparse_starts(const SparseSgplvm& m, const Eigen::VectorXd& w, int 
   return s;
 }
 
-// The `count` nearest training rows to the scaled pose ys: of every row
-// (exhaustive) or of the kept rows of the kCells cells whose f(z) is
-// nearest (ties by row).
-std::vector<int> start_rows(const SparseSgplvm& m, const SparseStarts& s, bool exhaustive, const Eigen::VectorXd& w2,
+std::vector<int> SparseStartIndex::near(const Eigen::RowVectorXd& yc, int count) const {
+  const Eigen::VectorXd ys = yc.transpose().cwiseProduct(w);
+  const Eigen::VectorXd dz = (fz.rowwise() - ys.transpose()).rowwise().squaredNorm();
+  std::vector<int> order(static_cast<std::size_t>(dz.size()));
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return dz(a) < dz(b) || (dz(a) == dz(b) && a < b); });
+  // Cells until kCells are searched and they hold enough rows (an empty cell adds none).
+  std::vector<int> out;
+  for (std::size_t t = 0; t < order.size() && (t < kCells || static_cast<int>(out.size()) < count); ++t) {
+    const auto c = static_cast<std::size_t>(order[t]);
+    for (int k = first[c]; k < first[c + 1]; ++k) out.push_back(k);
+  }
+  return out;
+}
+
+namespace {
+
+// The `count` nearest training rows to the pose yc (centred) in W y: of
+// every row (exhaustive) or of the index's rows near it (ties by row).
+std::vector<int> start_rows(const SparseSgplvm& m, const SparseStartIndex& s, bool exhaustive, const Eigen::VectorXd& w2,
                             const Eigen::RowVectorXd& yc, int count) {
   std::vector<std::pair<double, int>> d;
   if (exhaustive) {
@@ -172,17 +186,8 @@ std::vector<int> start_rows(const SparseSgplvm& m, const SparseStarts& s, bool e
         ((m.centred_data().rowwise() - yc).array().square().rowwise() * w2.transpose().array()).rowwise().sum();
     for (Eigen::Index i = 0; i < dist.size(); ++i) d.emplace_back(dist(i), static_cast<int>(i));
   } else {
-    const Eigen::VectorXd ys = yc.transpose().cwiseProduct(w2.cwiseSqrt());
-    const Eigen::VectorXd dz = (s.fz.rowwise() - ys.transpose()).rowwise().squaredNorm();
-    std::vector<int> order(static_cast<std::size_t>(dz.size()));
-    std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](int a, int b) { return dz(a) < dz(b) || (dz(a) == dz(b) && a < b); });
-    // Cells until kCells are searched and they hold enough rows (an empty cell adds none).
-    for (std::size_t t = 0; t < order.size() && (t < kCells || static_cast<int>(d.size()) < count); ++t) {
-      const auto c = static_cast<std::size_t>(order[t]);
-      for (int k = s.first[c]; k < s.first[c + 1]; ++k)
-        d.emplace_back((s.ys.col(k) - ys).squaredNorm(), s.rows[static_cast<std::size_t>(k)]);
-    }
+    const Eigen::VectorXd ys = yc.transpose().cwiseProduct(s.w);
+    for (int k : s.near(yc, count)) d.emplace_back((s.ys.col(k) - ys).squaredNorm(), s.rows[static_cast<std::size_t>(k)]);
   }
   count = std::min<int>(count, static_cast<int>(d.size()));
   std::partial_sort(d.begin(), d.begin() + count, d.end());
@@ -208,7 +213,7 @@ Eigen::MatrixXd project_features(const SparseSgplvm& m, const Eigen::MatrixXd& f
   oo.f_tolerance = 1e-10;
   const int n_starts = std::clamp(o.starts, 1, m.rows());
   int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const SparseStarts cells = o.exhaustive_starts ? SparseStarts{} : sparse_starts(m, w2.cwiseSqrt(), threads);
+  const SparseStartIndex cells = o.exhaustive_starts ? SparseStartIndex{} : SparseStartIndex::build(m, threads);
   Eigen::MatrixXd out(features.rows(), m.latent_dim());
   auto solve = [&](Eigen::Index r) {
     const Eigen::RowVectorXd yc = features.row(r) - m.mean().transpose();

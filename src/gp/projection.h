@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 
 #include <functional>
+#include <vector>
 
 #include "gp/sgplvm.h"
 #include "gp/sparse_sgplvm.h"
@@ -54,6 +55,21 @@ Eigen::MatrixXd project_features(const Sgplvm& model, const Eigen::MatrixXd& fea
 // solved on its own: the same result for any thread count.
 Eigen::MatrixXd project_features(const SparseSgplvm& model, const Eigen::MatrixXd& features,
                                  const ProjectOptions& options = {});
+
+// Where the sparse model's starts come from (gp/projection.cpp): each
+// training row in the cell of its nearest inducing input z, at most 128
+// rows kept per cell as scaled feature columns, and W (f(z) − μ) per cell.
+struct SparseStartIndex {
+  Eigen::VectorXd w;            // the scales
+  Eigen::MatrixXd fz;           // M × D: W (f(z_m) − μ)
+  std::vector<int> first, rows; // cell m's kept rows: rows[first[m] .. first[m + 1])
+  Eigen::MatrixXd ys;           // D × kept: W y_i of those rows, in the same order
+  static SparseStartIndex build(const SparseSgplvm& model, int threads);
+  // Positions (into rows and ys) of the kept rows of the 4 cells whose
+  // f(z) is nearest to the centred pose yc in W y, more cells while they
+  // hold fewer than `count`: O(M·D) whatever N.
+  std::vector<int> near(const Eigen::RowVectorXd& yc, int count) const;
+};
 
 // Either model, by its kind.
 Eigen::MatrixXd project_features(const LatentGp& model, const Eigen::MatrixXd& features,

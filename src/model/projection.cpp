@@ -1,8 +1,14 @@
 #include "model/projection.h"
 
 #include <algorithm>
+#include <atomic>
+#include <thread>
+#include <limits>
+#include <numeric>
+#include <optional>
 #include <vector>
 
+#include "base/parallel.h"
 #include "motion/compared_joints.h"
 
 namespace posemap::model {
@@ -45,8 +51,24 @@ PoseProjection project_poses(const PoseModel& model, const Eigen::MatrixXd& feat
   // returns at its points; a farther frame cannot win on this measure).
   JointFeatures joints(model);
   const Eigen::MatrixXd& Xtr = model.latent();
+  // The training frames compared: all of a dense model's; of a sparse one,
+  // those its start index keeps (gp/projection.h), each frame against the
+  // kept rows near it in features only, so that the guard costs O(M·D +
+  // 512·J) per frame, not O(N·J), and one FK of at most 128 M poses.
+  const auto* sparse = dynamic_cast<const gp::SparseSgplvm*>(&model.gp());
+  std::optional<gp::SparseStartIndex> index;
+  std::vector<int> compared;
+  if (sparse) {
+    index = gp::SparseStartIndex::build(*sparse, options.threads > 0 ? options.threads : 2);
+    compared = index->rows;
+  } else {
+    compared.resize(static_cast<std::size_t>(Xtr.rows()));
+    std::iota(compared.begin(), compared.end(), 0);
+  }
+  Eigen::MatrixXd Xc(static_cast<Eigen::Index>(compared.size()), Xtr.cols());
+  for (std::size_t k = 0; k < compared.size(); ++k) Xc.row(static_cast<Eigen::Index>(k)) = Xtr.row(compared[k]);
   Eigen::MatrixXd Ftr, Ptr, Py, Fx, Px;
-  model.predict(Xtr, &Ftr, nullptr);
+  model.predict(Xc, &Ftr, nullptr);
   joints.positions(Ftr, Ptr);
   joints.positions(features, Py);
   model.predict(out.latent, &Fx, nullptr);
@@ -55,12 +77,19 @@ PoseProjection project_poses(const PoseModel& model, const Eigen::MatrixXd& feat
   Eigen::VectorXd error(Py.rows());
   for (Eigen::Index r = 0; r < Py.rows(); ++r) {
     const double own = (Px.row(r) - Py.row(r)).squaredNorm();
-    Eigen::VectorXd dist = (Ptr.rowwise() - Py.row(r)).rowwise().squaredNorm();
     Eigen::Index best = 0;
-    const double nearest = dist.minCoeff(&best);
+    double nearest = std::numeric_limits<double>::infinity();
+    if (index) {
+      for (int k : index->near(features.row(r) - model.gp().mean().transpose(), 1)) {
+        const double d = (Ptr.row(k) - Py.row(r)).squaredNorm();
+        if (d < nearest) nearest = d, best = k;
+      }
+    } else {
+      nearest = (Ptr.rowwise() - Py.row(r)).rowwise().squaredNorm().minCoeff(&best);
+    }
     error(r) = std::min(own, nearest);
     if (nearest < own) {
-      out.latent.row(r) = Xtr.row(best);
+      out.latent.row(r) = Xtr.row(compared[static_cast<std::size_t>(best)]);
       ++out.from_training;
     }
   }
@@ -69,37 +98,48 @@ PoseProjection project_poses(const PoseModel& model, const Eigen::MatrixXd& feat
   // confined to a disc of radius 0.05 of the latent box around x̂: the
   // pose's own error is measured, not modelled, so it is only trusted
   // near where the GP put the pose.
-  Eigen::MatrixXd one(1, model.latent_dim()), F1, P1;
-  auto joint_error = [&](Eigen::Index r, const Eigen::RowVectorXd& x) {
-    one.row(0) = x;
-    model.predict(one, &F1, nullptr);
-    joints.positions(F1, P1);
-    return (P1.row(0) - Py.row(r)).squaredNorm();
-  };
   const double box = (Xtr.colwise().maxCoeff() - Xtr.colwise().minCoeff()).maxCoeff();
   const double radius = 0.05 * box;
-  for (Eigen::Index r = 0; r < Py.rows(); ++r) {
-    const Eigen::RowVectorXd start = out.latent.row(r);
-    Eigen::RowVectorXd x = start;
-    double e = error(r), step = 0.02 * box;
-    for (int it = 0; it < 40 && step > 1e-4 * box; ++it) {
-      bool moved = false;
-      for (Eigen::Index d = 0; d < 2 * x.size() && !moved; ++d) {
-        Eigen::RowVectorXd c = x;
-        c(d / 2) += d % 2 ? -step : step;
-        if ((c - start).norm() > radius) continue;
-        const double ec = joint_error(r, c);
-        if (ec < e) {
-          e = ec;
-          x = c;
-          moved = true;
+  // Frames in blocks of 16 over the threads, each block with its own FK
+  // buffers; each frame's polish is its own, so any thread count gives the
+  // same points.
+  const Eigen::Index R = Py.rows(), per = 16;
+  std::atomic<int> polished{0};
+  const int threads = options.threads > 0 ? options.threads
+                                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  parallel_for(static_cast<int>((R + per - 1) / per), threads, [&](int b) {
+    JointFeatures own(model);
+    Eigen::MatrixXd one(1, model.latent_dim()), F1, P1;
+    auto joint_error = [&](Eigen::Index r, const Eigen::RowVectorXd& x) {
+      one.row(0) = x;
+      model.predict(one, &F1, nullptr);
+      own.positions(F1, P1);
+      return (P1.row(0) - Py.row(r)).squaredNorm();
+    };
+    for (Eigen::Index r = b * per; r < std::min(R, (b + 1) * per); ++r) {
+      const Eigen::RowVectorXd start = out.latent.row(r);
+      Eigen::RowVectorXd x = start;
+      double e = error(r), step = 0.02 * box;
+      for (int it = 0; it < 40 && step > 1e-4 * box; ++it) {
+        bool moved = false;
+        for (Eigen::Index d = 0; d < 2 * x.size() && !moved; ++d) {
+          Eigen::RowVectorXd c = x;
+          c(d / 2) += d % 2 ? -step : step;
+          if ((c - start).norm() > radius) continue;
+          const double ec = joint_error(r, c);
+          if (ec < e) {
+            e = ec;
+            x = c;
+            moved = true;
+          }
         }
+        if (!moved) step *= 0.5;
       }
-      if (!moved) step *= 0.5;
+      if (x != start) ++polished;
+      out.latent.row(r) = x;
     }
-    if (x != start) ++out.polished;
-    out.latent.row(r) = x;
-  }
+  });
+  out.polished = polished.load();
   return out;
 }
 

@@ -6,8 +6,10 @@
 // holds.  So the answer is the candidate whose decoded pose is nearest to y
 // in world joint positions (pelvis at the origin, heading removed): x*
 // itself, or the latent point of the training frame whose reconstruction
-// f(x_i) is nearest to y in those positions; then a local polish of that
-// point on the same joint error (eq. I5).
+// f(x_i) is nearest to y in those positions (of a sparse model, among the
+// training frames its start index keeps near y in features: gp/projection.h,
+// SparseStartIndex); then a local polish of that point on the same joint
+// error (eq. I5).
 #pragma once
 
 #include <Eigen/Core>
