@@ -247,7 +247,7 @@ void add_synth_command(CLI::App& app) {
       ->check(finite_number());
   cmd->add_option("--fps", args->fps, "Output frame rate (default: the training clips' own)")->check(finite_number());
   cmd->add_flag("--no-foot-lock", args->no_foot_lock, "Do not lock feet: model source, in contact and clamped to the floor; captured source, the feet in "
-                "contact while a jump is blended");
+                "contact while a jump is blended, and the blends clamped to the floor");
   cmd->add_option("--min-height", args->min_height,
                   "Confident path: the h(x) floor to keep (default: the lower of the training points' 10th percentile "
                   "and the lowest key, minus 5% of the range)");

@@ -334,8 +334,7 @@ class CapturedSynthesis {
     const int F = r.clip.frame_count();
     motion::FootLockOptions fo;
     // In the blends no foot goes below the floor (a blend can lower one:
-    // bandai's walk → kick, 7 cm); played frames stay as captured, on their
-    // own floors (the ladder sample's box).
+    // bandai's walk → kick, 7 cm); played frames stay as captured.
     fo.clamp = true;
     fo.pinned = key_frames;
     std::vector<bool> on(static_cast<size_t>(F), false);
