@@ -9,9 +9,11 @@ foreach(t base motion gp model maps synth)
 endforeach()
 set_target_properties(posemap_lib PROPERTIES EXPORT_NAME posemap)
 
+# Consumers write #include <posemap/gp/sgplvm.h>; the headers' own includes
+# ("base/error.h") resolve in include/posemap, so both are on the path.
 install(TARGETS ${POSEMAP_LIB_TARGETS} EXPORT posemapTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/posemap)
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${CMAKE_INSTALL_INCLUDEDIR}/posemap)
 # The headers of the library layers (the application layer is not a library API).
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/src/
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/posemap
@@ -31,3 +33,8 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/posemapConfigVersion.cmak
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/posemapConfig.cmake ${PROJECT_BINARY_DIR}/posemapConfigVersion.cmake
         DESTINATION ${POSEMAP_CMAKE_DIR})
+
+# pkg-config: posemap.pc, relative to its own folder so a moved prefix works.
+file(RELATIVE_PATH POSEMAP_PC_UP "/p/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/p")
+configure_file(${PROJECT_SOURCE_DIR}/cmake/posemap.pc.in ${PROJECT_BINARY_DIR}/posemap.pc @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/posemap.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -10,8 +10,8 @@
 
 #include <Eigen/Core>
 
-#include "base/error.h"
-#include "gp/sgplvm.h"
+#include <posemap/base/error.h>
+#include <posemap/gp/sgplvm.h>
 
 int main(int argc, char** argv) {
   if (argc < 2) {
