@@ -3,14 +3,17 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <limits>
-#include <regex>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "base/atomic_file.h"
@@ -38,27 +41,68 @@ struct Header {
 };
 
 // The header's Python dict, e.g. {'descr': '<f8', 'fortran_order': False, 'shape': (3, 4), }.
+// Where the value of 'key' starts in a .npy header dict ("{'descr': '<f8',
+// ...}"), or npos.  Parsed by hand: <regex> draws false -Wmaybe-uninitialized
+// errors from g++ 12 in the sanitizer build.
+std::size_t value_of(const std::string& dict, std::string_view key) {
+  const std::string quoted = "'" + std::string(key) + "'";
+  std::size_t at = dict.find(quoted);
+  if (at == std::string::npos) return at;
+  at += quoted.size();
+  while (at < dict.size() && std::isspace(static_cast<unsigned char>(dict[at]))) ++at;
+  if (at >= dict.size() || dict[at] != ':') return std::string::npos;
+  ++at;
+  while (at < dict.size() && std::isspace(static_cast<unsigned char>(dict[at]))) ++at;
+  return at;
+}
+
+// The text between `open` at `at` and the next `close`, or nullopt.
+std::optional<std::string> enclosed(const std::string& dict, std::size_t at, char open, char close) {
+  if (at == std::string::npos || at >= dict.size() || dict[at] != open) return std::nullopt;
+  const std::size_t end = dict.find(close, at + 1);
+  if (end == std::string::npos) return std::nullopt;
+  return dict.substr(at + 1, end - at - 1);
+}
+
+std::string trimmed(std::string_view t) {
+  while (!t.empty() && std::isspace(static_cast<unsigned char>(t.front()))) t.remove_prefix(1);
+  while (!t.empty() && std::isspace(static_cast<unsigned char>(t.back()))) t.remove_suffix(1);
+  return std::string(t);
+}
+
 Header parse_header(const std::string& dict, const std::string& path) {
   Header h;
-  std::smatch m;
-  if (!std::regex_search(dict, m, std::regex(R"('descr'\s*:\s*'([^']*)')")))
-    fail("{}: a .npy header without 'descr'", path);
-  const std::string descr = m[1];
-  if (descr != "<f8" && descr != "=f8")
+  const std::optional<std::string> descr = enclosed(dict, value_of(dict, "descr"), '\'', '\'');
+  if (!descr) fail("{}: a .npy header without 'descr'", path);
+  if (*descr != "<f8" && *descr != "=f8")
     fail("{}: holds '{}' numbers; --matrix reads float64 ('<f8', little-endian): save it with "
-         "numpy.save(path, a.astype('<f8'))", path, descr);
-  if (!std::regex_search(dict, m, std::regex(R"('fortran_order'\s*:\s*(True|False))")))
-    fail("{}: a .npy header without 'fortran_order'", path);
-  h.fortran = m[1] == "True";
-  if (!std::regex_search(dict, m, std::regex(R"('shape'\s*:\s*\(([^)]*)\))")))
-    fail("{}: a .npy header without 'shape'", path);
+         "numpy.save(path, a.astype('<f8'))", path, *descr);
+  const std::size_t fo = value_of(dict, "fortran_order");
+  if (fo != std::string::npos && dict.compare(fo, 4, "True") == 0) h.fortran = true;
+  else if (fo != std::string::npos && dict.compare(fo, 5, "False") == 0) h.fortran = false;
+  else fail("{}: a .npy header without 'fortran_order'", path);
+  const std::optional<std::string> shape = enclosed(dict, value_of(dict, "shape"), '(', ')');
+  if (!shape) fail("{}: a .npy header without 'shape'", path);
+  // "(R, C)": numbers of 1-18 digits separated by commas (a trailing comma allowed).
   std::vector<long long> dims;
-  const std::string shape = m[1];
-  const std::regex number(R"(\s*(\d{1,18})\s*(,|$))");
-  for (auto it = std::sregex_iterator(shape.begin(), shape.end(), number); it != std::sregex_iterator(); ++it)
-    dims.push_back(std::stoll((*it)[1]));
-  if (dims.size() != 2)
-    fail("{}: an array of shape ({}); --matrix reads a 2-D array (rows × columns)", path, shape);
+  bool bad = false;
+  std::size_t from = 0;
+  while (from <= shape->size()) {
+    std::size_t comma = shape->find(',', from);
+    if (comma == std::string::npos) comma = shape->size();
+    const std::string item = trimmed(std::string_view(*shape).substr(from, comma - from));
+    if (!item.empty()) {
+      if (item.size() > 18 || !std::all_of(item.begin(), item.end(), [](char c) { return c >= '0' && c <= '9'; }))
+        bad = true;
+      else
+        dims.push_back(std::stoll(item));
+    } else if (comma < shape->size()) {
+      bad = true;  // ",," or a leading comma
+    }
+    from = comma + 1;
+  }
+  if (bad || dims.size() != 2)
+    fail("{}: an array of shape ({}); --matrix reads a 2-D array (rows × columns)", path, *shape);
   h.rows = dims[0];
   h.cols = dims[1];
   if (h.rows < 1 || h.cols < 1) fail("{}: an empty array ({} × {}); no numbers to train on", path, h.rows, h.cols);

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# `cmake --install` into a scratch prefix, then build the out-of-tree example
-# (examples/train_matrix) against it with find_package(posemap), and run it on
-# a small matrix: the objective must fall and the rows come back closely.
+# `cmake --install` into a scratch prefix, moved after installing; then build
+# the out-of-tree examples against it: examples/train_matrix with
+# find_package(posemap) and with pkg-config, run on a small matrix (the
+# objective must fall and the rows come back closely), and examples/synth_bvh,
+# the whole job on the installed sample clips.
 set -euo pipefail
-build=${1:?usage: install_example.sh BUILD_DIR SOURCE_DIR}
-src=${2:?usage: install_example.sh BUILD_DIR SOURCE_DIR}
+build=$(cd "${1:?usage: install_example.sh BUILD_DIR SOURCE_DIR}" && pwd)
+src=$(cd "${2:?usage: install_example.sh BUILD_DIR SOURCE_DIR}" && pwd)
 work=$(mktemp -d "${TMPDIR:-/tmp}/posemap-install.XXXXXX")
 trap 'rm -rf "$work"' EXIT
 cmake --install "$build" --prefix "$work/installed" >/dev/null
@@ -43,4 +45,16 @@ c++ -std=c++20 -O1 "$src/examples/train_matrix/main.cpp" -o "$work/train_matrix_
   $(PKG_CONFIG_PATH="$pcdir" pkg-config --cflags --libs posemap)
 "$work/train_matrix_pc" "$work/data.txt" 20 | grep -q '^rows 60 columns 6$'
 
+# The whole job through the library: BVH clips -> model -> maps -> query -> a
+# new BVH, which the installed program then reads back.
+cmake -S "$src/examples/synth_bvh" -B "$work/synth" "${gen[@]}" \
+  -DCMAKE_PREFIX_PATH="$work/prefix" -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$work/synth" >/dev/null
+samples="$work/prefix/share/posemap/samples"
+out=$("$work/synth/synth_bvh" "$work/synth.bvh" "$samples/walk.bvh" "$samples/jump_down.bvh" \
+      "$samples/climb_ladder.bvh" --iterations 200)
+echo "$out"
+grep -q '^query L1,L1,L1,L2,L2: ' <<<"$out"
+grep -q '^wrote .*synth.bvh: [1-9][0-9]* frames$' <<<"$out"
+"$work/prefix/bin/posemap" inspect "$work/synth.bvh" | grep -q 'frames'
 echo "install example: ok"
