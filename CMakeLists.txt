@@ -79,6 +79,7 @@ add_subdirectory(python)
 # libraries and headers, and a package config so that another project can
 # `find_package(posemap)` and link `posemap::posemap` (see examples/).
 include(cmake/install.cmake)
+include(cmake/package.cmake)
 
 if(BUILD_TESTING)
   add_subdirectory(tests)

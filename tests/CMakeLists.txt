@@ -36,6 +36,9 @@ if(NOT POSEMAP_SANITIZE)
   add_test(NAME install_example COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_example.sh
            ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
   set_tests_properties(install_example PROPERTIES LABELS install TIMEOUT 300)
+  # The .deb of the whole, unpacked into a scratch root, runs the demo.
+  add_test(NAME deb_package COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/deb_package.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(deb_package PROPERTIES LABELS install TIMEOUT 300)
 endif()
 
 add_test(NAME layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.sh ${PROJECT_SOURCE_DIR}/src)
