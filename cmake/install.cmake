@@ -14,11 +14,18 @@ set_target_properties(posemap_lib PROPERTIES EXPORT_NAME posemap)
 install(TARGETS ${POSEMAP_LIB_TARGETS} EXPORT posemapTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${CMAKE_INSTALL_INCLUDEDIR}/posemap)
-# The headers of the library layers (the application layer is not a library API).
+# The headers of the library layers (the application layer is not a library
+# API), without the ones private to their own folder (docs/architecture.md):
+# no installed header includes them (install_example checks).
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/src/
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/posemap
         FILES_MATCHING PATTERN "*.h"
-        PATTERN "app" EXCLUDE)
+        PATTERN "app" EXCLUDE
+        PATTERN "encoding_state.h" EXCLUDE
+        PATTERN "path_tools.h" EXCLUDE
+        PATTERN "training_feet.h" EXCLUDE
+        PATTERN "captured.h" EXCLUDE
+        PATTERN "captured_library.h" EXCLUDE)
 install(TARGETS posemap RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # `posemap demo` looks for the samples beside the program and in ../share/posemap.
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/samples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/posemap/samples

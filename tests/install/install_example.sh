@@ -21,6 +21,15 @@ if grep -rq --include='*.cmake' --include='*.pc' -- "-Werror" "$work/prefix"; th
 test -x "$work/prefix/bin/posemap"
 test -f "$work/prefix/share/posemap/samples/walk.bvh"
 test -f "$work/prefix/include/posemap/gp/sgplvm.h"
+# Only the public headers: the private ones stay in src/, and every header
+# installed finds each posemap header it includes.
+test ! -e "$work/prefix/include/posemap/synth/captured_library.h"
+test ! -e "$work/prefix/include/posemap/app"
+for h in "$work"/prefix/include/posemap/*/*.h; do
+  for inc in $(sed -n 's/^#include "\([a-z]*\/[a-z_0-9]*\.h\)".*/\1/p' "$h"); do
+    test -f "$work/prefix/include/posemap/$inc" || { echo "$h includes $inc, which is not installed"; exit 1; }
+  done
+done
 # The installed program finds its samples without the source tree.
 "$work/prefix/bin/posemap" --help >/dev/null
 gen=()
