@@ -414,7 +414,8 @@ class Synthesis {
     // through where that is lower than the library's: a walk between two
     // walk frames moves at a walk's pace, not at the jump's in the same
     // library (the samples' walk ran 17x its capture).
-    r.speed_limit = std::min(feet->speed_limit, along_speed_limit(to_matrix(dense)));
+    r.speed_limit = std::min(feet->speed_limit,
+                             fastest_joint_p99(pick_clips(feet->captured, clips_along(model, to_matrix(dense))), feet->figure.root));
     r.turn_limit = feet->turn_limit;
     {
       motion::Clip dc;
@@ -440,21 +441,6 @@ class Synthesis {
       for (size_t i = k * kSteps; i < (k + 1) * kSteps; ++i) seg_need[k] += need_dt[i];
     total_need = std::accumulate(seg_need.begin(), seg_need.end(), 0.0);
     for (const auto& p : segs) r.latent_length += length(p);
-  }
-
-  // The p99 of the per-step fastest-joint speed over the captured clips
-  // along `path` (infinity where there are none).
-  double along_speed_limit(const Eigen::MatrixXd& p) const {
-    if (feet->figure.legs.empty() && feet->figure.root < 0) return std::numeric_limits<double>::infinity();
-    std::vector<double> fastest;
-    for (const motion::Clip& c : pick_clips(captured_clips(model), clips_along(model, p))) {
-      const std::vector<double> f = motion::fastest_joint_speeds(motion::make_track(c, feet->figure.root));
-      fastest.insert(fastest.end(), f.begin(), f.end());
-    }
-    if (fastest.empty()) return std::numeric_limits<double>::infinity();
-    const auto k = static_cast<long>(0.99 * static_cast<double>(fastest.size() - 1));
-    std::nth_element(fastest.begin(), fastest.begin() + k, fastest.end());
-    return fastest[static_cast<size_t>(k)] > 0 ? fastest[static_cast<size_t>(k)] : std::numeric_limits<double>::infinity();
   }
 
   void place_frames() {
@@ -583,7 +569,7 @@ class Synthesis {
     }
     r.source = Source::Model;
     const std::vector<int> along = clips_along(model, r.path);
-    r.metrics = motion::compare_motion(r.clip, pick_clips(captured_clips(model), along));
+    r.metrics = motion::compare_motion(r.clip, pick_clips(feet->captured, along));
     for (int c : along) r.reference_clips.push_back(model.segments()[static_cast<size_t>(c)].name);
   }
 };

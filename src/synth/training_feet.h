@@ -16,6 +16,20 @@
 
 namespace posemap::synth::detail {
 
+// The 99th percentile of the per-step fastest-joint speed over `clips`
+// (units/s; infinity where they have no step or it is 0).
+inline double fastest_joint_p99(const std::vector<motion::Clip>& clips, int root) {
+  std::vector<double> fastest;
+  for (const motion::Clip& c : clips) {
+    const std::vector<double> f = motion::fastest_joint_speeds(motion::make_track(c, root));
+    fastest.insert(fastest.end(), f.begin(), f.end());
+  }
+  if (fastest.empty()) return std::numeric_limits<double>::infinity();
+  const auto k = static_cast<long>(0.99 * static_cast<double>(fastest.size() - 1));
+  std::nth_element(fastest.begin(), fastest.begin() + k, fastest.end());
+  return fastest[static_cast<size_t>(k)] > 0 ? fastest[static_cast<size_t>(k)] : std::numeric_limits<double>::infinity();
+}
+
 // Foot contacts of the training rows, carried to latent points by kernel
 // weights (eq. (3) without α): p_l(x) = Σ w_i c_il / Σ w_i.
 struct TrainingFeet {
@@ -23,6 +37,7 @@ struct TrainingFeet {
   double floor = 0.0;
   std::vector<Eigen::VectorXd> contact;  // per leg, per training row: 0 or 1
   std::vector<motion::Clip> clips;
+  std::vector<motion::Clip> captured;  // captured_clips(model): the references
   // The retiming limits (method.md §6.4): the reconstruction's joint speed
   // p95 (units/s) and 0.9 × its largest root turn rate (degrees/s).
   double speed_limit = std::numeric_limits<double>::infinity();
@@ -55,7 +70,8 @@ struct TrainingFeet {
     return c;
   }
 
-  explicit TrainingFeet(const model::PoseModel& model) : clips(training_reconstruction(model)) {
+  explicit TrainingFeet(const model::PoseModel& model)
+      : clips(training_reconstruction(model)), captured(captured_clips(model)) {
     std::vector<const motion::Clip*> ptr;
     for (const auto& c : clips) ptr.push_back(&c);
     figure = motion::analyse_figure(ptr);
@@ -107,16 +123,7 @@ struct TrainingFeet {
       // Timing from the captures, not the reconstruction: the
       // retiming holds each step's fastest joint, so its limit is the p99 of
       // the captured frames' fastest joint per step, where that is lower.
-      std::vector<double> fastest;
-      for (const motion::Clip& c : captured_clips(model)) {
-        const std::vector<double> f = motion::fastest_joint_speeds(motion::make_track(c, figure.root));
-        fastest.insert(fastest.end(), f.begin(), f.end());
-      }
-      if (!fastest.empty()) {
-        const auto k = static_cast<long>(0.99 * static_cast<double>(fastest.size() - 1));
-        std::nth_element(fastest.begin(), fastest.begin() + k, fastest.end());
-        if (fastest[static_cast<size_t>(k)] > 0) speed_limit = std::min(speed_limit, fastest[static_cast<size_t>(k)]);
-      }
+      speed_limit = std::min(speed_limit, fastest_joint_p99(captured, figure.root));
       if (m.root_turn_rate_max > 0) turn_limit = 0.9 * m.root_turn_rate_max;
     }
   }
