@@ -40,6 +40,8 @@
 #include "gp/sgplvm.h"
 #include "gp/sparse_sgplvm.h"
 
+#include "bench_matrices.h"
+
 namespace {
 
 using namespace posemap::gp;
@@ -50,23 +52,7 @@ std::filesystem::path data_dir() {
 }
 
 Eigen::MatrixXd read_matrix(const std::string& name) {
-  std::ifstream in(data_dir() / (name + ".txt"));
-  std::vector<std::vector<double>> rows;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream ls(line);
-    std::vector<double> row;
-    double v;
-    while (ls >> v) row.push_back(v);
-    if (!row.empty()) rows.push_back(std::move(row));
-  }
-  Eigen::MatrixXd m;
-  if (rows.empty()) return m;
-  m.resize(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(rows[0].size()));
-  for (std::size_t i = 0; i < rows.size(); ++i)
-    for (std::size_t j = 0; j < rows[0].size(); ++j)
-      m(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = rows[i].at(j);
-  return m;
+  return posemap::bench::read_matrix_file(data_dir() / (name + ".txt"));
 }
 
 SgplvmOptions peer_start() {
@@ -158,19 +144,7 @@ void print_table(bool quick) {
 
 // ---- the sparse model ------------------------------------------------------
 
-// Rows of large3459 repeated to N rows with Gaussian jitter of 1e-3 × the
-// column's standard deviation, re-centred (the bench README's construction;
-// seed 1).
-Eigen::MatrixXd tiled(const Eigen::MatrixXd& base, Eigen::Index N) {
-  Eigen::RowVectorXd sd = ((base.rowwise() - base.colwise().mean()).colwise().squaredNorm() /
-                           static_cast<double>(base.rows())).cwiseSqrt();
-  std::mt19937_64 rng(1);
-  std::normal_distribution<double> normal;
-  Eigen::MatrixXd Y(N, base.cols());
-  for (Eigen::Index i = 0; i < N; ++i)
-    for (Eigen::Index k = 0; k < base.cols(); ++k) Y(i, k) = base(i % base.rows(), k) + 1e-3 * sd(k) * normal(rng);
-  return Y.rowwise() - Y.colwise().mean();
-}
+using posemap::bench::tiled;
 
 double peak_mib() {
   std::ifstream in("/proc/self/status");

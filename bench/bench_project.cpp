@@ -33,38 +33,14 @@
 #include "motion/encoding.h"
 #include "gp/sparse_sgplvm.h"
 
+#include "bench_matrices.h"
+
 namespace {
 
 using namespace posemap;
 
-Eigen::MatrixXd read_matrix(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::vector<std::vector<double>> rows;
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream ls(line);
-    std::vector<double> row;
-    double v;
-    while (ls >> v) row.push_back(v);
-    if (!row.empty()) rows.push_back(std::move(row));
-  }
-  Eigen::MatrixXd m(static_cast<Eigen::Index>(rows.size()), rows.empty() ? 0 : static_cast<Eigen::Index>(rows[0].size()));
-  for (std::size_t i = 0; i < rows.size(); ++i)
-    for (std::size_t k = 0; k < rows[i].size(); ++k) m(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(k)) = rows[i][k];
-  return m;
-}
-
-// bench_gp's tiled matrix (seed 1).
-Eigen::MatrixXd tiled(const Eigen::MatrixXd& base, Eigen::Index N) {
-  Eigen::RowVectorXd sd = ((base.rowwise() - base.colwise().mean()).colwise().squaredNorm() /
-                           static_cast<double>(base.rows())).cwiseSqrt();
-  std::mt19937_64 rng(1);
-  std::normal_distribution<double> normal;
-  Eigen::MatrixXd Y(N, base.cols());
-  for (Eigen::Index i = 0; i < N; ++i)
-    for (Eigen::Index k = 0; k < base.cols(); ++k) Y(i, k) = base(i % base.rows(), k) + 1e-3 * sd(k) * normal(rng);
-  return Y.rowwise() - Y.colwise().mean();
-}
+using posemap::bench::read_matrix_file;
+using posemap::bench::tiled;
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -192,7 +168,7 @@ int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "--motion") return motion_model();
   const char* env = std::getenv("POSEMAP_BENCH_DIR");
   const std::filesystem::path dir = env ? env : POSEMAP_BENCH_DATA_DIR;
-  const Eigen::MatrixXd base = read_matrix(dir / "large3459.txt");
+  const Eigen::MatrixXd base = read_matrix_file(dir / "large3459.txt");
   if (base.rows() == 0) {
     fmt::print("large3459 absent in {}: skipped\n", dir.string());
     return 0;
