@@ -12,16 +12,19 @@
 namespace posemap::model {
 namespace {
 
-TrainRequest sparse_request() {
+// A bench-matrix-shaped run (76 features, 1000 iterations, one thread).
+TrainRequest request(long long rows, gp::ModelKind kind) {
   TrainRequest r;
-  r.rows = 200000;
+  r.rows = rows;
   r.features = 76;
   r.iterations = 1000;
   r.threads = 1;
-  r.choice = {gp::ModelKind::Sparse, 200};
+  r.choice = {kind, 200};
   r.back_constraints = false;
   return r;
 }
+
+TrainRequest sparse_request() { return request(200000, gp::ModelKind::Sparse); }
 
 TEST(TrainPlan, ARunOverMaxHoursIsRefusedWithWhatWouldFit) {
   TrainRequest r = sparse_request();
@@ -53,13 +56,7 @@ TEST(TrainPlan, ARunOverMaxHoursIsRefusedWithWhatWouldFit) {
 }
 
 TEST(TrainPlan, ADenseRunOverMaxHoursIsOfferedTheSparseModel) {
-  TrainRequest r;
-  r.rows = 3000;
-  r.features = 76;
-  r.iterations = 1000;
-  r.threads = 1;
-  r.choice = {gp::ModelKind::Dense, 200};
-  r.back_constraints = false;
+  TrainRequest r = request(3000, gp::ModelKind::Dense);
   const TrainPlan free = plan_training(r, 0);
   const gp::TrainEstimate sparse =
       gp::estimate_training(gp::ModelKind::Sparse, r.rows, r.features, r.latent_dim, 200, r.iterations, 1, false);
