@@ -360,9 +360,7 @@ FootLockReport apply_foot_lock(Clip& clip, const Figure& fig, double floor,
     }
     if (clamp_here) {
       if (changed) forward_kinematics(s, frame, pose);
-      double low = std::numeric_limits<double>::infinity();
-      for (const auto& leg : fig.legs)
-        for (int j : leg.foot) low = std::min(low, pose.position[static_cast<size_t>(j)][up]);
+      const double low = lowest_foot_point(pose.position, fig);
       if (low < floor && root_up_col >= 0) {
         frame[root_up_col] += floor - low;
         rep.root_lift_max = std::max(rep.root_lift_max, floor - low);

@@ -305,9 +305,7 @@ Track resample_track(const Track& t, double frame_time) {
 
 double lowest_foot_point(const Track& t, const Figure& fig) {
   double lo = std::numeric_limits<double>::infinity();
-  for (const auto& p : t.position)
-    for (const auto& l : fig.legs)
-      for (int j : l.foot) lo = std::min(lo, p[static_cast<size_t>(j)][fig.up_axis]);
+  for (const auto& p : t.position) lo = std::min(lo, lowest_foot_point(p, fig));
   return lo;
 }
 

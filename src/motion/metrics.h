@@ -65,6 +65,8 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -102,8 +104,15 @@ Track make_track(const Clip& clip, int root);
 // rotation by slerp.
 Track resample_track(const Track& track, double frame_time);
 
-// The lowest foot point over the track (file units along the up axis).
+// The lowest foot point over the track (file units along the up axis), and
+// of one pose's world positions (+infinity without feet).
 double lowest_foot_point(const Track& track, const Figure& figure);
+inline double lowest_foot_point(const std::vector<Eigen::Vector3d>& position, const Figure& figure) {
+  double lo = std::numeric_limits<double>::infinity();
+  for (const auto& l : figure.legs)
+    for (int j : l.foot) lo = std::min(lo, position[static_cast<size_t>(j)][figure.up_axis]);
+  return lo;
+}
 
 // contact[leg][frame] by the rule above.
 std::vector<std::vector<bool>> detect_contacts(const Track& track, const Figure& figure, double floor);

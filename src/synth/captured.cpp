@@ -368,10 +368,7 @@ class CapturedSynthesis {
     auto lowest = [&](int f) {
       motion::WorldPose pose;
       motion::forward_kinematics(r.clip.skeleton, r.clip.frames.row(f).data(), pose);
-      double low = std::numeric_limits<double>::infinity();
-      for (const auto& leg : lib.figure.legs)
-        for (int j : leg.foot) low = std::min(low, pose.position[static_cast<size_t>(j)][lib.figure.up_axis]);
-      return low;
+      return motion::lowest_foot_point(pose.position, lib.figure);
     };
     const double tolerance = 1.0 / lib.figure.cm_per_unit;
     for (int f = 0; f < F;) {

@@ -148,12 +148,7 @@ struct Library {
     for (const motion::Clip& c : clips) {
       motion::Track t = motion::make_track(c, figure.root);
       std::vector<double> low;
-      for (const auto& p : t.position) {
-        double lo = kInf;
-        for (const auto& l : figure.legs)
-          for (int j : l.foot) lo = std::min(lo, p[static_cast<size_t>(j)][figure.up_axis]);
-        low.push_back(lo);
-      }
+      for (const auto& p : t.position) low.push_back(motion::lowest_foot_point(p, figure));
       std::nth_element(low.begin(), low.begin() + static_cast<long>(low.size() / 20), low.end());
       floors.push_back(low[low.size() / 20]);
     }

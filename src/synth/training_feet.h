@@ -83,9 +83,7 @@ struct TrainingFeet {
     for (const auto& c : clips) {
       tracks.push_back(motion::make_track(c, figure.root));
       for (const auto& p : tracks.back().position) {
-        double lo = std::numeric_limits<double>::infinity();
-        for (const auto& l : figure.legs)
-          for (int j : l.foot) lo = std::min(lo, p[static_cast<size_t>(j)][figure.up_axis]);
+        const double lo = motion::lowest_foot_point(p, figure);
         if (std::isfinite(lo)) lows.push_back(lo);
       }
     }
